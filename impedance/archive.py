@@ -1,0 +1,114 @@
+"""netCDF-4 archives of pvhosting Datasets.
+
+netCDF has no complex type. A complex variable ``X`` is stored as two float64
+variables ``X_real`` and ``X_imag`` that keep ``X``'s attributes plus
+``complex_part`` ("real" or "imag") and ``complex_variable`` ("X"); the global
+attribute ``complex_encoding`` says so in words, so that any netCDF reader
+(ncdump, netCDF4-python, xarray alone) can rebuild ``X = X_real + 1j X_imag``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .dataset import validate_dataset
+
+__all__ = ["write_archive", "open_archive"]
+
+COMPLEX_ENCODING = ("complex variable X stored as float64 variables X_real and X_imag "
+                    "(attributes complex_variable='X', complex_part='real'/'imag'); X = X_real + 1j*X_imag")
+
+
+def _split_complex(ds: xr.Dataset) -> xr.Dataset:
+    out = ds.copy()
+    for name in list(ds.variables):
+        var = ds[name].variable
+        if not np.iscomplexobj(var.values):
+            continue
+        is_coord = name in ds.coords
+        out = out.drop_vars(name)
+        for part, values in (("real", var.values.real), ("imag", var.values.imag)):
+            attrs = dict(var.attrs, complex_variable=name, complex_part=part)
+            new = xr.Variable(var.dims, np.ascontiguousarray(values), attrs)
+            if is_coord:
+                out = out.assign_coords({f"{name}_{part}": new})
+            else:
+                out[f"{name}_{part}"] = new
+    out.attrs["complex_encoding"] = COMPLEX_ENCODING
+    return out
+
+
+def _join_complex(ds: xr.Dataset) -> xr.Dataset:
+    out = ds
+    for name in list(ds.variables):
+        var = ds.variables[name]
+        if var.attrs.get("complex_part") != "real":
+            continue
+        base = var.attrs["complex_variable"]
+        imag = ds.variables[f"{base}_imag"]
+        attrs = {k: v for k, v in var.attrs.items() if k not in ("complex_variable", "complex_part")}
+        joined = xr.Variable(var.dims, var.values + 1j * imag.values, attrs)
+        is_coord = name in ds.coords
+        out = out.drop_vars([name, f"{base}_imag"])
+        out = out.assign_coords({base: joined}) if is_coord else out.assign({base: joined})
+    out.attrs.pop("complex_encoding", None)
+    return out
+
+
+def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
+    """Write a pvhosting Dataset to a netCDF-4 file, atomically.
+
+    The file is written to a temporary file beside ``path`` and renamed into
+    place, so that an error leaves nothing half-written.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A Dataset made by pvhosting (see :func:`impedance.validate_dataset`).
+    path : str or Path
+        Destination ``.nc`` file; its directory must exist.
+    overwrite : bool, default False
+        Replace an existing file; otherwise an existing file is an error.
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    validate_dataset(ds)
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+    if not path.parent.is_dir():
+        raise ValueError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    encoded = _split_complex(ds)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        encoded.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def open_archive(path) -> xr.Dataset:
+    """Read an archive written by :func:`write_archive` into memory.
+
+    Returns
+    -------
+    xarray.Dataset
+        The Dataset as written, complex variables rebuilt.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"archive {str(path)!r} does not exist")
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        loaded = ds.load()
+    return validate_dataset(_join_complex(loaded))

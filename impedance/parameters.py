@@ -1,0 +1,307 @@
+"""Parameter dataclasses: one inverter (Table I) and the grid (Table V).
+
+All values are SI. The dataclasses are frozen and validate themselves; the
+physics lives in module-level functions elsewhere (`impedance.inverter`).
+
+Which Table I "k_d" is k_p?
+---------------------------
+Table I of the paper prints ``k_d`` twice, 0.001 and 0.0017; one of them is
+the proportional gain ``k_p``. Eq. 11 decides: with ``kp=0.001, kd=0.0017``
+the inverter alone on a stiff bus is stable at ``Td = 0`` and loses stability
+at ``Td`` of about 86 us (the paper: ``0 < Td < 85.5 us``). With the values
+swapped it is already unstable at ``Td = 0`` (a ``kd`` of 0.001 cannot damp
+the LCL resonance at 3 kHz against a 0.0017 proportional gain) and regains
+stability only above ``Td`` of about 58 us, contradicting eq. 11. The test
+``tests/impedance/test_parameters.py::test_table1_kp_kd_assignment`` checks
+both assignments.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
+           "transformer_inductance"]
+
+
+def _check_finite(name: str, value: float, unit: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number [{unit}], got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite [{unit}], got {value!r}")
+    return v
+
+
+def check_positive(name: str, value: float, unit: str) -> float:
+    """Return ``value`` as float, or raise ``ValueError`` unless finite and > 0."""
+    v = _check_finite(name, value, unit)
+    if v <= 0:
+        raise ValueError(f"{name} must be positive [{unit}], got {value!r}")
+    return v
+
+
+def check_nonnegative(name: str, value: float, unit: str) -> float:
+    """Return ``value`` as float, or raise ``ValueError`` unless finite and >= 0."""
+    v = _check_finite(name, value, unit)
+    if v < 0:
+        raise ValueError(f"{name} must be non-negative [{unit}], got {value!r}")
+    return v
+
+
+# field -> (unit, must be strictly positive)
+_INVERTER_FIELDS = {
+    "L1": ("H", True), "L2": ("H", True), "Cf": ("F", True),
+    "kp": ("V/A per kpwm", False), "kr": ("-", False),
+    "omega_i": ("rad/s", True), "omega_0": ("rad/s", True),
+    "kd": ("-", False), "Vdc": ("V", True), "Td": ("s", False),
+    "LT": ("H", False), "rating": ("W", True),
+}
+
+
+@dataclass(frozen=True)
+class Inverter:
+    """One digitally controlled grid-following PV inverter (Fig. 2, Table I).
+
+    Parameters
+    ----------
+    L1 : float
+        Inverter-side filter inductance [H].
+    L2 : float
+        Grid-side filter inductance [H].
+    Cf : float
+        Filter capacitance [F].
+    kp : float
+        Proportional gain of the PR current controller, eq. 1 [-].
+    kr : float
+        Resonant gain of the PR controller, eq. 1 [-].
+    omega_i : float
+        Resonant cut-off angular frequency, eq. 1 [rad/s].
+    omega_0 : float
+        Fundamental angular frequency, eq. 1 [rad/s].
+    kd : float
+        Capacitor-current active-damping gain [-].
+    Vdc : float
+        DC-link voltage [V]; the PWM gain is ``kpwm = Vdc/2``.
+    Td : float
+        Total digital delay (computation plus PWM, 1.5 Ts for synchronous
+        sampling, eq. 4) [s].
+    LT : float, default 0
+        Leakage inductance of the inverter's transformer winding, eqs. 6-7 [H].
+    rating : float, default 500e3
+        Rated power [W], used to express hosting capacity in W.
+    """
+
+    L1: float
+    L2: float
+    Cf: float
+    kp: float
+    kr: float
+    omega_i: float
+    omega_0: float
+    kd: float
+    Vdc: float
+    Td: float
+    LT: float = 0.0
+    rating: float = 500e3
+
+    def __post_init__(self):
+        for name, (unit, strict) in _INVERTER_FIELDS.items():
+            check = check_positive if strict else check_nonnegative
+            object.__setattr__(self, name, check(name, getattr(self, name), unit))
+
+    @property
+    def kpwm(self) -> float:
+        """PWM gain ``Vdc/2`` of sinusoidal PWM [V per unit modulation]."""
+        return self.Vdc / 2.0
+
+    @classmethod
+    def paper(cls, path: str | Path | None = None) -> "Inverter":
+        """The paper's 500 kW inverter (Table I) with ``Td = 75e-6`` s.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            A plant file in the format of ``data/paper.toml``; default the
+            paper's own.
+        """
+        return load_plant(path)["inverter"]
+
+    def with_delay(self, Td: float) -> "Inverter":
+        """A copy with another total digital delay ``Td`` [s]."""
+        return dataclasses.replace(self, Td=Td)
+
+    def replace(self, **changes) -> "Inverter":
+        """A validated copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The grid seen from the inverters' common bus, referred to the inverters'
+    low-voltage side: an ideal source behind ``R + s L``.
+
+    Parameters
+    ----------
+    L : float
+        Grid inductance [H].
+    R : float, default 0
+        Grid resistance [Ohm].
+    """
+
+    L: float
+    R: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "L", check_nonnegative("L", self.L, "H"))
+        object.__setattr__(self, "R", check_nonnegative("R", self.R, "Ohm"))
+
+    @classmethod
+    def from_network(cls, *, step_uk: float, step_S: float, step_U_low: float,
+                     step_U_high: float, line_r: float, line_x: float,
+                     line_length: float, U_ref: float, f_grid: float = 50.0,
+                     **_ignored) -> "Grid":
+        """Grid impedance from step-up transformer and line data (Table V).
+
+        Per-unit referral, step by step (the common bus of Fig. 3 is the
+        medium-voltage side of the split-winding transformers, which is the
+        low side of the step-up transformer; the model is referred to the
+        inverters' side at ``U_ref``):
+
+        1. Step-up transformer reactance on its own low side:
+           ``X_T = uk * U_low**2 / S`` [Ohm]; treated as purely inductive.
+        2. Line impedance on the transformer's high side:
+           ``Z_line = (r + j x) * length`` [Ohm].
+        3. Refer to the step-up transformer's low side with the square of the
+           turns ratio: ``Z_line * (U_low / U_high)**2``.
+        4. Refer everything from ``U_low`` to the inverter side ``U_ref``:
+           multiply by ``(U_ref / U_low)**2``.
+        5. ``L = X / (2 pi f_grid)``, ``R = Re(Z)``.
+
+        Parameters
+        ----------
+        step_uk : float
+            Short-circuit voltage of the step-up transformer [p.u.].
+        step_S : float
+            Rated power of the step-up transformer [VA].
+        step_U_low, step_U_high : float
+            Rated voltages of the step-up transformer [V].
+        line_r, line_x : float
+            Line resistance and reactance per metre [Ohm/m].
+        line_length : float
+            Line length [m].
+        U_ref : float
+            Voltage level the grid is referred to, the inverters' side of the
+            split-winding transformers [V].
+        f_grid : float, default 50
+            Frequency at which ``line_x`` is given [Hz].
+        """
+        uk = check_positive("step_uk", step_uk, "p.u.")
+        S = check_positive("step_S", step_S, "VA")
+        U_lo = check_positive("step_U_low", step_U_low, "V")
+        U_hi = check_positive("step_U_high", step_U_high, "V")
+        r = check_nonnegative("line_r", line_r, "Ohm/m")
+        x = check_nonnegative("line_x", line_x, "Ohm/m")
+        length = check_nonnegative("line_length", line_length, "m")
+        U_ref = check_positive("U_ref", U_ref, "V")
+        f = check_positive("f_grid", f_grid, "Hz")
+        X_T = uk * U_lo**2 / S                        # step 1, at U_lo
+        Z_line = complex(r, x) * length               # step 2, at U_hi
+        Z_lo = 1j * X_T + Z_line * (U_lo / U_hi)**2   # step 3, at U_lo
+        Z_ref = Z_lo * (U_ref / U_lo)**2              # step 4, at U_ref
+        return cls(L=Z_ref.imag / (2 * math.pi * f), R=Z_ref.real)
+
+
+def transformer_inductance(uz: float, S: float, U: float, f_grid: float = 50.0) -> float:
+    """Leakage inductance of a transformer winding from its impedance voltage.
+
+    ``L = uz * U**2 / S / (2 pi f_grid)``: the winding's share of the
+    short-circuit reactance on its own rating and voltage. For the paper's
+    double split-winding transformer each low-voltage winding (500 kVA,
+    270 V) is one of the "two equal inductances" ``L_Tm1 = L_Tm2`` of
+    Section II-B.
+
+    Parameters
+    ----------
+    uz : float
+        Impedance voltage [p.u.].
+    S : float
+        Rated power of the winding [VA].
+    U : float
+        Rated voltage of the winding [V].
+    f_grid : float, default 50
+        Grid frequency [Hz].
+
+    Returns
+    -------
+    float
+        Leakage inductance referred to ``U`` [H].
+    """
+    uz = check_positive("uz", uz, "p.u.")
+    S = check_positive("S", S, "VA")
+    U = check_positive("U", U, "V")
+    f = check_positive("f_grid", f_grid, "Hz")
+    return uz * U**2 / S / (2 * math.pi * f)
+
+
+_TABLE1_KEYS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "rating")
+_NETWORK_KEYS = ("split_U_high", "split_U_low", "split_uz", "split_S_high", "split_S_low",
+                 "step_uk", "step_U_high", "step_U_low", "step_S",
+                 "line_r", "line_x", "line_length", "f_grid")
+
+
+def load_plant(path: str | Path | None = None) -> dict:
+    """Read a plant file (the format of ``data/paper.toml``).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file; default the paper's plant shipped with the package.
+
+    Returns
+    -------
+    dict
+        ``inverter``: :class:`Inverter` (``LT = 0``, the transformer is kept
+        separate); ``network``: the Table V values as a dict (SI);
+        ``grid``: :class:`Grid` from :meth:`Grid.from_network`;
+        ``LT``: split-winding leakage per inverter from
+        :func:`transformer_inductance` [H]; ``delays``: list of delay classes
+        [s]; ``f_s``: sampling frequency [Hz]; ``source``: the file read.
+    """
+    if path is None:
+        text = resources.files("impedance").joinpath("paper.toml").read_text()
+        source = "paper.toml (packaged)"
+    else:
+        p = Path(path)
+        if not p.is_file():
+            raise ValueError(f"plant file {str(p)!r} does not exist")
+        text = p.read_text()
+        source = str(p)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"plant file {source}: not valid TOML ({exc})") from None
+    for section, keys in (("inverter", _TABLE1_KEYS), ("network", _NETWORK_KEYS)):
+        table = raw.get(section)
+        if not isinstance(table, dict):
+            raise ValueError(f"plant file {source}: missing section [{section}]")
+        missing = [k for k in keys if k not in table]
+        if missing:
+            raise ValueError(f"plant file {source}: [{section}] lacks {', '.join(missing)}")
+    inv_raw = raw["inverter"]
+    inverter = Inverter(**{k: inv_raw[k] for k in _TABLE1_KEYS}, LT=inv_raw.get("LT", 0.0))
+    net = {k: float(raw["network"][k]) for k in _NETWORK_KEYS}
+    grid = Grid.from_network(**net, U_ref=net["split_U_low"])
+    LT = transformer_inductance(net["split_uz"], net["split_S_low"], net["split_U_low"],
+                                net["f_grid"])
+    f_s = check_positive("f_s", inv_raw.get("f_s", 1.5 / inverter.Td if inverter.Td else 20e3), "Hz")
+    delays = [check_nonnegative("delays.values", d, "s")
+              for d in raw.get("delays", {}).get("values", [inverter.Td])]
+    return {"inverter": inverter, "network": net, "grid": grid, "LT": LT,
+            "delays": delays, "f_s": f_s, "source": source}

@@ -1,0 +1,126 @@
+"""Frequency grids and admittance sweeps into xarray Datasets."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+import numpy as np
+
+from .dataset import make_dataset
+from .delay import DELAY_MODELS, check_delay_model
+from .inverter import grid_impedance, norton
+from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_positive
+
+__all__ = ["frequency_grid", "check_frequency", "sweep"]
+
+
+def frequency_grid(f_min: float, f_max: float, points: int) -> np.ndarray:
+    """Log-spaced frequency grid.
+
+    Parameters
+    ----------
+    f_min, f_max : float
+        First and last frequency [Hz], ``0 < f_min < f_max``.
+    points : int
+        Number of points, at least 2.
+
+    Returns
+    -------
+    ndarray
+        ``points`` frequencies [Hz], strictly increasing.
+    """
+    f_min = check_positive("f_min", f_min, "Hz")
+    f_max = check_positive("f_max", f_max, "Hz")
+    if not f_max > f_min:
+        raise ValueError(f"f_max must exceed f_min [Hz], got f_min={f_min!r}, f_max={f_max!r}")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    return np.geomspace(f_min, f_max, int(points))
+
+
+def check_frequency(frequency) -> np.ndarray:
+    """Return ``frequency`` as a float array, or raise ``ValueError`` unless it is a
+    non-empty, finite, positive, strictly increasing 1-D grid [Hz]."""
+    f = np.asarray(frequency, dtype=float)
+    if f.ndim != 1 or f.size == 0:
+        raise ValueError(f"frequency must be a non-empty 1-D array [Hz], got shape {f.shape}")
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError("frequency must be finite and positive [Hz]")
+    if np.any(np.diff(f) <= 0):
+        raise ValueError("frequency must be strictly increasing [Hz]")
+    return f
+
+
+_UNITS = {"L1": "H", "L2": "H", "Cf": "F", "kp": "1", "kr": "1", "omega_i": "rad/s",
+          "omega_0": "rad/s", "kd": "1", "Vdc": "V", "Td": "s", "LT": "H", "rating": "W"}
+_LONG = {"L1": "inverter-side filter inductance", "L2": "grid-side filter inductance",
+         "Cf": "filter capacitance", "kp": "PR proportional gain", "kr": "PR resonant gain",
+         "omega_i": "PR resonant cut-off angular frequency",
+         "omega_0": "fundamental angular frequency", "kd": "capacitor-current damping gain",
+         "Vdc": "dc-link voltage", "Td": "total digital delay",
+         "LT": "transformer leakage inductance per inverter", "rating": "rated power"}
+
+
+def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str = "exact"):
+    """Evaluate the inverters' Norton models and the grid on a frequency grid.
+
+    Parameters
+    ----------
+    inverters : mapping of str to Inverter
+        Labelled inverter classes.
+    grid : Grid
+        Grid seen from the common bus.
+    frequency : array_like
+        Frequencies [Hz], positive and strictly increasing.
+    delay : str, default "exact"
+        Delay model, a name of :data:`impedance.DELAY_MODELS`.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims ``inverter`` x ``frequency``; complex ``Y_pv``, ``Y_eq``, ``G``,
+        ``H_pv`` and ``Z_grid`` (frequency); every Table I parameter as a
+        per-inverter coordinate; ``grid_L``, ``grid_R`` as scalar coordinates.
+    """
+    check_delay_model(delay)
+    f = check_frequency(frequency)
+    if not isinstance(inverters, Mapping) or len(inverters) == 0:
+        raise ValueError("inverters must be a non-empty mapping of labels to Inverter")
+    for label, inv in inverters.items():
+        if not isinstance(inv, Inverter):
+            raise ValueError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    labels = [str(k) for k in inverters]
+    if len(set(labels)) != len(labels):
+        raise ValueError("inverter labels must be unique")
+    s = 2j * np.pi * f
+    responses = [norton(inv, s, delay) for inv in inverters.values()]
+    stack = {name: np.stack([getattr(r, name) for r in responses]) for name in responses[0]._fields}
+    dims = ("inverter", "frequency")
+    data_vars = {
+        "Y_pv": (dims, stack["Y_pv"], {"units": "S", "long_name": "Norton admittance of one inverter behind LT (eq. 7)"}),
+        "Y_eq": (dims, stack["Y_eq"], {"units": "S", "long_name": "output admittance of one inverter at its LCL terminal (eq. 9)"}),
+        "G": (dims, stack["G"], {"units": "1", "long_name": "closed-loop current gain on a stiff terminal (eq. 8)"}),
+        "H_pv": (dims, stack["H_pv"], {"units": "1", "long_name": "Norton source gain i_pv/i_s* behind LT (eq. 6)"}),
+        "Z_grid": (("frequency",), grid_impedance(grid, s), {"units": "Ohm", "long_name": "grid impedance R + sL"}),
+    }
+    coords = {
+        "frequency": ("frequency", f, {"units": "Hz", "long_name": "frequency"}),
+        "inverter": ("inverter", np.array(labels, dtype=object), {"units": "1", "long_name": "inverter class label"}),
+        "grid_L": ((), grid.L, {"units": "H", "long_name": "grid inductance"}),
+        "grid_R": ((), grid.R, {"units": "Ohm", "long_name": "grid resistance"}),
+    }
+    for field in _INVERTER_FIELDS:
+        coords[field] = ("inverter", np.array([getattr(inv, field) for inv in inverters.values()]),
+                         {"units": _UNITS[field], "long_name": _LONG[field]})
+    return make_dataset("admittance_sweep", data_vars, coords,
+                        {"delay_model": delay, "delay_model_description": DELAY_MODELS[delay]})
+
+
+def inverters_from_sweep(ds) -> dict[str, Inverter]:
+    """Rebuild the ``Inverter`` objects from a sweep's per-inverter coordinates."""
+    names = [f.name for f in dataclasses.fields(Inverter)]
+    return {str(lbl): Inverter(**{n: float(ds[n].values[i]) for n in names})
+            for i, lbl in enumerate(ds["inverter"].values)}
