@@ -4,7 +4,7 @@ frequency sweeps into xarray Datasets, and netCDF archives."""
 from .archive import open_archive, write_archive
 from .dataset import make_dataset, toolkit_version, validate_dataset
 from .delay import DELAY_MODELS, check_delay_model, delay_response, pade_coefficients, pade_order
-from .inverter import (Norton, characteristic, current_gain, grid_impedance, norton,
+from .inverter import (Norton, characteristic, characteristic_parts, current_gain, grid_impedance, norton,
                        norton_admittance, norton_gain, output_admittance, pr_controller)
 from .parameters import Grid, Inverter, load_plant, transformer_inductance
 from .sweep import check_frequency, frequency_grid, inverters_from_sweep, sweep
@@ -14,6 +14,6 @@ __version__ = toolkit_version()
 __all__ = ["Inverter", "Grid", "load_plant", "transformer_inductance", "DELAY_MODELS",
            "check_delay_model", "delay_response", "pade_coefficients", "pade_order", "Norton",
            "norton", "current_gain", "output_admittance", "norton_admittance", "norton_gain",
-           "grid_impedance", "pr_controller", "characteristic", "frequency_grid",
+           "grid_impedance", "pr_controller", "characteristic", "characteristic_parts", "frequency_grid",
            "check_frequency", "sweep", "inverters_from_sweep", "make_dataset",
            "validate_dataset", "toolkit_version", "write_archive", "open_archive"]

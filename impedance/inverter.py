@@ -15,7 +15,8 @@ from .delay import delay_response
 from .parameters import Grid, Inverter
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
-           "norton_admittance", "norton_gain", "grid_impedance", "characteristic"]
+           "norton_admittance", "norton_gain", "grid_impedance", "characteristic",
+           "characteristic_parts"]
 
 
 class Norton(NamedTuple):
@@ -108,10 +109,27 @@ def characteristic(inv: Inverter, s, delay: str = "exact") -> np.ndarray:
     ndarray of complex
         ``s^5 + ... `` at ``s`` [rad^5/s^5].
     """
+    P0, P1 = characteristic_parts(inv, s)
+    return P0 + delay_response(s, inv.Td, delay) * P1
+
+
+def characteristic_parts(inv: Inverter, s) -> tuple[np.ndarray, np.ndarray]:
+    """Delay-free and delayed parts of :func:`characteristic`.
+
+    ``characteristic(inv, s, delay) = P0(s) + D(s) P1(s)`` with ``D`` the delay
+    model's response; ``P0`` is monic of degree 5, ``P1`` of degree 4, so that
+    a root on the imaginary axis needs ``|P0(j w)| = |P1(j w)|`` (used to find
+    delay limits directly).
+
+    Returns
+    -------
+    P0, P1 : ndarray of complex
+    """
     s = _s(s)
     L2 = inv.L2 + inv.LT
-    Gs = inv.kpwm * delay_response(s, inv.Td, delay)
+    lead = inv.L1 * L2 * inv.Cf
     r = s**2 + 2 * inv.omega_i * s + inv.omega_0**2
     ctrl = inv.kd * L2 * inv.Cf * s**2 * r + inv.kp * r + 2 * inv.kr * inv.omega_i * s
-    q = (inv.L1 * L2 * inv.Cf * s**3 + (inv.L1 + L2) * s) * r + Gs * ctrl
-    return q / (inv.L1 * L2 * inv.Cf)
+    P0 = (inv.L1 * L2 * inv.Cf * s**3 + (inv.L1 + L2) * s) * r / lead
+    P1 = inv.kpwm * ctrl / lead
+    return P0, P1

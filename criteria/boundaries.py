@@ -1,0 +1,393 @@
+"""Stability boundaries found directly: critical inverter counts and delay limits.
+
+Critical counts (Nyquist method). With a base population ``B`` and ``n``
+added inverters of one class, the characteristic equation is
+``1 + L_B(s) + n A(s) = 0`` with ``A = Z_g Y_pv,added`` (eq. 15). A
+closed-loop pole sits on the imaginary axis at ``j w`` exactly when
+
+    n = q(w) = -(1 + L_B(j w)) / A(j w)   is real and positive,
+
+so the candidate counts are ``Re q`` at the zeros of ``Im q``, found by
+bracketing on an adaptively refined grid and Brent's method, then each is
+confirmed by a verdict on either side. Nothing tests integer counts one by
+one.
+
+Delay limit (eq. 11). The inverter alone has a root on the axis at ``j w``
+when ``P0(j w) + D(j w Td) P1(j w) = 0`` (:func:`impedance.characteristic_parts`);
+the delay model is all-pass on the axis, so ``|P0| = |P1|`` fixes ``w`` and
+the phase of ``D`` fixes ``Td``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from impedance import Grid, Inverter, characteristic_parts, check_delay_model, grid_impedance
+from impedance import norton, pade_coefficients, pade_order
+
+from .nyquist import _Loop, alone_verdict, class_features, merge_population
+from .population import check_count, check_population
+from .winding import base_omega, phase_change
+
+__all__ = ["Boundaries", "StableRanges", "DelayLimit", "critical_counts", "stable_counts",
+           "delay_limit", "METHODS"]
+
+TWO_PI = 2 * np.pi
+
+#: Stability methods: name -> what it is.
+METHODS = {
+    "nyquist": "impedance-ratio Nyquist of Z_g * sum N_k Y_pv,k (any delay model)",
+    "poles": "closed-loop poles of the state-space model (Pade delay models only)",
+    "sampled": "eigenvalues of the exact sampled-data one-period transition matrix",
+}
+
+
+def check_method(method: str) -> str:
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    return method
+
+
+@dataclass(frozen=True)
+class Boundaries:
+    """Counts of the added class at which stability changes, with evidence.
+
+    Behaves as the sorted tuple of counts (``list(b)``, ``b[0]``, ``len(b)``).
+
+    Attributes
+    ----------
+    counts : tuple of float
+        Critical counts, sorted.
+    frequencies : tuple of float
+        Frequency of the closed-loop pole pair on the imaginary axis at each
+        boundary [Hz].
+    stable_at_start : bool
+        Verdict just above zero added inverters.
+    candidates : tuple of float
+        Every count where a pole touches the axis, including ones that do not
+        change stability (a pole touching and leaving).
+    method, delay : str
+    n_max : float
+    """
+    counts: tuple
+    frequencies: tuple
+    stable_at_start: bool
+    candidates: tuple
+    method: str
+    delay: str
+    n_max: float
+
+    def __iter__(self):
+        return iter(self.counts)
+
+    def __len__(self):
+        return len(self.counts)
+
+    def __getitem__(self, i):
+        return self.counts[i]
+
+
+def _check_common(base, added, grid, n_max, delay):
+    base = check_population(base, allow_empty=True, name="base")
+    if not isinstance(added, Inverter):
+        raise ValueError(f"added must be an Inverter, got {type(added).__name__}")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    n_max = check_count("n_max", n_max)
+    if n_max <= 0:
+        raise ValueError(f"n_max must be positive, got {n_max!r}")
+    check_delay_model(delay)
+    return base, n_max
+
+
+def _q_crossings(base, added, grid, delay, n_max):
+    """All (count, frequency [Hz]) with 0 < count <= n_max where a pole is on the axis."""
+    invs = [inv for inv, _ in base] + [added]
+    omega0 = base_omega(class_features(invs), 1e6)[1:]   # q is undefined at w = 0 when R = 0
+
+    def A(w):
+        s = 1j * np.asarray(w, dtype=float)
+        return grid_impedance(grid, s) * norton(added, s, delay).Y_pv
+
+    def one_plus_B(w):
+        s = 1j * np.asarray(w, dtype=float)
+        total = sum((n * norton(inv, s, delay).Y_pv for inv, n in base), np.zeros_like(s))
+        return 1.0 + grid_impedance(grid, s) * total
+
+    def q(w):
+        return -one_plus_B(w) / A(w)
+
+    omega = phase_change(A, omega0).omega
+    if base:
+        omega = phase_change(one_plus_B, omega).omega
+    qv = q(omega)
+    im = qv.imag
+    out = []
+    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
+        g = lambda w: q(np.array([w]))[0].imag        # noqa: E731
+        w_c = brentq(g, omega[i], omega[i + 1], xtol=1e-13 * omega[i + 1], rtol=1e-15)
+        qc = q(np.array([w_c]))[0]
+        if 0 < qc.real <= n_max and abs(qc.imag) <= 1e-6 * abs(qc):
+            out.append((float(qc.real), float(w_c / TWO_PI)))
+    for i in np.nonzero(im == 0)[0]:
+        if 0 < qv[i].real <= n_max:
+            out.append((float(qv[i].real), float(omega[i] / TWO_PI)))
+    return sorted(out)
+
+
+def _nyquist_stability(loop_invs, grid, delay, count_rows):
+    """Nyquist verdicts (bool array) for many count vectors over ``loop_invs``."""
+    loop = _Loop(loop_invs, grid, delay)
+    rows = np.atleast_2d(count_rows)
+    pc, N, P, residual = loop.judge(rows)
+    alone = [loop.alone(inv) for inv in loop_invs]
+    stable = []
+    for row, n_cw, p, res in zip(rows, N, P, residual):
+        diff = any((not a.stable) and c > 1 for a, c in zip(alone, row))
+        stable.append(bool(n_cw + p == 0 and not diff and res <= 0.1))
+    return np.array(stable), pc.converged
+
+
+def _nyquist_counts(base, added, grid, delay, n_max):
+    cands = _q_crossings(base, added, grid, delay, n_max)
+    if not alone_verdict(added, delay).stable and n_max > 1:
+        cands.append((1.0, float("nan")))      # differential modes appear above one inverter
+        cands.sort()
+    merged = merge_population(base)
+    invs = [inv for inv, _ in merged]
+    if added not in invs:
+        invs.append(added)
+    j = invs.index(added)
+    base_vec = np.array([dict(merged).get(inv, 0.0) for inv in invs])
+
+    def rows(ns):
+        r = np.repeat(base_vec[None, :], len(ns), axis=0)
+        r[:, j] += ns
+        return r
+
+    values = [c for c, _ in cands]
+    # probe points: between candidates and on both sides of each, close in
+    edges = [0.0] + values + [n_max]
+    probes = [min(1e-3, edges[1] / 2) if len(edges) > 2 else min(1e-3, n_max / 2)]
+    for k, c in enumerate(values):
+        gap = min(c - edges[k], edges[k + 2] - c)
+        d = min(0.005, gap / 3)
+        probes += [c - d, c + d]
+    probes = np.array(probes)
+    stable, _ = _nyquist_stability(invs, grid, delay, rows(probes))
+    counts, freqs = [], []
+    for k, (c, f) in enumerate(cands):
+        if stable[1 + 2 * k] != stable[2 + 2 * k]:
+            counts.append(c)
+            freqs.append(f)
+    return tuple(counts), tuple(freqs), bool(stable[0]), tuple(values)
+
+
+def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
+                    delay: str = "exact", n_max: float = 2000, **options) -> Boundaries:
+    """Counts of ``added`` inverters at which the plant's stability changes.
+
+    Parameters
+    ----------
+    base : sequence of (Inverter, count)
+        The plant before the addition; may be empty (Table II).
+    added : Inverter
+        The class whose count grows from 0 to ``n_max``.
+    grid : Grid
+        Grid seen from the common bus.
+    method : {"nyquist", "poles", "sampled"}
+        See :data:`METHODS`.
+    delay : str, default "exact"
+        Delay model (``"poles"`` needs a Pade model; ``"sampled"`` needs
+        ``"exact"``, it represents the delay itself).
+    n_max : float, default 2000
+        Largest count considered.
+    **options
+        Passed to the method (``Ts`` for ``"sampled"``).
+
+    Returns
+    -------
+    Boundaries
+        Sorted critical counts (accurate to better than 0.01) and the
+        crossing frequency of each.
+    """
+    check_method(method)
+    base, n_max = _check_common(base, added, grid, n_max, delay)
+    if method == "nyquist":
+        counts, freqs, start, cands = _nyquist_counts(base, added, grid, delay, n_max)
+    elif method == "poles":
+        from .poles import pole_critical_counts
+        found = pole_critical_counts(base, added, grid, delay=delay, n_max=n_max)
+        counts, freqs = tuple(c for c, _ in found), tuple(f for _, f in found)
+        cands, start = counts, None
+    else:
+        if delay != "exact":
+            raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
+                             f"'exact', got {delay!r}")
+        from .sampled import sampled_critical_counts
+        found = sampled_critical_counts(base, added, grid, n_max=n_max, **options)
+        counts, freqs = tuple(c for c, _ in found), tuple(f for _, f in found)
+        cands, start = counts, None
+    if start is None:
+        from .stability import is_stable
+        probe = min(1e-3, counts[0] / 2) if counts else min(1e-3, n_max / 2)
+        start = is_stable(list(base) + [(added, probe)], grid, method=method, delay=delay,
+                          **options).stable
+    return Boundaries(counts=tuple(float(c) for c in counts),
+                      frequencies=tuple(float(f) for f in freqs), stable_at_start=bool(start),
+                      candidates=tuple(cands), method=method, delay=delay, n_max=float(n_max))
+
+
+@dataclass(frozen=True)
+class StableRanges:
+    """Integer counts of the added class for which the plant is stable.
+
+    Attributes
+    ----------
+    ranges : tuple of (int, int)
+        Inclusive integer ranges of stable counts, within 0..n_max.
+    boundaries : Boundaries
+        The critical counts they come from.
+    """
+    ranges: tuple
+    boundaries: Boundaries
+
+    def describe(self, symbol: str = "N") -> str:
+        """Plain text, e.g. ``"N <= 18 or N >= 699 (boundaries 18.04 @ 209 Hz, ...)"``."""
+        n_max = int(np.floor(self.boundaries.n_max))
+        parts = []
+        for lo, hi in self.ranges:
+            if lo == 0 and hi == n_max:
+                parts.append(f"all {symbol} <= {n_max}")
+            elif lo == 0:
+                parts.append(f"{symbol} <= {hi}")
+            elif hi == n_max:
+                parts.append(f"{symbol} >= {lo}")
+            else:
+                parts.append(f"{lo} <= {symbol} <= {hi}")
+        text = " or ".join(parts) if parts else f"no stable {symbol} in 0..{n_max}"
+        b = self.boundaries
+        if b.counts:
+            text += " (boundaries " + ", ".join(
+                f"{c:.2f} @ {f:.1f} Hz" for c, f in zip(b.counts, b.frequencies)) + ")"
+        return text
+
+
+def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
+                  delay: str = "exact", n_max: float = 2000, **options) -> StableRanges:
+    """Integer ranges of ``added`` counts that keep the plant stable, as the paper
+    prints them (Tables II-IV), from :func:`critical_counts`.
+
+    A count equal to a boundary (to 1e-9) is counted as unstable (marginal).
+    """
+    b = critical_counts(base, added, grid, method=method, delay=delay, n_max=n_max, **options)
+    n_top = int(np.floor(b.n_max))
+    edges = [0.0] + list(b.counts) + [b.n_max]
+    ranges = []
+    stable = b.stable_at_start
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        if stable:
+            first = 0 if lo == 0 else int(np.floor(lo + 1e-9)) + 1
+            last = n_top if hi == b.n_max else int(np.ceil(hi - 1e-9)) - 1
+            if first <= last:
+                ranges.append((first, last))
+        stable = not stable
+    return StableRanges(ranges=tuple(ranges), boundaries=b)
+
+
+@dataclass(frozen=True)
+class DelayLimit:
+    """Largest total delay for which an inverter alone on a stiff bus stays stable.
+
+    Attributes
+    ----------
+    Td : float
+        The limit [s] (eq. 11 of the paper: 85.5 us).
+    frequency : float
+        Frequency of the pole pair crossing the axis there [Hz].
+    method, delay : str
+    """
+    Td: float
+    frequency: float
+    method: str
+    delay: str
+
+
+def _delay_phase(delay: str):
+    """Unwrapped phase of the delay model on the axis as a function of x = w Td."""
+    if delay == "exact":
+        return lambda x: -x, np.inf
+    m = pade_order(delay)
+    _, den = pade_coefficients(m)
+    roots = np.roots(den[::-1])                        # LHP roots of den(x)
+
+    def phase(x):                                      # num(jx) = conj(den(jx))
+        return -2 * np.sum(np.angle(1j * x - roots)) + 2 * np.sum(np.angle(-roots))
+    return phase, m * np.pi
+
+
+def _nyquist_delay_candidates(inv: Inverter, delay: str):
+    w = TWO_PI * np.geomspace(1.0, 1e7, 20000)
+    P0, P1 = characteristic_parts(inv, 1j * w)
+    g = np.log(np.abs(P0)) - np.log(np.abs(P1))
+    phase, span = _delay_phase(delay)
+    out = []
+    for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
+        def gg(x):
+            a, b = characteristic_parts(inv, np.array([1j * x]))
+            return float(np.log(abs(a[0])) - np.log(abs(b[0])))
+        wc = brentq(gg, w[i], w[i + 1], xtol=1e-12 * w[i + 1])
+        a, b = characteristic_parts(inv, np.array([1j * wc]))
+        theta = float(np.angle(-a[0] / b[0]))          # D(j wc Td) must equal -P0/P1
+        for k in range(0, 50):
+            target = theta - TWO_PI * k                # phase(x) = target, phase decreasing
+            if target >= 0:
+                continue
+            if target <= -span:
+                break
+            x = brentq(lambda x: phase(x) - target, 0.0, 1e3 if np.isinf(span) else 1e6)
+            out.append((x / wc, wc / TWO_PI))
+    return sorted(out)
+
+
+def delay_limit(inverter: Inverter, method: str = "nyquist", delay: str = "exact",
+                **options) -> DelayLimit:
+    """The largest total delay ``Td`` for which ``inverter`` alone stays stable (eq. 11).
+
+    Parameters
+    ----------
+    inverter : Inverter
+        Its ``Td`` is ignored; ``LT`` is included (stiff bus behind it).
+    method : {"nyquist", "poles", "sampled"}
+    delay : str, default "exact"
+
+    Returns
+    -------
+    DelayLimit
+    """
+    check_method(method)
+    if not isinstance(inverter, Inverter):
+        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+    check_delay_model(delay)
+    if method == "poles":
+        from .poles import pole_delay_limit
+        Td, f = pole_delay_limit(inverter, delay=delay)
+        return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
+    if method == "sampled":
+        if delay != "exact":
+            raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
+                             f"'exact', got {delay!r}")
+        from .sampled import sampled_delay_limit
+        Td, f = sampled_delay_limit(inverter, **options)
+        return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
+    if not alone_verdict(inverter.with_delay(0.0), delay).stable:
+        raise ValueError("the inverter is unstable alone already at Td = 0; no delay limit")
+    for Td, f in _nyquist_delay_candidates(inverter, delay):
+        before = alone_verdict(inverter.with_delay(Td * (1 - 1e-6)), delay).stable
+        after = alone_verdict(inverter.with_delay(Td * (1 + 1e-6)), delay).stable
+        if before and not after:
+            return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
+    raise ValueError("no delay limit found below the searched range (the inverter stays stable)")

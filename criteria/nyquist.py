@@ -1,0 +1,310 @@
+"""Impedance-ratio Nyquist criterion for inverters on one common bus.
+
+The grid-side currents of eqs. 13 and 15 share the characteristic equation
+``1 + L(s) = 0`` with the minor-loop gain
+
+    L(s) = Z_g(s) * sum_k N_k Y_pv,k(s)                         (eqs. 12, 15)
+
+``Z_g`` has no right-half-plane poles, so the open-loop RHP poles ``P`` are
+those of the inverters alone on a stiff bus: the RHP zeros of each class's
+characteristic function, counted here by the argument principle along the
+imaginary axis (exact for the retarded quasi-polynomial of ``exp(-s Td)``).
+The closed loop has ``Z = P + N`` RHP poles, ``N`` the clockwise
+encirclements of -1 by ``L(j w)`` over the whole contour (negative
+frequencies by conjugate symmetry; the large arc maps to the real limit
+``L(inf) = L_g sum N_k / (L2_k + LT_k)``).
+
+The aggregated loop tells about the common mode of each class; the
+differential modes between identical inverters of a class (count > 1) see a
+stiff bus, so a class that is unstable alone makes the plant unstable
+whenever its count exceeds one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance import Grid, Inverter, characteristic, check_delay_model, grid_impedance, norton
+
+from .population import check_population
+from .winding import base_omega, phase_change
+
+__all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict",
+           "minor_loop_gain", "merge_population", "class_features"]
+
+TWO_PI = 2 * np.pi
+
+
+def merge_population(population) -> tuple[tuple[Inverter, float], ...]:
+    """Drop zero counts and merge identical inverters (their poles are shared)."""
+    merged: dict[Inverter, float] = {}
+    for inv, n in population:
+        if n > 0:
+            merged[inv] = merged.get(inv, 0.0) + n
+    return tuple(merged.items())
+
+
+def class_features(inverters) -> list[tuple[float, float]]:
+    """Frequencies [Hz] where the loci turn fast: PR resonance and LCL resonances,
+    as ``(centre, half_width)`` pairs for :func:`criteria.winding.base_omega`."""
+    feats = []
+    for inv in inverters:
+        L2 = inv.L2 + inv.LT
+        feats.append((inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5))
+        for w in (np.sqrt((inv.L1 + L2) / (inv.L1 * L2 * inv.Cf)), 1 / np.sqrt(inv.L1 * inv.Cf)):
+            feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
+    return feats
+
+
+def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarray:
+    """Minor-loop gain ``L(s) = Z_g(s) sum_k N_k Y_pv,k(s)`` [-] at ``s`` [rad/s]."""
+    pop = check_population(population)
+    check_delay_model(delay)
+    s = np.asarray(s, dtype=complex)
+    total = sum(n * norton(inv, s, delay).Y_pv for inv, n in pop)
+    return grid_impedance(grid, s) * total
+
+
+@dataclass(frozen=True)
+class AloneVerdict:
+    """Stability of one inverter alone on a stiff bus, by the argument principle.
+
+    Attributes
+    ----------
+    stable : bool
+    rhp_zeros : int
+        Right-half-plane zeros of :func:`impedance.characteristic`, i.e. RHP
+        poles of ``Y_pv``.
+    count_residual : float
+        Distance of the raw count from a whole number (evidence of a clean count).
+    frequency : ndarray
+        Grid used [Hz].
+    """
+    stable: bool
+    rhp_zeros: int
+    count_residual: float
+    frequency: np.ndarray = field(repr=False)
+
+
+def _settled_top(func, limit, f_top, tol):
+    """Raise ``f_top`` by decades until ``|func - limit| < tol |limit|`` on the last decade."""
+    while True:
+        w = TWO_PI * np.geomspace(f_top / 10, f_top, 40)
+        dev = np.abs(func(w) - limit(w)) / np.abs(limit(w))
+        if np.all(dev < tol):
+            return f_top
+        if f_top >= 1e9:
+            raise ValueError(f"locus not settled below 1 GHz (deviation {dev.max():.3g}); "
+                             "the model is not proper")
+        f_top *= 10
+
+
+def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
+    """Stability of ``inv`` alone on a stiff bus (its transformer leakage included).
+
+    Counts the RHP zeros of the monic degree-5 characteristic function ``Q``
+    (a retarded quasi-polynomial for the exact delay): with no zeros on the
+    axis, ``arg Q(j w)`` grows by ``(5 - 2 Z) pi / 2`` as ``w`` goes from 0 to
+    infinity (Mikhailov); the last bit to infinity is read from
+    ``Q(j w) / (j w)^5 -> 1``.
+    """
+    check_delay_model(delay)
+    func = lambda w: characteristic(inv, 1j * w, delay)          # noqa: E731
+    lead = lambda w: (1j * w) ** 5                               # noqa: E731
+    f_top = _settled_top(func, lead, 1e5, 0.5)
+    pc = phase_change(func, base_omega(class_features([inv]), f_top))
+    w_end = pc.omega[-1]
+    tail = np.angle(lead(w_end) / pc.values[-1])      # remaining turn to the asymptote
+    raw = (5 - 2 * (pc.delta + tail) / np.pi) / 2
+    z = int(np.rint(raw))
+    q0 = pc.values[0]
+    stable = bool(pc.converged and z == 0 and q0.real > 0)
+    return AloneVerdict(stable=stable, rhp_zeros=z, count_residual=float(abs(raw - z)),
+                        frequency=pc.omega / TWO_PI)
+
+
+@dataclass(frozen=True)
+class NyquistVerdict:
+    """Verdict of the impedance-ratio Nyquist criterion, with its evidence.
+
+    Attributes
+    ----------
+    stable : bool
+        No closed-loop RHP pole (``Z = P + N = 0``) and no class with
+        count > 1 unstable alone.
+    encirclements : int
+        ``N``: clockwise encirclements of -1 by ``L(j w)``, whole contour.
+    open_loop_rhp_poles : int
+        ``P``: RHP poles of ``L``, the sum over classes present.
+    closed_loop_rhp_poles : int
+        ``Z = P + N`` of the aggregated loop.
+    alone : tuple of AloneVerdict
+        Each class alone on a stiff bus, in the order of ``population``.
+    closest_approach : float
+        ``min |1 + L(j w)|`` [-].
+    closest_frequency : float
+        Where it occurs [Hz].
+    crossings : tuple of (float, float)
+        ``(frequency [Hz], Re L)`` where ``L`` crosses the negative real axis.
+    count_residual : float
+        Distance of the raw encirclement count from a whole number.
+    converged : bool
+        The refinement resolved every turn of the locus.
+    population : tuple
+        The population judged (merged, zero counts dropped).
+    delay : str
+        Delay model.
+    frequency : ndarray
+        Grid used, after refinement [Hz].
+    L : ndarray
+        ``L(j 2 pi frequency)``.
+    notes : tuple of str
+        Plain-language remarks (an inverter unstable alone, a count that is
+        not whole, an unresolved locus).
+    """
+    stable: bool
+    encirclements: int
+    open_loop_rhp_poles: int
+    closed_loop_rhp_poles: int
+    alone: tuple
+    closest_approach: float
+    closest_frequency: float
+    crossings: tuple
+    count_residual: float
+    converged: bool
+    population: tuple
+    delay: str
+    frequency: np.ndarray = field(repr=False)
+    L: np.ndarray = field(repr=False)
+    notes: tuple = ()
+    method: str = "nyquist"
+
+
+def _negative_crossings(f, L):
+    im = L.imag
+    idx = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (im[:-1] != 0))[0]
+    out = []
+    for i in idx:
+        t = im[i] / (im[i] - im[i + 1])
+        re = L.real[i] + t * (L.real[i + 1] - L.real[i])
+        if re < 0:
+            out.append((float(f[i] + t * (f[i + 1] - f[i])), float(re)))
+    return tuple(out)
+
+
+class _Loop:
+    """The classes of a population, evaluated together for many count vectors."""
+
+    def __init__(self, inverters, grid, delay):
+        self.inverters = tuple(inverters)
+        self.grid = grid
+        self.delay = delay
+        self._alone = {}
+
+    def Y(self, w):
+        s = 1j * np.asarray(w, dtype=float)
+        return np.stack([norton(inv, s, self.delay).Y_pv for inv in self.inverters])
+
+    def F(self, counts, w):
+        """``1 + L`` for a (n_pop, n_class) array of counts at ``w`` [rad/s]."""
+        s = 1j * np.asarray(w, dtype=float)
+        return 1.0 + grid_impedance(self.grid, s) * (counts @ self.Y(w))
+
+    def alone(self, inv):
+        if inv not in self._alone:
+            self._alone[inv] = alone_verdict(inv, self.delay)
+        return self._alone[inv]
+
+    def F_inf(self, counts):
+        h = np.array([1.0 / (inv.L2 + inv.LT) for inv in self.inverters])
+        return 1.0 + self.grid.L * (counts @ h)
+
+    def judge(self, counts, omega=None):
+        """Verdict pieces for each row of ``counts``; ``omega`` a user grid or None."""
+        counts = np.atleast_2d(np.asarray(counts, dtype=float))
+        F_inf = self.F_inf(counts)
+        func = lambda w: self.F(counts, w)                      # noqa: E731
+        if omega is None:
+            lim = lambda w: np.broadcast_to(F_inf[:, None], (counts.shape[0], np.size(w)))  # noqa: E731
+            f_top = _settled_top(func, lim, 1e5, 0.5)
+            omega = base_omega(class_features(self.inverters), f_top)
+        else:
+            end = func(omega[-max(len(omega) // 20, 1):])
+            dev = np.abs(end - F_inf[:, None]) / np.abs(F_inf[:, None])
+            if np.any(dev >= 0.5):
+                raise ValueError(
+                    f"frequency range too narrow to decide: at f_max = {omega[-1] / TWO_PI:.4g} Hz "
+                    f"the locus 1 + L is still {dev.max():.2g} (relative) away from its limit "
+                    f"at infinity; extend the grid to higher frequencies")
+            if omega[0] > 0:
+                omega = np.concatenate([[0.0], omega])
+        pc = phase_change(func, omega)
+        tail = np.angle(F_inf / pc.values[:, -1])
+        total = pc.delta + tail            # phase change of 1 + L over [0, inf)
+        raw = total / np.pi                # counter-clockwise turns over the whole contour
+        n_ccw = np.rint(raw).astype(int)
+        P = np.array([sum(self.alone(inv).rhp_zeros for inv, n in zip(self.inverters, row) if n > 0)
+                      for row in counts])
+        return pc, -n_ccw, P, np.abs(raw - n_ccw)
+
+
+def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None) -> NyquistVerdict:
+    """Judge a population by the impedance-ratio Nyquist criterion.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, count)
+        Inverter classes on the common bus; counts >= 0, not all zero.
+    grid : Grid
+        Grid seen from the bus.
+    delay : str, default "exact"
+        Delay model.
+    frequency : array_like, optional
+        Starting grid [Hz]; refined adaptively. By default one is built
+        around the model's resonances and extended until the locus settles.
+        A user grid whose top end the locus has not settled at is an error.
+
+    Returns
+    -------
+    NyquistVerdict
+    """
+    pop = check_population(population)
+    check_delay_model(delay)
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    omega = None
+    if frequency is not None:
+        from impedance import check_frequency
+        omega = TWO_PI * check_frequency(frequency)
+    merged = merge_population(pop)
+    loop = _Loop([inv for inv, _ in merged], grid, delay)
+    counts = np.array([[n for _, n in merged]])
+    pc, N, P, residual = loop.judge(counts, omega)
+    return _verdict(loop, merged, counts[0], pc, N[0], P[0], residual[0], pc.values[0])
+
+
+def _verdict(loop, merged, counts, pc, N, P, residual, F):
+    alone = tuple(loop.alone(inv) for inv in loop.inverters)
+    notes = []
+    for (inv, n), a in zip(merged, alone):
+        if not a.stable:
+            notes.append(f"inverter with Td = {inv.Td * 1e6:.4g} us is unstable alone on a stiff bus "
+                         f"({a.rhp_zeros} RHP poles; eq. 11)")
+    if residual > 0.1:
+        notes.append(f"encirclement count not whole (off by {residual:.2f}); locus may pass through -1")
+    if not pc.converged:
+        notes.append("refinement did not resolve the locus near -1: marginal case")
+    Z = int(P + N)
+    diff_unstable = any((not a.stable) and n > 1 for (inv, n), a in zip(merged, alone))
+    stable = bool(Z == 0 and not diff_unstable and pc.converged and residual <= 0.1)
+    f = pc.omega / TWO_PI
+    L = F - 1.0
+    i = int(np.argmin(np.abs(F)))
+    return NyquistVerdict(stable=stable, encirclements=int(N), open_loop_rhp_poles=int(P),
+                          closed_loop_rhp_poles=Z, alone=alone,
+                          closest_approach=float(np.abs(F[i])), closest_frequency=float(f[i]),
+                          crossings=_negative_crossings(f, L), count_residual=float(residual),
+                          converged=bool(pc.converged), population=merged, delay=loop.delay,
+                          frequency=f, L=L, notes=tuple(notes))

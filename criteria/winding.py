@@ -1,0 +1,107 @@
+"""Phase change of a complex function along the positive imaginary axis, on a
+frequency grid refined until no turn of the locus can hide between samples.
+
+Both Nyquist criteria and the open-loop pole count reduce to this: the net
+change of ``arg F(j omega)`` for ``omega`` from 0 to the end of the grid.
+A sample interval is bisected while the phase step across it exceeds
+``max_step`` or the magnitude changes by more than a factor ``max_ratio``
+(a locus passing close to the origin does both). ``F`` may be evaluated for
+many populations at once (leading axes); an interval is refined when any of
+them needs it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PhaseChange", "phase_change", "base_omega"]
+
+
+@dataclass(frozen=True)
+class PhaseChange:
+    """Result of :func:`phase_change`.
+
+    Attributes
+    ----------
+    delta : ndarray
+        Net phase change of ``F`` over the grid, per population [rad].
+    omega : ndarray
+        The refined grid [rad/s].
+    values : ndarray
+        ``F(j omega)``, shape ``(..., omega.size)``.
+    converged : bool
+        False when refinement stopped at its limits with steps still too
+        large (a locus passing through or extremely close to the origin).
+    """
+    delta: np.ndarray
+    omega: np.ndarray
+    values: np.ndarray
+    converged: bool
+
+
+def base_omega(features_hz=(), f_top: float = 1e5, points: int = 600) -> np.ndarray:
+    """Starting grid [rad/s]: 0, a log grid from 0.01 Hz to ``f_top`` and
+    clusters of points around each feature frequency (PR and LCL resonances).
+
+    ``features_hz`` is a sequence of ``(f_center, half_width)`` pairs [Hz].
+    """
+    parts = [np.zeros(1), np.geomspace(1e-2, f_top, points)]
+    for fc, hw in features_hz:
+        if fc > 0 and hw > 0:
+            parts.append(np.linspace(max(fc - hw, 1e-3), fc + hw, 121))
+    f = np.unique(np.concatenate(parts))
+    return 2 * np.pi * f
+
+
+def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.0,
+                 max_rounds: int = 60, max_points: int = 200_000) -> PhaseChange:
+    """Net phase change of ``func(omega)`` over an adaptively refined grid.
+
+    Parameters
+    ----------
+    func : callable
+        ``func(omega) -> complex ndarray`` of shape ``(..., omega.size)``,
+        the function evaluated at ``s = j omega``.
+    omega : array_like
+        Initial grid [rad/s], non-negative and strictly increasing.
+    max_step : float, default pi/8
+        Largest phase step allowed between neighbouring samples [rad].
+    max_ratio : float, default 2
+        Largest magnitude ratio allowed between neighbouring samples.
+    max_rounds, max_points : int
+        Limits of the refinement.
+
+    Returns
+    -------
+    PhaseChange
+    """
+    omega = np.asarray(omega, dtype=float)
+    values = np.asarray(func(omega))
+    converged = False
+    for _ in range(max_rounds):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = values[..., 1:] / values[..., :-1]
+        step = np.abs(np.angle(ratio))
+        mag = np.abs(np.log(np.abs(ratio)))
+        bad = (step > max_step) | (mag > np.log(max_ratio)) | ~np.isfinite(ratio)
+        bad = bad.reshape(-1, bad.shape[-1]).any(axis=0)
+        # an interval narrower than double precision can resolve cannot be split
+        bad &= np.diff(omega) > 1e-12 * np.maximum(omega[1:], 1.0)
+        if not bad.any():
+            converged = True
+            break
+        if omega.size + bad.sum() > max_points:
+            break
+        idx = np.nonzero(bad)[0]
+        new = 0.5 * (omega[idx] + omega[idx + 1])
+        new_values = np.asarray(func(new))
+        order = np.argsort(np.concatenate([omega, new]), kind="stable")
+        omega = np.concatenate([omega, new])[order]
+        values = np.concatenate([values, new_values], axis=-1)[..., order]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = np.nansum(np.angle(values[..., 1:] / values[..., :-1]), axis=-1)
+    if np.any(values == 0):
+        converged = False
+    return PhaseChange(delta=np.asarray(delta), omega=omega, values=values, converged=converged)
