@@ -29,7 +29,7 @@ import numpy as np
 from impedance import Grid, Inverter, characteristic, check_delay_model, grid_impedance, norton
 
 from .population import check_population
-from .winding import base_omega, phase_change
+from .winding import base_omega, nyquist_turns, phase_change
 
 __all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict",
            "minor_loop_gain", "merge_population", "class_features"]
@@ -203,14 +203,9 @@ class _Loop:
         self.delay = delay
         self._alone = {}
 
-    def Y(self, w):
-        s = 1j * np.asarray(w, dtype=float)
-        return np.stack([norton(inv, s, self.delay).Y_pv for inv in self.inverters])
-
     def F(self, counts, w):
         """``1 + L`` for a (n_pop, n_class) array of counts at ``w`` [rad/s]."""
-        s = 1j * np.asarray(w, dtype=float)
-        return 1.0 + grid_impedance(self.grid, s) * (counts @ self.Y(w))
+        return 1.0 + self.L(counts, 1j * np.asarray(w, dtype=float))
 
     def alone(self, inv):
         if inv not in self._alone:
@@ -240,14 +235,18 @@ class _Loop:
                     f"at infinity; extend the grid to higher frequencies")
             if omega[0] > 0:
                 omega = np.concatenate([[0.0], omega])
-        pc = phase_change(func, omega)
-        tail = np.angle(F_inf / pc.values[:, -1])
-        total = pc.delta + tail            # phase change of 1 + L over [0, inf)
-        raw = total / np.pi                # counter-clockwise turns over the whole contour
+        turns = nyquist_turns(lambda s: self.L(counts, s), omega, limit=F_inf - 1.0)
+        raw = turns.turns                  # counter-clockwise turns over the whole contour
         n_ccw = np.rint(raw).astype(int)
         P = np.array([sum(self.alone(inv).rhp_zeros for inv, n in zip(self.inverters, row) if n > 0)
                       for row in counts])
-        return pc, -n_ccw, P, np.abs(raw - n_ccw)
+        return turns.axis, -n_ccw, P, np.abs(raw - n_ccw)
+
+    def L(self, counts, s):
+        """Minor-loop gain for a (n_pop, n_class) array of counts at complex ``s``."""
+        s = np.asarray(s, dtype=complex)
+        Y = np.stack([norton(inv, s, self.delay).Y_pv for inv in self.inverters])
+        return grid_impedance(self.grid, s) * (counts @ Y)
 
 
 def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None) -> NyquistVerdict:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PhaseChange", "phase_change", "base_omega"]
+__all__ = ["PhaseChange", "phase_change", "base_omega", "ContourTurns", "nyquist_turns"]
 
 
 @dataclass(frozen=True)
@@ -105,3 +105,83 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
     if np.any(values == 0):
         converged = False
     return PhaseChange(delta=np.asarray(delta), omega=omega, values=values, converged=converged)
+
+
+@dataclass(frozen=True)
+class ContourTurns:
+    """Result of :func:`nyquist_turns`.
+
+    Attributes
+    ----------
+    turns : ndarray
+        Counter-clockwise turns of ``1 + L`` around the origin over the whole
+        Nyquist contour (raw, should be whole numbers).
+    axis : PhaseChange
+        The refined positive-imaginary-axis part (``values`` are ``1 + L``).
+    converged : bool
+    """
+    turns: np.ndarray
+    axis: PhaseChange
+    converged: bool
+
+
+def nyquist_turns(loop, omega, limit=None, axis_poles=(), radius: float = 1e-6) -> ContourTurns:
+    """Turns of ``1 + loop(s)`` around the origin along the Nyquist contour.
+
+    The contour runs up the imaginary axis and closes through the right half
+    plane. Only ``omega >= 0`` is traversed; the negative half follows by
+    conjugate symmetry (``loop`` must be real-rational or a real
+    quasi-rational function). Poles of ``loop`` on the axis at ``j w_p``
+    (``w_p >= 0`` in ``axis_poles``) are passed on small semicircles into
+    the right half plane (a quarter circle at the origin), so they count as
+    left-half-plane poles. ``limit`` is ``loop`` at infinity (default: its
+    value at the top of the grid, which must then be settled).
+
+    With ``P`` open-loop poles in the open right half plane the closed loop
+    has ``Z = P - turns`` right-half-plane poles (``N = -turns`` clockwise
+    encirclements of -1).
+
+    Parameters
+    ----------
+    loop : callable
+        ``loop(s) -> complex ndarray`` of shape ``(..., s.size)``.
+    omega : array_like
+        Starting grid on the axis [rad/s], increasing, first point >= 0.
+    limit : complex or ndarray, optional
+    axis_poles : sequence of float
+        ``w_p`` [rad/s] of poles on the imaginary axis.
+    radius : float
+        Indentation radius relative to ``max(w_p, 1)``.
+    """
+    F = lambda s: 1.0 + np.asarray(loop(s))                     # noqa: E731
+    omega = np.asarray(omega, dtype=float)
+    poles = sorted(float(p) for p in axis_poles)
+    total = 0.0
+    converged = True
+    start = 0.0
+    pieces = []
+    for wp in poles:
+        rho = radius * max(wp, 1.0)
+        theta = np.linspace(0.0 if wp == 0 else -np.pi / 2, np.pi / 2, 65)
+        arc = phase_change(lambda t: F(1j * wp + rho * np.exp(1j * t)), theta)
+        if wp > 0:
+            seg = np.concatenate([[start], omega[(omega > start) & (omega < wp - rho)], [wp - rho]])
+            pc = phase_change(lambda w: F(1j * w), seg)
+            total = total + pc.delta + np.angle(arc.values[..., 0] / pc.values[..., -1])
+            converged &= pc.converged
+            pieces.append(pc)
+        total = total + arc.delta
+        converged &= arc.converged
+        start = wp + rho
+        last_arc = arc
+    seg = omega[omega > start] if poles else omega[omega >= start]
+    if poles:
+        seg = np.concatenate([[start], seg])
+    pc = phase_change(lambda w: F(1j * w), seg)
+    if poles:
+        total = total + np.angle(pc.values[..., 0] / last_arc.values[..., -1])
+    total = total + pc.delta
+    converged &= pc.converged
+    if limit is not None:
+        total = total + np.angle((1.0 + np.asarray(limit)) / pc.values[..., -1])
+    return ContourTurns(turns=np.asarray(total / np.pi), axis=pc, converged=bool(converged))
