@@ -1,0 +1,180 @@
+"""Generalized Nyquist criterion: inverter classes as ports of a return-ratio matrix.
+
+Class ``k`` (``N_k`` identical inverters) reaches the common bus through a
+feeder impedance ``Z_f,k`` that its inverters share (its collector cable or
+transformer; zero by default), and the bus reaches the grid through ``Z_g``.
+With the port voltage ``u_k`` at the class's terminal and the Norton model
+``i_k = H_pv,k i* - Y_pv,k u_k`` (eq. 7),
+
+    u = M i,   M[k, j] = Z_g N_j + delta_kj Z_f,k N_k,
+
+so the closed loop is ``det(I + Y M) = 0`` with the return-ratio matrix
+``L = Y M``, ``Y = diag(Y_pv,k)``. Its eigenvalues are the characteristic
+loci; their encirclements of -1 add up to the winding of ``det(I + L)``.
+For ``Z_f = 0``, ``M`` has rank one and ``det(I + L) = 1 + Z_g sum N_k Y_pv,k``:
+the scalar impedance-ratio criterion (eq. 15).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance import Grid, check_delay_model, grid_impedance, norton
+
+from .nyquist import _settled_top, alone_verdict, class_features
+from .population import check_population
+from .winding import base_omega, nyquist_turns, phase_change
+
+__all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
+
+TWO_PI = 2 * np.pi
+
+
+def _feeders(feeders, n):
+    if feeders is None:
+        return [Grid(L=0.0)] * n
+    feeders = list(feeders)
+    if len(feeders) != n:
+        raise ValueError(f"feeders must give one impedance per class ({n}), got {len(feeders)}")
+    for i, f in enumerate(feeders):
+        if not isinstance(f, Grid):
+            raise ValueError(f"feeders[{i}] must be a Grid (R + sL) impedance, got {type(f).__name__}")
+    return feeders
+
+
+def return_ratio(population, grid: Grid, s, feeders=None, delay: str = "exact") -> np.ndarray:
+    """Return-ratio matrix ``L(s) = diag(Y_pv,k) M(s)``, shape ``(s.size, K, K)``.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, count)
+        The ``K`` classes (ports), in order.
+    grid : Grid
+    s : array_like of complex
+        [rad/s]
+    feeders : sequence of Grid, optional
+        Series impedance between each class and the bus, shared by the class.
+    delay : str
+    """
+    pop = check_population(population)
+    check_delay_model(delay)
+    fd = _feeders(feeders, len(pop))
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    N = np.array([n for _, n in pop])
+    Y = np.stack([norton(inv, s, delay).Y_pv for inv, _ in pop], axis=-1)      # (S, K)
+    Zg = grid_impedance(grid, s)[:, None, None]
+    Zf = np.stack([grid_impedance(f, s) for f in fd], axis=-1)                 # (S, K)
+    M = Zg * N[None, None, :] + np.einsum("sk,kj->skj", Zf * N, np.eye(len(pop)))
+    return Y[:, :, None] * M
+
+
+@dataclass(frozen=True)
+class GeneralizedVerdict:
+    """Verdict of the generalized Nyquist criterion, with its evidence.
+
+    Attributes
+    ----------
+    stable : bool
+    encirclements : int
+        Clockwise encirclements of the origin by ``det(I + L)`` (whole contour).
+    eigenlocus_encirclements : tuple of float
+        Clockwise encirclements of -1 by each tracked characteristic locus;
+        they add up to ``encirclements``.
+    open_loop_rhp_poles : int
+    closed_loop_rhp_poles : int
+    frequency : ndarray
+        Grid used [Hz].
+    eigenloci : ndarray
+        Characteristic loci, shape ``(frequency.size, K)``, continuous in frequency.
+    det : ndarray
+        ``det(I + L)`` on the grid.
+    """
+    stable: bool
+    encirclements: int
+    eigenlocus_encirclements: tuple
+    open_loop_rhp_poles: int
+    closed_loop_rhp_poles: int
+    converged: bool
+    frequency: np.ndarray = field(repr=False)
+    eigenloci: np.ndarray = field(repr=False)
+    det: np.ndarray = field(repr=False)
+    delay: str = "exact"
+    method: str = "generalized"
+
+
+def _track(eigs):
+    """Order eigenvalues so each column is continuous across frequency."""
+    out = eigs.copy()
+    K = eigs.shape[1]
+    for i in range(1, eigs.shape[0]):
+        prev, cur = out[i - 1], eigs[i]
+        d = np.abs(prev[:, None] - cur[None, :])
+        order = np.empty(K, dtype=int)
+        free = list(range(K))
+        for k in np.argsort(d.min(axis=1)):
+            j = min(free, key=lambda c: d[k, c])
+            order[k] = j
+            free.remove(j)
+        out[i] = cur[order]
+    return out
+
+
+def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exact"
+                        ) -> GeneralizedVerdict:
+    """Judge a multi-port population by the generalized Nyquist criterion.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, count)
+        Each class is a port; counts > 0 (a class with count 0 is no port).
+    grid : Grid
+    feeders : sequence of Grid, optional
+        Per-class series impedance to the bus (default none).
+    delay : str, default "exact"
+
+    Returns
+    -------
+    GeneralizedVerdict
+    """
+    pop = tuple((inv, n) for inv, n in check_population(population) if n > 0)
+    fd = _feeders(feeders, len(check_population(population)))
+    fd = [f for f, (_, n) in zip(fd, check_population(population)) if n > 0]
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    K = len(pop)
+    invs = [inv for inv, _ in pop]
+    N = np.array([n for _, n in pop])
+    h = np.array([1.0 / (inv.L2 + inv.LT) for inv in invs])
+    L_inf = h[:, None] * (grid.L * N[None, :] + np.diag([f.L * n for f, n in zip(fd, N)]))
+    det_inf = np.linalg.det(np.eye(K) + L_inf)
+
+    def det_minus_one(s):
+        return np.linalg.det(np.eye(K) + return_ratio(pop, grid, s, fd, delay)) - 1.0
+
+    f_top = _settled_top(lambda w: det_minus_one(1j * w) + 1.0,
+                         lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
+    omega = base_omega(class_features(invs), f_top)
+    turns = nyquist_turns(det_minus_one, omega, limit=det_inf - 1.0)
+    n_ccw = int(np.rint(turns.turns))
+    w = turns.axis.omega
+    loci = _track(np.linalg.eigvals(return_ratio(pop, grid, 1j * w, fd, delay)))
+    lam_inf = np.linalg.eigvals(L_inf)
+    per_locus = []
+    for k in range(K):
+        col = 1.0 + loci[:, k]
+        delta = np.sum(np.angle(col[1:] / col[:-1]))
+        tail = np.angle((1.0 + lam_inf[np.argmin(np.abs(lam_inf - loci[-1, k]))]) / col[-1])
+        per_locus.append(-(delta + tail) / np.pi)
+    alone = [alone_verdict(inv, delay) for inv in invs]
+    P = sum(a.rhp_zeros for a in alone)
+    Z = P - n_ccw
+    diff_unstable = any((not a.stable) and n > 1 for a, n in zip(alone, N))
+    stable = bool(Z == 0 and not diff_unstable and turns.converged
+                  and abs(turns.turns - n_ccw) <= 0.1)
+    return GeneralizedVerdict(stable=stable, encirclements=-n_ccw,
+                              eigenlocus_encirclements=tuple(float(x) for x in per_locus),
+                              open_loop_rhp_poles=int(P), closed_loop_rhp_poles=int(Z),
+                              converged=turns.converged, frequency=w / TWO_PI, eigenloci=loci,
+                              det=turns.axis.values, delay=delay)
