@@ -124,18 +124,38 @@ def _q_crossings(base, added, grid, delay, n_max):
     if base:
         omega = phase_change(one_plus_B, omega).omega
     qv = q(omega)
-    im = qv.imag
+    im, re = qv.imag, qv.real
+    # a zero of Im q with Re q in (0, n_max]; sign changes through infinity (|q| huge
+    # on both sides) or far outside the range are skipped before refining
+    idx = np.nonzero((np.sign(im[:-1]) * np.sign(im[1:]) < 0)
+                     & (np.maximum(re[:-1], re[1:]) > 0)
+                     & (np.minimum(re[:-1], re[1:]) <= 2 * n_max))[0]
     out = []
-    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
-        g = lambda w: q(np.array([w]))[0].imag        # noqa: E731
-        w_c = brentq(g, omega[i], omega[i + 1], xtol=1e-13 * omega[i + 1], rtol=1e-15)
-        qc = q(np.array([w_c]))[0]
-        if 0 < qc.real <= n_max and abs(qc.imag) <= 1e-6 * abs(qc):
-            out.append((float(qc.real), float(w_c / TWO_PI)))
+    if idx.size:
+        w_c = _bisect(lambda w: q(w).imag, omega[idx], omega[idx + 1])
+        qc = q(w_c)
+        keep = (qc.real > 0) & (qc.real <= n_max) & (np.abs(qc.imag) <= 1e-6 * np.abs(qc))
+        out += [(float(a), float(b / TWO_PI)) for a, b in zip(qc.real[keep], w_c[keep])]
     for i in np.nonzero(im == 0)[0]:
-        if 0 < qv[i].real <= n_max:
-            out.append((float(qv[i].real), float(omega[i] / TWO_PI)))
+        if 0 < re[i] <= n_max:
+            out.append((float(re[i]), float(omega[i] / TWO_PI)))
     return sorted(out)
+
+
+def _bisect(g, a, b, iters: int = 64):
+    """Vectorized bisection for sign changes of ``g`` on the brackets ``[a, b]``."""
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    ga = g(a)
+    for _ in range(iters):
+        m = 0.5 * (a + b)
+        gm = g(m)
+        left = np.sign(gm) == np.sign(ga)
+        a = np.where(left, m, a)
+        ga = np.where(left, gm, ga)
+        b = np.where(left, b, m)
+        if np.all(b - a <= 1e-15 * b):
+            break
+    return 0.5 * (a + b)
 
 
 def _nyquist_stability(loop_invs, grid, delay, count_rows):
