@@ -272,7 +272,8 @@ def load_plant(path: str | Path | None = None) -> dict:
         ``grid``: :class:`Grid` from :meth:`Grid.from_network`;
         ``LT``: split-winding leakage per inverter from
         :func:`transformer_inductance` [H]; ``delays``: list of delay classes
-        [s]; ``f_s``: sampling frequency [Hz]; ``source``: the file read.
+        [s]; ``f_s``: sampling frequency [Hz]; ``source``: the file read;
+        ``published``: the paper's published results in the file, if any.
     """
     if path is None:
         text = resources.files("impedance").joinpath("paper.toml").read_text()
@@ -304,4 +305,5 @@ def load_plant(path: str | Path | None = None) -> dict:
     delays = [check_nonnegative("delays.values", d, "s")
               for d in raw.get("delays", {}).get("values", [inverter.Td])]
     return {"inverter": inverter, "network": net, "grid": grid, "LT": LT,
-            "delays": delays, "f_s": f_s, "source": source}
+            "delays": delays, "f_s": f_s, "source": source,
+            "published": dict(raw.get("published", {}))}

@@ -1,0 +1,231 @@
+"""Reproduce the paper: eq. 11, Tables II-IV, with figures, report and archives.
+
+``run_reproduction`` computes everything and returns a :class:`Reproduction`
+(no files); ``write_reproduction`` turns it into a report, CSV tables, PNG
+figures and netCDF archives. ``pvhosting reproduce`` does both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from criteria import critical_counts, delay_limit, is_stable
+from impedance import Grid, load_plant
+
+from .calibration import Calibration, calibrate_grid
+from .problems import Problem, paper_problems
+
+__all__ = ["Variant", "Reproduction", "run_reproduction", "VARIANTS", "register"]
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One way of computing the boundaries: a grid case, a method and a delay model."""
+    grid_case: str          #: "calibrated" or "table_v"
+    method: str
+    delay: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.grid_case}:{self.method}:{self.delay}"
+
+
+#: The variants computed by the reproduction, the reference first.
+VARIANTS = (
+    Variant("calibrated", "nyquist", "exact"),
+    Variant("calibrated", "nyquist", "pade2"),
+    Variant("calibrated", "poles", "pade2"),
+    Variant("calibrated", "sampled", "exact"),
+    Variant("table_v", "nyquist", "exact"),
+)
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """Everything the reproduction computed.
+
+    Attributes
+    ----------
+    plant : dict
+        From :func:`impedance.load_plant`.
+    published_delay_limit : float
+        Eq. 11 [s].
+    delay_limits : dict
+        ``"method:delay" -> criteria.DelayLimit``.
+    grids : dict
+        ``"table_v"`` (Grid.from_network) and ``"calibrated"``.
+    LT : dict
+        Transformer leakage used with each grid [H].
+    calibration, calibration_R : Calibration
+        Inductance only (used), and inductance plus resistance (reported).
+    problems : list of Problem
+    boundaries : dict
+        ``variant key -> list of criteria.Boundaries`` (one per problem).
+    zero_delay : dict
+        Evidence on Table II's Td = 0 row.
+    timings : dict
+        Seconds per stage.
+    """
+    plant: dict
+    published_delay_limit: float
+    delay_limits: dict
+    grids: dict
+    LT: dict
+    calibration: Calibration
+    calibration_R: Calibration
+    problems: list
+    boundaries: dict
+    zero_delay: dict
+    timings: dict = field(default_factory=dict)
+    extras: dict = field(default_factory=dict)
+
+    def inverter_for(self, grid_case: str, inv):
+        return inv.replace(LT=self.LT[grid_case])
+
+    def variants(self):
+        return [v for v in VARIANTS if v.key in self.boundaries]
+
+
+def _progress(progress, text):
+    if progress is not None:
+        progress(text)
+
+
+def _problems_for(problems, LT):
+    """The problems with every class's LT set (the transformer of Table V, or none)."""
+    def fix(inv):
+        return inv.replace(LT=LT)
+    return [dataclasses.replace(p, base=tuple((fix(i), n) for i, n in p.base), added=fix(p.added))
+            for p in problems]
+
+
+def zero_delay_evidence(inverter, paper_lower, paper_upper):
+    """Why Table II's Td = 0 row cannot be reproduced: no grid inductance from
+    0.1 uH to 10 mH gives any boundary at Td = 0, and the middle of the paper's
+    unstable band is stable for every one of them."""
+    inv0 = inverter.with_delay(0.0)
+    Ls = np.geomspace(1e-7, 1e-2, 26)
+    found = [len(critical_counts([], inv0, Grid(L=L), n_max=5000)) for L in Ls]
+    mid = 0.5 * (paper_lower + paper_upper)
+    verdicts = [is_stable([(inv0, mid)], Grid(L=L)) for L in Ls]
+    return {"grid_L": Ls, "boundaries_found": np.array(found),
+            "mid_band_count": mid, "mid_band_stable": np.array([v.stable for v in verdicts]),
+            "mid_band_closest": np.array([v.closest_approach for v in verdicts])}
+
+
+def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Reproduction:
+    """Compute the paper's study.
+
+    Parameters
+    ----------
+    plant_path : str or Path, optional
+        Plant file (default the paper's, ``data/paper.toml``).
+    variants : sequence of Variant
+        Which boundaries to compute (default all of :data:`VARIANTS`).
+    progress : callable, optional
+        Called with one line of text per stage.
+    """
+    timings = {}
+    plant = load_plant(plant_path)
+    inverter = plant["inverter"]
+    published = plant.get("published", {}).get("delay_limit", 85.5e-6)
+    f_s = plant["f_s"]
+
+    t = time.perf_counter()
+    _progress(progress, "delay limit (eq. 11) by four methods")
+    limits = {}
+    for method, delay in (("nyquist", "exact"), ("nyquist", "pade2"), ("poles", "pade2"),
+                          ("sampled", "exact")):
+        if any(v.method == method for v in variants) or method == "nyquist":
+            opts = {"Ts": 1 / f_s} if method == "sampled" else {}
+            limits[f"{method}:{delay}"] = delay_limit(inverter, method=method, delay=delay, **opts)
+    timings["delay_limits"] = time.perf_counter() - t
+
+    problems = paper_problems(inverter, path=None)
+    table2 = [p for p in problems if p.table == "II" and p.added.Td > 0]
+    t = time.perf_counter()
+    _progress(progress, f"calibrating the grid inductance on Table II ({len(table2)} rows, Td > 0)")
+    cal = calibrate_grid(table2)
+    cal_R = calibrate_grid(table2, fit_R=True)
+    timings["calibration"] = time.perf_counter() - t
+    grids = {"calibrated": cal.grid, "table_v": plant["grid"]}
+    LT = {"calibrated": 0.0, "table_v": plant["LT"]}
+
+    boundaries = {}
+    for v in variants:
+        t = time.perf_counter()
+        _progress(progress, f"boundaries of {len(problems)} problems: {v.grid_case} grid, "
+                            f"{v.method}, delay {v.delay}")
+        opts = {"Ts": 1 / f_s} if v.method == "sampled" else {}
+        probs = _problems_for(problems, LT[v.grid_case])
+        boundaries[v.key] = [critical_counts(p.base, p.added, grids[v.grid_case], method=v.method,
+                                             delay=v.delay, n_max=2000, **opts) for p in probs]
+        timings[v.key] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    _progress(progress, "Table II, Td = 0: looking for any instability over grid inductances")
+    zp = next(p for p in problems if p.table == "II" and p.added.Td == 0)
+    zero = zero_delay_evidence(inverter, zp.paper_lower, zp.paper_upper)
+    timings["zero_delay"] = time.perf_counter() - t
+    return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
+                        grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
+                        problems=problems, boundaries=boundaries, zero_delay=zero,
+                        timings=timings)
+
+
+def comparison_rows(rep: Reproduction):
+    """One row per (problem, boundary): the paper's value, each variant's count,
+    crossing frequency and difference from the paper."""
+    rows = []
+    for i, p in enumerate(rep.problems):
+        for j, (which, paper) in enumerate((("lower", p.paper_lower), ("upper", p.paper_upper))):
+            row = {"table": p.table, "case": p.case, "base": p.base_spec or "",
+                   "added_us": p.added.Td * 1e6, "boundary": which, "paper": paper}
+            for v in rep.variants():
+                b = rep.boundaries[v.key][i]
+                c = b.counts[j] if len(b.counts) > j else math.nan
+                f = b.frequencies[j] if len(b.frequencies) > j else math.nan
+                row[v.key] = c
+                row[v.key + ":Hz"] = f
+                row[v.key + ":diff"] = c - paper
+            rows.append(row)
+    return rows
+
+
+def register(sub, parser_class, add_plant_options, plant_loader):
+    """The ``pvhosting reproduce`` sub-command."""
+    import argparse
+    p = sub.add_parser(
+        "reproduce", help="reproduce the paper: eq. 11, Tables II-IV, figures, report, archives",
+        description="Reproduce Liu, Zhou, Molinas: the delay limit (eq. 11) and Tables II-IV by "
+        "Nyquist (exact delay), poles (Pade-2) and the exact sampled-data model, on the grid of "
+        "Table V and on one grid inductance calibrated on Table II; writes a Markdown report, "
+        "CSV tables, PNG figures and netCDF archives.",
+        epilog="example:\n  pvhosting reproduce --output results/\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--output", default="results", help="output directory (default: %(default)s)")
+    p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's)")
+    p.add_argument("--quick", action="store_true",
+                   help="Nyquist only, no figures (a fast check)")
+    p.set_defaults(func=_cmd_reproduce)
+
+
+def _cmd_reproduce(args):
+    from .report import prepare_output, write_reproduction
+    out = prepare_output(args.output)           # checks before any computing
+    start = time.perf_counter()
+
+    def progress(text):
+        print(f"[{time.perf_counter() - start:6.1f} s] {text}", file=sys.stderr, flush=True)
+
+    variants = [v for v in VARIANTS if v.method == "nyquist"] if args.quick else VARIANTS
+    rep = run_reproduction(args.plant, variants=variants, progress=progress)
+    path = write_reproduction(rep, out, figures=not args.quick, progress=progress)
+    print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")
+    return 0

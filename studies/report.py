@@ -1,0 +1,315 @@
+"""Write a reproduction: Markdown report, CSV tables, netCDF archives, figures.
+
+Everything goes to a temporary directory beside the output first and is moved
+into place at the end, so an error leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import shutil
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from impedance import frequency_grid, make_dataset, sweep, toolkit_version, write_archive
+
+__all__ = ["prepare_output", "write_reproduction", "boundaries_dataset", "MARKER"]
+
+MARKER = ".pvhosting-output"
+
+
+def prepare_output(path) -> Path:
+    """Check that ``path`` can receive a reproduction; return it as a Path.
+
+    It may not exist yet (its parent must be writable), or be an earlier
+    pvhosting output (it has the marker file) that will be replaced, or be an
+    empty directory. Anything else is a ``ValueError``.
+    """
+    out = Path(path)
+    parent = out.resolve().parent
+    if out.exists():
+        if not out.is_dir():
+            raise ValueError(f"output {str(out)!r} exists and is not a directory")
+        if any(out.iterdir()) and not (out / MARKER).exists():
+            raise ValueError(f"output {str(out)!r} is a non-empty directory not written by "
+                             "pvhosting; choose another --output")
+    if not parent.is_dir():
+        raise ValueError(f"output {str(out)!r}: parent directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"output {str(out)!r}: parent directory {str(parent)!r} is not writable")
+    return out
+
+
+def _commit_dir(tmp: Path, out: Path):
+    """Move the finished ``tmp`` into ``out``, replacing an earlier output."""
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+    os.replace(tmp, out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _fmt(x, digits=2):
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def boundaries_dataset(rep):
+    """The critical counts of every problem and variant as a pvhosting Dataset."""
+    variants = rep.variants()
+    P, V = len(rep.problems), len(variants)
+    count = np.full((P, 2, V), np.nan)
+    freq = np.full((P, 2, V), np.nan)
+    for k, v in enumerate(variants):
+        for i, b in enumerate(rep.boundaries[v.key]):
+            for j in range(min(2, len(b.counts))):
+                count[i, j, k] = b.counts[j]
+                freq[i, j, k] = b.frequencies[j]
+    probs = rep.problems
+    coords = {
+        "problem": ("problem", np.arange(P), {"units": "1", "long_name": "problem index"}),
+        "bound": ("bound", np.array(["lower", "upper"], dtype=object),
+                  {"units": "1", "long_name": "first or second critical count"}),
+        "variant": ("variant", np.array([v.key for v in variants], dtype=object),
+                    {"units": "1", "long_name": "grid case:method:delay model"}),
+        "table": ("problem", np.array([p.table for p in probs], dtype=object),
+                  {"units": "1", "long_name": "table of the paper"}),
+        "case": ("problem", np.array([p.case for p in probs], dtype=object),
+                 {"units": "1", "long_name": "case of the paper"}),
+        "base": ("problem", np.array([p.base_spec for p in probs], dtype=object),
+                 {"units": "1", "long_name": "original plant, DELAY:COUNT pairs"}),
+        "added_Td": ("problem", np.array([p.added.Td for p in probs]),
+                     {"units": "s", "long_name": "total delay of the added class"}),
+        "grid_case": ("variant", np.array([v.grid_case for v in variants], dtype=object),
+                      {"units": "1", "long_name": "grid used"}),
+        "method": ("variant", np.array([v.method for v in variants], dtype=object),
+                   {"units": "1", "long_name": "stability method"}),
+        "delay_model": ("variant", np.array([v.delay for v in variants], dtype=object),
+                        {"units": "1", "long_name": "delay model"}),
+        "grid_L": ("variant", np.array([rep.grids[v.grid_case].L for v in variants]),
+                   {"units": "H", "long_name": "grid inductance"}),
+        "grid_R": ("variant", np.array([rep.grids[v.grid_case].R for v in variants]),
+                   {"units": "Ohm", "long_name": "grid resistance"}),
+        "LT": ("variant", np.array([rep.LT[v.grid_case] for v in variants]),
+               {"units": "H", "long_name": "transformer leakage per inverter"}),
+    }
+    paper = np.array([[p.paper_lower, p.paper_upper] for p in probs])
+    data = {
+        "critical_count": (("problem", "bound", "variant"), count,
+                           {"units": "1", "long_name": "count of the added class where stability changes"}),
+        "crossing_frequency": (("problem", "bound", "variant"), freq,
+                               {"units": "Hz", "long_name": "frequency of the poles on the imaginary axis"}),
+        "paper_count": (("problem", "bound"), paper,
+                        {"units": "1", "long_name": "the paper's published boundary (input)"}),
+    }
+    inv = rep.plant["inverter"]
+    attrs = {f"inverter_{k}": float(getattr(inv, k)) for k in
+             ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "rating")}
+    c = rep.calibration
+    attrs.update({"calibrated_grid_L": c.grid.L, "calibrated_grid_R": c.grid.R,
+                  "calibration_rms_error": c.rms_error,
+                  "calibration_fitted_on": "; ".join(c.problems),
+                  "calibration_with_R_grid_L": rep.calibration_R.grid.L,
+                  "calibration_with_R_grid_R": rep.calibration_R.grid.R,
+                  "calibration_with_R_rms_error": rep.calibration_R.rms_error,
+                  "plant_source": rep.plant["source"], "sampling_frequency": rep.plant["f_s"]})
+    return make_dataset("critical_counts", data, coords, attrs)
+
+
+def _delay_limit_lines(rep):
+    pub = rep.published_delay_limit
+    lines = ["| method | delay model | Td limit [us] | frequency [Hz] | paper [us] | difference [us] |",
+             "|---|---|---|---|---|---|"]
+    for key, d in rep.delay_limits.items():
+        lines.append(f"| {d.method} | {d.delay} | {d.Td * 1e6:.2f} | {d.frequency:.0f} | "
+                     f"{pub * 1e6:.1f} | {(d.Td - pub) * 1e6:+.2f} |")
+    return lines
+
+
+def _grid_lines(rep):
+    tv, cal, calR = rep.grids["table_v"], rep.calibration, rep.calibration_R
+    U = rep.plant["network"]["split_U_low"]
+    f0 = rep.plant["network"]["f_grid"]
+    w0 = 2 * math.pi * f0
+    ratio = cal.grid.L / tv.L
+    S_sc_cal = U**2 / (w0 * cal.grid.L)
+    S_sc_tv = U**2 / abs(complex(tv.R, w0 * tv.L))
+    rating = rep.plant["inverter"].rating
+    step_S, step_uk = rep.plant["network"]["step_S"], rep.plant["network"]["step_uk"]
+    return [
+        "| grid | L [uH] | R [mOhm] | LT [uH] | X at 50 Hz [mOhm] | short-circuit power at the bus [MVA] |",
+        "|---|---|---|---|---|---|",
+        f"| Table V, per-unit referral (`Grid.from_network`) | {tv.L * 1e6:.3f} | {tv.R * 1e3:.4f} | "
+        f"{rep.LT['table_v'] * 1e6:.2f} | {w0 * tv.L * 1e3:.3f} | {S_sc_tv / 1e6:.1f} |",
+        f"| calibrated on Table II (L only, used) | {cal.grid.L * 1e6:.3f} | 0 | 0 | "
+        f"{w0 * cal.grid.L * 1e3:.3f} | {S_sc_cal / 1e6:.2f} |",
+        f"| calibrated on Table II (L and R, reported) | {calR.grid.L * 1e6:.3f} | "
+        f"{calR.grid.R * 1e3:.5f} | 0 | {w0 * calR.grid.L * 1e3:.3f} | — |",
+        "",
+        f"Calibration: rms error {cal.rms_error:.2f} inverters over the six Table II boundaries with "
+        f"Td > 0 (residuals {', '.join(f'{r:+.2f}' for r in cal.residuals)}). Fitting a resistance too "
+        f"gives R = {calR.grid.R * 1e6:.2f} uOhm (R/X at 50 Hz = {calR.grid.R / (w0 * calR.grid.L):.1e}) "
+        f"and rms {calR.rms_error:.2f}: within the rounding of the printed integers, so the data does "
+        "not support a resistance and R = 0 is used.",
+        "",
+        f"What it means: the calibrated inductance is {ratio:.2f} times what Table V gives by a "
+        f"straightforward referral. On the 270 V bus it is a short-circuit power of "
+        f"{S_sc_cal / 1e6:.2f} MVA, i.e. {S_sc_cal / rating:.1f} times one inverter's rating "
+        f"(per unit on a 500 kW, 270 V base: {w0 * cal.grid.L / (U**2 / rating):.3f}). It equals the "
+        f"step-up transformer's {step_uk:.3f} p.u. on a {step_S * tv.L / cal.grid.L / 1e3:.0f} kVA "
+        f"base instead of {step_S / 1e3:.0f} kVA — consistent with the paper having referred the "
+        "transformer with a rating one decade lower (our reading; the paper does not say).",
+        "The Table V grid also carries a line resistance; the upper boundaries are sensitive to it "
+        "(see the Table V columns below).",
+    ]
+
+
+def _table_lines(rep, table):
+    variants = rep.variants()
+    head = ["case", "base", "added [us]", "bound", "paper"]
+    for v in variants:
+        head.append(f"{v.method}/{v.delay} ({v.grid_case})")
+    head += ["f [Hz]", "diff (ref)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    ref = variants[0].key
+    for row in _rows(rep):
+        if row["table"] != table:
+            continue
+        cells = [row["case"], row["base"] or "—", f"{row['added_us']:g}", row["boundary"],
+                 f"{row['paper']:g}"]
+        cells += [_fmt(row[v.key]) for v in variants]
+        cells += [_fmt(row[ref + ":Hz"], 1), _fmt(row[ref + ":diff"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _rows(rep):
+    from .paper import comparison_rows
+    return comparison_rows(rep)
+
+
+def _summary(rep):
+    ref = rep.variants()[0].key
+    rows = [r for r in _rows(rep) if r["added_us"] > 0]
+    lines = []
+    for name, sel in (("Table II (fitted)", lambda r: r["table"] == "II"),
+                      ("Tables III and IV (predicted)", lambda r: r["table"] != "II")):
+        d = np.array([r[ref + ":diff"] for r in rows if sel(r)])
+        ok = np.sum(np.abs(d) <= 1)
+        lines.append(f"- {name}: {ok} of {d.size} boundaries within one inverter of the paper; "
+                     f"max |difference| {np.nanmax(np.abs(d)):.2f}, mean {np.nanmean(d):+.2f}.")
+    misses = [r for r in rows if not abs(r[ref + ":diff"]) <= 1]
+    for r in misses:
+        lines.append(f"  - not reproduced within one inverter: Table {r['table']} case {r['case']}, "
+                     f"base {r['base'] or 'empty'}, added {r['added_us']:g} us, {r['boundary']}: "
+                     f"paper {r['paper']:g}, ours {_fmt(r[ref])}.")
+    keys = [v.key for v in rep.variants()]
+    for other in keys[1:]:
+        if other.startswith("table_v"):
+            continue
+        d = np.array([r[other] - r[ref] for r in _rows(rep) if r["added_us"] > 0])
+        lines.append(f"- {other} vs {ref}: max |difference| {np.nanmax(np.abs(d)):.4f} inverters.")
+    return lines
+
+
+def _zero_lines(rep):
+    z = rep.zero_delay
+    return [
+        f"The paper prints an unstable band 520 < 2N < 566 at Td = 0. With Td = 0 the capacitor-"
+        f"current damping is a pure resistance and the loop is passive above the PR band; we find "
+        f"no critical count at all (up to 5000 inverters) for any of {len(z['grid_L'])} grid "
+        f"inductances from {z['grid_L'][0] * 1e6:.1f} uH to {z['grid_L'][-1] * 1e3:.0f} mH "
+        f"(boundaries found: {int(np.sum(z['boundaries_found']))}), and the middle of the "
+        f"paper's band (N = {z['mid_band_count']:g}) is stable on every one of them "
+        f"({int(np.sum(z['mid_band_stable']))} of {len(z['grid_L'])}; closest approach of L to -1 "
+        f"at least {np.min(z['mid_band_closest']):.3f}). The Pade approximants equal 1 at Td = 0, so "
+        "no delay model changes this. This row is not reproduced; its cause in the paper is unknown "
+        "to us.",
+    ]
+
+
+def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
+    """Write report, tables, archives (and figures) of ``rep`` into ``out``.
+
+    Returns
+    -------
+    Path
+        The report file.
+    """
+    out = prepare_output(out)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.resolve().parent))
+    try:
+        (tmp / MARKER).write_text("written by pvhosting reproduce\n")
+        (tmp / "archives").mkdir()
+        rows = _rows(rep)
+        with open(tmp / "tables.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        if progress:
+            progress("writing archives")
+        write_archive(boundaries_dataset(rep), tmp / "archives" / "boundaries.nc")
+        inv = rep.plant["inverter"]
+        classes = {"0us": inv.with_delay(0.0)}
+        classes.update({f"{d * 1e6:g}us": inv.with_delay(d) for d in rep.plant["delays"]})
+        sw = sweep(classes, rep.grids["calibrated"], frequency_grid(1.0, 10e3, 4000))
+        write_archive(sw, tmp / "archives" / "sweeps.nc")
+        fig_lines = []
+        if figures:
+            from .atlas import reproduction_figures
+            fig_lines = reproduction_figures(rep, sw, tmp, progress=progress)
+            for name, ds in rep.extras.get("archives", {}).items():
+                write_archive(ds, tmp / "archives" / name)
+        lines = [
+            "# pvhosting: reproduction of Liu, Zhou, Molinas",
+            "",
+            "*Impact of Digital Time Delay on the Stable Grid Hosting Capacity of Large-scale "
+            "Centralized Photovoltaic Plant* — eq. 11 and Tables II-IV, recomputed.",
+            "",
+            f"pvhosting {toolkit_version()}, {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, "
+            f"plant {rep.plant['source']}. Reference method: impedance-ratio Nyquist with the exact "
+            "delay e^(-s Td); cross-checks: Nyquist with Pade-2 (eq. 5), closed-loop poles with "
+            "Pade-2, and the exact sampled-data model (f_s = "
+            f"{rep.plant['f_s'] / 1e3:g} kHz, delay lambda*Ts with Td = (lambda + 0.5) Ts).",
+            "",
+            "## Summary",
+            "",
+            *_summary(rep),
+            "",
+            "## Delay limit of one inverter (eq. 11)",
+            "",
+            *_delay_limit_lines(rep),
+            "",
+            "## The grid",
+            "",
+            *_grid_lines(rep),
+            "",
+        ]
+        for table in ("II", "III", "IV"):
+            lines += [f"## Table {table}", "",
+                      "Counts of the added class where stability changes (the paper prints "
+                      "'N < lower, N > upper'); 'diff (ref)' is the reference minus the paper.", "",
+                      *_table_lines(rep, table), ""]
+        lines += ["## Table II at Td = 0", "", *_zero_lines(rep), ""]
+        lines += fig_lines
+        lines += ["## Files", "",
+                  "- `tables.csv`: every boundary, every variant, crossing frequencies and differences.",
+                  "- `archives/boundaries.nc`: the same as a netCDF-4 Dataset (problem x bound x variant) "
+                  "with the paper's values, the grids and the calibration in its attributes.",
+                  "- `archives/sweeps.nc`: Norton admittances of the delay classes and the calibrated "
+                  "grid impedance, 1 Hz - 10 kHz (complex values as `_real`/`_imag` pairs).",
+                  *[f"- `archives/{n}`" for n in rep.extras.get("archives", {})],
+                  "",
+                  "Timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in rep.timings.items()), ""]
+        (tmp / "report.md").write_text("\n".join(lines))
+        _commit_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out / "report.md"
