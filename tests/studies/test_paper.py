@@ -1,0 +1,66 @@
+"""The reproduction against the paper's published numbers (data/paper_tables.csv)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from studies.paper import Variant, comparison_rows, run_reproduction
+from studies.problems import paper_problems, read_published
+from impedance import Inverter
+
+REF = Variant("calibrated", "nyquist", "exact")
+
+# Cells that do not reproduce, with the reason (checked below, never skipped):
+NOT_REPRODUCED = {
+    ("II", "Td=0"): "no delay model is unstable at Td = 0 for any grid inductance "
+                    "(see studies.paper.zero_delay_evidence)",
+}
+
+
+@pytest.fixture(scope="module")
+def rep():
+    return run_reproduction(variants=[REF, Variant("calibrated", "nyquist", "pade2")])
+
+
+def test_published_table_is_complete():
+    rows = read_published()
+    assert len(rows) == 24
+    assert sum(r["table"] == "II" for r in rows) == 4
+    assert len(paper_problems(Inverter.paper(), include_zero_delay=False)) == 23
+
+
+def test_every_cell_within_one_inverter_except_listed(rep):
+    for row in comparison_rows(rep):
+        key = (row["table"], row["case"])
+        if key in NOT_REPRODUCED:
+            assert math.isnan(row[REF.key]), f"{key} now reproduces: update NOT_REPRODUCED"
+            continue
+        assert abs(row[REF.key] - row["paper"]) <= 1.0, row
+
+
+def test_calibration_uses_table_ii_only_and_is_physical(rep):
+    cal = rep.calibration
+    assert all("Table II" in label for label in cal.problems)
+    assert 20e-6 < cal.grid.L < 60e-6 and cal.grid.R == 0
+    assert cal.rms_error < 0.5
+    # the resistance the data supports is negligible against the 50 Hz reactance
+    assert rep.calibration_R.grid.R < 1e-3 * 2 * np.pi * 50 * rep.calibration_R.grid.L
+
+
+def test_delay_limit_near_eq11(rep):
+    exact = rep.delay_limits["nyquist:exact"]
+    assert abs(exact.Td - 85.5e-6) < 1e-6
+    assert 3.0e3 < exact.frequency < 3.6e3
+
+
+def test_zero_delay_row_has_no_instability(rep):
+    z = rep.zero_delay
+    assert np.all(z["boundaries_found"] == 0)
+    assert np.all(z["mid_band_stable"])
+
+
+def test_pade2_and_exact_agree_on_the_tables(rep):
+    for row in comparison_rows(rep):
+        if not math.isnan(row[REF.key]):
+            assert abs(row[REF.key] - row["calibrated:nyquist:pade2"]) < 0.01
