@@ -64,6 +64,41 @@ def pade_coefficients(order: int) -> tuple[np.ndarray, np.ndarray]:
     return num, den
 
 
+def _horner(c: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``sum(c[k] y**k)`` as a fresh array of the shape of ``y``."""
+    if len(c) == 1:
+        return np.full(y.shape, c[0], dtype=y.dtype)
+    acc = c[-1] * y
+    acc += c[-2]
+    for ck in c[-3::-1]:
+        acc *= y
+        acc += ck
+    return acc
+
+
+def _delay(s: np.ndarray, Td, delay: str) -> np.ndarray:
+    """Delay model at ``s`` for ``Td`` broadcastable against ``s`` (no checks).
+
+    Returns a fresh complex array of the broadcast shape (callers may update it
+    in place). The Pade approximant is evaluated through the even and odd parts
+    ``E, O`` of its denominator in ``x = s Td``: ``den(x) = E + O`` and
+    ``num(x) = den(-x) = E - O``, with ``E``, ``O`` polynomials in ``x**2``.
+    """
+    if delay == "exact":
+        x = s * np.negative(Td)
+        return np.exp(x, out=x)
+    x = s * Td
+    _, den = pade_coefficients(pade_order(delay))
+    x2 = x * x
+    E = _horner(den[0::2], x2)
+    O = _horner(den[1::2], x2)
+    O *= x
+    num = E - O
+    E += O
+    num /= E
+    return num
+
+
 def delay_response(s, Td: float, delay: str = "exact") -> np.ndarray:
     """Response of the delay model at complex frequencies ``s``.
 
@@ -83,8 +118,7 @@ def delay_response(s, Td: float, delay: str = "exact") -> np.ndarray:
     """
     check_delay_model(delay)
     Td = check_nonnegative("Td", Td, "s")
-    x = np.asarray(s, dtype=complex) * Td
-    if delay == "exact":
-        return np.exp(-x)
-    num, den = pade_coefficients(pade_order(delay))
-    return np.polynomial.polynomial.polyval(x, num) / np.polynomial.polynomial.polyval(x, den)
+    s = np.asarray(s, dtype=complex)
+    if s.ndim == 0:
+        return _delay(s.reshape(1), Td, delay)[0]
+    return _delay(s, Td, delay)

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .delay import delay_response
+from .delay import _delay, check_delay_model, delay_response
 from .parameters import Grid, Inverter
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
@@ -39,6 +39,57 @@ def pr_controller(inv: Inverter, s) -> np.ndarray:
     return inv.kp + 2 * inv.kr * inv.omega_i * s / (s**2 + 2 * inv.omega_i * s + inv.omega_0**2)
 
 
+_FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
+
+
+def _norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
+    """Eqs. 6-9 for parameters ``p`` broadcastable against ``s``.
+
+    ``p`` is an :class:`Inverter` or any object with the same attribute names
+    whose values are floats or arrays (e.g. of shape ``(n_inv, 1)`` against
+    ``s`` of shape ``(n_freq,)``). Written to keep the number of full-size
+    complex operations small: quantities that depend only on ``s`` and on
+    parameters common to all inverters are formed on the smaller shape, the
+    exponential is evaluated once, and in-place updates avoid temporaries.
+    """
+    shape = np.broadcast_shapes(s.shape, *(np.shape(getattr(p, name)) for name in _FIELDS))
+    # Factors that do not involve the delay: formed on the shape of s (or of
+    # the parameters that differ between inverters), never bigger than needed.
+    kpwm = 0.5 * p.Vdc                                         # G_s = kpwm G_d
+    s2 = s * s
+    wr2 = 1.0 / (p.L2 * p.Cf)                                  # omega_r^2
+    wres2 = (p.L1 + p.L2) / (p.L1 * p.L2 * p.Cf)               # omega_res^2
+    Gc = p.kp + (2.0 * p.kr * p.omega_i) * s / (s2 + (2.0 * p.omega_i) * s + p.omega_0**2)  # eq. 1
+    b = (kpwm * wr2) * Gc                                      # kpwm wr^2 Gc
+    a = (kpwm * p.kd) * s2 + b                                 # kpwm (kd s^2 + wr^2 Gc)
+    c = (kpwm * p.kd / p.L2) * s                               # kpwm kd s / L2
+    q = (p.L1 / p.L2) * s2 + wr2                               # (L1/L2) s^2 + wr^2
+    d = p.L1 * s * (s2 + wres2)                                # L1 s^3 + L1 wres^2 s
+    # Full-size work: the delay once, then in-place updates.
+    Gd = _delay(s, p.Td, delay)                                # G_d, a fresh array
+    if Gd.shape != shape:
+        Gd = np.array(np.broadcast_to(Gd, shape))
+    inv_den = Gd * a                                           # denominator of eqs. 8-9
+    inv_den += d
+    np.reciprocal(inv_den, out=inv_den)
+    G = Gd * b                                                 # eq. 8
+    G *= inv_den
+    Y_eq = Gd                                                  # eq. 9, in G_d's memory
+    Y_eq *= c
+    Y_eq += q
+    Y_eq *= inv_den
+    H_pv = inv_den                                             # no longer needed: reuse
+    if np.ndim(p.LT) == 0 and p.LT == 0.0:                     # eqs. 6, 7 with LT = 0
+        np.copyto(H_pv, G)
+        return Norton(G=G, Y_eq=Y_eq, H_pv=H_pv, Y_pv=Y_eq.copy())
+    inv_series = Y_eq * (p.LT * s)                             # 1 / (Y_eq LT s + 1)
+    inv_series += 1.0
+    np.reciprocal(inv_series, out=inv_series)
+    np.multiply(G, inv_series, out=H_pv)                       # eq. 6
+    Y_pv = np.multiply(Y_eq, inv_series, out=inv_series)       # eq. 7
+    return Norton(G=G, Y_eq=Y_eq, H_pv=H_pv, Y_pv=Y_pv)
+
+
 def norton(inv: Inverter, s, delay: str = "exact") -> Norton:
     """Norton equivalent of one inverter, eqs. 6-9, in one evaluation.
 
@@ -54,18 +105,13 @@ def norton(inv: Inverter, s, delay: str = "exact") -> Norton:
     Returns
     -------
     Norton
-        ``G``, ``Y_eq``, ``H_pv``, ``Y_pv`` at ``s``.
+        ``G``, ``Y_eq``, ``H_pv``, ``Y_pv`` at ``s``, each of the shape of ``s``.
     """
+    check_delay_model(delay)
     s = _s(s)
-    Gs = inv.kpwm * delay_response(s, inv.Td, delay)          # G_s = kpwm G_d
-    Gc = pr_controller(inv, s)
-    wr2 = 1.0 / (inv.L2 * inv.Cf)                             # omega_r^2
-    wres2 = (inv.L1 + inv.L2) / (inv.L1 * inv.L2 * inv.Cf)    # omega_res^2
-    den = inv.L1 * s**3 + inv.kd * Gs * s**2 + inv.L1 * wres2 * s + Gs * Gc * wr2  # eqs. 8-9
-    G = Gs * wr2 * Gc / den                                   # eq. 8
-    Y_eq = ((inv.L1 / inv.L2) * s**2 + (inv.kd * Gs / inv.L2) * s + wr2) / den     # eq. 9
-    series = Y_eq * inv.LT * s + 1.0
-    return Norton(G=G, Y_eq=Y_eq, H_pv=G / series, Y_pv=Y_eq / series)   # eqs. 6, 7
+    if s.ndim == 0:
+        return Norton(*(r[0] for r in _norton_arrays(inv, s.reshape(1), delay)))
+    return _norton_arrays(inv, s, delay)
 
 
 def current_gain(inv: Inverter, s, delay: str = "exact") -> np.ndarray:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from types import SimpleNamespace
 
 import numpy as np
 
 from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
-from .inverter import grid_impedance, norton
+from .inverter import _FIELDS as _NORTON_FIELDS
+from .inverter import Norton, _norton_arrays, grid_impedance
 from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_positive
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
@@ -62,6 +64,23 @@ _LONG = {"L1": "inverter-side filter inductance", "L2": "grid-side filter induct
          "LT": "transformer leakage inductance per inverter", "rating": "rated power"}
 
 
+def _norton_stack(inverters: list[Inverter], s: np.ndarray, delay: str):
+    """``norton`` of every inverter at ``s`` (1-D) in one broadcast evaluation.
+
+    Each parameter becomes an ``(n_inv, 1)`` column against ``s``, or stays a
+    scalar when all inverters share it (the responses are then formed once on
+    the frequency axis only). Returns a :class:`Norton` of ``(n_inv, n_freq)``
+    arrays, equal element by element to ``norton(inv, s, delay)``.
+    """
+    params = {}
+    for name in _NORTON_FIELDS:
+        v = np.array([getattr(inv, name) for inv in inverters], dtype=float)
+        params[name] = float(v[0]) if np.all(v == v[0]) else v[:, np.newaxis]
+    out = _norton_arrays(SimpleNamespace(**params), s, delay)
+    shape = (len(inverters), s.size)
+    return Norton(*(r if r.shape == shape else np.array(np.broadcast_to(r, shape)) for r in out))
+
+
 def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str = "exact"):
     """Evaluate the inverters' Norton models and the grid on a frequency grid.
 
@@ -96,8 +115,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     if len(set(labels)) != len(labels):
         raise ValueError("inverter labels must be unique")
     s = 2j * np.pi * f
-    responses = [norton(inv, s, delay) for inv in inverters.values()]
-    stack = {name: np.stack([getattr(r, name) for r in responses]) for name in responses[0]._fields}
+    stack = _norton_stack(list(inverters.values()), s, delay)._asdict()
     dims = ("inverter", "frequency")
     data_vars = {
         "Y_pv": (dims, stack["Y_pv"], {"units": "S", "long_name": "Norton admittance of one inverter behind LT (eq. 7)"}),
