@@ -10,7 +10,7 @@ attribute ``complex_encoding`` says so in words, so that any netCDF reader
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 import numpy as np
@@ -63,8 +63,11 @@ def _join_complex(ds: xr.Dataset) -> xr.Dataset:
 def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
     """Write a pvhosting Dataset to a netCDF-4 file, atomically.
 
-    The file is written to a temporary file beside ``path`` and renamed into
-    place, so that an error leaves nothing half-written.
+    The file is written to a temporary file beside ``path`` (created with the
+    permissions of a plain ``open``, i.e. 0o666 less the umask) and then moved
+    into place: renamed over an old file with ``overwrite=True``, otherwise
+    hard-linked, which fails if ``path`` appeared meanwhile. An error leaves
+    neither a half-written ``path`` nor the temporary file.
 
     Parameters
     ----------
@@ -80,22 +83,51 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
     Path
         The written file.
     """
-    validate_dataset(ds)
+    try:
+        validate_dataset(ds)
+    except ValueError as exc:
+        raise ValueError(f"ds: {exc}") from None
     path = Path(path)
     if path.exists() and not overwrite:
         raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
     if not path.parent.is_dir():
         raise ValueError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
     encoded = _split_complex(ds)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = _create_temporary(path)
     try:
         encoded.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        if overwrite:
+            os.replace(tmp, path)
+        else:
+            _rename_no_clobber(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
+
+
+def _create_temporary(path: Path) -> Path:
+    """Create an empty, new file beside ``path`` with the permissions a plain
+    ``open`` would give (0o666 less the umask; ``tempfile.mkstemp`` gives 0o600,
+    which the archive would keep after the rename)."""
+    while True:
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+        try:
+            os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+
+
+def _rename_no_clobber(tmp: Path, path: Path) -> None:
+    """Move ``tmp`` to ``path`` unless ``path`` has appeared meanwhile."""
+    try:
+        os.link(tmp, path)                     # atomic, fails if path exists
+    except FileExistsError:
+        raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
+    except OSError:                            # file system without hard links
+        if path.exists():
+            raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
+        os.replace(tmp, path)
 
 
 def open_archive(path) -> xr.Dataset:
@@ -109,6 +141,8 @@ def open_archive(path) -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"archive {str(path)!r} does not exist")
-    with xr.open_dataset(path, engine="netcdf4") as ds:
+    # No CF time decoding: values come back as they were written, bit for bit.
+    with xr.open_dataset(path, engine="netcdf4", decode_times=False,
+                         decode_timedelta=False) as ds:
         loaded = ds.load()
     return validate_dataset(_join_complex(loaded))
