@@ -30,6 +30,8 @@ __all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegativ
 
 
 def _check_finite(name: str, value: float, unit: str) -> float:
+    if isinstance(value, (str, bytes, bool)):      # float("1e-5") and float(True) would pass
+        raise ValueError(f"{name} must be a real number [{unit}], got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -58,9 +60,9 @@ def check_nonnegative(name: str, value: float, unit: str) -> float:
 # field -> (unit, must be strictly positive)
 _INVERTER_FIELDS = {
     "L1": ("H", True), "L2": ("H", True), "Cf": ("F", True),
-    "kp": ("V/A per kpwm", False), "kr": ("-", False),
+    "kp": ("1/A", False), "kr": ("1/A", False),
     "omega_i": ("rad/s", True), "omega_0": ("rad/s", True),
-    "kd": ("-", False), "Vdc": ("V", True), "Td": ("s", False),
+    "kd": ("1/A", False), "Vdc": ("V", True), "Td": ("s", False),
     "LT": ("H", False), "rating": ("W", True),
 }
 
@@ -78,15 +80,18 @@ class Inverter:
     Cf : float
         Filter capacitance [F].
     kp : float
-        Proportional gain of the PR current controller, eq. 1 [-].
+        Proportional gain of the PR current controller, eq. 1 [1/A]: it maps
+        a current error [A] to a modulation index [-], which ``kpwm`` [V]
+        turns into a voltage.
     kr : float
-        Resonant gain of the PR controller, eq. 1 [-].
+        Resonant gain of the PR controller, eq. 1 [1/A].
     omega_i : float
         Resonant cut-off angular frequency, eq. 1 [rad/s].
     omega_0 : float
         Fundamental angular frequency, eq. 1 [rad/s].
     kd : float
-        Capacitor-current active-damping gain [-].
+        Capacitor-current active-damping gain [1/A] (capacitor current to
+        modulation index).
     Vdc : float
         DC-link voltage [V]; the PWM gain is ``kpwm = Vdc/2``.
     Td : float

@@ -54,8 +54,8 @@ def check_frequency(frequency) -> np.ndarray:
     return f
 
 
-_UNITS = {"L1": "H", "L2": "H", "Cf": "F", "kp": "1", "kr": "1", "omega_i": "rad/s",
-          "omega_0": "rad/s", "kd": "1", "Vdc": "V", "Td": "s", "LT": "H", "rating": "W"}
+_UNITS = {"L1": "H", "L2": "H", "Cf": "F", "kp": "A-1", "kr": "A-1", "omega_i": "rad/s",
+          "omega_0": "rad/s", "kd": "A-1", "Vdc": "V", "Td": "s", "LT": "H", "rating": "W"}
 _LONG = {"L1": "inverter-side filter inductance", "L2": "grid-side filter inductance",
          "Cf": "filter capacitance", "kp": "PR proportional gain", "kr": "PR resonant gain",
          "omega_i": "PR resonant cut-off angular frequency",
