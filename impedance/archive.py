@@ -52,7 +52,10 @@ def _join_complex(ds: xr.Dataset) -> xr.Dataset:
         base = var.attrs["complex_variable"]
         imag = ds.variables[f"{base}_imag"]
         attrs = {k: v for k, v in var.attrs.items() if k not in ("complex_variable", "complex_part")}
-        joined = xr.Variable(var.dims, var.values + 1j * imag.values, attrs)
+        # not re + 1j*im: 1j*inf gives a NaN real part and -0.0 + 0.0 loses the sign
+        values = np.empty(var.shape, dtype=np.result_type(var.dtype, np.complex64))
+        values.real, values.imag = var.values, imag.values
+        joined = xr.Variable(var.dims, values, attrs)
         is_coord = name in ds.coords
         out = out.drop_vars([name, f"{base}_imag"])
         out = out.assign_coords({base: joined}) if is_coord else out.assign({base: joined})
