@@ -54,7 +54,7 @@ def pade_coefficients(order: int) -> tuple[np.ndarray, np.ndarray]:
         ``num[k] = (-1)**k den[k]``. For ``m = 2`` multiplied by 12 this is
         ``(x**2 - 6x + 12) / (x**2 + 6x + 12)``, eq. 5 with ``x = 1.5 s Ts``.
     """
-    if not isinstance(order, (int, np.integer)) or not 1 <= order <= 6:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 6:
         raise ValueError(f"order must be an integer from 1 to 6, got {order!r}")
     m = int(order)
     den = np.array([factorial(2 * m - k) * factorial(m)
