@@ -68,7 +68,7 @@ def _norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
     # Full-size work: the delay once, then in-place updates.
     Gd = _delay(s, p.Td, delay)                                # G_d, a fresh array
     if Gd.shape != shape:
-        Gd = np.array(np.broadcast_to(Gd, shape))
+        Gd = np.array(np.broadcast_to(Gd, shape), order="C")
     inv_den = Gd * a                                           # denominator of eqs. 8-9
     inv_den += d
     np.reciprocal(inv_den, out=inv_den)

@@ -78,7 +78,8 @@ def _norton_stack(inverters: list[Inverter], s: np.ndarray, delay: str):
         params[name] = float(v[0]) if np.all(v == v[0]) else v[:, np.newaxis]
     out = _norton_arrays(SimpleNamespace(**params), s, delay)
     shape = (len(inverters), s.size)
-    return Norton(*(r if r.shape == shape else np.array(np.broadcast_to(r, shape)) for r in out))
+    return Norton(*(r if r.shape == shape else np.array(np.broadcast_to(r, shape), order="C")
+                    for r in out))
 
 
 def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str = "exact"):
