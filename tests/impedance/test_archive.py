@@ -1,0 +1,181 @@
+"""netCDF-4 archives: round trip, portability, atomic writes, refusals."""
+
+import math
+import os
+
+import netCDF4
+import numpy as np
+import pytest
+import xarray as xr
+
+from impedance import (Grid, Inverter, frequency_grid, make_dataset, open_archive, sweep,
+                       write_archive)
+from impedance.archive import COMPLEX_ENCODING
+
+US = 1e-6
+
+
+@pytest.fixture
+def ds():
+    inv = Inverter(L1=90e-6, L2=18e-6, Cf=182e-6, kp=0.001, kr=1.0, omega_i=math.pi,
+                   omega_0=100 * math.pi, kd=0.0017, Vdc=553.0, Td=75e-6)
+    inverters = {"67.5us": inv.with_delay(67.5 * US),
+                 "82.5us+LT": inv.replace(Td=82.5 * US, LT=20.9e-6)}
+    return sweep(inverters, Grid(L=38e-6, R=0.01), frequency_grid(1.0, 20e3, 300), "pade2")
+
+
+def bits(a):
+    """The bit patterns of a float or complex array (NaN-safe exact comparison)."""
+    a = np.ascontiguousarray(a)
+    return a.view(np.uint64) if a.dtype.kind in "fc" else a
+
+
+def test_round_trip_is_identical(ds, tmp_path):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    assert path == tmp_path / "sweep.nc"
+    back = open_archive(path)
+    xr.testing.assert_identical(back, ds)
+    for name, var in ds.variables.items():
+        if var.dtype.kind in "fc":
+            assert back[name].dtype == var.dtype, name
+        np.testing.assert_array_equal(bits(back[name].values), bits(var.values), err_msg=name)
+    assert "complex_encoding" not in back.attrs
+
+
+def test_round_trip_of_special_values(tmp_path):
+    """Complex values with NaN, inf, signed zeros and subnormals, bit for bit;
+    a complex coordinate too."""
+    values = np.array([[complex(np.nan, 1.0), complex(-0.0, np.inf), 5e-324 - 0.0j],
+                       [complex(1.0, -np.inf), 1e308 + 1e-308j, 0j]])
+    ds = make_dataset("test",
+                      {"X": (("a", "b"), values, {"units": "S", "long_name": "special"}),
+                       "r": (("b",), np.array([np.nan, -0.0, 1.5]), {"units": "1", "long_name": "r"})},
+                      {"b": ("b", np.array([1j, 2j, 3 + 3j]), {"units": "rad/s", "long_name": "s"})},
+                      {"note": "special values"})
+    back = open_archive(write_archive(ds, tmp_path / "special.nc"))
+    xr.testing.assert_identical(back, ds)
+    for name in ("X", "r", "b"):
+        np.testing.assert_array_equal(bits(back[name].values), bits(ds[name].values))
+
+
+def test_portable_with_plain_netcdf4(ds, tmp_path):
+    """Any netCDF reader can rebuild X = X_real + 1j X_imag from the file."""
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    with netCDF4.Dataset(path) as nc:
+        assert nc.data_model == "NETCDF4"
+        assert nc.getncattr("complex_encoding") == COMPLEX_ENCODING
+        assert nc.getncattr("delay_model") == "pade2"
+        for name in ("Y_pv", "Y_eq", "G", "H_pv", "Z_grid"):
+            assert name not in nc.variables
+            re, im = nc.variables[f"{name}_real"], nc.variables[f"{name}_imag"]
+            assert re.dtype == im.dtype == np.float64
+            assert re.dimensions == ds[name].dims
+            assert re.getncattr("complex_variable") == name
+            assert re.getncattr("complex_part") == "real"
+            assert im.getncattr("complex_part") == "imag"
+            assert re.getncattr("units") == ds[name].attrs["units"]
+            np.testing.assert_array_equal(re[:] + 1j * im[:], ds[name].values)
+        np.testing.assert_array_equal(nc.variables["frequency"][:], ds["frequency"].values)
+        assert nc.variables["frequency"].getncattr("units") == "Hz"
+
+
+def test_file_mode_follows_umask(ds, tmp_path):
+    old = os.umask(0o027)
+    try:
+        path = write_archive(ds, tmp_path / "sweep.nc")
+    finally:
+        os.umask(old)
+    assert os.stat(path).st_mode & 0o777 == 0o640
+
+
+def _failing_to_netcdf(self, path, *args, **kwargs):
+    with open(path, "wb") as fh:          # leave something half-written
+        fh.write(b"CDF\x01 partial")
+    raise OSError("disk full (simulated)")
+
+
+def test_failed_write_leaves_nothing(ds, tmp_path, monkeypatch):
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", _failing_to_netcdf)
+    with pytest.raises(OSError, match="simulated"):
+        write_archive(ds, tmp_path / "sweep.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_overwrite_keeps_the_old_file(ds, tmp_path, monkeypatch):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    before = path.read_bytes()
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", _failing_to_netcdf)
+    with pytest.raises(OSError, match="simulated"):
+        write_archive(ds.isel(frequency=slice(0, 10)), path, overwrite=True)
+    assert path.read_bytes() == before
+    assert list(tmp_path.iterdir()) == [path]
+
+
+def test_interrupted_write_leaves_nothing(ds, tmp_path, monkeypatch):
+    def interrupted(self, path, *args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_archive(ds, tmp_path / "sweep.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_refuses_to_overwrite(ds, tmp_path):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    before = path.read_bytes()
+    with pytest.raises(ValueError, match="^path .* exists; pass overwrite=True"):
+        write_archive(ds.isel(frequency=slice(0, 10)), path)
+    assert path.read_bytes() == before
+    assert list(tmp_path.iterdir()) == [path]
+
+
+def test_overwrite(ds, tmp_path):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    smaller = ds.isel(frequency=slice(0, 10))
+    write_archive(smaller, path, overwrite=True)
+    xr.testing.assert_identical(open_archive(path), smaller)
+    assert list(tmp_path.iterdir()) == [path]
+
+
+def test_file_appearing_during_the_write_is_not_clobbered(ds, tmp_path, monkeypatch):
+    path = tmp_path / "sweep.nc"
+    real = xr.Dataset.to_netcdf
+
+    def racing(self, tmp, *args, **kwargs):
+        path.write_text("someone else's file")
+        return real(self, tmp, *args, **kwargs)
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", racing)
+    with pytest.raises(ValueError, match="exists"):
+        write_archive(ds, path)
+    assert path.read_text() == "someone else's file"
+    assert list(tmp_path.iterdir()) == [path]
+
+
+FOREIGN = {
+    "plain Dataset": lambda ds: xr.Dataset({"x": ("f", np.arange(3.0))}),
+    "toolkit attr removed": lambda ds: ds.drop_attrs(deep=False),
+    "units removed": lambda ds: ds.assign(Y_pv=ds["Y_pv"].drop_attrs()),
+    "DataArray": lambda ds: ds["Y_pv"],
+    "dict": lambda ds: {"Y_pv": ds["Y_pv"].values},
+}
+
+
+@pytest.mark.parametrize("case", list(FOREIGN))
+def test_refuses_foreign_dataset(ds, tmp_path, case):
+    with pytest.raises(ValueError, match="^ds: "):
+        write_archive(FOREIGN[case](ds), tmp_path / "foreign.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_directory_and_file(ds, tmp_path):
+    with pytest.raises(ValueError, match="^path .* does not exist"):
+        write_archive(ds, tmp_path / "no" / "such" / "dir.nc")
+    with pytest.raises(ValueError, match="^archive .* does not exist"):
+        open_archive(tmp_path / "none.nc")
+
+
+def test_open_refuses_a_foreign_netcdf_file(tmp_path):
+    path = tmp_path / "foreign.nc"
+    xr.Dataset({"x": ("f", np.arange(3.0))}).to_netcdf(path)
+    with pytest.raises(ValueError, match="not a pvhosting Dataset"):
+        open_archive(path)
