@@ -1,0 +1,105 @@
+"""Benchmark: admittance sweep of 8 paper inverters over 100,000 frequencies.
+
+Run from the repository root::
+
+    /work/venv/bin/python benchmarks/bench_sweep.py [--repeats 15] [--delay exact]
+
+Target: ``impedance.sweep`` of 8 inverters (Table I, Td = 60 ... 85 us) over
+100,000 log-spaced points (1 Hz - 20 kHz) in < 0.1 s on one core (best of
+the repeats). Also reported: writing that sweep to a netCDF-4 archive and
+reading it back. Exit status 0 on PASS, 1 on FAIL.
+
+Importing this module runs nothing; :func:`main` sets the thread counts of
+the numerical libraries to 1 before it imports numpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+TARGET = 0.1              # [s]
+N_INVERTERS = 8
+N_POINTS = 100_000
+DELAYS_US = (60.0, 85.0)  # first and last delay class [us]
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+
+
+def _one_core() -> str:
+    """Limit this process to one thread (and one CPU where the OS allows it)."""
+    for var in THREAD_VARS:
+        os.environ[var] = "1"
+    if "numpy" in sys.modules:
+        print("warning: numpy was imported before the thread limits were set", file=sys.stderr)
+    if hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        return f"pinned to CPU {cpu}"
+    return "not pinned (no sched_setaffinity)"
+
+
+def _times(fn, repeats: int) -> list[float]:
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=15, help="timed repeats (default 15)")
+    parser.add_argument("--delay", default="exact", help="delay model (default exact)")
+    args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error("--repeats must be at least 1")
+
+    pinning = _one_core()
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run from a source tree
+    import numpy as np
+
+    import impedance
+
+    plant = impedance.load_plant()
+    inverter = plant["inverter"]
+    delays = np.linspace(*DELAYS_US, N_INVERTERS) * 1e-6
+    inverters = {f"Td={1e6 * td:.2f}us": inverter.with_delay(td) for td in delays}
+    frequency = impedance.frequency_grid(1.0, 20e3, N_POINTS)
+    grid = plant["grid"]
+
+    def run():
+        return impedance.sweep(inverters, grid, frequency, args.delay)
+
+    ds = run()                                                       # warm-up
+    t_sweep = _times(run, args.repeats)
+    best = min(t_sweep)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "sweep.nc"
+        t_write = _times(lambda: impedance.write_archive(ds, path, overwrite=True),
+                         max(3, args.repeats // 3))
+        size = path.stat().st_size
+        t_read = _times(lambda: impedance.open_archive(path), max(3, args.repeats // 3))
+
+    print(f"pvhosting sweep benchmark (numpy {np.__version__}, "
+          f"{', '.join(f'{v}=1' for v in THREAD_VARS[:2])}, {pinning})")
+    print(f"  {N_INVERTERS} inverters (Td {DELAYS_US[0]:g}-{DELAYS_US[1]:g} us) x "
+          f"{N_POINTS:,} frequencies, delay model {args.delay!r}, best of {args.repeats}")
+    print(f"  sweep:         best {best * 1e3:8.1f} ms   median "
+          f"{statistics.median(t_sweep) * 1e3:8.1f} ms   target < {TARGET * 1e3:.0f} ms")
+    print(f"  archive write: best {min(t_write) * 1e3:8.1f} ms   ({size / 1e6:.1f} MB netCDF-4)")
+    print(f"  archive read:  best {min(t_read) * 1e3:8.1f} ms")
+    verdict = "PASS" if best < TARGET else "FAIL"
+    print(f"{verdict}: sweep {best:.4f} s {'<' if best < TARGET else '>='} {TARGET} s")
+    return 0 if best < TARGET else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
