@@ -62,7 +62,7 @@ def test_reproduce_quick_end_to_end(tmp_path):
     (["boundaries", "--add", "75us", "--grid-L", "-1"], "L must be non-negative"),
     (["sweep", "--delay", "pade9", "--output", "/tmp/never.nc"], "delay must be one of"),
     (["reproduce", "--output", "/proc/forbidden/res"], "output"),
-    (["boundaries", "--bogus"], "unrecognized"),
+    (["boundaries", "--add", "75us", "--bogus"], "unrecognized"),
     (["frobnicate"], "invalid choice"),
 ])
 def test_bad_input_exit_2_one_line(argv, message, capsys):
