@@ -1,0 +1,515 @@
+"""Pole-based stability verdicts: closed-loop eigenvalues of the circuit's state space.
+
+The closed loop of a population on a common bus (eqs. 10, 13-15) has two
+kinds of modes:
+
+* the *aggregated* modes, in which every inverter of a class moves with the
+  others of its class: the eigenvalues of
+  :func:`impedance.statespace.population_statespace`, the zeros of the
+  characteristic equation ``1 + Z_g(s) sum_k N_k Y_pv,k(s) = 0`` of eq. 13 /
+  eq. 15 (times the characteristic functions of the classes);
+* the *differential* modes inside a class with more than one inverter: the
+  difference between two identical inverters does not reach the grid, it sees
+  a stiff bus, so these are the poles of the inverter alone on a stiff bus
+  (with its ``LT``), :func:`alone_poles`, with multiplicity ``N_k - 1``.
+
+Every verdict carries its accuracy evidence: each pole is checked against the
+frequency-domain model of :mod:`impedance.inverter` (the Norton admittances of
+eqs. 7-9 and :func:`impedance.characteristic`, with the same Pade model),
+which is built separately from the state space. The check is the relative
+Newton correction ``|F(p) / F'(p)| / |p|`` of the characteristic function
+``F`` at the pole ``p``: the first-order estimate of the pole's relative error,
+free of any scale of ``F`` (which the Norton functions do not expose term by
+term). For the aggregated modes ``F = prod_k c_k(s) (1 + Z_g(s) sum_k N_k
+Y_pv,k(s))`` with ``c_k = characteristic(inverter_k, s)``, expanded as
+``prod_k c_k + Z_g sum_k N_k (Y_pv,k c_k) prod_{j != k} c_j`` so that it is
+finite at the poles of every ``Y_pv,k``; for the differential modes
+``F = c_k``.
+
+All poles are in rad/s, all frequencies in Hz. The pole method needs a
+rational delay model (``"pade1"`` ... ``"pade6"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import isfinite, pi
+
+import numpy as np
+import scipy.optimize
+from scipy.optimize import linear_sum_assignment
+
+from impedance import Grid, Inverter, characteristic, grid_impedance, norton
+from impedance.statespace import (count_family, inverter_statespace, population_statespace,
+                                  rational_delay_order)
+
+from .population import check_count, check_population
+
+__all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
+           "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]
+
+
+def _check_grid(grid) -> Grid:
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    return grid
+
+
+def _check_inverter(inv, name: str) -> Inverter:
+    if not isinstance(inv, Inverter):
+        raise ValueError(f"{name} must be an Inverter, got {type(inv).__name__}")
+    return inv
+
+
+def _sorted(p: np.ndarray) -> np.ndarray:
+    """Rightmost first; conjugates with positive imaginary part first."""
+    p = np.asarray(p, dtype=complex)
+    return p[np.lexsort((-p.imag, -p.real))]
+
+
+def _newton_residual(fun, p: np.ndarray) -> np.ndarray:
+    """``|f(p)/f'(p)| / |p|`` with a central difference for ``f'`` (``f`` analytic)."""
+    p = np.asarray(p, dtype=complex)
+    if p.size == 0:
+        return np.zeros(0)
+    scale = np.maximum(np.abs(p), 1.0)
+    h = 1e-6 * scale
+    f0 = fun(p)
+    df = (fun(p + h) - fun(p - h)) / (2 * h)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.abs(f0 / df) / scale
+    return np.where(np.isfinite(r), r, np.inf)
+
+
+def _aggregated_function(classes, grid: Grid, delay: str):
+    """``F(s) = prod_k c_k (1 + Z_g sum_k N_k Y_pv,k)``, expanded (module docstring)."""
+    def F(s):
+        s = np.asarray(s, dtype=complex)
+        c = [characteristic(inv, s, delay) for inv, _ in classes]
+        Y = [norton(inv, s, delay).Y_pv for inv, _ in classes]
+        Zg = grid_impedance(grid, s)
+        total = np.prod(c, axis=0)
+        for k, (_, N) in enumerate(classes):
+            others = np.prod([c[j] for j in range(len(classes)) if j != k], axis=0) \
+                if len(classes) > 1 else 1.0
+            total = total + Zg * N * (Y[k] * c[k]) * others
+        return total
+    return F
+
+
+def _active(population, name="population"):
+    pop = check_population(population, allow_empty=False, name=name)
+    return tuple((inv, N) for inv, N in pop if N > 0)
+
+
+def alone_poles(inverter: Inverter, delay: str = "pade2") -> np.ndarray:
+    """Poles of one inverter alone on a stiff bus (with its ``LT``) [rad/s].
+
+    The zeros of :func:`impedance.characteristic`; the root locus of Fig. 4
+    as ``Td`` varies.
+
+    Parameters
+    ----------
+    inverter : Inverter
+        Inverter parameters (its own ``Td``).
+    delay : str, default "pade2"
+        Rational delay model ``"pade1"`` ... ``"pade6"``.
+
+    Returns
+    -------
+    ndarray of complex
+        ``5 + m`` poles (``5`` when ``Td = 0``), rightmost first.
+    """
+    _check_inverter(inverter, "inverter")
+    return _sorted(inverter_statespace(inverter, delay).eigenvalues())
+
+
+def _modes(population, grid, delay):
+    classes = _active(population)
+    _check_grid(grid)
+    rational_delay_order(delay)
+    agg = population_statespace(classes, grid, delay).eigenvalues()
+    poles, labels = [agg], ["aggregated"] * agg.size
+    for k, (inv, N) in enumerate(classes):
+        if N > 1:
+            p = alone_poles(inv, delay)
+            poles.append(p)
+            labels += [f"differential[{k}]"] * p.size
+    return classes, np.concatenate(poles), np.array(labels)
+
+
+def closed_loop_poles(population, grid: Grid, delay: str = "pade2") -> np.ndarray:
+    """Closed-loop poles of a population on a common bus [rad/s].
+
+    The aggregated poles (eq. 13 / eq. 15 characteristic equation) and, for
+    each class with count above one, the poles of that inverter alone on a
+    stiff bus, which are the class's differential modes (listed once; their
+    multiplicity in the full system is ``N_k - 1``). Classes with count 0 are
+    left out.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, float)
+        Classes and counts, at least one positive count.
+    grid : Grid
+        Grid seen from the common bus.
+    delay : str, default "pade2"
+        Rational delay model ``"pade1"`` ... ``"pade6"``.
+
+    Returns
+    -------
+    ndarray of complex
+        Poles, rightmost first [rad/s].
+    """
+    _, p, _ = _modes(population, grid, delay)
+    return _sorted(p)
+
+
+def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
+                   modes=None) -> np.ndarray:
+    """Accuracy of poles against the frequency-domain characteristic functions.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, float)
+        Classes and counts (classes with count 0 are left out).
+    grid : Grid
+        Grid seen from the common bus.
+    poles : array_like of complex
+        Poles to check [rad/s].
+    delay : str, default "pade2"
+        Rational delay model, the same the poles were computed with.
+    modes : array_like of str, optional
+        Per pole ``"aggregated"`` or ``"differential[k]"`` (``k`` counting
+        the classes with positive count); default all aggregated.
+
+    Returns
+    -------
+    ndarray
+        Relative Newton correction ``|F(p)/F'(p)|/|p|`` per pole [-] (module
+        docstring).
+    """
+    classes = _active(population)
+    _check_grid(grid)
+    rational_delay_order(delay)
+    p = np.asarray(poles, dtype=complex).reshape(-1)
+    modes = np.full(p.size, "aggregated") if modes is None else np.asarray(modes)
+    if modes.shape != p.shape:
+        raise ValueError(f"modes must have one entry per pole ({p.size}), got {modes.size}")
+    out = np.empty(p.size)
+    agg = modes == "aggregated"
+    out[agg] = _newton_residual(_aggregated_function(classes, grid, delay), p[agg])
+    for k, (inv, _) in enumerate(classes):
+        sel = modes == f"differential[{k}]"
+        out[sel] = _newton_residual(lambda s, inv=inv: characteristic(inv, s, delay), p[sel])
+    unknown = ~agg & ~np.isin(modes, [f"differential[{k}]" for k in range(len(classes))])
+    if np.any(unknown):
+        raise ValueError(f"modes must be 'aggregated' or 'differential[k]', got {modes[unknown][0]!r}")
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PoleVerdict:
+    """Stability of a population judged by its closed-loop poles.
+
+    Attributes
+    ----------
+    stable : bool
+        All poles strictly in the left half plane.
+    spectral_abscissa : float
+        Largest real part of the poles [rad/s].
+    rightmost : ndarray of complex
+        A few rightmost poles, one of each conjugate pair (``Im >= 0``),
+        sorted by decreasing real part [rad/s].
+    damping : float
+        Damping ratio ``-Re p / |p|`` of the rightmost pole [-].
+    frequency : float
+        ``|Im p| / (2 pi)`` of the rightmost pole [Hz].
+    rightmost_mode : str
+        ``"aggregated"`` or ``"differential[k]"``: which modes the rightmost
+        pole belongs to.
+    residual : float
+        Largest relative Newton correction over all poles against the
+        frequency-domain characteristic functions (module docstring) [-].
+    poles : ndarray of complex
+        All poles, rightmost first [rad/s].
+    modes : ndarray of str
+        ``"aggregated"`` or ``"differential[k]"`` per pole (``k`` counts the
+        classes with positive count).
+    delay : str
+        Delay model.
+    """
+
+    stable: bool
+    spectral_abscissa: float
+    rightmost: np.ndarray
+    damping: float
+    frequency: float
+    rightmost_mode: str
+    residual: float
+    poles: np.ndarray
+    modes: np.ndarray
+    delay: str
+
+
+def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int = 4
+                 ) -> PoleVerdict:
+    """Pole verdict on a population on a common bus.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, float)
+        Classes and counts, at least one positive count.
+    grid : Grid
+        Grid seen from the common bus.
+    delay : str, default "pade2"
+        Rational delay model ``"pade1"`` ... ``"pade6"``.
+    n_rightmost : int, default 4
+        How many rightmost poles (one per conjugate pair) to report.
+
+    Returns
+    -------
+    PoleVerdict
+    """
+    if isinstance(n_rightmost, bool) or not isinstance(n_rightmost, (int, np.integer)) \
+            or n_rightmost < 1:
+        raise ValueError(f"n_rightmost must be a positive integer, got {n_rightmost!r}")
+    classes, p, labels = _modes(population, grid, delay)
+    order = np.lexsort((-p.imag, -p.real))
+    p, labels = p[order], labels[order]
+    res = pole_residuals(classes, grid, p, delay, labels)
+    upper = p[p.imag >= 0]
+    top = p[0]
+    return PoleVerdict(stable=bool(top.real < 0), spectral_abscissa=float(top.real),
+                       rightmost=upper[:n_rightmost], damping=float(-top.real / abs(top)),
+                       frequency=float(abs(top.imag) / (2 * pi)), rightmost_mode=str(labels[0]),
+                       residual=float(res.max()), poles=p, modes=labels, delay=delay)
+
+
+@dataclass(frozen=True, eq=False)
+class RootLocus:
+    """Aggregated closed-loop poles as the count of an added class varies.
+
+    Attributes
+    ----------
+    counts : ndarray, shape (n,)
+        Counts of the added class [-].
+    poles : ndarray of complex, shape (n, n_poles)
+        ``poles[i, j]``: pole ``j`` at ``counts[i]`` [rad/s]; column ``j``
+        is one continuous trajectory (nearest-neighbour matching from one
+        count to the next); the columns are sorted at ``counts[0]``.
+    delay : str
+        Delay model.
+    """
+
+    counts: np.ndarray
+    poles: np.ndarray
+    delay: str
+
+    @property
+    def spectral_abscissa(self) -> np.ndarray:
+        """Largest real part per count [rad/s]."""
+        return self.poles.real.max(axis=1)
+
+
+def _family(base, added_inverter, grid, delay):
+    base = check_population(base, allow_empty=True, name="base")
+    base = tuple((inv, N) for inv, N in base if N > 0)
+    _check_inverter(added_inverter, "added_inverter")
+    _check_grid(grid)
+    rational_delay_order(delay)
+    return count_family(base + ((added_inverter, 0.0),), grid, delay, index=-1)
+
+
+def _match(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
+    cost = np.abs(prev[:, None] - new[None, :])
+    _, cols = linear_sum_assignment(cost)
+    return new[cols]
+
+
+def root_locus(base, added_inverter: Inverter, grid: Grid, counts, delay: str = "pade2"
+               ) -> RootLocus:
+    """Root locus of the aggregated loop as inverters of one class are added (Figs. 5-10).
+
+    Parameters
+    ----------
+    base : sequence of (Inverter, float)
+        The original plant (may be empty, Table II).
+    added_inverter : Inverter
+        The class being added.
+    grid : Grid
+        Grid seen from the common bus.
+    counts : array_like
+        Non-negative counts of the added class; consecutive counts should be
+        close for the tracking to follow the trajectories.
+    delay : str, default "pade2"
+        Rational delay model.
+
+    Returns
+    -------
+    RootLocus
+        The aggregated poles only (the differential modes do not depend on the
+        count, see :func:`alone_poles`).
+    """
+    fam = _family(base, added_inverter, grid, delay)
+    c = np.asarray(counts, dtype=float)
+    if c.ndim != 1 or c.size == 0:
+        raise ValueError(f"counts must be a non-empty 1-D array, got shape {c.shape}")
+    if not np.all(np.isfinite(c)) or np.any(c < 0):
+        raise ValueError("counts must be finite and non-negative numbers of inverters")
+    P = np.empty((c.size, fam.A_fixed.shape[0]), dtype=complex)
+    P[0] = _sorted(fam.eigenvalues(c[0]))
+    for i in range(1, c.size):
+        P[i] = _match(P[i - 1], fam.eigenvalues(c[i]))
+    P.setflags(write=False)
+    c.setflags(write=False)
+    return RootLocus(counts=c, poles=P, delay=delay)
+
+
+def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9) -> list[float]:
+    """Zeros of a continuous ``fun`` where its sign changes, on a scanning grid.
+
+    Narrow bands between grid points are caught by refining every local
+    extremum of the sampled values (bounded scalar search over the two
+    neighbouring intervals); every sign change is then polished by brentq.
+    """
+    x = list(np.unique(grid))
+    y = [fun(v) for v in x]
+    extra = []
+    for i in range(1, len(x) - 1):
+        a, b, c = y[i - 1], y[i], y[i + 1]
+        if np.sign(a) != np.sign(b) or np.sign(b) != np.sign(c):
+            continue                               # a sign change is polished below
+        if b >= max(a, c) and b > min(a, c) and b < 0:
+            sgn = 1.0                              # negative local maximum: band above 0?
+        elif b <= min(a, c) and b < max(a, c) and b > 0:
+            sgn = -1.0                             # positive local minimum: band below 0?
+        else:
+            continue
+        r = scipy.optimize.minimize_scalar(lambda v: -sgn * fun(v), bounds=(x[i - 1], x[i + 1]),
+                                           method="bounded",
+                                           options={"xatol": 1e-9 * max(1.0, x[i + 1])})
+        if sgn * fun(r.x) > 0:
+            extra.append(r.x)
+    if extra:
+        x = x + extra
+        y = y + [fun(v) for v in extra]
+        order = np.argsort(x)
+        x, y = [x[i] for i in order], [y[i] for i in order]
+    roots = []
+    for i in range(len(x) - 1):
+        if y[i] == 0:
+            roots.append(x[i])
+        elif y[i] * y[i + 1] < 0:
+            roots.append(scipy.optimize.brentq(fun, x[i], x[i + 1], xtol=1e-12, rtol=rtol))
+    return roots
+
+
+def _count_grid(n_max: float) -> np.ndarray:
+    near0 = np.geomspace(1e-3, min(10.0, n_max), 80)
+    steps = int(np.ceil(n_max / 0.5))                 # half-inverter spacing
+    return np.unique(np.concatenate([[0.0], near0, np.linspace(0.0, n_max, steps + 1)]))
+
+
+def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str = "pade2",
+                         n_max: float = 2000) -> list[tuple[float, float]]:
+    """Counts of an added class where the aggregated loop changes stability.
+
+    The spectral abscissa of the aggregated closed loop (eigenvalues only, no
+    frequency-domain method) is scanned over the added count ``0 .. n_max``
+    (geometric spacing below 10, then steps of 0.5, every local extremum of
+    the scan refined so that narrow bands are not missed), and each sign
+    change is located by brentq to a relative ``1e-9``.
+
+    Parameters
+    ----------
+    base : sequence of (Inverter, float)
+        The original plant (may be empty, Table II).
+    added_inverter : Inverter
+        The class being added.
+    grid : Grid
+        Grid seen from the common bus.
+    delay : str, default "pade2"
+        Rational delay model.
+    n_max : float, default 2000
+        Largest added count scanned, positive.
+
+    Returns
+    -------
+    list of (float, float)
+        ``(count, frequency)``: the continuous count [-] at which a pole pair
+        crosses the imaginary axis and its crossing frequency [Hz], by
+        increasing count. Stability alternates starting from the verdict at
+        count 0 (the base with the added inverter alone on a stiff bus). The
+        differential modes (inverters alone on a stiff bus) do not depend on
+        the count and are not part of this scan; see :func:`alone_poles`.
+    """
+    try:
+        n_max = float(n_max)
+    except (TypeError, ValueError):
+        raise ValueError(f"n_max must be a positive number of inverters, got {n_max!r}") from None
+    if not isfinite(n_max) or n_max <= 0:
+        raise ValueError(f"n_max must be a positive finite number of inverters, got {n_max!r}")
+    fam = _family(base, added_inverter, grid, delay)
+
+    def abscissa(N):
+        return float(fam.eigenvalues(N).real.max())
+
+    out = []
+    for N in _crossings(abscissa, _count_grid(n_max)):
+        p = fam.eigenvalues(N)
+        out.append((float(N), float(abs(p[np.argmax(p.real)].imag) / (2 * pi))))
+    return out
+
+
+def pole_delay_limit(inverter: Inverter, delay: str = "pade2", Td_max: float = 1e-3
+                     ) -> tuple[float, float]:
+    """Largest delay from 0 up for which the inverter alone stays stable (eq. 11).
+
+    The spectral abscissa of the inverter alone on a stiff bus (with its
+    ``LT``; its own ``Td`` is ignored) is scanned over ``Td`` in steps of
+    ``Td_max/2000`` and the first change to unstable is located by brentq.
+
+    Parameters
+    ----------
+    inverter : Inverter
+        Inverter parameters.
+    delay : str, default "pade2"
+        Rational delay model.
+    Td_max : float, default 1e-3
+        Largest delay scanned [s].
+
+    Returns
+    -------
+    Td : float
+        Delay limit [s]; ``inf`` if stable over the whole scan.
+    frequency : float
+        Frequency of the pole pair crossing the imaginary axis [Hz]; ``nan``
+        if ``Td`` is ``inf``.
+
+    Raises
+    ------
+    ValueError
+        If the inverter is unstable already without delay.
+    """
+    _check_inverter(inverter, "inverter")
+    rational_delay_order(delay)
+    try:
+        Td_max = float(Td_max)
+    except (TypeError, ValueError):
+        raise ValueError(f"Td_max must be a positive delay [s], got {Td_max!r}") from None
+    if not isfinite(Td_max) or Td_max <= 0:
+        raise ValueError(f"Td_max must be a positive finite delay [s], got {Td_max!r}")
+
+    def abscissa(Td):
+        return float(alone_poles(inverter.with_delay(Td), delay)[0].real)
+
+    if abscissa(0.0) >= 0:
+        raise ValueError("inverter is unstable already at Td = 0 (spectral abscissa "
+                         f"{abscissa(0.0):.6g} rad/s >= 0); it has no delay limit")
+    roots = _crossings(abscissa, np.linspace(0.0, Td_max, 2001))
+    if not roots:
+        return float("inf"), float("nan")
+    Td = roots[0]
+    p = alone_poles(inverter.with_delay(Td), delay)[0]
+    return float(Td), float(abs(p.imag) / (2 * pi))
