@@ -43,7 +43,7 @@ from impedance import Grid, Inverter, characteristic, grid_impedance, norton
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
-from .population import check_count, check_population
+from .population import check_population
 
 __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
            "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]

@@ -7,8 +7,9 @@ from math import factorial
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.optimize
 
-from impedance import Grid, Inverter, grid_impedance, norton
+from impedance import Grid, Inverter, characteristic, grid_impedance, norton
 from impedance.statespace import (count_family, inverter_statespace, pade_realization,
                                   population_statespace, rational_delay_order)
 
@@ -34,9 +35,6 @@ def _match_error(a, b):
     cost = np.abs(a[:, None] - b[None, :]) / np.maximum(np.abs(a[:, None]), 1.0)
     r, c = scipy.optimize.linear_sum_assignment(cost)
     return cost[r, c].max()
-
-
-import scipy.optimize  # noqa: E402  (used by _match_error)
 
 
 @pytest.mark.parametrize("m", range(1, 7))
@@ -87,6 +85,11 @@ def test_inverter_eigenvalues_are_the_characteristic_roots(paper, LT):
     w = 2 * np.pi * 3e3
     roots = w * _char_poly_scaled(inv, w).roots()
     assert _match_error(ev, roots) < 1e-9
+    # and impedance.characteristic vanishes there: its Newton step is a tiny fraction of |p|
+    h = 1e-6 * np.abs(ev)
+    c0 = characteristic(inv, ev, "pade2")
+    dc = (characteristic(inv, ev + h, "pade2") - characteristic(inv, ev - h, "pade2")) / (2 * h)
+    assert np.max(np.abs(c0 / dc) / np.abs(ev)) < 1e-10
 
 
 def test_inverter_eigenvalues_make_the_circuit_singular(paper):
