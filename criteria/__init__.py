@@ -4,9 +4,16 @@ poles, the exact sampled-data criterion, critical counts and delay limits."""
 from .boundaries import (METHODS, Boundaries, DelayLimit, StableRanges, critical_counts,
                          delay_limit, stable_counts)
 from .nyquist import AloneVerdict, NyquistVerdict, alone_verdict, minor_loop_gain, nyquist_verdict
-from .population import Population, check_population
+from .generalized import GeneralizedVerdict, generalized_nyquist, return_ratio
+from .maps import stability_map
+from .poles import (PoleVerdict, RootLocus, alone_poles, closed_loop_poles, pole_critical_counts,
+                    pole_delay_limit, pole_residuals, pole_verdict, root_locus)
+from .population import Population, check_count, check_population
 from .stability import is_stable
 
 __all__ = ["METHODS", "Boundaries", "DelayLimit", "StableRanges", "critical_counts",
            "delay_limit", "stable_counts", "AloneVerdict", "NyquistVerdict", "alone_verdict",
-           "minor_loop_gain", "nyquist_verdict", "Population", "check_population", "is_stable"]
+           "minor_loop_gain", "nyquist_verdict", "Population", "check_count", "check_population",
+           "is_stable", "GeneralizedVerdict", "generalized_nyquist", "return_ratio", "stability_map",
+           "PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_critical_counts",
+           "pole_delay_limit", "pole_residuals", "pole_verdict", "root_locus"]

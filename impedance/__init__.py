@@ -7,6 +7,8 @@ from .delay import DELAY_MODELS, check_delay_model, delay_response, pade_coeffic
 from .inverter import (Norton, characteristic, characteristic_parts, current_gain, grid_impedance, norton,
                        norton_admittance, norton_gain, output_admittance, pr_controller)
 from .parameters import Grid, Inverter, load_plant, transformer_inductance
+from .statespace import (CountFamily, StateSpace, count_family, inverter_statespace,
+                         pade_realization, population_statespace, rational_delay_order)
 from .sweep import check_frequency, frequency_grid, inverters_from_sweep, sweep
 
 __version__ = toolkit_version()
@@ -16,4 +18,6 @@ __all__ = ["Inverter", "Grid", "load_plant", "transformer_inductance", "DELAY_MO
            "norton", "current_gain", "output_admittance", "norton_admittance", "norton_gain",
            "grid_impedance", "pr_controller", "characteristic", "characteristic_parts", "frequency_grid",
            "check_frequency", "sweep", "inverters_from_sweep", "make_dataset",
-           "validate_dataset", "toolkit_version", "write_archive", "open_archive"]
+           "validate_dataset", "toolkit_version", "write_archive", "open_archive",
+           "CountFamily", "StateSpace", "count_family", "inverter_statespace", "pade_realization",
+           "population_statespace", "rational_delay_order"]
