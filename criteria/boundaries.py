@@ -171,44 +171,45 @@ def _nyquist_stability(loop_invs, grid, delay, count_rows):
     return np.array(stable), pc.converged
 
 
-def _nyquist_counts(base, added, grid, delay, n_max):
-    cands = _q_crossings(base, added, grid, delay, n_max)
-    if not alone_verdict(added, delay).stable and n_max > 1:
-        cands.append((1.0, float("nan")))      # differential modes appear above one inverter
-        cands.sort()
+def _candidates(method, base, added, grid, delay, n_max, options):
+    """(count, frequency [Hz]) where the method sees a pole pair on the axis."""
+    if method == "nyquist":
+        return _q_crossings(base, added, grid, delay, n_max)
+    if method == "poles":
+        from .poles import pole_critical_counts
+        return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max))
+    from .sampled import sampled_critical_counts
+    return list(sampled_critical_counts(base, added, grid, n_max=n_max, **options))
+
+
+def _verdicts(method, base, added, grid, delay, counts, options):
+    """Stability (bool array) of ``base`` plus each of ``counts`` added inverters."""
     merged = merge_population(base)
     invs = [inv for inv, _ in merged]
     if added not in invs:
         invs.append(added)
     j = invs.index(added)
     base_vec = np.array([dict(merged).get(inv, 0.0) for inv in invs])
-
-    def rows(ns):
-        r = np.repeat(base_vec[None, :], len(ns), axis=0)
-        r[:, j] += ns
-        return r
-
-    values = [c for c, _ in cands]
-    # probe points: between candidates and on both sides of each, close in
-    edges = [0.0] + values + [n_max]
-    probes = [min(1e-3, edges[1] / 2) if len(edges) > 2 else min(1e-3, n_max / 2)]
-    for k, c in enumerate(values):
-        gap = min(c - edges[k], edges[k + 2] - c)
-        d = min(0.005, gap / 3)
-        probes += [c - d, c + d]
-    probes = np.array(probes)
-    stable, _ = _nyquist_stability(invs, grid, delay, rows(probes))
-    counts, freqs = [], []
-    for k, (c, f) in enumerate(cands):
-        if stable[1 + 2 * k] != stable[2 + 2 * k]:
-            counts.append(c)
-            freqs.append(f)
-    return tuple(counts), tuple(freqs), bool(stable[0]), tuple(values)
+    rows = np.repeat(base_vec[None, :], len(counts), axis=0)
+    rows[:, j] += counts
+    if method == "nyquist":
+        return _nyquist_stability(invs, grid, delay, rows)[0]
+    from .stability import is_stable
+    return np.array([is_stable(list(zip(invs, row)), grid, method=method, delay=delay,
+                               **options).stable for row in rows])
 
 
 def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
                     delay: str = "exact", n_max: float = 2000, **options) -> Boundaries:
     """Counts of ``added`` inverters at which the plant's stability changes.
+
+    Every method proposes the counts where a closed-loop pole pair of the
+    aggregated loop reaches the imaginary axis (Nyquist: zeros of ``Im q``;
+    poles and sampled: sign changes of the spectral abscissa or radius over
+    the count), plus ``N = 1`` when the added inverter is unstable alone (its
+    differential modes exist from two inverters on); each candidate is then
+    confirmed by two verdicts of the same method, 0.005 inverters (or less, if
+    candidates are closer) on either side.
 
     Parameters
     ----------
@@ -236,29 +237,30 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     """
     check_method(method)
     base, n_max = _check_common(base, added, grid, n_max, delay)
-    if method == "nyquist":
-        counts, freqs, start, cands = _nyquist_counts(base, added, grid, delay, n_max)
-    elif method == "poles":
-        from .poles import pole_critical_counts
-        found = pole_critical_counts(base, added, grid, delay=delay, n_max=n_max)
-        counts, freqs = tuple(c for c, _ in found), tuple(f for _, f in found)
-        cands, start = counts, None
-    else:
-        if delay != "exact":
-            raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
-                             f"'exact', got {delay!r}")
-        from .sampled import sampled_critical_counts
-        found = sampled_critical_counts(base, added, grid, n_max=n_max, **options)
-        counts, freqs = tuple(c for c, _ in found), tuple(f for _, f in found)
-        cands, start = counts, None
-    if start is None:
-        from .stability import is_stable
-        probe = min(1e-3, counts[0] / 2) if counts else min(1e-3, n_max / 2)
-        start = is_stable(list(base) + [(added, probe)], grid, method=method, delay=delay,
-                          **options).stable
-    return Boundaries(counts=tuple(float(c) for c in counts),
-                      frequencies=tuple(float(f) for f in freqs), stable_at_start=bool(start),
-                      candidates=tuple(cands), method=method, delay=delay, n_max=float(n_max))
+    if method == "poles":
+        from impedance.statespace import rational_delay_order
+        rational_delay_order(delay)
+    if method == "sampled" and delay != "exact":
+        raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
+                         f"'exact', got {delay!r}")
+    cands = _candidates(method, base, added, grid, delay, n_max, options)
+    from .stability import is_stable
+    if n_max > 1 and not is_stable([(added, 1.0)], Grid(L=0.0), method=method, delay=delay,
+                                   **options).stable:
+        cands.append((1.0, float("nan")))      # differential modes appear above one inverter
+    cands.sort()
+    values = [c for c, _ in cands]
+    edges = [0.0] + values + [n_max]
+    probes = [min(1e-3, edges[1] / 2)]
+    for k, c in enumerate(values):
+        d = min(0.005, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
+        probes += [c - d, c + d]
+    stable = _verdicts(method, base, added, grid, delay, np.array(probes), options)
+    keep = [k for k in range(len(cands)) if stable[1 + 2 * k] != stable[2 + 2 * k]]
+    return Boundaries(counts=tuple(float(cands[k][0]) for k in keep),
+                      frequencies=tuple(float(cands[k][1]) for k in keep),
+                      stable_at_start=bool(stable[0]), candidates=tuple(values),
+                      method=method, delay=delay, n_max=float(n_max))
 
 
 @dataclass(frozen=True)

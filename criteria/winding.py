@@ -79,27 +79,36 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
     """
     omega = np.asarray(omega, dtype=float)
     values = np.asarray(func(omega))
+    log_ratio = np.log(max_ratio)
+
+    def needs_split(i):
+        """Intervals ``[i, i+1]`` whose locus turns or grows too much."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = values[..., i + 1] / values[..., i]
+            bad = (np.abs(np.angle(ratio)) > max_step) | (np.abs(np.log(np.abs(ratio))) > log_ratio)
+            bad |= ~np.isfinite(ratio)
+        bad = bad.reshape(-1, i.size).any(axis=0)
+        # an interval narrower than double precision can resolve cannot be split
+        return bad & (omega[i + 1] - omega[i] > 1e-12 * np.maximum(omega[i + 1], 1.0))
+
+    bad = needs_split(np.arange(omega.size - 1))
     converged = False
     for _ in range(max_rounds):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = values[..., 1:] / values[..., :-1]
-        step = np.abs(np.angle(ratio))
-        mag = np.abs(np.log(np.abs(ratio)))
-        bad = (step > max_step) | (mag > np.log(max_ratio)) | ~np.isfinite(ratio)
-        bad = bad.reshape(-1, bad.shape[-1]).any(axis=0)
-        # an interval narrower than double precision can resolve cannot be split
-        bad &= np.diff(omega) > 1e-12 * np.maximum(omega[1:], 1.0)
         if not bad.any():
             converged = True
             break
-        if omega.size + bad.sum() > max_points:
-            break
         idx = np.nonzero(bad)[0]
+        if omega.size + idx.size > max_points:
+            break
         new = 0.5 * (omega[idx] + omega[idx + 1])
         new_values = np.asarray(func(new))
-        order = np.argsort(np.concatenate([omega, new]), kind="stable")
-        omega = np.concatenate([omega, new])[order]
-        values = np.concatenate([values, new_values], axis=-1)[..., order]
+        omega = np.insert(omega, idx + 1, new)
+        values = np.insert(values, idx + 1, new_values, axis=-1)
+        # only the two halves of each split interval need checking again
+        pos = idx + np.arange(idx.size)            # left half's index after insertion
+        bad = np.insert(bad, idx + 1, False)
+        halves = np.concatenate([pos, pos + 1])
+        bad[halves] = needs_split(halves)
     with np.errstate(divide="ignore", invalid="ignore"):
         delta = np.nansum(np.angle(values[..., 1:] / values[..., :-1]), axis=-1)
     if np.any(values == 0):
