@@ -182,6 +182,17 @@ def _candidates(method, base, added, grid, delay, n_max, options):
     return list(sampled_critical_counts(base, added, grid, n_max=n_max, **options))
 
 
+def _alone_stable(method, inv, delay, options) -> bool:
+    """The inverter alone on a stiff bus, by the method's own model."""
+    if method == "nyquist":
+        return alone_verdict(inv, delay).stable
+    if method == "poles":
+        from .poles import alone_poles
+        return bool(alone_poles(inv, delay).real.max() < 0)
+    from .stability import is_stable
+    return is_stable([(inv, 1.0)], Grid(L=0.0), method=method, delay=delay, **options).stable
+
+
 def _verdicts(method, base, added, grid, delay, counts, options):
     """Stability (bool array) of ``base`` plus each of ``counts`` added inverters."""
     merged = merge_population(base)
@@ -244,9 +255,7 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
                          f"'exact', got {delay!r}")
     cands = _candidates(method, base, added, grid, delay, n_max, options)
-    from .stability import is_stable
-    if n_max > 1 and not is_stable([(added, 1.0)], Grid(L=0.0), method=method, delay=delay,
-                                   **options).stable:
+    if n_max > 1 and not _alone_stable(method, added, delay, options):
         cands.append((1.0, float("nan")))      # differential modes appear above one inverter
     cands.sort()
     values = [c for c, _ in cands]
