@@ -1,0 +1,800 @@
+"""Figures of the studies: matplotlib drawings of results computed elsewhere.
+
+Every function here only *draws*: it takes arrays, verdicts
+(:class:`criteria.NyquistVerdict`, :class:`criteria.Boundaries`,
+:class:`criteria.DelayLimit`) or Datasets that a study has already computed,
+and never calls back into :mod:`impedance` or :mod:`criteria` (a test replaces
+those functions by ones that raise and draws every figure). The figures
+follow the paper's:
+
+- :func:`plot_delay_locus` -- Fig. 4, roots of the inverter alone as ``Td`` grows;
+- :func:`plot_root_locus` -- Figs. 5-10, closed-loop poles as an added count grows;
+- :func:`plot_bode_atlas` -- the impedance-ratio picture behind eqs. 12-15;
+- :func:`plot_nyquist_atlas` -- minor-loop gain loci and their verdicts;
+- :func:`plot_hosting_chart` -- Table II as a chart of stable counts against ``Td``;
+- :func:`plot_waveforms` -- Figs. 11-16, simulated grid-side currents.
+
+Each function takes an optional ``ax`` (one panel) or ``fig`` (several
+panels) to draw into, returns the :class:`matplotlib.figure.Figure`, and
+saves a PNG at 150 dpi when ``path`` is given. The Agg backend is selected so
+that figures render without a screen. Every delay class gets the same colour
+in every figure (:func:`delay_color`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import colors as mcolors  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+__all__ = ["delay_color", "plot_delay_locus", "plot_root_locus", "plot_bode_atlas",
+           "plot_nyquist_atlas", "plot_hosting_chart", "plot_waveforms", "DPI"]
+
+#: Resolution of saved PNGs [dots per inch].
+DPI = 150
+
+TWO_PI = 2 * np.pi
+
+_STYLE = {
+    "font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "legend.fontsize": 8.5,
+    "xtick.labelsize": 9, "ytick.labelsize": 9, "figure.titlesize": 12,
+    "axes.grid": True, "grid.alpha": 0.35, "grid.linestyle": ":",
+    "axes.formatter.limits": (-3, 4), "axes.formatter.use_mathtext": True,
+}
+
+# The paper's delay classes (Tables II-IV) [us] -> colour; other delays use _DELAY_CMAP.
+_DELAY_COLORS = {0.0: "0.35", 67.5: "tab:blue", 72.0: "tab:green", 75.0: "tab:orange",
+                 79.5: "tab:purple", 82.5: "tab:red"}
+_DELAY_CMAP = "viridis"
+_DELAY_RANGE_US = (0.0, 100.0)
+# Aggregated loads of the impedance-ratio picture: a palette apart from the delay classes.
+_LOAD_COLORS = ("tab:brown", "tab:pink", "teal", "tab:olive", "darkgoldenrod", "tab:cyan")
+_STABLE_COLOR, _UNSTABLE_COLOR = "tab:green", "tab:red"
+_LEGEND_ABOVE = dict(loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, borderaxespad=0.1)
+
+
+def delay_color(Td: float):
+    """Colour of the delay class ``Td`` [s], the same in every figure.
+
+    The paper's delays (0, 67.5, 72, 75, 79.5, 82.5 us) have fixed distinct
+    colours; any other delay takes its colour from a colormap over 0-100 us.
+    """
+    us = float(Td) * 1e6
+    if not math.isfinite(us):
+        raise ValueError(f"Td must be a finite delay [s], got {Td!r}")
+    for key, color in _DELAY_COLORS.items():
+        if abs(us - key) < 1e-6:
+            return color
+    lo, hi = _DELAY_RANGE_US
+    return plt.get_cmap(_DELAY_CMAP)(min(max((us - lo) / (hi - lo), 0.0), 1.0))
+
+
+def _styled(func):
+    """Draw with the module's rc style (font sizes, grid) without touching the user's."""
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with plt.rc_context(_STYLE):
+            return func(*args, **kwargs)
+    return wrapper
+
+
+def _axes(ax, figsize):
+    if ax is None:
+        fig = plt.figure(figsize=figsize)
+        return fig, fig.add_subplot(1, 1, 1), True
+    return ax.figure, ax, False
+
+
+def _figure(fig, figsize):
+    if fig is None:
+        return plt.figure(figsize=figsize), True
+    if not isinstance(fig, Figure):
+        raise ValueError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
+    return fig, False
+
+
+def _finish(fig, path, layout: bool):
+    if layout:
+        fig.tight_layout()
+    if path is not None:
+        path = Path(path)
+        if path.suffix.lower() != ".png":
+            raise ValueError(f"path must name a .png file, got {str(path)!r}")
+        fig.savefig(path, dpi=DPI)
+    return fig
+
+
+def _freq_unit(max_hz: float):
+    """(divisor, unit) showing frequencies up to ``max_hz`` [Hz] with small numbers."""
+    return (1e3, "kHz") if max_hz >= 2e3 else (1.0, "Hz")
+
+
+def _fmt_freq(f_hz: float) -> str:
+    """``"235 Hz"``, ``"57.3 Hz"``, ``"3.30 kHz"``, ``"12.5 kHz"``."""
+    if f_hz >= 1e4:
+        return f"{f_hz / 1e3:.1f} kHz"
+    if f_hz >= 1e3:
+        return f"{f_hz / 1e3:.2f} kHz"
+    return f"{f_hz:.3g} Hz" if f_hz < 100 else f"{f_hz:.0f} Hz"
+
+
+def _us(Td: float) -> str:
+    return f"{Td * 1e6:.4g} µs"
+
+
+def _complex_2d(name, values, n):
+    a = np.asarray(values, dtype=complex)
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or a.shape[0] != n:
+        raise ValueError(f"{name} must be a complex array of shape ({n}, m) [rad/s], "
+                         f"got shape {np.shape(values)}")
+    return a
+
+
+def _real_1d(name, values, unit):
+    a = np.asarray(values, dtype=float)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D array [{unit}], got shape {a.shape}")
+    return a
+
+
+# --------------------------------------------------------------------------- root loci
+def _re_unit(max_abs: float):
+    """(divisor, unit) for real parts up to ``max_abs`` [1/s]."""
+    return (1e3, "10³/s") if max_abs >= 2e4 else (1.0, "1/s")
+
+
+def _dominant(p):
+    """Columns of the trajectories that cross the imaginary axis, else the pair nearest it."""
+    finite = np.isfinite(p)
+    any_f = finite.any(axis=0)
+    re_max = np.where(any_f, np.max(np.where(finite, p.real, -np.inf), axis=0), -np.inf)
+    re_min = np.where(any_f, np.min(np.where(finite, p.real, np.inf), axis=0), np.inf)
+    cross = np.nonzero((re_max > 0) & (re_min < 0))[0]
+    if cross.size:
+        return cross
+    order = np.argsort(re_max)[::-1]
+    top = re_max[order[0]]
+    if not np.isfinite(top):
+        return order[:2]
+    return order[re_max[order] >= top - 1e-6 * max(abs(top), 1.0)][:2]
+
+
+def _locus_figure(fig, param, p, *, norm, cmap, cbar_label, start_label, marks, notes,
+                  ticks, tick_label, zoom_re, title, zoom_title):
+    """Two panels, the whole locus and a zoom on its dominant pair (upper half-plane).
+
+    ``marks`` are ``(text, f [Hz], legend label)`` points on the imaginary
+    axis at ``±j 2 pi f``; ``ticks`` parameter values labelled along the
+    dominant trajectories in the zoom (``tick_label(value)`` gives the text).
+    """
+    ax_all, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.15]})
+    ok = np.isfinite(p)
+    c = np.broadcast_to(param[:, None], p.shape)
+    mark_f = [f for _, f, _ in marks]
+    f_top = max([np.max(np.abs(p.imag[ok])) / TWO_PI if ok.any() else 1.0] + mark_f)
+    div_all, unit_all = _freq_unit(f_top)
+    rdiv_all, runit_all = _re_unit(np.max(np.abs(p.real[ok])) if ok.any() else 1.0)
+
+    dom = _dominant(p)
+    pd, okd = p[:, dom], ok[:, dom]
+    r = np.max(pd.real[okd]) if okd.any() else -1.0
+    d = max(abs(r), 1e-9)
+    lo, hi = (min(r, 0.0) - 3 * d, max(r, 0.0) + 0.6 * d) if zoom_re is None else map(float, zoom_re)
+    inside = okd & (pd.real >= lo) & (pd.real <= hi) & (pd.imag >= 0)
+    f_in = list(pd.imag[inside] / TWO_PI) + [f for f in mark_f if f >= 0]
+    f_lo, f_hi = (min(f_in), max(f_in)) if f_in else (0.0, 1.0)
+    div_z, unit_z = _freq_unit(f_hi)
+    rdiv_z, runit_z = _re_unit(max(abs(lo), abs(hi)))
+    pad = 0.08 * max(f_hi - f_lo, 0.05 * f_hi, 1e-9)
+    y0, y1 = max(f_lo - pad, 0.0), f_hi + pad
+
+    sc = None
+    for ax, div, rdiv, runit, unit in ((ax_all, div_all, rdiv_all, runit_all, unit_all),
+                                       (ax_zoom, div_z, rdiv_z, runit_z, unit_z)):
+        ax.plot(p.real / rdiv, p.imag / TWO_PI / div, color="0.75", lw=0.8, zorder=1)
+        sc = ax.scatter(p.real[ok] / rdiv, p.imag[ok] / TWO_PI / div, c=c[ok], cmap=cmap, norm=norm,
+                        s=10, zorder=2, edgecolors="none")
+        start = np.isfinite(p[0])
+        ax.plot(p[0].real[start] / rdiv, p[0].imag[start] / TWO_PI / div, "x", color="k", ms=7,
+                mew=1.5, zorder=3, label=start_label)
+        ax.axvline(0.0, color="k", lw=1.0, zorder=0)
+        for k, (text, f, legend) in enumerate(marks):
+            ax.plot([0, 0], [f / div, -f / div], ls="none", marker="o", ms=8, mfc="none",
+                    mec="tab:red", mew=2, zorder=5, label=legend)
+        ax.set_xlabel(f"Re s [{runit}]")
+        ax.set_ylabel(f"Im s / 2π [{unit}]")
+    for k, (text, f, _) in enumerate(marks):
+        right = k % 2 == 0
+        ax_zoom.annotate(text, (0, f / div_z), xytext=(12 if right else -12, 0),
+                         textcoords="offset points", ha="left" if right else "right", va="center",
+                         fontsize=9, zorder=6,
+                         bbox=dict(boxstyle="round,pad=0.25", fc="white", ec="tab:red", alpha=0.9))
+    for value in ticks:
+        if not (param.min() <= value <= param.max()):
+            continue
+        i = int(np.argmin(np.abs(np.log(np.maximum(param, 1e-300)) - np.log(value)))
+                if value > 0 else np.argmin(np.abs(param - value)))
+        for z in pd[i]:
+            if np.isfinite(z) and lo <= z.real <= hi and y0 <= z.imag / TWO_PI <= y1:
+                ax_zoom.plot(z.real / rdiv_z, z.imag / TWO_PI / div_z, "o", ms=4, color="k", zorder=4)
+                ax_zoom.annotate(tick_label(value), (z.real / rdiv_z, z.imag / TWO_PI / div_z),
+                                 xytext=(-6, 4), textcoords="offset points", ha="right",
+                                 fontsize=8, color="0.15")
+    if notes:
+        ax_zoom.text(0.02, 0.02, "\n".join(notes), transform=ax_zoom.transAxes, fontsize=8.5,
+                     va="bottom", bbox=dict(fc="white", ec="0.6", alpha=0.9))
+    ax_zoom.set_xlim(lo / rdiv_z, hi / rdiv_z)
+    ax_zoom.set_ylim(y0 / div_z, y1 / div_z)
+    ax_all.indicate_inset([lo / rdiv_all, y0 / div_all, (hi - lo) / rdiv_all, (y1 - y0) / div_all],
+                          edgecolor="tab:red", alpha=0.9, lw=1.2)
+    ax_all.set_title("whole picture")
+    ax_zoom.set_title(zoom_title)
+    ax_all.legend(loc="best")
+    cb = fig.colorbar(sc, ax=[ax_all, ax_zoom], pad=0.015, fraction=0.04)
+    cb.set_label(cbar_label)
+    fig.suptitle(title)
+    return ax_all, ax_zoom
+
+
+@_styled
+def plot_delay_locus(Td, poles, limit=None, title: str = "Roots of one inverter alone as Td grows",
+                     *, fig=None, path=None, zoom_re=None):
+    """Root locus of the inverter alone on a stiff bus as the delay grows (Fig. 4).
+
+    Two panels: the whole locus, and a zoom (upper half-plane) on the pole
+    pair that crosses the imaginary axis (or the pair nearest to it).
+
+    Parameters
+    ----------
+    Td : array_like, shape (n,)
+        Total digital delays [s].
+    poles : array_like of complex, shape (n, m)
+        Roots of the inverter's characteristic equation at each delay [rad/s],
+        tracked so that each column is one trajectory (NaN for a missing root).
+    limit : criteria.DelayLimit, optional
+        The delay limit (eq. 11): ``.Td`` [s] and ``.frequency`` [Hz] of the
+        pole pair on the imaginary axis; marked and annotated
+        ``"Td = 85.9 µs, 3.30 kHz"``.
+    title : str
+        Title naming the case.
+    fig : matplotlib Figure, optional
+        An empty figure to draw into (default: a new one).
+    path : str or Path, optional
+        Save the figure there as a PNG at :data:`DPI`.
+    zoom_re : (float, float), optional
+        Real-part window of the zoom [1/s] (default: from the crossing pair).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    Td = _real_1d("Td", Td, "s")
+    p = _complex_2d("poles", poles, Td.size)
+    fig, own = _figure(fig, (13, 5.6))
+    us = Td * 1e6
+    marks = []
+    if limit is not None:
+        marks.append((f"Td = {limit.Td * 1e6:.1f} µs, {_fmt_freq(limit.frequency)}",
+                      float(limit.frequency), f"delay limit (eq. 11): Td = {_us(limit.Td)}"))
+    step = 10.0 if us.max() - us.min() > 30 else 5.0
+    ticks = np.arange(np.ceil(us.min() / step) * step, us.max() + 1e-9, step)
+    _locus_figure(fig, us, p, norm=mcolors.Normalize(us.min(), max(us.max(), us.min() + 1e-9)),
+                  cmap="plasma", cbar_label="total digital delay Td [µs]",
+                  start_label=f"Td = {us[0]:.3g} µs (start)", marks=marks, notes=[],
+                  ticks=ticks, tick_label=lambda v: f"{v:g} µs", zoom_re=zoom_re, title=title,
+                  zoom_title="pole pair crossing the imaginary axis (Im s > 0)")
+    if own:
+        fig.set_layout_engine("constrained")
+    return _finish(fig, path, False)
+
+
+@_styled
+def plot_root_locus(counts, poles, boundaries=None, title: str = "Closed-loop poles as the count grows",
+                    *, fig=None, path=None, zoom_re=None, count_symbol: str = "N"):
+    """Closed-loop pole trajectories as the added inverter count grows (Figs. 5-10).
+
+    Two panels: the whole picture, and a zoom (upper half-plane) on the
+    dominant pole pair, the trajectories that cross the imaginary axis (or
+    the pair nearest to it), with the counts labelled along them.
+
+    Parameters
+    ----------
+    counts : array_like, shape (n,)
+        Added inverter counts [-].
+    poles : array_like of complex, shape (n, m)
+        Closed-loop poles [rad/s], tracked so that each column is one
+        continuous trajectory (NaN for a missing pole).
+    boundaries : criteria.Boundaries, optional
+        Critical counts ``.counts`` and the crossing frequencies
+        ``.frequencies`` [Hz]; each is marked on the imaginary axis at
+        ``±j 2 pi f`` and labelled ``"N = 19.89 @ 235 Hz"`` (a NaN frequency,
+        a class unstable alone, is noted in text).
+    title : str
+        Title naming the case.
+    fig : matplotlib Figure, optional
+        An empty figure to draw into.
+    path : str or Path, optional
+        Save the figure there as a PNG at :data:`DPI`.
+    zoom_re : (float, float), optional
+        Real-part window of the zoom [1/s] (default: from the dominant trajectories).
+    count_symbol : str, default "N"
+        Name of the count in labels (e.g. ``"N3"``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    n = _real_1d("counts", counts, "-")
+    p = _complex_2d("poles", poles, n.size)
+    fig, own = _figure(fig, (13, 5.6))
+    positive = n[n > 0]
+    c_lo = positive.min() if positive.size else 1.0
+    c_hi = max(n.max(), c_lo * 1.0001)
+    log = c_hi / c_lo > 20
+    norm = mcolors.LogNorm(c_lo, c_hi) if log else mcolors.Normalize(n.min(), c_hi)
+    marks, notes = [], []
+    if boundaries is not None:
+        for k, (cnt, f) in enumerate(zip(boundaries.counts, boundaries.frequencies)):
+            if np.isfinite(f):
+                marks.append((f"{count_symbol} = {cnt:.2f} @ {_fmt_freq(f)}", float(f),
+                              "stability boundary" if not marks else None))
+            else:
+                notes.append(f"{count_symbol} = {cnt:.2f}: class unstable alone (differential modes)")
+    if log:
+        ticks = [m * 10.0 ** k for k in range(int(np.floor(np.log10(c_lo))), int(np.ceil(np.log10(c_hi))) + 1)
+                 for m in (1, 3)]
+    else:
+        ticks = list(np.linspace(n.min(), n.max(), 5))
+    _locus_figure(fig, np.maximum(n, c_lo), p, norm=norm, cmap="viridis",
+                  cbar_label=f"added inverter count {count_symbol} [-]",
+                  start_label=f"{count_symbol} = {n[0]:.3g} (start)", marks=marks, notes=notes,
+                  ticks=ticks, tick_label=lambda v: f"{count_symbol} = {v:g}", zoom_re=zoom_re,
+                  title=title, zoom_title="dominant pole pair near the imaginary axis (Im s > 0)")
+    if own:
+        fig.set_layout_engine("constrained")
+    return _finish(fig, path, False)
+
+
+# --------------------------------------------------------------------------- impedance ratio
+def _td_values(ds, dim):
+    if "Td" in ds.coords and ds["Td"].dims == (dim,):
+        return [float(v) for v in ds["Td"].values]
+    out = []
+    for label in ds[dim].values:
+        m = re.match(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(us|µs|ms|s)\b", str(label))
+        out.append(float(m.group(1)) * {"us": 1e-6, "µs": 1e-6, "ms": 1e-3, "s": 1.0}[m.group(2)]
+                   if m else None)
+    return out
+
+
+def _phase_diff(Zg, Zl):
+    """``arg Z_grid - arg Z_load`` in [0, 360) [deg]: 180 deg is the point -1 of ``Z_grid/Z_load``."""
+    return np.mod(np.degrees(np.angle(Zg) - np.angle(Zl)), 360.0)
+
+
+def _crossings(f, a, b):
+    """Frequencies where ``|a| = |b|`` on the sampled arrays (log-linear interpolation) [Hz]."""
+    g = np.log(np.abs(a)) - np.log(np.abs(b))
+    i = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
+    t = g[i] / (g[i] - g[i + 1])
+    return list(np.exp(np.log(f[i]) + t * (np.log(f[i + 1]) - np.log(f[i]))))
+
+
+@_styled
+def plot_bode_atlas(sweep_ds, boundary_loads=None,
+                    title: str = "Inverter admittances and the impedance ratio", *, fig=None, path=None):
+    """Bode atlas of an admittance sweep and the impedance-ratio picture (eqs. 12-15).
+
+    Panels: ``|Y_pv|`` [dB S] and its phase [deg] for each inverter class;
+    then, when ``boundary_loads`` is given, ``|Z_grid|`` against the
+    aggregated plant impedance ``|Z_load| = |1 / sum N_k Y_pv,k|`` [dB Ohm]
+    and their phase difference ``arg Z_grid - arg Z_load`` (mod 360, so that
+    180 deg is the critical point). Where the magnitudes meet, a vertical line
+    and the phase difference there are marked.
+
+    Parameters
+    ----------
+    sweep_ds : xarray.Dataset
+        From :func:`impedance.sweep`: ``Y_pv`` (inverter, frequency),
+        ``Z_grid`` (frequency), per-inverter coordinate ``Td`` [s],
+        ``frequency`` [Hz].
+    boundary_loads : list of dict, optional
+        Each ``{"label": str, "Z_load": complex array on sweep_ds.frequency
+        [Ohm], "frequency_cross": float [Hz] or None}``, computed by the
+        caller; with ``None`` the crossings are read off the sampled arrays.
+    title : str
+        Title naming the case.
+    fig : matplotlib Figure, optional
+    path : str or Path, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    for name in ("Y_pv", "Z_grid"):
+        if name not in sweep_ds:
+            raise ValueError(f"sweep_ds must hold {name!r} (an impedance.sweep Dataset)")
+    f = np.asarray(sweep_ds["frequency"].values, dtype=float)
+    loads = list(boundary_loads or [])
+    for k, load in enumerate(loads):
+        if "Z_load" not in load or np.shape(load["Z_load"]) != f.shape:
+            raise ValueError(f"boundary_loads[{k}]['Z_load'] must be a complex array of shape "
+                             f"{f.shape} (on sweep_ds.frequency) [Ohm]")
+    fig, own = _figure(fig, (9, 10.5 if loads else 6.5))
+    axes = fig.subplots(4 if loads else 2, 1, sharex=True,
+                        gridspec_kw={"height_ratios": [1.2, 1, 1.2, 1] if loads else [1.2, 1]})
+    Y = np.asarray(sweep_ds["Y_pv"].values)
+    labels = [str(v) for v in sweep_ds["inverter"].values]
+    tds = _td_values(sweep_ds, "inverter")
+    for i, (lbl, Td) in enumerate(zip(labels, tds)):
+        color = delay_color(Td) if Td is not None else f"C{i}"
+        name = f"Td = {_us(Td)}" if Td is not None else lbl
+        axes[0].semilogx(f, 20 * np.log10(np.abs(Y[i])), color=color, label=name)
+        axes[1].semilogx(f, np.degrees(np.angle(Y[i])), color=color, label=name)
+    axes[0].set_ylabel("|Y_pv| [dB S]")
+    axes[0].set_title("Norton admittance of one inverter, Y_pv (eq. 7)")
+    axes[0].legend(loc="best", ncol=2)
+    axes[1].set_ylabel("arg Y_pv [deg]")
+    axes[1].set_ylim(-190, 190)
+    axes[1].set_yticks([-180, -90, 0, 90, 180])
+    for y in (-90, 90):
+        axes[1].axhline(y, color="k", ls="--", lw=0.8)
+    axes[1].text(0.01, 0.97, "|arg Y_pv| > 90°: not passive", transform=axes[1].transAxes,
+                 va="top", fontsize=8.5, color="0.3")
+    if loads:
+        Zg = np.asarray(sweep_ds["Z_grid"].values)
+        ax_m, ax_p = axes[2], axes[3]
+        ax_m.semilogx(f, 20 * np.log10(np.abs(Zg)), color="k", lw=2, label="|Z_grid|")
+        for k, load in enumerate(loads):
+            color = _LOAD_COLORS[k % len(_LOAD_COLORS)]
+            Zl = np.asarray(load["Z_load"], dtype=complex)
+            label = str(load.get("label", f"load {k + 1}"))
+            ax_m.semilogx(f, 20 * np.log10(np.abs(Zl)), color=color, label=f"|Z_load|, {label}")
+            dphi = _phase_diff(Zg, Zl)
+            ax_p.semilogx(f, dphi, color=color, label=label)
+            fc = load.get("frequency_cross")
+            marks = [float(fc)] if fc is not None and np.isfinite(fc) else _crossings(f, Zg, Zl)
+            for j, fx in enumerate(marks):
+                at = float(np.interp(np.log(fx), np.log(f), np.unwrap(np.radians(dphi))))
+                at = np.mod(np.degrees(at), 360.0)
+                for ax in (ax_m, ax_p):
+                    ax.axvline(fx, color=color, ls=":", lw=1.3)
+                ax_p.plot(fx, at, "o", color=color, ms=6, mec="k")
+                ax_p.annotate(f"{_fmt_freq(fx)}: Δφ = {at:.2f}°", (fx, at),
+                              xytext=(6, 8 + 14 * ((k + j) % 3)), textcoords="offset points",
+                              fontsize=8.5, color=color,
+                              bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=color, alpha=0.85))
+        ax_m.set_ylabel("magnitude [dB Ω]")
+        ax_m.set_title("impedance ratio: grid Z_grid against the plant Z_load = 1 / Σ N_k Y_pv,k")
+        ax_m.legend(loc="best")
+        ax_p.axhline(180.0, color="k", ls="--", lw=1.0)
+        ax_p.text(0.01, 0.03, "180°: Z_grid/Z_load at −1", transform=ax_p.transAxes,
+                  fontsize=8.5, color="0.3")
+        ax_p.set_ylim(0, 360)
+        ax_p.set_yticks([0, 90, 180, 270, 360])
+        ax_p.set_ylabel("arg Z_grid − arg Z_load [deg]")
+        ax_p.legend(loc="upper right")
+    axes[-1].set_xlabel("frequency [Hz]")
+    axes[-1].set_xlim(f[0], f[-1])
+    fig.suptitle(title)
+    return _finish(fig, path, own)
+
+
+# --------------------------------------------------------------------------- Nyquist
+def _arrows(ax, z, window, color, reverse=False, count=3):
+    """Direction arrows on the part of the locus ``z`` inside ``window`` (x0, x1, y0, y1)."""
+    x0, x1, y0, y1 = window
+    inside = np.nonzero((z.real > x0) & (z.real < x1) & (z.imag > y0) & (z.imag < y1))[0]
+    inside = inside[inside < z.size - 1]
+    if inside.size < 2:
+        return
+    seg = np.abs(np.diff(z))[inside]
+    s = np.cumsum(seg)
+    for q in np.linspace(0, 1, count + 2)[1:-1]:
+        i = inside[min(np.searchsorted(s, q * s[-1]), inside.size - 1)]
+        a, b = (z[i + 1], z[i]) if reverse else (z[i], z[i + 1])
+        if a == b:
+            continue
+        ax.annotate("", xy=(b.real, b.imag), xytext=(a.real, a.imag),
+                    arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, mutation_scale=14))
+
+
+def _nyquist_detail(ax, branches, colors, window, scale, closest, z_close, at):
+    """Inset magnifying the loci around -1 (a different scale on each axis).
+
+    ``at = (branch, index)`` of the closest approach; the vertical scale is
+    that of the stretch of this branch around it that stays in the inset's
+    horizontal window.
+    """
+    hx = 3 * scale
+    z = branches[at[0]]
+    inside = (z.real > -1 - hx) & (z.real < -1 + hx)
+    a = b = at[1]
+    while a > 0 and inside[a - 1]:
+        a -= 1
+    while b < z.size - 1 and inside[b + 1]:
+        b += 1
+    im = np.max(np.abs(z.imag[a:b + 1]))
+    hy = float(np.clip(1.3 * im, 3 * closest, hx))
+    x0, x1, y0, y1 = window
+    pts = np.concatenate([np.concatenate([z, np.conj(z)]) for z in branches])
+    u, w = (pts.real - x0) / (x1 - x0), (pts.imag - y0) / (y1 - y0)
+    seen = (u >= 0) & (u <= 1) & (w >= 0) & (w <= 1)
+    corners = {(0.05, 0.05): seen & (u < 0.5) & (w < 0.42),
+               (0.53, 0.05): seen & (u > 0.5) & (w < 0.42),
+               (0.05, 0.45): seen & (u < 0.5) & (w > 0.42) & (w < 0.82)}
+    (cx, cy), _ = min(corners.items(), key=lambda kv: int(np.count_nonzero(kv[1])))
+    ins = ax.inset_axes([cx + 0.06, cy + 0.05, 0.36, 0.3])
+    for z, c in zip(branches, colors):
+        ins.plot(z.real, z.imag, color=c, lw=1.4)
+        ins.plot(z.real, -z.imag, color=c, lw=1.0, ls="--")
+        _arrows(ins, z, (-1 - hx, -1 + hx, -hy, hy), c, count=1)
+        _arrows(ins, np.conj(z), (-1 - hx, -1 + hx, -hy, hy), c, reverse=True, count=1)
+    ins.plot(-1, 0, marker="+", color="tab:red", ms=10, mew=2, ls="none", zorder=5)
+    ins.plot([-1, z_close.real], [0, z_close.imag], color="tab:red", lw=1, ls=":")
+    ins.plot(z_close.real, z_close.imag, "o", ms=4, mfc="none", mec="tab:red")
+    ins.axhline(0.0, color="0.5", lw=0.6)
+    ins.set_xlim(-1 - hx, -1 + hx)
+    ins.set_ylim(-hy, hy)
+    ins.tick_params(labelsize=7)
+    ins.set_title("detail near −1 (axes not to scale)", fontsize=7.5)
+    ins.set_facecolor("white")
+    for k in ("xaxis", "yaxis"):
+        getattr(ins, k).get_offset_text().set_fontsize(7)
+    return ins
+
+
+def _verdict_color(verdict):
+    pop = getattr(verdict, "population", ())
+    if pop and len(pop) == 1:
+        return delay_color(pop[0][0].Td)
+    return "0.15"
+
+
+@_styled
+def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g Σ N_k Y_pv,k",
+                       *, fig=None, path=None, ncols: int = 2):
+    """Nyquist loci of the minor-loop gain, one panel per verdict.
+
+    Each panel shows ``L(j w)`` for positive frequencies (solid, with arrows
+    towards higher frequency) and its mirror for negative ones (dashed),
+    zoomed on the critical point -1 (a window of +-1.5, widened to include
+    the closest approach), the unit circle and the closest approach.
+
+    Parameters
+    ----------
+    entries : sequence of (str, NyquistVerdict)
+        A label naming the case (e.g. ``"N = 21"``) and its verdict
+        (``.frequency`` [Hz], ``.L``, ``.stable``, ``.encirclements``,
+        ``.closest_approach``, ``.closest_frequency`` [Hz]). A
+        :class:`criteria.GeneralizedVerdict` (``.eigenloci``) draws each
+        characteristic locus.
+    title : str
+    fig : matplotlib Figure, optional
+    path : str or Path, optional
+    ncols : int, default 2
+        Panels per row.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    entries = list(entries)
+    if not entries:
+        raise ValueError("entries must hold at least one (label, verdict) pair")
+    if isinstance(ncols, bool) or not isinstance(ncols, int) or ncols < 1:
+        raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
+    ncols = min(ncols, len(entries))
+    nrows = math.ceil(len(entries) / ncols)
+    fig, own = _figure(fig, (5.6 * ncols, 5.2 * nrows + 0.5))
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    theta = np.linspace(0, TWO_PI, 400)
+    for ax, (label, v) in zip(axes, entries):
+        f = np.asarray(v.frequency, dtype=float)
+        if hasattr(v, "eigenloci"):
+            loci = np.asarray(v.eigenloci, dtype=complex)
+            loci = loci.reshape(f.size, -1)
+            dist = np.abs(1 + loci)
+            i, j = np.unravel_index(np.nanargmin(dist), dist.shape)
+            closest, f_close, z_close = float(dist[i, j]), float(f[i]), loci[i, j]
+            at = (int(j), int(i))
+            branches = [loci[:, k] for k in range(loci.shape[1])]
+        else:
+            L = np.asarray(v.L, dtype=complex)
+            closest, f_close = float(v.closest_approach), float(v.closest_frequency)
+            at = (0, int(np.argmin(np.abs(f - f_close))))
+            z_close = L[at[1]]
+            branches = [L]
+        h = max(1.5, 1.3 * closest)
+        window = (-1 - h, -1 + h, -h, h)
+        color = _verdict_color(v)
+        ax.plot(np.cos(theta), np.sin(theta), color="0.55", lw=0.9, ls="-.", label="|L| = 1")
+        for k, z in enumerate(branches):
+            c = color if len(branches) == 1 else f"C{k}"
+            ax.plot(z.real, z.imag, color=c, lw=1.6, label="ω > 0" if k == 0 else None)
+            ax.plot(z.real, -z.imag, color=c, lw=1.1, ls="--", label="ω < 0 (mirror)" if k == 0 else None)
+            _arrows(ax, z, window, c)
+            _arrows(ax, np.conj(z), window, c, reverse=True, count=2)
+        ax.plot(-1, 0, marker="+", color="tab:red", ms=14, mew=2.5, ls="none", zorder=5,
+                label="critical point −1")
+        ax.plot([-1, z_close.real], [0, z_close.imag], color="tab:red", lw=1, ls=":")
+        ax.plot(z_close.real, z_close.imag, "o", ms=5, mfc="none", mec="tab:red",
+                label=f"min |1 + L| = {closest:.3g} @ {_fmt_freq(f_close)}")
+        ax.set_xlim(window[0], window[1])
+        ax.set_ylim(window[2], window[3])
+        cross = [abs(re + 1) for _, re in getattr(v, "crossings", ())]
+        scale = max([closest] + ([min(cross)] if cross else []))
+        if 0 < scale < h / 15:
+            _nyquist_detail(ax, branches, [color if len(branches) == 1 else f"C{k}"
+                                           for k in range(len(branches))],
+                            window, scale, closest, z_close, at)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("Re L(jω) [-]")
+        ax.set_ylabel("Im L(jω) [-]")
+        verdict = "stable" if v.stable else "unstable"
+        ax.set_title(f"{label}: {verdict}\n{v.encirclements} clockwise encirclement(s) of −1, "
+                     f"Z = {v.closed_loop_rhp_poles}",
+                     color=_STABLE_COLOR if v.stable else _UNSTABLE_COLOR)
+        ax.legend(loc="upper right", fontsize=7.5, framealpha=0.9)
+    for ax in axes[len(entries):]:
+        ax.set_visible(False)
+    fig.suptitle(title)
+    return _finish(fig, path, own)
+
+
+# --------------------------------------------------------------------------- Table II
+@_styled
+def plot_hosting_chart(Td, lower, upper, rating: float = 500e3, paper=None,
+                       title: str = "Stable inverter counts against the digital delay",
+                       *, ax=None, path=None, count_symbol: str = "N"):
+    """Stable and unstable inverter counts against the delay (Table II as a chart).
+
+    Parameters
+    ----------
+    Td : array_like, shape (n,)
+        Total digital delays [s].
+    lower, upper : array_like, shape (n,)
+        First and second critical counts [-] (NaN where none): the plant is
+        unstable for ``lower < N < upper``; the band between them is shaded
+        (up to the top of the chart where only ``lower`` exists).
+    rating : float, default 500e3
+        Rated power of one inverter [W], for the capacity axis in MW.
+    paper : sequence of (Td [s], lower, upper), optional
+        Published points, marked with distinct markers.
+    title : str
+    ax : matplotlib Axes, optional
+    path : str or Path, optional
+    count_symbol : str, default "N"
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    Td = _real_1d("Td", Td, "s")
+    lo = _real_1d("lower", lower, "-")
+    hi = _real_1d("upper", upper, "-")
+    if lo.shape != Td.shape or hi.shape != Td.shape:
+        raise ValueError(f"lower and upper must have the shape of Td {Td.shape}, "
+                         f"got {lo.shape} and {hi.shape}")
+    if not (isinstance(rating, (int, float)) and math.isfinite(rating) and rating > 0):
+        raise ValueError(f"rating must be positive [W], got {rating!r}")
+    fig, ax, own = _axes(ax, (8, 5.5))
+    order = np.argsort(Td)
+    x, lo, hi = Td[order] * 1e6, lo[order], hi[order]
+    pts = list(paper or [])
+    finite = np.concatenate([lo[np.isfinite(lo)], hi[np.isfinite(hi)],
+                             np.array([v for p in pts for v in p[1:]], dtype=float)])
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    y_min = finite.min() / 2 if finite.size else 0.5
+    y_max = finite.max() * 2.5 if finite.size else 10.0
+    top = np.where(np.isfinite(hi), hi, y_max)
+    band = np.isfinite(lo)
+    ax.fill_between(x, lo, top, where=band, color=_UNSTABLE_COLOR, alpha=0.15, lw=0,
+                    label="unstable band", interpolate=False)
+    ax.plot(x, lo, "-o", color="tab:blue", ms=4, label="first critical count (stability lost)")
+    ax.plot(x, hi, "-s", color="tab:purple", ms=4, label="second critical count (stability regained)")
+    markers = []
+    for Tp, pl, pu in pts:
+        markers.append((Tp * 1e6, pl, pu))
+    if markers:
+        mx = np.array(markers, dtype=float)
+        ax.plot(mx[:, 0], mx[:, 1], "v", ms=9, mfc="none", mec="k", mew=1.5, ls="none",
+                label="published, lower bound")
+        ax.plot(mx[:, 0], mx[:, 2], "^", ms=9, mfc="none", mec="k", mew=1.5, ls="none",
+                label="published, upper bound")
+    ax.set_yscale("log")
+    ax.set_ylim(y_min, y_max)
+    ax.set_xlabel("total digital delay Td [µs]")
+    ax.set_ylabel(f"inverter count {count_symbol} [-]")
+    ax.set_title(title)
+    sec = ax.secondary_yaxis("right", functions=(lambda n: n * rating / 1e6,
+                                                 lambda mw: mw * 1e6 / rating))
+    sec.set_ylabel(f"plant capacity {count_symbol} × {rating / 1e3:g} kW [MW]")
+    ax.text(0.02, 0.03, "stable", transform=ax.transAxes, fontsize=10, color="tab:green",
+            fontweight="bold")
+    ax.text(0.02, 0.96, "stable" if np.all(np.isfinite(hi[band])) else "",
+            transform=ax.transAxes, fontsize=10, color="tab:green", fontweight="bold", va="top")
+    ax.legend(loc="center left", fontsize=8)
+    return _finish(fig, path, own)
+
+
+# --------------------------------------------------------------------------- Figs. 11-16
+@_styled
+def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variable: str = "i_s"):
+    """Simulated grid-side currents of each class against time (Figs. 11-16).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A simulation Dataset: coordinate ``time`` [s]; ``i_s`` with dims
+        ``(class, time)`` [A]; optional ``u_bus`` (time) [V], drawn in an
+        extra panel. Per-class coordinates ``Td`` [s] and ``count`` [-] are
+        used in labels when present. ``attrs["verdict"]`` (a string) and
+        ``attrs["case"]`` go into the title.
+    title : str, optional
+        Title naming the case (default ``attrs["case"]`` or a generic one).
+    fig : matplotlib Figure, optional
+    path : str or Path, optional
+    variable : str, default "i_s"
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if variable not in ds or "time" not in ds.coords:
+        raise ValueError(f"ds must hold {variable!r} over the coordinate 'time' [s]")
+    da = ds[variable]
+    if da.ndim == 1:
+        da = da.expand_dims("class")
+    dim = [d for d in da.dims if d != "time"]
+    if len(dim) != 1:
+        raise ValueError(f"{variable} must have dims (class, time), got {da.dims}")
+    dim = dim[0]
+    da = da.transpose(dim, "time")
+    t_ms = np.asarray(ds["time"].values, dtype=float) * 1e3
+    has_u = "u_bus" in ds
+    n_cls = da.sizes[dim]
+    fig, own = _figure(fig, (9, 2.3 * (n_cls + has_u) + 1.0))
+    axes = np.atleast_1d(fig.subplots(n_cls + has_u, 1, sharex=True, squeeze=False)).ravel()
+    labels = [str(v) for v in da[dim].values] if dim in da.coords else [str(i) for i in range(n_cls)]
+    tds = _td_values(ds, dim) if dim in ds.coords else [None] * n_cls
+    counts = ([float(v) for v in ds["count"].values]
+              if "count" in ds.coords and ds["count"].dims == (dim,) else [None] * n_cls)
+    units = da.attrs.get("units", "A")
+    long = da.attrs.get("long_name", "grid-side current")
+    for i, ax in enumerate(axes[:n_cls]):
+        Td = tds[i]
+        color = delay_color(Td) if Td is not None else f"C{i}"
+        name = f"Td = {_us(Td)}" if Td is not None else labels[i]
+        if counts[i] is not None:
+            name += f", N = {counts[i]:g}"
+        ax.plot(t_ms, np.asarray(da.values[i], dtype=float), color=color, lw=1.0, label=name)
+        ax.set_ylabel(f"{variable} [{units}]")
+        ax.legend(**_LEGEND_ABOVE)
+    if has_u:
+        u = ds["u_bus"]
+        axes[-1].plot(t_ms, np.asarray(u.values, dtype=float).reshape(-1), color="0.2", lw=1.0,
+                      label=u.attrs.get("long_name", "bus voltage"))
+        axes[-1].set_ylabel(f"u_bus [{u.attrs.get('units', 'V')}]")
+        axes[-1].legend(**_LEGEND_ABOVE)
+    axes[-1].set_xlabel("time [ms]")
+    axes[-1].set_xlim(t_ms[0], t_ms[-1])
+    axes[0].set_title(long, loc="left")
+    head = title or str(ds.attrs.get("case", "Simulated grid-side current"))
+    verdict = ds.attrs.get("verdict")
+    if isinstance(verdict, str) and verdict:
+        head += f" — {verdict}"
+    fig.suptitle(head)
+    return _finish(fig, path, own)

@@ -1,0 +1,412 @@
+"""Figures only draw what they are given: synthetic results with known answers
+(closed-form loci, magnitudes that meet at a known frequency) go in, and the
+drawn data, labels, titles and PNGs are checked; a last test makes the model
+and criteria functions raise and draws every figure."""
+
+import re
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.image as mimage  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.collections import PathCollection, PolyCollection  # noqa: E402
+
+import criteria  # noqa: E402
+import impedance  # noqa: E402
+from criteria import Boundaries, DelayLimit, NyquistVerdict  # noqa: E402
+from impedance import Grid, Inverter, frequency_grid, make_dataset, sweep  # noqa: E402
+from studies import figures  # noqa: E402
+
+UNIT = re.compile(r"\[[^\]]+\]|\([^)]+\)")
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+# ----------------------------------------------------------------- synthetic results
+def _third_order_verdict(k, stable, encirclements, label_pop=()):
+    """L(jw) = k / (1 + jw)^3: crosses the negative real axis at w = sqrt(3), Re L = -k/8."""
+    f = np.geomspace(1e-3, 1e2, 400)
+    w = 2 * np.pi * f
+    L = k / (1 + 1j * w) ** 3
+    i = int(np.argmin(np.abs(1 + L)))
+    return NyquistVerdict(
+        stable=stable, encirclements=encirclements, open_loop_rhp_poles=0,
+        closed_loop_rhp_poles=encirclements, alone=(), closest_approach=float(np.abs(1 + L[i])),
+        closest_frequency=float(f[i]), crossings=((np.sqrt(3) / (2 * np.pi), -k / 8),),
+        count_residual=0.0, converged=True, population=tuple(label_pop), delay="exact",
+        frequency=f, L=L)
+
+
+def _count_poles():
+    """Poles of (s^2 + a(n) s + w0^2)(s + 5e4) with a(n) = 20 (1 - n/10)(1 - n/100):
+    the pair crosses the axis at n = 10 and n = 100, at s = +-j w0."""
+    n = np.geomspace(0.5, 500, 300)
+    w0 = 2 * np.pi * 235.0
+    a = 20 * (1 - n / 10) * (1 - n / 100)
+    disc = np.sqrt((a / 2) ** 2 - w0**2 + 0j)
+    p = np.stack([-a / 2 + disc, -a / 2 - disc, np.full(n.shape, -5e4 + 0j)], axis=1)
+    return n, p, w0
+
+
+def _boundaries():
+    return Boundaries(counts=(10.0, 100.0), frequencies=(235.0, 235.0), stable_at_start=True,
+                      candidates=(10.0, 100.0), method="nyquist", delay="exact", n_max=500.0)
+
+
+def _delay_poles():
+    """Poles of s^2 - 2 c (Td - T0) s + w0^2 (crossing at Td = T0 = 85.9 us, 3.30 kHz) and
+    a real pole -1/Td."""
+    Td = np.linspace(20e-6, 100e-6, 81)
+    T0, w0 = 85.9e-6, 2 * np.pi * 3300.0
+    sigma = 2e7 * (Td - T0)
+    disc = np.sqrt(sigma**2 - w0**2 + 0j)
+    return Td, np.stack([sigma + disc, sigma - disc, -1 / Td + 0j], axis=1)
+
+
+def _sweep():
+    inv = Inverter.paper()
+    return sweep({"67.5us": inv.with_delay(67.5e-6), "75us": inv}, Grid(L=38e-6),
+                 frequency_grid(10.0, 1e4, 50))
+
+
+def _waveform_ds(with_u=True, verdict="unstable (N5 > 10)"):
+    t = np.linspace(0, 0.1, 501)
+    i = np.stack([100 * np.sin(2 * np.pi * 50 * t), 120 * np.sin(2 * np.pi * 50 * t + 0.3)])
+    data = {"i_s": (("class", "time"), i, {"units": "A", "long_name": "grid-side current"})}
+    if with_u:
+        data["u_bus"] = (("time",), 311 * np.sin(2 * np.pi * 50 * t),
+                         {"units": "V", "long_name": "bus voltage"})
+    coords = {"time": ("time", t, {"units": "s", "long_name": "time"}),
+              "class": ("class", np.array(["67.5us", "75us"], dtype=object),
+                        {"units": "1", "long_name": "inverter class"}),
+              "Td": ("class", np.array([67.5e-6, 75e-6]), {"units": "s", "long_name": "delay"}),
+              "count": ("class", np.array([8.0, 12.0]), {"units": "1", "long_name": "count"})}
+    attrs = {"case": "Case I, N1 = 8"}
+    if verdict:
+        attrs["verdict"] = verdict
+    return make_dataset("simulation", data, coords, attrs)
+
+
+def _labelled(ax):
+    for text in (ax.get_xlabel(), ax.get_ylabel()):
+        assert text and UNIT.search(text), f"label {text!r} lacks a unit"
+
+
+def _suptitle(fig):
+    return fig._suptitle.get_text() if fig._suptitle is not None else ""
+
+
+def _png_ok(path, fig):
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    h, w = mimage.imread(path).shape[:2]
+    fw, fh = fig.get_size_inches()
+    assert (h, w) == (round(fh * figures.DPI), round(fw * figures.DPI))
+
+
+# ----------------------------------------------------------------- colours
+def test_delay_colors_are_fixed_and_distinct_for_the_paper_classes():
+    paper = [0, 67.5e-6, 72e-6, 75e-6, 79.5e-6, 82.5e-6]
+    colors = [matplotlib.colors.to_rgba(figures.delay_color(td)) for td in paper]
+    assert len(set(colors)) == len(paper)
+    assert figures.delay_color(75e-6) == figures.delay_color(75.0e-6 + 1e-13)
+    with pytest.raises(ValueError, match="Td"):
+        figures.delay_color(float("nan"))
+
+
+# ----------------------------------------------------------------- Fig. 4
+def test_delay_locus_marks_the_limit(tmp_path):
+    Td, p = _delay_poles()
+    lim = DelayLimit(Td=85.9e-6, frequency=3300.0, method="nyquist", delay="exact")
+    path = tmp_path / "delay.png"
+    fig = figures.plot_delay_locus(Td, p, lim, title="inverter alone, case A", path=path)
+    assert isinstance(fig, matplotlib.figure.Figure)
+    assert len(fig.axes) == 3                     # whole, zoom, colorbar
+    ax_all, ax_zoom = fig.axes[:2]
+    assert "case A" in _suptitle(fig)
+    for ax in (ax_all, ax_zoom):
+        _labelled(ax)
+        assert any(isinstance(c, PathCollection) for c in ax.collections)
+        assert any(np.allclose(ln.get_xdata(), 0) and len(ln.get_xdata()) == 2
+                   for ln in ax.get_lines())      # the imaginary axis
+    assert "[µs]" in fig.axes[2].get_ylabel()
+    texts = [t.get_text() for t in ax_zoom.texts]
+    assert "Td = 85.9 µs, 3.30 kHz" in texts
+    # the limit is drawn at +-3.30 (kHz) on the axis
+    star = [ln for ln in ax_zoom.get_lines() if ln.get_label().startswith("delay limit")]
+    assert star and np.allclose(np.sort(star[0].get_ydata()), [-3.3, 3.3])
+    # the zoom holds the crossing and the axis
+    x0, x1 = ax_zoom.get_xlim()
+    y0, y1 = ax_zoom.get_ylim()
+    assert x0 < 0 < x1 and y0 < 3.3 < y1
+    _png_ok(path, fig)
+
+
+# ----------------------------------------------------------------- Figs. 5-10
+def test_root_locus_zooms_on_the_crossing_pair_and_labels_boundaries(tmp_path):
+    n, p, w0 = _count_poles()
+    path = tmp_path / "locus.png"
+    fig = figures.plot_root_locus(n, p, _boundaries(), title="Case I, N1 = 8", path=path,
+                                  count_symbol="N5")
+    assert len(fig.axes) == 3
+    ax_all, ax_zoom = fig.axes[:2]
+    assert "Case I, N1 = 8" in _suptitle(fig)
+    for ax in (ax_all, ax_zoom):
+        _labelled(ax)
+    assert "N5" in fig.axes[2].get_ylabel()
+    assert isinstance(fig.axes[2].collections[0].norm, matplotlib.colors.LogNorm) or \
+        fig.axes[2].get_yscale() == "log"
+    texts = [t.get_text() for t in ax_zoom.texts]
+    assert "N5 = 10.00 @ 235 Hz" in texts and "N5 = 100.00 @ 235 Hz" in texts
+    # zoom: the pair's excursion into the RHP is max(-a/2) over n, found independently
+    a = 20 * (1 - n / 10) * (1 - n / 100)
+    r = np.max(-a / 2)
+    x0, x1 = ax_zoom.get_xlim()
+    assert x0 < 0 < r < x1
+    assert x1 < 2 * r                        # zoomed: far from the -5e4 pole
+    y0, y1 = ax_zoom.get_ylim()
+    assert y0 >= 0 and y0 < 235.0 < y1      # upper half-plane around 235 Hz
+    # whole picture reaches the far pole (in 10^3/s)
+    assert ax_all.get_xlim()[0] <= -50.0 and "10³" in ax_all.get_xlabel()
+    # boundary markers on the axis at +- f in both panels
+    marks = [ln for ln in ax_zoom.get_lines() if ln.get_label() == "stability boundary"]
+    assert marks and np.allclose(np.sort(marks[0].get_ydata()), [-235.0, 235.0])
+    _png_ok(path, fig)
+
+
+def test_root_locus_notes_a_boundary_without_frequency():
+    n, p, _ = _count_poles()
+    b = Boundaries(counts=(1.0, 10.0), frequencies=(float("nan"), 235.0), stable_at_start=True,
+                   candidates=(1.0, 10.0), method="nyquist", delay="exact", n_max=500.0)
+    fig = figures.plot_root_locus(n, p, b, title="unstable alone")
+    texts = " ".join(t.get_text() for t in fig.axes[1].texts)
+    assert "unstable alone" in texts and "N = 10.00 @ 235 Hz" in texts
+
+
+def test_root_locus_rejects_mismatched_shapes():
+    n, p, _ = _count_poles()
+    with pytest.raises(ValueError, match="poles"):
+        figures.plot_root_locus(n[:-1], p)
+
+
+# ----------------------------------------------------------------- impedance ratio
+def test_bode_atlas_admittances_only():
+    ds = _sweep()
+    fig = figures.plot_bode_atlas(ds, title="Table I inverters")
+    assert len(fig.axes) == 2
+    assert "Table I inverters" in _suptitle(fig)
+    mag, ph = fig.axes
+    assert mag.get_xscale() == "log"
+    assert "[dB S]" in mag.get_ylabel() and "[deg]" in ph.get_ylabel()
+    assert "[Hz]" in ph.get_xlabel()
+    curves = [ln for ln in mag.get_lines() if ln.get_label().startswith("Td = ")]
+    assert [ln.get_label() for ln in curves] == ["Td = 67.5 µs", "Td = 75 µs"]
+    # the drawn data are 20 log10 |Y_pv| of the Dataset, coloured by delay class
+    np.testing.assert_allclose(curves[1].get_ydata(),
+                               20 * np.log10(np.abs(ds["Y_pv"].sel(inverter="75us").values)))
+    assert matplotlib.colors.same_color(curves[1].get_color(), figures.delay_color(75e-6))
+
+
+def test_bode_atlas_marks_the_magnitude_crossing_and_phase_difference(tmp_path):
+    ds = _sweep()
+    f = ds["frequency"].values
+    R0 = 0.5                                  # |j 2 pi f L| = R0 at f = R0 / (2 pi L)
+    f_meet = R0 / (2 * np.pi * 38e-6)
+    Y75 = ds["Y_pv"].sel(inverter="75us").values
+    loads = [{"label": "resistor R0", "Z_load": np.full(f.shape, R0 + 0j), "frequency_cross": None},
+             {"label": "N = 19.91", "Z_load": 1 / (19.91 * Y75), "frequency_cross": 235.0}]
+    path = tmp_path / "bode.png"
+    fig = figures.plot_bode_atlas(ds, loads, title="75 us boundaries", path=path)
+    assert len(fig.axes) == 4
+    for ax in fig.axes:
+        assert ax.get_ylabel() and UNIT.search(ax.get_ylabel())
+    ax_m, ax_p = fig.axes[2], fig.axes[3]
+    vlines = sorted(ln.get_xdata()[0] for ln in ax_m.get_lines()
+                    if len(ln.get_xdata()) == 2 and ln.get_xdata()[0] == ln.get_xdata()[1])
+    assert len(vlines) == 2
+    assert vlines[1] == pytest.approx(f_meet, rel=1e-9)      # log-linear: exact for these
+    assert vlines[0] == pytest.approx(235.0)
+    texts = [t.get_text() for t in ax_p.texts]
+    # an inductor against a resistor: 90 deg apart
+    assert any(t.endswith("Δφ = 90.00°") and t.startswith(figures._fmt_freq(f_meet)) for t in texts)
+    labels = [ln.get_label() for ln in ax_m.get_lines()]
+    assert "|Z_grid|" in labels and "|Z_load|, N = 19.91" in labels
+    _png_ok(path, fig)
+
+
+def test_bode_atlas_rejects_loads_on_another_grid():
+    ds = _sweep()
+    with pytest.raises(ValueError, match="Z_load"):
+        figures.plot_bode_atlas(ds, [{"label": "x", "Z_load": np.ones(7), "frequency_cross": None}])
+
+
+# ----------------------------------------------------------------- Nyquist
+def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
+    inv = Inverter.paper()
+    entries = [("N = 4 (k = 4)", _third_order_verdict(4.0, True, 0, [(inv, 4)])),
+               ("N = 12 (k = 12)", _third_order_verdict(12.0, False, 2)),
+               ("N = 7.9 (k = 7.9)", _third_order_verdict(7.9, True, 0))]
+    path = tmp_path / "nyq.png"
+    fig = figures.plot_nyquist_atlas(entries, title="third-order loops", path=path)
+    assert "third-order loops" in _suptitle(fig)
+    grid = fig.axes
+    assert len(grid) == 4 and [ax.get_visible() for ax in grid] == [True, True, True, False]
+    for ax, (label, v) in zip(grid, entries):
+        title = ax.get_title()
+        assert label in title and ("unstable" if not v.stable else "stable") in title
+        assert str(v.encirclements) in title
+        _labelled(ax)
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        assert (x0 + x1) / 2 == pytest.approx(-1) and (y0 + y1) / 2 == pytest.approx(0)
+        assert (x1 - x0) / 2 >= max(1.5, v.closest_approach)
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        np.testing.assert_allclose(lines["ω > 0"].get_ydata(), v.L.imag)
+        np.testing.assert_allclose(lines["ω < 0 (mirror)"].get_ydata(), -v.L.imag)
+        assert lines["ω < 0 (mirror)"].get_linestyle() == "--"
+        np.testing.assert_allclose(np.hypot(*lines["|L| = 1"].get_data()), 1.0)
+        assert lines["critical point −1"].get_xdata()[0] == -1
+        assert any(type(c).__name__ == "Annotation" and c.arrow_patch is not None
+                   for c in ax.texts + ax.get_children())          # direction arrows
+    # a locus grazing -1 (k = 7.9 crosses at -0.9875) gets a magnified inset; the others not
+    assert len(grid[0].child_axes) == 0 and len(grid[1].child_axes) == 0
+    (inset,) = grid[2].child_axes
+    ix0, ix1 = inset.get_xlim()
+    assert ix0 < -0.9875 < ix1 and ix1 - ix0 < 0.2
+    # a single-class population takes its delay class's colour
+    assert matplotlib.colors.same_color(
+        {ln.get_label(): ln for ln in grid[0].get_lines()}["ω > 0"].get_color(),
+        figures.delay_color(inv.Td))
+    _png_ok(path, fig)
+
+
+def test_nyquist_atlas_needs_entries():
+    with pytest.raises(ValueError, match="entries"):
+        figures.plot_nyquist_atlas([])
+
+
+# ----------------------------------------------------------------- Table II chart
+def test_hosting_chart_band_twin_axis_and_published_points(tmp_path):
+    Td = np.array([40e-6, 67.5e-6, 75e-6, 82.5e-6])
+    lower = np.array([np.nan, 47.3, 19.9, 9.1])
+    upper = np.array([np.nan, 613.8, 708.8, 794.5])
+    paper = [(67.5e-6, 48, 613), (75e-6, 20, 708), (82.5e-6, 9, 794)]
+    path = tmp_path / "hosting.png"
+    fig = figures.plot_hosting_chart(Td, lower, upper, rating=500e3, paper=paper,
+                                     title="Table II, L_g = 38 uH", path=path)
+    (ax,) = fig.axes
+    assert "Table II, L_g = 38 uH" in ax.get_title()
+    _labelled(ax)
+    assert "[µs]" in ax.get_xlabel() and ax.get_yscale() == "log"
+    assert any(isinstance(c, PolyCollection) for c in ax.collections)     # the unstable band
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    np.testing.assert_allclose(lines["first critical count (stability lost)"].get_xdata(), Td * 1e6)
+    np.testing.assert_allclose(lines["published, upper bound"].get_ydata(), [613, 708, 794])
+    assert lines["published, lower bound"].get_marker() != lines["published, upper bound"].get_marker()
+    (sec,) = ax.child_axes
+    assert "[MW]" in sec.get_ylabel()
+    fig.canvas.draw()
+    np.testing.assert_allclose(sec.get_ylim(), np.array(ax.get_ylim()) * 500e3 / 1e6)
+    _png_ok(path, fig)
+
+
+def test_hosting_chart_rejects_bad_input():
+    with pytest.raises(ValueError, match="rating"):
+        figures.plot_hosting_chart([75e-6], [20.0], [700.0], rating=-1.0)
+    with pytest.raises(ValueError, match="shape"):
+        figures.plot_hosting_chart([75e-6, 80e-6], [20.0], [700.0])
+
+
+# ----------------------------------------------------------------- Figs. 11-16
+def test_waveforms_per_class_panels_in_ms(tmp_path):
+    ds = _waveform_ds()
+    path = tmp_path / "wave.png"
+    fig = figures.plot_waveforms(ds, path=path)
+    assert len(fig.axes) == 3                  # two classes and the bus voltage
+    head = _suptitle(fig)
+    assert "Case I, N1 = 8" in head and "unstable (N5 > 10)" in head
+    for ax in fig.axes:                        # shared time axis: labelled at the bottom
+        assert UNIT.search(ax.get_ylabel())
+    assert fig.axes[-1].get_xlabel() == "time [ms]"
+    assert fig.axes[0].get_ylabel() == "i_s [A]" and fig.axes[-1].get_ylabel() == "u_bus [V]"
+    (line,) = fig.axes[1].get_lines()
+    np.testing.assert_allclose(line.get_xdata(), ds["time"].values * 1e3)
+    np.testing.assert_allclose(line.get_ydata(), ds["i_s"].values[1])
+    assert line.get_label() == "Td = 75 µs, N = 12"
+    assert matplotlib.colors.same_color(line.get_color(), figures.delay_color(75e-6))
+    _png_ok(path, fig)
+
+
+def test_waveforms_without_bus_voltage_or_verdict_use_the_given_title():
+    fig = figures.plot_waveforms(_waveform_ds(with_u=False, verdict=""), title="Fig. 12(a)")
+    assert len(fig.axes) == 2 and _suptitle(fig) == "Fig. 12(a)"
+
+
+def test_save_path_must_be_png(tmp_path):
+    with pytest.raises(ValueError, match="png"):
+        figures.plot_waveforms(_waveform_ds(), path=tmp_path / "wave.pdf")
+
+
+def test_figures_draw_into_a_given_axes_or_figure():
+    fig0, ax0 = plt.subplots()
+    Td = np.array([67.5e-6, 75e-6])
+    assert figures.plot_hosting_chart(Td, [47.0, 20.0], [613.0, 708.0], ax=ax0) is fig0
+    fig1 = plt.figure()
+    assert figures.plot_waveforms(_waveform_ds(), fig=fig1) is fig1
+
+
+# ----------------------------------------------------------------- nothing recomputed
+def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
+    n, p, _ = _count_poles()
+    Td, pd = _delay_poles()
+    ds = _sweep()
+    f = ds["frequency"].values
+    loads = [{"label": "N = 20", "Z_load": 1 / (20 * ds["Y_pv"].sel(inverter="75us").values),
+              "frequency_cross": None}]
+    entries = [("k = 4", _third_order_verdict(4.0, True, 0)),
+               ("k = 7.9", _third_order_verdict(7.9, True, 0))]
+    wave = _waveform_ds()
+    lim = DelayLimit(Td=85.9e-6, frequency=3300.0, method="nyquist", delay="exact")
+
+    def boom(*args, **kwargs):
+        raise AssertionError("a plot function recomputed a result")
+
+    import sys
+
+    import criteria.boundaries  # noqa: F401
+    import criteria.nyquist  # noqa: F401
+    import impedance.inverter  # noqa: F401
+    mod = sys.modules          # (impedance.sweep is also the name of a function)
+    targets = [(impedance, "norton"), (mod["impedance.inverter"], "norton"),
+               (mod["impedance.sweep"], "norton"), (mod["criteria.nyquist"], "norton"),
+               (mod["criteria.boundaries"], "norton"),
+               (impedance, "grid_impedance"), (impedance, "characteristic"), (impedance, "sweep"),
+               (criteria, "nyquist_verdict"), (mod["criteria.nyquist"], "nyquist_verdict"),
+               (criteria, "critical_counts"), (mod["criteria.boundaries"], "critical_counts"),
+               (criteria, "delay_limit"), (mod["criteria.boundaries"], "delay_limit"),
+               (criteria, "is_stable"), (criteria, "minor_loop_gain")]
+    for module, name in targets:
+        monkeypatch.setattr(module, name, boom)
+    for name in ("norton", "nyquist_verdict", "critical_counts", "delay_limit", "sweep",
+                 "characteristic", "grid_impedance", "minor_loop_gain", "is_stable"):
+        if hasattr(figures, name):
+            monkeypatch.setattr(figures, name, boom)
+    assert not {"impedance", "criteria"} & set(vars(figures))
+
+    figs = [figures.plot_delay_locus(Td, pd, lim),
+            figures.plot_root_locus(n, p, _boundaries()),
+            figures.plot_bode_atlas(ds, loads),
+            figures.plot_nyquist_atlas(entries),
+            figures.plot_hosting_chart(np.array([67.5e-6, 75e-6]), [47.0, 20.0], [613.0, 708.0],
+                                       paper=[(75e-6, 20, 708)]),
+            figures.plot_waveforms(wave)]
+    for fig in figs:
+        fig.canvas.draw()                      # rendering must not recompute either
+    assert f.size == 50
