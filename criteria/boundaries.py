@@ -142,20 +142,30 @@ def _q_crossings(base, added, grid, delay, n_max):
     return sorted(out)
 
 
-def _bisect(g, a, b, iters: int = 64):
-    """Vectorized bisection for sign changes of ``g`` on the brackets ``[a, b]``."""
+def _bisect(g, a, b, iters: int = 60):
+    """Vectorized Illinois (modified regula falsi) for sign changes of ``g`` on
+    the brackets ``[a, b]``; the bracket always shrinks, so it cannot diverge."""
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
-    ga = g(a)
+    ga, gb = g(a), g(b)
+    side = np.zeros(a.shape, dtype=int)
     for _ in range(iters):
-        m = 0.5 * (a + b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m = (a * gb - b * ga) / (gb - ga)
+        bad = ~np.isfinite(m) | (m <= np.minimum(a, b)) | (m >= np.maximum(a, b))
+        m = np.where(bad, 0.5 * (a + b), m)
         gm = g(m)
-        left = np.sign(gm) == np.sign(ga)
+        left = np.sign(gm) == np.sign(ga)          # root in [m, b]
         a = np.where(left, m, a)
         ga = np.where(left, gm, ga)
         b = np.where(left, b, m)
-        if np.all(b - a <= 1e-15 * b):
+        gb = np.where(left, gb, gm)
+        # Illinois: halve the function value at an end that stays twice in a row
+        gb = np.where(left & (side == 1), 0.5 * gb, gb)
+        ga = np.where(~left & (side == -1), 0.5 * ga, ga)
+        side = np.where(left, 1, -1)
+        if np.all((np.abs(b - a) <= 1e-14 * np.abs(b)) | (gm == 0)):
             break
-    return 0.5 * (a + b)
+    return np.where(np.abs(ga) < np.abs(gb), a, b)
 
 
 def _nyquist_stability(loop_invs, grid, delay, count_rows):

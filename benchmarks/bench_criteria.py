@@ -1,0 +1,88 @@
+"""Benchmark: all critical counts of Tables II-IV (23 problems, 46 boundaries).
+
+pvhosting's Nyquist method (exact delay) against the way a python-control user
+would do it (Pade-2 transfer functions, ``control.feedback`` for every integer
+count 0..1000, poles), see ``bench_control_baseline.py``. Targets (issue 3):
+pvhosting under 0.3 s on one core, at least 100x faster, same boundaries.
+
+    python benchmarks/bench_criteria.py            # needs the 'bench' extra: pip install -e .[bench]
+    python benchmarks/bench_criteria.py --no-baseline
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from criteria import critical_counts  # noqa: E402
+from impedance import Grid, Inverter  # noqa: E402
+from studies.problems import paper_problems  # noqa: E402
+
+GRID = Grid(L=38e-6, R=0.0)
+
+
+def run_ours(problems, method="nyquist", delay="exact"):
+    return [critical_counts(p.base, p.added, GRID, method=method, delay=delay, n_max=1000)
+            for p in problems]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-baseline", action="store_true", help="skip the python-control baseline")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    problems = paper_problems(Inverter.paper(), include_zero_delay=False)
+    run_ours(problems)                                   # warm-up
+    times = []
+    for _ in range(args.repeats):
+        t = time.perf_counter()
+        res = run_ours(problems)
+        times.append(time.perf_counter() - t)
+    best = min(times)
+    n_b = sum(len(r) for r in res)
+    print(f"pvhosting nyquist/exact: {len(problems)} problems, {n_b} boundaries in {best:.3f} s "
+          f"(best of {args.repeats}; median {sorted(times)[len(times) // 2]:.3f} s) "
+          f"target < 0.3 s: {'PASS' if best < 0.3 else 'FAIL'}")
+    t = time.perf_counter()
+    poles = run_ours(problems, "poles", "pade2")
+    t_poles = time.perf_counter() - t
+    print(f"pvhosting poles/pade2:   {len(problems)} problems in {t_poles:.3f} s")
+    if args.no_baseline:
+        return 0 if best < 0.3 else 1
+    try:
+        from bench_control_baseline import baseline
+    except ImportError as exc:
+        print(f"baseline skipped: {exc} (pip install -e .[bench])")
+        return 0 if best < 0.3 else 1
+    t = time.perf_counter()
+    base = []
+    for p in problems:
+        base.append(baseline({"base": [(inv.Td * 1e6, n) for inv, n in p.base],
+                              "added": p.added.Td * 1e6}, n_max=1000))
+    t_base = time.perf_counter() - t
+    same = all([math.ceil(c) for c in r.counts] == b for r, b in zip(res, base))
+    print(f"python-control baseline: {len(problems)} problems x 1001 counts in {t_base:.1f} s")
+    print(f"speed-up: {t_base / best:.0f}x (target >= 100x: {'PASS' if t_base / best >= 100 else 'FAIL'}); "
+          f"same integer boundaries: {same}")
+    for p, r, q, b in zip(problems, res, poles, base):
+        print(f"  {p.label:<52} nyquist {', '.join(f'{c:8.3f}' for c in r.counts)}   "
+              f"poles {', '.join(f'{c:8.3f}' for c in q.counts)}   python-control {b}")
+    return 0 if (best < 0.3 and same) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
