@@ -1,0 +1,79 @@
+"""Benchmarks of the exact sampled-data model (issue 5).
+
+1. ``simulate``: 0.5 s of a three-class population at 20 kHz (target < 2 s).
+2. ``sampled_critical_counts`` for every problem of Tables II-IV of the paper
+   (23 problems, Grid(L = 38 uH, R = 0), LT = 0; target < 5 s in total).
+
+Run from the repository root::
+
+    /work/venv/bin/python benchmarks/bench_sampled.py
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from criteria.sampled import sampled_critical_counts, sampled_delay_limit  # noqa: E402
+from impedance import Grid, Inverter  # noqa: E402
+from impedance.simulation import simulate  # noqa: E402
+
+US = 1e-6
+GRID = Grid(L=38e-6, R=0.0)
+
+
+def problems():
+    """(table, base as [(Td [us], count)], added Td [us]) of Tables II-IV."""
+    out = [("II", [], td) for td in (67.5, 75, 82.5)]
+    cases = [
+        ("III Case I", [[(67.5, 8)], [(67.5, 32)]], (75, 82.5)),
+        ("III Case II", [[(82.5, 2)], [(82.5, 8)]], (67.5, 75)),
+        ("IV Case III", [[(67.5, 2), (75, 6)], [(67.5, 6), (75, 2)]], (79.5, 82.5)),
+        ("IV Case IV", [[(67.5, 2), (82.5, 6)], [(67.5, 6), (82.5, 2)]], (75, 79.5)),
+        ("IV Case V", [[(75, 2), (82.5, 6)], [(75, 6), (82.5, 2)]], (67.5, 72)),
+    ]
+    for name, bases, added in cases:
+        for base in bases:
+            for td in added:
+                out.append((name, base, td))
+    return out
+
+
+def main() -> None:
+    inv = Inverter.paper()
+    pop = [(inv.with_delay(67.5 * US), 2), (inv.with_delay(75 * US), 6),
+           (inv.with_delay(82.5 * US), 3)]
+    simulate(pop, GRID, 0.01)                                      # warm-up
+    t0 = time.perf_counter()
+    ds = simulate(pop, GRID, 0.5)
+    t_sim = time.perf_counter() - t0
+    print(f"simulate: 0.5 s at 20 kHz ({ds.attrs['steps']} steps), three classes "
+          f"{[(round(i.Td / US, 1), n) for i, n in pop]}: {t_sim:.3f} s (target < 2 s)")
+    print(f"  {ds.attrs['status']}; growth rate estimate {ds.attrs['growth_rate_estimate']:.3f} "
+          f"1/s, predicted {ds.attrs['growth_rate_predicted']:.3f} 1/s")
+
+    t0 = time.perf_counter()
+    rows = []
+    for table, base, td in problems():
+        b = [(inv.with_delay(t * US), n) for t, n in base]
+        found = sampled_critical_counts(b, inv.with_delay(td * US), GRID)
+        rows.append((table, base, td, found))
+    t_cc = time.perf_counter() - t0
+    print(f"sampled critical counts, {len(rows)} problems of Tables II-IV: {t_cc:.3f} s "
+          f"(target < 5 s)")
+    for table, base, td, found in rows:
+        b = ", ".join(f"{t} us x {n}" for t, n in base) or "empty"
+        counts = "; ".join(f"{c:.4f} @ {f:.1f} Hz" for c, f in found) or "none"
+        print(f"  Table {table:12s} base [{b:26s}] added {td:5.1f} us: {counts}")
+
+    t0 = time.perf_counter()
+    Td, f = sampled_delay_limit(inv)
+    print(f"sampled delay limit of the paper inverter alone: Td = {Td / US:.3f} us at "
+          f"{f:.1f} Hz ({time.perf_counter() - t0:.3f} s)")
+
+
+if __name__ == "__main__":
+    main()
