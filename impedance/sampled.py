@@ -490,8 +490,11 @@ def closed_loop_matrix(held: HeldMap, Ac, Bx, Cx, Cxi) -> np.ndarray:
     """
     F = np.asarray(held.F)
     nx = F.shape[-1]
-    Ac = np.asarray(Ac, dtype=float).reshape(-1, np.shape(Ac)[-1] if np.size(Ac) else 0)
+    Ac = np.asarray(Ac, dtype=float)
+    Ac = Ac.reshape(0, 0) if Ac.size == 0 else np.atleast_2d(Ac)
     nxi = Ac.shape[0]
+    if Ac.shape != (nxi, nxi):
+        raise ValueError(f"Ac must be square, got shape {Ac.shape}")
     Cx = np.atleast_2d(np.asarray(Cx, dtype=float))
     nu = Cx.shape[0]
     Bx = np.asarray(Bx, dtype=float).reshape(nxi, nx)
@@ -693,8 +696,13 @@ def sampled_admittance(inv: Inverter, frequency, Ts: float | None = None,
     The continuous model of eqs. 7-9 replaces the ZOH and sampler by
     ``exp(-s Td)`` with ``Td = (lambda + 1/2) Ts``; the two differ by the
     factor ``sin(w Ts/2)/(w Ts/2)`` of the ZOH (1.6 % at 2 kHz, 6.5 % at
-    4 kHz, at 20 kHz), the aliases and the discrete PR, so they agree within a
-    few per cent below about 2 kHz and drift apart towards ``f_s/2``.
+    4 kHz, at 20 kHz), the aliases the samples pick up, and the discrete PR.
+    For the paper's inverter (Td = 67.5 .. 82.5 us, LT = 0 or 21 uH) the
+    relative difference to ``norton(inv, s, "exact").Y_pv`` is below 1.2 %
+    up to 300 Hz and below 4 % up to 2 kHz (largest near the closed-loop
+    mode at ~700 Hz); it reaches 5 % at 3 kHz and 15 .. 37 % around the LCL
+    resonance at 4-5 kHz. A brute-force time-domain simulation agrees with
+    this function to 1e-6 (``tests/impedance/test_sampled.py``).
 
     Parameters
     ----------

@@ -313,7 +313,8 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     dev = i_s - i_ss
     est = growth_rate(time, dev) if np.any(dist != 0) else math.nan
     initial = float(np.max(np.abs(dist)))
-    final = float(np.max(np.abs(dev[:, -max(1, min(dev.shape[1], int(round(0.02 / Ts)))):])))
+    tail = max(2, min(int(round(0.02 / Ts)), dev.shape[1] // 10))   # last 20 ms or 10 %
+    final = float(np.max(np.abs(dev[:, -tail:])))
     span = float(time[-1])
     if initial == 0:
         status = "no disturbance"
