@@ -157,14 +157,15 @@ def sampled_verdict(population, grid: Grid, Ts: float | None = None,
     rho = abs(z)
     return SampledVerdict(stable=bool(rho < 1), spectral_radius=float(rho), dominant=z, rate=rate,
                           frequency=freq, dominant_mode=best_name, eigenvalues=ev,
-                          differential_eigenvalues=diff, alone_stable=tuple(r < 1 for r in alone_rho),
+                          differential_eigenvalues=diff,
+                          alone_stable=tuple(bool(r < 1) for r in alone_rho),
                           alone_spectral_radius=alone_rho, counts=tuple(n for _, n in pop), Ts=Ts,
                           discretization=discretization)
 
 
 def _count_grid(n_max: float) -> np.ndarray:
-    """Counts to scan: geometric (resolves small counts to ~4 %), linear (steps
-    of n_max/400), and 1 (where differential modes appear)."""
+    """Counts to scan: geometric (steps of ~6 % from 1e-3), linear (steps of
+    n_max/400), and 1 (where differential modes appear)."""
     n_min = min(1e-3, n_max / 10)
     return np.unique(np.concatenate([[0.0, 1.0], np.geomspace(n_min, n_max, 240),
                                      np.linspace(0.0, n_max, 401)[1:]]))

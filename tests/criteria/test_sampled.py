@@ -213,6 +213,20 @@ def test_table2_at_75us_is_near_the_paper(inv):
     assert f1 > f2
 
 
+def test_a_band_between_two_scan_points_is_found(inv, monkeypatch):
+    """Regression guard for the narrow-band search: with a scan grid whose points all
+    lie outside the unstable band (both neighbours stable), the band is still found
+    from the local maximum of the spectral radius."""
+    import criteria.sampled as cs
+    full = sampled_critical_counts([], inv, GRID)
+    monkeypatch.setattr(cs, "_count_grid", lambda n_max: np.array([0.0, 1.0, 10.0, 1000.0,
+                                                                   2000.0]))
+    coarse = cs.sampled_critical_counts([], inv, GRID)
+    assert len(coarse) == 2
+    for (n, _), (m, _) in zip(coarse, full):
+        assert n == pytest.approx(m, abs=1e-3)
+
+
 def test_pre_warping_changes_the_counts_very_little(inv):
     a = sampled_critical_counts([], inv, GRID, discretization="tustin_prewarp")
     b = sampled_critical_counts([], inv, GRID, discretization="tustin")
