@@ -214,7 +214,7 @@ def test_table2_at_75us_is_near_the_paper(inv):
 
 
 def test_a_band_between_two_scan_points_is_found(inv, monkeypatch):
-    """Regression guard for the narrow-band search: with a scan grid whose points all
+    """Regression guard (issue 5) for the narrow-band search: with a scan grid whose points all
     lie outside the unstable band (both neighbours stable), the band is still found
     from the local maximum of the spectral radius."""
     import criteria.sampled as cs
