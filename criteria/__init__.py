@@ -9,6 +9,8 @@ from .maps import stability_map
 from .poles import (PoleVerdict, RootLocus, alone_poles, closed_loop_poles, pole_critical_counts,
                     pole_delay_limit, pole_residuals, pole_verdict, root_locus)
 from .population import Population, check_count, check_population
+from .sampled import (SampledVerdict, alone_eigenvalues, sampled_critical_counts,
+                      sampled_delay_limit, sampled_verdict)
 from .stability import is_stable
 
 __all__ = ["METHODS", "Boundaries", "DelayLimit", "StableRanges", "critical_counts",
@@ -16,4 +18,5 @@ __all__ = ["METHODS", "Boundaries", "DelayLimit", "StableRanges", "critical_coun
            "minor_loop_gain", "nyquist_verdict", "Population", "check_count", "check_population",
            "is_stable", "GeneralizedVerdict", "generalized_nyquist", "return_ratio", "stability_map",
            "PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_critical_counts",
-           "pole_delay_limit", "pole_residuals", "pole_verdict", "root_locus"]
+           "pole_delay_limit", "pole_residuals", "pole_verdict", "root_locus", "SampledVerdict",
+           "alone_eigenvalues", "sampled_critical_counts", "sampled_delay_limit", "sampled_verdict"]

@@ -7,6 +7,10 @@ from .delay import DELAY_MODELS, check_delay_model, delay_response, pade_coeffic
 from .inverter import (Norton, characteristic, characteristic_parts, current_gain, grid_impedance, norton,
                        norton_admittance, norton_gain, output_admittance, pr_controller)
 from .parameters import Grid, Inverter, load_plant, transformer_inductance
+from .sampled import (DISCRETIZATIONS, SampledModel, alone_model, delay_split, plant_matrices,
+                      pr_discrete, sampled_admittance, sampled_model, sampling_period,
+                      transition_family)
+from .simulation import growth_rate, rated_current, simulate
 from .statespace import (CountFamily, StateSpace, count_family, inverter_statespace,
                          pade_realization, population_statespace, rational_delay_order)
 from .sweep import check_frequency, frequency_grid, inverters_from_sweep, sweep
@@ -20,4 +24,7 @@ __all__ = ["Inverter", "Grid", "load_plant", "transformer_inductance", "DELAY_MO
            "check_frequency", "sweep", "inverters_from_sweep", "make_dataset",
            "validate_dataset", "toolkit_version", "write_archive", "open_archive",
            "CountFamily", "StateSpace", "count_family", "inverter_statespace", "pade_realization",
-           "population_statespace", "rational_delay_order"]
+           "population_statespace", "rational_delay_order", "DISCRETIZATIONS", "SampledModel",
+           "alone_model", "delay_split", "plant_matrices", "pr_discrete", "sampled_admittance",
+           "sampled_model", "sampling_period", "transition_family", "growth_rate", "rated_current",
+           "simulate"]

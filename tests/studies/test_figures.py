@@ -385,7 +385,8 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
     import impedance.inverter  # noqa: F401
     mod = sys.modules          # (impedance.sweep is also the name of a function)
     targets = [(impedance, "norton"), (mod["impedance.inverter"], "norton"),
-               (mod["impedance.sweep"], "norton"), (mod["criteria.nyquist"], "norton"),
+               (mod["impedance.inverter"], "_norton_arrays"), (mod["impedance.sweep"], "_norton_arrays"),
+               (mod["criteria.nyquist"], "norton"),
                (mod["criteria.boundaries"], "norton"),
                (impedance, "grid_impedance"), (impedance, "characteristic"), (impedance, "sweep"),
                (criteria, "nyquist_verdict"), (mod["criteria.nyquist"], "nyquist_verdict"),
@@ -393,7 +394,7 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
                (criteria, "delay_limit"), (mod["criteria.boundaries"], "delay_limit"),
                (criteria, "is_stable"), (criteria, "minor_loop_gain")]
     for module, name in targets:
-        monkeypatch.setattr(module, name, boom)
+        monkeypatch.setattr(module, name, boom)     # raises if the name went away
     for name in ("norton", "nyquist_verdict", "critical_counts", "delay_limit", "sweep",
                  "characteristic", "grid_impedance", "minor_loop_gain", "is_stable"):
         if hasattr(figures, name):

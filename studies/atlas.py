@@ -1,0 +1,219 @@
+"""Atlases: compute what the figures show (with ``criteria``), then draw them
+(with :mod:`studies.figures`, which never computes). Used by
+``pvhosting reproduce`` and by ``pvhosting atlas`` for a user's own plant.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from criteria import alone_poles, critical_counts, is_stable, root_locus
+from impedance import frequency_grid, make_dataset, sweep
+
+from . import figures
+
+__all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_loads",
+           "hosting_data", "reproduction_figures", "register"]
+
+
+def delay_locus_data(inverter, Td, delay="pade2"):
+    """Poles of the inverter alone for each delay in ``Td`` [s] (Fig. 4), tracked."""
+    from criteria.poles import _match
+    rows = [np.sort_complex(alone_poles(inverter.with_delay(float(t)), delay)) for t in Td]
+    width = max(r.size for r in rows)
+    out = np.full((len(rows), width), np.nan + 0j)
+    out[0, :rows[0].size] = rows[0]
+    for i in range(1, len(rows)):
+        r = rows[i]
+        if r.size == width and np.all(np.isfinite(out[i - 1])):
+            out[i] = _match(out[i - 1], r)
+        else:
+            out[i, :r.size] = r
+    return out
+
+
+def locus_counts(n_max=1000.0, points=400):
+    """Counts for a root locus: dense near zero (poles move fast), then linear."""
+    return np.unique(np.concatenate([np.geomspace(0.01, 20, points // 2),
+                                     np.linspace(20, n_max, points // 2)]))
+
+
+def nyquist_entries(base, added, grid, boundaries, delay="exact"):
+    """Verdicts one inverter inside and outside each boundary, labelled."""
+    entries = []
+    for c in boundaries.counts[:2]:
+        for n in sorted({max(math.floor(c), 1), math.ceil(c) if math.ceil(c) != c else c + 1}):
+            v = is_stable(list(base) + [(added, float(n))], grid, delay=delay)
+            entries.append((f"N = {n:g} ({'stable' if v.stable else 'unstable'})", v))
+    return entries
+
+
+def boundary_loads(sweep_ds, label, base_counts, added_label, boundaries):
+    """``Z_load = 1 / sum N_k Y_pv,k`` from a sweep at each boundary count."""
+    loads = []
+    Y = sweep_ds["Y_pv"]
+    base_sum = sum((n * Y.sel(inverter=k).values for k, n in base_counts.items()),
+                   np.zeros(sweep_ds.sizes["frequency"], dtype=complex))
+    for c, f in zip(boundaries.counts, boundaries.frequencies):
+        total = base_sum + c * Y.sel(inverter=added_label).values
+        loads.append({"label": f"{label}, N = {c:.2f}", "Z_load": 1.0 / total,
+                      "frequency_cross": f if np.isfinite(f) else None})
+    return loads
+
+
+def hosting_data(inverter, grid, Td, n_max=2000.0):
+    """First two critical counts against the delay (Table II as a curve), as a Dataset."""
+    lower = np.full(len(Td), np.nan)
+    upper = np.full(len(Td), np.nan)
+    for i, t in enumerate(Td):
+        b = critical_counts([], inverter.with_delay(float(t)), grid, n_max=n_max)
+        if len(b) > 0:
+            lower[i] = b.counts[0]
+        if len(b) > 1:
+            upper[i] = b.counts[1]
+    rating = inverter.rating
+    return make_dataset(
+        "hosting_capacity",
+        {"lower": (("Td",), lower, {"units": "1", "long_name": "first critical count"}),
+         "upper": (("Td",), upper, {"units": "1", "long_name": "second critical count"}),
+         "stable_capacity": (("Td",), np.floor(np.nan_to_num(lower, nan=n_max)) * rating,
+                             {"units": "W", "long_name": "largest stable plant below the first boundary"})},
+        {"Td": ("Td", np.asarray(Td, dtype=float), {"units": "s", "long_name": "total digital delay"})},
+        {"grid_L": grid.L, "grid_R": grid.R, "n_max": n_max, "method": "nyquist",
+         "delay_model": "exact"})
+
+
+def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
+    """Draw the reproduction's figures into ``out/figures``; return report lines."""
+    figdir = Path(out) / "figures"
+    figdir.mkdir(exist_ok=True)
+    inv = rep.plant["inverter"]
+    grid = rep.grids["calibrated"]
+    ref = rep.variants()[0].key
+    lines = ["## Figures", ""]
+
+    def emit(name, caption):
+        lines.extend([f"![{caption}](figures/{name})", "", f"*{caption}*", ""])
+
+    if progress:
+        progress("figures: delay locus (Fig. 4)")
+    Td = np.linspace(0.0, 100e-6, 201)
+    limit = rep.delay_limits.get("poles:pade2") or rep.delay_limits["nyquist:pade2"]
+    figures.plot_delay_locus(Td, delay_locus_data(inv, Td), limit,
+                             title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)",
+                             path=figdir / "fig04_delay_locus.png")
+    emit("fig04_delay_locus.png", f"Fig. 4 analogue: the inverter alone loses stability at "
+         f"Td = {limit.Td * 1e6:.2f} us ({limit.frequency:.0f} Hz).")
+
+    if progress:
+        progress("figures: root loci (Figs. 5-10)")
+    shown = set()
+    for i, p in enumerate(rep.problems):
+        key = (p.table, p.case, p.base_spec)
+        if p.added.Td == 0 or (p.table != "II" and (p.table, p.case) in shown):
+            continue
+        shown.add((p.table, p.case))
+        b = rep.boundaries[ref][i]
+        loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
+        name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "").replace(".", "_", 0)
+        figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {p.label}",
+                                path=figdir / name)
+        emit(name, f"Root locus (Pade-2 poles) as the added count grows: {p.label}; "
+             f"boundaries by Nyquist (exact delay) marked.")
+        del key
+
+    if progress:
+        progress("figures: Bode and Nyquist atlases")
+    table2 = [(i, p) for i, p in enumerate(rep.problems) if p.table == "II" and p.added.Td > 0]
+    loads = []
+    for i, p in table2:
+        lbl = f"{p.added.Td * 1e6:g}us"
+        loads += boundary_loads(sweep_ds, f"Td = {lbl}", {}, lbl, rep.boundaries[ref][i])
+    figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
+                            "Z_grid against 1/(N Y_pv) at the Table II boundaries",
+                            path=figdir / "bode_atlas.png")
+    emit("bode_atlas.png", "Bode atlas: where |Z_grid| meets |1/(N Y_pv)| with a phase "
+         "difference of 180 deg, a pole pair sits on the axis.")
+    for i, p in table2:
+        entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
+        name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
+        figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
+                                   f"{p.added.Td * 1e6:g} us (exact delay)", path=figdir / name)
+        emit(name, f"Minor-loop gain one inverter inside and outside each boundary, "
+             f"Td = {p.added.Td * 1e6:g} us.")
+
+    if progress:
+        progress("figures: hosting capacity against Td")
+    Tds = np.linspace(50e-6, 85e-6, 36)
+    hosting = hosting_data(inv, grid, Tds)
+    rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
+    paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]
+    figures.plot_hosting_chart(hosting.Td.values, hosting.lower.values, hosting.upper.values,
+                               rating=inv.rating, paper=paper,
+                               title=f"Stable counts against Td (calibrated grid, "
+                                     f"L = {grid.L * 1e6:.1f} uH)",
+                               path=figdir / "hosting_chart.png")
+    emit("hosting_chart.png", "Hosting capacity: the plant is unstable between the two "
+         "critical counts; below about 52 us no boundary exists up to 2000 inverters.")
+    return lines
+
+
+def register(sub, parser_class, add_plant_options, plant_loader):
+    """The ``pvhosting atlas`` sub-command."""
+    import argparse
+    p = sub.add_parser(
+        "atlas", help="Bode, Nyquist and root-locus atlases for a population",
+        description="Draw the Bode atlas (Y_pv of each class, Z_grid against the aggregated "
+        "plant impedance at the boundaries), the Nyquist atlas (one inverter inside and outside "
+        "each boundary) and the root locus of the added class, for a base plant plus an added "
+        "class.",
+        epilog="example:\n  pvhosting atlas --base 67.5us:8 --add 75us --grid-L 38e-6 --grid-R 0 "
+               "--output atlas/\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
+    p.add_argument("--add", required=True, help="delay of the added class, e.g. 75us")
+    p.add_argument("--output", default="atlas", help="output directory (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=1000, help="largest count")
+    add_plant_options(p)
+    p.set_defaults(func=lambda args: _cmd_atlas(args, plant_loader))
+
+
+def _cmd_atlas(args, plant_loader):
+    import os
+    import shutil
+    import tempfile
+    from .report import MARKER, _commit_dir, prepare_output
+    from .specs import format_population, parse_class, parse_population
+    out = prepare_output(args.output)
+    _, inverter, grid = plant_loader(args)
+    base = parse_population(args.base, inverter) if args.base else []
+    added = parse_class(args.add, inverter, count_required=False)
+    b = critical_counts(base, added, grid, n_max=args.n_max)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.resolve().parent))
+    try:
+        (tmp / MARKER).write_text("written by pvhosting atlas\n")
+        label = f"base {format_population(base) or 'empty'}, add {added.Td * 1e6:g} us"
+        classes = {f"base{i}": inv for i, (inv, _) in enumerate(base)}
+        classes["added"] = added
+        sw = sweep(classes, grid, frequency_grid(1.0, 10e3, 4000))
+        loads = boundary_loads(sw, label, {f"base{i}": n for i, (_, n) in enumerate(base)},
+                               "added", b)
+        figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}", path=tmp / "bode_atlas.png")
+        if len(b):
+            figures.plot_nyquist_atlas(nyquist_entries(base, added, grid, b),
+                                       title=f"Nyquist atlas: {label}", path=tmp / "nyquist_atlas.png")
+        loc = root_locus(base, added, grid, locus_counts(args.n_max), delay="pade2")
+        figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
+                                path=tmp / "root_locus.png")
+        _commit_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    del os
+    print(f"wrote {out}/: bode_atlas.png, root_locus.png"
+          + (", nyquist_atlas.png" if len(b) else " (no boundary below n_max: no Nyquist atlas)")
+          + f"; boundaries {', '.join(f'{c:.2f}' for c in b.counts) or 'none'}")
+    return 0
