@@ -71,6 +71,9 @@ class Boundaries:
         change stability (a pole touching and leaving).
     method, delay : str
     n_max : float
+    note : str
+        Why the problem could not be judged, when it could not (then
+        ``counts`` is empty and ``stable_at_start`` is meaningless).
     """
     counts: tuple
     frequencies: tuple
@@ -79,6 +82,7 @@ class Boundaries:
     method: str
     delay: str
     n_max: float
+    note: str = ""
 
     def __iter__(self):
         return iter(self.counts)

@@ -319,9 +319,12 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     if initial == 0:
         status = "no disturbance"
     elif stopped or (math.isfinite(est) and est > 0):
-        status = f"unstable, grew by {final / initial:.4g} in {span:.6g} s"
+        status = (f"unstable, grew by {final / initial:.4g} in {span:.6g} s "
+                  f"(deviation now {final / initial:.4g} of its initial size; "
+                  f"fitted rate {est:+.4g} 1/s)")
     else:
-        status = f"stable, decayed to {final / initial:.4g} of its initial size in {span:.6g} s"
+        status = (f"stable, decayed to {final / initial:.4g} of its initial size in {span:.6g} s "
+                  f"(fitted rate {est:+.4g} 1/s)")
     if stopped:
         status += f" (stopped: |i_s| exceeded bound = {bound:.6g} A)"
     data_vars = {

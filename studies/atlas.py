@@ -47,7 +47,7 @@ def nyquist_entries(base, added, grid, boundaries, delay="exact"):
     for c in boundaries.counts[:2]:
         for n in sorted({max(math.floor(c), 1), math.ceil(c) if math.ceil(c) != c else c + 1}):
             v = is_stable(list(base) + [(added, float(n))], grid, delay=delay)
-            entries.append((f"N = {n:g} ({'stable' if v.stable else 'unstable'})", v))
+            entries.append((f"N = {n:g}", v))
     return entries
 
 
@@ -86,6 +86,21 @@ def hosting_data(inverter, grid, Td, n_max=2000.0):
          "delay_model": "exact"})
 
 
+def waveform_runs(problem, counts, grid, Ts, duration=2.0):
+    """Simulations of ``problem`` with several counts of the added class, stacked:
+    the added class's current deviation per run along ``class``."""
+    import xarray as xr
+    from impedance import simulate
+    runs = []
+    for n in counts:
+        ds = simulate(list(problem.base) + [(problem.added, float(n))], grid, duration, Ts=Ts)
+        k = ds.sizes["class"] - 1
+        runs.append(ds[["i_s_deviation"]].isel({"class": [k]}))
+    out = xr.concat(runs, dim="class")
+    out.attrs = dict(runs[0].attrs)
+    return out
+
+
 def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     """Draw the reproduction's figures into ``out/figures``; return report lines."""
     figdir = Path(out) / "figures"
@@ -112,18 +127,16 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         progress("figures: root loci (Figs. 5-10)")
     shown = set()
     for i, p in enumerate(rep.problems):
-        key = (p.table, p.case, p.base_spec)
         if p.added.Td == 0 or (p.table != "II" and (p.table, p.case) in shown):
             continue
         shown.add((p.table, p.case))
         b = rep.boundaries[ref][i]
         loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
-        name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "").replace(".", "_", 0)
+        name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
         figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {p.label}",
                                 path=figdir / name)
         emit(name, f"Root locus (Pade-2 poles) as the added count grows: {p.label}; "
              f"boundaries by Nyquist (exact delay) marked.")
-        del key
 
     if progress:
         progress("figures: Bode and Nyquist atlases")
@@ -144,6 +157,28 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
                                    f"{p.added.Td * 1e6:g} us (exact delay)", path=figdir / name)
         emit(name, f"Minor-loop gain one inverter inside and outside each boundary, "
              f"Td = {p.added.Td * 1e6:g} us.")
+
+    sampled_key = "calibrated:sampled:exact"
+    if sampled_key in rep.boundaries:
+        if progress:
+            progress("figures: simulated waveforms (Figs. 11-16)")
+        Ts = 1 / rep.plant["f_s"]
+        done = set()
+        for i, p in enumerate(rep.problems):
+            b = rep.boundaries[sampled_key][i]
+            if not b.counts or (p.table, p.case) in done:
+                continue
+            done.add((p.table, p.case))
+            lower = b.counts[0]
+            counts = sorted({max(1, math.floor(lower / 2)), math.ceil(2 * lower)})
+            ds = waveform_runs(p, counts, grid, Ts, duration=2.0)
+            name = f"waveforms_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
+            figures.plot_waveforms(ds, title=f"Simulated i_s deviation, {p.label}: N = "
+                                   + " and ".join(str(c) for c in counts), path=figdir / name,
+                                   variable="i_s_deviation")
+            emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {p.label}: deviation of "
+                 f"one added inverter's current for N = {counts[0]} (inside the stable range) and "
+                 f"N = {counts[1]} (inside the unstable band; sampled boundary {lower:.2f}).")
 
     if progress:
         progress("figures: hosting capacity against Td")
@@ -182,7 +217,6 @@ def register(sub, parser_class, add_plant_options, plant_loader):
 
 
 def _cmd_atlas(args, plant_loader):
-    import os
     import shutil
     import tempfile
     from .report import MARKER, _commit_dir, prepare_output
@@ -212,7 +246,6 @@ def _cmd_atlas(args, plant_loader):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    del os
     print(f"wrote {out}/: bode_atlas.png, root_locus.png"
           + (", nyquist_atlas.png" if len(b) else " (no boundary below n_max: no Nyquist atlas)")
           + f"; boundaries {', '.join(f'{c:.2f}' for c in b.counts) or 'none'}")

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from criteria import critical_counts, delay_limit, is_stable
+from criteria import Boundaries, critical_counts, delay_limit, is_stable
 from impedance import Grid, load_plant
 
 from .calibration import Calibration, calibrate_grid
@@ -69,6 +69,8 @@ class Reproduction:
         ``variant key -> list of criteria.Boundaries`` (one per problem).
     zero_delay : dict
         Evidence on Table II's Td = 0 row.
+    validation : list of studies.simulate.ValidationRow
+        Simulations next to each sampled boundary (when the sampled variant ran).
     timings : dict
         Seconds per stage.
     """
@@ -84,6 +86,7 @@ class Reproduction:
     zero_delay: dict
     timings: dict = field(default_factory=dict)
     extras: dict = field(default_factory=dict)
+    validation: list = field(default_factory=list)
 
     def inverter_for(self, grid_case: str, inv):
         return inv.replace(LT=self.LT[grid_case])
@@ -103,6 +106,20 @@ def _problems_for(problems, LT):
         return inv.replace(LT=LT)
     return [dataclasses.replace(p, base=tuple((fix(i), n) for i, n in p.base), added=fix(p.added))
             for p in problems]
+
+
+def _boundaries_or_note(problem, grid, v, opts):
+    """Critical counts, or an empty result saying why the method cannot judge the problem
+    (the sampled model cannot represent a delay below half a sample, e.g. Td = 0)."""
+    if v.method == "sampled":
+        Ts = opts["Ts"]
+        if min([problem.added.Td] + [inv.Td for inv, _ in problem.base]) < Ts / 2:
+            return Boundaries(counts=(), frequencies=(), stable_at_start=True, candidates=(),
+                              method=v.method, delay=v.delay, n_max=2000.0,
+                              note=f"a delay below Ts/2 = {Ts / 2 * 1e6:g} us cannot be represented "
+                                   "by the sampled model")
+    return critical_counts(problem.base, problem.added, grid, method=v.method, delay=v.delay,
+                           n_max=2000, **opts)
 
 
 def zero_delay_evidence(inverter, paper_lower, paper_upper):
@@ -164,9 +181,19 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
                             f"{v.method}, delay {v.delay}")
         opts = {"Ts": 1 / f_s} if v.method == "sampled" else {}
         probs = _problems_for(problems, LT[v.grid_case])
-        boundaries[v.key] = [critical_counts(p.base, p.added, grids[v.grid_case], method=v.method,
-                                             delay=v.delay, n_max=2000, **opts) for p in probs]
+        boundaries[v.key] = [_boundaries_or_note(p, grids[v.grid_case], v, opts) for p in probs]
         timings[v.key] = time.perf_counter() - t
+
+    validation = []
+    sampled_key = Variant("calibrated", "sampled", "exact").key
+    if sampled_key in boundaries:
+        from .simulate import validation_study
+        t = time.perf_counter()
+        _progress(progress, "time-domain validation: one inverter inside and outside each "
+                            "sampled boundary")
+        validation, _ = validation_study(problems, boundaries[sampled_key], grids["calibrated"],
+                                         1 / f_s, duration=2.0)
+        timings["validation"] = time.perf_counter() - t
 
     t = time.perf_counter()
     _progress(progress, "Table II, Td = 0: looking for any instability over grid inductances")
@@ -176,7 +203,7 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,
-                        timings=timings)
+                        timings=timings, validation=validation)
 
 
 def comparison_rows(rep: Reproduction):

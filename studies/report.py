@@ -234,6 +234,82 @@ def _zero_lines(rep):
     ]
 
 
+def _sampled_lines(rep):
+    """How far the continuous models are from the exact sampled-data reference."""
+    ref = "calibrated:sampled:exact"
+    if ref not in rep.boundaries:
+        return []
+    rows = [r for r in _rows(rep) if r["added_us"] > 0 and not math.isnan(r[ref])]
+    lines = ["## The exact sampled-data reference", "",
+             "The controller is digital: sampling, computation and the zero-order hold are "
+             "represented exactly by the one-period transition matrix (issue 5), without the "
+             "e^(-s Td) model of eqs. 2-4. Differences from it, in inverters:", "",
+             "| model | boundary | max abs diff | mean diff | largest at |", "|---|---|---|---|---|"]
+    for key in ("calibrated:nyquist:exact", "calibrated:poles:pade2"):
+        if key not in rep.boundaries:
+            continue
+        for which in ("lower", "upper"):
+            sel = [r for r in rows if r["boundary"] == which]
+            d = np.array([r[key] - r[ref] for r in sel])
+            k = int(np.nanargmax(np.abs(d)))
+            lines.append(f"| {key} | {which} | {np.nanmax(np.abs(d)):.2f} | {np.nanmean(d):+.2f} | "
+                         f"Table {sel[k]['table']} {sel[k]['case']}, base {sel[k]['base'] or 'empty'}, "
+                         f"add {sel[k]['added_us']:g} us |")
+    dpaper = np.array([r[ref] - r["paper"] for r in rows])
+    ok = int(np.sum(np.abs(dpaper) <= 1))
+    lim = rep.delay_limits.get("sampled:exact")
+    lines += ["", f"Against the paper the sampled reference (on the grid calibrated with the "
+              f"continuous model) is within one inverter for {ok} of {dpaper.size} boundaries "
+              f"(max |difference| {np.nanmax(np.abs(dpaper)):.2f}). The paper's tables follow the "
+              "continuous e^(-s Td) model; the exact digital loop moves the lower boundaries "
+              "(crossings at 150-330 Hz) by up to the amount above, because the sampled capacitor-"
+              "current damping and the hold are not a pure delay at those phase-sensitive crossings."]
+    if lim is not None:
+        lines.append(f"Delay limit (eq. 11) by the sampled model: {lim.Td * 1e6:.2f} us at "
+                     f"{lim.frequency:.0f} Hz.")
+    return lines + [""]
+
+
+def _validation_lines(rep):
+    v = rep.validation
+    if not v:
+        return []
+    lines = ["## Time-domain validation (Section V)", "",
+             f"{len(v)} simulations of {v[0].duration:g} s with the sampled-data model (exact "
+             "integration between samples, ZOH, delay lambda*Ts), one inverter inside and one "
+             "outside each sampled boundary, and 8 % inside and outside each upper boundary; "
+             "each starts from the 50 Hz steady state with a 1 A disturbance on one inverter. "
+             "The rate is fitted to the envelope of the deviation in the second half of the run.",
+             ""]
+    for bound, offset in (("lower", "±1"), ("upper", "±1"), ("upper", "±8%")):
+        sel = [r for r in v if r.bound == bound and r.offset == offset]
+        if not sel:
+            continue
+        ok = sum(r.rate_error <= 0.05 for r in sel)
+        sign = sum(r.simulated_stable == r.sampled_stable for r in sel)
+        rates = np.array([abs(r.rate_predicted) for r in sel])
+        lines.append(f"- {bound} boundaries, {offset}: simulated rate within 5 % of ln|z|/Ts in "
+                     f"{ok} of {len(sel)} runs; growth/decay as predicted in {sign} of {len(sel)}; "
+                     f"|rate| from {rates.min():.2g} to {rates.max():.2g} 1/s.")
+    ny = sum(r.nyquist_stable == r.sampled_stable for r in v if r.offset == "±1")
+    n1 = sum(r.offset == "±1" for r in v)
+    lines += [
+        "", "At the upper boundaries one inverter changes the dominant rate by only about "
+        "1e-3 1/s (an e-folding time of the order of 10^3 s, beyond any practical simulation, the "
+        "paper's Simulink runs included); there a second slow mode dominates a "
+        f"{v[0].duration:g} s fit, so the ±8 % runs carry the time-domain evidence.",
+        f"The continuous Nyquist verdict (exact delay) agrees with the sampled one in {ny} of {n1} "
+        "of the ±1 populations: next to a boundary the two models differ (see above).", "",
+        "| problem | bound | offset | N | sampled boundary | sampled | Nyquist | rate predicted [1/s] "
+        "| rate simulated [1/s] | f [Hz] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    word = {True: "stable", False: "unstable"}
+    for r in v:
+        lines.append(f"| {r.label} | {r.bound} | {r.offset} | {r.count} | {r.boundary:.2f} | "
+                     f"{word[r.sampled_stable]} | {word[r.nyquist_stable]} | "
+                     f"{r.rate_predicted:+.4f} | {r.rate_simulated:+.4f} | {r.frequency:.1f} |")
+    return lines + [""]
+
+
 def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
     """Write report, tables, archives (and figures) of ``rep`` into ``out``.
 
@@ -297,6 +373,8 @@ def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
                       "'N < lower, N > upper'); 'diff (ref)' is the reference minus the paper.", "",
                       *_table_lines(rep, table), ""]
         lines += ["## Table II at Td = 0", "", *_zero_lines(rep), ""]
+        lines += _sampled_lines(rep)
+        lines += _validation_lines(rep)
         lines += fig_lines
         lines += ["## Files", "",
                   "- `tables.csv`: every boundary, every variant, crossing frequencies and differences.",
