@@ -19,6 +19,12 @@ __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_load
            "hosting_data", "reproduction_figures", "register"]
 
 
+def _close(fig):
+    """Release a drawn and saved figure (pyplot keeps every open figure alive)."""
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+
+
 def delay_locus_data(inverter, Td, delay="pade2"):
     """Poles of the inverter alone for each delay in ``Td`` [s] (Fig. 4), tracked."""
     from criteria.poles import _match
@@ -96,7 +102,7 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
         ds = simulate(list(problem.base) + [(problem.added, float(n))], grid, duration, Ts=Ts)
         k = ds.sizes["class"] - 1
         runs.append(ds[["i_s_deviation"]].isel({"class": [k]}))
-    out = xr.concat(runs, dim="class")
+    out = xr.concat(runs, dim="class", join="outer")
     out.attrs = dict(runs[0].attrs)
     return out
 
@@ -117,9 +123,9 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         progress("figures: delay locus (Fig. 4)")
     Td = np.linspace(0.0, 100e-6, 201)
     limit = rep.delay_limits.get("poles:pade2") or rep.delay_limits["nyquist:pade2"]
-    figures.plot_delay_locus(Td, delay_locus_data(inv, Td), limit,
+    _close(figures.plot_delay_locus(Td, delay_locus_data(inv, Td), limit,
                              title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)",
-                             path=figdir / "fig04_delay_locus.png")
+                             path=figdir / "fig04_delay_locus.png"))
     emit("fig04_delay_locus.png", f"Fig. 4 analogue: the inverter alone loses stability at "
          f"Td = {limit.Td * 1e6:.2f} us ({limit.frequency:.0f} Hz).")
 
@@ -133,8 +139,8 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         b = rep.boundaries[ref][i]
         loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-        figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {p.label}",
-                                path=figdir / name)
+        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {p.label}",
+                                path=figdir / name))
         emit(name, f"Root locus (Pade-2 poles) as the added count grows: {p.label}; "
              f"boundaries by Nyquist (exact delay) marked.")
 
@@ -145,16 +151,16 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     for i, p in table2:
         lbl = f"{p.added.Td * 1e6:g}us"
         loads += boundary_loads(sweep_ds, f"Td = {lbl}", {}, lbl, rep.boundaries[ref][i])
-    figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
+    _close(figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
                             "Z_grid against 1/(N Y_pv) at the Table II boundaries",
-                            path=figdir / "bode_atlas.png")
+                            path=figdir / "bode_atlas.png"))
     emit("bode_atlas.png", "Bode atlas: where |Z_grid| meets |1/(N Y_pv)| with a phase "
          "difference of 180 deg, a pole pair sits on the axis.")
     for i, p in table2:
         entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
         name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
-        figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
-                                   f"{p.added.Td * 1e6:g} us (exact delay)", path=figdir / name)
+        _close(figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
+                                   f"{p.added.Td * 1e6:g} us (exact delay)", path=figdir / name))
         emit(name, f"Minor-loop gain one inverter inside and outside each boundary, "
              f"Td = {p.added.Td * 1e6:g} us.")
 
@@ -173,9 +179,9 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
             counts = sorted({max(1, math.floor(lower / 2)), math.ceil(2 * lower)})
             ds = waveform_runs(p, counts, grid, Ts, duration=2.0)
             name = f"waveforms_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-            figures.plot_waveforms(ds, title=f"Simulated i_s deviation, {p.label}: N = "
+            _close(figures.plot_waveforms(ds, title=f"Simulated i_s deviation, {p.label}: N = "
                                    + " and ".join(str(c) for c in counts), path=figdir / name,
-                                   variable="i_s_deviation")
+                                   variable="i_s_deviation"))
             emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {p.label}: deviation of "
                  f"one added inverter's current for N = {counts[0]} (inside the stable range) and "
                  f"N = {counts[1]} (inside the unstable band; sampled boundary {lower:.2f}).")
@@ -186,11 +192,11 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     hosting = hosting_data(inv, grid, Tds)
     rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
     paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]
-    figures.plot_hosting_chart(hosting.Td.values, hosting.lower.values, hosting.upper.values,
+    _close(figures.plot_hosting_chart(hosting.Td.values, hosting.lower.values, hosting.upper.values,
                                rating=inv.rating, paper=paper,
                                title=f"Stable counts against Td (calibrated grid, "
                                      f"L = {grid.L * 1e6:.1f} uH)",
-                               path=figdir / "hosting_chart.png")
+                               path=figdir / "hosting_chart.png"))
     emit("hosting_chart.png", "Hosting capacity: the plant is unstable between the two "
          "critical counts; below about 52 us no boundary exists up to 2000 inverters.")
     return lines
@@ -235,13 +241,13 @@ def _cmd_atlas(args, plant_loader):
         sw = sweep(classes, grid, frequency_grid(1.0, 10e3, 4000))
         loads = boundary_loads(sw, label, {f"base{i}": n for i, (_, n) in enumerate(base)},
                                "added", b)
-        figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}", path=tmp / "bode_atlas.png")
+        _close(figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}", path=tmp / "bode_atlas.png"))
         if len(b):
-            figures.plot_nyquist_atlas(nyquist_entries(base, added, grid, b),
-                                       title=f"Nyquist atlas: {label}", path=tmp / "nyquist_atlas.png")
+            _close(figures.plot_nyquist_atlas(nyquist_entries(base, added, grid, b),
+                                       title=f"Nyquist atlas: {label}", path=tmp / "nyquist_atlas.png"))
         loc = root_locus(base, added, grid, locus_counts(args.n_max), delay="pade2")
-        figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
-                                path=tmp / "root_locus.png")
+        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
+                                path=tmp / "root_locus.png"))
         _commit_dir(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

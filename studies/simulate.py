@@ -184,7 +184,9 @@ def _cmd_simulate(args, plant_loader):
     write_archive(ds, out, overwrite=args.overwrite)
     if args.plot:
         from . import figures
-        figures.plot_waveforms(ds, title=f"i_s, population {args.population}", path=args.plot)
+        import matplotlib.pyplot as plt
+        plt.close(figures.plot_waveforms(ds, title=f"deviation of i_s, population {args.population}",
+                                         path=args.plot, variable="i_s_deviation"))
     a = ds.attrs
     print(f"{a['status']}")
     print(f"growth rate: simulated {a['growth_rate_estimate']:+.4g} 1/s, predicted "

@@ -85,3 +85,50 @@ def test_reproduce_refuses_foreign_directory(tmp_path, capsys):
     (tmp_path / "mine.txt").write_text("precious")
     assert main(["reproduce", "--quick", "--output", str(tmp_path)]) == 2
     assert (tmp_path / "mine.txt").read_text() == "precious"
+
+
+def test_simulate_end_to_end(tmp_path, capsys):
+    out = tmp_path / "sim.nc"
+    png = tmp_path / "sim.png"
+    assert main(["simulate", "--population", "75us:60", "--grid-L", "38e-6", "--grid-R", "0",
+                 "--duration", "0.5", "--output", str(out), "--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("unstable")
+    ds = open_archive(out)
+    assert ds["time"].attrs["units"] == "s" and ds["i_s"].attrs["units"] == "A"
+    assert np.all(np.isfinite(ds["i_s"].values))
+    assert abs(ds.attrs["growth_rate_estimate"] - ds.attrs["growth_rate_predicted"]) \
+        < 0.05 * abs(ds.attrs["growth_rate_predicted"])
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--population", "", "--output", "/tmp/x.nc"], "empty"),
+    (["simulate", "--population", "75us:10", "--duration", "-1", "--output", "/tmp/never1.nc"],
+     "duration"),
+    (["simulate", "--population", "75us:10", "--duration", "1e6", "--output", "/tmp/never2.nc"],
+     "steps"),
+    (["simulate", "--population", "10us:10", "--output", "/tmp/never3.nc"], "Td"),
+    (["simulate", "--population", "75us:10", "--fs", "0", "--output", "/tmp/never4.nc"], "--fs"),
+])
+def test_simulate_bad_input(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_atlas_end_to_end(tmp_path, capsys):
+    out = tmp_path / "atlas"
+    assert main(["atlas", "--base", "67.5us:8", "--add", "75us", "--grid-L", "38e-6",
+                 "--grid-R", "0", "--output", str(out)]) == 0
+    for name in ("bode_atlas.png", "nyquist_atlas.png", "root_locus.png"):
+        assert (out / name).stat().st_size > 10_000
+    assert "18.0" in capsys.readouterr().out
+
+
+def test_every_subcommand_has_help_with_example(capsys):
+    for cmd in ("sweep", "boundaries", "reproduce", "atlas", "simulate"):
+        with pytest.raises(SystemExit) as exc:
+            main([cmd, "--help"])
+        assert exc.value.code == 0
+        assert "example" in capsys.readouterr().out

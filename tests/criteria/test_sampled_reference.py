@@ -1,0 +1,50 @@
+"""The exact sampled-data verdict against the continuous Nyquist verdict on the
+paper's populations (issue 5): they agree away from the boundaries, and where
+they differ the disagreement is confined to the band between the two methods'
+boundaries, whose width is bounded here and reported by `pvhosting reproduce`."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from criteria import critical_counts, delay_limit, sampled_verdict, stability_map
+from impedance import Grid, Inverter, sweep
+from studies.problems import paper_problems
+
+GRID = Grid(L=38e-6)
+PROBLEMS = paper_problems(Inverter.paper(), include_zero_delay=False)
+
+
+@pytest.mark.parametrize("problem", PROBLEMS, ids=lambda p: p.label)
+def test_disagreement_only_between_the_two_boundaries(problem):
+    counts = np.arange(1, 1001, dtype=float)
+    sampled = np.array([sampled_verdict(list(problem.base) + [(problem.added, n)], GRID).stable
+                        for n in counts])
+    classes = {f"b{i}": inv for i, (inv, _) in enumerate(problem.base)}
+    classes["add"] = problem.added
+    rows = np.zeros((counts.size, len(classes)))
+    for i, (_, n) in enumerate(problem.base):
+        rows[:, i] = n
+    rows[:, -1] = counts
+    ds = sweep(classes, GRID, np.geomspace(1, 1e4, 50))
+    nyq = stability_map(ds, xr.DataArray(rows, dims=("n", "inverter"),
+                                         coords={"inverter": list(classes)}))["stable"].values == 1
+    bn = critical_counts(problem.base, problem.added, GRID, method="nyquist")
+    bs = critical_counts(problem.base, problem.added, GRID, method="sampled")
+    assert len(bn) == len(bs) == 2
+    allowed = np.zeros(counts.size, dtype=bool)
+    for cn, cs in zip(bn, bs):
+        assert abs(cn - cs) <= 0.03 * cs + 3.5, (cn, cs)      # bounded shift
+        allowed |= (counts >= min(cn, cs)) & (counts <= max(cn, cs))
+    differ = sampled != nyq
+    assert not np.any(differ & ~allowed), counts[differ & ~allowed]
+    # and the band is really there in both
+    assert 0 < (~sampled).sum() < counts.size
+
+
+def test_delay_limits_close():
+    inv = Inverter.paper()
+    ny = delay_limit(inv, method="nyquist")
+    sa = delay_limit(inv, method="sampled")
+    assert abs(ny.Td - sa.Td) < 1e-6
+    assert abs(ny.frequency - sa.frequency) < 50
