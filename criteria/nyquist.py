@@ -22,6 +22,7 @@ whenever its count exceeds one.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,6 +102,7 @@ def _settled_top(func, limit, f_top, tol):
         f_top *= 10
 
 
+@functools.lru_cache(maxsize=256)
 def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
     """Stability of ``inv`` alone on a stiff bus (its transformer leakage included).
 
@@ -108,7 +110,7 @@ def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
     (a retarded quasi-polynomial for the exact delay): with no zeros on the
     axis, ``arg Q(j w)`` grows by ``(5 - 2 Z) pi / 2`` as ``w`` goes from 0 to
     infinity (Mikhailov); the last bit to infinity is read from
-    ``Q(j w) / (j w)^5 -> 1``.
+    ``Q(j w) / (j w)^5 -> 1``. Results are cached (``Inverter`` is frozen).
     """
     check_delay_model(delay)
     func = lambda w: characteristic(inv, 1j * w, delay)          # noqa: E731
