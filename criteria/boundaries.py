@@ -174,15 +174,7 @@ def _bisect(g, a, b, iters: int = 60):
 
 def _nyquist_stability(loop_invs, grid, delay, count_rows):
     """Nyquist verdicts (bool array) for many count vectors over ``loop_invs``."""
-    loop = _Loop(loop_invs, grid, delay)
-    rows = np.atleast_2d(count_rows)
-    pc, N, P, residual = loop.judge(rows)
-    alone = [loop.alone(inv) for inv in loop_invs]
-    stable = []
-    for row, n_cw, p, res in zip(rows, N, P, residual):
-        diff = any((not a.stable) and c > 1 for a, c in zip(alone, row))
-        stable.append(bool(n_cw + p == 0 and not diff and res <= 0.1))
-    return np.array(stable), pc.converged
+    return _Loop(loop_invs, grid, delay).verdicts(count_rows)[-1]
 
 
 def _candidates(method, base, added, grid, delay, n_max, options):
@@ -218,7 +210,7 @@ def _verdicts(method, base, added, grid, delay, counts, options):
     rows = np.repeat(base_vec[None, :], len(counts), axis=0)
     rows[:, j] += counts
     if method == "nyquist":
-        return _nyquist_stability(invs, grid, delay, rows)[0]
+        return _nyquist_stability(invs, grid, delay, rows)
     from .stability import is_stable
     return np.array([is_stable(list(zip(invs, row)), grid, method=method, delay=delay,
                                **options).stable for row in rows])

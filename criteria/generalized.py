@@ -23,7 +23,7 @@ import numpy as np
 
 from impedance import Grid, check_delay_model, grid_impedance, norton
 
-from .nyquist import _settled_top, alone_verdict, class_features
+from .nyquist import _settled_top, alone_verdict, class_features, stability_rule
 from .population import check_population
 from .winding import base_omega, nyquist_turns, phase_change
 
@@ -170,9 +170,8 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     alone = [alone_verdict(inv, delay) for inv in invs]
     P = sum(a.rhp_zeros for a in alone)
     Z = P - n_ccw
-    diff_unstable = any((not a.stable) and n > 1 for a, n in zip(alone, N))
-    stable = bool(Z == 0 and not diff_unstable and turns.converged
-                  and abs(turns.turns - n_ccw) <= 0.1)
+    stable = bool(stability_rule([Z], [a.stable for a in alone], N[None, :],
+                                 [abs(turns.turns - n_ccw)], turns.converged)[0])
     return GeneralizedVerdict(stable=stable, encirclements=-n_ccw,
                               eigenlocus_encirclements=tuple(float(x) for x in per_locus),
                               open_loop_rhp_poles=int(P), closed_loop_rhp_poles=int(Z),

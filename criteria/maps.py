@@ -64,10 +64,7 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray) -> xr.Dataset:
         raise ValueError("every population needs at least one inverter (a row of counts is all zero)")
     loop = _Loop([invs[lbl] for lbl in labels], grid, delay)
     # the sweep's grid would be too narrow for the tail; let the loop choose and settle
-    pc, N, P, residual = loop.judge(rows)
-    alone = [loop.alone(inv) for inv in loop.inverters]
-    diff = np.array([any((not a.stable) and n > 1 for a, n in zip(alone, row)) for row in rows])
-    stable = (N + P == 0) & ~diff & (residual <= 0.1) & pc.converged
+    pc, N, P, residual, stable = loop.verdicts(rows)
     closest = np.abs(pc.values).min(axis=-1)
     shape = [c.sizes[d] for d in other]
     dims = tuple(other)

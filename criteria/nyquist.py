@@ -32,7 +32,7 @@ from impedance import Grid, Inverter, characteristic, check_delay_model, grid_im
 from .population import check_population
 from .winding import base_omega, nyquist_turns, phase_change
 
-__all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict",
+__all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict", "stability_rule",
            "minor_loop_gain", "merge_population", "class_features"]
 
 TWO_PI = 2 * np.pi
@@ -196,6 +196,28 @@ def _negative_crossings(f, L):
     return tuple(out)
 
 
+def stability_rule(Z, alone_stable, counts, residual, converged):
+    """The verdict of every Nyquist criterion here, for rows of counts.
+
+    Stable when the aggregated loop has no RHP pole (``Z == 0``), the count of
+    encirclements is a clean whole number, the locus was resolved, and no
+    class with more than one inverter is unstable alone (its differential
+    modes see a stiff bus).
+
+    Parameters
+    ----------
+    Z : array_like of int, shape (n,)
+    alone_stable : sequence of bool, one per class
+    counts : array_like, shape (n, n_class)
+    residual : array_like, shape (n,)
+    converged : bool
+    """
+    counts = np.atleast_2d(counts)
+    unstable_alone = ~np.asarray(alone_stable, dtype=bool)
+    diff = np.any(unstable_alone[None, :] & (counts > 1), axis=1)
+    return (np.asarray(Z) == 0) & ~diff & (np.asarray(residual) <= 0.1) & bool(converged)
+
+
 class _Loop:
     """The classes of a population, evaluated together for many count vectors."""
 
@@ -244,6 +266,13 @@ class _Loop:
                       for row in counts])
         return turns.axis, -n_ccw, P, np.abs(raw - n_ccw)
 
+    def verdicts(self, counts, omega=None):
+        """:meth:`judge` plus :func:`stability_rule`: ``(pc, N, P, residual, stable)``."""
+        counts = np.atleast_2d(np.asarray(counts, dtype=float))
+        pc, N, P, residual = self.judge(counts, omega)
+        alone = [self.alone(inv).stable for inv in self.inverters]
+        return pc, N, P, residual, stability_rule(N + P, alone, counts, residual, pc.converged)
+
     def L(self, counts, s):
         """Minor-loop gain for a (n_pop, n_class) array of counts at complex ``s``."""
         s = np.asarray(s, dtype=complex)
@@ -282,11 +311,11 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
     merged = merge_population(pop)
     loop = _Loop([inv for inv, _ in merged], grid, delay)
     counts = np.array([[n for _, n in merged]])
-    pc, N, P, residual = loop.judge(counts, omega)
-    return _verdict(loop, merged, counts[0], pc, N[0], P[0], residual[0], pc.values[0])
+    pc, N, P, residual, stable = loop.verdicts(counts, omega)
+    return _verdict(loop, merged, pc, N[0], P[0], residual[0], bool(stable[0]), pc.values[0])
 
 
-def _verdict(loop, merged, counts, pc, N, P, residual, F):
+def _verdict(loop, merged, pc, N, P, residual, stable, F):
     alone = tuple(loop.alone(inv) for inv in loop.inverters)
     notes = []
     for (inv, n), a in zip(merged, alone):
@@ -298,8 +327,6 @@ def _verdict(loop, merged, counts, pc, N, P, residual, F):
     if not pc.converged:
         notes.append("refinement did not resolve the locus near -1: marginal case")
     Z = int(P + N)
-    diff_unstable = any((not a.stable) and n > 1 for (inv, n), a in zip(merged, alone))
-    stable = bool(Z == 0 and not diff_unstable and pc.converged and residual <= 0.1)
     f = pc.omega / TWO_PI
     L = F - 1.0
     i = int(np.argmin(np.abs(F)))
