@@ -69,3 +69,22 @@ def test_feeders_change_the_verdict_somewhere():
 def test_bad_feeders():
     with pytest.raises(ValueError, match="one impedance per class"):
         generalized_nyquist([(_us(75), 3)], Grid(L=38e-6), [Grid(L=1e-6), Grid(L=1e-6)])
+
+
+@pytest.mark.parametrize("feeder_L, counts", [
+    ((20e-6, 5e-6), (8, 30)),
+    ((0.0, 5e-6), (8, 17.5)),
+    ((100e-6, 100e-6), (4, 4)),
+])
+def test_multiport_feeders_equal_the_pole_verdict(feeder_L, counts):
+    # the pole verdict of the state-space model with each class's feeder folded into
+    # its series inductance (LT + N Lf; valid for the common mode, and every class here
+    # is stable alone with either inductance, so the differential modes agree too)
+    g = Grid(L=38e-6)
+    pop = [(_us(67.5), counts[0]), (_us(75), counts[1])]
+    fd = [Grid(L=x) for x in feeder_L]
+    eq = [(inv.replace(LT=inv.LT + n * f.L), n) for (inv, n), f in zip(pop, fd)]
+    from criteria import alone_verdict, is_stable
+    assert all(alone_verdict(inv, "pade2").stable for inv, _ in pop + eq)
+    gv = generalized_nyquist(pop, g, fd, delay="pade2")
+    assert gv.stable == is_stable(eq, g, method="poles", delay="pade2").stable

@@ -120,3 +120,25 @@ def test_textbook_imaginary_axis_pole_pair_by_indentation():
         t = nyquist_turns(lambda s: k * s / (s**2 + 1), np.linspace(0, 100, 400),
                           limit=0.0, axis_poles=[1.0])
         assert 0 - round(float(t.turns)) == Z
+
+
+def test_boundary_search_bad_input():
+    from criteria import critical_counts, delay_limit
+    inv = Inverter.paper()
+    g = Grid(L=38e-6)
+    with pytest.raises(ValueError, match="n_max must be positive"):
+        critical_counts([], inv, g, n_max=0)
+    with pytest.raises(ValueError, match="n_max"):
+        critical_counts([], inv, g, n_max=float("nan"))
+    with pytest.raises(ValueError, match="pade"):
+        critical_counts([], inv, g, method="poles", delay="exact")
+    with pytest.raises(ValueError, match="sampled"):
+        critical_counts([], inv, g, method="sampled", delay="pade2")
+    with pytest.raises(ValueError, match="pade"):
+        is_stable([(inv, 3)], g, method="poles", delay="exact")
+    with pytest.raises(ValueError, match="added must be an Inverter"):
+        critical_counts([], "75us", g)
+    with pytest.raises(ValueError, match="base"):
+        critical_counts([(inv, -2)], inv, g)
+    with pytest.raises(ValueError, match="unstable alone already at Td = 0"):
+        delay_limit(inv.replace(kp=0.0017, kd=0.001))
