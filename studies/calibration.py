@@ -56,17 +56,17 @@ def boundary_pair(problem, grid, method="nyquist", delay="exact", **options):
     return np.array(c[:2]), b
 
 
-def _residuals(problems, grid, method, delay):
+def _residuals(problems, grid, method, delay, options):
     out = []
     for p in problems:
-        pair, _ = boundary_pair(p, grid, method, delay)
+        pair, _ = boundary_pair(p, grid, method, delay, **options)
         pair = np.where(np.isnan(pair), 1e4, pair)       # a missing boundary is a large miss
         out += [pair[0] - p.paper_lower, pair[1] - p.paper_upper]
     return np.array(out)
 
 
 def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay: str = "exact",
-                   L_range=(1e-6, 1e-3)) -> Calibration:
+                   L_range=(1e-6, 1e-3), **options) -> Calibration:
     """Fit the grid inductance (and optionally resistance) to ``problems``.
 
     Parameters
@@ -77,6 +77,10 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
         Also fit a non-negative resistance.
     L_range : (float, float)
         Search range of the inductance [H].
+    method, delay : str
+        The criterion the boundaries are computed with.
+    **options
+        Passed to :func:`criteria.critical_counts` (``Ts`` for ``"sampled"``).
     """
     if not problems:
         raise ValueError("calibrate_grid needs at least one problem")
@@ -84,7 +88,7 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
     lo, hi = np.log(L_range[0]), np.log(L_range[1])
 
     def cost_L(logL, R=0.0):
-        r = _residuals(problems, Grid(L=float(np.exp(logL)), R=R), method, delay)
+        r = _residuals(problems, Grid(L=float(np.exp(logL)), R=R), method, delay, options)
         return float(np.sum(r**2))
 
     # coarse scan first: the cost is not convex far from the optimum
@@ -103,7 +107,7 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
                       options={"xatol": 1e-7, "fatol": 1e-9, "initial_simplex":
                                [[res.x, 0.0], [res.x + 0.01, 0.0], [res.x, 0.01]]})
         grid = Grid(L=float(np.exp(r2.x[0])), R=float(abs(r2.x[1]) * scale))
-    r = _residuals(problems, grid, method, delay)
+    r = _residuals(problems, grid, method, delay, options)
     return Calibration(grid=grid, fit_R=fit_R, rms_error=float(np.sqrt(np.mean(r**2))),
                        residuals=tuple(float(x) for x in r), problems=labels,
                        method=method, delay=delay)

@@ -77,10 +77,12 @@ def _cmd_sweep(args):
 def _cmd_boundaries(args):
     from criteria import stable_counts
     from .specs import format_population, parse_class, parse_population
-    _, inverter, grid = _plant(args)
+    plant, inverter, grid = _plant(args)
     base = parse_population(args.base, inverter) if args.base else []
     added = parse_class(args.add, inverter, count_required=False)
-    r = stable_counts(base, added, grid, method=args.method, delay=args.delay, n_max=args.n_max)
+    opts = {"Ts": 1.0 / plant["f_s"]} if args.method == "sampled" else {}
+    r = stable_counts(base, added, grid, method=args.method, delay=args.delay, n_max=args.n_max,
+                      **opts)
     b = r.boundaries
     if args.json:
         print(json.dumps({

@@ -170,6 +170,11 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
     _progress(progress, f"calibrating the grid inductance on Table II ({len(table2)} rows, Td > 0)")
     cal = calibrate_grid(table2)
     cal_R = calibrate_grid(table2, fit_R=True)
+    extras = {}
+    if any(v.method == "sampled" for v in variants):
+        _progress(progress, "calibrating with the sampled-data model instead (does any grid "
+                            "make the exact digital loop give Table II?)")
+        extras["calibration_sampled"] = calibrate_grid(table2, method="sampled", Ts=1 / f_s)
     timings["calibration"] = time.perf_counter() - t
     grids = {"calibrated": cal.grid, "table_v": plant["grid"]}
     LT = {"calibrated": 0.0, "table_v": plant["LT"]}
@@ -203,7 +208,7 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,
-                        timings=timings, validation=validation)
+                        timings=timings, validation=validation, extras=extras)
 
 
 def comparison_rows(rep: Reproduction):

@@ -267,6 +267,16 @@ def _sampled_lines(rep):
     if lim is not None:
         lines.append(f"Delay limit (eq. 11) by the sampled model: {lim.Td * 1e6:.2f} us at "
                      f"{lim.frequency:.0f} Hz.")
+    cs = rep.extras.get("calibration_sampled")
+    if cs is not None:
+        lines += ["", f"Could the paper's tables come from the exact digital loop with some other "
+                  f"grid? Calibrating the inductance on Table II with the sampled model gives "
+                  f"L = {cs.grid.L * 1e6:.3f} uH with an rms error of {cs.rms_error:.2f} inverters "
+                  f"(residuals {', '.join(f'{r:+.2f}' for r in cs.residuals)}), against "
+                  f"{rep.calibration.rms_error:.2f} for the continuous model (order: 67.5, 75, 82.5 us, "
+                  "lower then upper). The sampled boundaries change with Td in other proportions "
+                  "than the paper's, which no single inductance undoes: the published numbers are "
+                  "those of the continuous e^(-s Td) model."]
     return lines + [""]
 
 
