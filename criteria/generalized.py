@@ -25,7 +25,7 @@ from impedance import Grid, check_delay_model, grid_impedance, norton
 
 from .nyquist import _settled_top, alone_verdict, class_features, stability_rule
 from .population import check_population
-from .winding import base_omega, nyquist_turns, phase_change
+from .winding import base_omega, nyquist_turns
 
 __all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
 

@@ -19,7 +19,7 @@ from criteria import Boundaries, critical_counts, delay_limit, is_stable
 from impedance import Grid, load_plant
 
 from .calibration import Calibration, calibrate_grid
-from .problems import Problem, paper_problems
+from .problems import paper_problems
 
 __all__ = ["Variant", "Reproduction", "run_reproduction", "VARIANTS", "register"]
 

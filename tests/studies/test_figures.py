@@ -15,8 +15,6 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.collections import PathCollection, PolyCollection  # noqa: E402
 
-import criteria  # noqa: E402
-import impedance  # noqa: E402
 from criteria import Boundaries, DelayLimit, NyquistVerdict  # noqa: E402
 from impedance import Grid, Inverter, frequency_grid, make_dataset, sweep  # noqa: E402
 from studies import figures  # noqa: E402
