@@ -223,18 +223,14 @@ def register(sub, parser_class, add_plant_options, plant_loader):
 
 
 def _cmd_atlas(args, plant_loader):
-    import shutil
-    import tempfile
-    from .report import MARKER, _commit_dir, prepare_output
+    from .report import prepare_output, staged_output
     from .specs import format_population, parse_class, parse_population
     out = prepare_output(args.output)
     _, inverter, grid = plant_loader(args)
     base = parse_population(args.base, inverter) if args.base else []
     added = parse_class(args.add, inverter, count_required=False)
     b = critical_counts(base, added, grid, n_max=args.n_max)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.resolve().parent))
-    try:
-        (tmp / MARKER).write_text("written by pvhosting atlas\n")
+    with staged_output(out, "atlas") as tmp:
         label = f"base {format_population(base) or 'empty'}, add {added.Td * 1e6:g} us"
         classes = {f"base{i}": inv for i, (inv, _) in enumerate(base)}
         classes["added"] = added
@@ -248,10 +244,6 @@ def _cmd_atlas(args, plant_loader):
         loc = root_locus(base, added, grid, locus_counts(args.n_max), delay="pade2")
         _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
                                 path=tmp / "root_locus.png"))
-        _commit_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     print(f"wrote {out}/: bode_atlas.png, root_locus.png"
           + (", nyquist_atlas.png" if len(b) else " (no boundary below n_max: no Nyquist atlas)")
           + f"; boundaries {', '.join(f'{c:.2f}' for c in b.counts) or 'none'}")

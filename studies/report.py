@@ -6,6 +6,7 @@ into place at the end, so an error leaves nothing half-written.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -18,7 +19,7 @@ import numpy as np
 
 from impedance import frequency_grid, make_dataset, sweep, toolkit_version, write_archive
 
-__all__ = ["prepare_output", "write_reproduction", "boundaries_dataset", "MARKER"]
+__all__ = ["prepare_output", "staged_output", "write_reproduction", "boundaries_dataset", "MARKER"]
 
 MARKER = ".pvhosting-output"
 
@@ -54,6 +55,20 @@ def _commit_dir(tmp: Path, out: Path):
     os.replace(tmp, out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def staged_output(out: Path, writer: str):
+    """Yield a temporary directory beside ``out``; on success it replaces ``out``
+    (marked as pvhosting output), on any error it is removed."""
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.resolve().parent))
+    try:
+        (tmp / MARKER).write_text(f"written by pvhosting {writer}\n")
+        yield tmp
+        _commit_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def _fmt(x, digits=2):
@@ -329,9 +344,7 @@ def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
         The report file.
     """
     out = prepare_output(out)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.resolve().parent))
-    try:
-        (tmp / MARKER).write_text("written by pvhosting reproduce\n")
+    with staged_output(out, "reproduce") as tmp:
         (tmp / "archives").mkdir()
         rows = _rows(rep)
         with open(tmp / "tables.csv", "w", newline="") as fh:
@@ -396,8 +409,4 @@ def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
                   "",
                   "Timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in rep.timings.items()), ""]
         (tmp / "report.md").write_text("\n".join(lines))
-        _commit_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return out / "report.md"
