@@ -259,10 +259,110 @@ _TABLE1_KEYS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc",
 _NETWORK_KEYS = ("split_U_high", "split_U_low", "split_uz", "split_S_high", "split_S_low",
                  "step_uk", "step_U_high", "step_U_low", "step_S",
                  "line_r", "line_x", "line_length", "f_grid")
+# Every key a plant file may hold, per section; anything else is an error (a
+# misspelt key would otherwise be ignored silently).
+_KNOWN_KEYS = {
+    "inverter": _TABLE1_KEYS + ("LT", "f_s", "f_sw", "u_pv_rms"),
+    "network": _NETWORK_KEYS,
+    "delays": ("values",),
+    "published": ("delay_limit",),
+    "grid": ("default",),
+}
+#: Largest sampling frequency a plant file may give [Hz].
+F_S_MAX = 1e6
+#: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
+NETWORK_GRID = "table_v"
+
+
+class _PlantError(ValueError):
+    pass
+
+
+def _number(source: str, where: str, value, *, positive: bool = False) -> float:
+    """A finite real number from a plant file, or a ValueError naming file and key."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _PlantError(f"plant file {source}: {where} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        kind = "positive" if positive else "non-negative"
+        raise _PlantError(f"plant file {source}: {where} must be finite and {kind}, got {value!r}")
+    return v
+
+
+def _read_text(path) -> tuple[str, str]:
+    if path is None:
+        return resources.files("impedance").joinpath("paper.toml").read_text(), \
+            "paper.toml (packaged)"
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"plant file {str(p)!r} is a directory, not a TOML file")
+    if not p.exists():
+        raise ValueError(f"plant file {str(p)!r} does not exist")
+    try:
+        return p.read_text(encoding="utf-8"), str(p)
+    except UnicodeDecodeError:
+        raise ValueError(f"plant file {str(p)!r} is not a text file (binary content); "
+                         "expected TOML") from None
+    except OSError as exc:
+        raise ValueError(f"plant file {str(p)!r} cannot be read ({exc.strerror})") from None
+
+
+def _grids(raw: dict, source: str, network_grid: Grid) -> tuple[dict, str]:
+    """The named grids of a plant file and the name of the default one."""
+    table = raw.get("grid")
+    if table is None:
+        return {NETWORK_GRID: network_grid}, NETWORK_GRID
+    if not isinstance(table, dict):
+        raise _PlantError(f"plant file {source}: grid must be a table ([grid]), got {table!r}")
+    grids = {}
+    for name, spec in table.items():
+        if name == "default":
+            continue
+        where = f"[grid.{name}]"
+        if not isinstance(spec, dict):
+            raise _PlantError(f"plant file {source}: grid.{name} must be a table {where} with "
+                              f"L [H] and R [Ohm], or from_network = true; got {spec!r}")
+        unknown = sorted(set(spec) - {"L", "R", "from_network"})
+        if unknown:
+            raise _PlantError(f"plant file {source}: {where} has unknown key(s) "
+                              f"{', '.join(unknown)}; known: L, R, from_network")
+        if "from_network" in spec:
+            if spec["from_network"] is not True or set(spec) != {"from_network"}:
+                raise _PlantError(f"plant file {source}: {where} from_network must be true "
+                                  "and alone (L and R then come from [network])")
+            grids[name] = network_grid
+            continue
+        if "L" not in spec:
+            raise _PlantError(f"plant file {source}: {where} lacks L [H]")
+        grids[name] = Grid(L=_number(source, f"{where} L", spec["L"]),
+                           R=_number(source, f"{where} R", spec.get("R", 0.0)))
+    if not grids:
+        raise _PlantError(f"plant file {source}: [grid] names no grid; add e.g. [grid.mine] "
+                          "with L = 38e-6")
+    default = table.get("default", next(iter(grids)) if len(grids) == 1 else None)
+    if default is None:
+        raise _PlantError(f"plant file {source}: [grid] default must name the default grid, "
+                          f"one of {', '.join(grids)}")
+    if default not in grids:
+        raise _PlantError(f"plant file {source}: [grid] default = {default!r} is not one of "
+                          f"the grids {', '.join(grids)}")
+    return grids, default
 
 
 def load_plant(path: str | Path | None = None) -> dict:
-    """Read a plant file (the format of ``data/paper.toml``).
+    """Read a plant file (the format of the packaged paper plant; ``pvhosting
+    plant --write FILE`` writes a copy to start from).
+
+    Every key of the file must be known (see ``_KNOWN_KEYS``); every error is a
+    ``ValueError`` naming the file and the key.
+
+    Grids: ``[grid.NAME]`` tables hold ``L`` [H] and ``R`` [Ohm] (default 0),
+    or ``from_network = true`` for the grid computed from ``[network]``
+    (:meth:`Grid.from_network`); ``[grid] default = "NAME"`` names the default.
+    A file without ``[grid]`` has the one grid ``"table_v"`` from its network.
+    The paper's plant has ``table_v`` and ``calibrated`` (L = 38 uH, R = 0,
+    the fit of Table II), and its default is ``calibrated``, the grid that
+    reproduces Tables II-IV.
 
     Parameters
     ----------
@@ -274,41 +374,78 @@ def load_plant(path: str | Path | None = None) -> dict:
     dict
         ``inverter``: :class:`Inverter` (``LT = 0``, the transformer is kept
         separate); ``network``: the Table V values as a dict (SI);
-        ``grid``: :class:`Grid` from :meth:`Grid.from_network`;
-        ``LT``: split-winding leakage per inverter from
+        ``grids``: dict name -> :class:`Grid`; ``grid``: the default one;
+        ``grid_name``: its name; ``network_grid``: :meth:`Grid.from_network`
+        of the file's network; ``LT``: split-winding leakage per inverter from
         :func:`transformer_inductance` [H]; ``delays``: list of delay classes
-        [s]; ``f_s``: sampling frequency [Hz]; ``source``: the file read;
-        ``published``: the paper's published results in the file, if any.
+        [s]; ``f_s``: sampling frequency [Hz], in (0, ``F_S_MAX``];
+        ``u_pv_rms``: rated phase voltage [V rms] (default 156 V, Table I);
+        ``source``: the file read; ``published``: the paper's published
+        results in the file, if any.
     """
-    if path is None:
-        text = resources.files("impedance").joinpath("paper.toml").read_text()
-        source = "paper.toml (packaged)"
-    else:
-        p = Path(path)
-        if not p.is_file():
-            raise ValueError(f"plant file {str(p)!r} does not exist")
-        text = p.read_text()
-        source = str(p)
+    text, source = _read_text(path)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"plant file {source}: not valid TOML ({exc})") from None
+    try:
+        return _parse_plant(raw, source)
+    except _PlantError:
+        raise
+    except ValueError as exc:                   # a dataclass check: add the file
+        raise ValueError(f"plant file {source}: {exc}") from None
+
+
+def _parse_plant(raw: dict, source: str) -> dict:
+    unknown = sorted(set(raw) - set(_KNOWN_KEYS))
+    if unknown:
+        raise _PlantError(f"plant file {source}: unknown section(s) {', '.join(unknown)}; "
+                          f"known: {', '.join(_KNOWN_KEYS)}")
     for section, keys in (("inverter", _TABLE1_KEYS), ("network", _NETWORK_KEYS)):
         table = raw.get(section)
         if not isinstance(table, dict):
-            raise ValueError(f"plant file {source}: missing section [{section}]")
+            raise _PlantError(f"plant file {source}: missing section [{section}]")
         missing = [k for k in keys if k not in table]
         if missing:
-            raise ValueError(f"plant file {source}: [{section}] lacks {', '.join(missing)}")
+            raise _PlantError(f"plant file {source}: [{section}] lacks {', '.join(missing)}")
+    for section, keys in _KNOWN_KEYS.items():
+        table = raw.get(section, {})
+        if not isinstance(table, dict):
+            raise _PlantError(f"plant file {source}: {section} must be a table [{section}]")
+        extra = sorted(k for k in table if k not in keys
+                       and not (section == "grid" and isinstance(table[k], dict)))
+        if extra:
+            raise _PlantError(f"plant file {source}: [{section}] has unknown key(s) "
+                              f"{', '.join(extra)}; known: {', '.join(keys)}")
     inv_raw = raw["inverter"]
-    inverter = Inverter(**{k: inv_raw[k] for k in _TABLE1_KEYS}, LT=inv_raw.get("LT", 0.0))
-    net = {k: float(raw["network"][k]) for k in _NETWORK_KEYS}
-    grid = Grid.from_network(**net, U_ref=net["split_U_low"])
+    for key in _KNOWN_KEYS["inverter"]:         # types first: the dataclass names no file
+        if key in inv_raw:
+            _number(source, f"[inverter] {key}", inv_raw[key])
+    try:
+        inverter = Inverter(**{k: inv_raw[k] for k in _TABLE1_KEYS}, LT=inv_raw.get("LT", 0.0))
+    except ValueError as exc:
+        raise _PlantError(f"plant file {source}: [inverter] {exc}") from None
+    net = {k: _number(source, f"[network] {k}", raw["network"][k],
+                      positive=not k.startswith("line_")) for k in _NETWORK_KEYS}
+    network_grid = Grid.from_network(**net, U_ref=net["split_U_low"])
+    grids, default = _grids(raw, source, network_grid)
     LT = transformer_inductance(net["split_uz"], net["split_S_low"], net["split_U_low"],
                                 net["f_grid"])
-    f_s = check_positive("f_s", inv_raw.get("f_s", 1.5 / inverter.Td if inverter.Td else 20e3), "Hz")
-    delays = [check_nonnegative("delays.values", d, "s")
-              for d in raw.get("delays", {}).get("values", [inverter.Td])]
-    return {"inverter": inverter, "network": net, "grid": grid, "LT": LT,
-            "delays": delays, "f_s": f_s, "source": source,
-            "published": dict(raw.get("published", {}))}
+    f_s = _number(source, "[inverter] f_s",
+                  inv_raw.get("f_s", 1.5 / inverter.Td if inverter.Td else 20e3), positive=True)
+    if f_s > F_S_MAX:
+        raise _PlantError(f"plant file {source}: [inverter] f_s must be in (0, {F_S_MAX:g}] Hz, "
+                          f"got {f_s!r}")
+    values = raw.get("delays", {}).get("values", [inverter.Td])
+    if not isinstance(values, list):
+        raise _PlantError(f"plant file {source}: [delays] values must be a list of delays [s], "
+                          f"got {values!r}")
+    delays = [_number(source, "[delays] values", d) for d in values]
+    published = dict(raw.get("published", {}))
+    for key, value in published.items():
+        _number(source, f"[published] {key}", value)
+    u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
+    return {"inverter": inverter, "network": net, "grids": grids, "grid": grids[default],
+            "grid_name": default, "network_grid": network_grid, "LT": LT,
+            "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,
+            "published": published}

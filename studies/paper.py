@@ -176,7 +176,7 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
                             "make the exact digital loop give Table II?)")
         extras["calibration_sampled"] = calibrate_grid(table2, method="sampled", Ts=1 / f_s)
     timings["calibration"] = time.perf_counter() - t
-    grids = {"calibrated": cal.grid, "table_v": plant["grid"]}
+    grids = {"calibrated": cal.grid, "table_v": plant["network_grid"]}
     LT = {"calibrated": 0.0, "table_v": plant["LT"]}
 
     boundaries = {}

@@ -6,12 +6,8 @@ into place at the end, so an error leaves nothing half-written.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import math
-import os
-import shutil
-import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -19,57 +15,9 @@ import numpy as np
 
 from impedance import frequency_grid, make_dataset, sweep, toolkit_version, write_archive
 
-__all__ = ["prepare_output", "staged_output", "write_reproduction", "boundaries_dataset", "MARKER"]
+from .output import prepare_output, staged_output
 
-MARKER = ".pvhosting-output"
-
-
-def prepare_output(path) -> Path:
-    """Check that ``path`` can receive a reproduction; return it as a Path.
-
-    It may not exist yet (its parent must be writable), or be an earlier
-    pvhosting output (it has the marker file) that will be replaced, or be an
-    empty directory. Anything else is a ``ValueError``.
-    """
-    out = Path(path)
-    parent = out.resolve().parent
-    if out.exists():
-        if not out.is_dir():
-            raise ValueError(f"output {str(out)!r} exists and is not a directory")
-        if any(out.iterdir()) and not (out / MARKER).exists():
-            raise ValueError(f"output {str(out)!r} is a non-empty directory not written by "
-                             "pvhosting; choose another --output")
-    if not parent.is_dir():
-        raise ValueError(f"output {str(out)!r}: parent directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ValueError(f"output {str(out)!r}: parent directory {str(parent)!r} is not writable")
-    return out
-
-
-def _commit_dir(tmp: Path, out: Path):
-    """Move the finished ``tmp`` into ``out``, replacing an earlier output."""
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-@contextlib.contextmanager
-def staged_output(out: Path, writer: str):
-    """Yield a temporary directory beside ``out``; on success it replaces ``out``
-    (marked as pvhosting output), on any error it is removed."""
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.resolve().parent))
-    try:
-        (tmp / MARKER).write_text(f"written by pvhosting {writer}\n")
-        yield tmp
-        _commit_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-
+__all__ = ["write_reproduction", "boundaries_dataset"]
 
 def _fmt(x, digits=2):
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
@@ -335,7 +283,7 @@ def _validation_lines(rep):
     return lines + [""]
 
 
-def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
+def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite: bool = False) -> Path:
     """Write report, tables, archives (and figures) of ``rep`` into ``out``.
 
     Returns
@@ -343,8 +291,8 @@ def write_reproduction(rep, out, figures: bool = True, progress=None) -> Path:
     Path
         The report file.
     """
-    out = prepare_output(out)
-    with staged_output(out, "reproduce") as tmp:
+    out = prepare_output(out, overwrite)
+    with staged_output(out, "reproduce", overwrite) as tmp:
         (tmp / "archives").mkdir()
         rows = _rows(rep)
         with open(tmp / "tables.csv", "w", newline="") as fh:

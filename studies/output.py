@@ -1,0 +1,254 @@
+"""Safe outputs: never lose a user's file, never leave a half-written one.
+
+Directories (``reproduce``, ``atlas``): :func:`prepare_output` checks, before
+any computing, that the output can be written; :func:`staged_output` then
+yields a staging directory inside it and, on success, moves the new files in
+one by one (``os.replace``, Ctrl-C deferred meanwhile) and records them in a
+manifest, :data:`MANIFEST`. A re-run replaces only the files the manifest
+lists, and only with ``overwrite``; any other file in the directory makes it
+refuse. A symlinked output directory is followed (files go into its target).
+New directories get the user's umask.
+
+Single files (``sweep``, ``simulate``): :func:`check_output_file` before the
+computing, :func:`atomic_file` to write (temporary file beside the target,
+then ``os.replace``; a symlink is followed, never replaced).
+
+Every message names the user's path, never a temporary one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import secrets
+import shutil
+import signal
+import threading
+from pathlib import Path
+
+__all__ = ["MANIFEST", "prepare_output", "staged_output", "check_output_file", "atomic_file"]
+
+MANIFEST = ".pvhosting-manifest.json"
+_STAGING = ".pvhosting-staging-"
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _show(path) -> str:
+    return repr(str(path))
+
+
+def _writable_dir(d: Path, what: str, user: Path) -> None:
+    if not d.is_dir():
+        raise ValueError(f"{what} {_show(user)}: directory {_show(d)} does not exist")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise ValueError(f"{what} {_show(user)}: directory {_show(d)} is not writable")
+
+
+def _read_manifest(out: Path) -> list[str] | None:
+    path = out / MANIFEST
+    if not path.is_file() or path.is_symlink():
+        return None
+    try:
+        files = json.loads(path.read_text())["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        return None
+    return [f for f in files if f and not Path(f).is_absolute() and ".." not in Path(f).parts]
+
+
+def _foreign(out: Path, ours: set[str]) -> list[str]:
+    """Entries of ``out`` (recursively) that pvhosting did not write: anything
+    but the manifest's regular files, the manifest itself and staging dirs;
+    directories count only through their contents."""
+    found = []
+    for root, dirs, files in os.walk(out):
+        rel_root = Path(root).relative_to(out)
+        for name in list(dirs):
+            full = Path(root) / name
+            if rel_root == Path(".") and name.startswith(_STAGING):
+                dirs.remove(name)
+            elif full.is_symlink():
+                found.append((rel_root / name).as_posix())
+                dirs.remove(name)
+        for name in files:
+            rel = (rel_root / name).as_posix()
+            if rel == MANIFEST and rel_root == Path("."):
+                continue
+            full = Path(root) / name
+            if rel not in ours or full.is_symlink():
+                found.append(rel)
+    return sorted(found)
+
+
+def _refuse_foreign(user: Path, foreign: list[str]) -> None:
+    shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+    raise ValueError(f"output {_show(user)} holds files pvhosting did not write ({shown}); "
+                     "move them or choose another --output")
+
+
+def prepare_output(path, overwrite: bool = False) -> Path:
+    """Check that directory ``path`` can receive an output; return it as a Path.
+
+    Call it before computing. ``path`` may not exist yet (its parent must be a
+    writable directory), may be an empty directory, or, with ``overwrite``, a
+    directory holding only files of an earlier pvhosting output (its
+    manifest). A symlink to a directory is followed. Anything else is a
+    ``ValueError`` naming ``path``.
+    """
+    user = Path(path)
+    out = user.resolve() if user.is_symlink() else user
+    if user.is_symlink() and not out.exists():
+        raise ValueError(f"output {_show(user)} is a symlink to {_show(out)}, which does not exist")
+    if not out.exists():
+        _writable_dir(out.absolute().parent, "output", user)
+        return user
+    if not out.is_dir():
+        raise ValueError(f"output {_show(user)} exists and is not a directory")
+    _writable_dir(out, "output", user)
+    if not any(e for e in out.iterdir() if not e.name.startswith(_STAGING)):
+        return user
+    ours = _read_manifest(out)
+    if ours is None:
+        raise ValueError(f"output {_show(user)} is a non-empty directory not written by "
+                         "pvhosting (no manifest); choose another --output")
+    foreign = _foreign(out, set(ours))
+    if foreign:
+        _refuse_foreign(user, foreign)
+    if not overwrite:
+        raise ValueError(f"output {_show(user)} holds an earlier pvhosting output; pass "
+                         "--overwrite to replace it")
+    return user
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold Ctrl-C (SIGINT) back for the duration of the block."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def _commit(stage: Path, out: Path, user: Path, writer: str, old: list[str]) -> None:
+    new = sorted(p.relative_to(stage).as_posix() for p in stage.rglob("*")
+                 if p.is_file() and not p.is_symlink())
+    foreign = _foreign(out, set(old))        # again: files may have appeared meanwhile
+    if foreign:
+        _refuse_foreign(user, foreign)
+    with _sigint_deferred():
+        mask = _umask()
+        for rel in new:
+            target = out / rel
+            for parent in reversed(target.relative_to(out).parents[:-1]):
+                d = out / parent
+                if not d.is_dir():
+                    d.mkdir()
+                    d.chmod(0o777 & ~mask)
+            os.replace(stage / rel, target)
+        for rel in sorted(set(old) - set(new)):
+            (out / rel).unlink(missing_ok=True)
+            for parent in (out / rel).relative_to(out).parents[:-1]:
+                with contextlib.suppress(OSError):
+                    (out / parent).rmdir()      # only if empty
+        manifest = {"written_by": f"pvhosting {writer}", "files": new}
+        tmp = out / f".{MANIFEST}.{secrets.token_hex(4)}.tmp"
+        tmp.write_text(json.dumps(manifest, indent=1) + "\n")
+        os.replace(tmp, out / MANIFEST)
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def staged_output(out, writer: str, overwrite: bool = False):
+    """Yield an empty staging directory; on success its files replace the
+    output's (see the module docstring); on any error, or Ctrl-C, nothing in
+    ``out`` changes and the staging directory is removed.
+
+    Parameters
+    ----------
+    out : str or Path
+        The output directory, as the user named it (checked again here with
+        :func:`prepare_output`).
+    writer : str
+        Sub-command name, recorded in the manifest.
+    overwrite : bool, default False
+        Replace an earlier pvhosting output.
+    """
+    user = Path(out)
+    prepare_output(user, overwrite)
+    real = user.resolve()
+    created = not real.exists()
+    mask = _umask()
+    try:
+        if created:
+            real.mkdir()
+            real.chmod(0o777 & ~mask)
+        stage = real / f"{_STAGING}{secrets.token_hex(6)}"
+        stage.mkdir()
+    except OSError as exc:
+        if created:
+            with contextlib.suppress(OSError):
+                real.rmdir()
+        raise ValueError(f"output {_show(user)} cannot be created ({exc.strerror})") from None
+    try:
+        yield stage
+        _commit(stage, real, user, writer, _read_manifest(real) or [])
+    except BaseException as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        if created:
+            with contextlib.suppress(OSError):
+                real.rmdir()                    # only if still empty
+        if isinstance(exc, OSError):
+            raise ValueError(f"output {_show(user)}: writing failed "
+                             f"({exc.strerror or type(exc).__name__})") from None
+        raise
+
+
+def check_output_file(path, overwrite: bool = False, what: str = "output") -> Path:
+    """Check, before computing, that file ``path`` can be written; return the
+    real target (a symlink is followed). ``ValueError`` naming ``path`` if it
+    exists (without ``overwrite``), is a directory, or its directory is missing
+    or not writable."""
+    user = Path(path)
+    target = user.resolve() if user.is_symlink() else user
+    if target.is_dir():
+        raise ValueError(f"{what} {_show(user)} is a directory; name a file")
+    if target.exists() and not overwrite:
+        raise ValueError(f"{what} {_show(user)} exists; pass --overwrite to replace it")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise ValueError(f"{what} {_show(user)} is not writable")
+    _writable_dir(target.absolute().parent, what, user)
+    return target
+
+
+@contextlib.contextmanager
+def atomic_file(path, overwrite: bool = False, what: str = "output"):
+    """Yield a temporary path beside ``path`` (same suffix) to write; on success
+    it replaces ``path`` (mode 0o666 less the umask); on error it is removed."""
+    user = Path(path)
+    target = check_output_file(user, overwrite, what)
+    tmp = target.with_name(f".{target.stem}.{secrets.token_hex(6)}.tmp{target.suffix}")
+    try:
+        yield tmp
+        if not tmp.exists():
+            raise ValueError(f"{what} {_show(user)}: nothing was written")
+        tmp.chmod(0o666 & ~_umask())
+        if not overwrite and target.exists():
+            raise ValueError(f"{what} {_show(user)} appeared meanwhile; pass --overwrite "
+                             "to replace it")
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise ValueError(f"{what} {_show(user)}: writing failed "
+                         f"({exc.strerror or type(exc).__name__})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
