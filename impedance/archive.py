@@ -90,22 +90,32 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
         validate_dataset(ds)
     except ValueError as exc:
         raise ValueError(f"ds: {exc}") from None
-    path = Path(path)
+    user = path = Path(path)
+    if path.is_symlink():                      # write the link's target, never replace the link
+        path = path.resolve()
+    if path.is_dir():
+        raise ValueError(f"path {str(user)!r} is a directory; name a file")
     if path.exists() and not overwrite:
         raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
     if not path.parent.is_dir():
         raise ValueError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
     encoded = _split_complex(ds)
-    tmp = _create_temporary(path)
+    try:
+        tmp = _create_temporary(path)
+    except OSError as exc:
+        raise ValueError(f"path {str(user)!r} cannot be written ({exc.strerror})") from None
     try:
         encoded.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
         if overwrite:
             os.replace(tmp, path)
         else:
             _rename_no_clobber(tmp, path)
+    except OSError as exc:                     # never name the temporary file
+        reason = (exc.strerror or str(exc) or type(exc).__name__).replace(str(tmp), str(user))
+        raise ValueError(f"path {str(user)!r}: writing failed ({reason})") from None
     finally:
         tmp.unlink(missing_ok=True)
-    return path
+    return user
 
 
 def _create_temporary(path: Path) -> Path:
@@ -142,10 +152,33 @@ def open_archive(path) -> xr.Dataset:
         The Dataset as written, complex variables rebuilt.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"archive {str(path)!r} does not exist")
-    # No CF time decoding: values come back as they were written, bit for bit.
-    with xr.open_dataset(path, engine="netcdf4", decode_times=False,
-                         decode_timedelta=False) as ds:
-        loaded = ds.load()
-    return validate_dataset(_join_complex(loaded))
+    name = repr(str(path))
+    if path.is_dir():
+        raise ValueError(f"archive {name} is a directory, not a netCDF file")
+    if not path.exists():
+        raise ValueError(f"archive {name} does not exist")
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8)
+    except OSError as exc:
+        raise ValueError(f"archive {name} cannot be read ({exc.strerror})") from None
+    if not head:
+        raise ValueError(f"archive {name} is empty (0 bytes)")
+    if head[:4] != b"\x89HDF" and head[:3] != b"CDF":
+        raise ValueError(f"archive {name} is not a netCDF file (it does not start with a "
+                         "netCDF or HDF5 signature)")
+    try:
+        # No CF time decoding: values come back as they were written, bit for bit.
+        with xr.open_dataset(path, engine="netcdf4", decode_times=False,
+                             decode_timedelta=False) as ds:
+            loaded = ds.load()
+    except (OSError, RuntimeError, ValueError, KeyError, IndexError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"archive {name} is truncated or corrupt: netCDF cannot read it "
+                         f"({reason})") from None
+    try:
+        return validate_dataset(_join_complex(loaded))
+    except KeyError as exc:
+        raise ValueError(f"archive {name}: complex variable lacks its part {exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"archive {name}: {exc}") from None

@@ -397,10 +397,6 @@ def load_plant(path: str | Path | None = None) -> dict:
 
 
 def _parse_plant(raw: dict, source: str) -> dict:
-    unknown = sorted(set(raw) - set(_KNOWN_KEYS))
-    if unknown:
-        raise _PlantError(f"plant file {source}: unknown section(s) {', '.join(unknown)}; "
-                          f"known: {', '.join(_KNOWN_KEYS)}")
     for section, keys in (("inverter", _TABLE1_KEYS), ("network", _NETWORK_KEYS)):
         table = raw.get(section)
         if not isinstance(table, dict):
@@ -408,6 +404,10 @@ def _parse_plant(raw: dict, source: str) -> dict:
         missing = [k for k in keys if k not in table]
         if missing:
             raise _PlantError(f"plant file {source}: [{section}] lacks {', '.join(missing)}")
+    unknown = sorted(set(raw) - set(_KNOWN_KEYS))
+    if unknown:
+        raise _PlantError(f"plant file {source}: unknown section(s) {', '.join(unknown)}; "
+                          f"known: {', '.join(_KNOWN_KEYS)}")
     for section, keys in _KNOWN_KEYS.items():
         table = raw.get(section, {})
         if not isinstance(table, dict):
@@ -435,7 +435,7 @@ def _parse_plant(raw: dict, source: str) -> dict:
                   inv_raw.get("f_s", 1.5 / inverter.Td if inverter.Td else 20e3), positive=True)
     if f_s > F_S_MAX:
         raise _PlantError(f"plant file {source}: [inverter] f_s must be in (0, {F_S_MAX:g}] Hz, "
-                          f"got {f_s!r}")
+                          f"got {f_s:g}")
     values = raw.get("delays", {}).get("values", [inverter.Td])
     if not isinstance(values, list):
         raise _PlantError(f"plant file {source}: [delays] values must be a list of delays [s], "

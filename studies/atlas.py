@@ -211,26 +211,31 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         "plant impedance at the boundaries), the Nyquist atlas (one inverter inside and outside "
         "each boundary) and the root locus of the added class, for a base plant plus an added "
         "class.",
-        epilog="example:\n  pvhosting atlas --base 67.5us:8 --add 75us --grid-L 38e-6 --grid-R 0 "
-               "--output atlas/\n",
+        epilog="example (default grid 'calibrated', L = 38 uH, R = 0):\n"
+               "  pvhosting atlas --base 67.5us:8 --add 75us --output atlas/\n"
+               "      Table III, case I: boundaries 18.07 and 699.74, three PNG figures\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
     p.add_argument("--add", required=True, help="delay of the added class, e.g. 75us")
     p.add_argument("--output", default="atlas", help="output directory (default: %(default)s)")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000, help="largest count")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier pvhosting atlas in --output (never other files)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
+                   help="largest count, up to 1e5 (default: %(default)s)")
     add_plant_options(p)
     p.set_defaults(func=lambda args: _cmd_atlas(args, plant_loader))
 
 
 def _cmd_atlas(args, plant_loader):
-    from .report import prepare_output, staged_output
-    from .specs import format_population, parse_class, parse_population
-    out = prepare_output(args.output)
+    from .output import prepare_output, staged_output
+    from .specs import format_population, in_range, parse_class, parse_population
+    in_range("--n-max", args.n_max, "n_max")
+    out = prepare_output(args.output, args.overwrite)
     _, inverter, grid = plant_loader(args)
     base = parse_population(args.base, inverter) if args.base else []
     added = parse_class(args.add, inverter, count_required=False)
     b = critical_counts(base, added, grid, n_max=args.n_max)
-    with staged_output(out, "atlas") as tmp:
+    with staged_output(out, "atlas", args.overwrite) as tmp:
         label = f"base {format_population(base) or 'empty'}, add {added.Td * 1e6:g} us"
         classes = {f"base{i}": inv for i, (inv, _) in enumerate(base)}
         classes["added"] = added

@@ -1,25 +1,47 @@
 """The ``pvhosting`` command line.
 
-Every sub-command has ``--help`` with an example. Bad input gives one line on
-stderr naming what is wrong and exit status 2, never a traceback.
+Every sub-command has ``--help`` with examples that produce what they say.
+Bad input gives one line on stderr naming what is wrong and exit status 2,
+never a traceback; outputs are checked before anything is computed; Ctrl-C
+gives exit status 130 and leaves no half-written file.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
+import math
 import sys
-from pathlib import Path
 
 __all__ = ["main", "build_parser"]
 
-EPILOG_SWEEP = """example:
+GRID_HELP = ("The paper's plant names two grids: 'calibrated' (L = 38 uH, R = 0, the fit of "
+             "Table II that reproduces Tables II-IV; the default) and 'table_v' (Table V "
+             "referred to the 270 V side: L = 4.0 uH, R = 25 uOhm).")
+EPILOG_SWEEP = """example (Norton admittances of three delay classes, 20,000 frequencies, 1 Hz-10 kHz):
   pvhosting sweep --delays 67.5us,75us,82.5us --points 20000 --output sweep.nc
 """
-EPILOG_BOUNDARIES = """examples:
-  pvhosting boundaries --add 75us --grid-L 38e-6
-  pvhosting boundaries --base 67.5us:8 --add 75us --grid-L 38e-6 --json
-  pvhosting boundaries --base "67.5us:2;75us:6" --add 82.5us --method poles --delay pade2 --grid-L 38e-6
+EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers in brackets):
+  pvhosting boundaries --add 75us
+      Table II, Td = 75 us: boundaries 19.91, 708.76  [2N < 20, 2N > 708]
+  pvhosting boundaries --base 67.5us:8 --add 75us --json
+      Table III, case I: 18.07, 699.74  [N3 < 18, N3 > 699]
+  pvhosting boundaries --base "75us:6;82.5us:2" --add 67.5us --method poles --delay pade2
+      Table IV, case V: 29.95, 607.46  [N1 < 30, N1 > 607]
+  pvhosting boundaries --add 75us --grid table_v
+      Table V's grid (L = 4.0 uH): one boundary, 307.27, far from the paper's
+  pvhosting boundaries --base 67.5us:8 --add 75us --feeder 75us=5uH,1mOhm
+      a 5 uH, 1 mOhm feeder in front of each 75 us inverter
+
+{GRID_HELP}
+Ranges: delays 0-10 ms, counts 0-1e6 (whole numbers), --n-max up to 1e5,
+inductances 0-1 H, resistances 0-1000 Ohm.
+"""
+EPILOG_PLANT = """examples:
+  pvhosting plant                        # summary of the paper's plant and its grids
+  pvhosting plant --write myplant.toml   # a copy of the paper's plant file to edit
+  pvhosting boundaries --plant myplant.toml --add 75us
 """
 
 
@@ -35,12 +57,23 @@ class UsageError(Exception):
 
 
 def _plant(args):
+    """(plant dict, inverter, grid) from --plant, --grid, --grid-L, --grid-R, --LT."""
     from impedance import Grid, load_plant
+    from .specs import in_range
+    for name, kind in (("grid_L", "inductance"), ("grid_R", "resistance"), ("LT", "inductance")):
+        if getattr(args, name, None) is not None:
+            in_range(name, getattr(args, name), kind, "--" + name.replace("_", "-"))
     plant = load_plant(args.plant)
     inverter = plant["inverter"]
     if args.LT is not None:
         inverter = inverter.replace(LT=args.LT)
-    grid = plant["grid"]
+    if args.grid is None:
+        grid = plant["grid"]
+    elif args.grid in plant["grids"]:
+        grid = plant["grids"][args.grid]
+    else:
+        raise UsageError(f"--grid {args.grid!r} is not a grid of plant {plant['source']}; "
+                         f"known: {', '.join(plant['grids'])}")
     if args.grid_L is not None or args.grid_R is not None:
         grid = Grid(L=grid.L if args.grid_L is None else args.grid_L,
                     R=grid.R if args.grid_R is None else args.grid_R)
@@ -48,54 +81,150 @@ def _plant(args):
 
 
 def _add_plant_options(p):
-    p.add_argument("--plant", metavar="FILE", help="plant file in the format of data/paper.toml "
-                   "(default: the paper's plant)")
+    p.add_argument("--plant", metavar="FILE", help="your plant file (default: the paper's; "
+                   "'pvhosting plant --write FILE' writes a copy to start from)")
+    p.add_argument("--grid", metavar="NAME", help="named grid of the plant file (default: the "
+                   "file's default; for the paper's plant 'calibrated', L = 38 uH, R = 0; "
+                   "'table_v' for Table V's network)")
     p.add_argument("--grid-L", dest="grid_L", type=float, metavar="H",
-                   help="grid inductance referred to the inverters' side [H] "
-                        "(default: from the plant's Table V network)")
+                   help="grid inductance referred to the inverters' side [H], 0-1; overrides "
+                        "the named grid's L")
     p.add_argument("--grid-R", dest="grid_R", type=float, metavar="OHM",
-                   help="grid resistance [Ohm] (default: from the plant's network)")
+                   help="grid resistance [Ohm], 0-1000; overrides the named grid's R")
     p.add_argument("--LT", type=float, metavar="H",
-                   help="transformer leakage per inverter [H] (default: the plant's, 0 for the paper)")
+                   help="transformer leakage per inverter [H], 0-1 (default: the plant's, "
+                        "0 for the paper)")
 
 
 def _cmd_sweep(args):
     from impedance import frequency_grid, sweep, write_archive
-    from .specs import parse_class
+    from .output import check_output_file
+    from .specs import in_range, parse_class
+    in_range("--points", args.points, "points")
+    in_range("--f-min", args.f_min, "frequency")
+    in_range("--f-max", args.f_max, "frequency")
+    if not args.f_min < args.f_max:
+        raise UsageError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({args.f_max:g} Hz)")
+    check_output_file(args.output, args.overwrite)
     _, inverter, grid = _plant(args)
-    delays = [d for d in args.delays.split(",") if d.strip()]
-    invs = {d.strip(): parse_class(d.strip(), inverter, count_required=False) for d in delays}
+    delays = [d.strip() for d in args.delays.split(",") if d.strip()]
+    if not delays:
+        raise UsageError("--delays is empty; write e.g. 67.5us,75us")
+    invs = {d: parse_class(d, inverter, count_required=False) for d in delays}
     f = frequency_grid(args.f_min, args.f_max, args.points)
     ds = sweep(invs, grid, f, delay=args.delay)
-    out = Path(args.output)
-    write_archive(ds, out, overwrite=args.overwrite)
-    print(f"wrote {out}: {len(invs)} inverter classes x {f.size} frequencies "
+    write_archive(ds, args.output, overwrite=args.overwrite)
+    print(f"wrote {args.output}: {len(invs)} inverter classes x {f.size} frequencies "
           f"({args.f_min:g}-{args.f_max:g} Hz), delay model {args.delay}")
     return 0
 
 
+def _hz(f) -> str:
+    return f"mode at {f:.0f} Hz" if math.isfinite(f) else "mode frequency not computed"
+
+
+def _unstable_alone(b, base, added, method, delay, opts):
+    """Classes unstable on their own, as dicts (role, Td_s, frequency_Hz, criterion)."""
+    if hasattr(b, "unstable_alone"):             # criteria.boundaries.AloneInstability
+        return [{"role": a.role, "Td_s": a.Td, "frequency_Hz": a.frequency,
+                 "criterion": a.criterion} for a in b.unstable_alone]
+    # a criteria package without the field: judge each class alone on a stiff bus
+    from criteria.boundaries import _alone_stable
+    found, seen = [], set()
+    for role, inv in [("base", inv) for inv, _ in base] + [("added", added)]:
+        if (role, inv.Td) not in seen and not _alone_stable(method, inv, delay, opts):
+            found.append({"role": role, "Td_s": inv.Td, "frequency_Hz": math.nan,
+                          "criterion": f"{method} ({delay})"})
+        seen.add((role, inv.Td))
+    return found
+
+
+def _alone_text(alone) -> str:
+    a = next((x for x in alone if x["role"] == "base"), alone[0])
+    which = "at every count: a base" if a["role"] == "base" else "at every N >= 1: the added"
+    return (f"unstable {which} class ({a['Td_s'] * 1e6:g} us) is unstable alone "
+            f"({_hz(a['frequency_Hz'])}, by {a['criterion']})")
+
+
 def _cmd_boundaries(args):
     from criteria import stable_counts
-    from .specs import format_population, parse_class, parse_population
+    from .specs import feeders_for, format_population, in_range, parse_class, \
+        parse_feeders, parse_population, strict_json
+    in_range("--n-max", args.n_max, "n_max")
+    feeders = parse_feeders(args.feeder)
     plant, inverter, grid = _plant(args)
     base = parse_population(args.base, inverter) if args.base else []
     added = parse_class(args.add, inverter, count_required=False)
     opts = {"Ts": 1.0 / plant["f_s"]} if args.method == "sampled" else {}
+    if feeders:
+        if "feeders" not in inspect.signature(stable_counts).parameters:
+            raise UsageError("--feeder needs criteria.stable_counts(feeders=...), which this "
+                             "pvhosting version lacks")
+        opts["feeders"] = feeders_for(feeders, [inv for inv, _ in base] + [added])
     r = stable_counts(base, added, grid, method=args.method, delay=args.delay, n_max=args.n_max,
                       **opts)
     b = r.boundaries
+    opts.pop("feeders", None)
+    alone = _unstable_alone(b, base, added, b.method, b.delay, opts)
+    ranges = [list(x) for x in r.ranges]
+    if alone:                                   # no count >= 1 of the added class is stable
+        ranges = [[lo, min(hi, 0)] for lo, hi in ranges if lo == 0 and base][:1]
     if args.json:
-        print(json.dumps({
-            "base": format_population(base), "added_Td_s": added.Td,
-            "grid": {"L_H": grid.L, "R_Ohm": grid.R}, "method": b.method, "delay": b.delay,
-            "n_max": b.n_max, "critical_counts": list(b.counts),
-            "crossing_frequencies_Hz": list(b.frequencies),
-            "stable_at_start": b.stable_at_start, "stable_ranges": [list(x) for x in r.ranges]},
-            indent=2))
+        notes = []
+        if any(not math.isfinite(f) for f in b.frequencies):
+            notes.append("crossing_frequencies_Hz: null where no crossing frequency belongs to "
+                         "the boundary (one inverter of a class unstable alone)")
+        if alone:
+            notes.append("unstable_alone: " + _alone_text(alone))
+        doc = {"base": format_population(base), "added_Td_s": added.Td,
+               "grid": {"L_H": grid.L, "R_Ohm": grid.R},
+               "feeders": {f"{Td * 1e6:g}us": {"L_H": g.L, "R_Ohm": g.R}
+                           for Td, g in feeders.items()},
+               "method": b.method, "delay": b.delay, "n_max": b.n_max,
+               "critical_counts": list(b.counts), "crossing_frequencies_Hz": list(b.frequencies),
+               "stable_at_start": b.stable_at_start, "stable_ranges": ranges,
+               "unstable_alone": alone}
+        doc = strict_json(doc, notes)
+        doc["notes"] = notes
+        print(json.dumps(doc, indent=2, allow_nan=False))
+        return 0
+    feeder_text = "".join(f"; feeder {Td * 1e6:g} us: L = {g.L:.4g} H, R = {g.R:.4g} Ohm"
+                          for Td, g in feeders.items())
+    print(f"base: {format_population(base) or '(empty)'}; added: {added.Td * 1e6:g} us; "
+          f"grid L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm{feeder_text}; method {b.method}, "
+          f"delay {b.delay}")
+    if alone:
+        print(("N = 0 (the base alone) is stable; " if ranges else "") + _alone_text(alone))
     else:
-        print(f"base: {format_population(base) or '(empty)'}; added: {added.Td * 1e6:g} us; "
-              f"grid L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm; method {b.method}, delay {b.delay}")
         print("stable for " + r.describe("N"))
+    return 0
+
+
+def _cmd_plant(args):
+    from importlib import resources
+    from impedance import load_plant
+    from .output import atomic_file
+    if args.write:
+        text = resources.files("impedance").joinpath("paper.toml").read_bytes()
+        with atomic_file(args.write, args.overwrite) as tmp:
+            tmp.write_bytes(text)
+        print(f"wrote {args.write}: the paper's plant file; edit it and pass --plant "
+              f"{args.write}")
+        return 0
+    p = load_plant(args.plant)
+    inv = p["inverter"]
+    print(f"plant {p['source']}")
+    print(f"inverter: L1 = {inv.L1 * 1e6:g} uH, L2 = {inv.L2 * 1e6:g} uH, Cf = {inv.Cf * 1e6:g} "
+          f"uF, kp = {inv.kp:g}, kr = {inv.kr:g}, kd = {inv.kd:g}, omega_0 = {inv.omega_0:.6g} "
+          f"rad/s, omega_i = {inv.omega_i:.6g} rad/s, Vdc = {inv.Vdc:g} V, Td = "
+          f"{inv.Td * 1e6:g} us, LT = {inv.LT * 1e6:g} uH, rating = {inv.rating / 1e3:g} kW")
+    print(f"sampling f_s = {p['f_s'] / 1e3:g} kHz; rated phase voltage {p['u_pv_rms']:g} V rms; "
+          f"delay classes: {', '.join(f'{d * 1e6:g}' for d in p['delays'])} us; "
+          f"split-winding leakage {p['LT'] * 1e6:.4g} uH per inverter")
+    print("grids (--grid NAME):")
+    for name, g in p["grids"].items():
+        mark = "  (default)" if name == p["grid_name"] else ""
+        print(f"  {name:<12} L = {g.L * 1e6:.4g} uH, R = {g.R * 1e6:.4g} uOhm{mark}")
     return 0
 
 
@@ -103,19 +232,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pvhosting", description=(
         "How many digitally controlled PV inverters can a grid connection host before the "
         "grid-side current loses stability? Models, Nyquist/pole/sampled verdicts and the "
-        "reproduction of Liu, Zhou, Molinas (Tables II-IV)."))
+        "reproduction of Liu, Zhou, Molinas (Tables II-IV). " + GRID_HELP))
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
+    raw = argparse.RawDescriptionHelpFormatter
 
     p = sub.add_parser("sweep", help="evaluate inverter and grid admittances into a netCDF archive",
                        description="Sweep the Norton admittance (eqs. 6-9) of inverter classes "
                        "and the grid impedance over a log frequency grid; write a netCDF-4 archive.",
-                       epilog=EPILOG_SWEEP, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=EPILOG_SWEEP, formatter_class=raw)
     p.add_argument("--delays", default="67.5us,75us,82.5us",
-                   help="comma-separated total delays with unit (default: %(default)s)")
-    p.add_argument("--f-min", dest="f_min", type=float, default=1.0, help="first frequency [Hz]")
-    p.add_argument("--f-max", dest="f_max", type=float, default=10e3, help="last frequency [Hz]")
-    p.add_argument("--points", type=int, default=10000, help="number of frequencies")
+                   help="comma-separated total delays with unit, 0-10 ms (default: %(default)s)")
+    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
+                   help="first frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
+    p.add_argument("--f-max", dest="f_max", type=float, default=10e3,
+                   help="last frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
+    p.add_argument("--points", type=int, default=10000,
+                   help="number of frequencies, 2 to 1,000,000 (default: %(default)s)")
     p.add_argument("--delay", default="exact", help="delay model: exact, pade1..pade6")
     p.add_argument("--output", default="sweep.nc", help="archive to write (default: %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing archive")
@@ -125,17 +258,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("boundaries", help="critical counts of an added inverter class",
                        description="Counts of the added class at which stability changes, on top "
                        "of a base population, and the stable integer ranges (Tables II-IV).",
-                       epilog=EPILOG_BOUNDARIES, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=EPILOG_BOUNDARIES, formatter_class=raw)
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." e.g. "67.5us:8" '
                    "(default: empty, as Table II)")
     p.add_argument("--add", required=True, help="delay of the added class, e.g. 75us")
     p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled")
     p.add_argument("--delay", default=None,
                    help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
-    p.add_argument("--n-max", dest="n_max", type=float, default=2000, help="largest count")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--n-max", dest="n_max", type=float, default=2000,
+                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",
+                   help="feeder impedance in front of each inverter of the class with that delay, "
+                        "e.g. 75us=5uH or 75us=5uH,1mOhm (repeatable)")
+    p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
     _add_plant_options(p)
     p.set_defaults(func=_cmd_boundaries)
+
+    p = sub.add_parser("plant", help="summary of a plant file, or a copy of the paper's to edit",
+                       description="Print the inverter parameters, sampling frequency, delay "
+                       "classes and named grids of a plant file (default the paper's), or write "
+                       "the paper's plant file as a template for your own.",
+                       epilog=EPILOG_PLANT, formatter_class=raw)
+    p.add_argument("--plant", metavar="FILE", help="plant file to summarise (default: the paper's)")
+    p.add_argument("--write", metavar="FILE", help="write the paper's plant file to FILE")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
+    p.set_defaults(func=_cmd_plant)
 
     for register in _extra_commands():
         register(sub, _Parser, _add_plant_options, _plant)

@@ -242,15 +242,19 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         epilog="example:\n  pvhosting reproduce --output results/\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--output", default="results", help="output directory (default: %(default)s)")
-    p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier pvhosting output in --output (never other files)")
+    p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's; "
+                   "'pvhosting plant --write FILE' writes a copy to start from)")
     p.add_argument("--quick", action="store_true",
                    help="Nyquist only, no figures (a fast check)")
     p.set_defaults(func=_cmd_reproduce)
 
 
 def _cmd_reproduce(args):
-    from .report import prepare_output, write_reproduction
-    out = prepare_output(args.output)           # checks before any computing
+    from .output import prepare_output
+    from .report import write_reproduction
+    out = prepare_output(args.output, args.overwrite)   # checks before any computing
     start = time.perf_counter()
 
     def progress(text):
@@ -258,6 +262,7 @@ def _cmd_reproduce(args):
 
     variants = [v for v in VARIANTS if v.method == "nyquist"] if args.quick else VARIANTS
     rep = run_reproduction(args.plant, variants=variants, progress=progress)
-    path = write_reproduction(rep, out, figures=not args.quick, progress=progress)
+    path = write_reproduction(rep, out, figures=not args.quick, progress=progress,
+                              overwrite=args.overwrite)
     print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")
     return 0

@@ -150,46 +150,75 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         description="Simulate a population on the common bus as the digital controllers run it "
         "(ZOH, delay lambda*Ts, exact integration between samples), from the 50 Hz steady state "
         "plus a small disturbance; report the growth or decay rate against the dominant "
-        "eigenvalue and write the waveforms to a netCDF archive.",
-        epilog="examples:\n  pvhosting simulate --population 75us:100 --grid-L 38e-6 --grid-R 0 "
-               "--duration 1 --output sim.nc\n"
-               '  pvhosting simulate --population "67.5us:8;75us:18" --grid-L 38e-6 --grid-R 0 '
-               "--plot sim.png --output sim.nc\n",
+        "eigenvalue and write the waveforms to a netCDF archive. The grid voltage and the "
+        "current references follow the plant's rated voltage (u_pv_rms) and rating.",
+        epilog="examples (default grid 'calibrated', L = 38 uH, R = 0):\n"
+               "  pvhosting simulate --population 75us:100 --duration 1 --output sim.nc\n"
+               "      Table II: 100 inverters at 75 us lie between the boundaries 19.91 and "
+               "708.76, unstable: the deviation grows\n"
+               "  pvhosting simulate --population \"67.5us:8;75us:10\" --plot sim.png "
+               "--output sim.nc\n"
+               "      Table III, case I with 10 < 18.07 added inverters: stable, it decays\n"
+               "Ranges: --duration up to 10 s, --disturbance up to 1e4 A, --fs up to 1 MHz.\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--population", required=True, help='"DELAY:COUNT;...", e.g. 75us:100')
-    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s]")
+    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s], up to 10")
     p.add_argument("--disturbance", type=float, default=1.0,
-                   help="initial deviation of one inverter's current [A]")
+                   help="initial deviation of one inverter's current [A], > 0")
     p.add_argument("--bound", type=float, default=None,
                    help="stop when |i_s| exceeds it [A] (default 10x the steady state)")
-    p.add_argument("--fs", type=float, default=None, help="sampling frequency [Hz] (default: plant's)")
+    p.add_argument("--fs", type=float, default=None,
+                   help="sampling frequency [Hz], up to 1e6 (default: the plant's)")
     p.add_argument("--output", default="simulation.nc", help="archive (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing archive")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing archive or plot")
     p.add_argument("--plot", metavar="PNG", help="also draw the waveforms")
     add_plant_options(p)
     p.set_defaults(func=lambda args: _cmd_simulate(args, plant_loader))
 
 
+def _rate(r: float) -> str:
+    if not math.isfinite(r):
+        return "has no measurable rate"
+    return f"grows at {r:.4g} 1/s" if r > 0 else f"decays at {-r:.4g} 1/s"
+
+
 def _cmd_simulate(args, plant_loader):
-    from pathlib import Path
+    from contextlib import nullcontext
+    from impedance.simulation import rated_current
+    from .output import atomic_file, check_output_file
+    from .specs import in_range
+    in_range("--duration", args.duration, "duration")
+    in_range("--disturbance", args.disturbance, "disturbance")
+    if args.bound is not None:
+        in_range("--bound", args.bound, "bound")
+    if args.fs is not None:
+        in_range("--fs", args.fs, "f_s")
+    check_output_file(args.output, args.overwrite)
+    if args.plot:
+        check_output_file(args.plot, args.overwrite, "plot")
+        if args.plot.rsplit(".", 1)[-1].lower() not in ("png", "pdf", "svg"):
+            raise ValueError(f"plot {args.plot!r}: name a .png, .pdf or .svg file")
     plant, inverter, grid = plant_loader(args)
-    if args.fs is not None and not (args.fs > 0 and math.isfinite(args.fs)):
-        raise ValueError(f"--fs must be a positive sampling frequency [Hz], got {args.fs!r}")
     Ts = 1.0 / (args.fs or plant["f_s"])
     pop = _parse_pop(args.population, inverter)
-    out = Path(args.output)
-    if out.exists() and not args.overwrite:
-        raise ValueError(f"output {str(out)!r} exists; pass --overwrite to replace it")
-    ds = simulate(pop, grid, args.duration, Ts=Ts, disturbance=args.disturbance, bound=args.bound)
-    write_archive(ds, out, overwrite=args.overwrite)
-    if args.plot:
-        from . import figures
-        import matplotlib.pyplot as plt
-        plt.close(figures.plot_waveforms(ds, title=f"deviation of i_s, population {args.population}",
-                                         path=args.plot, variable="i_s_deviation"))
+    U = plant["u_pv_rms"]
+    ds = simulate(pop, grid, args.duration, Ts=Ts, disturbance=args.disturbance, bound=args.bound,
+                  grid_voltage=math.sqrt(2.0) * U, reference=rated_current(inverter.rating, U))
+    with (atomic_file(args.plot, args.overwrite, "plot") if args.plot else nullcontext()) as png:
+        if png is not None:
+            from . import figures
+            import matplotlib.pyplot as plt
+            plt.close(figures.plot_waveforms(ds, title=f"deviation of i_s, population "
+                                             f"{args.population}", path=png,
+                                             variable="i_s_deviation"))
+        write_archive(ds, args.output, overwrite=args.overwrite)
     a = ds.attrs
-    print(f"{a['status']}")
-    print(f"growth rate: simulated {a['growth_rate_estimate']:+.4g} 1/s, predicted "
-          f"{a['growth_rate_predicted']:+.4g} 1/s (dominant eigenvalue, {a['frequency_predicted']:.1f} Hz); "
-          f"wrote {out}")
+    verdict = a["status"].split(",")[0]         # "stable" or "unstable"
+    if a.get("stopped_at_bound"):
+        verdict += f" (stopped when |i_s| exceeded {a['bound']:.4g} A)"
+    print(verdict)
+    print(f"the deviation of i_s {_rate(a['growth_rate_estimate'])} (simulated); the dominant "
+          f"eigenvalue predicts it {_rate(a['growth_rate_predicted'])} at "
+          f"{a['frequency_predicted']:.1f} Hz; wrote {args.output}"
+          + (f" and {args.plot}" if args.plot else ""))
     return 0

@@ -1,35 +1,87 @@
-"""Parsing of the command line's population specs: ``67.5us:8``, ``75us``."""
+"""The command line's input specs and their accepted ranges.
+
+Populations: ``67.5us:8`` (delay with unit, whole count), ``"67.5us:2;75us:6"``;
+feeders: ``75us=5uH`` or ``75us=5uH,1mOhm``. Every value is checked against
+the ranges below before anything is computed, so that an absurd request fails
+in milliseconds instead of allocating without bound.
+"""
 
 from __future__ import annotations
 
+import math
 import re
 
-from impedance import Inverter
+from impedance import Grid, Inverter
 
-__all__ = ["parse_delay", "parse_class", "parse_population", "format_population"]
+__all__ = ["parse_delay", "parse_class", "parse_population", "format_population",
+           "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS"]
+
+#: Accepted ranges of the command line's values: name -> (low, high, unit,
+#: low is inclusive). The library checks its own ranges as well.
+LIMITS = {
+    "delay": (0.0, 10e-3, "s", True),          # a few sampling periods is typical; 10 ms is far
+    "count": (0.0, 1e6, "inverters", True),
+    "n_max": (0.0, 1e5, "inverters", False),
+    "points": (2, 1_000_000, "frequencies", True),
+    "frequency": (1e-3, 1e6, "Hz", True),
+    "inductance": (0.0, 1.0, "H", True),
+    "resistance": (0.0, 1e3, "Ohm", True),
+    "duration": (0.0, 10.0, "s", False),
+    "disturbance": (0.0, 1e4, "A", False),
+    "bound": (0.0, 1e9, "A", False),
+    "f_s": (0.0, 1e6, "Hz", False),
+}
 
 _UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
-_DELAY = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(us|ms|s)\s*$")
+_NUM = r"[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
+_DELAY = re.compile(rf"^\s*({_NUM})\s*(us|ms|s)\s*$")
+_L_UNITS = {"H": 1.0, "mH": 1e-3, "uH": 1e-6, "nH": 1e-9}
+_R_UNITS = {"Ohm": 1.0, "mOhm": 1e-3, "uOhm": 1e-6}
+_L = re.compile(rf"^\s*({_NUM})\s*(H|mH|uH|nH)\s*$")
+_R = re.compile(rf"^\s*({_NUM})\s*(Ohm|mOhm|uOhm)\s*$", re.IGNORECASE)
+
+
+def in_range(name: str, value, kind: str, label: str | None = None):
+    """``value`` if finite and within ``LIMITS[kind]``, else a ValueError that
+    names ``name`` (or ``label``), the value and the accepted range."""
+    lo, hi, unit, closed = LIMITS[kind]
+    label = label or name
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) \
+        and (value >= lo if closed else value > lo) and value <= hi
+    if not ok:
+        left = "[" if closed else "("
+        raise ValueError(f"{label} must be in {left}{lo:g}, {hi:g}] {unit}, got {value!r}")
+    return value
 
 
 def parse_delay(text: str) -> float:
-    """``"75us"`` -> 7.5e-05 [s]. Units: us, ms, s (required)."""
+    """``"75us"`` -> 7.5e-05 [s]. Units: us, ms, s (required); at most 10 ms."""
     m = _DELAY.match(text)
     if not m:
         raise ValueError(f"delay {text!r} not understood; write it with a unit, e.g. 75us")
-    return float(m.group(1)) * _UNITS[m.group(2)]
+    return in_range("delay", float(m.group(1)) * _UNITS[m.group(2)], "delay",
+                    f"delay {text.strip()!r} [s]")
+
+
+def _count(text: str, spec: str) -> float:
+    try:
+        n = float(text)
+    except ValueError:
+        raise ValueError(f"count in {spec!r} is not a number; write DELAY:COUNT, "
+                         "e.g. 67.5us:8") from None
+    if not n >= 0 or math.isinf(n):
+        raise ValueError(f"count in {spec!r} must be a non-negative number")
+    in_range("count", n, "count", f"count in {spec!r}")
+    if n != int(n):
+        raise ValueError(f"count in {spec!r} must be a whole number of inverters")
+    return n
 
 
 def parse_class(text: str, inverter: Inverter, count_required: bool = True):
     """``"67.5us:8"`` -> ``(inverter.with_delay(67.5e-6), 8.0)``; ``"75us"`` -> the Inverter."""
     if ":" in text:
         delay, _, count = text.partition(":")
-        try:
-            n = float(count)
-        except ValueError:
-            raise ValueError(f"count in {text!r} is not a number; write DELAY:COUNT, e.g. 67.5us:8") from None
-        if not n >= 0 or n != n or n == float("inf"):
-            raise ValueError(f"count in {text!r} must be a non-negative number")
+        n = _count(count, text)
         return inverter.with_delay(parse_delay(delay)), n
     if count_required:
         raise ValueError(f"class {text!r} lacks a count; write DELAY:COUNT, e.g. 67.5us:8")
@@ -45,3 +97,62 @@ def parse_population(text: str, inverter: Inverter):
 def format_population(population) -> str:
     """The inverse of :func:`parse_population` (delays in us)."""
     return ";".join(f"{inv.Td * 1e6:g}us:{n:g}" for inv, n in population)
+
+
+def parse_feeders(specs) -> dict:
+    """``["75us=5uH", "82.5us=2uH,1mOhm"]`` -> ``{Td [s]: Grid(L, R)}``."""
+    out = {}
+    for spec in specs or ():
+        delay, eq, rest = spec.partition("=")
+        parts = rest.split(",")
+        if not eq or not 1 <= len(parts) <= 2:
+            raise ValueError(f"feeder {spec!r} not understood; write DELAY=L[,R], e.g. 75us=5uH "
+                             "or 75us=5uH,1mOhm")
+        m = _L.match(parts[0])
+        if not m:
+            raise ValueError(f"feeder {spec!r}: inductance {parts[0]!r} needs a unit H, mH, uH "
+                             "or nH, e.g. 5uH")
+        L = in_range("L", float(m.group(1)) * _L_UNITS[m.group(2)], "inductance",
+                     f"feeder {spec!r} inductance [H]")
+        R = 0.0
+        if len(parts) == 2:
+            m = _R.match(parts[1])
+            if not m:
+                raise ValueError(f"feeder {spec!r}: resistance {parts[1]!r} needs a unit Ohm, "
+                                 "mOhm or uOhm, e.g. 1mOhm")
+            unit = {u.lower(): u for u in _R_UNITS}[m.group(2).lower()]
+            R = in_range("R", float(m.group(1)) * _R_UNITS[unit], "resistance",
+                         f"feeder {spec!r} resistance [Ohm]")
+        Td = parse_delay(delay)
+        if Td in out:
+            raise ValueError(f"feeder for {delay.strip()} given twice")
+        out[Td] = Grid(L=L, R=R)
+    return out
+
+
+def feeders_for(feeders: dict, classes) -> list | None:
+    """One feeder (Grid or None) per class of ``classes`` (Inverters, in
+    population order), from :func:`parse_feeders`; None if there are none."""
+    if not feeders:
+        return None
+    known = {inv.Td for inv in classes}
+    unknown = [Td for Td in feeders if Td not in known]
+    if unknown:
+        raise ValueError(f"--feeder {unknown[0] * 1e6:g}us names no class; the classes are "
+                         + ", ".join(f"{Td * 1e6:g}us" for Td in sorted(known)))
+    return [feeders.get(inv.Td) for inv in classes]
+
+
+def strict_json(obj, notes: list, path: str = ""):
+    """``obj`` with every NaN/inf float replaced by None (JSON null); for each,
+    a line "PATH: null (was nan)" is appended to ``notes`` unless a note on
+    PATH is there already."""
+    if isinstance(obj, dict):
+        return {k: strict_json(v, notes, f"{path}.{k}" if path else str(k)) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v, notes, path) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        if not any(n.startswith(path + ":") for n in notes):
+            notes.append(f"{path}: null where the value is not a finite number ({obj!r})")
+        return None
+    return obj

@@ -96,7 +96,7 @@ def _failing_to_netcdf(self, path, *args, **kwargs):
 
 def test_failed_write_leaves_nothing(ds, tmp_path, monkeypatch):
     monkeypatch.setattr(xr.Dataset, "to_netcdf", _failing_to_netcdf)
-    with pytest.raises(OSError, match="simulated"):
+    with pytest.raises(ValueError, match="sweep.nc': writing failed .*simulated"):
         write_archive(ds, tmp_path / "sweep.nc")
     assert list(tmp_path.iterdir()) == []
 
@@ -105,7 +105,7 @@ def test_failed_overwrite_keeps_the_old_file(ds, tmp_path, monkeypatch):
     path = write_archive(ds, tmp_path / "sweep.nc")
     before = path.read_bytes()
     monkeypatch.setattr(xr.Dataset, "to_netcdf", _failing_to_netcdf)
-    with pytest.raises(OSError, match="simulated"):
+    with pytest.raises(ValueError, match="simulated"):
         write_archive(ds.isel(frequency=slice(0, 10)), path, overwrite=True)
     assert path.read_bytes() == before
     assert list(tmp_path.iterdir()) == [path]

@@ -84,9 +84,10 @@ def test_grid_from_table5(plant):
                              f_grid=50.0)
     assert grid.L == pytest.approx(L, rel=1e-14)
     assert grid.R == pytest.approx(R, rel=1e-14)
-    assert plant["grid"].L == pytest.approx(L, rel=1e-14)
-    assert plant["grid"].R == pytest.approx(R, rel=1e-14)
-    assert Grid.from_network(**plant["network"], U_ref=270.0) == plant["grid"]
+    table_v = plant["grids"]["table_v"]
+    assert table_v.L == pytest.approx(L, rel=1e-14)
+    assert table_v.R == pytest.approx(R, rel=1e-14)
+    assert Grid.from_network(**plant["network"], U_ref=270.0) == table_v == plant["network_grid"]
 
 
 def test_split_winding_leakage(plant):
@@ -115,7 +116,8 @@ def test_packaged_plant_is_data_paper_toml():
     packaged = Path(__file__).resolve().parents[2] / "impedance" / "paper.toml"
     assert packaged.read_text() == PAPER_TOML.read_text()
     default, explicit = load_plant(), load_plant(PAPER_TOML)
-    for key in ("inverter", "network", "grid", "LT", "delays", "f_s"):
+    for key in ("inverter", "network", "grid", "grids", "grid_name", "LT", "delays", "f_s",
+                "u_pv_rms"):
         assert default[key] == explicit[key], key
     assert Inverter.paper() == explicit["inverter"]
     assert explicit["source"] == str(PAPER_TOML)
@@ -157,20 +159,107 @@ def test_load_plant_missing_file(tmp_path):
         load_plant(tmp_path / "nowhere.toml")
 
 
-@pytest.mark.parametrize("line, message", [("L1 = -90e-6", "^L1 must be positive"),
-                                           ("Td = 'soon'", "^Td must be a real number"),
-                                           ("kd = nan", "^kd must be finite")])
+@pytest.mark.parametrize("line, message", [("L1 = -90e-6", "L1 must be finite and non-negative"),
+                                           ("L1 = 0.0", "L1 must be positive"),
+                                           ("Td = 'soon'", "Td must be a number"),
+                                           ("kd = nan", "kd must be finite")])
 def test_load_plant_bad_value(tmp_path, line, message):
     key = line.split()[0]
     text = _without_line(PAPER_TOML.read_text(), key).replace("[inverter]", f"[inverter]\n{line}")
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=r"^plant file .*plant.toml: \[inverter\] " + message):
         load_plant(_write(tmp_path, text))
 
 
 def test_load_plant_bad_delay_class(tmp_path):
     text = PAPER_TOML.read_text().replace("values = [67.5e-6", "values = [-67.5e-6")
-    with pytest.raises(ValueError, match="^delays.values must be non-negative"):
+    with pytest.raises(ValueError, match=r"^plant file .*: \[delays\] values must be finite and "
+                       "non-negative, got -6.75e-05"):
         load_plant(_write(tmp_path, text))
+
+
+def test_named_grids_of_the_paper_plant(plant):
+    """[grid.table_v] is Table V's network (from_network), [grid.calibrated] is
+    L = 38 uH, R = 0 (the fit of Table II); the default is 'calibrated'."""
+    assert set(plant["grids"]) == {"table_v", "calibrated"}
+    assert plant["grids"]["table_v"] == plant["network_grid"]
+    assert plant["grids"]["calibrated"] == Grid(L=38e-6, R=0.0)
+    assert plant["grid_name"] == "calibrated" and plant["grid"] == Grid(L=38e-6, R=0.0)
+    assert plant["u_pv_rms"] == 156.0                   # Table I
+
+
+def _without_section(text, header):
+    """Drop the table ``header`` (and the lines up to the next table)."""
+    out, skip = [], False
+    for ln in text.splitlines():
+        if ln.startswith("["):
+            skip = ln.startswith(header)
+        if not skip:
+            out.append(ln)
+    return "\n".join(out) + "\n"
+
+
+def test_plant_without_grids_has_table_v_only(tmp_path):
+    text = _without_section(PAPER_TOML.read_text(), "[grid")
+    plant = load_plant(_write(tmp_path, text))
+    assert list(plant["grids"]) == ["table_v"] and plant["grid_name"] == "table_v"
+    assert plant["grid"] == plant["network_grid"]
+
+
+def test_plant_with_own_grids(tmp_path):
+    text = _without_section(PAPER_TOML.read_text(), "[grid")
+    text += '[grid]\ndefault = "weak"\n[grid.weak]\nL = 1e-4\nR = 2e-3\n[grid.stiff]\nL = 1e-6\n'
+    plant = load_plant(_write(tmp_path, text))
+    assert plant["grids"] == {"weak": Grid(L=1e-4, R=2e-3), "stiff": Grid(L=1e-6, R=0.0)}
+    assert plant["grid"] == Grid(L=1e-4, R=2e-3)
+
+
+@pytest.mark.parametrize("grid_text, message", [
+    ('[grid]\ndefault = "nope"\n[grid.a]\nL = 1e-5\n', r"default = 'nope' is not one of"),
+    ('[grid]\n[grid.a]\nL = 1e-5\n[grid.b]\nL = 2e-5\n', r"\[grid\] default must name"),
+    ('[grid.a]\nR = 1e-3\n', r"\[grid.a\] lacks L"),
+    ('[grid.a]\nL = "big"\n', r"\[grid.a\] L must be a number, got 'big'"),
+    ('[grid.a]\nL = -1e-6\n', r"\[grid.a\] L must be finite and non-negative"),
+    ('[grid.a]\nL = 1e-5\nX = 3\n', r"\[grid.a\] has unknown key\(s\) X; known: L, R"),
+    ('[grid.a]\nfrom_network = 1\n', r"\[grid.a\] from_network must be true"),
+    ('[grid]\ndefault = "a"\n', r"\[grid\] names no grid"),
+])
+def test_bad_named_grid(tmp_path, grid_text, message):
+    text = _without_section(PAPER_TOML.read_text(), "[grid") + grid_text
+    with pytest.raises(ValueError, match=r"^plant file .*plant.toml: .*" + message):
+        load_plant(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("step_S = 6300e3", "step_S = [1, 2]", r"\[network\] step_S must be a number, got \[1, 2\]"),
+    ("values = [67.5e-6, 72e-6, 75e-6, 79.5e-6, 82.5e-6]", "values = 5",
+     r"\[delays\] values must be a list of delays \[s\], got 5"),
+    ("values = [67.5e-6,", "values = ['a',", r"\[delays\] values must be a number, got 'a'"),
+    ("kp = 0.001 ", "kp = true ", r"\[inverter\] kp must be a number, got True"),
+    ("f_s = 20e3 ", "f_s = 1e12 ", r"\[inverter\] f_s must be in \(0, 1e\+06\] Hz, got 1e\+12"),
+    ("f_s = 20e3 ", "f_s = 0.0 ", r"\[inverter\] f_s must be finite and positive"),
+    ("delay_limit = 85.5e-6", "delay_limit = 85.5e-6\ntables = 'x.csv'",
+     r"\[published\] has unknown key\(s\) tables; known: delay_limit"),
+    ("L1 = 90e-6 ", "L1_typo = 90e-6\nL1 = 90e-6 ", r"\[inverter\] has unknown key\(s\) L1_typo"),
+    ("[delays]", "[delay]", r"unknown section\(s\) delay; known: inverter"),
+    ("split_uz = 0.045", "split_uz = 0.0", r"\[network\] split_uz must be finite and positive"),
+])
+def test_plant_file_wrong_types_and_unknown_keys(tmp_path, old, new, message):
+    """Wrong types are ValueErrors (not TypeErrors) naming the file and the key;
+    unknown keys are rejected with the known ones."""
+    text = PAPER_TOML.read_text()
+    assert old in text, old
+    path = _write(tmp_path, text.replace(old, new, 1))
+    with pytest.raises(ValueError, match=r"^plant file .*plant.toml: " + message):
+        load_plant(path)
+
+
+def test_plant_file_binary_or_directory(tmp_path):
+    binary = tmp_path / "plant.toml"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff\xfe" * 10)
+    with pytest.raises(ValueError, match=r"plant file '.*plant.toml' is not a text file"):
+        load_plant(binary)
+    with pytest.raises(ValueError, match=r"plant file '.*' is a directory"):
+        load_plant(tmp_path)
 
 
 # ---------------------------------------------------------------- dataclasses
