@@ -134,7 +134,7 @@ def _unstable_alone(b, base, added, method, delay, opts):
     for role, inv in [("base", inv) for inv, _ in base] + [("added", added)]:
         if (role, inv.Td) not in seen and not _alone_stable(method, inv, delay, opts):
             found.append({"role": role, "Td_s": inv.Td, "frequency_Hz": math.nan,
-                          "criterion": f"{method} ({delay})"})
+                          "criterion": f"{method} ({delay}{' delay' * (delay == 'exact')})"})
         seen.add((role, inv.Td))
     return found
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+from decimal import Decimal
 
 from impedance import Grid, Inverter
 
@@ -32,11 +33,16 @@ LIMITS = {
     "f_s": (0.0, 1e6, "Hz", False),
 }
 
-_UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
+# unit -> power of ten (decimal scaling, so that "5uH" is exactly the float 5e-6)
+_UNITS = {"us": -6, "ms": -3, "s": 0}
 _NUM = r"[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
 _DELAY = re.compile(rf"^\s*({_NUM})\s*(us|ms|s)\s*$")
-_L_UNITS = {"H": 1.0, "mH": 1e-3, "uH": 1e-6, "nH": 1e-9}
-_R_UNITS = {"Ohm": 1.0, "mOhm": 1e-3, "uOhm": 1e-6}
+_L_UNITS = {"H": 0, "mH": -3, "uH": -6, "nH": -9}
+_R_UNITS = {"Ohm": 0, "mOhm": -3, "uOhm": -6}
+
+
+def _scaled(number: str, power: int) -> float:
+    return float(Decimal(number).scaleb(power))
 _L = re.compile(rf"^\s*({_NUM})\s*(H|mH|uH|nH)\s*$")
 _R = re.compile(rf"^\s*({_NUM})\s*(Ohm|mOhm|uOhm)\s*$", re.IGNORECASE)
 
@@ -59,8 +65,8 @@ def parse_delay(text: str) -> float:
     m = _DELAY.match(text)
     if not m:
         raise ValueError(f"delay {text!r} not understood; write it with a unit, e.g. 75us")
-    return in_range("delay", float(m.group(1)) * _UNITS[m.group(2)], "delay",
-                    f"delay {text.strip()!r} [s]")
+    return in_range("delay", _scaled(m.group(1), _UNITS[m.group(2)]), "delay",
+                    f"delay {text.strip()!r}")
 
 
 def _count(text: str, spec: str) -> float:
@@ -112,7 +118,7 @@ def parse_feeders(specs) -> dict:
         if not m:
             raise ValueError(f"feeder {spec!r}: inductance {parts[0]!r} needs a unit H, mH, uH "
                              "or nH, e.g. 5uH")
-        L = in_range("L", float(m.group(1)) * _L_UNITS[m.group(2)], "inductance",
+        L = in_range("L", _scaled(m.group(1), _L_UNITS[m.group(2)]), "inductance",
                      f"feeder {spec!r} inductance [H]")
         R = 0.0
         if len(parts) == 2:
@@ -121,7 +127,7 @@ def parse_feeders(specs) -> dict:
                 raise ValueError(f"feeder {spec!r}: resistance {parts[1]!r} needs a unit Ohm, "
                                  "mOhm or uOhm, e.g. 1mOhm")
             unit = {u.lower(): u for u in _R_UNITS}[m.group(2).lower()]
-            R = in_range("R", float(m.group(1)) * _R_UNITS[unit], "resistance",
+            R = in_range("R", _scaled(m.group(1), _R_UNITS[unit]), "resistance",
                          f"feeder {spec!r} resistance [Ohm]")
         Td = parse_delay(delay)
         if Td in out:

@@ -179,3 +179,45 @@ def test_open_refuses_a_foreign_netcdf_file(tmp_path):
     xr.Dataset({"x": ("f", np.arange(3.0))}).to_netcdf(path)
     with pytest.raises(ValueError, match="not a pvhosting Dataset"):
         open_archive(path)
+
+
+# ---------------------------------------------------------------- broken files
+
+def _broken(ds, tmp_path, kind):
+    path = tmp_path / f"{kind}.nc"
+    if kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "text":
+        path.write_text("frequency,Y\n1,2\n")
+    else:
+        good = write_archive(ds, tmp_path / "good.nc").read_bytes()
+        if kind == "truncated":
+            path.write_bytes(good[: len(good) // 2])
+        else:                                          # HDF5 signature, garbage after it
+            path.write_bytes(good[:8] + bytes(range(256)) * 64)
+    return path
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("empty", "is empty"), ("text", "is not a netCDF file"),
+    ("truncated", "is truncated or corrupt"), ("corrupt", "is truncated or corrupt")])
+def test_open_broken_file_is_a_value_error_naming_it(ds, tmp_path, kind, message):
+    path = _broken(ds, tmp_path, kind)
+    with pytest.raises(ValueError, match=rf"^archive '.*{kind}.nc' {message}") as info:
+        open_archive(path)
+    assert len(str(info.value).splitlines()) == 1
+
+
+def test_open_directory(tmp_path):
+    with pytest.raises(ValueError, match="is a directory, not a netCDF file"):
+        open_archive(tmp_path)
+
+
+def test_write_through_a_symlink_keeps_the_link(ds, tmp_path):
+    target = write_archive(ds, tmp_path / "real.nc")
+    link = tmp_path / "link.nc"
+    link.symlink_to(target)
+    write_archive(ds.isel(frequency=slice(0, 10)), link, overwrite=True)
+    assert link.is_symlink()
+    assert open_archive(target).sizes["frequency"] == 10
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.nc", "real.nc"]

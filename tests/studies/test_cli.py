@@ -1,6 +1,7 @@
 """The command line end to end, and its handling of bad input."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -47,8 +48,12 @@ def test_reproduce_quick_end_to_end(tmp_path):
     first = csv_text[9].split(",")                      # Table III, case I, lower
     i = list(ds.variant.values).index("calibrated:nyquist:exact")
     assert float(ds.critical_count.values[4, 0, i]) == pytest.approx(float(first[6]))
-    # rerun replaces the earlier output
-    assert main(["reproduce", "--quick", "--output", str(out)]) == 0
+    # a rerun refuses without --overwrite, and replaces the earlier output with it
+    assert main(["reproduce", "--quick", "--output", str(out)]) == 2
+    assert main(["reproduce", "--quick", "--output", str(out), "--overwrite"]) == 0
+    names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    assert names == [".pvhosting-manifest.json", "archives", "archives/boundaries.nc",
+                     "archives/sweeps.nc", "report.md", "tables.csv"]
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -57,9 +62,9 @@ def test_reproduce_quick_end_to_end(tmp_path):
     (["boundaries", "--add", "75us", "--base", "67.5us:x"], "count"),
     (["boundaries", "--add", "75us", "--base", "67.5us:-3"], "non-negative"),
     (["boundaries", "--add", "75us", "--method", "bode"], "method"),
-    (["boundaries", "--add", "75us", "--n-max", "0"], "n_max"),
+    (["boundaries", "--add", "75us", "--n-max", "0"], "--n-max must be in (0, 100000]"),
     (["boundaries", "--add", "75us", "--plant", "/nonexistent.toml"], "does not exist"),
-    (["boundaries", "--add", "75us", "--grid-L", "-1"], "L must be non-negative"),
+    (["boundaries", "--add", "75us", "--grid-L", "-1"], "--grid-L must be in [0, 1] H"),
     (["sweep", "--delay", "pade9", "--output", "/tmp/never.nc"], "delay must be one of"),
     (["reproduce", "--output", "/proc/forbidden/res"], "output"),
     (["boundaries", "--add", "75us", "--bogus"], "unrecognized"),
@@ -93,7 +98,9 @@ def test_simulate_end_to_end(tmp_path, capsys):
     assert main(["simulate", "--population", "75us:60", "--grid-L", "38e-6", "--grid-R", "0",
                  "--duration", "0.5", "--output", str(out), "--plot", str(png)]) == 0
     text = capsys.readouterr().out
-    assert text.startswith("unstable")
+    assert text.startswith("unstable\n")
+    assert "the deviation of i_s grows at" in text and "predicts it grows at" in text
+    assert "decays" not in text and not re.search(r"\bnan\b", text)
     ds = open_archive(out)
     assert ds["time"].attrs["units"] == "s" and ds["i_s"].attrs["units"] == "A"
     assert np.all(np.isfinite(ds["i_s"].values))
@@ -107,7 +114,13 @@ def test_simulate_end_to_end(tmp_path, capsys):
     (["simulate", "--population", "75us:10", "--duration", "-1", "--output", "/tmp/never1.nc"],
      "duration"),
     (["simulate", "--population", "75us:10", "--duration", "1e6", "--output", "/tmp/never2.nc"],
-     "steps"),
+     "--duration must be in (0, 10] s"),
+    (["simulate", "--population", "75us:10", "--duration", "0", "--output", "/tmp/never2.nc"],
+     "--duration must be in (0, 10] s"),
+    (["simulate", "--population", "75us:10", "--disturbance", "0", "--output", "/tmp/never5.nc"],
+     "--disturbance must be in (0, 10000] A, got 0.0"),
+    (["simulate", "--population", "75us:10", "--disturbance", "-1", "--output", "/tmp/never5.nc"],
+     "--disturbance must be in"),
     (["simulate", "--population", "10us:10", "--output", "/tmp/never3.nc"], "Td"),
     (["simulate", "--population", "75us:10", "--fs", "0", "--output", "/tmp/never4.nc"], "--fs"),
 ])
@@ -119,16 +132,258 @@ def test_simulate_bad_input(argv, message, capsys):
 
 def test_atlas_end_to_end(tmp_path, capsys):
     out = tmp_path / "atlas"
-    assert main(["atlas", "--base", "67.5us:8", "--add", "75us", "--grid-L", "38e-6",
-                 "--grid-R", "0", "--output", str(out)]) == 0
+    assert main(["atlas", "--base", "67.5us:8", "--add", "75us", "--output", str(out)]) == 0
     for name in ("bode_atlas.png", "nyquist_atlas.png", "root_locus.png"):
         assert (out / name).stat().st_size > 10_000
-    assert "18.0" in capsys.readouterr().out
+    assert "18.07, 699.74" in capsys.readouterr().out      # the help's example; paper 18, 699
 
 
 def test_every_subcommand_has_help_with_example(capsys):
-    for cmd in ("sweep", "boundaries", "reproduce", "atlas", "simulate"):
+    for cmd in ("sweep", "boundaries", "reproduce", "atlas", "simulate", "plant"):
         with pytest.raises(SystemExit) as exc:
             main([cmd, "--help"])
         assert exc.value.code == 0
         assert "example" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------- issue 8 hardening
+
+import inspect
+import math
+import re
+import resource
+import shlex
+import time
+import tomllib
+from pathlib import Path
+
+import criteria
+import studies.atlas
+import studies.cli
+from impedance import Grid, load_plant
+from studies.specs import parse_feeders
+
+ROOT = Path(__file__).resolve().parents[2]
+FEEDERS_SUPPORTED = "feeders" in inspect.signature(criteria.stable_counts).parameters
+
+
+def _strict(text):
+    """json.loads that refuses NaN and Infinity."""
+    def refuse(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+def _help(cmd):
+    with pytest.raises(SystemExit):
+        main([cmd, "--help"] if cmd else ["--help"])
+
+
+@pytest.mark.parametrize("cmd", [None, "sweep", "boundaries", "reproduce", "atlas", "simulate",
+                                 "plant"])
+def test_help_names_no_repository_path(cmd, capsys):
+    _help(cmd)
+    out = capsys.readouterr().out
+    assert "data/" not in out and "paper.toml" not in out and "--grid-R 0" not in out
+
+
+def _examples(epilog):
+    """(argv, description) of each 'pvhosting boundaries ...' example of the epilog."""
+    lines = epilog.splitlines()
+    return [(shlex.split(ln.strip())[1:], lines[i + 1].strip())
+            for i, ln in enumerate(lines) if ln.strip().startswith("pvhosting boundaries")]
+
+
+@pytest.mark.parametrize("argv, says", _examples(studies.cli.EPILOG_BOUNDARIES))
+def test_boundaries_help_examples_produce_what_they_say(argv, says, capsys):
+    if "--feeder" in argv and not FEEDERS_SUPPORTED:
+        assert main(argv) == 2
+        assert "--feeder needs" in capsys.readouterr().err
+        return
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    counts = _strict(out)["critical_counts"] if "--json" in argv else \
+        [float(x) for x in re.findall(r"([0-9.]+) @", out)]
+    stated = [float(x) for x in re.findall(r"\b\d+\.\d\d\b", says.split("[")[0])]
+    assert [round(c, 2) for c in counts] == stated or not stated
+    paper = [float(x) for x in re.findall(r"> (\d+)|< (\d+)", says) for x in x if x]
+    if paper:                                # the paper's tables, within one inverter
+        assert len(counts) == 2 and all(abs(c - p) < 1.0 for c, p in zip(counts, paper))
+
+
+def test_named_grids_on_the_command_line(capsys):
+    main(["boundaries", "--add", "75us", "--json"])
+    default = _strict(capsys.readouterr().out)
+    main(["boundaries", "--add", "75us", "--grid", "calibrated", "--grid-L", "38e-6",
+          "--grid-R", "0", "--json"])
+    assert _strict(capsys.readouterr().out) == default
+    assert default["grid"] == {"L_H": 38e-6, "R_Ohm": 0.0}
+    main(["boundaries", "--add", "75us", "--grid", "table_v", "--json"])
+    table_v = _strict(capsys.readouterr().out)
+    assert table_v["grid"]["L_H"] == pytest.approx(load_plant()["network_grid"].L, rel=1e-12)
+    assert main(["boundaries", "--add", "75us", "--grid", "weak"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("known: table_v, calibrated") and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("method", ["nyquist", "poles", "sampled"])
+def test_class_unstable_alone_is_never_reported_stable(method, capsys):
+    """90 us is past the eq. 11 limit (85.9 us): no count >= 1 is stable."""
+    assert main(["boundaries", "--add", "90us", "--method", method]) == 0
+    out = capsys.readouterr().out
+    assert "stable for N >= 1" not in out and not re.search(r"\bnan\b", out.lower())
+    assert "unstable at every N >= 1: the added class (90 us) is unstable alone" in out
+    assert main(["boundaries", "--add", "90us", "--method", method, "--json"]) == 0
+    doc = _strict(capsys.readouterr().out)
+    assert [a["role"] for a in doc["unstable_alone"]] == ["added"]
+    assert doc["unstable_alone"][0]["Td_s"] == pytest.approx(90e-6)
+    assert all(lo == hi == 0 for lo, hi in doc["stable_ranges"])
+    assert doc["notes"]
+
+
+def test_json_is_strict(capsys):
+    assert main(["boundaries", "--base", "67.5us:8", "--add", "90us", "--json"]) == 0
+    text = capsys.readouterr().out
+    assert "NaN" not in text and "Infinity" not in text
+    doc = _strict(text)
+    assert None not in doc["crossing_frequencies_Hz"] or doc["notes"]
+
+
+ABSURD = [
+    (["boundaries", "--add", "1e9us"], "delay '1e9us' must be in [0, 0.01] s"),
+    (["boundaries", "--add", "5s"], "delay '5s' must be in [0, 0.01] s"),
+    (["boundaries", "--add", "75us", "--base", "67.5us:1e300"], "must be in [0, 1e+06] inverters"),
+    (["boundaries", "--add", "75us", "--base", "75us:2.5"], "must be a whole number"),
+    (["boundaries", "--add", "75us", "--n-max", "1e300"], "--n-max must be in (0, 100000]"),
+    (["boundaries", "--add", "75us", "--n-max", "nan"], "--n-max must be in"),
+    (["boundaries", "--add", "75us", "--grid-L", "1e300"], "--grid-L must be in [0, 1] H"),
+    (["boundaries", "--add", "75us", "--grid-R", "inf"], "--grid-R must be in [0, 1000] Ohm"),
+    (["boundaries", "--add", "75us", "--feeder", "75us=1e300H"], "must be in [0, 1] H"),
+    (["boundaries", "--add", "75us", "--feeder", "75us=5"], "needs a unit"),
+    (["sweep", "--points", "10000000000", "--output", "/tmp/never.nc"],
+     "--points must be in [2, 1e+06]"),
+    (["sweep", "--f-max", "1e12", "--output", "/tmp/never.nc"], "--f-max must be in [0.001, 1e+06]"),
+    (["sweep", "--f-min", "100", "--f-max", "10", "--output", "/tmp/never.nc"], "must be below"),
+    (["simulate", "--population", "75us:1e300", "--output", "/tmp/never.nc"], "1e+06"),
+    (["simulate", "--population", "75us:10", "--fs", "1e12", "--output", "/tmp/never.nc"],
+     "--fs must be in (0, 1e+06] Hz"),
+    (["atlas", "--add", "75us", "--n-max", "1e300", "--output", "/tmp/never"], "--n-max"),
+]
+
+
+@pytest.mark.parametrize("argv, message", ABSURD)
+def test_absurd_values_rejected_fast_in_bounded_memory(argv, message, capsys):
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss     # [KiB] on Linux
+    start = time.perf_counter()
+    assert main(argv) == 2
+    assert time.perf_counter() - start < 2.0
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 500_000
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_plant_file_with_f_s_absurd(tmp_path, capsys):
+    text = (ROOT / "data" / "paper.toml").read_text().replace("f_s = 20e3 ", "f_s = 1e12 ")
+    (tmp_path / "p.toml").write_text(text)
+    start = time.perf_counter()
+    assert main(["boundaries", "--add", "75us", "--method", "sampled",
+                 "--plant", str(tmp_path / "p.toml")]) == 2
+    assert time.perf_counter() - start < 2.0
+    assert "f_s must be in (0, 1e+06] Hz" in capsys.readouterr().err
+
+
+def test_plant_command_summary_and_template(tmp_path, capsys):
+    assert main(["plant"]) == 0
+    out = capsys.readouterr().out
+    assert "L1 = 90 uH" in out and "f_s = 20 kHz" in out
+    assert re.search(r"calibrated +L = 38 uH, R = 0 uOhm +\(default\)", out)
+    assert re.search(r"table_v +L = 3.998 uH", out)                  # Table V: 4.0 uH
+    path = tmp_path / "mine.toml"
+    assert main(["plant", "--write", str(path)]) == 0
+    assert path.read_text() == (ROOT / "data" / "paper.toml").read_text()
+    assert main(["plant", "--write", str(path)]) == 2
+    assert "exists; pass --overwrite" in capsys.readouterr().err
+    assert main(["plant", "--write", str(path), "--overwrite"]) == 0
+    assert main(["plant", "--plant", str(path)]) == 0
+    assert main(["plant", "--write", str(tmp_path / "no" / "x.toml")]) == 2
+
+
+def test_outputs_checked_before_computing(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "project.py").write_text("mine")
+    cases = [["reproduce", "--output", "."], ["reproduce", "--output", ".", "--overwrite"],
+             ["atlas", "--add", "75us", "--output", "."],
+             ["sweep", "--output", "missing/s.nc"],
+             ["simulate", "--population", "75us:60", "--output", "s.nc", "--plot",
+              "missing/s.png"],
+             ["simulate", "--population", "75us:60", "--output", "missing/s.nc"],
+             ["simulate", "--population", "75us:60", "--output", "s.nc", "--plot", "s.jpgx"]]
+    for argv in cases:
+        start = time.perf_counter()
+        assert main(argv) == 2, argv
+        assert time.perf_counter() - start < 1.0, argv
+        err = capsys.readouterr().err
+        assert ".tmp" not in err and "staging" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["project.py"]
+
+
+def test_ctrl_c_exit_130_and_nothing_written(tmp_path, capsys, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(studies.atlas, "sweep", interrupted)
+    assert main(["atlas", "--add", "75us", "--output", str(tmp_path / "atlas")]) == 130
+    monkeypatch.setattr("impedance.sweep", interrupted)
+    assert main(["sweep", "--points", "100", "--output", str(tmp_path / "s.nc")]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_uses_the_plants_rated_voltage(tmp_path, capsys):
+    """u_pv_rms = 312 V in the user's plant: the grid voltage peak is
+    sqrt(2) * 312 = 441.2 V, not the paper's 220.6 V."""
+    text = (ROOT / "data" / "paper.toml").read_text().replace("u_pv_rms = 156.0", "u_pv_rms = 312.0")
+    plant = tmp_path / "p.toml"
+    plant.write_text(text)
+    out = tmp_path / "sim.nc"
+    assert main(["simulate", "--population", "75us:10", "--duration", "0.04", "--plant",
+                 str(plant), "--output", str(out)]) == 0
+    ds = open_archive(out)
+    assert float(np.max(np.abs(ds["u_g"].values))) == pytest.approx(math.sqrt(2) * 312.0, rel=1e-3)
+    assert "decays at" in capsys.readouterr().out            # 10 < 19.91: stable
+
+
+def test_feeder_specs():
+    assert parse_feeders(["75us=5uH,1mOhm", "82.5us=2e-6H"]) == {
+        75e-6: Grid(L=5e-6, R=1e-3), 82.5e-6: Grid(L=2e-6, R=0.0)}
+    for bad, message in (("75us", "not understood"), ("75us=5uH,1", "needs a unit"),
+                         ("7x=5uH", "delay '7x'")):
+        with pytest.raises(ValueError, match=message):
+            parse_feeders([bad])
+    with pytest.raises(ValueError, match="given twice"):
+        parse_feeders(["75us=1uH", "75us=2uH"])
+
+
+@pytest.mark.skipif(not FEEDERS_SUPPORTED, reason="needs h8-criteria (stable_counts(feeders=))")
+def test_feeder_of_zero_changes_nothing_and_unknown_class_is_refused(capsys):
+    main(["boundaries", "--base", "67.5us:8", "--add", "75us", "--json"])
+    plain = _strict(capsys.readouterr().out)
+    main(["boundaries", "--base", "67.5us:8", "--add", "75us", "--feeder", "75us=0uH", "--json"])
+    zero = _strict(capsys.readouterr().out)
+    assert zero["critical_counts"] == pytest.approx(plain["critical_counts"], abs=1e-6)
+    assert main(["boundaries", "--add", "75us", "--feeder", "80us=5uH"]) == 2
+    assert "names no class" in capsys.readouterr().err
+
+
+def test_ci_runs_the_readme_commands():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    install = next(ln.strip() for ln in readme.splitlines() if "pip install" in ln and "[test]" in ln)
+    assert install in ci
+    assert "python -m pytest" in readme and "python -m pytest" in ci
+
+
+def test_wheel_carries_the_license():
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert meta["license"] == "BSD-3-Clause" and meta["license-files"] == ["LICENSE"]
+    text = (ROOT / "LICENSE").read_text()
+    assert "pvhosting developers" in text and "2026" in text and "Redistribution" in text
