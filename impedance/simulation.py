@@ -1,8 +1,8 @@
 """Time-domain simulation of a population on a common bus with the exact
 sampled-data model of :mod:`impedance.sampled` (cf. Section V, Figs. 11-16).
 
-The state is advanced one sampling period at a time by the transition map of
-the closed loop, in which the 50 Hz grid voltage ``u_g`` and the current
+The state is advanced by the one-period transition map of the closed loop
+(in blocks of its precomputed powers, :func:`impedance.circuit_sim.propagate`), in which the 50 Hz grid voltage ``u_g`` and the current
 reference ``i_ref`` come from two exogenous states
 ``(cos omega_g t, sin omega_g t)`` that the matrix exponential integrates
 exactly; there is no ODE solver and no discretization error.
@@ -25,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .circuit_sim import propagate
 from .dataset import make_dataset
 from .parameters import Grid, check_positive
 from .sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
@@ -34,8 +35,6 @@ __all__ = ["simulate", "growth_rate", "rated_current", "MAX_STEPS"]
 
 #: Largest number of sampling periods :func:`simulate` accepts.
 MAX_STEPS = 10_000_000
-
-_CHUNK = 4096
 
 
 def rated_current(rating: float, voltage: float | None = None) -> float:
@@ -285,29 +284,9 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     steady_peak = float(np.max(np.hypot(M[i2_y, 0], M[i2_y, 1])))
     if bound is None:
         bound = 10.0 * max(steady_peak, float(np.max(np.abs(dist))), 1e-12)
-    records, steady = [], []
-    PhiT = Phi.T.copy()
-    done, stopped = 0, False
-    Z = np.empty((_CHUNK, nz))
-    Z[0] = z
-    while True:
-        n_here = min(_CHUNK, steps + 1 - done)
-        for i in range(1, n_here):
-            Z[i] = Z[i - 1] @ PhiT
-        chunk = Z[:n_here]
-        rec = chunk @ out_rows.T
-        over = np.nonzero(np.any(np.abs(rec[:, :K]) > bound, axis=1))[0]
-        if over.size:
-            n_here = int(over[0]) + 1
-            rec, chunk, stopped = rec[:n_here], chunk[:n_here], True
-        records.append(rec)
-        steady.append(chunk @ steady_rows.T)
-        done += n_here
-        if stopped or done >= steps + 1:
-            break
-        Z[0] = chunk[-1] @ PhiT
-    rec = np.concatenate(records)
-    i_ss = np.concatenate(steady).T
+    both, stopped = propagate(Phi, z, np.vstack([out_rows, steady_rows]), steps,
+                              bound=bound, watch=K)
+    rec, i_ss = both[:, :out_rows.shape[0]], both[:, out_rows.shape[0]:].T
     time = Ts * np.arange(rec.shape[0])
     i_s = rec[:, :K].T
     dev = i_s - i_ss

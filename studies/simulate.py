@@ -1,6 +1,6 @@
 """Time-domain validation (Section V): simulate populations one inverter inside
-and outside each boundary with the exact sampled-data model, and the
-``pvhosting simulate`` command."""
+and outside each boundary with an integrator independent of the sampled
+verdict (:mod:`impedance.circuit_sim`), and the ``pvhosting simulate`` command."""
 
 from __future__ import annotations
 
@@ -8,9 +8,16 @@ import math
 from dataclasses import dataclass
 
 from criteria import is_stable
-from impedance import simulate, write_archive
+from impedance import growth_rate, simulate, write_archive
+from impedance.circuit_sim import circuit_run
 
-__all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "register"]
+__all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "MAP_TOLERANCE",
+           "register"]
+
+#: Largest accepted ``|rate_map - rate_predicted|``: relative part and absolute
+#: part [1/s]. Two exact discretizations of one circuit agree to round-off
+#: (about 1e-10 1/s here); a 3 % error in kd moves the rate by 1e-1 .. 1 1/s.
+MAP_TOLERANCE = (1e-7, 1e-6)
 
 
 @dataclass(frozen=True)
@@ -33,13 +40,15 @@ class ValidationRow:
         Predictions: exact sampled-data eigenvalues, Nyquist with the
         continuous exact delay.
     rate_predicted : float
-        ``ln |z| / Ts`` of the dominant eigenvalue [1/s].
+        ``ln |z| / Ts`` of the sampled verdict's dominant eigenvalue [1/s].
     rate_simulated : float
-        Fitted from the simulated current [1/s].
+        Fitted to the envelope of the independent circuit simulation [1/s].
+    rate_map : float
+        ``ln rho / Ts`` of the independent simulation's own one-period map [1/s].
     frequency : float
-        Frequency of the dominant mode [Hz].
-    status : str
-        The simulation's own account.
+        Frequency of the sampled verdict's dominant mode [Hz].
+    frequency_map : float
+        Frequency of the dominant eigenvalue of the independent map [Hz].
     duration : float
         Simulated time [s].
     """
@@ -52,14 +61,26 @@ class ValidationRow:
     nyquist_stable: bool
     rate_predicted: float
     rate_simulated: float
+    rate_map: float
     frequency: float
-    status: str
+    frequency_map: float
     duration: float
 
     @property
     def rate_error(self) -> float:
         """``|simulated - predicted| / |predicted|`` [-]."""
         return abs(self.rate_simulated - self.rate_predicted) / abs(self.rate_predicted)
+
+    @property
+    def map_difference(self) -> float:
+        """``|rate_map - rate_predicted|`` [1/s]."""
+        return abs(self.rate_map - self.rate_predicted)
+
+    @property
+    def map_agrees(self) -> bool:
+        """The independent map's rate equals the verdict's within :data:`MAP_TOLERANCE`."""
+        rel, ab = MAP_TOLERANCE
+        return bool(self.map_difference <= rel * abs(self.rate_predicted) + ab)
 
     @property
     def simulated_stable(self) -> bool:
@@ -92,6 +113,10 @@ def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progr
                      keep=()):
     """Simulate each problem one inverter inside and outside each sampled boundary.
 
+    The simulation is :func:`impedance.circuit_sim.circuit_run` (circuit ODEs
+    integrated between samples, the controller as difference equations),
+    which shares no code with the sampled verdict it is compared with.
+
     Parameters
     ----------
     problems : list of studies.problems.Problem
@@ -103,15 +128,15 @@ def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progr
     duration : float
         Simulated time per run [s].
     keep : collection of int
-        Indices of problems whose simulation Datasets are returned too.
+        Indices of problems whose runs are returned too.
 
     Returns
     -------
     rows : list of ValidationRow
-    datasets : dict
-        ``(problem index, count) -> simulation Dataset`` for ``keep``.
+    runs : dict
+        ``(problem index, count) -> circuit_run result`` for ``keep``.
     """
-    rows, datasets = [], {}
+    rows, runs = [], {}
     for i, (p, b) in enumerate(zip(problems, sampled_boundaries)):
         if not b.counts:
             continue
@@ -119,19 +144,18 @@ def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progr
             progress(f"simulating {p.label}")
         for name, c, n, offset in boundary_neighbours(b):
             pop = list(p.base) + [(p.added, float(n))]
-            ds = simulate(pop, grid, duration, Ts=Ts)
+            run = circuit_run(pop, grid, Ts, duration)
             ny = is_stable(pop, grid).stable
             sv = is_stable(pop, grid, method="sampled", Ts=Ts)
             rows.append(ValidationRow(
                 label=p.label, bound=name, count=n, boundary=c, offset=offset,
-                sampled_stable=sv.stable,
-                nyquist_stable=ny, rate_predicted=float(ds.attrs["growth_rate_predicted"]),
-                rate_simulated=float(ds.attrs["growth_rate_estimate"]),
-                frequency=float(ds.attrs["frequency_predicted"]), status=ds.attrs["status"],
-                duration=duration))
+                sampled_stable=sv.stable, nyquist_stable=ny,
+                rate_predicted=float(sv.rate), rate_simulated=growth_rate(run["time"], run["i2"]),
+                rate_map=float(run["rate_map"]), frequency=float(sv.frequency),
+                frequency_map=float(run["frequency_map"]), duration=duration))
             if i in keep:
-                datasets[(i, n)] = ds
-    return rows, datasets
+                runs[(i, n)] = run
+    return rows, runs
 
 
 def _parse_pop(text, inverter):

@@ -119,3 +119,80 @@ def test_bad_input(inv):
         simulate([(inv, 1)], GRID, 0.1, disturbance=[1.0, 2.0])
     with pytest.raises(ValueError, match="bound"):
         simulate([(inv, 1)], GRID, 0.1, bound=-1.0)
+
+
+# --- block stepping and the independent circuit integrator (impedance/circuit_sim.py) ---
+
+from impedance.circuit_sim import circuit_map, circuit_run, propagate  # noqa: E402
+
+
+def test_block_stepping_equals_one_step_stepping(inv):
+    """Blocks of precomputed powers against one-step stepping in extended precision.
+
+    The map is far from normal (its delay and PR memory states make nilpotent
+    blocks, condition number ~1e20), so the products rows Phi^i round a little
+    worse than one step at a time: measured 7e-12 of the largest output after
+    1000 periods (one step at a time in float64: 2e-13)."""
+    cm = circuit_map([(inv.with_delay(67.5e-6), 8), (inv.with_delay(82.5e-6), 30)], GRID, 50e-6)
+    z = np.zeros(cm.n)
+    z[cm.i2] = 1.0
+    rows = np.eye(cm.n)[cm.i2]
+    # the map is the step itself (linear): one step of each agrees to round-off
+    assert np.allclose(cm.step(z[:, None])[:, 0], cm.Phi @ z, rtol=0, atol=1e-14)
+    Y, stopped = propagate(cm.Phi, z, rows, 1000, block=64)
+    P, zl = cm.Phi.astype(np.longdouble), z.astype(np.longdouble)
+    ref = [rows @ zl]
+    for _ in range(1000):
+        zl = P @ zl
+        ref.append(rows @ zl)
+    ref = np.array(ref, dtype=float)
+    assert not stopped and Y.shape == ref.shape
+    assert np.max(np.abs(Y - ref)) <= 2e-11 * np.max(np.abs(ref))
+    Y1, _ = propagate(cm.Phi, z, rows, 1000, block=1)       # block of one: plain stepping
+    assert np.max(np.abs(Y1 - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
+def test_propagate_stops_after_the_bound():
+    Phi = np.array([[1.1]])
+    Y, stopped = propagate(Phi, np.array([1.0]), np.eye(1), 100, block=8, bound=2.0)
+    assert stopped and Y[-1, 0] > 2.0 and np.all(Y[:-1, 0] <= 2.0)
+    assert Y[-1, 0] == pytest.approx(1.1 ** 8)            # 1.1^8 = 2.14 is the first past 2
+
+
+def test_circuit_map_of_an_lc_circuit_by_hand(inv):
+    """No controller gain, stiff bus: i2 after one period follows the undamped LCL
+    resonance, omega = sqrt((L1 + L2) / (L1 L2 Cf)) (closed form)."""
+    inv0 = inv.replace(kp=0.0, kr=0.0, kd=0.0)
+    cm = circuit_map([(inv0, 0.0)], Grid(L=0.0), 50e-6)
+    ev = np.linalg.eigvals(cm.Phi)
+    w = math.sqrt((inv.L1 + inv.L2) / (inv.L1 * inv.L2 * inv.Cf))
+    ev = ev[np.abs(ev) > 0.5]                    # drop the memory states' zeros
+    top = ev[np.argmax(np.abs(np.angle(ev)))]
+    assert abs(top) == pytest.approx(1.0, abs=1e-12)
+    assert abs(np.angle(top)) == pytest.approx(w * 50e-6, rel=1e-12)
+
+
+@pytest.mark.parametrize("pop", [
+    [(Inverter.paper(), 5)],                                            # decays (PR mode)
+    [(Inverter.paper().with_delay(82.5e-6), 23)],                       # grows, aggregate
+    [(Inverter.paper().with_delay(67.5e-6), 8), (Inverter.paper(), 30)],
+    [(Inverter.paper().with_delay(90e-6), 3)],                          # differential mode
+])
+def test_circuit_run_rate_equals_the_sampled_verdict(pop):
+    """Two discretizations of one circuit sharing no code: same dominant eigenvalue."""
+    r = circuit_run(pop, GRID, 50e-6, 0.5)
+    v = sampled_verdict(pop, GRID)
+    assert r["rate_map"] == pytest.approx(v.rate, rel=1e-8, abs=1e-7)
+    assert r["frequency_map"] == pytest.approx(v.frequency, rel=1e-8, abs=1e-6)
+    assert growth_rate(r["time"], r["i2"]) == pytest.approx(v.rate, rel=0.03)
+
+
+def test_circuit_run_bad_input(inv):
+    with pytest.raises(ValueError, match="Td"):
+        circuit_run([(inv.with_delay(10e-6), 1)], GRID, 50e-6, 0.1)
+    with pytest.raises(ValueError, match="duration"):
+        circuit_run([(inv, 1)], GRID, 50e-6, 0.0)
+    with pytest.raises(ValueError, match="disturbance"):
+        circuit_run([(inv, 1)], GRID, 50e-6, 0.1, disturbance=0.0)
+    with pytest.raises(ValueError, match="grid"):
+        circuit_run([(inv, 1)], 38e-6, 50e-6, 0.1)

@@ -2,6 +2,10 @@
 reproduction with its figures."""
 
 import numpy as np
+import pytest
+
+import criteria.sampled
+import impedance.sampled
 
 from criteria import critical_counts
 from impedance import Grid, Inverter, open_archive
@@ -22,9 +26,44 @@ def test_validation_rows_match_eigenvalues_at_the_lower_boundary():
     for r in lower:
         assert r.rate_error < 0.05                       # simulated vs ln|z|/Ts
         assert r.simulated_stable == r.sampled_stable
+    assert all(r.map_agrees for r in rows)               # independent map vs verdict
     far = [r for r in rows if r.offset != "±1"]
     assert len(far) == 2 and [r.simulated_stable for r in far] == [False, True]
     assert len(kept) == len(rows)
+
+
+@pytest.fixture
+def kd_off_by_3_percent_in_the_sampled_model(monkeypatch):
+    """kd 3 % too large inside impedance.sampled only (the verdict path)."""
+    original = impedance.sampled._parts
+
+    def parts(classes, grid, Ts, method, exo):
+        wrong = tuple((inv.replace(kd=1.03 * inv.kd), n) for inv, n in classes)
+        return original(wrong, grid, Ts, method, exo)
+    criteria.sampled._alone_cached.cache_clear()
+    monkeypatch.setattr(impedance.sampled, "_parts", parts)
+    yield
+    criteria.sampled._alone_cached.cache_clear()
+
+
+def _rows_near_the_lower_boundary():
+    p = [q for q in paper_problems(Inverter.paper()) if q.table == "II" and q.added.Td == 75e-6][0]
+    b = critical_counts(p.base, p.added, GRID, method="nyquist")   # not the sampled model
+    rows, _ = validation_study([p], [b], GRID, Ts=50e-6, duration=0.5)
+    return [r for r in rows if r.bound == "lower"]
+
+
+def test_validation_is_independent_of_the_sampled_model():
+    rows = _rows_near_the_lower_boundary()
+    assert rows and all(r.map_agrees for r in rows)
+    assert all(r.rate_error < 0.05 for r in rows)
+
+
+def test_validation_fails_when_the_sampled_model_has_a_wrong_kd(
+        kd_off_by_3_percent_in_the_sampled_model):
+    rows = _rows_near_the_lower_boundary()
+    assert rows and not any(r.map_agrees for r in rows)
+    assert not all(r.rate_error < 0.05 for r in rows)
 
 
 def test_boundary_neighbours():
