@@ -406,20 +406,48 @@ def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9) -> list[float]:
 
 
 def _count_grid(n_max: float) -> np.ndarray:
+    """The dense scan: geometric below 10, then steps of half an inverter."""
     near0 = np.geomspace(1e-3, min(10.0, n_max), 80)
     steps = int(np.ceil(n_max / 0.5))                 # half-inverter spacing
     return np.unique(np.concatenate([[0.0], near0, np.linspace(0.0, n_max, steps + 1)]))
 
 
+def _coarse_grid(n_max: float, hints) -> np.ndarray:
+    """A coarse scan (geometric below 10, 40 points up to ``n_max``) plus a
+    bracket of +-0.1 % (at least +-0.01 inverter) around each hinted count."""
+    pts = [[0.0], np.geomspace(1e-3, min(10.0, n_max), 12), np.linspace(0.0, n_max, 41)]
+    for c in hints:
+        if 0 < c <= n_max:
+            h = max(1e-3 * c, 1e-2)
+            pts.append([max(c - h, 0.0), min(c + h, n_max)])
+    return np.unique(np.concatenate(pts))
+
+
+def _nyquist_hints(base, added_inverter, grid, delay, n_max):
+    """Counts where the frequency-domain model sees a pole on the axis (same delay
+    model); used only to place scan points, never as a verdict."""
+    from .boundaries import _q_crossings
+    return [c for c, _ in _q_crossings(base, added_inverter, grid, delay, n_max)]
+
+
 def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str = "pade2",
-                         n_max: float = 2000) -> list[tuple[float, float]]:
+                         n_max: float = 2000, scan: str = "hinted") -> list[tuple[float, float]]:
     """Counts of an added class where the aggregated loop changes stability.
 
-    The spectral abscissa of the aggregated closed loop (eigenvalues only, no
-    frequency-domain method) is scanned over the added count ``0 .. n_max``
-    (geometric spacing below 10, then steps of 0.5, every local extremum of
-    the scan refined so that narrow bands are not missed), and each sign
-    change is located by brentq to a relative ``1e-9``.
+    The spectral abscissa of the aggregated closed loop (eigenvalues only) is
+    scanned over the added count ``0 .. n_max``, every local extremum of the
+    scan is refined so that narrow bands are not missed, and each sign change
+    is located by brentq to a relative ``1e-9``. The verdict is the sign of
+    the eigenvalues' real parts alone.
+
+    With ``scan="hinted"`` (default) the scan is coarse (about 55 counts) plus a
+    narrow bracket around each count where the frequency-domain model (the
+    impedance ratio of eq. 13 with the same Pade delay) has a pole on the
+    axis: those counts only place scan points, so a crossing the frequency
+    model missed is still found wherever the coarse scan or the refinement of
+    its extrema sees it; a hint the eigenvalues do not confirm gives nothing.
+    ``scan="dense"`` scans geometrically below 10 and then every half
+    inverter (about ``2 n_max`` eigenvalue problems, no hints).
 
     Parameters
     ----------
@@ -433,6 +461,7 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
         Rational delay model.
     n_max : float, default 2000
         Largest added count scanned, positive.
+    scan : {"hinted", "dense"}, default "hinted"
 
     Returns
     -------
@@ -450,13 +479,19 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
         raise ValueError(f"n_max must be a positive number of inverters, got {n_max!r}") from None
     if not isfinite(n_max) or n_max <= 0:
         raise ValueError(f"n_max must be a positive finite number of inverters, got {n_max!r}")
+    if scan not in ("hinted", "dense"):
+        raise ValueError(f"scan must be 'hinted' or 'dense', got {scan!r}")
     fam = _family(base, added_inverter, grid, delay)
 
     def abscissa(N):
         return float(fam.eigenvalues(N).real.max())
 
+    if scan == "dense":
+        points = _count_grid(n_max)
+    else:
+        points = _coarse_grid(n_max, _nyquist_hints(base, added_inverter, grid, delay, n_max))
     out = []
-    for N in _crossings(abscissa, _count_grid(n_max)):
+    for N in _crossings(abscissa, points):
         p = fam.eigenvalues(N)
         out.append((float(N), float(abs(p[np.argmax(p.real)].imag) / (2 * pi))))
     return out
