@@ -66,7 +66,8 @@ def _residuals(problems, grid, method, delay, options):
 
 
 def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay: str = "exact",
-                   L_range=(1e-6, 1e-3), **options) -> Calibration:
+                   L_range=(1e-6, 1e-3), start: Calibration | None = None,
+                   **options) -> Calibration:
     """Fit the grid inductance (and optionally resistance) to ``problems``.
 
     Parameters
@@ -79,6 +80,9 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
         Search range of the inductance [H].
     method, delay : str
         The criterion the boundaries are computed with.
+    start : Calibration, optional
+        An inductance-only fit of the same problems, method and delay: with
+        ``fit_R`` the search starts from it instead of fitting L again.
     **options
         Passed to :func:`criteria.critical_counts` (``Ts`` for ``"sampled"``).
     """
@@ -91,21 +95,26 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
         r = _residuals(problems, Grid(L=float(np.exp(logL)), R=R), method, delay, options)
         return float(np.sum(r**2))
 
-    # coarse scan first: the cost is not convex far from the optimum
-    grid_logs = np.linspace(lo, hi, 41)
-    start = grid_logs[int(np.argmin([cost_L(x) for x in grid_logs]))]
-    step = grid_logs[1] - grid_logs[0]
-    res = minimize_scalar(cost_L, bounds=(start - step, start + step), method="bounded",
-                          options={"xatol": 1e-7})
-    grid = Grid(L=float(np.exp(res.x)))
+    if start is not None and fit_R and not start.fit_R and start.problems == labels \
+            and (start.method, start.delay) == (method, delay):
+        x_L = float(np.log(start.grid.L))
+    else:
+        # coarse scan first: the cost is not convex far from the optimum
+        grid_logs = np.linspace(lo, hi, 41)
+        first = grid_logs[int(np.argmin([cost_L(x) for x in grid_logs]))]
+        step = grid_logs[1] - grid_logs[0]
+        x_L = minimize_scalar(cost_L, bounds=(first - step, first + step), method="bounded",
+                              options={"xatol": 1e-7}).x
+    grid = Grid(L=float(np.exp(x_L)))
     if fit_R:
         scale = 2 * np.pi * 50 * grid.L              # R in units of the 50 Hz reactance
 
         def cost(x):
             return cost_L(x[0], R=abs(x[1]) * scale)
-        r2 = minimize(cost, x0=[res.x, 0.0], method="Nelder-Mead",
-                      options={"xatol": 1e-7, "fatol": 1e-9, "initial_simplex":
-                               [[res.x, 0.0], [res.x + 0.01, 0.0], [res.x, 0.01]]})
+        # tolerances well below the 4 digits the report prints of L and R
+        r2 = minimize(cost, x0=[x_L, 0.0], method="Nelder-Mead",
+                      options={"xatol": 1e-5, "fatol": 1e-6, "initial_simplex":
+                               [[x_L, 0.0], [x_L + 0.01, 0.0], [x_L, 0.01]]})
         grid = Grid(L=float(np.exp(r2.x[0])), R=float(abs(r2.x[1]) * scale))
     r = _residuals(problems, grid, method, delay, options)
     return Calibration(grid=grid, fit_R=fit_R, rms_error=float(np.sqrt(np.mean(r**2))),

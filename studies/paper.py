@@ -169,7 +169,7 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
     t = time.perf_counter()
     _progress(progress, f"calibrating the grid inductance on Table II ({len(table2)} rows, Td > 0)")
     cal = calibrate_grid(table2)
-    cal_R = calibrate_grid(table2, fit_R=True)
+    cal_R = calibrate_grid(table2, fit_R=True, start=cal)
     extras = {}
     if any(v.method == "sampled" for v in variants):
         _progress(progress, "calibrating with the sampled-data model instead (does any grid "
