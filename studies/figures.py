@@ -16,7 +16,7 @@ follow the paper's:
 
 Each function takes an optional ``ax`` (one panel) or ``fig`` (several
 panels) to draw into, returns the :class:`matplotlib.figure.Figure`, and
-saves a PNG at 150 dpi when ``path`` is given. The Agg backend is selected so
+saves a PNG at :data:`DPI` (110) dpi when ``path`` is given. The Agg backend is selected so
 that figures render without a screen. Every delay class gets the same colour
 in every figure (:func:`delay_color`).
 """
@@ -41,7 +41,7 @@ __all__ = ["delay_color", "plot_delay_locus", "plot_root_locus", "plot_bode_atla
            "plot_nyquist_atlas", "plot_hosting_chart", "plot_waveforms", "DPI"]
 
 #: Resolution of saved PNGs [dots per inch].
-DPI = 150
+DPI = 110
 
 TWO_PI = 2 * np.pi
 
@@ -49,7 +49,7 @@ _STYLE = {
     "font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "legend.fontsize": 8.5,
     "xtick.labelsize": 9, "ytick.labelsize": 9, "figure.titlesize": 12,
     "axes.grid": True, "grid.alpha": 0.35, "grid.linestyle": ":",
-    "axes.formatter.limits": (-3, 4), "axes.formatter.use_mathtext": True,
+    "axes.formatter.limits": (-3, 4), "axes.formatter.use_mathtext": False,
 }
 
 # The paper's delay classes (Tables II-IV) [us] -> colour; other delays use _DELAY_CMAP.
@@ -103,7 +103,28 @@ def _figure(fig, figsize):
     return fig, False
 
 
+def _plain_log_label(x, _pos=None) -> str:
+    """``0.01``, ``1``, ``100``, ``10k``, ``1M``: log ticks without mathtext (whose
+    parsing dominated the drawing time)."""
+    if x <= 0 or not math.isfinite(x):
+        return ""
+    for div, suffix in ((1e6, "M"), (1e3, "k")):
+        if x >= div:
+            return f"{x / div:g}{suffix}"
+    return f"{x:g}"
+
+
+def _plain_log_ticks(fig):
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+    for ax in fig.get_axes():
+        for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+            if scale == "log":
+                axis.set_major_formatter(FuncFormatter(_plain_log_label))
+                axis.set_minor_formatter(NullFormatter())
+
+
 def _finish(fig, path, layout: bool):
+    _plain_log_ticks(fig)
     if layout:
         fig.tight_layout()
     if path is not None:
