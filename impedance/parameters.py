@@ -14,6 +14,33 @@ the LCL resonance at 3 kHz against a 0.0017 proportional gain) and regains
 stability only above ``Td`` of about 58 us, contradicting eq. 11. The test
 ``tests/impedance/test_parameters.py::test_table1_kp_kd_assignment`` checks
 both assignments.
+
+Accepted ranges
+---------------
+The constants below (``TD_MAX``, ``INDUCTANCE_MAX``, ...)
+are generous -- orders of magnitude beyond any real inverter or grid --
+and exist so that an absurd value is refused at once, with the range, before
+any array is sized from it:
+
+==================  ===================  ===========================================
+quantity            accepted range       why this bound
+==================  ===================  ===========================================
+Td                  [0, 10 ms]           1.5 Ts at f_s = 150 Hz; the paper: 75 us.
+                    and <= 10 Ts         where Ts is known (sampled model), since a
+                                         delay of d samples costs d states
+L1, L2, LT, grid L  [0, 1 H]             (L1, L2 > 0); the paper: 18-90 uH
+feeder L            [0, 1 H]             a feeder is a Grid
+R (grid, feeder)    [0, 1 kOhm]          the paper: 25 uOhm
+Cf                  (0, 1 F]             the paper: 182 uF
+kp, kr, kd          [0, 1e3] [1/A]       the paper: 1e-3, 1, 1.7e-3
+omega_i, omega_0    (0, 2 pi 1 MHz]      the paper: pi, 100 pi rad/s
+Vdc                 (0, 100 kV]          the paper: 553 V
+rating              (0, 1 GW]            the paper: 500 kW
+f_s                 (0, 1 MHz]           Ts >= 1 us; the paper: 20 kHz
+inverter counts     [0, 1e6]             real numbers, not bool or str
+frequency points    <= 1e7 per grid      80 MB of float64
+frequencies         (0, 1e8 Hz]          the models settle far below
+==================  ===================  ===========================================
 """
 
 from __future__ import annotations
@@ -26,7 +53,21 @@ from importlib import resources
 from pathlib import Path
 
 __all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
-           "transformer_inductance"]
+           "check_range", "transformer_inductance", "PARAMETER_RANGES"]
+
+TD_MAX = 10e-3                      #: largest total digital delay [s]
+TD_MAX_PERIODS = 10.0               #: largest delay in sampling periods where Ts is known [-]
+INDUCTANCE_MAX = 1.0                #: largest inductance [H]
+RESISTANCE_MAX = 1e3                #: largest resistance [Ohm]
+CAPACITANCE_MAX = 1.0               #: largest capacitance [F]
+GAIN_MAX = 1e3                      #: largest controller gain kp, kr, kd [1/A]
+ANGULAR_FREQUENCY_MAX = 2 * math.pi * 1e6   #: largest omega_i, omega_0 [rad/s]
+VDC_MAX = 1e5                       #: largest dc-link voltage [V]
+RATING_MAX = 1e9                    #: largest rated power [W]
+F_S_MAX = 1e6                       #: largest sampling frequency [Hz]
+COUNT_MAX = 1e6                     #: largest inverter count [-]
+FREQUENCY_POINTS_MAX = 10_000_000   #: most points of one frequency grid [-]
+FREQUENCY_MAX = 1e8                 #: highest frequency of a grid [Hz]
 
 
 def _check_finite(name: str, value: float, unit: str) -> float:
@@ -57,14 +98,40 @@ def check_nonnegative(name: str, value: float, unit: str) -> float:
     return v
 
 
-# field -> (unit, must be strictly positive)
+def check_range(name: str, value: float, unit: str, high: float, low: float = 0.0,
+                low_open: bool = False) -> float:
+    """Return ``value`` as float, or raise ``ValueError`` unless it is a real number
+    in ``[low, high]`` (``(low, high]`` if ``low_open``), naming the range."""
+    v = _check_finite(name, value, unit)
+    span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+    if v < low or (low_open and v == low):
+        kind = ("positive" if low_open else "non-negative") if low == 0 else f"above {low:g}"
+        raise ValueError(f"{name} must be {kind} [{unit}], accepted range {span}, got {value!r}")
+    if v > high:
+        raise ValueError(f"{name} must be at most {high:g} [{unit}], accepted range {span}, "
+                         f"got {value!r}")
+    return v
+
+
+# field -> (unit, upper bound, lower bound excluded); the lower bound is 0
 _INVERTER_FIELDS = {
-    "L1": ("H", True), "L2": ("H", True), "Cf": ("F", True),
-    "kp": ("1/A", False), "kr": ("1/A", False),
-    "omega_i": ("rad/s", True), "omega_0": ("rad/s", True),
-    "kd": ("1/A", False), "Vdc": ("V", True), "Td": ("s", False),
-    "LT": ("H", False), "rating": ("W", True),
+    "L1": ("H", INDUCTANCE_MAX, True), "L2": ("H", INDUCTANCE_MAX, True),
+    "Cf": ("F", CAPACITANCE_MAX, True),
+    "kp": ("1/A", GAIN_MAX, False), "kr": ("1/A", GAIN_MAX, False),
+    "omega_i": ("rad/s", ANGULAR_FREQUENCY_MAX, True),
+    "omega_0": ("rad/s", ANGULAR_FREQUENCY_MAX, True),
+    "kd": ("1/A", GAIN_MAX, False), "Vdc": ("V", VDC_MAX, True), "Td": ("s", TD_MAX, False),
+    "LT": ("H", INDUCTANCE_MAX, False), "rating": ("W", RATING_MAX, True),
 }
+
+#: name -> (low, high, unit, low excluded) for every range above.
+PARAMETER_RANGES = {name: (0.0, high, unit, strict)
+                    for name, (unit, high, strict) in _INVERTER_FIELDS.items()}
+PARAMETER_RANGES.update({
+    "grid L": (0.0, INDUCTANCE_MAX, "H", False), "grid R": (0.0, RESISTANCE_MAX, "Ohm", False),
+    "f_s": (0.0, F_S_MAX, "Hz", True), "count": (0.0, COUNT_MAX, "1", False),
+    "frequency": (0.0, FREQUENCY_MAX, "Hz", True),
+})
 
 
 @dataclass(frozen=True)
@@ -117,9 +184,9 @@ class Inverter:
     rating: float = 500e3
 
     def __post_init__(self):
-        for name, (unit, strict) in _INVERTER_FIELDS.items():
-            check = check_positive if strict else check_nonnegative
-            object.__setattr__(self, name, check(name, getattr(self, name), unit))
+        for name, (unit, high, strict) in _INVERTER_FIELDS.items():
+            object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
+                                                       low_open=strict))
 
     @property
     def kpwm(self) -> float:
@@ -164,8 +231,8 @@ class Grid:
     R: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "L", check_nonnegative("L", self.L, "H"))
-        object.__setattr__(self, "R", check_nonnegative("R", self.R, "Ohm"))
+        object.__setattr__(self, "L", check_range("L", self.L, "H", INDUCTANCE_MAX))
+        object.__setattr__(self, "R", check_range("R", self.R, "Ohm", RESISTANCE_MAX))
 
     @classmethod
     def from_network(cls, *, step_uk: float, step_S: float, step_U_low: float,

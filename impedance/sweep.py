@@ -12,7 +12,8 @@ from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
 from .inverter import _FIELDS as _NORTON_FIELDS
 from .inverter import Norton, _norton_arrays, grid_impedance
-from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_positive
+from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, Grid, Inverter, _INVERTER_FIELDS,
+                         check_range)
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
 
@@ -23,32 +24,41 @@ def frequency_grid(f_min: float, f_max: float, points: int) -> np.ndarray:
     Parameters
     ----------
     f_min, f_max : float
-        First and last frequency [Hz], ``0 < f_min < f_max``.
+        First and last frequency [Hz], ``0 < f_min < f_max <= FREQUENCY_MAX``
+        (1e8 Hz).
     points : int
-        Number of points, at least 2.
+        Number of points, from 2 to ``FREQUENCY_POINTS_MAX`` (1e7).
 
     Returns
     -------
     ndarray
         ``points`` frequencies [Hz], strictly increasing.
     """
-    f_min = check_positive("f_min", f_min, "Hz")
-    f_max = check_positive("f_max", f_max, "Hz")
+    f_min = check_range("f_min", f_min, "Hz", FREQUENCY_MAX, low_open=True)
+    f_max = check_range("f_max", f_max, "Hz", FREQUENCY_MAX, low_open=True)
     if not f_max > f_min:
         raise ValueError(f"f_max must exceed f_min [Hz], got f_min={f_min!r}, f_max={f_max!r}")
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
-        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) \
+            or not 2 <= points <= FREQUENCY_POINTS_MAX:
+        raise ValueError(f"points must be an integer in [2, {FREQUENCY_POINTS_MAX}], got {points!r}")
     return np.geomspace(f_min, f_max, int(points))
 
 
 def check_frequency(frequency) -> np.ndarray:
     """Return ``frequency`` as a float array, or raise ``ValueError`` unless it is a
-    non-empty, finite, positive, strictly increasing 1-D grid [Hz]."""
+    non-empty, strictly increasing 1-D grid of at most ``FREQUENCY_POINTS_MAX``
+    (1e7) points in ``(0, FREQUENCY_MAX]`` (1e8 Hz) [Hz]."""
+    n = np.size(frequency) if isinstance(frequency, np.ndarray) else None
+    if n is not None and n > FREQUENCY_POINTS_MAX:        # refuse before copying
+        raise ValueError(f"frequency must have at most {FREQUENCY_POINTS_MAX} points, got {n}")
     f = np.asarray(frequency, dtype=float)
     if f.ndim != 1 or f.size == 0:
         raise ValueError(f"frequency must be a non-empty 1-D array [Hz], got shape {f.shape}")
-    if not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise ValueError("frequency must be finite and positive [Hz]")
+    if f.size > FREQUENCY_POINTS_MAX:
+        raise ValueError(f"frequency must have at most {FREQUENCY_POINTS_MAX} points, got {f.size}")
+    if not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(f > FREQUENCY_MAX):
+        raise ValueError(f"frequency must be finite, in (0, {FREQUENCY_MAX:g}] [Hz]; got values "
+                         f"from {np.nanmin(f):g} to {np.nanmax(f):g}")
     if np.any(np.diff(f) <= 0):
         raise ValueError("frequency must be strictly increasing [Hz]")
     return f
