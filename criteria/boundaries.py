@@ -12,6 +12,21 @@ bracketing on an adaptively refined grid and Brent's method, then each is
 confirmed by a verdict on either side. Nothing tests integer counts one by
 one.
 
+With class feeders (``feeders=``, see :mod:`criteria.nyquist`) the
+characteristic ``det(I + L)`` is still affine in ``n``: the added class's
+count multiplies only its own column of the return-ratio matrix. Dividing by
+the base's factors, ``1 + Z_g S_B + n Y_a (Z_fa (1 + Z_g S_B) + Z_g) = 0``
+with ``S_B = sum_k N_k Y_k / (1 + N_k Y_k Z_fk)`` the base's bus admittance,
+so the same search applies to ``q = -(1 + Z_g S_B) / A``,
+``A = Y_a (Z_fa (1 + Z_g S_B) + Z_g)``.
+
+A class unstable alone. Its differential modes (between identical inverters
+of the class) see a stiff bus, so once there are two or more of them the
+plant is unstable whatever the grid: a base class with count above one makes
+every count unstable; an added class makes every count above one unstable.
+Those are reported in ``Boundaries.unstable_alone`` (never as a boundary);
+the search for boundaries runs only where the aggregated loop decides.
+
 Delay limit (eq. 11). The inverter alone has a root on the axis at ``j w``
 when ``P0(j w) + D(j w Td) P1(j w) = 0`` (:func:`impedance.characteristic_parts`);
 the delay model is all-pass on the axis, so ``|P0| = |P1|`` fixes ``w`` and
@@ -29,11 +44,11 @@ from impedance import Grid, Inverter, characteristic_parts, check_delay_model, g
 from impedance import norton, pade_coefficients, pade_order
 
 from .nyquist import _Loop, alone_verdict, class_features, merge_population
-from .population import check_count, check_population
+from .population import check_count, check_feeders, check_population
 from .winding import base_omega, phase_change
 
-__all__ = ["Boundaries", "StableRanges", "DelayLimit", "critical_counts", "stable_counts",
-           "delay_limit", "METHODS"]
+__all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
+           "stable_counts", "delay_limit", "METHODS"]
 
 TWO_PI = 2 * np.pi
 
@@ -49,6 +64,45 @@ def check_method(method: str) -> str:
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
     return method
+
+
+@dataclass(frozen=True)
+class AloneInstability:
+    """A class that is unstable alone on a stiff bus (beyond eq. 11's delay limit).
+
+    Attributes
+    ----------
+    Td : float
+        Delay of that class [s].
+    frequency : float
+        Frequency of its unstable mode alone on a stiff bus [Hz] (``nan``
+        only if it could not be located).
+    criterion : str
+        How it was judged, e.g. ``"nyquist (exact delay)"``, ``"poles (pade2)"``,
+        ``"sampled (exact, Ts=50 us)"``.
+    role : str
+        ``"base"`` or ``"added"``.
+    count : float or None
+        The class's count in the base (``None`` for the added class).
+    """
+    Td: float
+    frequency: float
+    criterion: str
+    role: str
+    count: float | None = None
+
+    def describe(self) -> str:
+        """E.g. ``"the added class (90 us) is unstable alone (mode at 3297 Hz, nyquist
+        (exact delay))"``."""
+        td = f"{self.Td * 1e6:.4g} us"
+        if self.role == "added":
+            who = f"the added class ({td})"
+        else:
+            who = f"a base class ({td}" + ("" if self.count is None else
+                                          f", {self.count:g} inverters") + ")"
+        mode = f"mode at {self.frequency:.0f} Hz, " if np.isfinite(self.frequency) else \
+            "mode frequency unknown, "
+        return f"{who} is unstable alone ({mode}{self.criterion})"
 
 
 @dataclass(frozen=True)
@@ -74,6 +128,16 @@ class Boundaries:
     note : str
         Why the problem could not be judged, when it could not (then
         ``counts`` is empty and ``stable_at_start`` is meaningless).
+    unstable_alone : tuple of AloneInstability
+        The classes present that are unstable alone (base classes with a
+        positive count, and the added class).
+    unstable_above : float
+        Count above which the plant is unstable whatever the aggregated loop
+        does (differential modes of a class unstable alone): ``inf`` if none,
+        1 (or less, if the base holds the same inverter) for an added class
+        unstable alone, 0 when a base class of count above one is (then every
+        count is unstable and ``stable_at_start`` is False). ``counts`` lie
+        at or below it.
     """
     counts: tuple
     frequencies: tuple
@@ -83,6 +147,8 @@ class Boundaries:
     delay: str
     n_max: float
     note: str = ""
+    unstable_alone: tuple = ()
+    unstable_above: float = float("inf")
 
     def __iter__(self):
         return iter(self.counts)
@@ -94,7 +160,7 @@ class Boundaries:
         return self.counts[i]
 
 
-def _check_common(base, added, grid, n_max, delay):
+def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
     base = check_population(base, allow_empty=True, name="base")
     if not isinstance(added, Inverter):
         raise ValueError(f"added must be an Inverter, got {type(added).__name__}")
@@ -104,22 +170,37 @@ def _check_common(base, added, grid, n_max, delay):
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {n_max!r}")
     check_delay_model(delay)
-    return base, n_max
+    feeders = check_feeders(feeders, len(base) + 1)
+    if feeders is not None and method != "nyquist":
+        raise ValueError(f"method {method!r} cannot represent class feeders (its model has the "
+                         "classes on one bus); use method='nyquist' for feeders")
+    return base, n_max, feeders
 
 
-def _q_crossings(base, added, grid, delay, n_max):
+def _q_crossings(base, added, grid, delay, n_max, feeders=None):
     """All (count, frequency [Hz]) with 0 < count <= n_max where a pole is on the axis."""
     invs = [inv for inv, _ in base] + [added]
     omega0 = base_omega(class_features(invs), 1e6)[1:]   # q is undefined at w = 0 when R = 0
+    fd = feeders if feeders is not None else [Grid(L=0.0)] * len(invs)
+
+    def bus_admittance(s):                               # S_B of the module docstring
+        total = np.zeros_like(s)
+        for (inv, n), f in zip(base, fd):
+            Y = n * norton(inv, s, delay).Y_pv
+            total = total + (Y / (1.0 + Y * grid_impedance(f, s)) if f.L or f.R else Y)
+        return total
 
     def A(w):
         s = 1j * np.asarray(w, dtype=float)
-        return grid_impedance(grid, s) * norton(added, s, delay).Y_pv
+        Zg = grid_impedance(grid, s)
+        Y = norton(added, s, delay).Y_pv
+        if not (fd[-1].L or fd[-1].R):
+            return Zg * Y
+        return Y * (grid_impedance(fd[-1], s) * (1.0 + Zg * bus_admittance(s)) + Zg)
 
     def one_plus_B(w):
         s = 1j * np.asarray(w, dtype=float)
-        total = sum((n * norton(inv, s, delay).Y_pv for inv, n in base), np.zeros_like(s))
-        return 1.0 + grid_impedance(grid, s) * total
+        return 1.0 + grid_impedance(grid, s) * bus_admittance(s)
 
     def q(w):
         return -one_plus_B(w) / A(w)
@@ -172,15 +253,15 @@ def _bisect(g, a, b, iters: int = 60):
     return np.where(np.abs(ga) < np.abs(gb), a, b)
 
 
-def _nyquist_stability(loop_invs, grid, delay, count_rows):
+def _nyquist_stability(loop_invs, grid, delay, count_rows, feeders=None):
     """Nyquist verdicts (bool array) for many count vectors over ``loop_invs``."""
-    return _Loop(loop_invs, grid, delay).verdicts(count_rows)[-1]
+    return _Loop(loop_invs, grid, delay, feeders).verdicts(count_rows)[-1]
 
 
-def _candidates(method, base, added, grid, delay, n_max, options):
+def _candidates(method, base, added, grid, delay, n_max, options, feeders=None):
     """(count, frequency [Hz]) where the method sees a pole pair on the axis."""
     if method == "nyquist":
-        return _q_crossings(base, added, grid, delay, n_max)
+        return _q_crossings(base, added, grid, delay, n_max, feeders)
     if method == "poles":
         from .poles import pole_critical_counts
         return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max))
@@ -188,45 +269,81 @@ def _candidates(method, base, added, grid, delay, n_max, options):
     return list(sampled_critical_counts(base, added, grid, n_max=n_max, **options))
 
 
-def _alone_stable(method, inv, delay, options) -> bool:
-    """The inverter alone on a stiff bus, by the method's own model."""
+def _sampled_period(options):
+    from impedance.sampled import sampling_period
+    return sampling_period(options.get("Ts"))
+
+
+def _alone_instability(method, inv, delay, options, role, count=None):
+    """``AloneInstability`` of ``inv`` alone on a stiff bus by the method's own model,
+    or None if it is stable."""
     if method == "nyquist":
-        return alone_verdict(inv, delay).stable
+        a = alone_verdict(inv, delay)
+        if a.stable:
+            return None
+        return AloneInstability(Td=inv.Td, frequency=a.mode_frequency,
+                                criterion=f"nyquist ({delay} delay)", role=role, count=count)
     if method == "poles":
         from .poles import alone_poles
-        return bool(alone_poles(inv, delay).real.max() < 0)
-    from .stability import is_stable
-    return is_stable([(inv, 1.0)], Grid(L=0.0), method=method, delay=delay, **options).stable
+        p = alone_poles(inv, delay)[0]
+        if p.real < 0:
+            return None
+        return AloneInstability(Td=inv.Td, frequency=float(abs(p.imag) / TWO_PI),
+                                criterion=f"poles ({delay})", role=role, count=count)
+    from .sampled import alone_eigenvalues
+    Ts = _sampled_period(options)
+    ev = alone_eigenvalues(inv, Ts, options.get("discretization", "tustin_prewarp"))
+    z = ev[np.argmax(np.abs(ev))]
+    if abs(z) < 1:
+        return None
+    return AloneInstability(Td=inv.Td, frequency=float(abs(np.angle(z)) / (TWO_PI * Ts)),
+                            criterion=f"sampled (exact, Ts={Ts * 1e6:g} us)", role=role,
+                            count=count)
 
 
-def _verdicts(method, base, added, grid, delay, counts, options):
+def _classes(base, added, feeders):
+    """Inverters, base counts and feeders of the loop: without feeders the base is
+    merged and the added class joins an identical base class; with feeders each
+    entry is its own class (its own feeder) and the added class comes last."""
+    if feeders is None:
+        merged = merge_population(base)
+        invs = [inv for inv, _ in merged]
+        if added not in invs:
+            invs.append(added)
+        counts = np.array([dict(merged).get(inv, 0.0) for inv in invs])
+        return invs, counts, invs.index(added), None
+    invs = [inv for inv, _ in base] + [added]
+    counts = np.array([n for _, n in base] + [0.0])
+    return invs, counts, len(invs) - 1, list(feeders)
+
+
+def _verdicts(method, base, added, grid, delay, counts, options, feeders=None):
     """Stability (bool array) of ``base`` plus each of ``counts`` added inverters."""
-    merged = merge_population(base)
-    invs = [inv for inv, _ in merged]
-    if added not in invs:
-        invs.append(added)
-    j = invs.index(added)
-    base_vec = np.array([dict(merged).get(inv, 0.0) for inv in invs])
+    invs, base_vec, j, fd = _classes(base, added, feeders)
     rows = np.repeat(base_vec[None, :], len(counts), axis=0)
     rows[:, j] += counts
     if method == "nyquist":
-        return _nyquist_stability(invs, grid, delay, rows)
+        return _nyquist_stability(invs, grid, delay, rows, fd)
     from .stability import is_stable
     return np.array([is_stable(list(zip(invs, row)), grid, method=method, delay=delay,
                                **options).stable for row in rows])
 
 
 def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                    delay: str = "exact", n_max: float = 2000, **options) -> Boundaries:
+                    delay: str = "exact", n_max: float = 2000, feeders=None,
+                    **options) -> Boundaries:
     """Counts of ``added`` inverters at which the plant's stability changes.
 
     Every method proposes the counts where a closed-loop pole pair of the
     aggregated loop reaches the imaginary axis (Nyquist: zeros of ``Im q``;
     poles and sampled: sign changes of the spectral abscissa or radius over
-    the count), plus ``N = 1`` when the added inverter is unstable alone (its
-    differential modes exist from two inverters on); each candidate is then
-    confirmed by two verdicts of the same method, 0.005 inverters (or less, if
-    candidates are closer) on either side.
+    the count); each candidate is then confirmed by two verdicts of the same
+    method, 0.005 inverters (or less, if candidates are closer) on either
+    side. Classes unstable alone are reported in ``unstable_alone``, never as
+    a boundary (module docstring): with the added class unstable alone the
+    search stops at one inverter (beyond, its differential modes are
+    unstable); with a base class of count above one unstable alone every
+    count is unstable and nothing is searched.
 
     Parameters
     ----------
@@ -242,7 +359,12 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         Delay model (``"poles"`` needs a Pade model; ``"sampled"`` needs
         ``"exact"``, it represents the delay itself).
     n_max : float, default 2000
-        Largest count considered.
+        Largest count considered, at most ``COUNT_MAX`` (1e6).
+    feeders : sequence of (Grid or None), optional
+        One per class: the base classes in the order given, then the added
+        class last (``len(base) + 1``). Each is a series ``R + s L`` between
+        that class and the bus, shared by its inverters. Only
+        ``method="nyquist"`` can represent them (ValueError otherwise).
     **options
         Passed to the method (``Ts`` for ``"sampled"``).
 
@@ -253,29 +375,44 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         crossing frequency of each.
     """
     check_method(method)
-    base, n_max = _check_common(base, added, grid, n_max, delay)
+    base, n_max, feeders = _check_common(base, added, grid, n_max, delay, feeders, method)
     if method == "poles":
         from impedance.statespace import rational_delay_order
         rational_delay_order(delay)
     if method == "sampled" and delay != "exact":
         raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
                          f"'exact', got {delay!r}")
-    cands = _candidates(method, base, added, grid, delay, n_max, options)
-    if n_max > 1 and not _alone_stable(method, added, delay, options):
-        cands.append((1.0, float("nan")))      # differential modes appear above one inverter
-    cands.sort()
+    present = merge_population(base) if feeders is None else \
+        tuple((inv, n) for inv, n in base if n > 0)
+    alone = [_alone_instability(method, inv, delay, options, "base", n) for inv, n in present]
+    alone = [a for a in alone if a is not None]
+    common = dict(method=method, delay=delay, n_max=float(n_max))
+    if any(a.count > 1 for a in alone):                  # differential modes in the base
+        return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
+                          unstable_alone=tuple(alone), unstable_above=0.0, **common)
+    added_alone = _alone_instability(method, added, delay, options, "added")
+    unstable_above = float("inf")
+    if added_alone is not None:
+        alone.append(added_alone)
+        same = dict(present).get(added, 0.0) if feeders is None else 0.0
+        unstable_above = max(0.0, 1.0 - same)           # the added inverters' own class
+    top = min(n_max, unstable_above)
+    if top <= 0:                                         # two of them from the first one on
+        return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
+                          unstable_alone=tuple(alone), unstable_above=unstable_above, **common)
+    cands = sorted(_candidates(method, base, added, grid, delay, top, options, feeders))
     values = [c for c, _ in cands]
-    edges = [0.0] + values + [n_max]
+    edges = [0.0] + values + [top]
     probes = [min(1e-3, edges[1] / 2)]
     for k, c in enumerate(values):
         d = min(0.005, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
         probes += [c - d, c + d]
-    stable = _verdicts(method, base, added, grid, delay, np.array(probes), options)
+    stable = _verdicts(method, base, added, grid, delay, np.array(probes), options, feeders)
     keep = [k for k in range(len(cands)) if stable[1 + 2 * k] != stable[2 + 2 * k]]
     return Boundaries(counts=tuple(float(cands[k][0]) for k in keep),
                       frequencies=tuple(float(cands[k][1]) for k in keep),
                       stable_at_start=bool(stable[0]), candidates=tuple(values),
-                      method=method, delay=delay, n_max=float(n_max))
+                      unstable_alone=tuple(alone), unstable_above=unstable_above, **common)
 
 
 @dataclass(frozen=True)
@@ -285,7 +422,8 @@ class StableRanges:
     Attributes
     ----------
     ranges : tuple of (int, int)
-        Inclusive integer ranges of stable counts, within 0..n_max.
+        Inclusive integer ranges of stable counts, within 0..n_max (never
+        above ``boundaries.unstable_above``).
     boundaries : Boundaries
         The critical counts they come from.
     """
@@ -293,11 +431,16 @@ class StableRanges:
     boundaries: Boundaries
 
     def describe(self, symbol: str = "N") -> str:
-        """Plain text, e.g. ``"N <= 18 or N >= 699 (boundaries 18.04 @ 209 Hz, ...)"``."""
-        n_max = int(np.floor(self.boundaries.n_max))
+        """Plain text, e.g. ``"N <= 18 or N >= 700 (boundaries 18.04 @ 209 Hz, ...)"``, or
+        ``"N = 1; unstable at every N >= 2: the added class (90 us) is unstable alone
+        (mode at 3297 Hz, nyquist (exact delay))"``."""
+        b = self.boundaries
+        n_max = int(np.floor(b.n_max))
         parts = []
         for lo, hi in self.ranges:
-            if lo == 0 and hi == n_max:
+            if lo == hi:
+                parts.append(f"{symbol} = {lo}")
+            elif lo == 0 and hi == n_max:
                 parts.append(f"all {symbol} <= {n_max}")
             elif lo == 0:
                 parts.append(f"{symbol} <= {hi}")
@@ -305,34 +448,81 @@ class StableRanges:
                 parts.append(f"{symbol} >= {lo}")
             else:
                 parts.append(f"{lo} <= {symbol} <= {hi}")
-        text = " or ".join(parts) if parts else f"no stable {symbol} in 0..{n_max}"
-        b = self.boundaries
+        fatal_base = [a for a in b.unstable_alone if a.role == "base" and a.count > 1]
+        added = [a for a in b.unstable_alone if a.role == "added"]
+        if fatal_base:
+            why = "; ".join(a.describe() for a in fatal_base)
+            return (f"unstable at every {symbol} in 0..{n_max}: {why}, and its differential "
+                    "modes see a stiff bus")
+        text = " or ".join(parts) if parts else None
+        if added:
+            first = max((hi for _, hi in self.ranges), default=-1) + 1
+            if first <= n_max:
+                text = (text + "; " if text else "") + \
+                    f"unstable at every {symbol} >= {first}: {added[0].describe()}"
+        if text is None:
+            text = f"no stable {symbol} in 0..{n_max}"
         if b.counts:
             text += " (boundaries " + ", ".join(
                 f"{c:.2f} @ {f:.1f} Hz" for c, f in zip(b.counts, b.frequencies)) + ")"
         return text
 
 
-def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                  delay: str = "exact", n_max: float = 2000, **options) -> StableRanges:
-    """Integer ranges of ``added`` counts that keep the plant stable, as the paper
-    prints them (Tables II-IV), from :func:`critical_counts`.
+def _first_integer_above(x: float) -> int:
+    """Smallest integer count strictly above the boundary ``x`` (a count within
+    1e-9 of a boundary sits on it: marginal, so unstable)."""
+    return int(np.floor(x + 1e-9)) + 1
 
-    A count equal to a boundary (to 1e-9) is counted as unstable (marginal).
+
+def _last_integer_below(x: float) -> int:
+    """Largest integer count strictly below the boundary ``x`` (same tolerance)."""
+    return int(np.ceil(x - 1e-9)) - 1
+
+
+def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
+                  delay: str = "exact", n_max: float = 2000, feeders=None,
+                  **options) -> StableRanges:
+    """Integer ranges of ``added`` counts that keep the plant stable, as the paper
+    prints them (Tables II-IV), from :func:`critical_counts` (same parameters;
+    ``feeders``: the base classes in order, then the added class).
+
+    Between consecutive boundaries ``c_i < c_{i+1}`` of a stable stretch the
+    stable counts are the integers strictly inside; a count equal to a
+    boundary (to 1e-9) is counted as unstable (marginal). The last stretch
+    ends at ``n_max`` or at ``unstable_above`` (both included). When the
+    added class is unstable alone, ``N -> 0+`` is unstable (its own RHP
+    poles) but ``N = 0`` is the base alone, judged by its own verdict (an
+    empty base counts as stable).
     """
-    b = critical_counts(base, added, grid, method=method, delay=delay, n_max=n_max, **options)
-    n_top = int(np.floor(b.n_max))
-    edges = [0.0] + list(b.counts) + [b.n_max]
+    b = critical_counts(base, added, grid, method=method, delay=delay, n_max=n_max,
+                        feeders=feeders, **options)
+    ranges = _integer_ranges(b)
+    if any(a.role == "added" for a in b.unstable_alone) and not b.stable_at_start \
+            and b.unstable_above > 0:
+        base = check_population(base, allow_empty=True, name="base")
+        base_ok = (not any(n > 0 for _, n in base)) or bool(_verdicts(
+            method, base, added, grid, delay, np.zeros(1), options,
+            check_feeders(feeders, len(base) + 1))[0])
+        if base_ok:
+            ranges = ([(0, ranges[0][1])] + ranges[1:] if ranges and ranges[0][0] == 1
+                      else [(0, 0)] + ranges)
+    return StableRanges(ranges=tuple(ranges), boundaries=b)
+
+
+def _integer_ranges(b: Boundaries) -> list:
+    """Integer stable ranges from the boundaries (:func:`stable_counts`)."""
+    top = min(b.n_max, b.unstable_above)
+    edges = [0.0] + list(b.counts) + [top]
     ranges = []
-    stable = b.stable_at_start
-    for lo, hi in zip(edges[:-1], edges[1:]):
+    stable = b.stable_at_start                  # alternates at each boundary
+    for k, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
         if stable:
-            first = 0 if lo == 0 else int(np.floor(lo + 1e-9)) + 1
-            last = n_top if hi == b.n_max else int(np.ceil(hi - 1e-9)) - 1
+            first = 0 if k == 0 else _first_integer_above(lo)
+            last = int(np.floor(top + 1e-9)) if k == len(edges) - 2 else _last_integer_below(hi)
             if first <= last:
                 ranges.append((first, last))
         stable = not stable
-    return StableRanges(ranges=tuple(ranges), boundaries=b)
+    return ranges
 
 
 @dataclass(frozen=True)

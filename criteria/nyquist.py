@@ -18,6 +18,18 @@ The aggregated loop tells about the common mode of each class; the
 differential modes between identical inverters of a class (count > 1) see a
 stiff bus, so a class that is unstable alone makes the plant unstable
 whenever its count exceeds one.
+
+Feeders. Class ``k`` may reach the bus through a feeder ``Z_f,k`` (a Grid,
+``R + s L``) that its ``N_k`` inverters share (a collector cable, one per
+class). The class then loads the bus with ``N_k Y_k / d_k``, ``d_k = 1 +
+N_k Y_k Z_f,k``, and the characteristic function is the determinant of the
+generalized criterion (:mod:`criteria.generalized`),
+
+    det(I + L) = prod_k d_k + Z_g sum_k N_k Y_k prod_{j != k} d_j,
+
+with the same open-loop RHP poles ``P`` (those of the ``Y_k``). The
+differential currents inside a class sum to zero in its feeder, so they
+still see a stiff terminal: the class alone is judged without its feeder.
 """
 
 from __future__ import annotations
@@ -29,11 +41,11 @@ import numpy as np
 
 from impedance import Grid, Inverter, characteristic, check_delay_model, grid_impedance, norton
 
-from .population import check_population
+from .population import check_feeders, check_population
 from .winding import base_omega, nyquist_turns, phase_change
 
 __all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict", "stability_rule",
-           "minor_loop_gain", "merge_population", "class_features"]
+           "minor_loop_gain", "merge_population", "class_features", "alone_notes"]
 
 TWO_PI = 2 * np.pi
 
@@ -82,11 +94,22 @@ class AloneVerdict:
         Distance of the raw count from a whole number (evidence of a clean count).
     frequency : ndarray
         Grid used [Hz].
+    unstable_mode : complex
+        When unstable, the rightmost RHP zero of the characteristic function
+        [rad/s] (a Pade-6 pole polished by Newton's method on the exact
+        quasi-polynomial, or the Pade model's own pole); ``nan`` otherwise or
+        when it could not be located.
     """
     stable: bool
     rhp_zeros: int
     count_residual: float
     frequency: np.ndarray = field(repr=False)
+    unstable_mode: complex = complex("nan")
+
+    @property
+    def mode_frequency(self) -> float:
+        """``|Im|/(2 pi)`` of :attr:`unstable_mode` [Hz] (``nan`` if none)."""
+        return float(abs(self.unstable_mode.imag) / TWO_PI)
 
 
 def _settled_top(func, limit, f_top, tol):
@@ -123,8 +146,40 @@ def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
     z = int(np.rint(raw))
     q0 = pc.values[0]
     stable = bool(pc.converged and z == 0 and q0.real > 0)
+    mode = complex("nan") if stable else _rightmost_zero(inv, delay)
     return AloneVerdict(stable=stable, rhp_zeros=z, count_residual=float(abs(raw - z)),
-                        frequency=pc.omega / TWO_PI)
+                        frequency=pc.omega / TWO_PI, unstable_mode=mode)
+
+
+def _rightmost_zero(inv: Inverter, delay: str) -> complex:
+    """Rightmost zero of :func:`impedance.characteristic` with Re >= 0 [rad/s], or nan.
+
+    Pade models: the eigenvalues of the state space. Exact delay: the Pade-6
+    poles in the right half plane, each polished by Newton's method on the
+    quasi-polynomial (the approximant is accurate to about 1e-9 for
+    ``|s Td| < 2``, where the unstable modes of eq. 11 are).
+    """
+    from impedance.statespace import inverter_statespace
+    p = inverter_statespace(inv, "pade6" if delay == "exact" else delay).eigenvalues()
+    p = p[p.real > -1e-6 * np.abs(p)]
+    if delay != "exact":
+        return complex(p[np.argmax(p.real)]) if p.size else complex("nan")
+    found = []
+    for s in p:
+        for _ in range(30):
+            f = characteristic(inv, np.array([s]), delay)[0]
+            h = 1e-7 * max(abs(s), 1.0)
+            df = (characteristic(inv, np.array([s + h]), delay)[0]
+                  - characteristic(inv, np.array([s - h]), delay)[0]) / (2 * h)
+            if df == 0 or not np.isfinite(df):
+                break
+            step = f / df
+            s = s - step
+            if abs(step) <= 1e-12 * max(abs(s), 1.0):
+                break
+        if s.real >= 0 and abs(step) <= 1e-8 * max(abs(s), 1.0):
+            found.append(complex(s.real, abs(s.imag)))
+    return max(found, key=lambda z: z.real) if found else complex("nan")
 
 
 @dataclass(frozen=True)
@@ -219,16 +274,22 @@ def stability_rule(Z, alone_stable, counts, residual, converged):
 
 
 class _Loop:
-    """The classes of a population, evaluated together for many count vectors."""
+    """The classes of a population, evaluated together for many count vectors.
 
-    def __init__(self, inverters, grid, delay):
+    ``feeders`` (one Grid per class, or None) are the class feeders of the
+    module docstring; without any, ``F = 1 + Z_g sum_k N_k Y_k`` (eq. 15).
+    """
+
+    def __init__(self, inverters, grid, delay, feeders=None):
         self.inverters = tuple(inverters)
         self.grid = grid
         self.delay = delay
+        fd = None if feeders is None else tuple(feeders)
+        self.feeders = fd if fd is not None and any(f.L or f.R for f in fd) else None
         self._alone = {}
 
     def F(self, counts, w):
-        """``1 + L`` for a (n_pop, n_class) array of counts at ``w`` [rad/s]."""
+        """``det(I + L)`` for a (n_pop, n_class) array of counts at ``w`` [rad/s]."""
         return 1.0 + self.L(counts, 1j * np.asarray(w, dtype=float))
 
     def alone(self, inv):
@@ -238,7 +299,10 @@ class _Loop:
 
     def F_inf(self, counts):
         h = np.array([1.0 / (inv.L2 + inv.LT) for inv in self.inverters])
-        return 1.0 + self.grid.L * (counts @ h)
+        if self.feeders is None:
+            return 1.0 + self.grid.L * (counts @ h)
+        Lf = np.array([f.L for f in self.feeders])
+        return _feeder_det(counts, h, Lf, self.grid.L)
 
     def judge(self, counts, omega=None):
         """Verdict pieces for each row of ``counts``; ``omega`` a user grid or None."""
@@ -274,13 +338,35 @@ class _Loop:
         return pc, N, P, residual, stability_rule(N + P, alone, counts, residual, pc.converged)
 
     def L(self, counts, s):
-        """Minor-loop gain for a (n_pop, n_class) array of counts at complex ``s``."""
+        """``F - 1`` for a (n_pop, n_class) array of counts at complex ``s``: the
+        minor-loop gain without feeders, ``det(I + L) - 1`` with them."""
         s = np.asarray(s, dtype=complex)
         Y = np.stack([norton(inv, s, self.delay).Y_pv for inv in self.inverters])
-        return grid_impedance(self.grid, s) * (counts @ Y)
+        Zg = grid_impedance(self.grid, s)
+        if self.feeders is None:
+            return Zg * (counts @ Y)
+        Zf = np.stack([grid_impedance(f, s) for f in self.feeders])
+        return _feeder_det(counts, Y, Zf, Zg) - 1.0
 
 
-def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None) -> NyquistVerdict:
+def _feeder_det(counts, Y, Zf, Zg):
+    """``prod_k d_k + Z_g sum_k N_k Y_k prod_{j != k} d_j``, ``d_k = 1 + N_k Y_k Z_f,k``
+    (module docstring); ``counts`` (n_pop, K), ``Y`` and ``Zf`` (K, ...) broadcast
+    against the frequency axis, no division (finite where a ``d_k`` vanishes)."""
+    counts = np.asarray(counts, dtype=float)
+    extra = (slice(None),) * 2 + (None,) * (np.ndim(Y) - 1)
+    NY = counts[extra] * np.asarray(Y)[None]               # (n_pop, K, ...)
+    d = 1.0 + NY * np.asarray(Zf)[None]
+    K = counts.shape[1]
+    out = np.prod(d, axis=1)
+    for k in range(K):
+        others = np.prod(np.delete(d, k, axis=1), axis=1) if K > 1 else 1.0
+        out = out + Zg * NY[:, k] * others
+    return out
+
+
+def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None,
+                    feeders=None) -> NyquistVerdict:
     """Judge a population by the impedance-ratio Nyquist criterion.
 
     Parameters
@@ -295,33 +381,60 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         Starting grid [Hz]; refined adaptively. By default one is built
         around the model's resonances and extended until the locus settles.
         A user grid whose top end the locus has not settled at is an error.
+    feeders : sequence of (Grid or None), optional
+        One per class of ``population``, in its order: a series ``R + s L``
+        between the class and the bus, shared by the class's inverters (module
+        docstring). With feeders, classes are not merged (each has its own).
 
     Returns
     -------
     NyquistVerdict
+        With feeders, ``L`` holds ``det(I + L) - 1`` of the generalized
+        criterion, whose winding decides.
     """
     pop = check_population(population)
     check_delay_model(delay)
     if not isinstance(grid, Grid):
         raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    fd = check_feeders(feeders, len(pop))
     omega = None
     if frequency is not None:
         from impedance import check_frequency
         omega = TWO_PI * check_frequency(frequency)
-    merged = merge_population(pop)
-    loop = _Loop([inv for inv, _ in merged], grid, delay)
+    if fd is None:
+        merged = merge_population(pop)
+        loop = _Loop([inv for inv, _ in merged], grid, delay)
+    else:
+        keep = [k for k, (_, n) in enumerate(pop) if n > 0]
+        merged = tuple(pop[k] for k in keep)
+        loop = _Loop([inv for inv, _ in merged], grid, delay, [fd[k] for k in keep])
     counts = np.array([[n for _, n in merged]])
     pc, N, P, residual, stable = loop.verdicts(counts, omega)
     return _verdict(loop, merged, pc, N[0], P[0], residual[0], bool(stable[0]), pc.values[0])
 
 
+def alone_notes(population, alone, delay: str) -> list[str]:
+    """Plain-language notes on the classes unstable alone and what they imply."""
+    notes = []
+    for (inv, n), a in zip(population, alone):
+        if a.stable:
+            continue
+        mode = (f", mode at {a.mode_frequency:.0f} Hz" if np.isfinite(a.mode_frequency) else "")
+        text = (f"inverter with Td = {inv.Td * 1e6:.4g} us is unstable alone on a stiff bus "
+                f"({a.rhp_zeros} RHP poles{mode}, nyquist ({delay} delay); eq. 11)")
+        if n > 1:
+            text += (f": with N = {n:g} > 1 its differential modes, which see a stiff bus, "
+                     "are unstable, so the plant is unstable")
+        else:
+            text += f": with N = {n:g} <= 1 it has no differential modes; the common loop decides"
+        notes.append(text)
+    return notes
+
+
 def _verdict(loop, merged, pc, N, P, residual, stable, F):
     alone = tuple(loop.alone(inv) for inv in loop.inverters)
     notes = []
-    for (inv, n), a in zip(merged, alone):
-        if not a.stable:
-            notes.append(f"inverter with Td = {inv.Td * 1e6:.4g} us is unstable alone on a stiff bus "
-                         f"({a.rhp_zeros} RHP poles; eq. 11)")
+    notes += alone_notes(merged, alone, loop.delay)
     if residual > 0.1:
         notes.append(f"encirclement count not whole (off by {residual:.2f}); locus may pass through -1")
     if not pc.converged:

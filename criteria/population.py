@@ -9,24 +9,54 @@ boundary search treats the count as a continuous parameter).
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
-from impedance import Inverter
+from impedance import Grid, Inverter
+from impedance.parameters import COUNT_MAX
 
-__all__ = ["Population", "check_population", "check_count"]
+__all__ = ["Population", "check_population", "check_count", "check_feeders"]
 
 Population = Sequence[tuple[Inverter, float]]
 
 
 def check_count(name: str, value) -> float:
-    """Return ``value`` as float, or raise ``ValueError`` unless finite and >= 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a non-negative number of inverters, got {value!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise ValueError(f"{name} must be a non-negative finite number of inverters, got {value!r}")
+    """Return ``value`` as float, or raise ``ValueError`` unless it is a real number
+    (int, float or a numpy number; not bool, not str) in ``[0, COUNT_MAX]``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number of inverters in [0, {COUNT_MAX:g}], "
+                         f"got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and 0 <= v <= COUNT_MAX):
+        raise ValueError(f"{name} must be a non-negative finite number of inverters, at most "
+                         f"{COUNT_MAX:g} (accepted range [0, {COUNT_MAX:g}]), got {value!r}")
     return v
+
+
+def check_feeders(feeders, n: int, name: str = "feeders"):
+    """Validate per-class feeders: ``None``, or one ``Grid`` (or ``None``, no
+    feeder) per class, in population order. Returns ``None`` when there is no
+    feeder at all (every entry None or zero), else a tuple of ``Grid``.
+
+    A class's feeder is one series ``R + s L`` between the class and the bus,
+    shared by the class's inverters (it carries their summed current).
+    """
+    if feeders is None:
+        return None
+    if isinstance(feeders, (str, bytes, Grid)) or not isinstance(feeders, Sequence):
+        raise ValueError(f"{name} must be a sequence of Grid or None, one per class, "
+                         f"got {type(feeders).__name__}")
+    if len(feeders) != n:
+        raise ValueError(f"{name} must give one impedance per class ({n}), got {len(feeders)}")
+    out = []
+    for i, f in enumerate(feeders):
+        if f is None:
+            f = Grid(L=0.0)
+        if not isinstance(f, Grid):
+            raise ValueError(f"{name}[{i}] must be a Grid (R + sL) impedance or None, "
+                             f"got {type(f).__name__}")
+        out.append(f)
+    return tuple(out) if any(f.L or f.R for f in out) else None
 
 
 def check_population(population, allow_empty: bool = False, name: str = "population"

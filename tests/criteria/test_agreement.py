@@ -81,7 +81,7 @@ def test_randomized_plants_agree():
         np.testing.assert_allclose(ny.counts, po.counts, atol=0.01, err_msg=str(k))
         assert ny.stable_at_start == po.stable_at_start, k
         n_with_boundary += len(ny) > 0
-        if 1.0 in ny.candidates:
+        if any(a.role == "added" for a in ny.unstable_alone):
             n_alone_unstable += 1
         # and the verdicts themselves, at counts near each boundary
         from criteria import is_stable
