@@ -13,6 +13,12 @@ so the closed loop is ``det(I + Y M) = 0`` with the return-ratio matrix
 loci; their encirclements of -1 add up to the winding of ``det(I + L)``.
 For ``Z_f = 0``, ``M`` has rank one and ``det(I + L) = 1 + Z_g sum N_k Y_pv,k``:
 the scalar impedance-ratio criterion (eq. 15).
+
+A feeder is one element per class: the ``N_k`` inverters of class ``k`` share
+it (their currents add up in it). The differential currents between them sum
+to zero in the feeder, so those modes see a stiff terminal: a class unstable
+alone (judged without its feeder) with ``N_k > 1`` makes the plant unstable,
+whatever the feeders and the grid.
 """
 
 from __future__ import annotations
@@ -23,8 +29,8 @@ import numpy as np
 
 from impedance import Grid, check_delay_model, grid_impedance, norton
 
-from .nyquist import _settled_top, alone_verdict, class_features, stability_rule
-from .population import check_population
+from .nyquist import _settled_top, alone_notes, alone_verdict, class_features, stability_rule
+from .population import check_feeders, check_population
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
@@ -33,15 +39,8 @@ TWO_PI = 2 * np.pi
 
 
 def _feeders(feeders, n):
-    if feeders is None:
-        return [Grid(L=0.0)] * n
-    feeders = list(feeders)
-    if len(feeders) != n:
-        raise ValueError(f"feeders must give one impedance per class ({n}), got {len(feeders)}")
-    for i, f in enumerate(feeders):
-        if not isinstance(f, Grid):
-            raise ValueError(f"feeders[{i}] must be a Grid (R + sL) impedance, got {type(f).__name__}")
-    return feeders
+    fd = check_feeders(feeders, n)
+    return [Grid(L=0.0)] * n if fd is None else list(fd)
 
 
 def return_ratio(population, grid: Grid, s, feeders=None, delay: str = "exact") -> np.ndarray:
@@ -90,6 +89,12 @@ class GeneralizedVerdict:
         Characteristic loci, shape ``(frequency.size, K)``, continuous in frequency.
     det : ndarray
         ``det(I + L)`` on the grid.
+    alone : tuple of AloneVerdict
+        Each port's inverter alone on a stiff bus (without its feeder).
+    notes : tuple of str
+        Plain-language remarks: a class unstable alone (with ``N > 1`` its
+        differential modes, which see a stiff terminal, make the plant
+        unstable), a count that is not whole, an unresolved locus.
     """
     stable: bool
     encirclements: int
@@ -102,6 +107,8 @@ class GeneralizedVerdict:
     det: np.ndarray = field(repr=False)
     delay: str = "exact"
     method: str = "generalized"
+    alone: tuple = ()
+    notes: tuple = ()
 
 
 def _track(eigs):
@@ -130,8 +137,9 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     population : sequence of (Inverter, count)
         Each class is a port; counts > 0 (a class with count 0 is no port).
     grid : Grid
-    feeders : sequence of Grid, optional
-        Per-class series impedance to the bus (default none).
+    feeders : sequence of (Grid or None), optional
+        Per-class series impedance to the bus, shared by the class's
+        inverters, one per class in population order (default none).
     delay : str, default "exact"
 
     Returns
@@ -170,10 +178,18 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     alone = [alone_verdict(inv, delay) for inv in invs]
     P = sum(a.rhp_zeros for a in alone)
     Z = P - n_ccw
+    residual = float(abs(turns.turns - n_ccw))
     stable = bool(stability_rule([Z], [a.stable for a in alone], N[None, :],
-                                 [abs(turns.turns - n_ccw)], turns.converged)[0])
+                                 [residual], turns.converged)[0])
+    notes = alone_notes(pop, alone, delay)
+    if residual > 0.1:
+        notes.append(f"encirclement count not whole (off by {residual:.2f}); det(I + L) may pass "
+                     "through 0")
+    if not turns.converged:
+        notes.append("refinement did not resolve the locus near 0: marginal case")
     return GeneralizedVerdict(stable=stable, encirclements=-n_ccw,
                               eigenlocus_encirclements=tuple(float(x) for x in per_locus),
                               open_loop_rhp_poles=int(P), closed_loop_rhp_poles=int(Z),
                               converged=turns.converged, frequency=w / TWO_PI, eigenloci=loci,
-                              det=turns.axis.values, delay=delay)
+                              det=turns.axis.values, delay=delay, alone=tuple(alone),
+                              notes=tuple(notes))

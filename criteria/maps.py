@@ -15,11 +15,16 @@ import xarray as xr
 from impedance import Grid, inverters_from_sweep, make_dataset, validate_dataset
 
 from .nyquist import _Loop
+from .population import check_count, check_feeders
 
 __all__ = ["stability_map"]
 
+#: Populations judged together (their loci share one refined grid); bounds memory
+#: at about CHUNK x 200,000 refinement points.
+CHUNK = 64
 
-def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray) -> xr.Dataset:
+
+def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> xr.Dataset:
     """Judge every population in ``counts`` by the impedance-ratio Nyquist criterion.
 
     Parameters
@@ -33,6 +38,10 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray) -> xr.Dataset:
     counts : xarray.DataArray
         Non-negative counts with dimension ``inverter`` (labels of the sweep)
         and any others.
+    feeders : sequence of (Grid or None), optional
+        One per class along the ``inverter`` dimension of ``counts``, in its
+        order: a series ``R + s L`` between the class and the bus, shared by
+        the class's inverters (:mod:`criteria.nyquist`).
 
     Returns
     -------
@@ -49,6 +58,8 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray) -> xr.Dataset:
     values = np.asarray(counts.values, dtype=float)
     if not np.all(np.isfinite(values)) or np.any(values < 0):
         raise ValueError("counts must be finite and non-negative")
+    if values.size:
+        check_count("counts (largest)", float(values.max()))
     invs = inverters_from_sweep(sweep_ds)
     labels = [str(x) for x in counts["inverter"].values] if "inverter" in counts.coords \
         else list(invs)
@@ -62,10 +73,14 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray) -> xr.Dataset:
     rows = np.asarray(c.values, dtype=float).reshape(-1, len(labels))
     if np.any(rows.sum(axis=1) == 0):
         raise ValueError("every population needs at least one inverter (a row of counts is all zero)")
-    loop = _Loop([invs[lbl] for lbl in labels], grid, delay)
+    fd = check_feeders(feeders, len(labels))
+    loop = _Loop([invs[lbl] for lbl in labels], grid, delay, fd)
     # the sweep's grid would be too narrow for the tail; let the loop choose and settle
-    pc, N, P, residual, stable = loop.verdicts(rows)
-    closest = np.abs(pc.values).min(axis=-1)
+    parts = []
+    for i in range(0, rows.shape[0], CHUNK):
+        pc, N, P, _, stable = loop.verdicts(rows[i:i + CHUNK])
+        parts.append((N, P, stable, np.abs(pc.values).min(axis=-1)))
+    N, P, stable, closest = (np.concatenate(x) for x in zip(*parts))
     shape = [c.sizes[d] for d in other]
     dims = tuple(other)
     coords = {d: c[d] for d in other if d in c.coords}
@@ -86,6 +101,11 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray) -> xr.Dataset:
         "counts": (dims + ("inverter",), rows.reshape(shape + [len(labels)]),
                    {"units": "1", "long_name": "inverters per class"}),
     }
+    if fd is not None:
+        data["feeder_L"] = (("inverter",), np.array([f.L for f in fd]),
+                            {"units": "H", "long_name": "feeder inductance per class"})
+        data["feeder_R"] = (("inverter",), np.array([f.R for f in fd]),
+                            {"units": "Ohm", "long_name": "feeder resistance per class"})
     return make_dataset("stability_map", data, coords,
                         {"delay_model": delay, "method": "nyquist",
                          "grid_L": grid.L, "grid_R": grid.R})

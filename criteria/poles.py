@@ -238,6 +238,8 @@ class PoleVerdict:
         classes with positive count).
     delay : str
         Delay model.
+    notes : tuple of str
+        Plain-language remarks: classes unstable alone and what they imply.
     """
 
     stable: bool
@@ -250,6 +252,7 @@ class PoleVerdict:
     poles: np.ndarray
     modes: np.ndarray
     delay: str
+    notes: tuple = ()
 
 
 def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int = 4
@@ -280,10 +283,22 @@ def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int 
     res = pole_residuals(classes, grid, p, delay, labels)
     upper = p[p.imag >= 0]
     top = p[0]
+    notes = []
+    for inv, N in classes:                         # a class unstable alone, and what it implies
+        a = alone_poles(inv, delay)[0]
+        if a.real >= 0:
+            notes.append(f"inverter with Td = {inv.Td * 1e6:.4g} us is unstable alone on a stiff "
+                         f"bus (pole {a.real:.4g} +- j{abs(a.imag):.4g} rad/s, mode at "
+                         f"{abs(a.imag) / (2 * pi):.0f} Hz, poles ({delay}))"
+                         + (f": with N = {N:g} > 1 its differential modes, which see a stiff "
+                            "bus, are unstable, so the plant is unstable" if N > 1 else
+                            f": with N = {N:g} <= 1 it has no differential modes; the "
+                            "aggregated poles decide"))
     return PoleVerdict(stable=bool(top.real < 0), spectral_abscissa=float(top.real),
                        rightmost=upper[:n_rightmost], damping=float(-top.real / abs(top)),
                        frequency=float(abs(top.imag) / (2 * pi)), rightmost_mode=str(labels[0]),
-                       residual=float(res.max()), poles=p, modes=labels, delay=delay)
+                       residual=float(res.max()), poles=p, modes=labels, delay=delay,
+                       notes=tuple(notes))
 
 
 @dataclass(frozen=True, eq=False)

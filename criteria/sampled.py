@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from impedance import Grid, Inverter
+from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 
@@ -70,6 +71,8 @@ class SampledVerdict:
         PR discretization used.
     method : str
         ``"sampled"``.
+    notes : tuple of str
+        Plain-language remarks: classes unstable alone and what they imply.
     """
     stable: bool
     spectral_radius: float
@@ -85,6 +88,22 @@ class SampledVerdict:
     Ts: float
     discretization: str
     method: str = "sampled"
+    notes: tuple = ()
+
+
+def _period(Ts, population=()):
+    """``sampling_period(Ts)`` within ``1/F_S_MAX <= Ts``, and every class's delay
+    within ``TD_MAX_PERIODS`` periods (a delay of d samples costs d states)."""
+    Ts = sampling_period(Ts)
+    if Ts < 1.0 / F_S_MAX:
+        raise ValueError(f"Ts must be at least 1/f_s,max = {1.0 / F_S_MAX:g} s (f_s in "
+                         f"(0, {F_S_MAX:g}] Hz), got {Ts!r}")
+    for inv, _ in population:
+        if inv.Td > TD_MAX_PERIODS * Ts:
+            raise ValueError(f"Td must be at most {TD_MAX_PERIODS:g} sampling periods "
+                             f"({TD_MAX_PERIODS * Ts:g} s at Ts = {Ts:g} s) for the sampled "
+                             f"model, got {inv.Td!r}")
+    return Ts
 
 
 def _mode(z: complex, Ts: float) -> tuple[complex, float, float]:
@@ -105,7 +124,8 @@ def alone_eigenvalues(inverter: Inverter, Ts: float | None = None,
     (with ``LT``); cached [-]."""
     if not isinstance(inverter, Inverter):
         raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
-    return _alone_cached(inverter, sampling_period(Ts), check_discretization(discretization))
+    return _alone_cached(inverter, _period(Ts, [(inverter, 1)]),
+                         check_discretization(discretization))
 
 
 def _check_grid(grid):
@@ -139,7 +159,7 @@ def sampled_verdict(population, grid: Grid, Ts: float | None = None,
     """
     pop = check_population(population)
     _check_grid(grid)
-    Ts = sampling_period(Ts)
+    Ts = _period(Ts, pop)
     check_discretization(discretization)
     active = tuple((inv, n) for inv, n in pop if n > 0)
     ev = np.linalg.eigvals(sampled_model(active, grid, Ts, discretization).Phi)
@@ -155,12 +175,23 @@ def sampled_verdict(population, grid: Grid, Ts: float | None = None,
             best_name, best_z = name, z
     z, rate, freq = _mode(best_z, Ts)
     rho = abs(z)
+    notes = []
+    for (inv, n), a in zip(pop, alone):
+        if n > 0 and np.max(np.abs(a)) >= 1:
+            f = _mode(a[np.argmax(np.abs(a))], Ts)[2]
+            text = (f"inverter with Td = {inv.Td * 1e6:.4g} us is unstable alone on a stiff bus "
+                    f"(|z| = {np.max(np.abs(a)):.4f}, mode at {f:.0f} Hz, sampled (exact, "
+                    f"Ts={Ts * 1e6:g} us))")
+            text += (f": with N = {n:g} > 1 its differential modes, which see a stiff bus, are "
+                     "unstable, so the plant is unstable" if n > 1 else
+                     f": with N = {n:g} <= 1 it has no differential modes; the common loop decides")
+            notes.append(text)
     return SampledVerdict(stable=bool(rho < 1), spectral_radius=float(rho), dominant=z, rate=rate,
                           frequency=freq, dominant_mode=best_name, eigenvalues=ev,
                           differential_eigenvalues=diff,
                           alone_stable=tuple(bool(r < 1) for r in alone_rho),
                           alone_spectral_radius=alone_rho, counts=tuple(n for _, n in pop), Ts=Ts,
-                          discretization=discretization)
+                          discretization=discretization, notes=tuple(notes))
 
 
 def _count_grid(n_max: float) -> np.ndarray:
@@ -218,7 +249,7 @@ def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: floa
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {n_max!r}")
-    Ts = sampling_period(Ts)
+    Ts = _period(Ts, list(base) + [(added_inverter, 1)])
     check_discretization(discretization)
     classes = tuple((inv, n) for inv, n in base if n > 0) + ((added_inverter, 0.0),)
     index = len(classes) - 1
@@ -303,11 +334,12 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
     """
     if not isinstance(inverter, Inverter):
         raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
-    Ts = sampling_period(Ts)
+    Ts = _period(Ts)
     check_discretization(discretization)
-    Td_max = 10 * Ts if Td_max is None else float(Td_max)
-    if not (math.isfinite(Td_max) and Td_max > Ts / 2):
-        raise ValueError(f"Td_max must exceed Ts/2 = {Ts / 2!r} s, got {Td_max!r}")
+    Td_max = TD_MAX_PERIODS * Ts if Td_max is None else float(Td_max)
+    if not (math.isfinite(Td_max) and Ts / 2 < Td_max <= TD_MAX_PERIODS * Ts):
+        raise ValueError(f"Td_max must be in (Ts/2, {TD_MAX_PERIODS:g} Ts] = ({Ts / 2!r}, "
+                         f"{TD_MAX_PERIODS * Ts!r}] s, got {Td_max!r}")
 
     def g(Td):
         return float(np.max(np.abs(alone_eigenvalues(inverter.with_delay(Td), Ts,

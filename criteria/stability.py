@@ -6,12 +6,13 @@ from impedance import Grid, check_delay_model
 
 from .boundaries import check_method
 from .nyquist import nyquist_verdict
-from .population import check_population
+from .population import check_feeders, check_population
 
 __all__ = ["is_stable"]
 
 
-def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exact", **options):
+def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exact",
+              feeders=None, **options):
     """Judge the stability of a population of inverters on a common bus.
 
     Parameters
@@ -24,6 +25,10 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         delay models) or the exact sampled-data transition matrix.
     delay : str, default "exact"
         Delay model; see :data:`impedance.DELAY_MODELS`.
+    feeders : sequence of (Grid or None), optional
+        One per class of ``population``, in its order: a series ``R + s L``
+        between the class and the bus, shared by that class's inverters
+        (:mod:`criteria.nyquist`). Only ``"nyquist"`` can represent them.
     **options
         Passed to the method: ``frequency`` [Hz] for ``"nyquist"``, ``Ts`` [s]
         for ``"sampled"``.
@@ -39,8 +44,12 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     pop = check_population(population)
     if not isinstance(grid, Grid):
         raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    fd = check_feeders(feeders, len(pop))
     if method == "nyquist":
-        return nyquist_verdict(pop, grid, delay=delay, **options)
+        return nyquist_verdict(pop, grid, delay=delay, feeders=fd, **options)
+    if fd is not None:
+        raise ValueError(f"method {method!r} cannot represent class feeders (its model has the "
+                         "classes on one bus); use method='nyquist' for feeders")
     if method == "poles":
         from .poles import pole_verdict
         return pole_verdict(pop, grid, delay=delay, **options)

@@ -18,6 +18,9 @@ import numpy as np
 
 __all__ = ["PhaseChange", "phase_change", "base_omega", "ContourTurns", "nyquist_turns"]
 
+#: Most complex samples (populations x frequency points) a refinement may hold (320 MB).
+MAX_VALUES = 20_000_000
+
 
 @dataclass(frozen=True)
 class PhaseChange:
@@ -71,7 +74,9 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
     max_ratio : float, default 2
         Largest magnitude ratio allowed between neighbouring samples.
     max_rounds, max_points : int
-        Limits of the refinement.
+        Limits of the refinement (reaching them leaves ``converged`` False).
+        Memory is bounded too: refining past ``MAX_VALUES`` complex samples in
+        all (populations x points) raises ``ValueError``.
 
     Returns
     -------
@@ -100,6 +105,10 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
         idx = np.nonzero(bad)[0]
         if omega.size + idx.size > max_points:
             break
+        if (values.size // omega.size) * (omega.size + idx.size) > MAX_VALUES:
+            raise ValueError(f"refining the frequency grid would hold more than {MAX_VALUES:g} "
+                             f"samples ({values.size // omega.size} populations x "
+                             f"{omega.size + idx.size} points); judge fewer populations at once")
         new = 0.5 * (omega[idx] + omega[idx + 1])
         new_values = np.asarray(func(new))
         omega = np.insert(omega, idx + 1, new)
