@@ -39,23 +39,9 @@ def test_det_of_return_ratio_is_scalar_characteristic_without_feeders():
     np.testing.assert_allclose(det, 1 + minor_loop_gain(pop, g, s), rtol=1e-12)
 
 
-@pytest.mark.parametrize("feeder_L, counts", [
-    ((20e-6, 5e-6), (8, 30)),
-    ((1e-6, 60e-6), (8, 30)),
-    ((100e-6, 100e-6), (4, 4)),
-    ((2e-6, 0.0), (40, 3)),
-])
-def test_feeders_match_leakage_equivalent(feeder_L, counts):
-    # Independent check: a feeder of inductance Lf shared by N inverters carries N times
-    # their current, so for the common mode each inverter sees LT + N*Lf in series.
-    g = Grid(L=38e-6)
-    pop = [(_us(67.5), counts[0]), (_us(75), counts[1])]
-    fd = [Grid(L=x) for x in feeder_L]
-    gv = generalized_nyquist(pop, g, fd)
-    eq = [(inv.replace(LT=inv.LT + n * f.L), n) for (inv, n), f in zip(pop, fd)]
-    v = nyquist_verdict(eq, g)
-    assert gv.stable == v.stable
-    assert gv.closed_loop_rhp_poles == v.closed_loop_rhp_poles
+# Feeders are checked against an independent circuit model with every inverter and
+# feeder as elements in tests/criteria/test_feeders.py (the former check here folded
+# each feeder into LT + N Lf, which judges the class alone with the wrong inductance).
 
 
 def test_feeders_change_the_verdict_somewhere():
@@ -69,22 +55,3 @@ def test_feeders_change_the_verdict_somewhere():
 def test_bad_feeders():
     with pytest.raises(ValueError, match="one impedance per class"):
         generalized_nyquist([(_us(75), 3)], Grid(L=38e-6), [Grid(L=1e-6), Grid(L=1e-6)])
-
-
-@pytest.mark.parametrize("feeder_L, counts", [
-    ((20e-6, 5e-6), (8, 30)),
-    ((0.0, 5e-6), (8, 17.5)),
-    ((100e-6, 100e-6), (4, 4)),
-])
-def test_multiport_feeders_equal_the_pole_verdict(feeder_L, counts):
-    # the pole verdict of the state-space model with each class's feeder folded into
-    # its series inductance (LT + N Lf; valid for the common mode, and every class here
-    # is stable alone with either inductance, so the differential modes agree too)
-    g = Grid(L=38e-6)
-    pop = [(_us(67.5), counts[0]), (_us(75), counts[1])]
-    fd = [Grid(L=x) for x in feeder_L]
-    eq = [(inv.replace(LT=inv.LT + n * f.L), n) for (inv, n), f in zip(pop, fd)]
-    from criteria import alone_verdict, is_stable
-    assert all(alone_verdict(inv, "pade2").stable for inv, _ in pop + eq)
-    gv = generalized_nyquist(pop, g, fd, delay="pade2")
-    assert gv.stable == is_stable(eq, g, method="poles", delay="pade2").stable
