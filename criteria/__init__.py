@@ -1,7 +1,7 @@
 """pvhosting verdicts: impedance-ratio and generalized Nyquist, closed-loop
 poles, the exact sampled-data criterion, critical counts and delay limits."""
 
-from .boundaries import (METHODS, Boundaries, DelayLimit, StableRanges, critical_counts,
+from .boundaries import (METHODS, AloneInstability, Boundaries, DelayLimit, StableRanges, critical_counts,
                          delay_limit, stable_counts)
 from .nyquist import AloneVerdict, NyquistVerdict, alone_verdict, minor_loop_gain, nyquist_verdict
 from .generalized import GeneralizedVerdict, generalized_nyquist, return_ratio
@@ -13,7 +13,7 @@ from .sampled import (SampledVerdict, alone_eigenvalues, sampled_critical_counts
                       sampled_delay_limit, sampled_verdict)
 from .stability import is_stable
 
-__all__ = ["METHODS", "Boundaries", "DelayLimit", "StableRanges", "critical_counts",
+__all__ = ["METHODS", "AloneInstability", "Boundaries", "DelayLimit", "StableRanges", "critical_counts",
            "delay_limit", "stable_counts", "AloneVerdict", "NyquistVerdict", "alone_verdict",
            "minor_loop_gain", "nyquist_verdict", "Population", "check_count", "check_population",
            "is_stable", "GeneralizedVerdict", "generalized_nyquist", "return_ratio", "stability_map",
