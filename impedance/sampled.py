@@ -65,6 +65,7 @@ import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -122,10 +123,38 @@ def sampling_period(Ts: float | None = None) -> float:
 
 
 @functools.lru_cache(maxsize=1)
-def rated_voltage() -> float:
-    """Rated phase voltage of the paper's inverter, ``u_pv(rms)`` of Table I [V rms]."""
+def _packaged_rated_voltage() -> float:
     raw = tomllib.loads(resources.files("impedance").joinpath("paper.toml").read_text())
-    return float(raw["inverter"].get("u_pv_rms", 156.0))
+    return check_positive("u_pv_rms", raw["inverter"].get("u_pv_rms", 156.0), "V")
+
+
+def rated_voltage(path=None) -> float:
+    """Rated phase voltage ``u_pv(rms)`` [V rms] of a plant file's ``[inverter]``.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        Plant file (the format of ``data/paper.toml``); default the packaged
+        paper plant (Table I: 156 V). A file without ``u_pv_rms`` gets the
+        packaged value.
+    """
+    if path is None:
+        return _packaged_rated_voltage()
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"plant file {str(p)!r} does not exist")
+    try:
+        raw = tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"plant file {str(p)}: not valid TOML ({exc})") from None
+    inv = raw.get("inverter", {})
+    if not isinstance(inv, dict) or "u_pv_rms" not in inv:
+        return _packaged_rated_voltage()
+    value = inv["u_pv_rms"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"plant file {str(p)}: [inverter] u_pv_rms must be a number [V], "
+                         f"got {value!r}")
+    return check_positive("u_pv_rms", value, "V")
 
 
 class DelaySplit(NamedTuple):

@@ -156,7 +156,8 @@ def _per_class(name, value, K, default, unit):
 
 def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
              disturbance=1.0, reference=None, bound: float | None = None, *,
-             grid_voltage: float | None = None, f_grid: float = 50.0,
+             grid_voltage: float | None = None, voltage: float | None = None,
+             f_grid: float = 50.0,
              discretization: str = "tustin_prewarp", max_steps: int = MAX_STEPS):
     """Simulate the grid-side currents of a population after a small disturbance.
 
@@ -193,6 +194,11 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     grid_voltage : float, optional
         Peak phase voltage of ``u_g`` [V]; default ``sqrt(2) u_pv(rms)``
         (220.6 V).
+    voltage : float, optional
+        Rated phase voltage ``u_pv(rms)`` [V rms] behind the default
+        ``reference`` and ``grid_voltage``; default the packaged plant's
+        (:func:`impedance.sampled.rated_voltage`, 156 V). Pass
+        ``rated_voltage(path)`` for a user's plant file.
     f_grid : float, default 50
         Frequency of ``u_g`` and ``i_ref`` [Hz].
     discretization : str, default "tustin_prewarp"
@@ -233,7 +239,7 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     for inv, _ in classes:
         delay_split(inv.Td, Ts)
     K = len(classes)
-    U_rms = rated_voltage()
+    U_rms = rated_voltage() if voltage is None else check_positive("voltage", voltage, "V")
     iref = _per_class("reference", reference, K,
                       [rated_current(inv.rating, U_rms) for inv, _ in classes], "A")
     dist = _per_class("disturbance", disturbance, K, None, "A")
