@@ -57,13 +57,15 @@ def test_unstable_alone_class_is_reported_and_counts_matter():
 
 
 def test_result_does_not_depend_on_user_grid_density():
+    # expected verdicts from the reference circuit (tests/criteria/test_pins.py):
+    # on this grid the 75 us class is unstable for 19.912 < N < 708.756
     inv = Inverter.paper()
     g = Grid(L=38e-6)
-    for n in (19.5, 20.5, 690, 720):
+    for n, expected in ((19.5, True), (20.5, False), (690, False), (720, True)):
         dense = nyquist_verdict([(inv, n)], g, frequency=np.geomspace(0.1, 1e6, 20000))
         sparse = nyquist_verdict([(inv, n)], g, frequency=np.geomspace(0.1, 1e6, 30))
-        assert dense.stable == sparse.stable
-        assert dense.encirclements == sparse.encirclements
+        assert dense.stable == sparse.stable == expected, n
+        assert dense.encirclements == sparse.encirclements == (0 if expected else 2), n
 
 
 def test_too_narrow_user_grid_is_reported():

@@ -33,8 +33,11 @@ def test_disagreement_only_between_the_two_boundaries(problem):
     bs = critical_counts(problem.base, problem.added, GRID, method="sampled")
     assert len(bn) == len(bs) == 2
     allowed = np.zeros(counts.size, dtype=bool)
+    # the sampled model moves the lower boundary up by at most 3 inverters and the
+    # upper one down by at most 13 (the report's figures; largest at 75 us added)
+    assert 0 < bs[0] - bn[0] <= 3.0, (bn[0], bs[0])
+    assert 0 < bn[1] - bs[1] <= 13.5, (bn[1], bs[1])
     for cn, cs in zip(bn, bs):
-        assert abs(cn - cs) <= 0.03 * cs + 3.5, (cn, cs)      # bounded shift
         allowed |= (counts >= min(cn, cs)) & (counts <= max(cn, cs))
     differ = sampled != nyq
     assert not np.any(differ & ~allowed), counts[differ & ~allowed]

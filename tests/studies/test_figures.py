@@ -408,4 +408,5 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
             figures.plot_waveforms(wave)]
     for fig in figs:
         fig.canvas.draw()                      # rendering must not recompute either
-    assert f.size == 50
+    # the atlas draws the frequencies it was given (and nothing it computed itself)
+    assert any(np.array_equal(ln.get_xdata(), f) for ax in figs[2].axes for ln in ax.get_lines())
