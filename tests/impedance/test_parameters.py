@@ -61,13 +61,15 @@ def test_table1_kp_kd_assignment(table1):
 
 
 def test_table1_delay_margin_is_eq11(table1):
-    """Bisection of the stability boundary in Td: about 86 us (eq. 11: 85.5 us)."""
+    """Bisection of the stability boundary in Td: 85.916 us (eq. 11 prints 85.5 us),
+    the same as the root of the reference circuit's exact-delay admittance
+    (tests/criteria/test_pins.py)."""
     inv = Inverter(**table1)
     lo, hi = 75 * US, 90 * US
-    while hi - lo > 0.05 * US:
+    while hi - lo > 0.0005 * US:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if stable(inv.with_delay(mid)) else (lo, mid)
-    assert 85.0 * US < lo < 87.0 * US
+    assert lo == pytest.approx(85.916 * US, abs=0.002 * US)
 
 
 # ---------------------------------------------------------------- Table V

@@ -16,8 +16,10 @@ def test_boundaries_json(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "nyquist" and out["delay"] == "exact"
     lo, hi = out["critical_counts"]
-    assert 17 < lo < 19 and 690 < hi < 710          # Table III: N3 < 18, N3 > 699
-    assert out["stable_ranges"][0] == [0, int(lo)]
+    # Table III: N3 < 18, N3 > 699; 18.068 and 699.744 from the reference circuit
+    # (tests/criteria/test_pins.py)
+    assert lo == pytest.approx(18.068, abs=0.01) and hi == pytest.approx(699.744, abs=0.01)
+    assert out["stable_ranges"] == [[0, 18], [700, 2000]]
 
 
 def test_sweep_writes_archive(tmp_path, capsys):

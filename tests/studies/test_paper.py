@@ -50,8 +50,10 @@ def test_calibration_uses_table_ii_only_and_is_physical(rep):
 
 def test_delay_limit_near_eq11(rep):
     exact = rep.delay_limits["nyquist:exact"]
-    assert abs(exact.Td - 85.5e-6) < 1e-6
-    assert 3.0e3 < exact.frequency < 3.6e3
+    # eq. 11 prints 85.5 us; the reference circuit gives 85.916 us at 3304.2 Hz
+    # (tests/criteria/test_pins.py)
+    assert exact.Td == pytest.approx(85.916e-6, abs=0.01e-6)
+    assert exact.frequency == pytest.approx(3304.2, abs=1.0)
 
 
 def test_zero_delay_row_has_no_instability(rep):
