@@ -45,6 +45,7 @@ FAST_TESTS = (
     "tests/criteria/test_nyquist.py",
     "tests/criteria/test_poles.py",
     "tests/criteria/test_generalized.py",
+    "tests/criteria/test_sampled.py",
     "tests/impedance/test_inverter.py",
     "tests/impedance/test_delay.py",
     "tests/impedance/test_parameters.py",

@@ -58,3 +58,17 @@ def test_sparse_grid_around_a_sharp_resonance_gives_the_right_winding(k, grid):
     assert t.converged
     assert 1 - round(float(t.turns)) == Z
     assert abs(float(t.turns) - round(float(t.turns))) < 1e-6
+
+
+def test_a_locus_through_the_origin_is_not_resolved():
+    # F(j w) = j (w - 5) vanishes at a sample: no winding number exists
+    pc = phase_change(lambda w: 1j * (np.asarray(w) - 5.0), np.array([0.0, 5.0, 10.0]))
+    assert not pc.converged
+
+
+def test_closing_arc_to_the_limit_at_infinity_counts():
+    # L = 2 / (s - 1): P = 1, closed loop s + 1 is stable, so turns = P - Z = 1.
+    # The grid stops at w = 1 where 1 + L = -j: the last quarter turn to
+    # 1 + L(inf) = 1 comes from the limit alone.
+    t = nyquist_turns(lambda s: 2.0 / (s - 1.0), np.linspace(0.0, 1.0, 50), limit=0.0)
+    assert float(t.turns) == pytest.approx(1.0, abs=1e-9)
