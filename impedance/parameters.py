@@ -335,8 +335,6 @@ _KNOWN_KEYS = {
     "published": ("delay_limit",),
     "grid": ("default",),
 }
-#: Largest sampling frequency a plant file may give [Hz].
-F_S_MAX = 1e6
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
 

@@ -9,7 +9,6 @@ gives exit status 130 and leaves no half-written file.
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import math
 import sys
@@ -119,31 +118,10 @@ def _cmd_sweep(args):
     return 0
 
 
-def _hz(f) -> str:
-    return f"mode at {f:.0f} Hz" if math.isfinite(f) else "mode frequency not computed"
-
-
-def _unstable_alone(b, base, added, method, delay, opts):
-    """Classes unstable on their own, as dicts (role, Td_s, frequency_Hz, criterion)."""
-    if hasattr(b, "unstable_alone"):             # criteria.boundaries.AloneInstability
-        return [{"role": a.role, "Td_s": a.Td, "frequency_Hz": a.frequency,
-                 "criterion": a.criterion} for a in b.unstable_alone]
-    # a criteria package without the field: judge each class alone on a stiff bus
-    from criteria.boundaries import _alone_stable
-    found, seen = [], set()
-    for role, inv in [("base", inv) for inv, _ in base] + [("added", added)]:
-        if (role, inv.Td) not in seen and not _alone_stable(method, inv, delay, opts):
-            found.append({"role": role, "Td_s": inv.Td, "frequency_Hz": math.nan,
-                          "criterion": f"{method} ({delay}{' delay' * (delay == 'exact')})"})
-        seen.add((role, inv.Td))
-    return found
-
-
-def _alone_text(alone) -> str:
-    a = next((x for x in alone if x["role"] == "base"), alone[0])
-    which = "at every count: a base" if a["role"] == "base" else "at every N >= 1: the added"
-    return (f"unstable {which} class ({a['Td_s'] * 1e6:g} us) is unstable alone "
-            f"({_hz(a['frequency_Hz'])}, by {a['criterion']})")
+def _unstable_alone(b):
+    """Classes unstable on their own (criteria.boundaries.AloneInstability), as JSON dicts."""
+    return [{"role": a.role, "Td_s": a.Td, "count": a.count, "frequency_Hz": a.frequency,
+             "criterion": a.criterion, "text": a.describe()} for a in b.unstable_alone]
 
 
 def _cmd_boundaries(args):
@@ -157,25 +135,22 @@ def _cmd_boundaries(args):
     added = parse_class(args.add, inverter, count_required=False)
     opts = {"Ts": 1.0 / plant["f_s"]} if args.method == "sampled" else {}
     if feeders:
-        if "feeders" not in inspect.signature(stable_counts).parameters:
-            raise UsageError("--feeder needs criteria.stable_counts(feeders=...), which this "
-                             "pvhosting version lacks")
         opts["feeders"] = feeders_for(feeders, [inv for inv, _ in base] + [added])
     r = stable_counts(base, added, grid, method=args.method, delay=args.delay, n_max=args.n_max,
                       **opts)
     b = r.boundaries
-    opts.pop("feeders", None)
-    alone = _unstable_alone(b, base, added, b.method, b.delay, opts)
+    alone = _unstable_alone(b)
     ranges = [list(x) for x in r.ranges]
-    if alone:                                   # no count >= 1 of the added class is stable
-        ranges = [[lo, min(hi, 0)] for lo, hi in ranges if lo == 0 and base][:1]
+    summary = ("stable for " if r.ranges else "") + r.describe("N")
     if args.json:
         notes = []
         if any(not math.isfinite(f) for f in b.frequencies):
-            notes.append("crossing_frequencies_Hz: null where no crossing frequency belongs to "
-                         "the boundary (one inverter of a class unstable alone)")
+            notes.append("crossing_frequencies_Hz: null where the crossing frequency is unknown")
+        if math.isinf(b.unstable_above):
+            notes.append("unstable_above: null, no class is unstable alone, so no count is "
+                         "unstable by that alone")
         if alone:
-            notes.append("unstable_alone: " + _alone_text(alone))
+            notes.append("unstable_alone: " + summary)
         doc = {"base": format_population(base), "added_Td_s": added.Td,
                "grid": {"L_H": grid.L, "R_Ohm": grid.R},
                "feeders": {f"{Td * 1e6:g}us": {"L_H": g.L, "R_Ohm": g.R}
@@ -183,7 +158,8 @@ def _cmd_boundaries(args):
                "method": b.method, "delay": b.delay, "n_max": b.n_max,
                "critical_counts": list(b.counts), "crossing_frequencies_Hz": list(b.frequencies),
                "stable_at_start": b.stable_at_start, "stable_ranges": ranges,
-               "unstable_alone": alone}
+               "unstable_above": b.unstable_above, "unstable_alone": alone,
+               "summary": summary}
         doc = strict_json(doc, notes)
         doc["notes"] = notes
         print(json.dumps(doc, indent=2, allow_nan=False))
@@ -193,10 +169,7 @@ def _cmd_boundaries(args):
     print(f"base: {format_population(base) or '(empty)'}; added: {added.Td * 1e6:g} us; "
           f"grid L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm{feeder_text}; method {b.method}, "
           f"delay {b.delay}")
-    if alone:
-        print(("N = 0 (the base alone) is stable; " if ranges else "") + _alone_text(alone))
-    else:
-        print("stable for " + r.describe("N"))
+    print(summary)
     return 0
 
 

@@ -208,7 +208,6 @@ def _rate(r: float) -> str:
 
 def _cmd_simulate(args, plant_loader):
     from contextlib import nullcontext
-    from impedance.simulation import rated_current
     from .output import atomic_file, check_output_file
     from .specs import in_range
     in_range("--duration", args.duration, "duration")
@@ -227,7 +226,7 @@ def _cmd_simulate(args, plant_loader):
     pop = _parse_pop(args.population, inverter)
     U = plant["u_pv_rms"]
     ds = simulate(pop, grid, args.duration, Ts=Ts, disturbance=args.disturbance, bound=args.bound,
-                  grid_voltage=math.sqrt(2.0) * U, reference=rated_current(inverter.rating, U))
+                  voltage=U)
     with (atomic_file(args.plot, args.overwrite, "plot") if args.plot else nullcontext()) as png:
         if png is not None:
             from . import figures

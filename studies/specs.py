@@ -13,6 +13,7 @@ import re
 from decimal import Decimal
 
 from impedance import Grid, Inverter
+from impedance.parameters import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_MAX, TD_MAX
 
 __all__ = ["parse_delay", "parse_class", "parse_population", "format_population",
            "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS"]
@@ -20,17 +21,17 @@ __all__ = ["parse_delay", "parse_class", "parse_population", "format_population"
 #: Accepted ranges of the command line's values: name -> (low, high, unit,
 #: low is inclusive). The library checks its own ranges as well.
 LIMITS = {
-    "delay": (0.0, 10e-3, "s", True),          # a few sampling periods is typical; 10 ms is far
-    "count": (0.0, 1e6, "inverters", True),
+    "delay": (0.0, TD_MAX, "s", True),         # a few sampling periods is typical; 10 ms is far
+    "count": (0.0, COUNT_MAX, "inverters", True),
     "n_max": (0.0, 1e5, "inverters", False),
     "points": (2, 1_000_000, "frequencies", True),
     "frequency": (1e-3, 1e6, "Hz", True),
-    "inductance": (0.0, 1.0, "H", True),
-    "resistance": (0.0, 1e3, "Ohm", True),
+    "inductance": (0.0, INDUCTANCE_MAX, "H", True),
+    "resistance": (0.0, RESISTANCE_MAX, "Ohm", True),
     "duration": (0.0, 10.0, "s", False),
     "disturbance": (0.0, 1e4, "A", False),
     "bound": (0.0, 1e9, "A", False),
-    "f_s": (0.0, 1e6, "Hz", False),
+    "f_s": (0.0, F_S_MAX, "Hz", False),
 }
 
 # unit -> power of ten (decimal scaling, so that "5uH" is exactly the float 5e-6)

@@ -42,7 +42,6 @@ def poles(classes, grid_L: float, grid_R: float = 0.0) -> np.ndarray:
     feeder_R)``, ``params`` a mapping with ``L1, L2, LT, Cf, kp, kr, omega_i,
     omega_0, kd, Vdc, Td``; ``count`` a whole number of inverters."""
     names = []
-    rows_E, rows_A = [], []          # built as dicts: variable name -> coefficient
 
     def var(name):
         names.append(name)

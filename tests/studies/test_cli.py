@@ -1,14 +1,23 @@
 """The command line end to end, and its handling of bad input."""
 
 import json
+import math
 import re
+import resource
+import shlex
+import time
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from impedance import open_archive
+import studies.atlas
+import studies.cli
+from impedance import Grid, load_plant, open_archive
 from studies.cli import main
+from studies.specs import parse_feeders
 
 
 def test_boundaries_json(capsys):
@@ -148,25 +157,9 @@ def test_every_subcommand_has_help_with_example(capsys):
         assert "example" in capsys.readouterr().out
 
 
-# ---------------------------------------------------------------- issue 8 hardening
-
-import inspect
-import math
-import re
-import resource
-import shlex
-import time
-import tomllib
-from pathlib import Path
-
-import criteria
-import studies.atlas
-import studies.cli
-from impedance import Grid, load_plant
-from studies.specs import parse_feeders
+# ---------------------------------------------------------------- hardening (issue 8)
 
 ROOT = Path(__file__).resolve().parents[2]
-FEEDERS_SUPPORTED = "feeders" in inspect.signature(criteria.stable_counts).parameters
 
 
 def _strict(text):
@@ -198,10 +191,6 @@ def _examples(epilog):
 
 @pytest.mark.parametrize("argv, says", _examples(studies.cli.EPILOG_BOUNDARIES))
 def test_boundaries_help_examples_produce_what_they_say(argv, says, capsys):
-    if "--feeder" in argv and not FEEDERS_SUPPORTED:
-        assert main(argv) == 2
-        assert "--feeder needs" in capsys.readouterr().err
-        return
     assert main(argv) == 0
     out = capsys.readouterr().out
     counts = _strict(out)["critical_counts"] if "--json" in argv else \
@@ -230,16 +219,19 @@ def test_named_grids_on_the_command_line(capsys):
 
 @pytest.mark.parametrize("method", ["nyquist", "poles", "sampled"])
 def test_class_unstable_alone_is_never_reported_stable(method, capsys):
-    """90 us is past the eq. 11 limit (85.9 us): no count >= 1 is stable."""
+    """90 us is past the eq. 11 limit (85.9 us). One such inverter behind the calibrated grid
+    sees L2 + 38 uH and is stable (the independent circuit model in tests/criteria agrees);
+    from two on, the differential modes between them see a stiff bus and are unstable."""
     assert main(["boundaries", "--add", "90us", "--method", method]) == 0
     out = capsys.readouterr().out
     assert "stable for N >= 1" not in out and not re.search(r"\bnan\b", out.lower())
-    assert "unstable at every N >= 1: the added class (90 us) is unstable alone" in out
+    assert "N <= 1; unstable at every N >= 2: the added class (90 us) is unstable alone" in out
+    assert re.search(r"mode at 3[23]\d\d Hz", out)
     assert main(["boundaries", "--add", "90us", "--method", method, "--json"]) == 0
     doc = _strict(capsys.readouterr().out)
     assert [a["role"] for a in doc["unstable_alone"]] == ["added"]
     assert doc["unstable_alone"][0]["Td_s"] == pytest.approx(90e-6)
-    assert all(lo == hi == 0 for lo, hi in doc["stable_ranges"])
+    assert doc["stable_ranges"] == [[0, 1]] and doc["unstable_above"] == 1
     assert doc["notes"]
 
 
@@ -365,7 +357,6 @@ def test_feeder_specs():
         parse_feeders(["75us=1uH", "75us=2uH"])
 
 
-@pytest.mark.skipif(not FEEDERS_SUPPORTED, reason="needs h8-criteria (stable_counts(feeders=))")
 def test_feeder_of_zero_changes_nothing_and_unknown_class_is_refused(capsys):
     main(["boundaries", "--base", "67.5us:8", "--add", "75us", "--json"])
     plain = _strict(capsys.readouterr().out)
