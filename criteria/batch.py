@@ -1,0 +1,524 @@
+"""One batched boundary solver: critical counts of many problems at once.
+
+A problem is a base population, an added class, a grid, optional per-class
+feeders and ``n_max``. With ``N`` added inverters the characteristic is
+(eq. 15; matrix determinant lemma for the generalized loop with feeders)
+
+    F(s, N) = (1 + L_B(s)) + N A(s),   A = Y_a (Z_g + (1 + L_B) Z_f,a),
+    L_B = Z_g sum_k n_k Y_k / (1 + n_k Y_k Z_f,k),
+
+so a pole sits on the axis at ``j w`` when ``q(w) = -(1 + L_B) / A`` is real in
+``(0, n_max]``. For ``Z_f = 0`` this is the scalar ``q`` of
+:mod:`criteria.boundaries`. Batched: every distinct class's ``Y_pv`` is
+evaluated once on one frequency grid, refined wherever any class or base loop
+turns fast (:func:`criteria.winding.phase_change`); ``q`` is a (problem x
+frequency) array; all sign changes of ``Im q`` are polished together by one
+vectorized Illinois pass. Instead of verdicts on either side of each
+candidate, stability follows from the number of closed-loop RHP poles at the
+start (one winding of the base loop's determinant per distinct base loop) and
+the crossing direction: ``ds/dN = -A / (dF/ds)`` (implicit function theorem),
+so ``Re(ds/dN) = Im(A / (dF/dw))`` on the axis and a pair enters the right
+half plane when it is positive.
+
+A class that is unstable alone makes the plant unstable at every count
+(interface of issue 8): such problems get no boundaries and an
+:class:`AloneInstability` record.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field, fields
+from types import SimpleNamespace
+
+import numpy as np
+
+from impedance import Grid, Inverter, characteristic, check_delay_model
+from impedance.inverter import _norton_arrays
+
+from .nyquist import alone_verdict, class_features
+from .population import check_count, check_population
+from .winding import phase_change
+
+__all__ = ["AloneInstability", "BoundaryProblem", "BatchBoundaries", "solve_boundaries",
+           "alone_instability"]
+
+TWO_PI = 2 * np.pi
+F_TOP = 1e6          # top of the shared grid [Hz]; the loci are settled there
+_FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
+
+try:                                                  # H-criteria's class, once merged
+    from .boundaries import AloneInstability          # type: ignore[attr-defined]
+except ImportError:
+    @dataclass(frozen=True)
+    class AloneInstability:
+        """A class unstable on its own on a stiff bus (issue 8, interface 1).
+
+        Attributes
+        ----------
+        Td : float
+            Delay of that class [s].
+        frequency : float
+            Frequency of its unstable mode [Hz] (nan only if truly unknown).
+        criterion : str
+            E.g. ``"nyquist (exact delay)"``.
+        role : str
+            ``"base"`` or ``"added"``.
+        """
+        Td: float
+        frequency: float
+        criterion: str
+        role: str
+
+
+@functools.lru_cache(maxsize=1024)
+def _unstable_mode(inv: Inverter, delay: str) -> float:
+    """Frequency [Hz] of the rightmost RHP zero of the characteristic of ``inv``."""
+    from .poles import alone_poles
+    p = alone_poles(inv, "pade6" if delay == "exact" else delay)
+    p = p[(p.real > 0) & (p.imag >= 0)]
+    if p.size == 0:
+        return float("nan")
+    s = complex(p[np.argmax(p.real)])
+    if delay == "exact":                              # Newton on the retarded quasi-polynomial
+        for _ in range(30):
+            h = 1e-7 * abs(s)
+            f = characteristic(inv, s, delay)
+            df = (characteristic(inv, s + h, delay) - characteristic(inv, s - h, delay)) / (2 * h)
+            step = complex(f / df)
+            s -= step
+            if abs(step) < 1e-12 * abs(s):
+                break
+    return float(abs(s.imag) / TWO_PI)
+
+
+def alone_instability(inv: Inverter, delay: str, role: str):
+    """:class:`AloneInstability` for ``inv`` if it is unstable alone, else None."""
+    if alone_verdict(inv, delay).stable:
+        return None
+    crit = "nyquist (exact delay)" if delay == "exact" else f"nyquist ({delay})"
+    return AloneInstability(Td=float(inv.Td), frequency=_unstable_mode(inv, delay),
+                            criterion=crit, role=role)
+
+
+@dataclass(frozen=True)
+class BoundaryProblem:
+    """One boundary search: ``added`` inverters from 0 to ``n_max`` on top of ``base``.
+
+    Attributes
+    ----------
+    base : tuple of (Inverter, float)
+    added : Inverter
+    grid : Grid
+    feeders : tuple of Grid or None, optional
+        One per base class then the added class (issue 8, interface 2).
+    n_max : float
+    """
+    base: tuple
+    added: Inverter
+    grid: Grid
+    feeders: tuple | None = None
+    n_max: float = 2000.0
+
+
+def _problem(item) -> BoundaryProblem:
+    p = item if isinstance(item, BoundaryProblem) else BoundaryProblem(*item)
+    base = check_population(p.base, allow_empty=True, name="base")
+    if not isinstance(p.added, Inverter):
+        raise ValueError(f"added must be an Inverter, got {type(p.added).__name__}")
+    if not isinstance(p.grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(p.grid).__name__}")
+    n_max = check_count("n_max", p.n_max)
+    if n_max <= 0:
+        raise ValueError(f"n_max must be positive, got {p.n_max!r}")
+    fd = p.feeders
+    if fd is not None:
+        fd = tuple(fd)
+        if len(fd) != len(base) + 1:
+            raise ValueError(f"feeders must give one Grid or None per base class and the added "
+                             f"class ({len(base) + 1}), got {len(fd)}")
+        for i, f in enumerate(fd):
+            if f is not None and not isinstance(f, Grid):
+                raise ValueError(f"feeders[{i}] must be a Grid or None, got {type(f).__name__}")
+        fd = tuple(Grid(L=0.0) if f is None else f for f in fd)
+    return BoundaryProblem(base=base, added=p.added, grid=p.grid, feeders=fd, n_max=n_max)
+
+
+@dataclass(frozen=True)
+class BatchBoundaries:
+    """Result of :func:`solve_boundaries`; arrays are (problem, boundary), NaN padded.
+
+    Attributes
+    ----------
+    counts : ndarray
+        Critical counts of the added class, sorted per problem.
+    frequencies : ndarray
+        Crossing frequency of each [Hz].
+    stable_at_start : ndarray of bool
+        Verdict just above zero added inverters.
+    candidates : ndarray
+        Every count where a pole pair reaches the axis.
+    directions : ndarray
+        Per candidate: +1 a pair enters the right half plane as N grows, -1 it
+        leaves, 0 it touches (NaN padding).
+    unstable_alone : tuple of tuple of AloneInstability
+        Per problem; non-empty means unstable at every count (no boundaries).
+    margin_count : ndarray or None
+        Smallest count > 0 at which ``min_w |1 + L(jw)|`` drops below the
+        margin (``inf`` if never up to ``n_max``), when a margin was asked for.
+    notes : tuple of str
+        Per problem, why a fallback to verdicts was needed ("" normally).
+    """
+    counts: np.ndarray
+    frequencies: np.ndarray
+    stable_at_start: np.ndarray
+    candidates: np.ndarray
+    directions: np.ndarray
+    unstable_alone: tuple
+    n_max: np.ndarray
+    delay: str
+    method: str = "nyquist"
+    margin_count: np.ndarray | None = None
+    notes: tuple = ()
+    frequency_points: int = field(default=0)
+
+    def __len__(self):
+        return self.counts.shape[0]
+
+    def boundaries(self, i: int):
+        """Problem ``i`` as a :class:`criteria.boundaries.Boundaries`."""
+        from .boundaries import Boundaries
+        c, f = self.counts[i], self.frequencies[i]
+        ok = ~np.isnan(c)
+        kw = dict(counts=tuple(float(x) for x in c[ok]), frequencies=tuple(float(x) for x in f[ok]),
+                  stable_at_start=bool(self.stable_at_start[i]),
+                  candidates=tuple(float(x) for x in self.candidates[i] if not np.isnan(x)),
+                  method=self.method, delay=self.delay, n_max=float(self.n_max[i]),
+                  note=self.notes[i] if self.notes else "")
+        if "unstable_alone" in {fl.name for fl in fields(Boundaries)}:
+            kw["unstable_alone"] = self.unstable_alone[i]
+        return Boundaries(**kw)
+
+
+class _Index:
+    """Distinct hashable objects -> consecutive integers."""
+
+    def __init__(self):
+        self.items, self._pos = [], {}
+
+    def __call__(self, obj) -> int:
+        if obj not in self._pos:
+            self._pos[obj] = len(self.items)
+            self.items.append(obj)
+        return self._pos[obj]
+
+
+class _Model:
+    """Class, grid and base-loop tables; evaluates ``Y``, ``Z`` and ``1 + L_B`` anywhere."""
+
+    def __init__(self, classes, grids, loops, delay):
+        self.delay = delay
+        self.par = {f: np.array([getattr(c, f) for c in classes], dtype=float) for f in _FIELDS}
+        self.R = np.array([g.R for g in grids])
+        self.L = np.array([g.L for g in grids])
+        K = max([len(b) for b, _ in loops] + [1])
+        self.b_cls = np.zeros((len(loops), K), dtype=int)
+        self.b_n = np.zeros((len(loops), K))
+        self.b_fd = np.zeros((len(loops), K), dtype=int)
+        self.b_grid = np.array([g for _, g in loops], dtype=int)
+        for i, (b, _) in enumerate(loops):
+            for k, (c, n, f) in enumerate(b):
+                self.b_cls[i, k], self.b_n[i, k], self.b_fd[i, k] = c, n, f
+
+    def Y(self, cls, s):
+        """``Y_pv`` of classes ``cls`` (int array) at ``s`` (broadcastable) [S]."""
+        p = SimpleNamespace(**{f: v[cls] for f, v in self.par.items()})
+        return _norton_arrays(p, np.asarray(s, dtype=complex), self.delay).Y_pv
+
+    def Z(self, g, s):
+        return self.R[g] + s * self.L[g]
+
+    def base(self, loop, s, Y=None):
+        """``(1 + L_B, det)`` of base loops ``loop`` at ``s``; ``Y`` the class table on ``s``."""
+        cls, n, fd = self.b_cls[loop], self.b_n[loop], self.b_fd[loop]
+        if Y is None:
+            Yk = self.Y(cls, s[..., None])
+            Zf = self.Z(fd, s[..., None])
+            D = 1 + n * Yk * Zf
+            F = 1 + self.Z(self.b_grid[loop], s) * np.sum(n * Yk / D, axis=-1)
+        else:                                         # loop rows (B,) on the whole grid s (W,)
+            Yk = Y[cls]                               # (B, K, W)
+            D = 1 + n[..., None] * Yk * self.Z(fd[..., None], s)
+            F = 1 + self.Z(self.b_grid[loop][:, None], s) * np.sum(n[..., None] * Yk / D, axis=1)
+        return F, F * np.prod(D, axis=-1 if Y is None else 1)
+
+
+def _start_grid(classes) -> np.ndarray:
+    """0, a log grid 0.01 Hz .. F_TOP and dense intervals around the classes'
+    resonances (as :func:`criteria.winding.base_omega`, overlapping ones merged) [rad/s]."""
+    feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(classes)})
+    parts = [np.zeros(1), np.geomspace(1e-2, F_TOP, 600)]
+    iv = sorted((max(fc - hw, 1e-3), fc + hw, 2 * hw / 120) for fc, hw in feats if fc > 0 < hw)
+    merged = []
+    for lo, hi, d in iv:
+        if merged and lo <= merged[-1][1]:
+            merged[-1] = [merged[-1][0], max(hi, merged[-1][1]), min(d, merged[-1][2])]
+        else:
+            merged.append([lo, hi, d])
+    for lo, hi, d in merged:
+        parts.append(np.linspace(lo, hi, int(min(4000, np.ceil((hi - lo) / d))) + 1))
+    return TWO_PI * np.unique(np.concatenate(parts))
+
+
+def _illinois(g, a, b, rtol=1e-14, iters=80):
+    """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
+    changes of ``g(idx, w)``; only unconverged brackets are evaluated."""
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    idx = np.arange(a.size)
+    ga, gb = g(idx, a), g(idx, b)
+    side = np.zeros(a.size, dtype=int)
+    act = idx.copy()
+    for _ in range(iters):
+        if act.size == 0:
+            break
+        A, B, GA, GB = a[act], b[act], ga[act], gb[act]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m = (A * GB - B * GA) / (GB - GA)
+        bad = ~np.isfinite(m) | (m <= np.minimum(A, B)) | (m >= np.maximum(A, B))
+        m = np.where(bad, 0.5 * (A + B), m)
+        gm = g(act, m)
+        left = np.sign(gm) == np.sign(GA)
+        sd = side[act]
+        a[act] = np.where(left, m, A)
+        ga[act] = np.where(left, gm, GA)
+        b[act] = np.where(left, B, m)
+        gb[act] = np.where(left, GB, gm)
+        gb[act] = np.where(left & (sd == 1), 0.5 * gb[act], gb[act])
+        ga[act] = np.where(~left & (sd == -1), 0.5 * ga[act], ga[act])
+        side[act] = np.where(left, 1, -1)
+        done = (np.abs(b[act] - a[act]) <= rtol * np.abs(b[act])) | (gm == 0)
+        act = act[~done]
+    return np.where(np.abs(ga) < np.abs(gb), a, b)
+
+
+def _fallback_verdict(p: BoundaryProblem, count: float, delay: str) -> bool:
+    """Full Nyquist verdict of ``p`` at ``count`` added (only when the fast path disagrees)."""
+    pop = list(p.base) + [(p.added, count)]
+    if p.feeders is not None and any(f.L or f.R for f in p.feeders):
+        from .generalized import generalized_nyquist
+        return generalized_nyquist(pop, p.grid, feeders=p.feeders, delay=delay).stable
+    from .nyquist import nyquist_verdict
+    return nyquist_verdict(pop, p.grid, delay=delay).stable
+
+
+def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", margin=None,
+                     chunk_elements: int = 4_000_000) -> BatchBoundaries:
+    """Critical counts of many boundary problems in one vectorized pass.
+
+    Parameters
+    ----------
+    problems : sequence of BoundaryProblem or tuples
+        ``(base, added, grid[, feeders[, n_max]])`` each.
+    delay : str, default "exact"
+        ``"exact"`` or ``"padeK"``.
+    method : {"nyquist"}
+        Only the Nyquist characteristic is batched.
+    margin : float, optional
+        Modulus margin [-]: also return, per problem, the smallest count at
+        which ``min_w |1 + L(jw)|`` falls below it (one port; no feeders).
+    chunk_elements : int
+        Largest (problem x frequency) block held in memory at once.
+
+    Returns
+    -------
+    BatchBoundaries
+    """
+    if method != "nyquist":
+        raise ValueError(f"hosting maps use method='nyquist' (the batched solver is Nyquist "
+                         f"only); got method={method!r}")
+    check_delay_model(delay)
+    probs = [_problem(x) for x in problems]
+    if margin is not None:
+        margin = float(margin)
+        if not np.isfinite(margin) or margin <= 0:
+            raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
+        if any(p.feeders is not None and any(f.L or f.R for f in p.feeders) for p in probs):
+            raise ValueError("margin= is defined for one port (no feeders)")
+    P = len(probs)
+    alone = []
+    for p in probs:
+        recs = [alone_instability(inv, delay, "base") for inv, n in p.base if n > 0]
+        recs.append(alone_instability(p.added, delay, "added"))
+        alone.append(tuple(r for r in recs if r is not None))
+    act = np.array([i for i in range(P) if not alone[i]], dtype=int)
+    cls_ix, grid_ix, loop_ix = _Index(), _Index(), _Index()
+    zero = grid_ix(Grid(L=0.0))
+    a_p, g_p, fa_p, b_p = (np.zeros(act.size, dtype=int) for _ in range(4))
+    for j, i in enumerate(act):
+        p = probs[i]
+        fd = p.feeders or (Grid(L=0.0),) * (len(p.base) + 1)
+        g_p[j] = grid_ix(p.grid)
+        a_p[j], fa_p[j] = cls_ix(p.added), grid_ix(fd[-1])
+        key = tuple((cls_ix(inv), n, grid_ix(f)) for (inv, n), f in zip(p.base, fd) if n > 0)
+        b_p[j] = loop_ix((key, g_p[j]))
+    feeders = bool(np.any(fa_p != zero)) or any(f != zero for k, _ in loop_ix.items for *_, f in k)
+    model = _Model(cls_ix.items, grid_ix.items, loop_ix.items, delay)
+    n_max = np.array([p.n_max for p in probs])
+    cand = [[] for _ in range(P)]                     # (count, frequency [Hz], direction)
+    margin_count = np.full(P, np.inf) if margin is not None else None
+    Z0 = np.zeros(P, dtype=int)
+    notes = [""] * P
+    W = 0
+    if act.size:
+        C, NB = len(cls_ix.items), len(loop_ix.items)
+        loops = np.arange(NB)
+
+        def rows(w):
+            s = 1j * np.asarray(w, dtype=float)
+            Y = model.Y(np.arange(C)[:, None], s[None, :])
+            F, D = model.base(loops, s, Y)
+            return np.concatenate([Y, F, D])
+
+        pc = phase_change(rows, _start_grid(cls_ix.items))
+        omega, W = pc.omega, pc.omega.size
+        s = 1j * omega
+        Y, FB, DB = pc.values[:C], pc.values[C:C + NB], pc.values[C + NB:]
+        # closed-loop RHP poles of each base plant: P - turns of det(I + L_B), P = 0
+        h = 1.0 / (model.par["L2"] + model.par["LT"])
+        Lf = model.L[model.b_fd] * model.b_n * h[model.b_cls]
+        D_inf = 1 + Lf
+        det_inf = (1 + model.L[model.b_grid] * np.sum(model.b_n * h[model.b_cls] / D_inf, axis=1)
+                   ) * np.prod(D_inf, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            turns = (np.sum(np.angle(DB[:, 1:] / DB[:, :-1]), axis=1)
+                     + np.angle(det_inf / DB[:, -1])) / np.pi
+        z_loop = -np.rint(turns).astype(int)
+        for k in np.nonzero((np.abs(turns + z_loop) > 0.1) | (not pc.converged))[0]:
+            for j in np.nonzero(b_p == k)[0]:
+                notes[act[j]] = "base loop winding not clean"
+        Z0[act] = z_loop[b_p]
+        br_p, br_i, exact = [], [], []
+        step = max(1, int(chunk_elements // W))
+        for lo in range(0, act.size, step):
+            j = np.arange(lo, min(lo + step, act.size))
+            F0 = FB[b_p[j]]
+            A = Y[a_p[j]] * (model.Z(g_p[j][:, None], s[None, :])
+                             + (F0 * model.Z(fa_p[j][:, None], s[None, :]) if feeders else 0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q = -F0 / A
+            q[:, 0] = np.nan                              # q is undefined at w = 0 when R = 0
+            im, re = q.imag, q.real
+            nm = n_max[act[j]][:, None]
+            hit = ((im[:, :-1] * im[:, 1:] < 0) & (np.fmax(re[:, :-1], re[:, 1:]) > 0)
+                   & (np.fmin(re[:, :-1], re[:, 1:]) <= 2 * nm))
+            r, c = np.nonzero(hit)
+            br_p.append(j[r])
+            br_i.append(c)
+            r, c = np.nonzero((im == 0) & (re > 0) & (re <= nm))
+            exact += [(j[a], omega[b]) for a, b in zip(r, c)]
+            if margin is not None:
+                margin_count[act[j]] = _margin_count(F0, A, margin)
+        br_p, br_i = np.concatenate(br_p), np.concatenate(br_i)
+
+        def q_at(jj, w):
+            s = 1j * w
+            F0, _ = model.base(b_p[jj], s)
+            A = model.Y(a_p[jj], s) * (model.Z(g_p[jj], s) + F0 * model.Z(fa_p[jj], s))
+            return -F0 / A, F0, A
+
+        roots_j, roots_w = [], []
+        if br_p.size:
+            wc = _illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1])
+            roots_j, roots_w = [br_p], [wc]
+        if exact:
+            roots_j.append(np.array([j for j, _ in exact], dtype=int))
+            roots_w.append(np.array([w for _, w in exact]))
+        if roots_j:
+            jj, wc = np.concatenate(roots_j), np.concatenate(roots_w)
+            qc, _, A = q_at(jj, wc)
+            keep = ((qc.real > 0) & (qc.real <= n_max[act[jj]])
+                    & (np.abs(qc.imag) <= 1e-6 * np.abs(qc)))
+            jj, wc, cnt, A = jj[keep], wc[keep], qc.real[keep], A[keep]
+            # crossing direction: Re(ds/dN) = Im(A / dF/dw), F = (1 + L_B) + N A
+            hw = 1e-6 * wc
+            _, F0p, Ap = q_at(jj, wc + hw)
+            _, F0m, Am = q_at(jj, wc - hw)
+            ratio = A / ((F0p + cnt * Ap - F0m - cnt * Am) / (2 * hw))
+            d = np.where(np.abs(ratio.imag) <= 1e-9 * np.abs(ratio), 0, np.sign(ratio.imag))
+            for k in range(jj.size):
+                cand[act[jj[k]]].append((float(cnt[k]), float(wc[k] / TWO_PI), int(d[k])))
+    return _assemble(probs, cand, Z0, alone, notes, n_max, delay, margin_count, W)
+
+
+def _margin_count(F0, A, margin):
+    """Smallest count ``N > 0`` with ``|F0 + N A| < margin`` at some sampled ``w``.
+
+    For each frequency the bad counts form the interval between the roots of
+    ``|A|^2 N^2 + 2 Re(F0 conj A) N + |F0|^2 - margin^2 = 0``.
+    """
+    a2 = np.abs(A) ** 2
+    b = (F0 * np.conj(A)).real
+    c = np.abs(F0) ** 2 - margin ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = b * b - a2 * c
+        ok = (disc >= 0) & (a2 > 0) & np.isfinite(disc)
+        root = np.sqrt(np.where(ok, disc, 0.0))
+        hi = (-b + root) / a2
+        lo = np.maximum((-b - root) / a2, 0.0)
+    lo = np.where(ok & (hi > 0), lo, np.inf)
+    return np.min(lo, axis=1)
+
+
+def _assemble(probs, cand, Z0, alone, notes, n_max, delay, margin_count, W):
+    P = len(probs)
+    out_c, out_f, stable0 = [], [], np.zeros(P, dtype=bool)
+    for i in range(P):
+        if alone[i]:
+            out_c.append([]), out_f.append([])
+            continue
+        cs = sorted(cand[i])
+        z, state = Z0[i], Z0[i] == 0
+        stable0[i] = state
+        bc, bf, k = [], [], 0
+        consistent = z >= 0
+        while k < len(cs):                            # a group of (nearly) equal counts
+            g = k
+            while g + 1 < len(cs) and cs[g + 1][0] - cs[k][0] <= 1e-9 * max(cs[k][0], 1.0):
+                g += 1
+            z += 2 * sum(c[2] for c in cs[k:g + 1])
+            consistent &= z >= 0
+            if (z == 0) != state:
+                bc.append(cs[k][0]), bf.append(cs[k][1])
+                state = z == 0
+            k = g + 1
+        if not consistent or notes[i]:
+            notes[i] = notes[i] or "crossing directions inconsistent with the winding at the start"
+            bc, bf, stable0[i] = _by_verdicts(probs[i], cs, delay)
+        out_c.append(bc), out_f.append(bf)
+    B = max([len(c) for c in out_c] + [0])
+    Cn = max([len(c) for c in cand] + [0])
+    counts, freqs = np.full((P, B), np.nan), np.full((P, B), np.nan)
+    cands, dirs = np.full((P, Cn), np.nan), np.full((P, Cn), np.nan)
+    for i in range(P):
+        counts[i, :len(out_c[i])], freqs[i, :len(out_f[i])] = out_c[i], out_f[i]
+        cs = sorted(cand[i])
+        if cs and not alone[i]:
+            cands[i, :len(cs)] = [c[0] for c in cs]
+            dirs[i, :len(cs)] = [c[2] for c in cs]
+    return BatchBoundaries(counts=counts, frequencies=freqs, stable_at_start=stable0,
+                           candidates=cands, directions=dirs, unstable_alone=tuple(alone),
+                           n_max=n_max, delay=delay, margin_count=margin_count,
+                           notes=tuple(notes), frequency_points=W)
+
+
+def _by_verdicts(p, cs, delay):
+    """The per-problem way: verdicts 0.005 (or less) either side of each candidate."""
+    values = [c for c, _, _ in cs]
+    edges = [0.0] + values + [p.n_max]
+    probes = [min(1e-3, edges[1] / 2)]
+    for k, c in enumerate(values):
+        d = min(0.005, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
+        probes += [c - d, c + d]
+    st = [_fallback_verdict(p, x, delay) for x in probes]
+    keep = [k for k in range(len(cs)) if st[1 + 2 * k] != st[2 + 2 * k]]
+    return [cs[k][0] for k in keep], [cs[k][1] for k in keep], bool(st[0])
