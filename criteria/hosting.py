@@ -1,0 +1,457 @@
+"""Hosting-capacity maps: critical counts over a grid of parameters, with margins,
+Monte-Carlo tolerances and optional dask scheduling (issue 10).
+
+Axes (names of ``axes=``):
+
+- an :class:`impedance.Inverter` field (``Td``, ``kd``, ``kp``, ``L2``, ...):
+  applied to the **added** class only (for ``Td`` its delay);
+- ``all_<field>`` (e.g. ``all_kd``): applied to every class, base and added;
+- grid fields ``L`` [H], ``R`` [Ohm]; derived ``Ssc`` [VA], the three-phase
+  short-circuit power at the bus, ``Ssc = U^2 / |Z_g(j 2 pi f_grid)|`` with
+  ``U`` the line-to-line voltage the grid is referred to (``voltage=``,
+  default 270 V, the low side of Table V's split-winding transformers) and
+  ``|Z_g| = sqrt(R^2 + (2 pi f_grid L)^2)``; ``XR`` = ``2 pi f_grid L / R``
+  (fixes the split; without it ``Ssc`` keeps the X/R of ``grid``); ``SCR`` =
+  ``Ssc / rating`` with the plant rating ``rating=`` [W]. At most one of
+  ``L``, ``Ssc``, ``SCR`` and one of ``R``, ``XR``;
+- ``N_base<k>``: the count of base class ``k`` (0-based, order of ``base``).
+
+The map is split into chunks of problems in a fixed way, so the in-process
+run and a dask run compute exactly the same numbers.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from impedance import Grid, Inverter, check_delay_model, make_dataset
+from impedance.parameters import _INVERTER_FIELDS
+
+from .batch import BoundaryProblem, solve_boundaries
+from .population import check_count, check_population
+
+__all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
+
+GRID_AXES = {"L": ("H", "grid inductance"), "R": ("Ohm", "grid resistance"),
+             "Ssc": ("VA", "short-circuit power at the bus"),
+             "XR": ("1", "grid X/R ratio at f_grid"),
+             "SCR": ("1", "short-circuit ratio Ssc / plant rating")}
+CONNECT_TIMEOUT = "5s"
+
+
+def short_circuit_power(grid: Grid, voltage: float = 270.0, f_grid: float = 50.0) -> float:
+    """``Ssc = U^2 / |R + j 2 pi f_grid L|`` [VA] (three-phase, ``U`` line-to-line [V])."""
+    z = math.hypot(grid.R, 2 * math.pi * f_grid * grid.L)
+    if z == 0:
+        raise ValueError("the grid impedance is zero: the short-circuit power is infinite")
+    return voltage ** 2 / z
+
+
+def grid_from_ssc(Ssc: float, XR: float = math.inf, voltage: float = 270.0,
+                  f_grid: float = 50.0) -> Grid:
+    """The grid with short-circuit power ``Ssc`` [VA] and ratio ``XR`` [-] (inverse of
+    :func:`short_circuit_power`)."""
+    if not (math.isfinite(Ssc) and Ssc > 0):
+        raise ValueError(f"Ssc must be a positive short-circuit power [VA], got {Ssc!r}")
+    if not XR > 0:
+        raise ValueError(f"XR must be positive (inf for a purely inductive grid), got {XR!r}")
+    z = voltage ** 2 / Ssc
+    R = 0.0 if math.isinf(XR) else z / math.sqrt(1 + XR ** 2)
+    X = z if math.isinf(XR) else R * XR
+    return Grid(L=X / (2 * math.pi * f_grid), R=R)
+
+
+def _check_axes(axes, n_base, rating):
+    if not isinstance(axes, dict) or not axes:
+        raise ValueError("axes must be a non-empty dict of name -> 1-D array")
+    fields = [f for f in _INVERTER_FIELDS]
+    known = fields + [f"all_{f}" for f in fields] + list(GRID_AXES) \
+        + [f"N_base{k}" for k in range(n_base)]
+    out = {}
+    for name, values in axes.items():
+        if name not in known:
+            raise ValueError(f"unknown axis {name!r}; known: {', '.join(known)}")
+        v = np.asarray(values, dtype=float)
+        if v.ndim != 1 or v.size == 0 or not np.all(np.isfinite(v)):
+            raise ValueError(f"axis {name!r} must be a non-empty 1-D array of finite numbers, "
+                             f"got {values!r}")
+        if name in ("Ssc", "SCR", "XR") and np.any(v <= 0):
+            raise ValueError(f"axis {name!r} must be positive, got {v[v <= 0][0]!r}")
+        if name.startswith("N_base") or name in ("L", "R"):
+            if np.any(v < 0):
+                raise ValueError(f"axis {name!r} must be non-negative, got {v[v < 0][0]!r}")
+        out[name] = v
+    if sum(a in out for a in ("L", "Ssc", "SCR")) > 1 or sum(a in out for a in ("R", "XR")) > 1:
+        raise ValueError("grid axes conflict: give at most one of L, Ssc, SCR and one of R, XR")
+    if "SCR" in out and (rating is None or not rating > 0):
+        raise ValueError(f"axis 'SCR' needs the plant rating: rating=... [W] > 0, got {rating!r}")
+    return out
+
+
+def _grid(grid, vals, voltage, f_grid, rating):
+    """The cell's grid from the grid-axis values in ``vals``."""
+    w = 2 * math.pi * f_grid
+    if "SCR" in vals or "Ssc" in vals:
+        Ssc = vals["SCR"] * rating if "SCR" in vals else vals["Ssc"]
+        z = voltage ** 2 / Ssc
+        if "R" in vals:
+            if vals["R"] > z:
+                raise ValueError(f"R = {vals['R']} Ohm exceeds |Z_g| = {z:.4g} Ohm of Ssc = {Ssc} VA")
+            return Grid(L=math.sqrt(z * z - vals["R"] ** 2) / w, R=vals["R"])
+        XR = vals.get("XR", math.inf if grid.R == 0 else w * grid.L / grid.R)
+        return grid_from_ssc(Ssc, XR, voltage, f_grid)
+    L = vals.get("L", grid.L)
+    R = L * w / vals["XR"] if "XR" in vals else vals.get("R", grid.R)
+    return Grid(L=L, R=R)
+
+
+def _check_spread(spread, samples):
+    if spread is None:
+        return {}
+    if samples is None:
+        raise ValueError("spread= needs samples=N (Monte-Carlo draws)")
+    out = {}
+    for name, spec in dict(spread).items():
+        if name not in _INVERTER_FIELDS or name == "rating":
+            raise ValueError(f"spread names an unknown inverter field {name!r}; known: "
+                             f"{', '.join(f for f in _INVERTER_FIELDS if f != 'rating')}")
+        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+            spec = ("relative", float(spec))
+        if not (isinstance(spec, tuple) and len(spec) == 2
+                and spec[0] in ("relative", "uniform", "normal")):
+            raise ValueError(f"spread[{name!r}] must be a relative tolerance or ('uniform', "
+                             f"half_width) / ('normal', sigma) in the field's unit, got {spec!r}")
+        width = float(spec[1])
+        if not (math.isfinite(width) and width >= 0) or (spec[0] == "relative" and width >= 1):
+            raise ValueError(f"spread[{name!r}] = {spec!r}: the width must be finite, >= 0 "
+                             f"(and < 1 for a relative tolerance)")
+        out[name] = (spec[0], width)
+    return out
+
+
+def _draws(spread, samples, n_class, seed):
+    """Per field, per draw and per class: the value's perturbation (factor or offset)."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for name, (kind, w) in sorted(spread.items()):
+        if kind == "relative":
+            out[name] = 1 + rng.uniform(-w, w, (samples, n_class))
+        elif kind == "uniform":
+            out[name] = rng.uniform(-w, w, (samples, n_class))
+        else:
+            out[name] = rng.normal(0.0, w, (samples, n_class))
+    return out
+
+
+def _perturb(inv, draws, spread, s, k):
+    if not draws:
+        return inv
+    ch = {}
+    for name, d in draws.items():
+        v = getattr(inv, name)
+        ch[name] = v * d[s, k] if spread[name][0] == "relative" else v + d[s, k]
+    try:
+        return inv.replace(**ch)
+    except ValueError as e:
+        raise ValueError(f"spread {spread} makes a parameter non-physical in draw {s}: {e}") from None
+
+
+def _solve_chunk(problems, delay, margin):
+    """One chunk through the batched solver, as plain arrays (picklable)."""
+    b = solve_boundaries(problems, delay=delay, margin=margin)
+    alone_f = np.array([r[0].frequency if r else np.nan for r in b.unstable_alone])
+    flag = np.array([bool(r) for r in b.unstable_alone])
+    return (b.counts, b.frequencies, b.stable_at_start, flag, alone_f, b.margin_count)
+
+
+def _run(chunks, delay, margin, scheduler, progress):
+    total = sum(len(c) for c in chunks)
+    if scheduler is None:
+        out, done = [], 0
+        for c in chunks:
+            out.append(_solve_chunk(c, delay, margin))
+            done += len(c)
+            if progress is not None:
+                progress(done, total)
+        return out
+    try:
+        import dask
+    except ImportError:
+        raise ValueError("scheduler= needs the optional dask extra (pip install -e .[dask])") from None
+    if isinstance(scheduler, str) and scheduler == "processes":
+        tasks = [dask.delayed(_solve_chunk)(c, delay, margin) for c in chunks]
+        out = list(dask.compute(*tasks, scheduler="processes"))
+        if progress is not None:
+            progress(total, total)
+        return out
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ValueError("a dask cluster needs the optional extra 'distributed' "
+                         "(pip install -e .[dask])") from None
+    own = isinstance(scheduler, str)
+    if own:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise ValueError(f"scheduler {scheduler!r} cannot be reached: {e}") from None
+    elif isinstance(scheduler, Client):
+        client = scheduler
+    else:
+        raise ValueError(f"scheduler must be None, 'processes', an address or a "
+                         f"distributed.Client, got {scheduler!r}")
+    try:
+        futures = client.map(_solve_chunk, chunks, delay=delay, margin=margin, pure=False)
+        done = 0
+        for fut in as_completed(futures):
+            done += len(chunks[futures.index(fut)])
+            if progress is not None:
+                progress(done, total)
+        return client.gather(futures)
+    finally:
+        if own:
+            client.close()
+
+
+def _pad(arrays, width):
+    out = np.full((sum(a.shape[0] for a in arrays), width), np.nan)
+    r = 0
+    for a in arrays:
+        out[r:r + a.shape[0], :a.shape[1]] = a
+        r += a.shape[0]
+    return out
+
+
+def _bands(counts, stable0, n_max):
+    """Lowest and highest integer count of each stable band (as ``stable_counts``)."""
+    P, B = counts.shape
+    nb = np.sum(~np.isnan(counts), axis=1)
+    edges = np.concatenate([np.zeros((P, 1)), counts, np.full((P, 1), np.nan)], axis=1)
+    edges[np.arange(P), nb + 1] = n_max
+    top = np.floor(n_max)
+    K = B // 2 + 1
+    low, high = np.full((P, K), np.nan), np.full((P, K), np.nan)
+    for k in range(K):
+        j = 2 * k + np.where(stable0, 0, 1)
+        ok = j <= nb
+        jj = np.minimum(j, B + 1)
+        lo = edges[np.arange(P), jj]
+        hi = edges[np.arange(P), np.minimum(jj + 1, B + 1)]
+        first = np.where(jj == 0, 0, np.floor(lo + 1e-9) + 1)
+        last = np.where(jj + 1 == nb + 1, top, np.ceil(hi - 1e-9) - 1)
+        ok &= first <= last
+        low[:, k] = np.where(ok, first, np.nan)
+        high[:, k] = np.where(ok, last, np.nan)
+    return low, high
+
+
+def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inverter | None = None,
+                method: str = "nyquist", delay: str = "exact", margin: float | None = None,
+                n_max: float = 1000, rating: float | None = None, scheduler=None,
+                samples: int | None = None, spread: dict | None = None, seed=None,
+                progress=None, voltage: float = 270.0, f_grid: float = 50.0,
+                confidence: float = 0.95, chunk_size: int = 2048):
+    """Stable hosting capacity of ``added`` inverters over a grid of parameters.
+
+    Parameters
+    ----------
+    inverter : Inverter
+        The plant's inverter; the added class when ``added`` is None.
+    grid : Grid
+        Grid at the bus; axes override its fields.
+    axes : dict of str to 1-D array
+        See the module docstring for the names and what they change.
+    base : sequence of (Inverter, count)
+        The plant before the addition.
+    added : Inverter, optional
+    method, delay : str
+        ``"nyquist"`` with ``"exact"`` or ``"padeK"``.
+    margin : float, optional
+        Required modulus margin ``min_w |1 + L(jw)|`` [-] (one port): adds
+        ``margin_count`` (the count where it is first lost, on the solver's
+        refined grid) and ``hosting_count_margin``.
+    n_max : float, default 1000
+        Largest count considered.
+    rating : float, optional
+        Plant rating [W] for the ``SCR`` axis.
+    scheduler : None, "processes", str or distributed.Client
+        None: in-process, vectorized. Otherwise dask (optional extra).
+    samples : int, optional
+        Monte-Carlo draws; with ``spread`` ({field: relative tolerance,
+        ``("uniform", half_width)`` or ``("normal", sigma)`` in the field's
+        unit}), drawn per class and per draw, shared by every cell.
+    seed : int, optional
+    progress : callable, optional
+        ``progress(done, total)`` in problems, after each chunk.
+    voltage : float, default 270
+        Line-to-line voltage the grid is referred to, for ``Ssc`` [V].
+    f_grid : float, default 50 [Hz]
+    confidence : float, default 0.95
+        For ``hosting_count_confidence``.
+    chunk_size : int
+        Problems per chunk (one task each under dask).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``critical_count``, ``crossing_frequency`` [Hz] (axes, boundary);
+        ``stable_at_start``, ``hosting_count``, ``hosting_mw`` [MW] (rated
+        power of the added inverters at the hosting count), ``unstable_alone``,
+        ``alone_frequency`` [Hz] (axes); ``stable_low``, ``stable_high``
+        (axes, band). With ``samples``: ``probability_unstable`` (axes,
+        count), ``hosting_count_confidence`` (axes), ``sample_hosting_count``
+        (axes, sample) and the draws ``draw_<field>`` (sample, class).
+    """
+    if method != "nyquist":
+        raise ValueError(f"hosting maps use method='nyquist' (poles and sampled are not batched); "
+                         f"got {method!r}")
+    check_delay_model(delay)
+    if not isinstance(inverter, Inverter):
+        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    added = inverter if added is None else added
+    if not isinstance(added, Inverter):
+        raise ValueError(f"added must be an Inverter, got {type(added).__name__}")
+    base = check_population(base, allow_empty=True, name="base")
+    n_max = check_count("n_max", n_max)
+    if n_max <= 0 or n_max > 1e6:
+        raise ValueError(f"n_max must be in (0, 1e6] inverters, got {n_max!r}")
+    for name, v in (("voltage", voltage), ("f_grid", f_grid)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    if samples is not None and (isinstance(samples, bool) or int(samples) != samples
+                                or not 1 <= samples <= 100_000):
+        raise ValueError(f"samples must be an integer from 1 to 100000, got {samples!r}")
+    ax = _check_axes(axes, len(base), rating)
+    spread = _check_spread(spread, samples)
+    S = int(samples) if samples is not None else 0
+    classes = [inv for inv, _ in base] + [added]
+    draws = _draws(spread, S, len(classes), seed) if S else {}
+    names = list(ax)
+    shape = tuple(ax[n].size for n in names)
+    inv_ax = [n for n in names if n in _INVERTER_FIELDS or n.startswith("all_")]
+    grid_ax = [n for n in names if n in GRID_AXES]
+    grids, invs = {}, {}
+    problems = []
+    for s in range(-1, S):                             # -1: the nominal plant
+        for idx in itertools.product(*(range(k) for k in shape)):
+            v = {n: float(ax[n][i]) for n, i in zip(names, idx)}
+            gk = tuple(v[n] for n in grid_ax)
+            if gk not in grids:
+                grids[gk] = _grid(grid, v, voltage, f_grid, rating)
+            ik = (s,) + tuple(v[n] for n in inv_ax)
+            if ik not in invs:
+                every = {n[4:]: v[n] for n in inv_ax if n.startswith("all_")}
+                own = {n: v[n] for n in inv_ax if not n.startswith("all_")}
+                cl = [c.replace(**every) if every else c for c in classes]
+                cl[-1] = cl[-1].replace(**own) if own else cl[-1]
+                invs[ik] = [c if s < 0 else _perturb(c, draws, spread, s, k)
+                            for k, c in enumerate(cl)]
+            cl = invs[ik]
+            b = tuple((c, v.get(f"N_base{k}", n)) for k, (c, (_, n)) in enumerate(zip(cl, base)))
+            problems.append(BoundaryProblem(b, cl[-1], grids[gk], None, n_max))
+    chunks = [problems[i:i + chunk_size] for i in range(0, len(problems), chunk_size)]
+    res = _run(chunks, delay, margin, scheduler, progress)
+    B = max(r[0].shape[1] for r in res)
+    counts, freqs = _pad([r[0] for r in res], B), _pad([r[1] for r in res], B)
+    stable0 = np.concatenate([r[2] for r in res])
+    flag, alone_f = np.concatenate([r[3] for r in res]), np.concatenate([r[4] for r in res])
+    low, high = _bands(counts, stable0, n_max)
+    first = counts[:, 0] if B else np.full(len(problems), np.nan)
+    hosting = np.where(stable0, np.where(np.isnan(first), np.floor(n_max),
+                                         np.ceil(first - 1e-9) - 1), 0).astype(int)
+    M = int(np.prod(shape))
+    rated = np.array([p.added.rating for p in problems[:M]])
+    dims = tuple(names)
+    at = lambda a: a[:M].reshape(shape + a.shape[1:])          # noqa: E731
+    one = {"units": "1"}
+    data = {
+        "critical_count": (dims + ("boundary",), at(counts),
+                           dict(one, long_name="added count at which stability changes")),
+        "crossing_frequency": (dims + ("boundary",), at(freqs),
+                               {"units": "Hz", "long_name": "frequency of the pole pair on the axis"}),
+        "stable_at_start": (dims, at(stable0).astype(np.int8),
+                            dict(one, long_name="stable just above zero added inverters (1/0)")),
+        "hosting_count": (dims, at(hosting),
+                          dict(one, long_name="largest count below the first loss of stability")),
+        "hosting_mw": (dims, at(hosting * rated / 1e6),
+                       {"units": "MW", "long_name": "rated power of the added inverters at "
+                                                    "the hosting count"}),
+        "stable_low": (dims + ("band",), at(low), dict(one, long_name="lowest stable count of band")),
+        "stable_high": (dims + ("band",), at(high),
+                        dict(one, long_name="highest stable count of band")),
+        "unstable_alone": (dims, at(flag).astype(np.int8),
+                           dict(one, long_name="a class is unstable alone: unstable at every "
+                                               "count (1/0)")),
+        "alone_frequency": (dims, at(alone_f),
+                            {"units": "Hz", "long_name": "mode of the class unstable alone"}),
+    }
+    if margin is not None:
+        mc = np.concatenate([r[5] for r in res])
+        hm = np.where(np.isfinite(mc), np.minimum(hosting, np.ceil(mc - 1e-9) - 1), hosting)
+        hm = np.maximum(np.where(flag, 0, hm), 0).astype(int)
+        data["margin_count"] = (dims, at(np.minimum(mc, n_max)),
+                                dict(one, long_name=f"count where min |1 + L(jw)| < {margin}"))
+        data["hosting_count_margin"] = (dims, at(hm), dict(one, long_name=(
+            f"hosting count keeping the modulus margin {margin}")))
+    coords = {n: (n, ax[n], _axis_attrs(n)) for n in names}
+    coords["boundary"] = ("boundary", np.arange(B), dict(one, long_name="boundary index"))
+    coords["band"] = ("band", np.arange(low.shape[1]), dict(one, long_name="stable band index"))
+    if S:
+        _monte_carlo(data, coords, counts[M:], low[M:], high[M:], hosting[M:], shape, dims, S,
+                     n_max, confidence, draws, spread, len(base))
+    attrs = {"method": method, "delay_model": delay, "n_max": float(n_max), "voltage": voltage,
+             "f_grid": f_grid, "added_Td": added.Td, "samples": S,
+             "base": "; ".join(f"{inv.Td * 1e6:g}us:{n:g}" for inv, n in base),
+             "axes_apply_to": "inverter fields: added class; all_<field>: every class"}
+    if rating is not None:
+        attrs["rating"] = float(rating)
+    if seed is not None:
+        attrs["seed"] = str(seed)
+    return make_dataset("hosting_map", data, coords, attrs)
+
+
+def _axis_attrs(name):
+    if name in GRID_AXES:
+        return {"units": GRID_AXES[name][0], "long_name": GRID_AXES[name][1]}
+    if name.startswith("N_base"):
+        return {"units": "1", "long_name": f"count of base class {name[6:]}"}
+    field = name[4:] if name.startswith("all_") else name
+    who = "every class" if name.startswith("all_") else "added class"
+    return {"units": _INVERTER_FIELDS[field][0], "long_name": f"{field} of the {who}"}
+
+
+def _monte_carlo(data, coords, counts, low, high, hosting, shape, dims, S, n_max, confidence,
+                 draws, spread, n_base):
+    n = np.arange(int(np.floor(n_max)) + 1)
+    stable = np.zeros((low.shape[0], n.size), dtype=bool)
+    for k in range(low.shape[1]):
+        stable |= (low[:, k, None] <= n) & (n <= high[:, k, None])
+    M = int(np.prod(shape))
+    p_unst = 1 - stable.reshape(S, M, n.size).mean(axis=0)
+    ok = (1 - p_unst[:, 1:]) >= confidence
+    conf = np.where(ok.all(axis=1), n[-1], np.argmin(ok, axis=1))
+    one = {"units": "1"}
+    data["probability_unstable"] = (dims + ("count",), p_unst.reshape(shape + (n.size,)),
+                                    dict(one, long_name="fraction of draws unstable at the count"))
+    data["hosting_count_confidence"] = (dims, conf.reshape(shape), dict(one, long_name=(
+        f"largest count with every count 1..N stable in >= {confidence:g} of draws")))
+    data["sample_hosting_count"] = (dims + ("sample",),
+                                    np.moveaxis(hosting.reshape((S,) + shape), 0, -1),
+                                    dict(one, long_name="hosting count of each draw"))
+    coords["count"] = ("count", n, dict(one, long_name="added inverters"))
+    coords["sample"] = ("sample", np.arange(S), dict(one, long_name="Monte-Carlo draw"))
+    coords["class"] = ("class", np.array([f"base{k}" for k in range(n_base)] + ["added"],
+                                         dtype=object), dict(one, long_name="inverter class"))
+    for name, d in draws.items():
+        kind, w = spread[name]
+        unit = "1" if kind == "relative" else _INVERTER_FIELDS[name][0]
+        what = "factor" if kind == "relative" else "offset"
+        data[f"draw_{name}"] = (("sample", "class"), d, {"units": unit, "long_name": (
+            f"{what} applied to {name} ({kind}, width {w:g})")})
