@@ -45,6 +45,7 @@ __all__ = ["AloneInstability", "BoundaryProblem", "BatchBoundaries", "solve_boun
 
 TWO_PI = 2 * np.pi
 F_TOP = 1e6          # top of the shared grid [Hz]; the loci are settled there
+_NO_FEEDER = Grid(L=0.0)
 _FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
 
 try:                                                  # H-criteria's class, once merged
@@ -204,13 +205,17 @@ class _Index:
     """Distinct hashable objects -> consecutive integers."""
 
     def __init__(self):
-        self.items, self._pos = [], {}
+        self.items, self._pos, self._ids, self._alive = [], {}, {}, []
 
     def __call__(self, obj) -> int:
-        if obj not in self._pos:
-            self._pos[obj] = len(self.items)
-            self.items.append(obj)
-        return self._pos[obj]
+        i = self._ids.get(id(obj))                    # the same object again: no hashing
+        if i is None:
+            if obj not in self._pos:
+                self._pos[obj] = len(self.items)
+                self.items.append(obj)
+            i = self._ids[id(obj)] = self._pos[obj]
+            self._alive.append(obj)                   # keeps id(obj) from being reused
+        return i
 
 
 class _Model:
@@ -352,11 +357,11 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
         alone.append(tuple(r for r in recs if r is not None))
     act = np.array([i for i in range(P) if not alone[i]], dtype=int)
     cls_ix, grid_ix, loop_ix = _Index(), _Index(), _Index()
-    zero = grid_ix(Grid(L=0.0))
+    zero = grid_ix(_NO_FEEDER)
     a_p, g_p, fa_p, b_p = (np.zeros(act.size, dtype=int) for _ in range(4))
     for j, i in enumerate(act):
         p = probs[i]
-        fd = p.feeders or (Grid(L=0.0),) * (len(p.base) + 1)
+        fd = p.feeders or (_NO_FEEDER,) * (len(p.base) + 1)
         g_p[j] = grid_ix(p.grid)
         a_p[j], fa_p[j] = cls_ix(p.added), grid_ix(fd[-1])
         key = tuple((cls_ix(inv), n, grid_ix(f)) for (inv, n), f in zip(p.base, fd) if n > 0)
@@ -397,27 +402,41 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
             for j in np.nonzero(b_p == k)[0]:
                 notes[act[j]] = "base loop winding not clean"
         Z0[act] = z_loop[b_p]
-        br_p, br_i, exact = [], [], []
+        br_p, br_i = [], []
+        G = len(grid_ix.items)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_Z = 1.0 / model.Z(np.arange(G)[:, None], s[None, :])      # (G, W)
+            minus_inv_Y = -1.0 / Y                                          # (C, W)
+        plain_base = all(not k for k, _ in loop_ix.items)
         step = max(1, int(chunk_elements // W))
         for lo in range(0, act.size, step):
             j = np.arange(lo, min(lo + step, act.size))
             F0 = FB[b_p[j]]
-            A = Y[a_p[j]] * (model.Z(g_p[j][:, None], s[None, :])
-                             + (F0 * model.Z(fa_p[j][:, None], s[None, :]) if feeders else 0))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                q = -F0 / A
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                if feeders:
+                    A = Y[a_p[j]] * (model.Z(g_p[j][:, None], s[None, :])
+                                     + F0 * model.Z(fa_p[j][:, None], s[None, :]))
+                    q = -F0 / A
+                else:                                 # q = -(1 + L_B) / (Z_g Y_a)
+                    q = minus_inv_Y[a_p[j]]
+                    q *= inv_Z[g_p[j]]
+                    if not plain_base:
+                        q *= F0
             q[:, 0] = np.nan                              # q is undefined at w = 0 when R = 0
-            im, re = q.imag, q.real
-            nm = n_max[act[j]][:, None]
-            hit = ((im[:, :-1] * im[:, 1:] < 0) & (np.fmax(re[:, :-1], re[:, 1:]) > 0)
-                   & (np.fmin(re[:, :-1], re[:, 1:]) <= 2 * nm))
-            r, c = np.nonzero(hit)
-            br_p.append(j[r])
-            br_i.append(c)
-            r, c = np.nonzero((im == 0) & (re > 0) & (re <= nm))
-            exact += [(j[a], omega[b]) for a, b in zip(r, c)]
+            im = q.imag
+            sb = np.signbit(im)
+            r, c = np.nonzero(sb[:, 1:] != sb[:, :-1])
+            qa, qb = q[r, c], q[r, c + 1]
+            nm = n_max[act[j[r]]]
+            ok = (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * nm) \
+                & np.isfinite(qa) & np.isfinite(qb)
+            br_p.append(j[r[ok]])
+            br_i.append(c[ok])
             if margin is not None:
-                margin_count[act[j]] = _margin_count(F0, A, margin)
+                if not feeders:
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        A = -F0 / q
+                margin_count[act[j]] = _margin_count(F0, np.nan_to_num(A), margin)
         br_p, br_i = np.concatenate(br_p), np.concatenate(br_i)
 
         def q_at(jj, w):
@@ -426,15 +445,9 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
             A = model.Y(a_p[jj], s) * (model.Z(g_p[jj], s) + F0 * model.Z(fa_p[jj], s))
             return -F0 / A, F0, A
 
-        roots_j, roots_w = [], []
         if br_p.size:
             wc = _illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1])
-            roots_j, roots_w = [br_p], [wc]
-        if exact:
-            roots_j.append(np.array([j for j, _ in exact], dtype=int))
-            roots_w.append(np.array([w for _, w in exact]))
-        if roots_j:
-            jj, wc = np.concatenate(roots_j), np.concatenate(roots_w)
+            jj = br_p
             qc, _, A = q_at(jj, wc)
             keep = ((qc.real > 0) & (qc.real <= n_max[act[jj]])
                     & (np.abs(qc.imag) <= 1e-6 * np.abs(qc)))

@@ -253,7 +253,7 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
                 n_max: float = 1000, rating: float | None = None, scheduler=None,
                 samples: int | None = None, spread: dict | None = None, seed=None,
                 progress=None, voltage: float = 270.0, f_grid: float = 50.0,
-                confidence: float = 0.95, chunk_size: int = 2048):
+                confidence: float = 0.95, chunk_size: int = 10000):
     """Stable hosting capacity of ``added`` inverters over a grid of parameters.
 
     Parameters
@@ -380,7 +380,7 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
                             dict(one, long_name="stable just above zero added inverters (1/0)")),
         "hosting_count": (dims, at(hosting),
                           dict(one, long_name="largest count below the first loss of stability")),
-        "hosting_mw": (dims, at(hosting * rated / 1e6),
+        "hosting_mw": (dims, at(hosting[:M] * rated / 1e6),
                        {"units": "MW", "long_name": "rated power of the added inverters at "
                                                     "the hosting count"}),
         "stable_low": (dims + ("band",), at(low), dict(one, long_name="lowest stable count of band")),
