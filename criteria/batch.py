@@ -317,7 +317,7 @@ def _fallback_verdict(p: BoundaryProblem, count: float, delay: str) -> bool:
 
 
 def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", margin=None,
-                     chunk_elements: int = 4_000_000) -> BatchBoundaries:
+                     chunk_elements: int = 500_000) -> BatchBoundaries:
     """Critical counts of many boundary problems in one vectorized pass.
 
     Parameters
