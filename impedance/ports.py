@@ -1,0 +1,356 @@
+"""One port protocol: what a criterion may ask of an inverter class or a grid.
+
+A *port* is a linear element seen at the common bus: its frequency response on
+any complex ``s``, what is known of its open-loop right-half-plane poles, the
+frequencies where its response turns fast (for grid refinement), its
+behaviour at infinite frequency and, optionally, a state space. Criteria
+consume ports and never read model internals (``L2 + LT``, ``Cf``, ...).
+
+Frames
+------
+``"siso"``: one complex value per ``s``, the stationary-frame (positive
+sequence) response of a symmetric three-phase element. ``"dq"``: 2 x 2
+real-frame matrices ``[[dd, dq], [qd, qq]]`` in a frame rotating at ``f1``.
+For a symmetric element with a real-coefficient response ``Y(s)`` the space
+vector in the rotating frame sees ``Y(s + j w1)``; splitting into real d and q
+parts gives (:func:`siso_to_dq`)::
+
+    Ydd = Yqq = (Y(s + j w1) + Y(s - j w1)) / 2
+    Ydq = -Yqd = j (Y(s + j w1) - Y(s - j w1)) / 2
+
+The sign is fixed by the R-L impedance ``R + s L``, whose dq matrix is
+``[[R + s L, -w1 L], [w1 L, R + s L]]``. Conversely ``Y(s + j w1) =
+Ydd(s) - j Ydq(s)`` and ``Y(s - j w1) = Ydd(s) + j Ydq(s)``.
+
+Behaviour at infinity
+---------------------
+:class:`Asymptote` ``(coefficient, power)`` says ``response(s) ~
+coefficient * s**power`` as ``|s| -> inf``; the loop ``Z_g * Y`` then tends to
+the product of coefficients when the powers add to zero
+(:func:`product_limit`). For the paper's inverter ``Y_pv ~ 1 / ((L2 + LT) s)``
+and for an R-L grid ``Z_g ~ L s``: the real limit ``L / (L2 + LT)`` that
+``criteria.nyquist`` uses for the large arc.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .delay import check_delay_model
+from .inverter import grid_impedance, norton
+from .parameters import Grid, Inverter, check_positive
+
+__all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
+           "dq_to_siso_parts", "product_limit", "FRAMES", "KINDS"]
+
+TWO_PI = 2 * np.pi
+FRAMES = ("siso", "dq")
+KINDS = ("admittance", "impedance")
+
+
+@runtime_checkable
+class Port(Protocol):
+    """What criteria consume: a linear element at the common bus.
+
+    Attributes
+    ----------
+    ports : int
+        1 for ``frame="siso"``, 2 for ``frame="dq"``.
+    frame : str
+        ``"siso"`` or ``"dq"``.
+    kind : str
+        ``"admittance"`` [S] or ``"impedance"`` [Ohm].
+    open_loop_rhp_poles : int or None
+        Right-half-plane poles of the response, ``None`` when unknown.
+    """
+
+    ports: int
+    frame: str
+    kind: str
+    open_loop_rhp_poles: int | None
+
+    def response(self, s) -> np.ndarray:
+        """Response at complex frequencies ``s`` [rad/s]: shape ``s.shape``
+        (siso) or ``s.shape + (2, 2)`` (dq); [S] or [Ohm]."""
+
+    def features(self) -> tuple:
+        """``(centre, half_width)`` pairs [Hz] where the response turns fast."""
+
+    def limit_at_infinity(self):
+        """Limit of the response as ``|s| -> inf`` (complex or (2, 2)), ``inf`` if it
+        grows, ``None`` if unknown."""
+
+    def statespace(self):
+        """A state-space model, or ``None``."""
+
+
+@dataclass(frozen=True)
+class Asymptote:
+    """``response(s) ~ coefficient * s**power`` as ``|s| -> inf``.
+
+    Attributes
+    ----------
+    coefficient : complex or ndarray (2, 2)
+        Leading coefficient [S s**-power or Ohm s**-power].
+    power : int
+        Exponent of ``s``.
+    """
+    coefficient: complex | np.ndarray
+    power: int
+
+    def limit(self):
+        """The limit at infinity: 0, the coefficient, or ``inf``."""
+        c = np.asarray(self.coefficient, dtype=complex)
+        if self.power < 0 or not np.any(c):
+            return np.zeros_like(c)[()]
+        if self.power == 0:
+            return c[()]
+        return np.where(c != 0, complex(np.inf), 0)[()] if c.ndim else complex(np.inf)
+
+
+def product_limit(*asymptotes: Asymptote):
+    """Limit at infinity of the product of responses with these asymptotes.
+
+    Scalars multiply; (2, 2) coefficients are matrix products in the order
+    given. ``ValueError`` when the product grows without bound.
+    """
+    if any(a is None for a in asymptotes):
+        raise ValueError("limit at infinity unknown: a factor has no asymptote (e.g. a scan)")
+    coef = asymptotes[0].coefficient
+    power = asymptotes[0].power
+    for a in asymptotes[1:]:
+        coef = np.matmul(coef, a.coefficient) if np.ndim(coef) else coef * a.coefficient
+        power += a.power
+    return Asymptote(coef, power).limit() if power <= 0 or not np.any(coef) else _improper(power)
+
+
+def _improper(power):
+    raise ValueError(f"the product grows like s**{power} at infinity; the loop is not proper")
+
+
+def siso_to_dq(response, s, w1: float) -> np.ndarray:
+    """dq matrices of a symmetric real-coefficient SISO response (module docstring).
+
+    Parameters
+    ----------
+    response : callable
+        ``response(s) -> complex ndarray`` of the shape of ``s``.
+    s : array_like of complex
+        Laplace variable in the rotating frame [rad/s].
+    w1 : float
+        Angular frequency of the frame [rad/s].
+
+    Returns
+    -------
+    ndarray of complex, shape ``s.shape + (2, 2)``
+    """
+    s = np.asarray(s, dtype=complex)
+    yp = np.asarray(response(s + 1j * w1))
+    ym = np.asarray(response(s - 1j * w1))
+    out = np.empty(s.shape + (2, 2), dtype=complex)
+    out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)
+    out[..., 0, 1] = 0.5j * (yp - ym)
+    out[..., 1, 0] = -out[..., 0, 1]
+    return out
+
+
+def dq_to_siso_parts(Y) -> tuple[np.ndarray, np.ndarray]:
+    """``(Y(s + j w1), Y(s - j w1))`` from dq matrices ``Y`` at ``s``:
+    ``Ydd - j Ydq`` and ``Ydd + j Ydq`` (inverse of :func:`siso_to_dq`)."""
+    Y = np.asarray(Y)
+    return Y[..., 0, 0] - 1j * Y[..., 0, 1], Y[..., 0, 0] + 1j * Y[..., 0, 1]
+
+
+def _check_delay(delay):
+    return check_delay_model(delay)
+
+
+@dataclass(frozen=True)
+class InverterPort:
+    """An :class:`Inverter` as a siso admittance port: ``Y_pv`` of eq. 7.
+
+    Parameters
+    ----------
+    inverter : Inverter
+    delay : str, default "exact"
+        Delay model (:data:`impedance.DELAY_MODELS`).
+    open_loop_rhp_poles : int or None, default None
+        RHP poles of ``Y_pv`` (the inverter alone on a stiff bus) when the
+        caller knows them; the port does not count them itself (criteria do,
+        from the model, e.g. ``criteria.nyquist.alone_verdict``).
+    """
+    inverter: Inverter
+    delay: str = "exact"
+    open_loop_rhp_poles: int | None = None
+    ports = 1
+    frame = "siso"
+    kind = "admittance"
+
+    def __post_init__(self):
+        if not isinstance(self.inverter, Inverter):
+            raise ValueError(f"inverter must be an Inverter, got {type(self.inverter).__name__}")
+        _check_delay(self.delay)
+
+    def response(self, s) -> np.ndarray:
+        """``Y_pv(s)`` [S], shape of ``s`` [rad/s]."""
+        return norton(self.inverter, s, self.delay).Y_pv
+
+    def features(self) -> tuple:
+        """PR resonance and LCL resonances (eqs. 8-9) as ``(centre, half_width)`` [Hz]:
+        ``omega_0`` with ``40 omega_i + 0.5 Hz``; ``w_res = sqrt((L1 + L2')/(L1 L2' Cf))``
+        and ``1/sqrt(L1 Cf)`` with 30 % (``L2' = L2 + LT``)."""
+        inv = self.inverter
+        L2 = inv.L2 + inv.LT
+        feats = [(inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5)]
+        for w in (np.sqrt((inv.L1 + L2) / (inv.L1 * L2 * inv.Cf)), 1 / np.sqrt(inv.L1 * inv.Cf)):
+            feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
+        return tuple(feats)
+
+    def asymptote(self) -> Asymptote:
+        """``Y_pv ~ 1 / ((L2 + LT) s)``: the series inductance ``L2 + LT`` dominates."""
+        return Asymptote(1.0 / (self.inverter.L2 + self.inverter.LT), -1)
+
+    def limit_at_infinity(self):
+        """0 [S]."""
+        return self.asymptote().limit()
+
+    def statespace(self):
+        """:func:`impedance.inverter_statespace` for a Pade delay, else ``None``."""
+        if self.delay == "exact":
+            return None
+        from .statespace import inverter_statespace
+        return inverter_statespace(self.inverter, self.delay)
+
+
+@dataclass(frozen=True)
+class GridPort:
+    """A :class:`Grid` as a siso impedance port ``Z_g(s) = R + s L`` [Ohm]."""
+    grid: Grid
+    ports = 1
+    frame = "siso"
+    kind = "impedance"
+    open_loop_rhp_poles = 0
+
+    def __post_init__(self):
+        if not isinstance(self.grid, Grid):
+            raise ValueError(f"grid must be a Grid, got {type(self.grid).__name__}")
+
+    def response(self, s) -> np.ndarray:
+        """``R + s L`` [Ohm] at ``s`` [rad/s]."""
+        return grid_impedance(self.grid, s)
+
+    def features(self) -> tuple:
+        """None: ``R + s L`` turns at ``R / L`` only, slowly."""
+        return ()
+
+    def asymptote(self) -> Asymptote:
+        """``L s``, or ``R`` when ``L = 0``."""
+        if self.grid.L > 0:
+            return Asymptote(self.grid.L, 1)
+        return Asymptote(self.grid.R, 0)
+
+    def limit_at_infinity(self):
+        """``inf`` when ``L > 0``, else ``R`` [Ohm]."""
+        return self.asymptote().limit()
+
+    def statespace(self):
+        return None
+
+
+@dataclass(frozen=True)
+class DQPort:
+    """A symmetric siso port seen in the dq frame rotating at ``f1`` [Hz].
+
+    Parameters
+    ----------
+    siso : Port
+        A port with ``frame="siso"`` and a real-coefficient response.
+    f1 : float, default 50
+        Frame frequency [Hz].
+    """
+    siso: object
+    f1: float = 50.0
+    ports = 2
+    frame = "dq"
+
+    def __post_init__(self):
+        if getattr(self.siso, "frame", None) != "siso":
+            raise ValueError(f"DQPort needs a siso port, got frame {getattr(self.siso, 'frame', None)!r}")
+        object.__setattr__(self, "f1", check_positive("f1", self.f1, "Hz"))
+
+    @property
+    def kind(self) -> str:
+        return self.siso.kind
+
+    @property
+    def open_loop_rhp_poles(self):
+        # a pole p of Y gives dq poles p -+ j w1: same count in the RHP
+        return self.siso.open_loop_rhp_poles
+
+    @property
+    def axis_poles(self) -> tuple:
+        """A siso axis pole at ``f0`` [Hz] appears at ``|f0 - f1|`` and ``f0 + f1``."""
+        f0 = getattr(self.siso, "axis_poles", ())
+        return tuple(sorted({abs(p - self.f1) for p in f0} | {p + self.f1 for p in f0}))
+
+    def response(self, s) -> np.ndarray:
+        """dq matrices [S or Ohm], shape ``s.shape + (2, 2)``."""
+        return siso_to_dq(self.siso.response, s, TWO_PI * self.f1)
+
+    def features(self) -> tuple:
+        """Each siso feature ``f`` moves to ``|f - f1|`` and ``f + f1``."""
+        out = []
+        for fc, hw in self.siso.features():
+            out += [(abs(fc - self.f1), hw), (fc + self.f1, hw)]
+        return tuple(out)
+
+    def asymptote(self):
+        """``c s**k I``: the off-diagonal terms decay one power faster."""
+        a = getattr(self.siso, "asymptote", lambda: None)()
+        if a is None:
+            return None
+        return Asymptote(np.eye(2) * complex(a.coefficient), a.power)
+
+    def limit_at_infinity(self):
+        a = self.asymptote()
+        return None if a is None else a.limit()
+
+    def statespace(self):
+        return None
+
+
+def as_port(obj, delay: str = "exact", frame: str = "siso", f1: float = 50.0,
+            open_loop_rhp_poles: int | None = None):
+    """``obj`` as a :class:`Port`, without changing the dataclasses.
+
+    Parameters
+    ----------
+    obj : Inverter, Grid or Port
+        A port is returned as is (``frame`` must match).
+    delay : str, default "exact"
+        Delay model for an :class:`Inverter`.
+    frame : {"siso", "dq"}, default "siso"
+    f1 : float, default 50
+        dq frame frequency [Hz].
+    open_loop_rhp_poles : int, optional
+        Known RHP poles of an inverter (see :class:`InverterPort`).
+    """
+    if frame not in FRAMES:
+        raise ValueError(f"frame must be one of {', '.join(FRAMES)}; got {frame!r}")
+    if isinstance(obj, Inverter):
+        port = InverterPort(obj, delay, open_loop_rhp_poles)
+    elif isinstance(obj, Grid):
+        port = GridPort(obj)
+    elif isinstance(obj, Port):
+        port = obj
+    else:
+        raise ValueError(f"expected an Inverter, a Grid or a Port, got {type(obj).__name__}")
+    if port.frame == frame:
+        return port
+    if port.frame == "siso" and frame == "dq":
+        return DQPort(port, f1)
+    raise ValueError(f"cannot view a {port.frame} port in the {frame} frame here; "
+                     "use Scan.to_frame for scans")
