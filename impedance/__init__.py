@@ -28,3 +28,11 @@ __all__ = ["Inverter", "Grid", "load_plant", "transformer_inductance", "DELAY_MO
            "alone_model", "delay_split", "plant_matrices", "pr_discrete", "sampled_admittance",
            "sampled_model", "sampling_period", "transition_family", "growth_rate", "rated_current",
            "simulate"]
+
+# issue 9: ports, scans, networks
+from .network import Network
+from .ports import Port, as_port
+from .scan import Scan, to_frd
+from .scanfile import read_scan, write_scan
+
+__all__ += ["Port", "as_port", "Scan", "to_frd", "read_scan", "write_scan", "Network"]

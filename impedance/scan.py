@@ -85,18 +85,18 @@ class Scan:
             raise ValueError(f"frequency must be a 1-D array of at least 2 points [Hz], got shape {f.shape}")
         if not np.all(np.isfinite(f)) or np.any(f <= 0):
             bad = int(np.flatnonzero(~np.isfinite(f) | (f <= 0))[0])
-            raise ValueError(f"frequency must be finite and > 0 [Hz]; frequency[{bad}] = {f[bad]!r}")
+            raise ValueError(f"frequency must be finite and > 0 [Hz]; frequency[{bad}] = {float(f[bad])!r}")
         if np.any(np.diff(f) <= 0):
             bad = int(np.flatnonzero(np.diff(f) <= 0)[0]) + 1
             raise ValueError(f"frequency must be strictly increasing [Hz]; frequency[{bad}] = "
-                             f"{f[bad]!r} follows {f[bad - 1]!r}")
+                             f"{float(f[bad])!r} follows {float(f[bad - 1])!r}")
         want = (f.size,) if self.frame == "siso" else (f.size, 2, 2)
         if v.shape != want:
             raise ValueError(f"values for frame {self.frame!r} must have shape {want}, got {v.shape}")
         if not np.all(np.isfinite(v)):
             bad = np.argwhere(~np.isfinite(v))[0]
             raise ValueError(f"values must be finite; values[{', '.join(map(str, bad))}] = "
-                             f"{v[tuple(bad)]!r} at {f[bad[0]]!r} Hz")
+                             f"{complex(v[tuple(bad)])!r} at {float(f[bad[0]])!r} Hz")
         f1 = check_positive("f1", self.f1, "Hz")
         poles = tuple(float(p) for p in np.atleast_1d(np.asarray(self.axis_poles, dtype=float)))
         if any(not np.isfinite(p) or p < 0 for p in poles):
@@ -180,9 +180,9 @@ class Scan:
         x, xq = np.log(f), np.log(fa)
         i = np.clip(np.searchsorted(f, fa, side="right") - 1, 0, f.size - 2)
         t = ((xq - x[i]) / (x[i + 1] - x[i]))[:, None]
-        lm = self._logmag[i] + t * (self._logmag[i + 1] - self._logmag[i])
-        ph = self._phase[i] + t * (self._phase[i + 1] - self._phase[i])
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore"):           # log 0 = -inf: replaced below
+            lm = self._logmag[i] + t * (self._logmag[i + 1] - self._logmag[i])
+            ph = self._phase[i] + t * (self._phase[i + 1] - self._phase[i])
             out = np.exp(lm) * np.exp(1j * ph)
         flat = self.values.reshape(f.size, -1)
         zero = (flat[i] == 0) | (flat[i + 1] == 0)

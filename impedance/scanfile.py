@@ -264,8 +264,8 @@ def _read_csv(path: Path):
     bad = np.flatnonzero(np.diff(f) <= 0)
     if bad.size:
         r = int(bad[0]) + 1
-        raise ValueError(f"{path}: line {data[r][0]}: frequency {f[r]!r} Hz does not exceed the "
-                         f"previous {f[r - 1]!r} Hz (frequencies must be strictly increasing)")
+        raise ValueError(f"{path}: line {data[r][0]}: frequency {float(f[r])!r} Hz does not exceed the "
+                         f"previous {float(f[r - 1])!r} Hz (frequencies must be strictly increasing)")
     return f, values, meta
 
 
