@@ -178,10 +178,10 @@ def test_siso_dq_siso_round_trip(inv):
     # from the scan's samples alone the round trip is exact to rounding of
     # (Y+ + Y-)/2 +- j (Y+ - Y-)/2, i.e. eps |Y(f -+ 2 f1)| / |Y(f)|
     close(back.values, siso.at(back.frequency), 1e-13)
-    # back to dq: at 100 Hz it needs the siso value at 50 Hz, which no dq scan
-    # holds (dq at 0 Hz), so that one point is interpolated across 49..51 Hz
+    # back to dq: at 150 Hz it needs siso at 100 Hz, i.e. dq at 50 Hz, which
+    # needs siso at 0 Hz: absent, so that one point is interpolated (99..101 Hz)
     again = back.to_frame("dq")
-    keep = again.frequency != 100.0
+    keep = again.frequency != 150.0
     close(again.values[keep], dq.at(again.frequency[keep]), 1e-13)
 
 
