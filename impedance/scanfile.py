@@ -167,10 +167,17 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
     where = str(path)
     kind = _pick("kind", kind, meta["kind"], where)
     entries = values.shape[1] if values.ndim == 2 else values[0].size
-    default_frame = meta["frame"] if meta["frame"] is not None else {1: "siso", 4: "dq"}.get(entries)
-    frame = _pick("frame", frame, default_frame, where)
-    f1 = _pick("f1", None if f1 is None else float(f1),
-               50.0 if meta["f1"] is None else meta["f1"], where, float)
+    if frame is None and meta["frame"] is None:
+        frame = {1: "siso", 4: "dq"}.get(entries)
+        if frame is None:
+            raise ValueError(f"{where}: frame not given and not in the file, and {entries} matrix "
+                             "entries fit neither siso (1) nor dq (4); pass frame=...")
+    else:
+        frame = _pick("frame", frame, meta["frame"], where)
+    if f1 is None and meta["f1"] is None:
+        f1 = 50.0
+    else:
+        f1 = _pick("f1", None if f1 is None else float(f1), meta["f1"], where, float)
     if axis_poles is None:
         found = meta["axis_poles"]
         axis_poles = _list(found) if isinstance(found, str) else ()
