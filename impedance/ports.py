@@ -164,10 +164,6 @@ def dq_to_siso_parts(Y) -> tuple[np.ndarray, np.ndarray]:
     return Y[..., 0, 0] - 1j * Y[..., 0, 1], Y[..., 0, 0] + 1j * Y[..., 0, 1]
 
 
-def _check_delay(delay):
-    return check_delay_model(delay)
-
-
 @dataclass(frozen=True)
 class InverterPort:
     """An :class:`Inverter` as a siso admittance port: ``Y_pv`` of eq. 7.
@@ -192,7 +188,7 @@ class InverterPort:
     def __post_init__(self):
         if not isinstance(self.inverter, Inverter):
             raise ValueError(f"inverter must be an Inverter, got {type(self.inverter).__name__}")
-        _check_delay(self.delay)
+        check_delay_model(self.delay)
 
     def response(self, s) -> np.ndarray:
         """``Y_pv(s)`` [S], shape of ``s`` [rad/s]."""
