@@ -62,7 +62,7 @@ def test_tuned_filter_is_its_resistance_at_the_tuning_frequency():
 
 def test_transformer_referral_reproduces_grid_from_network():
     net = load_plant()["network"]
-    g = load_plant()["grid"]
+    g = load_plant()["network_grid"]              # Table V, referred (Grid.from_network)
     U_ref = net["split_U_low"]
     X_T = net["step_uk"] * net["step_U_low"] ** 2 / net["step_S"]
     w = TWO_PI * net["f_grid"]
