@@ -107,6 +107,17 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
     return out
 
 
+def _us(Td):
+    return f"{Td * 1e6:g} µs"
+
+
+def figure_label(problem):
+    """A problem named for a figure title, in the figures' units (µs): e.g.
+    ``"Table III I: base 8 × 67.5 µs, add 75 µs"``."""
+    base = " + ".join(f"{n:g} × {_us(inv.Td)}" for inv, n in problem.base) or "empty"
+    return f"Table {problem.table} {problem.case}: base {base}, add {_us(problem.added.Td)}"
+
+
 def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     """Draw the reproduction's figures into ``out/figures``; return report lines."""
     figdir = Path(out) / "figures"
@@ -139,7 +150,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         b = rep.boundaries[ref][i]
         loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {p.label}",
+        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {figure_label(p)}",
                                 path=figdir / name))
         emit(name, f"Root locus (Pade-2 poles) as the added count grows: {p.label}; "
              f"boundaries by Nyquist (exact delay) marked.")
@@ -150,7 +161,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     loads = []
     for i, p in table2:
         lbl = f"{p.added.Td * 1e6:g}us"
-        loads += boundary_loads(sweep_ds, f"Td = {lbl}", {}, lbl, rep.boundaries[ref][i])
+        loads += boundary_loads(sweep_ds, f"Td = {_us(p.added.Td)}", {}, lbl, rep.boundaries[ref][i])
     _close(figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
                             "Z_grid against 1/(N Y_pv) at the Table II boundaries",
                             path=figdir / "bode_atlas.png"))
@@ -160,7 +171,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
         name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
         _close(figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
-                                   f"{p.added.Td * 1e6:g} us (exact delay)", path=figdir / name))
+                                   f"{_us(p.added.Td)} (exact delay)", path=figdir / name))
         emit(name, f"Minor-loop gain one inverter inside and outside each boundary, "
              f"Td = {p.added.Td * 1e6:g} us.")
 
@@ -179,7 +190,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
             counts = sorted({max(1, math.floor(lower / 2)), math.ceil(2 * lower)})
             ds = waveform_runs(p, counts, grid, Ts, duration=2.0)
             name = f"waveforms_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-            _close(figures.plot_waveforms(ds, title=f"Simulated i_s deviation, {p.label}: N = "
+            _close(figures.plot_waveforms(ds, title=f"Simulated grid-side current deviation, {figure_label(p)}: N = "
                                    + " and ".join(str(c) for c in counts), path=figdir / name,
                                    variable="i_s_deviation"))
             emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {p.label}: deviation of "
@@ -195,7 +206,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     _close(figures.plot_hosting_chart(hosting.Td.values, hosting.lower.values, hosting.upper.values,
                                rating=inv.rating, paper=paper,
                                title=f"Stable counts against Td (calibrated grid, "
-                                     f"L = {grid.L * 1e6:.1f} uH)",
+                                     f"L = {grid.L * 1e6:.1f} µH)",
                                path=figdir / "hosting_chart.png"))
     emit("hosting_chart.png", "Hosting capacity: the plant is unstable between the two "
          "critical counts; below about 52 us no boundary exists up to 2000 inverters.")
@@ -228,7 +239,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
 
 def _cmd_atlas(args, plant_loader):
     from .output import prepare_output, staged_output
-    from .specs import format_population, in_range, parse_class, parse_population
+    from .specs import in_range, parse_class, parse_population
     in_range("--n-max", args.n_max, "n_max")
     out = prepare_output(args.output, args.overwrite)
     _, inverter, grid = plant_loader(args)
@@ -236,7 +247,8 @@ def _cmd_atlas(args, plant_loader):
     added = parse_class(args.add, inverter, count_required=False)
     b = critical_counts(base, added, grid, n_max=args.n_max)
     with staged_output(out, "atlas", args.overwrite) as tmp:
-        label = f"base {format_population(base) or 'empty'}, add {added.Td * 1e6:g} us"
+        label = (f"base {' + '.join(f'{n:g} × {_us(inv.Td)}' for inv, n in base) or 'empty'}, "
+                 f"add {_us(added.Td)}")
         classes = {f"base{i}": inv for i, (inv, _) in enumerate(base)}
         classes["added"] = added
         sw = sweep(classes, grid, frequency_grid(1.0, 10e3, 4000))

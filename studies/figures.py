@@ -36,6 +36,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import colors as mcolors  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 __all__ = ["delay_color", "plot_delay_locus", "plot_root_locus", "plot_bode_atlas",
            "plot_nyquist_atlas", "plot_hosting_chart", "plot_waveforms", "DPI"]
@@ -116,17 +117,24 @@ def _plain_log_label(x, _pos=None) -> str:
 
 def _plain_log_ticks(fig):
     from matplotlib.ticker import FuncFormatter, NullFormatter
-    for ax in fig.get_axes():
+    for ax in [a for top in fig.get_axes() for a in (top, *top.child_axes)]:
         for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
             if scale == "log":
                 axis.set_major_formatter(FuncFormatter(_plain_log_label))
                 axis.set_minor_formatter(NullFormatter())
 
 
-def _finish(fig, path, layout: bool):
+def _margins(fig, left, right, bottom, top, wspace=0.0, hspace=0.0):
+    """Fixed subplot margins in inches (no layout engine: tight and constrained
+    layout measured every text several times and dominated the drawing time)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        wspace=wspace, hspace=hspace)
+
+
+def _finish(fig, path, own: bool = False):
+    """Plain tick labels, then save (one draw: no layout engine, no tight bbox)."""
     _plain_log_ticks(fig)
-    if layout:
-        fig.tight_layout()
     if path is not None:
         path = Path(path)
         if path.suffix.lower() != ".png":
@@ -201,6 +209,7 @@ def _locus_figure(fig, param, p, *, norm, cmap, cbar_label, start_label, marks, 
     dominant trajectories in the zoom (``tick_label(value)`` gives the text).
     """
     ax_all, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.15]})
+    _margins(fig, left=0.8, right=1.15, bottom=1.05, top=0.75, wspace=0.2)
     ok = np.isfinite(p)
     c = np.broadcast_to(param[:, None], p.shape)
     mark_f = [f for _, f, _ in marks]
@@ -262,8 +271,13 @@ def _locus_figure(fig, param, p, *, norm, cmap, cbar_label, start_label, marks, 
                           edgecolor="tab:red", alpha=0.9, lw=1.2)
     ax_all.set_title("whole picture")
     ax_zoom.set_title(zoom_title)
-    ax_all.legend(loc="best")
-    cb = fig.colorbar(sc, ax=[ax_all, ax_zoom], pad=0.015, fraction=0.04)
+    # below the panel, never over the poles
+    ax_all.legend(loc="upper left", bbox_to_anchor=(0.0, -0.13), ncol=2, frameon=False,
+                  borderaxespad=0.0)
+    w, h = fig.get_size_inches()
+    pos = ax_zoom.get_position()
+    cax = fig.add_axes([pos.x1 + 0.15 / w, pos.y0, 0.18 / w, pos.height])
+    cb = fig.colorbar(sc, cax=cax)
     cb.set_label(cbar_label)
     fig.suptitle(title)
     return ax_all, ax_zoom
@@ -303,7 +317,7 @@ def plot_delay_locus(Td, poles, limit=None, title: str = "Roots of one inverter 
     """
     Td = _real_1d("Td", Td, "s")
     p = _complex_2d("poles", poles, Td.size)
-    fig, own = _figure(fig, (13, 5.6))
+    fig, own = _figure(fig, (13, 6.0))
     us = Td * 1e6
     marks = []
     if limit is not None:
@@ -316,9 +330,7 @@ def plot_delay_locus(Td, poles, limit=None, title: str = "Roots of one inverter 
                   start_label=f"Td = {us[0]:.3g} µs (start)", marks=marks, notes=[],
                   ticks=ticks, tick_label=lambda v: f"{v:g} µs", zoom_re=zoom_re, title=title,
                   zoom_title="pole pair crossing the imaginary axis (Im s > 0)")
-    if own:
-        fig.set_layout_engine("constrained")
-    return _finish(fig, path, False)
+    return _finish(fig, path, own)
 
 
 @_styled
@@ -359,7 +371,7 @@ def plot_root_locus(counts, poles, boundaries=None, title: str = "Closed-loop po
     """
     n = _real_1d("counts", counts, "-")
     p = _complex_2d("poles", poles, n.size)
-    fig, own = _figure(fig, (13, 5.6))
+    fig, own = _figure(fig, (13, 6.0))
     positive = n[n > 0]
     c_lo = positive.min() if positive.size else 1.0
     c_hi = max(n.max(), c_lo * 1.0001)
@@ -383,9 +395,7 @@ def plot_root_locus(counts, poles, boundaries=None, title: str = "Closed-loop po
                   start_label=f"{count_symbol} = {n[0]:.3g} (start)", marks=marks, notes=notes,
                   ticks=ticks, tick_label=lambda v: f"{count_symbol} = {v:g}", zoom_re=zoom_re,
                   title=title, zoom_title="dominant pole pair near the imaginary axis (Im s > 0)")
-    if own:
-        fig.set_layout_engine("constrained")
-    return _finish(fig, path, False)
+    return _finish(fig, path, own)
 
 
 # --------------------------------------------------------------------------- impedance ratio
@@ -453,9 +463,11 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
         if "Z_load" not in load or np.shape(load["Z_load"]) != f.shape:
             raise ValueError(f"boundary_loads[{k}]['Z_load'] must be a complex array of shape "
                              f"{f.shape} (on sweep_ds.frequency) [Ohm]")
-    fig, own = _figure(fig, (9, 10.5 if loads else 6.5))
+    fig, own = _figure(fig, (11.5, 10.5 if loads else 6.5))
     axes = fig.subplots(4 if loads else 2, 1, sharex=True,
                         gridspec_kw={"height_ratios": [1.2, 1, 1.2, 1] if loads else [1.2, 1]})
+    _margins(fig, left=0.95, right=2.75, bottom=0.6, top=0.8, hspace=0.3)
+    outside = dict(loc="upper left", bbox_to_anchor=(1.025, 1.0), borderaxespad=0.0)
     Y = np.asarray(sweep_ds["Y_pv"].values)
     labels = [str(v) for v in sweep_ds["inverter"].values]
     tds = _td_values(sweep_ds, "inverter")
@@ -466,7 +478,7 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
         axes[1].semilogx(f, np.degrees(np.angle(Y[i])), color=color, label=name)
     axes[0].set_ylabel("|Y_pv| [dB S]")
     axes[0].set_title("Norton admittance of one inverter, Y_pv (eq. 7)")
-    axes[0].legend(loc="best", ncol=2)
+    axes[0].legend(**outside)
     axes[1].set_ylabel("arg Y_pv [deg]")
     axes[1].set_ylim(-190, 190)
     axes[1].set_yticks([-180, -90, 0, 90, 180])
@@ -484,29 +496,29 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
             label = str(load.get("label", f"load {k + 1}"))
             ax_m.semilogx(f, 20 * np.log10(np.abs(Zl)), color=color, label=f"|Z_load|, {label}")
             dphi = _phase_diff(Zg, Zl)
-            ax_p.semilogx(f, dphi, color=color, label=label)
             fc = load.get("frequency_cross")
             marks = [float(fc)] if fc is not None and np.isfinite(fc) else _crossings(f, Zg, Zl)
-            for j, fx in enumerate(marks):
+            at_marks = []
+            for fx in marks:
                 at = float(np.interp(np.log(fx), np.log(f), np.unwrap(np.radians(dphi))))
                 at = np.mod(np.degrees(at), 360.0)
+                at_marks.append(f"{_fmt_freq(fx)}: Δφ = {at:.2f}°")
                 for ax in (ax_m, ax_p):
                     ax.axvline(fx, color=color, ls=":", lw=1.3)
                 ax_p.plot(fx, at, "o", color=color, ms=6, mec="k")
-                ax_p.annotate(f"{_fmt_freq(fx)}: Δφ = {at:.2f}°", (fx, at),
-                              xytext=(6, 8 + 14 * ((k + j) % 3)), textcoords="offset points",
-                              fontsize=8.5, color=color,
-                              bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=color, alpha=0.85))
+            # the phase difference where the magnitudes meet goes into the legend, beside the
+            # axes: annotations of nearby crossings overlapped each other and the curves
+            ax_p.semilogx(f, dphi, color=color, label="\n".join([label] + at_marks))
         ax_m.set_ylabel("magnitude [dB Ω]")
         ax_m.set_title("impedance ratio: grid Z_grid against the plant Z_load = 1 / Σ N_k Y_pv,k")
-        ax_m.legend(loc="best")
+        ax_m.legend(**outside)
         ax_p.axhline(180.0, color="k", ls="--", lw=1.0)
         ax_p.text(0.01, 0.03, "180°: Z_grid/Z_load at −1", transform=ax_p.transAxes,
                   fontsize=8.5, color="0.3")
         ax_p.set_ylim(0, 360)
         ax_p.set_yticks([0, 90, 180, 270, 360])
         ax_p.set_ylabel("arg Z_grid − arg Z_load [deg]")
-        ax_p.legend(loc="upper right")
+        ax_p.legend(**outside, title="at |Z_grid| = |Z_load|", fontsize=8)
     axes[-1].set_xlabel("frequency [Hz]")
     axes[-1].set_xlim(f[0], f[-1])
     fig.suptitle(title)
@@ -514,14 +526,27 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
 
 
 # --------------------------------------------------------------------------- Nyquist
-def _arrows(ax, z, window, color, reverse=False, count=3):
-    """Direction arrows on the part of the locus ``z`` inside ``window`` (x0, x1, y0, y1)."""
+#: Symmetric-log scale of the Nyquist panels: linear inside |x| < 1 (around -1), logarithmic
+#: outside, so that a locus spanning 1e-3 to 1e4 shows whole; the map is monotonic on each
+#: axis, so crossings of the real axis and encirclements of -1 are those of the locus.
+_NYQ_SCALE = dict(linthresh=1.0, linscale=1.5)
+
+
+def _slog(x):
+    """Monotonic log-compression like the panels' scale (for spacing arrows) [-]."""
+    return np.sign(x) * np.log10(1.0 + np.abs(x))
+
+
+def _arrows(ax, z, window, color, reverse=False, count=3, compress=False):
+    """Direction arrows on the part of the locus ``z`` inside ``window`` (x0, x1, y0, y1),
+    spaced evenly along its length (measured after :func:`_slog` when ``compress``)."""
     x0, x1, y0, y1 = window
     inside = np.nonzero((z.real > x0) & (z.real < x1) & (z.imag > y0) & (z.imag < y1))[0]
     inside = inside[inside < z.size - 1]
     if inside.size < 2:
         return
-    seg = np.abs(np.diff(z))[inside]
+    zz = _slog(z.real) + 1j * _slog(z.imag) if compress else z
+    seg = np.abs(np.diff(zz))[inside]
     s = np.cumsum(seg)
     for q in np.linspace(0, 1, count + 2)[1:-1]:
         i = inside[min(np.searchsorted(s, q * s[-1]), inside.size - 1)]
@@ -532,12 +557,12 @@ def _arrows(ax, z, window, color, reverse=False, count=3):
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, mutation_scale=14))
 
 
-def _nyquist_detail(ax, branches, colors, window, scale, closest, z_close, at):
+def _nyquist_detail(ax, branches, colors, scale, closest, z_close, at):
     """Inset magnifying the loci around -1 (a different scale on each axis).
 
     ``at = (branch, index)`` of the closest approach; the vertical scale is
     that of the stretch of this branch around it that stays in the inset's
-    horizontal window.
+    horizontal window. The inset sits to the right of the panel.
     """
     hx = 3 * scale
     z = branches[at[0]]
@@ -549,15 +574,8 @@ def _nyquist_detail(ax, branches, colors, window, scale, closest, z_close, at):
         b += 1
     im = np.max(np.abs(z.imag[a:b + 1]))
     hy = float(np.clip(1.3 * im, 3 * closest, hx))
-    x0, x1, y0, y1 = window
-    pts = np.concatenate([np.concatenate([z, np.conj(z)]) for z in branches])
-    u, w = (pts.real - x0) / (x1 - x0), (pts.imag - y0) / (y1 - y0)
-    seen = (u >= 0) & (u <= 1) & (w >= 0) & (w <= 1)
-    corners = {(0.05, 0.05): seen & (u < 0.5) & (w < 0.42),
-               (0.53, 0.05): seen & (u > 0.5) & (w < 0.42),
-               (0.05, 0.45): seen & (u < 0.5) & (w > 0.42) & (w < 0.82)}
-    (cx, cy), _ = min(corners.items(), key=lambda kv: int(np.count_nonzero(kv[1])))
-    ins = ax.inset_axes([cx + 0.06, cy + 0.05, 0.36, 0.3])
+    # beside the panel (room is left for it): inside, it covered parts of the loci
+    ins = ax.inset_axes([1.17, 0.08, 0.5, 0.5])
     for z, c in zip(branches, colors):
         ins.plot(z.real, z.imag, color=c, lw=1.4)
         ins.plot(z.real, -z.imag, color=c, lw=1.0, ls="--")
@@ -570,7 +588,8 @@ def _nyquist_detail(ax, branches, colors, window, scale, closest, z_close, at):
     ins.set_xlim(-1 - hx, -1 + hx)
     ins.set_ylim(-hy, hy)
     ins.tick_params(labelsize=7)
-    ins.set_title("detail near −1 (axes not to scale)", fontsize=7.5)
+    ins.xaxis.set_major_locator(MaxNLocator(3))
+    ins.set_title("detail near −1\n(linear, axes not to scale)", fontsize=7.5)
     ins.set_facecolor("white")
     for k in ("xaxis", "yaxis"):
         getattr(ins, k).get_offset_text().set_fontsize(7)
@@ -584,15 +603,43 @@ def _verdict_color(verdict):
     return "0.15"
 
 
+def _symlog_ticks(R):
+    """Major ticks 0, ±1, ±10, ... up to ``R`` with plain labels (no mathtext)."""
+    k = int(round(math.log10(R)))
+    pos = [10.0 ** e for e in range(0, k + 1)]
+    return [-v for v in pos[::-1]] + [0.0] + pos
+
+
+def _tick_text(v):
+    a = abs(v)
+    if a < 1e3:
+        t = f"{a:g}"
+    else:
+        t = f"1e{int(round(math.log10(a)))}"
+    return ("−" if v < 0 else "") + t
+
+
+#: Definition printed under the Nyquist atlas's title.
+NYQUIST_DEFINITION = ("L = Z_g · Σ N_k Y_pv,k: grid impedance times the summed Norton admittances "
+                      "of the inverters (1 + L: denominator of eq. 10 times Z_g).\n"
+                      "Z = N + P: closed-loop poles in the right half-plane (N clockwise "
+                      "encirclements of −1, P open-loop right-half-plane poles).")
+
+
 @_styled
-def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g Σ N_k Y_pv,k",
+def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k Y_pv,k",
                        *, fig=None, path=None, ncols: int = 2):
     """Nyquist loci of the minor-loop gain, one panel per verdict.
 
     Each panel shows ``L(j w)`` for positive frequencies (solid, with arrows
-    towards higher frequency) and its mirror for negative ones (dashed),
-    zoomed on the critical point -1 (a window of +-1.5, widened to include
-    the closest approach), the unit circle and the closest approach.
+    towards higher frequency) and its mirror for negative ones (dashed) on
+    symmetric-log axes (linear for ``|Re|, |Im| < 1``, logarithmic beyond,
+    the same on both axes, so the whole locus shows and each crossing of the
+    real axis keeps its side of -1), the unit circle and the closest approach
+    to -1. Where the loci pass close to -1 an inset shows that neighbourhood
+    on linear axes. A legend below the panels names the line styles; each
+    panel's title gives its verdict, the clockwise encirclements of -1, the
+    closed-loop right-half-plane poles ``Z = N + P`` and the closest approach.
 
     Parameters
     ----------
@@ -619,8 +666,18 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g Σ N_k Y_p
         raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
     ncols = min(ncols, len(entries))
     nrows = math.ceil(len(entries) / ncols)
-    fig, own = _figure(fig, (5.6 * ncols, 5.2 * nrows + 0.5))
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    side, gap_x, left, right = 4.3, 3.35, 0.85, 0.3     # gap_x holds the detail inset
+    head, foot, top, bottom = 0.85, 0.55, 0.95, 0.5     # panel title, x label, suptitle, legend
+    W = left + right + ncols * side + ncols * gap_x - 0.6
+    H = top + bottom + nrows * (head + side + foot)
+    fig, own = _figure(fig, (math.ceil(W * 10) / 10, math.ceil(H * 10) / 10))   # whole pixels
+    W, H = fig.get_size_inches()
+    axes = []
+    for r in range(nrows):
+        for c in range(ncols):
+            x = left + c * (side + gap_x)
+            y = H - top - r * (head + side + foot) - head - side
+            axes.append(fig.add_axes([x / W, y / H, side / W, side / H]))
     theta = np.linspace(0, TWO_PI, 400)
     for ax, (label, v) in zip(axes, entries):
         f = np.asarray(v.frequency, dtype=float)
@@ -638,40 +695,55 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g Σ N_k Y_p
             at = (0, int(np.argmin(np.abs(f - f_close))))
             z_close = L[at[1]]
             branches = [L]
-        h = max(1.5, 1.3 * closest)
-        window = (-1 - h, -1 + h, -h, h)
+        pts = np.concatenate(branches)
+        pts = pts[np.isfinite(pts)]
+        big = max(2.0, float(np.max(np.abs(np.concatenate([pts.real, pts.imag])))) if pts.size else 2.0)
+        R = 10.0 ** math.ceil(math.log10(1.05 * big))
+        window = (-R, R, -R, R)
         color = _verdict_color(v)
+        colors = [color if len(branches) == 1 else f"C{k}" for k in range(len(branches))]
+        ax.set_xscale("symlog", **_NYQ_SCALE)
+        ax.set_yscale("symlog", **_NYQ_SCALE)
         ax.plot(np.cos(theta), np.sin(theta), color="0.55", lw=0.9, ls="-.", label="|L| = 1")
-        for k, z in enumerate(branches):
-            c = color if len(branches) == 1 else f"C{k}"
+        for k, (z, c) in enumerate(zip(branches, colors)):
             ax.plot(z.real, z.imag, color=c, lw=1.6, label="ω > 0" if k == 0 else None)
             ax.plot(z.real, -z.imag, color=c, lw=1.1, ls="--", label="ω < 0 (mirror)" if k == 0 else None)
-            _arrows(ax, z, window, c)
-            _arrows(ax, np.conj(z), window, c, reverse=True, count=2)
+            _arrows(ax, z, window, c, compress=True)
+            _arrows(ax, np.conj(z), window, c, reverse=True, count=2, compress=True)
         ax.plot(-1, 0, marker="+", color="tab:red", ms=14, mew=2.5, ls="none", zorder=5,
                 label="critical point −1")
         ax.plot([-1, z_close.real], [0, z_close.imag], color="tab:red", lw=1, ls=":")
         ax.plot(z_close.real, z_close.imag, "o", ms=5, mfc="none", mec="tab:red",
-                label=f"min |1 + L| = {closest:.3g} @ {_fmt_freq(f_close)}")
-        ax.set_xlim(window[0], window[1])
-        ax.set_ylim(window[2], window[3])
+                label="closest approach to −1")
+        ax.axhline(0.0, color="0.5", lw=0.6, zorder=0)
+        ax.set_xlim(-R, R)
+        ax.set_ylim(-R, R)
+        ticks = _symlog_ticks(R)
+        from matplotlib.ticker import FixedFormatter, FixedLocator, NullLocator
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(FixedLocator(ticks))
+            axis.set_major_formatter(FixedFormatter([_tick_text(t) for t in ticks]))
+            axis.set_minor_locator(NullLocator())
+        ax.tick_params(axis="x", labelrotation=90, labelsize=8)
+        ax.tick_params(axis="y", labelsize=8)
         cross = [abs(re + 1) for _, re in getattr(v, "crossings", ())]
         scale = max([closest] + ([min(cross)] if cross else []))
-        if 0 < scale < h / 15:
-            _nyquist_detail(ax, branches, [color if len(branches) == 1 else f"C{k}"
-                                           for k in range(len(branches))],
-                            window, scale, closest, z_close, at)
-        ax.set_aspect("equal", adjustable="box")
-        ax.set_xlabel("Re L(jω) [-]")
-        ax.set_ylabel("Im L(jω) [-]")
+        if 0 < scale < 0.1:
+            _nyquist_detail(ax, branches, colors, scale, closest, z_close, at)
+        ax.set_xlabel("Re L(jω) [-] (log beyond ±1)")
+        ax.set_ylabel("Im L(jω) [-] (log beyond ±1)")
         verdict = "stable" if v.stable else "unstable"
         ax.set_title(f"{label}: {verdict}\n{v.encirclements} clockwise encirclement(s) of −1, "
-                     f"Z = {v.closed_loop_rhp_poles}",
-                     color=_STABLE_COLOR if v.stable else _UNSTABLE_COLOR)
-        ax.legend(loc="upper right", fontsize=7.5, framealpha=0.9)
+                     f"Z = {v.closed_loop_rhp_poles}\nmin |1 + L| = {closest:.3g} at "
+                     f"{_fmt_freq(f_close)}",
+                     color=_STABLE_COLOR if v.stable else _UNSTABLE_COLOR, fontsize=10)
     for ax in axes[len(entries):]:
         ax.set_visible(False)
-    fig.suptitle(title)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False,
+               bbox_to_anchor=(0.5, 0.05 / H), borderaxespad=0.0)
+    fig.suptitle(title, y=1 - 0.12 / H, va="top")
+    fig.text(0.5, 1 - 0.45 / H, NYQUIST_DEFINITION, ha="center", va="top", fontsize=8.5, color="0.25")
     return _finish(fig, path, own)
 
 
@@ -711,7 +783,9 @@ def plot_hosting_chart(Td, lower, upper, rating: float = 500e3, paper=None,
                          f"got {lo.shape} and {hi.shape}")
     if not (isinstance(rating, (int, float)) and math.isfinite(rating) and rating > 0):
         raise ValueError(f"rating must be positive [W], got {rating!r}")
-    fig, ax, own = _axes(ax, (8, 5.5))
+    fig, ax, own = _axes(ax, (8, 6.6))
+    if own:
+        _margins(fig, left=0.85, right=0.9, bottom=1.3, top=0.45)
     order = np.argsort(Td)
     x, lo, hi = Td[order] * 1e6, lo[order], hi[order]
     pts = list(paper or [])
@@ -742,16 +816,26 @@ def plot_hosting_chart(Td, lower, upper, rating: float = 500e3, paper=None,
     ax.set_title(title)
     sec = ax.secondary_yaxis("right", functions=(lambda n: n * rating / 1e6,
                                                  lambda mw: mw * 1e6 / rating))
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+    sec.yaxis.set_major_formatter(FuncFormatter(_plain_log_label))
+    sec.yaxis.set_minor_formatter(NullFormatter())
     sec.set_ylabel(f"plant capacity {count_symbol} × {rating / 1e3:g} kW [MW]")
     ax.text(0.02, 0.03, "stable", transform=ax.transAxes, fontsize=10, color="tab:green",
             fontweight="bold")
     ax.text(0.02, 0.96, "stable" if np.all(np.isfinite(hi[band])) else "",
             transform=ax.transAxes, fontsize=10, color="tab:green", fontweight="bold", va="top")
-    ax.legend(loc="center left", fontsize=8)
+    # below the axes: inside, every corner holds the band or a curve
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8, frameon=False,
+              borderaxespad=0.0)
     return _finish(fig, path, own)
 
 
 # --------------------------------------------------------------------------- Figs. 11-16
+#: Axis names in words of the simulated variables.
+_WORDS = {"i_s": "grid-side current", "i_s_deviation": "grid-side current deviation",
+          "u_bus": "bus voltage"}
+
+
 @_styled
 def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variable: str = "i_s"):
     """Simulated grid-side currents of each class against time (Figs. 11-16).
@@ -789,6 +873,7 @@ def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variabl
     n_cls = da.sizes[dim]
     fig, own = _figure(fig, (9, 2.3 * (n_cls + has_u) + 1.0))
     axes = np.atleast_1d(fig.subplots(n_cls + has_u, 1, sharex=True, squeeze=False)).ravel()
+    _margins(fig, left=0.95, right=0.25, bottom=0.55, top=0.8, hspace=0.32)
     labels = [str(v) for v in da[dim].values] if dim in da.coords else [str(i) for i in range(n_cls)]
     tds = _td_values(ds, dim) if dim in ds.coords else [None] * n_cls
     counts = ([float(v) for v in ds["count"].values]
@@ -802,13 +887,13 @@ def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variabl
         if counts[i] is not None:
             name += f", N = {counts[i]:g}"
         ax.plot(t_ms, np.asarray(da.values[i], dtype=float), color=color, lw=1.0, label=name)
-        ax.set_ylabel(f"{variable} [{units}]")
+        ax.set_ylabel(f"{_WORDS.get(variable, long)} [{units}]", fontsize=9)
         ax.legend(**_LEGEND_ABOVE)
     if has_u:
         u = ds["u_bus"]
         axes[-1].plot(t_ms, np.asarray(u.values, dtype=float).reshape(-1), color="0.2", lw=1.0,
                       label=u.attrs.get("long_name", "bus voltage"))
-        axes[-1].set_ylabel(f"u_bus [{u.attrs.get('units', 'V')}]")
+        axes[-1].set_ylabel(f"{_WORDS['u_bus']} [{u.attrs.get('units', 'V')}]", fontsize=9)
         axes[-1].legend(**_LEGEND_ABOVE)
     axes[-1].set_xlabel("time [ms]")
     axes[-1].set_xlim(t_ms[0], t_ms[-1])

@@ -98,6 +98,21 @@ def _labelled(ax):
         assert text and UNIT.search(text), f"label {text!r} lacks a unit"
 
 
+def _legends_clear_of_data(fig):
+    """No legend box overlaps the drawn extent of any data line or filled band of any axes
+    (a legend outside the axes can only be checked against the axes' area)."""
+    fig.canvas.draw()
+    legends = [lg for ax in fig.axes for lg in [ax.get_legend()] if lg] + list(fig.legends)
+    assert legends
+    for lg in legends:
+        box = lg.get_window_extent()
+        for ax in fig.axes:
+            if not ax.get_visible():
+                continue
+            assert not box.overlaps(ax.get_window_extent()), \
+                f"legend {[t.get_text() for t in lg.get_texts()][:2]} overlaps an axes"
+
+
 def _suptitle(fig):
     return fig._suptitle.get_text() if fig._suptitle is not None else ""
 
@@ -231,9 +246,10 @@ def test_bode_atlas_marks_the_magnitude_crossing_and_phase_difference(tmp_path):
     assert len(vlines) == 2
     assert vlines[1] == pytest.approx(f_meet, rel=1e-9)      # log-linear: exact for these
     assert vlines[0] == pytest.approx(235.0)
-    texts = [t.get_text() for t in ax_p.texts]
-    # an inductor against a resistor: 90 deg apart
-    assert any(t.endswith("Δφ = 90.00°") and t.startswith(figures._fmt_freq(f_meet)) for t in texts)
+    texts = [t for ln in ax_p.get_lines() for t in ln.get_label().split("\n")]
+    # an inductor against a resistor: 90 deg apart (named in the phase panel's legend)
+    assert f"{figures._fmt_freq(f_meet)}: Δφ = 90.00°" in texts
+    _legends_clear_of_data(fig)
     labels = [ln.get_label() for ln in ax_m.get_lines()]
     assert "|Z_grid|" in labels and "|Z_load|, N = 19.91" in labels
     _png_ok(path, fig)
@@ -261,10 +277,14 @@ def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
         assert label in title and ("unstable" if not v.stable else "stable") in title
         assert str(v.encirclements) in title
         _labelled(ax)
+        # symmetric-log axes, linear around -1, holding the whole locus
+        assert ax.get_xscale() == ax.get_yscale() == "symlog"
         x0, x1 = ax.get_xlim()
         y0, y1 = ax.get_ylim()
-        assert (x0 + x1) / 2 == pytest.approx(-1) and (y0 + y1) / 2 == pytest.approx(0)
-        assert (x1 - x0) / 2 >= max(1.5, v.closest_approach)
+        assert x0 == -x1 and y0 == -y1 and x1 == y1
+        assert x1 >= np.max(np.abs(v.L.real)) and y1 >= np.max(np.abs(v.L.imag))
+        assert ax.xaxis.get_transform().linthresh == 1.0
+        assert f"{v.closest_approach:.3g}" in title
         lines = {ln.get_label(): ln for ln in ax.get_lines()}
         np.testing.assert_allclose(lines["ω > 0"].get_ydata(), v.L.imag)
         np.testing.assert_allclose(lines["ω < 0 (mirror)"].get_ydata(), -v.L.imag)
@@ -278,6 +298,13 @@ def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
     (inset,) = grid[2].child_axes
     ix0, ix1 = inset.get_xlim()
     assert ix0 < -0.9875 < ix1 and ix1 - ix0 < 0.2
+    # Z and L are defined under the title; the legend is outside every panel
+    assert any("L = Z_g · Σ N_k Y_pv,k" in t.get_text() and "Z = N + P" in t.get_text()
+               for t in fig.texts)
+    _legends_clear_of_data(fig)
+    # the inset sits beside its panel, not over the loci
+    fig.canvas.draw()
+    assert inset.get_window_extent().x0 > grid[2].get_window_extent().x1
     # a single-class population takes its delay class's colour
     assert matplotlib.colors.same_color(
         {ln.get_label(): ln for ln in grid[0].get_lines()}["ω > 0"].get_color(),
@@ -311,6 +338,8 @@ def test_hosting_chart_band_twin_axis_and_published_points(tmp_path):
     (sec,) = ax.child_axes
     assert "[MW]" in sec.get_ylabel()
     fig.canvas.draw()
+    _legends_clear_of_data(fig)
+    assert not any("$" in t.get_text() for a in (ax, sec) for t in a.get_yticklabels())
     np.testing.assert_allclose(sec.get_ylim(), np.array(ax.get_ylim()) * 500e3 / 1e6)
     _png_ok(path, fig)
 
@@ -333,7 +362,8 @@ def test_waveforms_per_class_panels_in_ms(tmp_path):
     for ax in fig.axes:                        # shared time axis: labelled at the bottom
         assert UNIT.search(ax.get_ylabel())
     assert fig.axes[-1].get_xlabel() == "time [ms]"
-    assert fig.axes[0].get_ylabel() == "i_s [A]" and fig.axes[-1].get_ylabel() == "u_bus [V]"
+    assert fig.axes[0].get_ylabel() == "grid-side current [A]"
+    assert fig.axes[-1].get_ylabel() == "bus voltage [V]"
     (line,) = fig.axes[1].get_lines()
     np.testing.assert_allclose(line.get_xdata(), ds["time"].values * 1e3)
     np.testing.assert_allclose(line.get_ydata(), ds["i_s"].values[1])
