@@ -137,8 +137,10 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     _close(figures.plot_delay_locus(Td, delay_locus_data(inv, Td), limit,
                              title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)",
                              path=figdir / "fig04_delay_locus.png"))
-    emit("fig04_delay_locus.png", f"Fig. 4 analogue: the inverter alone loses stability at "
-         f"Td = {limit.Td * 1e6:.2f} us ({limit.frequency:.0f} Hz).")
+    emit("fig04_delay_locus.png", f"Fig. 4 analogue: roots of one inverter alone on a stiff bus "
+         f"(Pade-2 delay) as Td grows from 0 to 100 µs, coloured by Td; left the whole picture, "
+         f"right the pair that crosses the imaginary axis. It crosses at Td = "
+         f"{limit.Td * 1e6:.2f} µs ({limit.frequency:.0f} Hz), the delay limit of eq. 11.")
 
     if progress:
         progress("figures: root loci (Figs. 5-10)")
@@ -152,8 +154,10 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
         _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {figure_label(p)}",
                                 path=figdir / name))
-        emit(name, f"Root locus (Pade-2 poles) as the added count grows: {p.label}; "
-             f"boundaries by Nyquist (exact delay) marked.")
+        emit(name, f"Root locus, {figure_label(p)}: closed-loop poles (Pade-2 delay) as the "
+             f"added count N grows from 0.01 to 1000, coloured by N; right, the pair that crosses "
+             f"the imaginary axis, with the critical counts of the reference method (Nyquist, "
+             f"exact delay) circled where it crosses.")
 
     if progress:
         progress("figures: Bode and Nyquist atlases")
@@ -165,15 +169,21 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     _close(figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
                             "Z_grid against 1/(N Y_pv) at the Table II boundaries",
                             path=figdir / "bode_atlas.png"))
-    emit("bode_atlas.png", "Bode atlas: where |Z_grid| meets |1/(N Y_pv)| with a phase "
-         "difference of 180 deg, a pole pair sits on the axis.")
+    emit("bode_atlas.png", "Bode atlas: top two panels, magnitude and phase of one inverter's "
+         "Norton admittance Y_pv for each delay class; bottom two, the calibrated grid impedance "
+         "|Z_grid| against the plant impedance |1/(N Y_pv)| at each Table II boundary count, and "
+         "their phase difference. Where the magnitudes meet (dotted lines) the difference is "
+         "180°: a closed-loop pole pair sits on the imaginary axis there.")
     for i, p in table2:
         entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
         name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
         _close(figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
                                    f"{_us(p.added.Td)} (exact delay)", path=figdir / name))
-        emit(name, f"Minor-loop gain one inverter inside and outside each boundary, "
-             f"Td = {p.added.Td * 1e6:g} us.")
+        emit(name, f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs: the minor-loop gain "
+             f"L = Z_g · N Y_pv (grid impedance times the plant's admittance) one inverter inside "
+             f"and outside each boundary, on symmetric-log axes (linear within ±1); the small "
+             f"panels magnify the neighbourhood of −1 on linear axes. Z = N + P is the number of "
+             f"closed-loop right-half-plane poles from N clockwise encirclements of −1.")
 
     sampled_key = "calibrated:sampled:exact"
     if sampled_key in rep.boundaries:
@@ -193,9 +203,11 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
             _close(figures.plot_waveforms(ds, title=f"Simulated grid-side current deviation, {figure_label(p)}: N = "
                                    + " and ".join(str(c) for c in counts), path=figdir / name,
                                    variable="i_s_deviation"))
-            emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {p.label}: deviation of "
-                 f"one added inverter's current for N = {counts[0]} (inside the stable range) and "
-                 f"N = {counts[1]} (inside the unstable band; sampled boundary {lower:.2f}).")
+            emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {figure_label(p)}: "
+                 f"deviation of one added inverter's grid-side current [A] from its periodic "
+                 f"steady state over 2 s, for N = {counts[0]} (inside the stable range: it decays) "
+                 f"and N = {counts[1]} (inside the unstable band: it grows; sampled boundary "
+                 f"{lower:.2f}).")
 
     if progress:
         progress("figures: hosting capacity against Td")
@@ -208,8 +220,13 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
                                title=f"Stable counts against Td (calibrated grid, "
                                      f"L = {grid.L * 1e6:.1f} µH)",
                                path=figdir / "hosting_chart.png"))
-    emit("hosting_chart.png", "Hosting capacity: the plant is unstable between the two "
-         "critical counts; below about 52 us no boundary exists up to 2000 inverters.")
+    found = hosting.Td.values[np.isfinite(hosting.lower.values)]
+    first = float(found.min()) * 1e6 if found.size and found.min() > Tds[0] else None
+    emit("hosting_chart.png", "Hosting capacity on the calibrated grid: first and second "
+         "critical counts of one inverter class against its delay Td (left axis in inverters, "
+         "right axis in MW); the plant is unstable in the shaded band between them, and the "
+         "triangles are the paper's Table II bounds."
+         + (f" Below {first:g} µs no boundary exists up to 2000 inverters." if first else ""))
     return lines
 
 

@@ -51,6 +51,8 @@ _STYLE = {
     "xtick.labelsize": 9, "ytick.labelsize": 9, "figure.titlesize": 12,
     "axes.grid": True, "grid.alpha": 0.35, "grid.linestyle": ":",
     "axes.formatter.limits": (-3, 4), "axes.formatter.use_mathtext": False,
+    # titles at a fixed height: their automatic placement measured every axes' tick labels
+    "axes.titley": 1.0,
 }
 
 # The paper's delay classes (Tables II-IV) [us] -> colour; other delays use _DELAY_CMAP.
@@ -116,12 +118,13 @@ def _plain_log_label(x, _pos=None) -> str:
 
 
 def _plain_log_ticks(fig):
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
     for ax in [a for top in fig.get_axes() for a in (top, *top.child_axes)]:
         for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
             if scale == "log":
                 axis.set_major_formatter(FuncFormatter(_plain_log_label))
                 axis.set_minor_formatter(NullFormatter())
+                axis.set_minor_locator(NullLocator())     # unlabelled, and costly to draw
 
 
 def _margins(fig, left, right, bottom, top, wspace=0.0, hspace=0.0):
