@@ -669,7 +669,7 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
         raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
     ncols = min(ncols, len(entries))
     nrows = math.ceil(len(entries) / ncols)
-    side, gap_x, left, right = 4.3, 3.35, 0.85, 0.3     # gap_x holds the detail inset
+    side, gap_x, left, right = 4.3, 3.75, 0.85, 0.3     # gap_x holds the detail inset
     head, foot, top, bottom = 0.85, 0.55, 0.95, 0.5     # panel title, x label, suptitle, legend
     W = left + right + ncols * side + ncols * gap_x - 0.6
     H = top + bottom + nrows * (head + side + foot)
