@@ -107,6 +107,17 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
     return out
 
 
+def _us(Td):
+    return f"{Td * 1e6:g} µs"
+
+
+def figure_label(problem):
+    """A problem named for a figure title, in the figures' units (µs): e.g.
+    ``"Table III I: base 8 × 67.5 µs, add 75 µs"``."""
+    base = " + ".join(f"{n:g} × {_us(inv.Td)}" for inv, n in problem.base) or "empty"
+    return f"Table {problem.table} {problem.case}: base {base}, add {_us(problem.added.Td)}"
+
+
 def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     """Draw the reproduction's figures into ``out/figures``; return report lines."""
     figdir = Path(out) / "figures"
@@ -126,8 +137,10 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     _close(figures.plot_delay_locus(Td, delay_locus_data(inv, Td), limit,
                              title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)",
                              path=figdir / "fig04_delay_locus.png"))
-    emit("fig04_delay_locus.png", f"Fig. 4 analogue: the inverter alone loses stability at "
-         f"Td = {limit.Td * 1e6:.2f} us ({limit.frequency:.0f} Hz).")
+    emit("fig04_delay_locus.png", f"Fig. 4 analogue: roots of one inverter alone on a stiff bus "
+         f"(Pade-2 delay) as Td grows from 0 to 100 µs, coloured by Td; left the whole picture, "
+         f"right the pair that crosses the imaginary axis. It crosses at Td = "
+         f"{limit.Td * 1e6:.2f} µs ({limit.frequency:.0f} Hz), the delay limit of eq. 11.")
 
     if progress:
         progress("figures: root loci (Figs. 5-10)")
@@ -139,10 +152,12 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         b = rep.boundaries[ref][i]
         loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {p.label}",
+        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {figure_label(p)}",
                                 path=figdir / name))
-        emit(name, f"Root locus (Pade-2 poles) as the added count grows: {p.label}; "
-             f"boundaries by Nyquist (exact delay) marked.")
+        emit(name, f"Root locus, {figure_label(p)}: closed-loop poles (Pade-2 delay) as the "
+             f"added count N grows from 0.01 to 1000, coloured by N; right, the pair that crosses "
+             f"the imaginary axis, with the critical counts of the reference method (Nyquist, "
+             f"exact delay) circled where it crosses.")
 
     if progress:
         progress("figures: Bode and Nyquist atlases")
@@ -150,19 +165,25 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     loads = []
     for i, p in table2:
         lbl = f"{p.added.Td * 1e6:g}us"
-        loads += boundary_loads(sweep_ds, f"Td = {lbl}", {}, lbl, rep.boundaries[ref][i])
+        loads += boundary_loads(sweep_ds, f"Td = {_us(p.added.Td)}", {}, lbl, rep.boundaries[ref][i])
     _close(figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
                             "Z_grid against 1/(N Y_pv) at the Table II boundaries",
                             path=figdir / "bode_atlas.png"))
-    emit("bode_atlas.png", "Bode atlas: where |Z_grid| meets |1/(N Y_pv)| with a phase "
-         "difference of 180 deg, a pole pair sits on the axis.")
+    emit("bode_atlas.png", "Bode atlas: top two panels, magnitude and phase of one inverter's "
+         "Norton admittance Y_pv for each delay class; bottom two, the calibrated grid impedance "
+         "|Z_grid| against the plant impedance |1/(N Y_pv)| at each Table II boundary count, and "
+         "their phase difference. Where the magnitudes meet (dotted lines) the difference is "
+         "180°: a closed-loop pole pair sits on the imaginary axis there.")
     for i, p in table2:
         entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
         name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
         _close(figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
-                                   f"{p.added.Td * 1e6:g} us (exact delay)", path=figdir / name))
-        emit(name, f"Minor-loop gain one inverter inside and outside each boundary, "
-             f"Td = {p.added.Td * 1e6:g} us.")
+                                   f"{_us(p.added.Td)} (exact delay)", path=figdir / name))
+        emit(name, f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs: the minor-loop gain "
+             f"L = Z_g · N Y_pv (grid impedance times the plant's admittance) one inverter inside "
+             f"and outside each boundary, on symmetric-log axes (linear within ±1); the small "
+             f"panels magnify the neighbourhood of −1 on linear axes. Z = N + P is the number of "
+             f"closed-loop right-half-plane poles from N clockwise encirclements of −1.")
 
     sampled_key = "calibrated:sampled:exact"
     if sampled_key in rep.boundaries:
@@ -179,12 +200,14 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
             counts = sorted({max(1, math.floor(lower / 2)), math.ceil(2 * lower)})
             ds = waveform_runs(p, counts, grid, Ts, duration=2.0)
             name = f"waveforms_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-            _close(figures.plot_waveforms(ds, title=f"Simulated i_s deviation, {p.label}: N = "
+            _close(figures.plot_waveforms(ds, title=f"Simulated grid-side current deviation, {figure_label(p)}: N = "
                                    + " and ".join(str(c) for c in counts), path=figdir / name,
                                    variable="i_s_deviation"))
-            emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {p.label}: deviation of "
-                 f"one added inverter's current for N = {counts[0]} (inside the stable range) and "
-                 f"N = {counts[1]} (inside the unstable band; sampled boundary {lower:.2f}).")
+            emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {figure_label(p)}: "
+                 f"deviation of one added inverter's grid-side current [A] from its periodic "
+                 f"steady state over 2 s, for N = {counts[0]} (inside the stable range: it decays) "
+                 f"and N = {counts[1]} (inside the unstable band: it grows; sampled boundary "
+                 f"{lower:.2f}).")
 
     if progress:
         progress("figures: hosting capacity against Td")
@@ -195,10 +218,15 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     _close(figures.plot_hosting_chart(hosting.Td.values, hosting.lower.values, hosting.upper.values,
                                rating=inv.rating, paper=paper,
                                title=f"Stable counts against Td (calibrated grid, "
-                                     f"L = {grid.L * 1e6:.1f} uH)",
+                                     f"L = {grid.L * 1e6:.1f} µH)",
                                path=figdir / "hosting_chart.png"))
-    emit("hosting_chart.png", "Hosting capacity: the plant is unstable between the two "
-         "critical counts; below about 52 us no boundary exists up to 2000 inverters.")
+    found = hosting.Td.values[np.isfinite(hosting.lower.values)]
+    first = float(found.min()) * 1e6 if found.size and found.min() > Tds[0] else None
+    emit("hosting_chart.png", "Hosting capacity on the calibrated grid: first and second "
+         "critical counts of one inverter class against its delay Td (left axis in inverters, "
+         "right axis in MW); the plant is unstable in the shaded band between them, and the "
+         "triangles are the paper's Table II bounds."
+         + (f" Below {first:g} µs no boundary exists up to 2000 inverters." if first else ""))
     return lines
 
 
@@ -228,7 +256,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
 
 def _cmd_atlas(args, plant_loader):
     from .output import prepare_output, staged_output
-    from .specs import format_population, in_range, parse_class, parse_population
+    from .specs import in_range, parse_class, parse_population
     in_range("--n-max", args.n_max, "n_max")
     out = prepare_output(args.output, args.overwrite)
     _, inverter, grid = plant_loader(args)
@@ -236,7 +264,8 @@ def _cmd_atlas(args, plant_loader):
     added = parse_class(args.add, inverter, count_required=False)
     b = critical_counts(base, added, grid, n_max=args.n_max)
     with staged_output(out, "atlas", args.overwrite) as tmp:
-        label = f"base {format_population(base) or 'empty'}, add {added.Td * 1e6:g} us"
+        label = (f"base {' + '.join(f'{n:g} × {_us(inv.Td)}' for inv, n in base) or 'empty'}, "
+                 f"add {_us(added.Td)}")
         classes = {f"base{i}": inv for i, (inv, _) in enumerate(base)}
         classes["added"] = added
         sw = sweep(classes, grid, frequency_grid(1.0, 10e3, 4000))
