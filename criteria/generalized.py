@@ -27,10 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance import Grid, check_delay_model, grid_impedance, norton
+from impedance import Grid, check_delay_model, grid_impedance
+from impedance.ports import GridPort
 
-from .nyquist import _settled_top, alone_notes, alone_verdict, class_features, stability_rule
-from .population import check_feeders, check_population
+from .nyquist import (_coefficient, _settled_top, alone_notes, check_ports_population, class_port,
+                      class_features, grid_port, is_band_limited, port_alone_verdict, stability_rule)
+from .population import check_feeders
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
@@ -48,22 +50,22 @@ def return_ratio(population, grid: Grid, s, feeders=None, delay: str = "exact") 
 
     Parameters
     ----------
-    population : sequence of (Inverter, count)
+    population : sequence of (Inverter or Port, count)
         The ``K`` classes (ports), in order.
-    grid : Grid
+    grid : Grid, Network or impedance Port
     s : array_like of complex
         [rad/s]
     feeders : sequence of Grid, optional
         Series impedance between each class and the bus, shared by the class.
     delay : str
     """
-    pop = check_population(population)
+    pop = check_ports_population(population)
     check_delay_model(delay)
     fd = _feeders(feeders, len(pop))
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     N = np.array([n for _, n in pop])
-    Y = np.stack([norton(inv, s, delay).Y_pv for inv, _ in pop], axis=-1)      # (S, K)
-    Zg = grid_impedance(grid, s)[:, None, None]
+    Y = np.stack([class_port(c, delay).response(s) for c, _ in pop], axis=-1)  # (S, K)
+    Zg = grid_port(grid).response(s)[:, None, None]
     Zf = np.stack([grid_impedance(f, s) for f in fd], axis=-1)                 # (S, K)
     M = Zg * N[None, None, :] + np.einsum("sk,kj->skj", Zf * N, np.eye(len(pop)))
     return Y[:, :, None] * M
@@ -134,9 +136,11 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
 
     Parameters
     ----------
-    population : sequence of (Inverter, count)
+    population : sequence of (Inverter or Port, count)
         Each class is a port; counts > 0 (a class with count 0 is no port).
-    grid : Grid
+        With a band-limited port (a Scan, or any dq port) the band-limited
+        criterion of :mod:`criteria.bandlimited` judges (2K x 2K for dq).
+    grid : Grid, Network or impedance Port (e.g. a Scan)
     feeders : sequence of (Grid or None), optional
         Per-class series impedance to the bus, shared by the class's
         inverters, one per class in population order (default none).
@@ -146,16 +150,25 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     -------
     GeneralizedVerdict
     """
-    pop = tuple((inv, n) for inv, n in check_population(population) if n > 0)
-    fd = _feeders(feeders, len(check_population(population)))
-    fd = [f for f, (_, n) in zip(fd, check_population(population)) if n > 0]
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    full = check_ports_population(population)
+    check_delay_model(delay)
+    gp = grid_port(grid)
+    if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in full):
+        from .bandlimited import bandlimited_verdict
+        return bandlimited_verdict(full, grid, delay=delay, feeders=check_feeders(feeders, len(full)),
+                                   generalized=True)
+    pop = tuple((inv, n) for inv, n in full if n > 0)
+    fd = _feeders(feeders, len(full))
+    fd = [f for f, (_, n) in zip(fd, full) if n > 0]
     K = len(pop)
     invs = [inv for inv, _ in pop]
+    ports = [class_port(c, delay) for c in invs]
     N = np.array([n for _, n in pop])
-    h = np.array([1.0 / (inv.L2 + inv.LT) for inv in invs])
-    L_inf = h[:, None] * (grid.L * N[None, :] + np.diag([f.L * n for f, n in zip(fd, N)]))
+    # limit at infinity from the asymptotes: Y_k ~ h_k / s, Z ~ L s
+    h = np.array([_coefficient(p.asymptote(), -1, "class") for p in ports])
+    Lg = _coefficient(gp.asymptote(), 1, "grid")
+    Lf = [_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in fd]
+    L_inf = h[:, None] * (Lg * N[None, :] + np.diag([lf * n for lf, n in zip(Lf, N)]))
     det_inf = np.linalg.det(np.eye(K) + L_inf)
 
     def det_minus_one(s):
@@ -163,8 +176,9 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
 
     f_top = _settled_top(lambda w: det_minus_one(1j * w) + 1.0,
                          lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
-    omega = base_omega(class_features(invs), f_top)
-    turns = nyquist_turns(det_minus_one, omega, limit=det_inf - 1.0)
+    omega = base_omega(class_features(ports) + list(gp.features()), f_top)
+    turns = nyquist_turns(det_minus_one, omega, limit=det_inf - 1.0,
+                          axis_poles=tuple(TWO_PI * p for p in getattr(gp, "axis_poles", ())))
     n_ccw = int(np.rint(turns.turns))
     w = turns.axis.omega
     loci = _track(np.linalg.eigvals(return_ratio(pop, grid, 1j * w, fd, delay)))
@@ -175,7 +189,7 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
         delta = np.sum(np.angle(col[1:] / col[:-1]))
         tail = np.angle((1.0 + lam_inf[np.argmin(np.abs(lam_inf - loci[-1, k]))]) / col[-1])
         per_locus.append(-(delta + tail) / np.pi)
-    alone = [alone_verdict(inv, delay) for inv in invs]
+    alone = [port_alone_verdict(inv, delay) for inv in invs]
     P = sum(a.rhp_zeros for a in alone)
     Z = P - n_ccw
     residual = float(abs(turns.turns - n_ccw))

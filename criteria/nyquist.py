@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance import Grid, Inverter, characteristic, check_delay_model, grid_impedance, norton
+from impedance.ports import GridPort, InverterPort, Port, as_port, product_limit
 
 from .population import check_feeders, check_population
 from .winding import base_omega, nyquist_turns, phase_change
@@ -59,16 +60,77 @@ def merge_population(population) -> tuple[tuple[Inverter, float], ...]:
     return tuple(merged.items())
 
 
-def class_features(inverters) -> list[tuple[float, float]]:
-    """Frequencies [Hz] where the loci turn fast: PR resonance and LCL resonances,
-    as ``(centre, half_width)`` pairs for :func:`criteria.winding.base_omega`."""
+def class_features(classes) -> list[tuple[float, float]]:
+    """Frequencies [Hz] where the loci turn fast, as ``(centre, half_width)`` pairs
+    for :func:`criteria.winding.base_omega`: each port's ``features()`` (for an
+    :class:`Inverter`, the PR and LCL resonances of :class:`InverterPort`)."""
     feats = []
-    for inv in inverters:
-        L2 = inv.L2 + inv.LT
-        feats.append((inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5))
-        for w in (np.sqrt((inv.L1 + L2) / (inv.L1 * L2 * inv.Cf)), 1 / np.sqrt(inv.L1 * inv.Cf)):
-            feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
+    for c in classes:
+        feats.extend(as_port(c).features())
     return feats
+
+
+def class_port(obj, delay: str = "exact", name: str = "class"):
+    """A population class as an admittance port: an :class:`Inverter` (with its
+    delay model), an :class:`InverterPort`, or any :class:`impedance.ports.Port`
+    (a Scan of kind impedance is inverted)."""
+    if isinstance(obj, Inverter):
+        return InverterPort(obj, delay)
+    if isinstance(obj, InverterPort):
+        return obj
+    if not isinstance(obj, Port):
+        raise ValueError(f"{name} must be an Inverter or a Port (e.g. an impedance.Scan), "
+                         f"got {type(obj).__name__}")
+    if obj.kind == "impedance":
+        if not hasattr(obj, "to_kind"):
+            raise ValueError(f"{name} is an impedance port; a class must be an admittance")
+        obj = obj.to_kind("admittance")
+    return obj
+
+
+def grid_port(obj, name: str = "grid"):
+    """The grid as an impedance port: a :class:`Grid`, an :class:`impedance.Network`
+    or any impedance :class:`Port` (a Scan of kind admittance is inverted)."""
+    if isinstance(obj, Grid):
+        return GridPort(obj)
+    if not isinstance(obj, Port):
+        raise ValueError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
+                         f"of kind impedance), got {type(obj).__name__}")
+    if obj.kind == "admittance":
+        if not hasattr(obj, "to_kind"):
+            raise ValueError(f"{name} is an admittance port; the grid must be an impedance")
+        obj = obj.to_kind("impedance")
+    return obj
+
+
+def is_band_limited(port) -> bool:
+    """A port known only on part of the imaginary axis (a Scan): no asymptote, or dq."""
+    return port.frame != "siso" or getattr(port, "asymptote", lambda: None)() is None
+
+
+def check_ports_population(population, allow_empty: bool = False, name: str = "population"):
+    """Validate ``(class, count)`` pairs where a class is an Inverter or a Port.
+
+    Returns a tuple of ``(class, float)``; the counts are checked as in
+    :func:`criteria.population.check_count`."""
+    from collections.abc import Sequence
+
+    from .population import check_count
+    if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
+        raise ValueError(f"{name} must be a sequence of (class, count) pairs, "
+                         f"got {type(population).__name__}")
+    out = []
+    for i, item in enumerate(population):
+        if not (isinstance(item, Sequence) and len(item) == 2):
+            raise ValueError(f"{name}[{i}] must be a (class, count) pair, got {item!r}")
+        obj, count = item
+        if not isinstance(obj, (Inverter, InverterPort)) and not isinstance(obj, Port):
+            raise ValueError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
+                             f"got {type(obj).__name__}")
+        out.append((obj, check_count(f"{name}[{i}] count", count)))
+    if not allow_empty and sum(c for _, c in out) == 0:
+        raise ValueError(f"{name} is empty: at least one class needs a positive count")
+    return tuple(out)
 
 
 def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarray:
@@ -105,6 +167,7 @@ class AloneVerdict:
     count_residual: float
     frequency: np.ndarray = field(repr=False)
     unstable_mode: complex = complex("nan")
+    assumed: bool = False          # rhp_zeros not counted but assumed (a scan without P)
 
     @property
     def mode_frequency(self) -> float:
@@ -276,17 +339,31 @@ def stability_rule(Z, alone_stable, counts, residual, converged):
 class _Loop:
     """The classes of a population, evaluated together for many count vectors.
 
-    ``feeders`` (one Grid per class, or None) are the class feeders of the
-    module docstring; without any, ``F = 1 + Z_g sum_k N_k Y_k`` (eq. 15).
+    ``classes`` are Inverters or model ports (with an ``asymptote``), ``grid`` a
+    Grid or an impedance port (e.g. a Network). ``feeders`` (one Grid per class,
+    or None) are the class feeders of the module docstring; without any,
+    ``F = 1 + Z_g sum_k N_k Y_k`` (eq. 15). Responses, resonances (for the
+    grid), the limit at infinity and the axis poles come from the ports.
     """
 
     def __init__(self, inverters, grid, delay, feeders=None):
         self.inverters = tuple(inverters)
         self.grid = grid
         self.delay = delay
+        self.ports = tuple(class_port(c, delay) for c in self.inverters)
+        self.grid_port = grid_port(grid)
         fd = None if feeders is None else tuple(feeders)
         self.feeders = fd if fd is not None and any(f.L or f.R for f in fd) else None
         self._alone = {}
+
+    def features(self):
+        """Resonances of the classes and of the grid [Hz]."""
+        return class_features(self.ports) + list(self.grid_port.features())
+
+    @property
+    def axis_poles(self):
+        """Poles of the grid on the imaginary axis [rad/s] (e.g. a series capacitor)."""
+        return tuple(TWO_PI * p for p in getattr(self.grid_port, "axis_poles", ()))
 
     def F(self, counts, w):
         """``det(I + L)`` for a (n_pop, n_class) array of counts at ``w`` [rad/s]."""
@@ -294,15 +371,27 @@ class _Loop:
 
     def alone(self, inv):
         if inv not in self._alone:
-            self._alone[inv] = alone_verdict(inv, self.delay)
+            self._alone[inv] = port_alone_verdict(inv, self.delay)
         return self._alone[inv]
 
     def F_inf(self, counts):
-        h = np.array([1.0 / (inv.L2 + inv.LT) for inv in self.inverters])
+        """``det(I + L)`` at infinity from the ports' asymptotes: with classes
+        ``Y_k ~ h_k / s`` and a grid ``Z_g ~ L_g s`` it is ``1 + L_g sum N_k h_k``."""
+        h = np.array([_coefficient(p.asymptote(), -1, "class") for p in self.ports])
+        ga = self.grid_port.asymptote()
+        if ga.power <= 1 and all(p.asymptote().power <= -1 for p in self.ports):
+            Lg = _coefficient(ga, 1, "grid")
+            g = None
+        else:       # other shapes: the product of the asymptotes, class by class
+            g = np.array([complex(product_limit(ga, p.asymptote())) for p in self.ports])
+            g = g.real if not np.any(g.imag) else g
         if self.feeders is None:
-            return 1.0 + self.grid.L * (counts @ h)
-        Lf = np.array([f.L for f in self.feeders])
-        return _feeder_det(counts, h, Lf, self.grid.L)
+            return 1.0 + (Lg * (counts @ h) if g is None else counts @ g)
+        if g is not None:
+            raise ValueError("feeders need classes that decay like 1/s and a grid that grows at "
+                             "most like s at infinity")
+        Lf = np.array([_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in self.feeders])
+        return _feeder_det(counts, h, Lf, Lg)
 
     def judge(self, counts, omega=None):
         """Verdict pieces for each row of ``counts``; ``omega`` a user grid or None."""
@@ -312,7 +401,7 @@ class _Loop:
         if omega is None:
             lim = lambda w: np.broadcast_to(F_inf[:, None], (counts.shape[0], np.size(w)))  # noqa: E731
             f_top = _settled_top(func, lim, 1e5, 0.5)
-            omega = base_omega(class_features(self.inverters), f_top)
+            omega = base_omega(self.features(), f_top)
         else:
             end = func(omega[-max(len(omega) // 20, 1):])
             dev = np.abs(end - F_inf[:, None]) / np.abs(F_inf[:, None])
@@ -323,7 +412,8 @@ class _Loop:
                     f"at infinity; extend the grid to higher frequencies")
             if omega[0] > 0:
                 omega = np.concatenate([[0.0], omega])
-        turns = nyquist_turns(lambda s: self.L(counts, s), omega, limit=F_inf - 1.0)
+        turns = nyquist_turns(lambda s: self.L(counts, s), omega, limit=F_inf - 1.0,
+                              axis_poles=self.axis_poles)
         raw = turns.turns                  # counter-clockwise turns over the whole contour
         n_ccw = np.rint(raw).astype(int)
         P = np.array([sum(self.alone(inv).rhp_zeros for inv, n in zip(self.inverters, row) if n > 0)
@@ -341,12 +431,38 @@ class _Loop:
         """``F - 1`` for a (n_pop, n_class) array of counts at complex ``s``: the
         minor-loop gain without feeders, ``det(I + L) - 1`` with them."""
         s = np.asarray(s, dtype=complex)
-        Y = np.stack([norton(inv, s, self.delay).Y_pv for inv in self.inverters])
-        Zg = grid_impedance(self.grid, s)
+        Y = np.stack([p.response(s) for p in self.ports])
+        Zg = self.grid_port.response(s)
         if self.feeders is None:
             return Zg * (counts @ Y)
         Zf = np.stack([grid_impedance(f, s) for f in self.feeders])
         return _feeder_det(counts, Y, Zf, Zg) - 1.0
+
+
+def _coefficient(asymptote, power, what):
+    """Coefficient of ``s**power`` in an asymptote that grows at most like it (0 if slower)."""
+    if asymptote is None:
+        raise ValueError(f"the {what} has no known behaviour at infinity (a band-limited scan?)")
+    if asymptote.power > power:
+        raise ValueError(f"the {what} grows like s**{asymptote.power} at infinity; "
+                         f"expected at most s**{power}")
+    if asymptote.power < power:
+        return 0.0
+    c = complex(asymptote.coefficient)
+    return c.real if c.imag == 0 else c
+
+
+def port_alone_verdict(obj, delay: str = "exact"):
+    """:func:`alone_verdict` for a model inverter; for another port, an
+    :class:`AloneVerdict` from its ``open_loop_rhp_poles`` (``None`` taken as 0)."""
+    if isinstance(obj, Inverter):
+        return alone_verdict(obj, delay)
+    if isinstance(obj, InverterPort):
+        return alone_verdict(obj.inverter, obj.delay)
+    P = getattr(obj, "open_loop_rhp_poles", None)
+    P = 0 if P is None else int(P)
+    return AloneVerdict(stable=P == 0, rhp_zeros=P, count_residual=0.0, frequency=np.zeros(0),
+                        assumed=getattr(obj, "open_loop_rhp_poles", None) is None)
 
 
 def _feeder_det(counts, Y, Zf, Zg):
@@ -371,12 +487,17 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
 
     Parameters
     ----------
-    population : sequence of (Inverter, count)
-        Inverter classes on the common bus; counts >= 0, not all zero.
-    grid : Grid
-        Grid seen from the bus.
+    population : sequence of (Inverter or Port, count)
+        Classes on the common bus; counts >= 0, not all zero. A class may be
+        an admittance port such as an :class:`impedance.Scan`; when any port
+        is band-limited (a Scan) the band-limited criterion of
+        :mod:`criteria.bandlimited` judges (its verdict states its assumptions).
+    grid : Grid, Network or Port
+        Grid seen from the bus: a Grid, an :class:`impedance.Network`, or an
+        impedance port such as an :class:`impedance.Scan` (an admittance scan
+        is inverted).
     delay : str, default "exact"
-        Delay model.
+        Delay model of the model inverters.
     frequency : array_like, optional
         Starting grid [Hz]; refined adaptively. By default one is built
         around the model's resonances and extended until the locus settles.
@@ -392,11 +513,13 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         With feeders, ``L`` holds ``det(I + L) - 1`` of the generalized
         criterion, whose winding decides.
     """
-    pop = check_population(population)
+    pop = check_ports_population(population)
     check_delay_model(delay)
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    gp = grid_port(grid)
     fd = check_feeders(feeders, len(pop))
+    if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in pop):
+        from .bandlimited import bandlimited_verdict
+        return bandlimited_verdict(pop, grid, delay=delay, feeders=fd, frequency=frequency)
     omega = None
     if frequency is not None:
         from impedance import check_frequency

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from impedance import Grid, check_delay_model
+from impedance import Grid, Inverter, check_delay_model
 
 from .boundaries import check_method
-from .nyquist import nyquist_verdict
+from .nyquist import check_ports_population, grid_port, nyquist_verdict
 from .population import check_feeders, check_population
 
 __all__ = ["is_stable"]
@@ -17,9 +17,12 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
 
     Parameters
     ----------
-    population : sequence of (Inverter, count)
-        Counts >= 0, not all zero.
-    grid : Grid
+    population : sequence of (Inverter or Port, count)
+        Counts >= 0, not all zero. A class may be any admittance port, e.g. an
+        :class:`impedance.Scan` (``method="nyquist"`` only).
+    grid : Grid, Network or impedance Port
+        E.g. an :class:`impedance.Network` or a Scan of kind impedance
+        (``method="nyquist"`` only for anything but a Grid).
     method : {"nyquist", "poles", "sampled"}, default "nyquist"
         Impedance-ratio Nyquist (any delay model), closed-loop poles (Pade
         delay models) or the exact sampled-data transition matrix.
@@ -41,12 +44,19 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     """
     check_method(method)
     check_delay_model(delay)
-    pop = check_population(population)
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    pop = check_ports_population(population)
+    grid_port(grid)
     fd = check_feeders(feeders, len(pop))
     if method == "nyquist":
         return nyquist_verdict(pop, grid, delay=delay, feeders=fd, **options)
+    models = [type(c).__name__ for c, _ in pop if not isinstance(c, Inverter)]
+    if models or not isinstance(grid, Grid):
+        what = (f"classes {', '.join(models)}" if models else "") + \
+            (" and " if models and not isinstance(grid, Grid) else "") + \
+            ("" if isinstance(grid, Grid) else f"grid {type(grid).__name__}")
+        raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
+                         f"got {what}: use method='nyquist' for scans and networks")
+    pop = check_population(pop)
     if fd is not None:
         raise ValueError(f"method {method!r} cannot represent class feeders (its model has the "
                          "classes on one bus); use method='nyquist' for feeders")
