@@ -172,10 +172,13 @@ class BandLoop:
         self.feeder_ports = None if all(f is None or not (f.L or f.R) for f in fd) else [
             _in_frame(GridPort(Grid(L=0.0) if f is None else f), self.frame, self.f1) for f in fd]
         scans = [p for p in self.ports + [self.grid_port] if hasattr(p, "band")]
-        if not scans:
-            raise ValueError("the band-limited criterion needs at least one scan (a port with a band)")
-        lo = max(p.band[0] for p in scans)
-        hi = min(p.band[1] for p in scans)
+        if not scans and frequency is None:
+            raise ValueError("the band-limited criterion needs at least one scan (a port with a "
+                             "band) or a frequency grid [Hz]")
+        if scans:
+            lo, hi = max(p.band[0] for p in scans), min(p.band[1] for p in scans)
+        else:
+            lo, hi = float(np.min(frequency)), float(np.max(frequency))
         if lo >= hi:
             raise ValueError("the scans do not overlap: bands "
                              + ", ".join(f"{p.band[0]:.6g}..{p.band[1]:.6g} Hz" for p in scans)

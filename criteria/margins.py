@@ -1,0 +1,240 @@
+"""Stability margins of a population on a grid, from models or scans.
+
+All margins are read from the return ratio ``L`` that the Nyquist criteria
+judge (:mod:`criteria.bandlimited`): the bus loop ``Z_g sum_k N_k Y_k``
+(1 x 1 siso, 2 x 2 dq) without feeders, the ``K m x K m`` return ratio of
+:mod:`criteria.generalized` with them.
+
+- Modulus margin: ``min_f sigma_min(I + L(j 2 pi f))`` (``|1 + L|`` for one
+  port), the smallest distance to instability in the sense of the small-gain
+  theorem, with its frequency.
+- Gain and phase margins of each characteristic locus ``lambda`` (the
+  impedance ratio itself in siso): at a phase crossover (``lambda`` crosses
+  the negative real axis at ``-r``) the gain margin is ``1 / r``; at a gain
+  crossover (``|lambda| = 1``) the phase margin is ``180 deg + arg lambda``
+  wrapped into (-180, 180]. Of several, the crossover closest to -1 is
+  reported (smallest ``|log r|``, smallest ``|PM|``); none: ``nan`` with a note.
+  With several crossovers (conditionally stable loops, common here) a margin's
+  sign says on which side of -1 that crossover passes, not the verdict; read it
+  with the Nyquist verdict.
+- Passivity index of each port per frequency: ``nu(f) = lambda_min((Y + Y^H) / 2)
+  / sigma_max(Y)`` for an admittance ``Y`` (``Re Y / |Y|``, the cosine of its
+  phase, in siso), in [-1, 1]; likewise for the grid impedance. A port is not
+  passive where ``nu < -1e-9`` (a lossless port sits at 0): there it can feed energy into a resonance, which is
+  where an inverter can destabilize a grid. The bands where ``nu < 0`` are
+  reported with edges interpolated linearly between samples.
+
+Models are evaluated on the criterion's own grid (PR and LCL resonances,
+1e-2 Hz to 100 kHz) and the modulus minimum is refined locally; scans on the
+samples of their common band, with no refinement beyond the data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bandlimited import BandLoop
+from .nyquist import check_ports_population, class_port, grid_port, is_band_limited
+from .winding import base_omega
+
+__all__ = ["Margins", "PortPassivity", "margins"]
+
+TWO_PI = 2 * np.pi
+
+
+@dataclass(frozen=True)
+class PortPassivity:
+    """Passivity index of one port.
+
+    Attributes
+    ----------
+    name : str
+        ``"class i"`` or ``"grid"``.
+    frequency : ndarray
+        [Hz].
+    index : ndarray
+        ``nu(f)`` [-] in [-1, 1] (module docstring).
+    bands : tuple of (float, float)
+        Frequency bands [Hz] where ``nu < 0`` (not passive).
+    minimum : float
+        ``min nu`` [-].
+    minimum_frequency : float
+        Where it occurs [Hz].
+    """
+    name: str
+    frequency: np.ndarray = field(repr=False)
+    index: np.ndarray = field(repr=False)
+    bands: tuple
+    minimum: float
+    minimum_frequency: float
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Margins of a population on a grid, with their evidence.
+
+    Attributes
+    ----------
+    modulus_margin, modulus_frequency : float
+        ``min sigma_min(I + L)`` [-] and where [Hz].
+    gain_margin, gain_frequency : float
+        ``1 / r`` [-] at the phase crossover closest to -1 and where [Hz]
+        (``nan`` if no locus crosses the negative real axis).
+    phase_margin, phase_frequency : float
+        [deg] at the gain crossover closest to -1 and where [Hz] (``nan`` if no
+        locus crosses the unit circle).
+    passivity : tuple of PortPassivity
+        Each class (one inverter, count 1) and the grid.
+    frame : str
+    band : tuple of float
+        Frequencies covered [Hz].
+    band_limited : bool
+        True when a scan limits the band (margins outside it are unknown).
+    frequency : ndarray
+    notes : tuple of str
+    """
+    modulus_margin: float
+    modulus_frequency: float
+    gain_margin: float
+    gain_frequency: float
+    phase_margin: float
+    phase_frequency: float
+    passivity: tuple
+    frame: str
+    band: tuple
+    band_limited: bool
+    frequency: np.ndarray = field(repr=False)
+    notes: tuple = ()
+
+    def to_dict(self) -> dict:
+        """Plain types for JSON (``nan`` where undefined; see ``notes``)."""
+        return {
+            "modulus_margin": self.modulus_margin, "modulus_frequency_Hz": self.modulus_frequency,
+            "gain_margin": self.gain_margin,
+            "gain_margin_dB": float(20 * np.log10(self.gain_margin))
+            if np.isfinite(self.gain_margin) and self.gain_margin > 0 else float("nan"),
+            "gain_frequency_Hz": self.gain_frequency,
+            "phase_margin_deg": self.phase_margin, "phase_frequency_Hz": self.phase_frequency,
+            "passivity": [{"port": p.name, "minimum_index": p.minimum,
+                           "minimum_frequency_Hz": p.minimum_frequency,
+                           "nonpassive_bands_Hz": [list(b) for b in p.bands]} for p in self.passivity],
+            "frame": self.frame, "band_Hz": list(self.band), "band_limited": self.band_limited,
+            "points": int(self.frequency.size), "notes": list(self.notes)}
+
+
+def _passivity_index(V):
+    """``lambda_min(Hermitian part) / sigma_max`` of (S, m, m) responses."""
+    H = 0.5 * (V + np.conj(np.swapaxes(V, -1, -2)))
+    lam = np.linalg.eigvalsh(H)[..., 0]
+    smax = np.linalg.norm(V, ord=2, axis=(-2, -1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(smax > 0, lam / smax, 0.0)
+
+
+_NU_TOL = 1e-9          # |nu| below this is round-off of a lossless port (R = 0)
+
+
+def _bands(f, nu):
+    neg = nu < -_NU_TOL
+    out = []
+    i = 0
+    while i < f.size:
+        if not neg[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < f.size and neg[j + 1]:
+            j += 1
+        a = f[i] if i == 0 else f[i - 1] + nu[i - 1] / (nu[i - 1] - nu[i]) * (f[i] - f[i - 1])
+        b = f[j] if j == f.size - 1 else f[j] + nu[j] / (nu[j] - nu[j + 1]) * (f[j + 1] - f[j])
+        out.append((float(a), float(b)))
+        i = j + 1
+    return tuple(out)
+
+
+def _crossovers(f, lam):
+    """Gain and phase margins of the loci ``lam`` (S, n) (module docstring)."""
+    gm, gf, pm, pf = np.nan, np.nan, np.nan, np.nan
+    best_g, best_p = np.inf, np.inf
+    for k in range(lam.shape[1]):
+        a, b = lam[:-1, k], lam[1:, k]
+        sc = (np.sign(a.imag) != np.sign(b.imag)) & (a.imag != b.imag)
+        for i in np.flatnonzero(sc):
+            t = a[i].imag / (a[i].imag - b[i].imag)
+            re = a[i].real + t * (b[i].real - a[i].real)
+            if re < 0 and abs(np.log(-re)) < best_g:
+                best_g, gm, gf = abs(np.log(-re)), 1.0 / -re, f[i] + t * (f[i + 1] - f[i])
+        ma, mb = np.abs(a), np.abs(b)
+        for i in np.flatnonzero((ma - 1) * (mb - 1) < 0):
+            t = (1 - ma[i]) / (mb[i] - ma[i])
+            z = a[i] + t * (b[i] - a[i])
+            margin = (np.degrees(np.angle(z)) + 360.0) % 360.0 - 180.0      # 180 + arg, wrapped
+            if abs(margin) < best_p:
+                best_p, pm, pf = abs(margin), margin, f[i] + t * (f[i + 1] - f[i])
+    return float(gm), float(gf), float(pm), float(pf)
+
+
+def margins(population, grid, delay: str = "exact", feeders=None, frequency=None) -> Margins:
+    """Modulus, gain and phase margins and passivity indices (module docstring).
+
+    Parameters
+    ----------
+    population : sequence of (Inverter or Port, count)
+    grid : Grid, Network or impedance Port
+    delay : str, default "exact"
+        Delay model of the model inverters.
+    feeders : sequence of (Grid or None), optional
+        One per class, in population order.
+    frequency : array_like, optional
+        Samples [Hz]; default the criterion's grid (models) or the scans' samples.
+
+    Returns
+    -------
+    Margins
+    """
+    from .population import check_feeders
+    pop = check_ports_population(population)
+    fd = check_feeders(feeders, len(pop))
+    keep = [k for k, (_, n) in enumerate(pop) if n > 0]
+    classes = [pop[k][0] for k in keep]
+    counts = np.array([[pop[k][1] for k in keep]])
+    fdk = None if fd is None else [fd[k] for k in keep]
+    ports = [class_port(c, delay) for c in classes]
+    gp = grid_port(grid)
+    limited = is_band_limited(gp) or any(is_band_limited(p) for p in ports)
+    notes = []
+    if frequency is None and not limited:
+        feats = [ft for p in ports + [gp] for ft in p.features()]
+        frequency = base_omega(feats, 1e5)[1:] / TWO_PI
+    loop = BandLoop(classes, grid, delay, fdk, frequency)
+    f = loop.frequency
+    L = loop.return_ratio(counts)[0]
+    eye = np.eye(L.shape[-1])
+    sig = np.linalg.svd(eye + L, compute_uv=False)[:, -1]
+    i = int(np.argmin(sig))
+    mm, mf = float(sig[i]), float(f[i])
+    if not limited and 0 < i < f.size - 1:                     # refine the minimum of a model
+        fine = BandLoop(classes, grid, delay, fdk, np.linspace(f[i - 1], f[i + 1], 401))
+        s2 = np.linalg.svd(eye + fine.return_ratio(counts)[0], compute_uv=False)[:, -1]
+        j = int(np.argmin(s2))
+        if s2[j] < mm:
+            mm, mf = float(s2[j]), float(fine.frequency[j])
+    lam = loop.loci(counts)[0]
+    gm, gf, pm, pf = _crossovers(f, lam)
+    if not np.isfinite(gm):
+        notes.append("gain_margin: no locus crosses the negative real axis in the band")
+    if not np.isfinite(pm):
+        notes.append("phase_margin: no locus crosses the unit circle in the band")
+    pas = []
+    names = [f"class {k}" for k in keep] + ["grid"]
+    for name, V in zip(names, list(loop.Y) + [loop.Zg]):
+        nu = _passivity_index(V)
+        j = int(np.argmin(nu))
+        pas.append(PortPassivity(name, f, nu, _bands(f, nu), float(nu[j]), float(f[j])))
+    if limited:
+        notes.append(f"band-limited: margins hold on {loop.band[0]:.6g}..{loop.band[1]:.6g} Hz only")
+    return Margins(modulus_margin=mm, modulus_frequency=mf, gain_margin=gm, gain_frequency=gf,
+                   phase_margin=pm, phase_frequency=pf, passivity=tuple(pas), frame=loop.frame,
+                   band=loop.band, band_limited=bool(limited), frequency=f, notes=tuple(notes))
