@@ -265,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _extra_commands():
     """Sub-commands defined in other study modules (reproduce, atlas, simulate)."""
     found = []
-    for name in ("studies.paper", "studies.atlas", "studies.simulate"):
+    for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.margins"):
         try:
             module = __import__(name, fromlist=["register"])
         except ModuleNotFoundError as exc:
