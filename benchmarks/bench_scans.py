@@ -1,0 +1,47 @@
+"""Verdict times on scans (issue 9): a 2-port dq population from 1,000-point scans
+beside the model path (exact delay, adaptive grid). Not a timed test.
+
+    python benchmarks/bench_scans.py
+"""
+
+import time
+
+import numpy as np
+
+from criteria import is_stable
+from criteria.bandlimited import BandLoop
+from impedance import Grid, Inverter, Scan
+
+
+def best(fn, repeat=20):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main():
+    inv = Inverter.paper()
+    a, b = inv.with_delay(67.5e-6), inv.with_delay(75e-6)
+    grid = Grid(L=38e-6)
+    f = np.geomspace(1, 1e4, 1000)
+    sa, sb = Scan.from_model(a, f, frame="dq"), Scan.from_model(b, f, frame="dq")
+    sg = Scan.from_model(grid, f, frame="dq")
+    pop_scan, pop_model = [(sa, 8), (sb, 10)], [(a, 8), (b, 10)]
+    is_stable(pop_model, grid)                    # warm the alone-verdict cache
+    t_scan = best(lambda: is_stable(pop_scan, sg))
+    t_model = best(lambda: is_stable(pop_model, grid), repeat=5)
+    loop = BandLoop([sa, sb], sg)
+    counts = np.column_stack([np.full(100, 8.0), np.arange(100.0)])
+    t_batch = best(lambda: loop.judge(counts), repeat=10)
+    print(f"2-port dq population, scans of {f.size} points: {t_scan * 1e3:.2f} ms per verdict "
+          f"(target < 5 ms)")
+    print(f"same population, model path (exact delay, adaptive grid): {t_model * 1e3:.2f} ms")
+    print(f"BandLoop.judge, 100 count vectors at once: {t_batch * 1e3:.2f} ms "
+          f"({t_batch * 10:.3f} ms per verdict)")
+
+
+if __name__ == "__main__":
+    main()
