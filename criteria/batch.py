@@ -20,86 +20,61 @@ the crossing direction: ``ds/dN = -A / (dF/ds)`` (implicit function theorem),
 so ``Re(ds/dN) = Im(A / (dF/dw))`` on the axis and a pair enters the right
 half plane when it is positive.
 
-A class that is unstable alone makes the plant unstable at every count
-(interface of issue 8): such problems get no boundaries and an
-:class:`AloneInstability` record.
+Classes unstable alone (:class:`criteria.boundaries.AloneInstability`), as
+:func:`criteria.critical_counts` treats them: a base class of count above one
+makes every count unstable (no search); an added class makes every count above
+one unstable (its differential modes see a stiff bus), so the search runs on
+``(0, 1]`` only (one inverter sees ``L2 + Lg`` and may be stable on a soft
+grid). The open-loop RHP poles of the classes present (``Y_pv``'s, counted by
+:func:`criteria.alone_verdict`) are added to the closed-loop count at the start.
 """
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
 
-from impedance import Grid, Inverter, characteristic, check_delay_model
+from impedance import Grid, Inverter, check_delay_model
 from impedance.inverter import _norton_arrays
 
-from .nyquist import alone_verdict, class_features
+from .nyquist import alone_verdict, class_features, merge_population
 from .population import check_count, check_population
 from .winding import phase_change
 
-__all__ = ["AloneInstability", "BoundaryProblem", "BatchBoundaries", "solve_boundaries",
-           "alone_instability"]
+__all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries"]
 
 TWO_PI = 2 * np.pi
 F_TOP = 1e6          # top of the shared grid [Hz]; the loci are settled there
 _NO_FEEDER = Grid(L=0.0)
 _FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
 
-try:                                                  # H-criteria's class, once merged
-    from .boundaries import AloneInstability          # type: ignore[attr-defined]
-except ImportError:
-    @dataclass(frozen=True)
-    class AloneInstability:
-        """A class unstable on its own on a stiff bus (issue 8, interface 1).
-
-        Attributes
-        ----------
-        Td : float
-            Delay of that class [s].
-        frequency : float
-            Frequency of its unstable mode [Hz] (nan only if truly unknown).
-        criterion : str
-            E.g. ``"nyquist (exact delay)"``.
-        role : str
-            ``"base"`` or ``"added"``.
-        """
-        Td: float
-        frequency: float
-        criterion: str
-        role: str
-
-
-@functools.lru_cache(maxsize=1024)
-def _unstable_mode(inv: Inverter, delay: str) -> float:
-    """Frequency [Hz] of the rightmost RHP zero of the characteristic of ``inv``."""
-    from .poles import alone_poles
-    p = alone_poles(inv, "pade6" if delay == "exact" else delay)
-    p = p[(p.real > 0) & (p.imag >= 0)]
-    if p.size == 0:
-        return float("nan")
-    s = complex(p[np.argmax(p.real)])
-    if delay == "exact":                              # Newton on the retarded quasi-polynomial
-        for _ in range(30):
-            h = 1e-7 * abs(s)
-            f = characteristic(inv, s, delay)
-            df = (characteristic(inv, s + h, delay) - characteristic(inv, s - h, delay)) / (2 * h)
-            step = complex(f / df)
-            s -= step
-            if abs(step) < 1e-12 * abs(s):
-                break
-    return float(abs(s.imag) / TWO_PI)
-
-
-def alone_instability(inv: Inverter, delay: str, role: str):
-    """:class:`AloneInstability` for ``inv`` if it is unstable alone, else None."""
-    if alone_verdict(inv, delay).stable:
-        return None
-    crit = "nyquist (exact delay)" if delay == "exact" else f"nyquist ({delay})"
-    return AloneInstability(Td=float(inv.Td), frequency=_unstable_mode(inv, delay),
-                            criterion=crit, role=role)
+def _alone_records(p: BoundaryProblem, delay: str):
+    """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``, as
+    :func:`criteria.critical_counts` defines them (module docstring of
+    :mod:`criteria.boundaries`): a base class of count above one unstable alone
+    makes every count unstable (``unstable_above = 0``); an added class unstable
+    alone makes every count above one unstable (``1 - `` the count of an identical
+    base class, no feeders)."""
+    from .boundaries import _alone_instability
+    feeders = p.feeders is not None
+    present = tuple((inv, n) for inv, n in p.base if n > 0) if feeders else \
+        merge_population(p.base)
+    recs = [r for r in (_alone_instability("nyquist", inv, delay, {}, "base", n)
+                        for inv, n in present) if r is not None]
+    P0 = sum(alone_verdict(inv, delay).rhp_zeros for inv, _ in present)
+    if any(r.count > 1 for r in recs):
+        return tuple(recs), 0.0, P0
+    above = float("inf")
+    same = 0.0 if feeders else dict(present).get(p.added, 0.0)
+    if not (same > 0):                                # the added class is a new class
+        P0 += alone_verdict(p.added, delay).rhp_zeros
+    rec = _alone_instability("nyquist", p.added, delay, {}, "added")
+    if rec is not None:
+        recs.append(rec)
+        above = max(0.0, 1.0 - same)
+    return tuple(recs), above, P0
 
 
 @dataclass(frozen=True)
@@ -163,7 +138,11 @@ class BatchBoundaries:
         Per candidate: +1 a pair enters the right half plane as N grows, -1 it
         leaves, 0 it touches (NaN padding).
     unstable_alone : tuple of tuple of AloneInstability
-        Per problem; non-empty means unstable at every count (no boundaries).
+        Per problem, the classes present that are unstable alone.
+    unstable_above : ndarray
+        Per problem, the count above which it is unstable whatever the
+        aggregated loop does (``inf``, ``1 - same`` for an added class unstable
+        alone, 0 for a base class of count above one unstable alone).
     margin_count : ndarray or None
         Smallest count > 0 at which ``min_w |1 + L(jw)|`` drops below the
         margin (``inf`` if never up to ``n_max``), when a margin was asked for.
@@ -182,6 +161,7 @@ class BatchBoundaries:
     margin_count: np.ndarray | None = None
     notes: tuple = ()
     frequency_points: int = field(default=0)
+    unstable_above: np.ndarray | None = None
 
     def __len__(self):
         return self.counts.shape[0]
@@ -195,9 +175,10 @@ class BatchBoundaries:
                   stable_at_start=bool(self.stable_at_start[i]),
                   candidates=tuple(float(x) for x in self.candidates[i] if not np.isnan(x)),
                   method=self.method, delay=self.delay, n_max=float(self.n_max[i]),
-                  note=self.notes[i] if self.notes else "")
-        if "unstable_alone" in {fl.name for fl in fields(Boundaries)}:
-            kw["unstable_alone"] = self.unstable_alone[i]
+                  note=self.notes[i] if self.notes else "",
+                  unstable_alone=self.unstable_alone[i])
+        if self.unstable_above is not None:
+            kw["unstable_above"] = float(self.unstable_above[i])
         return Boundaries(**kw)
 
 
@@ -350,12 +331,13 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
         if any(p.feeders is not None and any(f.L or f.R for f in p.feeders) for p in probs):
             raise ValueError("margin= is defined for one port (no feeders)")
     P = len(probs)
-    alone = []
-    for p in probs:
-        recs = [alone_instability(inv, delay, "base") for inv, n in p.base if n > 0]
-        recs.append(alone_instability(p.added, delay, "added"))
-        alone.append(tuple(r for r in recs if r is not None))
-    act = np.array([i for i in range(P) if not alone[i]], dtype=int)
+    alone, above, P_open = [], np.full(P, np.inf), np.zeros(P, dtype=int)
+    for i, p in enumerate(probs):
+        recs, above[i], P_open[i] = _alone_records(p, delay)
+        alone.append(recs)
+    n_max = np.array([p.n_max for p in probs])
+    top = np.minimum(n_max, above)                    # the search range (0, top]
+    act = np.array([i for i in range(P) if top[i] > 0], dtype=int)
     cls_ix, grid_ix, loop_ix = _Index(), _Index(), _Index()
     zero = grid_ix(_NO_FEEDER)
     a_p, g_p, fa_p, b_p = (np.zeros(act.size, dtype=int) for _ in range(4))
@@ -368,7 +350,6 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
         b_p[j] = loop_ix((key, g_p[j]))
     feeders = bool(np.any(fa_p != zero)) or any(f != zero for k, _ in loop_ix.items for *_, f in k)
     model = _Model(cls_ix.items, grid_ix.items, loop_ix.items, delay)
-    n_max = np.array([p.n_max for p in probs])
     cand = [[] for _ in range(P)]                     # (count, frequency [Hz], direction)
     margin_count = np.full(P, np.inf) if margin is not None else None
     Z0 = np.zeros(P, dtype=int)
@@ -401,7 +382,7 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
         for k in np.nonzero((np.abs(turns + z_loop) > 0.1) | (not pc.converged))[0]:
             for j in np.nonzero(b_p == k)[0]:
                 notes[act[j]] = "base loop winding not clean"
-        Z0[act] = z_loop[b_p]
+        Z0[act] = z_loop[b_p] + P_open[act]
         br_p, br_i = [], []
         G = len(grid_ix.items)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -427,7 +408,7 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
             sb = np.signbit(im)
             r, c = np.nonzero(sb[:, 1:] != sb[:, :-1])
             qa, qb = q[r, c], q[r, c + 1]
-            nm = n_max[act[j[r]]]
+            nm = top[act[j[r]]]
             ok = (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * nm) \
                 & np.isfinite(qa) & np.isfinite(qb)
             br_p.append(j[r[ok]])
@@ -449,7 +430,7 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
             wc = _illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1])
             jj = br_p
             qc, _, A = q_at(jj, wc)
-            keep = ((qc.real > 0) & (qc.real <= n_max[act[jj]])
+            keep = ((qc.real > 0) & (qc.real <= top[act[jj]])
                     & (np.abs(qc.imag) <= 1e-6 * np.abs(qc)))
             jj, wc, cnt, A = jj[keep], wc[keep], qc.real[keep], A[keep]
             # crossing direction: Re(ds/dN) = Im(A / dF/dw), F = (1 + L_B) + N A
@@ -460,7 +441,7 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
             d = np.where(np.abs(ratio.imag) <= 1e-9 * np.abs(ratio), 0, np.sign(ratio.imag))
             for k in range(jj.size):
                 cand[act[jj[k]]].append((float(cnt[k]), float(wc[k] / TWO_PI), int(d[k])))
-    return _assemble(probs, cand, Z0, alone, notes, n_max, delay, margin_count, W)
+    return _assemble(probs, cand, Z0, alone, notes, n_max, top, above, delay, margin_count, W)
 
 
 def _margin_count(F0, A, margin):
@@ -482,11 +463,11 @@ def _margin_count(F0, A, margin):
     return np.min(lo, axis=1)
 
 
-def _assemble(probs, cand, Z0, alone, notes, n_max, delay, margin_count, W):
+def _assemble(probs, cand, Z0, alone, notes, n_max, top, above, delay, margin_count, W):
     P = len(probs)
     out_c, out_f, stable0 = [], [], np.zeros(P, dtype=bool)
     for i in range(P):
-        if alone[i]:
+        if top[i] <= 0:
             out_c.append([]), out_f.append([])
             continue
         cs = sorted(cand[i])
@@ -506,7 +487,7 @@ def _assemble(probs, cand, Z0, alone, notes, n_max, delay, margin_count, W):
             k = g + 1
         if not consistent or notes[i]:
             notes[i] = notes[i] or "crossing directions inconsistent with the winding at the start"
-            bc, bf, stable0[i] = _by_verdicts(probs[i], cs, delay)
+            bc, bf, stable0[i] = _by_verdicts(probs[i], cs, delay, top[i])
         out_c.append(bc), out_f.append(bf)
     B = max([len(c) for c in out_c] + [0])
     Cn = max([len(c) for c in cand] + [0])
@@ -515,19 +496,19 @@ def _assemble(probs, cand, Z0, alone, notes, n_max, delay, margin_count, W):
     for i in range(P):
         counts[i, :len(out_c[i])], freqs[i, :len(out_f[i])] = out_c[i], out_f[i]
         cs = sorted(cand[i])
-        if cs and not alone[i]:
+        if cs and top[i] > 0:
             cands[i, :len(cs)] = [c[0] for c in cs]
             dirs[i, :len(cs)] = [c[2] for c in cs]
     return BatchBoundaries(counts=counts, frequencies=freqs, stable_at_start=stable0,
                            candidates=cands, directions=dirs, unstable_alone=tuple(alone),
                            n_max=n_max, delay=delay, margin_count=margin_count,
-                           notes=tuple(notes), frequency_points=W)
+                           notes=tuple(notes), frequency_points=W, unstable_above=above)
 
 
-def _by_verdicts(p, cs, delay):
+def _by_verdicts(p, cs, delay, top):
     """The per-problem way: verdicts 0.005 (or less) either side of each candidate."""
     values = [c for c, _, _ in cs]
-    edges = [0.0] + values + [p.n_max]
+    edges = [0.0] + values + [top]
     probes = [min(1e-3, edges[1] / 2)]
     for k, c in enumerate(values):
         d = min(0.005, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)

@@ -337,9 +337,11 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     Every method proposes the counts where a closed-loop pole pair of the
     aggregated loop reaches the imaginary axis (Nyquist: zeros of ``Im q``;
     poles and sampled: sign changes of the spectral abscissa or radius over
-    the count); each candidate is then confirmed by two verdicts of the same
-    method, 0.005 inverters (or less, if candidates are closer) on either
-    side. Classes unstable alone are reported in ``unstable_alone``, never as
+    the count). Nyquist is a batch of one of :func:`criteria.batch.solve_boundaries`
+    (which side is stable follows from the closed-loop RHP poles at the start
+    and the crossing direction of each pair); poles and sampled confirm each
+    candidate by two verdicts of the same method, 0.005 inverters (or less, if
+    candidates are closer) on either side. Classes unstable alone are reported in ``unstable_alone``, never as
     a boundary (module docstring): with the added class unstable alone the
     search stops at one inverter (beyond, its differential modes are
     unstable); with a base class of count above one unstable alone every
@@ -382,6 +384,10 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     if method == "sampled" and delay != "exact":
         raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
                          f"'exact', got {delay!r}")
+    if method == "nyquist":                              # one code path: a batch of one
+        from .batch import BoundaryProblem, solve_boundaries
+        return solve_boundaries([BoundaryProblem(base, added, grid, feeders, n_max)],
+                                delay=delay).boundaries(0)
     present = merge_population(base) if feeders is None else \
         tuple((inv, n) for inv, n in base if n > 0)
     alone = [_alone_instability(method, inv, delay, options, "base", n) for inv, n in present]

@@ -164,7 +164,8 @@ def _solve_chunk(problems, delay, margin):
     b = solve_boundaries(problems, delay=delay, margin=margin)
     alone_f = np.array([r[0].frequency if r else np.nan for r in b.unstable_alone])
     flag = np.array([bool(r) for r in b.unstable_alone])
-    return (b.counts, b.frequencies, b.stable_at_start, flag, alone_f, b.margin_count)
+    return (b.counts, b.frequencies, b.stable_at_start, flag, alone_f, b.margin_count,
+            b.unstable_above)
 
 
 def _run(chunks, delay, margin, scheduler, progress):
@@ -226,12 +227,14 @@ def _pad(arrays, width):
 
 
 def _bands(counts, stable0, n_max):
-    """Lowest and highest integer count of each stable band (as ``stable_counts``)."""
+    """Lowest and highest integer count of each stable band (as ``stable_counts``, over
+    ``0 < N <= n_max``; ``n_max`` per problem: the search top ``min(n_max, unstable_above)``)."""
     P, B = counts.shape
     nb = np.sum(~np.isnan(counts), axis=1)
+    n_max = np.broadcast_to(np.asarray(n_max, dtype=float), (P,))
     edges = np.concatenate([np.zeros((P, 1)), counts, np.full((P, 1), np.nan)], axis=1)
     edges[np.arange(P), nb + 1] = n_max
-    top = np.floor(n_max)
+    top = np.floor(n_max + 1e-9)
     K = B // 2 + 1
     low, high = np.full((P, K), np.nan), np.full((P, K), np.nan)
     for k in range(K):
@@ -298,9 +301,10 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
     -------
     xarray.Dataset
         ``critical_count``, ``crossing_frequency`` [Hz] (axes, boundary);
-        ``stable_at_start``, ``hosting_count``, ``hosting_mw`` [MW] (rated
-        power of the added inverters at the hosting count), ``unstable_alone``,
-        ``alone_frequency`` [Hz] (axes); ``stable_low``, ``stable_high``
+        ``stable_at_start``, ``hosting_count`` (the largest ``N`` with every
+        count ``1..N`` stable; 0 if one inverter is not), ``hosting_mw`` [MW]
+        (rated power of the added inverters at the hosting count),
+        ``unstable_alone``, ``unstable_above``, ``alone_frequency`` [Hz] (axes); ``stable_low``, ``stable_high``
         (axes, band). With ``samples``: ``probability_unstable`` (axes,
         count), ``hosting_count_confidence`` (axes), ``sample_hosting_count``
         (axes, sample) and the draws ``draw_<field>`` (sample, class).
@@ -362,10 +366,12 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
     counts, freqs = _pad([r[0] for r in res], B), _pad([r[1] for r in res], B)
     stable0 = np.concatenate([r[2] for r in res])
     flag, alone_f = np.concatenate([r[3] for r in res]), np.concatenate([r[4] for r in res])
-    low, high = _bands(counts, stable0, n_max)
-    first = counts[:, 0] if B else np.full(len(problems), np.nan)
-    hosting = np.where(stable0, np.where(np.isnan(first), np.floor(n_max),
-                                         np.ceil(first - 1e-9) - 1), 0).astype(int)
+    above = np.concatenate([r[6] for r in res])
+    low, high = _bands(counts, stable0, np.minimum(n_max, above))
+    # every count 1..hosting is stable (0 when one inverter is not)
+    with np.errstate(invalid="ignore"):
+        has_one = (low <= 1) & (high >= 1)
+    hosting = np.where(has_one, high, 0).max(axis=1, initial=0).astype(int)
     M = int(np.prod(shape))
     rated = np.array([p.added.rating for p in problems[:M]])
     dims = tuple(names)
@@ -387,8 +393,9 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
         "stable_high": (dims + ("band",), at(high),
                         dict(one, long_name="highest stable count of band")),
         "unstable_alone": (dims, at(flag).astype(np.int8),
-                           dict(one, long_name="a class is unstable alone: unstable at every "
-                                               "count (1/0)")),
+                           dict(one, long_name="a class present is unstable alone (1/0)")),
+        "unstable_above": (dims, at(above), dict(one, long_name=(
+            "count above which differential modes of a class unstable alone are unstable"))),
         "alone_frequency": (dims, at(alone_f),
                             {"units": "Hz", "long_name": "mode of the class unstable alone"}),
     }

@@ -62,17 +62,22 @@ def test_pade_delay_equals_per_problem(inv):
     _same(batch, 0, critical_counts(p.base, p.added, grid, delay="pade2"))
 
 
-def test_added_class_unstable_alone_has_no_boundary(inv):
+def test_added_class_unstable_alone_is_searched_up_to_one(inv):
     grid = Grid(L=38e-6)
     bad = inv.with_delay(90e-6)                       # past the eq. 11 limit (85.92 us)
     batch = solve_boundaries([((), bad, grid), (((inv, 4.0),), bad, grid)])
     lim = delay_limit(inv)
     for i in range(2):
-        assert np.all(np.isnan(batch.counts[i])) and not batch.stable_at_start[i]
+        assert not batch.stable_at_start[i] and batch.unstable_above[i] == 1.0
+        assert np.all(np.nan_to_num(batch.counts[i]) < 1)
         (rec,) = batch.unstable_alone[i]
         assert rec.role == "added" and rec.Td == 90e-6 and "nyquist" in rec.criterion
         # the mode has moved a little from where it crossed the axis at the limit
         assert rec.frequency == pytest.approx(lim.frequency, rel=0.1)
+    # alone on this grid one inverter (L2 + Lg) is stable: a boundary below 1; on the
+    # base of four it is not
+    assert np.sum(~np.isnan(batch.counts[0])) == 1 and nyquist_verdict([(bad, 1)], grid).stable
+    assert np.all(np.isnan(batch.counts[1]))
     for n in (1, 2, 5, 40):
         assert not nyquist_verdict([(inv, 4.0), (bad, n)], grid).stable
 
@@ -131,3 +136,55 @@ def test_bad_input(inv):
         solve_boundaries([BoundaryProblem((), inv, grid, n_max=0)])
     with pytest.raises(ValueError, match="delay"):
         solve_boundaries([((), inv, grid)], delay="pade9")
+
+
+# --- the batched solver against the old per-problem search (tests/criteria/per_problem_reference.py)
+
+def _equal_to_reference(batch, i, ref):
+    b = batch.boundaries(i)
+    assert len(b.counts) == len(ref.counts), (i, b.counts, ref.counts)
+    np.testing.assert_allclose(b.counts, ref.counts, atol=1e-6, rtol=0)
+    np.testing.assert_allclose(b.frequencies, ref.frequencies, rtol=1e-6)
+    assert b.stable_at_start == ref.stable_at_start, i
+    assert b.unstable_alone == ref.unstable_alone, i
+    assert b.unstable_above == ref.unstable_above, i
+
+
+def test_batch_equals_old_per_problem_search_on_the_paper_tables(inv):
+    from tests.criteria.per_problem_reference import reference_critical_counts
+    grid = Grid(L=38e-6, R=0)
+    probs = paper_problems(inv)
+    batch = solve_boundaries([(p.base, p.added, grid) for p in probs])
+    for i, p in enumerate(probs):
+        _equal_to_reference(batch, i, reference_critical_counts(p.base, p.added, grid))
+    assert sum(len(batch.boundaries(i)) for i in range(len(probs))) == 46
+
+
+def test_batch_equals_old_per_problem_search_on_random_and_odd_plants(inv):
+    from tests.criteria.per_problem_reference import reference_critical_counts
+    rng = np.random.default_rng(7)
+    bad = inv.with_delay(90e-6)                       # past the eq. 11 limit: unstable alone
+    probs = []
+    for k in range(8):                                # resistance, mixed bases, kd retuned
+        base = tuple((inv.with_delay(rng.uniform(50e-6, 84e-6)), float(rng.integers(1, 30)))
+                     for _ in range(rng.integers(0, 3)))
+        added = inv.with_delay(rng.uniform(50e-6, 84e-6)).replace(kd=rng.uniform(0.0014, 0.002))
+        grid = Grid(L=rng.uniform(20e-6, 60e-6), R=rng.uniform(0, 0.6e-3))
+        fd = None
+        if k % 2:                                     # class feeders, some with resistance
+            fd = tuple(Grid(L=rng.uniform(0.01e-6, 0.05e-6), R=rng.uniform(0, 1e-4))
+                       for _ in range(len(base) + 1))
+        probs.append(BoundaryProblem(base, added, grid, fd, n_max=1200))
+    soft, stiff = Grid(L=300e-6, R=1e-3), Grid(L=10e-6)
+    probs += [BoundaryProblem((), bad, soft), BoundaryProblem((), bad, stiff),
+              BoundaryProblem(((inv, 4.0),), bad, soft),          # added alone, plain base
+              BoundaryProblem(((bad, 0.5),), bad, soft),          # same class: above 1 - 0.5
+              BoundaryProblem(((bad, 1.0),), inv, soft, n_max=500),  # base alone, count 1
+              BoundaryProblem(((bad, 3.0),), inv, soft),          # base alone, count 3
+              BoundaryProblem(((bad, 1.0),), inv, soft, (Grid(L=0.02e-6), None), n_max=500)]
+    batch = solve_boundaries(probs)
+    for i, p in enumerate(probs):
+        ref = reference_critical_counts(p.base, p.added, p.grid, n_max=p.n_max,
+                                        feeders=p.feeders)
+        _equal_to_reference(batch, i, ref)
+    assert any(len(batch.boundaries(i)) for i in range(8, len(probs)))

@@ -76,8 +76,15 @@ def test_all_classes_axis_retunes_base_and_added(inv):
 def test_added_unstable_alone_in_the_map(inv):
     ds = hosting_map(inv, Grid(L=38e-6), {"Td": [75e-6, 90e-6]})
     assert ds["unstable_alone"].values.tolist() == [0, 1]
-    assert ds["hosting_count"].sel(Td=90e-6).item() == 0
-    assert np.isnan(ds["critical_count"].sel(Td=90e-6).values).all()
+    assert ds["unstable_above"].values.tolist() == [np.inf, 1.0]
+    # one such inverter sees L2 + Lg and is stable on this grid; two are not
+    assert nyquist_verdict([(inv.with_delay(90e-6), 1)], Grid(L=38e-6)).stable
+    assert not nyquist_verdict([(inv.with_delay(90e-6), 2)], Grid(L=38e-6)).stable
+    assert ds["hosting_count"].sel(Td=90e-6).item() == 1
+    c = _counts(ds, Td=90e-6)
+    assert len(c) == 1 and 0 < c[0] < 1
+    ds = hosting_map(inv, Grid(L=38e-6), {"Td": [90e-6]}, base=((inv, 4.0),))
+    assert ds["hosting_count"].item() == 0 and np.isnan(ds["critical_count"].values).all()
     assert 2000 < ds["alone_frequency"].sel(Td=90e-6).item() < 5000
 
 
