@@ -3,8 +3,21 @@
 The counts are a DataArray with an ``inverter`` dimension whose labels are
 those of an admittance sweep (:func:`impedance.sweep`) and any other
 dimensions (a population index, a count axis, a grid of two class counts...).
-All populations are judged in one vectorized evaluation on a common grid,
-refined wherever any of them needs it.
+Without feeders the loop is linear in the counts, ``L = sum_k N_k L_k`` with
+``L_k = Z_g Y_pv,k`` (eq. 15), so every class's ``L_k`` is evaluated once on one
+shared grid, refined until each ``L_k`` turns by at most pi/32 and changes its
+modulus by at most 5 % between neighbouring samples; the winding of ``1 + L``
+of every population is then counted from the crossings of the negative real
+axis of the sampled locus (the whole contour: twice the positive half plus the
+passage through ``w = 0``; the arc at infinity maps to ``F_inf > 0``). Between
+samples the chord of ``1 + L`` is at most ``sum_k N_k |dL_k|`` and the locus
+stays within a sagitta (``tan(pi/128) / 2`` of the chord for a term turning
+by pi/32) of it; where a population's polygon may come closer to the origin
+than that, the shared grid is split there (four rounds at most, the union over
+such populations), and what is still undecided, or has a locus that has not
+settled at the top of the grid, is judged again by the per-population
+refined Nyquist path (:class:`criteria.nyquist._Loop`). With feeders (a
+determinant not linear in the counts) every population takes that path.
 """
 
 from __future__ import annotations
@@ -14,7 +27,8 @@ import xarray as xr
 
 from impedance import Grid, inverters_from_sweep, make_dataset, validate_dataset
 
-from .nyquist import _Loop
+from .nyquist import _Loop, alone_verdict, class_features, stability_rule
+from .winding import phase_change
 from .population import check_count, check_feeders
 
 __all__ = ["stability_map"]
@@ -22,6 +36,11 @@ __all__ = ["stability_map"]
 #: Populations judged together (their loci share one refined grid); bounds memory
 #: at about CHUNK x 200,000 refinement points.
 CHUNK = 64
+#: (populations x frequency points) held at once by the shared-grid path.
+BLOCK = 50_000          # small blocks stay in cache: about 2x faster than large ones
+TWO_PI = 2 * np.pi
+#: Relative closeness to the origin below which the shared grid cannot decide.
+GUARD = 0.0125          # sagitta / chord of an arc turning by pi/32: tan(pi/128) / 2
 
 
 def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> xr.Dataset:
@@ -47,8 +66,9 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
     -------
     xarray.Dataset
         ``stable``, ``encirclements``, ``open_loop_rhp_poles``,
-        ``closest_approach`` over the dimensions of ``counts`` other than
-        ``inverter``, and ``counts`` itself.
+        ``closest_approach`` (``min |1 + L(jw)|`` on the grid that judged the
+        population: the shared one or its own refined one) over the dimensions
+        of ``counts`` other than ``inverter``, and ``counts`` itself.
     """
     validate_dataset(sweep_ds)
     if sweep_ds.attrs.get("pvhosting_kind") != "admittance_sweep":
@@ -74,13 +94,12 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
     if np.any(rows.sum(axis=1) == 0):
         raise ValueError("every population needs at least one inverter (a row of counts is all zero)")
     fd = check_feeders(feeders, len(labels))
-    loop = _Loop([invs[lbl] for lbl in labels], grid, delay, fd)
-    # the sweep's grid would be too narrow for the tail; let the loop choose and settle
-    parts = []
-    for i in range(0, rows.shape[0], CHUNK):
-        pc, N, P, _, stable = loop.verdicts(rows[i:i + CHUNK])
-        parts.append((N, P, stable, np.abs(pc.values).min(axis=-1)))
-    N, P, stable, closest = (np.concatenate(x) for x in zip(*parts))
+    classes = [invs[lbl] for lbl in labels]
+    loop = _Loop(classes, grid, delay, fd)
+    if loop.feeders is None:
+        N, P, stable, closest = _shared_grid_verdicts(loop, rows)
+    else:
+        N, P, stable, closest = _refined_verdicts(loop, rows)
     shape = [c.sizes[d] for d in other]
     dims = tuple(other)
     coords = {d: c[d] for d in other if d in c.coords}
@@ -109,3 +128,106 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
     return make_dataset("stability_map", data, coords,
                         {"delay_model": delay, "method": "nyquist",
                          "grid_L": grid.L, "grid_R": grid.R})
+
+
+def _refined_verdicts(loop, rows):
+    """Per-chunk refined Nyquist verdicts: ``(N, P, stable, closest)``."""
+    # the sweep's grid would be too narrow for the tail; let the loop choose and settle
+    parts = []
+    for i in range(0, rows.shape[0], CHUNK):
+        pc, N, P, _, stable = loop.verdicts(rows[i:i + CHUNK])
+        parts.append((N, P, stable, np.abs(pc.values).min(axis=-1)))
+    if not parts:
+        return (np.zeros(0, dtype=int),) * 2 + (np.zeros(0, dtype=bool), np.zeros(0))
+    return tuple(np.concatenate(x) for x in zip(*parts))
+
+
+def _shared_grid_verdicts(loop, rows, rounds: int = 4):
+    """Verdicts of many populations (no feeders) from one shared grid (module docstring).
+
+    A population whose sampled polygon comes too close to the origin is judged again
+    after the segments concerned (the union over such populations) are split in
+    four; after ``rounds`` rounds the rest takes the per-population refined path."""
+    invs, grid, delay = loop.inverters, loop.grid, loop.delay
+
+    def Lk(w):
+        s = 1j * np.asarray(w, dtype=float)
+        return np.stack([(grid.R + s * grid.L) * loop_Y(inv, s, delay) for inv in invs])
+
+    feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(invs)})
+    start = np.unique(np.concatenate([np.geomspace(1e-2, 1e6, 200)] + [
+        np.linspace(max(fc - hw, 1e-2), fc + hw, 41) for fc, hw in feats if fc > 0 < hw]))
+    pc = phase_change(Lk, TWO_PI * start, max_step=np.pi / 32, max_ratio=1.05)
+    omega, Lw = pc.omega, pc.values
+    alone = [alone_verdict(inv, delay) for inv in invs]
+    rhp = np.array([a.rhp_zeros for a in alone])
+    h = np.array([1.0 / (inv.L2 + inv.LT) for inv in invs])
+    n = rows.shape[0]
+    N = np.zeros(n, dtype=int)
+    closest = np.zeros(n)
+    pending = np.arange(n) if pc.converged else np.zeros(0, dtype=int)
+    redo = np.zeros(n, dtype=bool) | (not pc.converged)
+    for rnd in range(rounds + 1):
+        if pending.size == 0:
+            break
+        if rnd == rounds:
+            redo[pending] = True
+            break
+        Li, Lr = Lw.imag, Lw.real
+        # chord of F on a segment <= sum_k N_k |dL_k|; |F| >= min(|F_a|, |F_b|) - chord / 2
+        # on the chord, and the locus is within a sagitta (<= GUARD chord) of it
+        bound = (0.5 + GUARD) * np.abs(np.diff(Lw, axis=1))
+        W = omega.size
+        step = max(1, BLOCK // W)
+        flagged, segs = [], []
+        for lo in range(0, pending.size, step):
+            idx = pending[lo:lo + step]
+            c = rows[idx]
+            im = c @ Li
+            re = c @ Lr
+            re += 1.0
+            mag2 = re * re
+            mag2 += im * im
+            closest[idx] = np.sqrt(mag2.min(axis=1))
+            b = c @ bound
+            b *= b
+            near = np.minimum(mag2[:, 1:], mag2[:, :-1]) < b
+            bad = near.any(axis=1)
+            F_inf = 1.0 + grid.L * (c @ h)
+            bad |= np.abs(re[:, -1] + 1j * im[:, -1] - F_inf) >= 0.5 * np.abs(F_inf)
+            sb = np.signbit(im)
+            r, k = np.nonzero(sb[:, 1:] != sb[:, :-1])
+            a, bb = im[r, k], im[r, k + 1]
+            x = re[r, k] + a / (a - bb) * (re[r, k + 1] - re[r, k])
+            ccw = np.where(x < 0, np.where(a > 0, 1, -1), 0)                # + to - at Re < 0
+            turns = 2 * np.bincount(r, weights=ccw, minlength=c.shape[0])
+            # w = 0: from conj(F(w_1)) to F(w_1) through F(0), real
+            turns += np.where(re[:, 0] < 0, np.where(im[:, 0] < 0, 1, -1), 0)
+            N[idx] = -np.rint(turns).astype(int)
+            flagged.append(idx[bad])
+            if bad.any():
+                segs.append(np.nonzero(near[bad].any(axis=0))[0])
+        pending = np.concatenate(flagged)
+        if pending.size:
+            seg = np.unique(np.concatenate(segs)) if segs else np.zeros(0, dtype=int)
+            if seg.size == 0:                         # only unsettled: no grid can help
+                redo[pending] = True
+                break
+            new = (omega[seg, None] + (omega[seg + 1] - omega[seg])[:, None]
+                   * np.array([0.25, 0.5, 0.75])).ravel()
+            omega_new = np.concatenate([omega, new])
+            order = np.argsort(omega_new)
+            omega = omega_new[order]
+            Lw = np.concatenate([Lw, Lk(new)], axis=1)[:, order]
+    P = (rows > 0) @ rhp
+    stable = stability_rule(N + P, [a.stable for a in alone], rows, np.zeros(n), True)
+    idx = np.nonzero(redo)[0]
+    if idx.size:
+        N2, P2, s2, c2 = _refined_verdicts(loop, rows[idx])
+        N[idx], P[idx], stable[idx], closest[idx] = N2, P2, s2, c2
+    return N, P, stable, closest
+
+
+def loop_Y(inv, s, delay):
+    from impedance import norton
+    return norton(inv, s, delay).Y_pv

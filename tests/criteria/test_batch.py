@@ -188,3 +188,31 @@ def test_batch_equals_old_per_problem_search_on_random_and_odd_plants(inv):
                                         feeders=p.feeders)
         _equal_to_reference(batch, i, ref)
     assert any(len(batch.boundaries(i)) for i in range(8, len(probs)))
+
+
+def test_stability_map_shared_grid_equals_per_population_refinement(inv):
+    """The fast shared-grid winding of stability_map against the per-population refined
+    Nyquist path, on random 3-class populations (one class unstable alone)."""
+    import xarray as xr
+
+    from criteria import stability_map
+    from criteria.maps import _refined_verdicts
+    from criteria.nyquist import _Loop
+    from impedance import sweep
+    rng = np.random.default_rng(11)
+    classes = {"a": inv.with_delay(60e-6), "b": inv.with_delay(82.5e-6),
+               "c": inv.with_delay(90e-6)}                # c: unstable alone
+    for grid in (Grid(L=38e-6), Grid(L=25e-6, R=3e-3)):
+        rows = rng.integers(0, 600, (200, 3)).astype(float)
+        rows[:, 2] = rng.integers(0, 3, 200)
+        rows[rows.sum(axis=1) == 0, 0] = 1
+        ds = sweep(classes, grid, np.geomspace(1, 1e5, 50))
+        m = stability_map(ds, xr.DataArray(rows, dims=("n", "inverter"),
+                                           coords={"inverter": list(classes)}))
+        N, P, stable, _ = _refined_verdicts(_Loop(list(classes.values()), grid, "exact"), rows)
+        np.testing.assert_array_equal(m["stable"].values.astype(bool), stable)
+        np.testing.assert_array_equal(m["encirclements"].values, N)
+        np.testing.assert_array_equal(m["open_loop_rhp_poles"].values, P)
+        assert 0 < stable.mean() < 1 or grid.R
+        # two verdicts by hand: the c class twice is unstable whatever the rest
+        assert not m["stable"].values[rows[:, 2] == 2].any()
