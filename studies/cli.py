@@ -263,9 +263,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _extra_commands():
-    """Sub-commands defined in other study modules (reproduce, atlas, simulate)."""
+    """Sub-commands defined in other study modules (reproduce, atlas, simulate, map)."""
     found = []
-    for name in ("studies.paper", "studies.atlas", "studies.simulate"):
+    for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.maps"):
         try:
             module = __import__(name, fromlist=["register"])
         except ModuleNotFoundError as exc:

@@ -1,0 +1,132 @@
+"""Figures of hosting-capacity maps (:func:`criteria.hosting_map`); they draw, never compute.
+
+Axes positions are fixed (no ``tight_layout``: it costs more than the drawing).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["axis_scale", "plot_hosting_heatmap", "plot_bands", "plot_probability"]
+
+# axis name -> (factor, label); values are shown as value * factor
+_SCALES = {"Td": (1e6, "Td [us]"), "Ssc": (1e-6, "Ssc [MVA]"), "L": (1e6, "grid L [uH]"),
+           "R": (1e3, "grid R [mOhm]"), "XR": (1.0, "X/R [-]"), "SCR": (1.0, "SCR [-]"),
+           "kd": (1e3, "kd [1e-3 1/A]")}
+
+
+def axis_scale(name: str, attrs=None):
+    """``(factor, label)`` for showing axis ``name`` (units from its attributes)."""
+    if name in _SCALES:
+        return _SCALES[name]
+    unit = (attrs or {}).get("units", "1")
+    return 1.0, f"{name} [{unit if unit != '1' else '-'}]"
+
+
+def _figure(size=(7.0, 5.0)):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt.figure(figsize=size, dpi=100)
+
+
+def _edges(v):
+    v = np.asarray(v, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] * 0.95, v[0] * 1.05]) if v[0] else np.array([-0.5, 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", paper=(),
+                         title: str = "", path=None):
+    """Heat map and contours of ``variable`` against axes ``x`` and ``y``.
+
+    Cells where one added inverter is already unstable (hosting count 0) are
+    hatched; ``paper`` is a sequence of ``(x, y, label)`` points in SI units.
+    """
+    fig = _figure()
+    ax = fig.add_axes([0.11, 0.11, 0.70, 0.80])
+    cax = fig.add_axes([0.84, 0.11, 0.03, 0.80])
+    fx, lx = axis_scale(x, ds[x].attrs)
+    fy, ly = axis_scale(y, ds[y].attrs)
+    z = ds[variable].transpose(y, x).values.astype(float)
+    xs, ys = ds[x].values * fx, ds[y].values * fy
+    mesh = ax.pcolormesh(_edges(xs), _edges(ys), z, cmap="viridis", shading="flat")
+    unit = ds[variable].attrs.get("units", "1")
+    what = "hosting capacity " + ("[inverters]" if unit == "1" else f"[{unit}]")
+    fig.colorbar(mesh, cax=cax, label=what)
+    if xs.size > 1 and ys.size > 1 and np.nanmax(z) > np.nanmin(z):
+        cs = ax.contour(xs, ys, z, levels=8, colors="white", linewidths=0.7)
+        ax.clabel(cs, fmt="%g", fontsize=7)
+    zero = ds["hosting_count"].transpose(y, x).values == 0
+    if zero.any() and not zero.all():
+        ax.contourf(xs, ys, zero.astype(float), levels=[0.5, 1.5], colors="none",
+                    hatches=["///"])
+    if zero.any():
+        ax.plot([], [], " ", label="hatched: unstable from one inverter on")
+    for px, py, lbl in paper:
+        ax.plot(px * fx, py * fy, "o", mfc="none", mec="red", ms=7)
+        ax.annotate(lbl, (px * fx, py * fy), textcoords="offset points", xytext=(4, 4),
+                    fontsize=7, color="red")
+    if paper:
+        ax.plot([], [], "o", mfc="none", mec="red", label="the paper's cases")
+    ax.set_xlabel(lx)
+    ax.set_ylabel(ly)
+    ax.set_title(title, fontsize=9)
+    if zero.any() or paper:
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    if path is not None:
+        fig.savefig(path)
+    return fig
+
+
+def plot_bands(ds, x: str, sel: dict | None = None, title: str = "", path=None, n_max=None):
+    """Stable bands (green) and unstable bands (red) of the added count against axis
+    ``x``, at the cell ``sel`` of the other axes."""
+    fig = _figure((7.0, 4.5))
+    ax = fig.add_axes([0.11, 0.12, 0.85, 0.78])
+    cut = ds.sel(sel or {}, method="nearest") if sel else ds
+    fx, lx = axis_scale(x, ds[x].attrs)
+    xs = cut[x].values * fx
+    top = float(n_max if n_max is not None else ds.attrs.get("n_max", 1000))
+    ax.fill_between(xs, 0, top, color="tab:red", alpha=0.25, step="mid", lw=0,
+                    label="unstable")
+    lows = cut["stable_low"].transpose(x, "band").values
+    highs = cut["stable_high"].transpose(x, "band").values
+    for k in range(lows.shape[1]):
+        lo, hi = lows[:, k], highs[:, k]
+        ok = ~np.isnan(lo)
+        if ok.any():
+            ax.fill_between(xs, np.where(ok, lo, np.nan), np.where(ok, hi, np.nan),
+                            color="tab:green", alpha=0.6, step="mid", lw=0,
+                            label="stable" if k == 0 else None)
+    ax.set_xlim(xs.min(), xs.max() if xs.size > 1 else xs.min() + 1)
+    ax.set_ylim(0, top)
+    ax.set_xlabel(lx)
+    ax.set_ylabel("added inverters N [-]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="upper left", fontsize=7)
+    if path is not None:
+        fig.savefig(path)
+    return fig
+
+
+def plot_probability(ds, cells, title: str = "", path=None):
+    """Probability of instability against the added count for a few cells
+    (``cells``: list of ``(sel dict, label)``)."""
+    fig = _figure((7.0, 4.5))
+    ax = fig.add_axes([0.11, 0.12, 0.85, 0.78])
+    n = ds["count"].values
+    for sel, lbl in cells:
+        p = ds["probability_unstable"].sel(sel, method="nearest").values
+        ax.step(n, p, where="mid", label=lbl)
+    ax.set_xlabel("added inverters N [-]")
+    ax.set_ylabel("probability of instability [-]")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlim(0, n[-1])
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="lower right", fontsize=7)
+    if path is not None:
+        fig.savefig(path)
+    return fig

@@ -1,0 +1,253 @@
+"""``pvhosting map``: hosting-capacity maps against two parameters (issue 10).
+
+Computes with :func:`criteria.hosting_map`, draws with :mod:`studies.mapfigures`,
+writes through :func:`studies.output.staged_output` (nothing half-written).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+import time
+from decimal import Decimal
+
+import numpy as np
+
+__all__ = ["parse_axis", "parse_spread", "register", "paper_points"]
+
+EPILOG = """examples (default grid 'calibrated', L = 38 uH, R = 0, i.e. Ssc = 6.1 MVA at 270 V):
+  pvhosting map --axis Td=50us:85us:71 --axis Ssc=2MVA:60MVA:100 --output map/
+      hosting capacity of a plant of one delay class against Td and grid strength
+  pvhosting map --axis kd=1.2e-3:2.4e-3:25 --axis SCR=1:20:40 --rating 100MW --output kd/
+      the active-damping gain against the short-circuit ratio of a 100 MW plant
+  pvhosting map --base 67.5us:8 --axis Td=70us:84us:15 --samples 200 --spread kd=10% --output mc/
+      Monte-Carlo: kd within +-10 % per class, probability of instability against N
+
+Axes: an inverter field of the added class (Td, kd, kp, kr, L1, L2, Cf, LT, ...; with
+'all_' in front, e.g. all_kd, of every class), the grid's L [H] and R [Ohm], Ssc [VA]
+(short-circuit power at 270 V, 50 Hz), XR, SCR (needs --rating) and N_base0, N_base1...
+(counts of the base classes). NAME=START:STOP:COUNT or NAME=VALUE; units: s/ms/us,
+H/mH/uH, Ohm/mOhm, VA/kVA/MVA/GVA, W/kW/MW; none for dimensionless fields.
+Spreads: FIELD=10% (uniform relative), FIELD=2us (uniform half-width, in the field's unit).
+"""
+
+_PREFIX = {"G": 9, "M": 6, "k": 3, "": 0, "m": -3, "u": -6, "n": -9}
+_NUM = r"[-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
+_VALUE = re.compile(rf"^\s*({_NUM})\s*([GMkmun]?)(s|H|Ohm|VA|W|F|V)?\s*$")
+_AXIS_UNIT = {"Td": "s", "LT": "H", "L1": "H", "L2": "H", "Cf": "F", "Vdc": "V", "L": "H",
+              "R": "Ohm", "Ssc": "VA"}
+MAX_CELLS = 4_000_000
+PROGRESS_AFTER = 5_000
+
+
+def _value(text: str, unit: str | None, what: str) -> float:
+    m = _VALUE.match(text)
+    if not m or (m.group(2) and not m.group(3)):
+        raise ValueError(f"{what}: {text!r} is not a number"
+                         + (f" with a unit of {unit}" if unit else ""))
+    if m.group(3) and m.group(3) != unit:
+        raise ValueError(f"{what}: {text!r} has unit {m.group(3)}, expected "
+                         + (unit or "no unit"))
+    v = float(Decimal(m.group(1)).scaleb(_PREFIX[m.group(2)]))
+    if not math.isfinite(v):
+        raise ValueError(f"{what}: {text!r} is not finite")
+    return v
+
+
+def _unit(name: str) -> str | None:
+    return _AXIS_UNIT.get(name[4:] if name.startswith("all_") else name)
+
+
+def parse_axis(spec: str):
+    """``"Td=50us:85us:71"`` -> ``("Td", array of 71 values [s])``; ``"kd=1.7e-3"``."""
+    name, eq, rest = spec.partition("=")
+    name = name.strip()
+    if not eq or not name:
+        raise ValueError(f"--axis {spec!r}: write NAME=START:STOP:COUNT, e.g. Td=50us:85us:71")
+    parts = rest.split(":")
+    unit = _unit(name)
+    what = f"--axis {name}"
+    if len(parts) == 1:
+        return name, np.array([_value(parts[0], unit, what)])
+    if len(parts) != 3:
+        raise ValueError(f"--axis {spec!r}: write NAME=START:STOP:COUNT or NAME=VALUE")
+    lo, hi = _value(parts[0], unit, what), _value(parts[1], unit, what)
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise ValueError(f"{what}: COUNT {parts[2]!r} must be a whole number") from None
+    if not 1 <= n <= 100_000:
+        raise ValueError(f"{what}: COUNT must be in [1, 100000], got {n}")
+    if n > 1 and not hi > lo:
+        raise ValueError(f"{what}: STOP must exceed START, got {parts[0]} : {parts[1]}")
+    return name, np.linspace(lo, hi, n)
+
+
+def parse_spread(spec: str):
+    """``"kd=10%"`` -> ``("kd", 0.1)``; ``"Td=2us"`` -> ``("Td", ("uniform", 2e-6))``."""
+    name, eq, rest = spec.partition("=")
+    name, rest = name.strip(), rest.strip()
+    if not eq or not name or not rest:
+        raise ValueError(f"--spread {spec!r}: write FIELD=10% or FIELD=2us")
+    if rest.endswith("%"):
+        v = _value(rest[:-1], None, f"--spread {name}") / 100
+        if not 0 <= v < 1:
+            raise ValueError(f"--spread {name}: a relative spread must be in [0, 100) %, got {rest}")
+        return name, v
+    v = _value(rest, _unit(name), f"--spread {name}")
+    if v < 0:
+        raise ValueError(f"--spread {name}: the half-width must be >= 0, got {rest}")
+    return name, ("uniform", v)
+
+
+def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
+    """The paper's Table II cases (delay, calibrated grid) on axes ``x``, ``y`` [SI]."""
+    from criteria import short_circuit_power
+    from .problems import paper_problems
+    have = {"Ssc": short_circuit_power(grid, voltage, f_grid), "L": grid.L, "R": grid.R,
+            "kd": inverter.kd}
+    out = []
+    for p in paper_problems(inverter, include_zero_delay=False):
+        if p.table != "II":
+            continue
+        v = dict(have, Td=p.added.Td)
+        if x in v and y in v:
+            out.append((v[x], v[y], f"{p.added.Td * 1e6:g} us"))
+    return out
+
+
+def register(sub, parser_class, add_plant_options, plant_loader):
+    """The ``pvhosting map`` sub-command."""
+    import argparse
+    p = sub.add_parser(
+        "map", help="hosting-capacity maps against two parameters (archive and figures)",
+        description="Critical counts and hosting capacity (inverters and MW) of an added "
+        "class over a grid of one or two parameters, optionally Monte-Carlo over parameter "
+        "tolerances and on a dask cluster; writes map.nc and PNG figures.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--axis", action="append", required=True, metavar="NAME=START:STOP:COUNT",
+                   help="a map axis (one or two)")
+    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
+    p.add_argument("--add", default=None,
+                   help="delay of the added class, e.g. 75us (default: the plant's)")
+    p.add_argument("--samples", type=int, default=None, help="Monte-Carlo draws (1-100000)")
+    p.add_argument("--spread", action="append", default=[], metavar="FIELD=TOL",
+                   help="tolerance of an inverter field per class, e.g. kd=10%% or Td=2us")
+    p.add_argument("--seed", type=int, default=0, help="Monte-Carlo seed (default: %(default)s)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS|processes",
+                   help="dask scheduler: 'processes' or tcp://host:8786 (default: in-process)")
+    p.add_argument("--rating", default=None, metavar="W",
+                   help="plant rating for the SCR axis, e.g. 100MW")
+    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
+                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--output", required=True, help="output directory")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier pvhosting map in --output (never other files)")
+    add_plant_options(p)
+    p.set_defaults(func=lambda args: _cmd_map(args, plant_loader))
+
+
+def _progress(total):
+    if total < PROGRESS_AFTER:
+        return None
+    t0 = time.perf_counter()
+
+    def show(done, total):
+        el = time.perf_counter() - t0
+        eta = el / done * (total - done) if done else float("nan")
+        print(f"\rmap: {done}/{total} problems, {el:.0f} s, about {eta:.0f} s left",
+              end="" if done < total else "\n", file=sys.stderr, flush=True)
+    return show
+
+
+def _cmd_map(args, plant_loader):
+    from criteria import hosting_map
+    from impedance import write_archive
+    from . import mapfigures
+    from .output import prepare_output, staged_output
+    from .specs import in_range, parse_class, parse_population
+    axes = {}
+    for spec in args.axis:
+        name, values = parse_axis(spec)
+        if name in axes:
+            raise ValueError(f"--axis {name} given twice")
+        axes[name] = values
+    if len(axes) > 2:
+        raise ValueError(f"at most two --axis (a map has two dimensions), got {len(axes)}")
+    spread = dict(parse_spread(s) for s in args.spread)
+    if spread and args.samples is None:
+        raise ValueError("--spread needs --samples N")
+    rating = None if args.rating is None else _value(args.rating, "W", "--rating")
+    if rating is not None and not rating > 0:
+        raise ValueError(f"--rating must be positive, got {args.rating!r}")
+    in_range("--n-max", args.n_max, "n_max")
+    if args.scheduler is not None and args.scheduler != "processes" \
+            and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", args.scheduler):
+        raise ValueError(f"--scheduler must be 'processes' or an address like "
+                         f"tcp://host:8786, got {args.scheduler!r}")
+    cells = int(np.prod([v.size for v in axes.values()])) * (1 + (args.samples or 0))
+    if cells > MAX_CELLS:
+        raise ValueError(f"the map has {cells} problems (axes x (samples + 1)); at most "
+                         f"{MAX_CELLS} in one run")
+    out = prepare_output(args.output, args.overwrite)
+    _, inverter, grid = plant_loader(args)
+    base = parse_population(args.base, inverter) if args.base else []
+    added = parse_class(args.add, inverter, count_required=False) if args.add else inverter
+    t0 = time.perf_counter()
+    ds = hosting_map(inverter, grid, axes, base=base, added=added, n_max=args.n_max,
+                     rating=rating, scheduler=args.scheduler, samples=args.samples,
+                     spread=spread or None, seed=args.seed if args.samples else None,
+                     progress=_progress(cells))
+    elapsed = time.perf_counter() - t0
+    names = list(axes)
+    with staged_output(out, "map", args.overwrite) as tmp:
+        write_archive(ds, tmp / "map.nc")
+        written = ["map.nc"] + _figures(ds, names, inverter, grid, base, added, tmp, mapfigures)
+    mw = float(ds["hosting_mw"].max())
+    print(f"wrote {out}/: {', '.join(written)}; {cells} problems in {elapsed:.2f} s; "
+          f"hosting capacity {int(ds['hosting_count'].min())}-{int(ds['hosting_count'].max())} "
+          f"inverters (up to {mw:g} MW)")
+    return 0
+
+
+def _figures(ds, names, inverter, grid, base, added, tmp, mf):
+    import matplotlib.pyplot as plt
+    from .specs import format_population
+    who = (f"base {format_population(base)}, " if base else "") + \
+        (f"added class {added.Td * 1e6:g} us" if "Td" not in names else "added class")
+    written = []
+
+    def save(fig, name):
+        plt.close(fig)
+        written.append(name)
+
+    if len(names) == 2:
+        x, y = names
+        pts = paper_points(inverter, grid, x, y) if not base else []
+        for var, label in (("hosting_count", "inverters"), ("hosting_mw", "MW")):
+            name = f"hosting_{label.lower()}.png"
+            save(mf.plot_hosting_heatmap(ds, x, y, var, paper=pts, title=(
+                f"Hosting capacity [{label}] ({who}): largest N with every count 1..N stable"),
+                path=tmp / name), name)
+        mid = {y: float(ds[y].values[ds.sizes[y] // 2])}
+        fy, ly = mf.axis_scale(y, ds[y].attrs)
+        save(mf.plot_bands(ds, x, mid, title=f"Stable (green) and unstable (red) counts "
+                           f"against {x} at {ly.split(' [')[0]} = {mid[y] * fy:.4g}",
+                           path=tmp / "bands.png"), "bands.png")
+    else:
+        (x,) = names
+        save(mf.plot_bands(ds, x, None, title=f"Stable (green) and unstable (red) counts "
+                           f"against {x} ({who})", path=tmp / "bands.png"), "bands.png")
+    if "probability_unstable" in ds:
+        x = names[0]
+        sel = {n: float(ds[n].values[ds.sizes[n] // 2]) for n in names[1:]}
+        cells = []
+        for i in sorted({0, ds.sizes[x] // 2, ds.sizes[x] - 1}):
+            v = float(ds[x].values[i])
+            f, lbl = mf.axis_scale(x, ds[x].attrs)
+            cells.append((dict(sel, **{x: v}), f"{lbl.split(' [')[0]} = {v * f:.4g}"))
+        save(mf.plot_probability(ds, cells, title=f"Probability of instability against the "
+                                 f"count ({ds.attrs['samples']} draws)",
+                                 path=tmp / "probability.png"), "probability.png")
+    return written

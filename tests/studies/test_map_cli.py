@@ -1,0 +1,85 @@
+"""``pvhosting map`` (issue 10): files, values against critical_counts, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from criteria import critical_counts
+from impedance import Grid, Inverter
+from studies.cli import main
+from studies.maps import parse_axis, parse_spread
+
+
+def test_small_map_writes_archive_and_figures(tmp_path, capsys):
+    out = tmp_path / "m"
+    rc = main(["map", "--axis", "Td=60us:82.5us:4", "--axis", "Ssc=4MVA:20MVA:3",
+               "--output", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    names = {p.name for p in out.iterdir()}
+    assert {"map.nc", "hosting_inverters.png", "hosting_mw.png", "bands.png"} <= names
+    ds = xr.open_dataset(out / "map.nc")
+    assert ds["Td"].values.tolist() == pytest.approx([60e-6, 67.5e-6, 75e-6, 82.5e-6])
+    inv = Inverter.paper()
+    L = 270.0 ** 2 / 20e6 / (2 * math.pi * 50)                # Ssc = U^2 / (w L), by hand
+    ref = critical_counts((), inv.with_delay(75e-6), Grid(L=L), n_max=1000)
+    c = ds["critical_count"].sel(Td=75e-6, Ssc=20e6, method="nearest").values
+    np.testing.assert_allclose(c[~np.isnan(c)], ref.counts, atol=1e-6)
+    h = int(ds["hosting_count"].sel(Td=75e-6, Ssc=20e6, method="nearest"))
+    assert h == math.ceil(ref.counts[0]) - 1
+    assert float(ds["hosting_mw"].sel(Td=75e-6, Ssc=20e6, method="nearest")) == h * 0.5
+    ds.close()
+    # again without --overwrite: refused, with it: replaced
+    assert main(["map", "--axis", "Td=75us", "--output", str(out)]) == 2
+    assert main(["map", "--axis", "Td=75us", "--output", str(out), "--overwrite"]) == 0
+
+
+def test_monte_carlo_map_draws_probability(tmp_path):
+    out = tmp_path / "mc"
+    assert main(["map", "--axis", "Td=72us:80us:2", "--samples", "4", "--spread", "kd=10%",
+                 "--n-max", "300", "--output", str(out)]) == 0
+    assert (out / "probability.png").exists()
+    with xr.open_dataset(out / "map.nc") as ds:
+        p = ds["probability_unstable"].values
+        assert p.shape == (2, 301) and ((0 <= p) & (p <= 1)).all()
+        assert ds["draw_kd"].shape == (4, 1)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--axis", "Foo=1:2:3"], "unknown axis"),
+    (["--axis", "Td=50us:85us:0"], "COUNT"),
+    (["--axis", "Td=50us:40us:3"], "STOP"),
+    (["--axis", "Td=nanus"], "not a number"),
+    (["--axis", "Td=5MVA"], "unit"),
+    (["--axis", "Ssc=0VA:1MVA:3"], "positive"),
+    (["--axis", "Ssc=-1MVA"], "positive"),
+    (["--axis", "Td=75us", "--spread", "kd=10%"], "--samples"),
+    (["--axis", "Td=75us", "--samples", "3", "--spread", "kd=150%"], "relative"),
+    (["--axis", "Td=75us", "--samples", "3", "--spread", "Td=1ms"], "non-physical"),
+    (["--axis", "Td=75us", "--scheduler", "nowhere"], "scheduler"),
+    (["--axis", "SCR=1:5:3"], "rating"),
+])
+def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, argv, words):
+    out = tmp_path / "bad"
+    assert main(["map", *argv, "--output", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and words in err, err
+    assert not out.exists()
+
+
+def test_unreachable_scheduler_exit_2(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("criteria.hosting.CONNECT_TIMEOUT", "0.5s")
+    out = tmp_path / "far"
+    assert main(["map", "--axis", "Td=75us", "--scheduler", "tcp://127.0.0.1:1",
+                 "--output", str(out)]) == 2
+    assert "cannot be reached" in capsys.readouterr().err and not out.exists()
+
+
+def test_parsers_by_hand():
+    assert parse_axis("Ssc=2MVA:60MVA:3")[1].tolist() == [2e6, 31e6, 60e6]
+    assert parse_axis("L=38uH")[1].tolist() == [38e-6]
+    assert parse_axis("kd=1.7e-3")[1].tolist() == [1.7e-3]
+    assert parse_spread("kd=10%") == ("kd", 0.1)
+    assert parse_spread("Td=2us") == ("Td", ("uniform", 2e-6))
