@@ -130,3 +130,20 @@ def plot_probability(ds, cells, title: str = "", path=None):
     if path is not None:
         fig.savefig(path)
     return fig
+
+
+def plot_kd_study(kd, worst, delays, best, title: str = "", path=None):
+    """Worst-case hosting count over a span of grid strengths against ``kd``, one
+    line per delay (``worst``: delays x kd); the best ``kd`` of each marked."""
+    fig = _figure((7.0, 4.5))
+    ax = fig.add_axes([0.11, 0.12, 0.85, 0.78])
+    for Td, w, b in zip(delays, worst, best):
+        line, = ax.plot(np.asarray(kd) * 1e3, w, label=f"Td = {Td * 1e6:g} us")
+        ax.plot(b * 1e3, np.max(w), "o", color=line.get_color())
+    ax.set_xlabel("active-damping gain kd [1e-3 1/A]")
+    ax.set_ylabel("smallest hosting capacity over the span [inverters]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="best", fontsize=7)
+    if path is not None:
+        fig.savefig(path)
+    return fig

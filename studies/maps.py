@@ -251,3 +251,78 @@ def _figures(ds, names, inverter, grid, base, added, tmp, mf):
                                  f"count ({ds.attrs['samples']} draws)",
                                  path=tmp / "probability.png"), "probability.png")
     return written
+
+
+def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 40e6, 40),
+                 delays=(67.5e-6, 75e-6, 82.5e-6), kd=(0.0, 3.0e-3, 31),
+                 kd_span=(3e6, 30e6, 10)):
+    """The report's design study beyond the paper: hosting capacity against Td and
+    Ssc, and the ``kd`` that maximizes the smallest hosting capacity over a span of
+    grid strengths for the paper's delays. Returns ``(lines, archives)``."""
+    import matplotlib.pyplot as plt
+    from criteria import hosting_map, short_circuit_power
+    from . import mapfigures as mf
+    t0 = time.perf_counter()
+    tds = np.unique(np.concatenate([np.linspace(*Td[:2], Td[2]), delays]))
+    ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": np.linspace(*Ssc[:2], Ssc[2])})
+    t_map = time.perf_counter() - t0
+    K = np.linspace(*kd[:2], kd[2])
+    S = np.linspace(*kd_span[:2], kd_span[2])
+    t0 = time.perf_counter()
+    kds = hosting_map(inverter, grid, {"all_kd": K, "Ssc": S, "Td": np.array(delays)})
+    t_kd = time.perf_counter() - t0
+    worst = kds["hosting_count"].min("Ssc").transpose("Td", "all_kd").values
+    # the centre of the run of kd values reaching the largest smallest capacity
+    runs = []
+    for w in worst:
+        i = int(np.argmax(w))
+        j = i
+        while j + 1 < w.size and w[j + 1] == w[i]:
+            j += 1
+        runs.append((K[i], K[j]))
+    best = np.array([0.5 * (a + b) for a, b in runs])
+    s0 = short_circuit_power(grid)
+    lines = ["## Design study: hosting capacity against delay, grid strength and kd", "",
+             f"Beyond the paper: the plant of one delay class on grids of short-circuit power "
+             f"{Ssc[0] / 1e6:g}-{Ssc[1] / 1e6:g} MVA at 270 V (R = 0; the calibrated grid is "
+             f"{s0 / 1e6:.2f} MVA), {tds.size} x {Ssc[2]} problems by the batched solver in "
+             f"{t_map:.2f} s. The hosting capacity is the largest N with every count 1..N "
+             "stable (the first boundary of Tables II-IV, rounded down).", ""]
+    rows = []
+    for t in delays:
+        cell = ds.sel(Td=t, method="nearest")
+        h = cell["hosting_count"].values
+        rows.append(f"| {t * 1e6:g} | {int(h[0])} | "
+                    f"{int(cell['hosting_count'].sel(Ssc=s0, method='nearest'))} | {int(h[-1])} |")
+    lines += [f"| Td [us] | at {Ssc[0] / 1e6:g} MVA | at {s0 / 1e6:.1f} MVA (nearest) | "
+              f"at {Ssc[1] / 1e6:g} MVA |", "|---|---|---|---|", *rows, ""]
+    lines += [f"Active damping: for each of the paper's delays, the gain kd (every class, "
+              f"{kd[0] * 1e3:g}-{kd[1] * 1e3:g} x 1e-3 1/A) that maximizes the smallest hosting "
+              f"capacity over {kd_span[0] / 1e6:g}-{kd_span[1] / 1e6:g} MVA "
+              f"({kd[2] * kd_span[2] * len(delays)} problems, {t_kd:.2f} s); the paper uses "
+              f"kd = {inverter.kd * 1e3:g} x 1e-3.", "",
+              "| Td [us] | best kd range [1e-3 1/A] | smallest hosting capacity there | "
+              "at the paper's kd |", "|---|---|---|---|"]
+    j = int(np.argmin(np.abs(K - inverter.kd)))
+    for t, w, (a, b) in zip(delays, worst, runs):
+        lines.append(f"| {t * 1e6:g} | {a * 1e3:.2f}-{b * 1e3:.2f} | {int(w.max())} | "
+                     f"{int(w[j])} (kd = {K[j] * 1e3:.2f}) |")
+    lines += ["", f"A smallest capacity of {int(kds.attrs['n_max'])} means every count up to "
+              "n_max is stable over the whole span; outside the range the smallest capacity "
+              "falls (to 0 at kd = 0, to a few inverters at the top of the axis).", ""]
+    if figdir is not None:
+        pts = paper_points(inverter, grid, "Td", "Ssc")
+        plt.close(mf.plot_hosting_heatmap(ds, "Td", "Ssc", paper=pts, title=(
+            "Design study: hosting capacity [inverters] against Td and Ssc"),
+            path=figdir / "design_td_ssc.png"))
+        plt.close(mf.plot_kd_study(K, worst, delays, best, title=(
+            f"Smallest hosting capacity over {kd_span[0] / 1e6:g}-{kd_span[1] / 1e6:g} MVA "
+            "against kd"), path=figdir / "design_kd.png"))
+        lines += ["![Hosting capacity against Td and Ssc](figures/design_td_ssc.png)", "",
+                  "*Hosting capacity against the delay and the grid's short-circuit power; "
+                  "hatched: unstable from one inverter on; circles: Table II's cases on the "
+                  "calibrated grid.*", "",
+                  "![kd study](figures/design_kd.png)", "",
+                  "*Smallest hosting capacity over the span of grid strengths against the "
+                  "active-damping gain; dots: the centre of the best kd range per delay.*", ""]
+    return lines, {"design_td_ssc.nc": ds, "design_kd.nc": kds}

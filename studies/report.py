@@ -302,6 +302,10 @@ def _validation_lines(rep):
 _ARCHIVE_TEXT = {
     "hosting.nc": "the hosting-capacity chart's data: lower and upper critical counts of one "
                   "class on the calibrated grid against its delay Td [s] (netCDF-4).",
+    "design_td_ssc.nc": "the design study's hosting map against Td [s] and Ssc [VA] "
+                        "(criteria.hosting_map, netCDF-4).",
+    "design_kd.nc": "the design study's map against kd (every class), Ssc [VA] and the "
+                    "paper's delays (netCDF-4).",
 }
 
 
@@ -336,6 +340,10 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         if figures:
             from .atlas import reproduction_figures
             fig_lines = reproduction_figures(rep, sw, tmp, progress=progress)
+            from .maps import design_study            # the study beyond the paper
+            design, archives = design_study(inv, rep.grids["calibrated"], tmp / "figures")
+            fig_lines += design
+            rep.extras.setdefault("archives", {}).update(archives)
             for name, ds in rep.extras.get("archives", {}).items():
                 write_archive(ds, tmp / "archives" / name)
         lines = [
