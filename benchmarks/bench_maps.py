@@ -1,10 +1,12 @@
-"""Benchmark of the batched boundary solver and hosting maps (issue 10).
+"""Benchmark of the batched boundary solver, hosting maps and stability_map (issue 10).
 
-Prints: the 46 boundaries of Tables II-IV (batched vs today's per-problem
-``critical_counts`` in the same run, and the ratio; target <= 10 ms), a
-100 x 100 Td x Ssc map (target <= 2 s on one core), 200 x 200 measured and
-1000 x 1000 extrapolated from it, and, if dask is installed, the overhead of
-a 2-worker LocalCluster over in-process on the 200 x 200 map.
+Prints, with wall and CPU time (the machine is shared; CPU time is the fairer
+figure): the 46 boundaries of Tables II-IV batched, against the old per-problem
+search (tests/criteria/per_problem_reference.py) and against ``critical_counts``
+(now a batch of one) in the same run (target <= 10 ms); a 100 x 100 Td x Ssc map
+(target <= 2 s on one core), 200 x 200 measured and 1000 x 1000 extrapolated;
+``stability_map`` populations per second for 3 classes (target >= 50,000); and,
+if dask is installed, the overhead of a 2-worker LocalCluster on the 200 x 200 map.
 
 Run: ``python benchmarks/bench_maps.py [--no-dask]``.
 """
@@ -13,23 +15,29 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from criteria import critical_counts
-from criteria.batch import solve_boundaries
-from criteria.hosting import hosting_map
-from impedance import Grid, Inverter
-from studies.problems import paper_problems
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from criteria import critical_counts, stability_map  # noqa: E402
+from criteria.batch import solve_boundaries  # noqa: E402
+from criteria.hosting import hosting_map  # noqa: E402
+from impedance import Grid, Inverter, sweep  # noqa: E402
+from studies.problems import paper_problems  # noqa: E402
+from tests.criteria.per_problem_reference import reference_critical_counts  # noqa: E402
 
 
 def best(fn, repeat=5):
-    times = []
+    """(best wall [s], its CPU [s], result)."""
+    out, runs = None, []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
-        times.append(time.perf_counter() - t)
-    return min(times), out
+        runs.append((time.perf_counter() - t, time.process_time() - c))
+    w, c = min(runs)
+    return w, c, out
 
 
 def main(argv):
@@ -38,25 +46,44 @@ def main(argv):
     probs = paper_problems(inv)
     batch = [(p.base, p.added, grid) for p in probs]
     solve_boundaries(batch)                               # warm the alone-verdict cache
-    t_batch, res = best(lambda: solve_boundaries(batch), 7)
-    t_one, ref = best(lambda: [critical_counts(p.base, p.added, grid) for p in probs], 2)
+    t_b, c_b, res = best(lambda: solve_boundaries(batch), 7)
+    t_r, c_r, ref = best(lambda: [reference_critical_counts(p.base, p.added, grid)
+                                  for p in probs], 2)
+    t_1, c_1, _ = best(lambda: [critical_counts(p.base, p.added, grid) for p in probs], 2)
     n = int(np.sum(~np.isnan(res.counts)))
     worst = max(float(np.max(np.abs(res.counts[i][:len(r.counts)] - r.counts), initial=0))
                 for i, r in enumerate(ref))
-    print(f"Tables II-IV, {n} boundaries: batched {t_batch * 1e3:.1f} ms, per-problem "
-          f"{t_one * 1e3:.0f} ms, ratio {t_one / t_batch:.0f}x (target <= 10 ms); "
-          f"largest difference {worst:.1e} inverters")
+    print(f"Tables II-IV, {n} boundaries: batched {t_b * 1e3:.1f} ms (CPU {c_b * 1e3:.1f}); "
+          f"old per-problem search {t_r * 1e3:.0f} ms (CPU {c_r * 1e3:.0f}), ratio "
+          f"{t_r / t_b:.0f}x; critical_counts one by one (batches of one) {t_1 * 1e3:.0f} ms; "
+          f"target <= 10 ms; largest difference {worst:.1e} inverters")
 
     def td_ssc(k, **kw):
         axes = {"Td": np.linspace(50e-6, 85e-6, k), "Ssc": np.linspace(2e6, 60e6, k)}
         return hosting_map(inv, grid, axes, **kw)
 
     td_ssc(10)
-    t100, _ = best(lambda: td_ssc(100), 2)
-    print(f"100 x 100 Td x Ssc map (exact delay): {t100:.2f} s (target <= 2 s on one core)")
-    t200, _ = best(lambda: td_ssc(200), 1)
-    print(f"200 x 200 map: {t200:.2f} s; 1000 x 1000 extrapolated (x25): "
-          f"{25 * t200 / 60:.1f} min")
+    t100, c100, _ = best(lambda: td_ssc(100), 2)
+    print(f"100 x 100 Td x Ssc map (exact delay): {t100:.2f} s (CPU {c100:.2f} s; "
+          "target <= 2 s on one core)")
+    t200, c200, _ = best(lambda: td_ssc(200), 1)
+    print(f"200 x 200 map: {t200:.2f} s (CPU {c200:.2f} s); 1000 x 1000 extrapolated (x25): "
+          f"{25 * t200 / 60:.1f} min (CPU {25 * c200 / 60:.1f} min)")
+
+    classes = {f"{t:g}us": inv.with_delay(t * 1e-6) for t in (60, 75, 82.5)}
+    import xarray as xr
+    for g in (grid, Grid(L=30e-6, R=2e-3)):
+        sw = sweep(classes, g, np.geomspace(1, 1e5, 50))
+        rows = np.random.default_rng(0).integers(0, 800, (50_000, 3)).astype(float)
+        rows[rows.sum(axis=1) == 0, 0] = 1
+        da = xr.DataArray(rows, dims=("population", "inverter"),
+                          coords={"inverter": list(classes)})
+        stability_map(sw, da[:100])
+        t, c, m = best(lambda: stability_map(sw, da), 2)
+        print(f"stability_map, 3 classes, 50,000 random populations (counts 0-800), grid "
+              f"L = {g.L * 1e6:g} uH, R = {g.R * 1e3:g} mOhm: {len(rows) / t:,.0f} populations/s "
+              f"(CPU {len(rows) / c:,.0f}/s; target >= 50,000); "
+              f"{float(m['stable'].mean()):.0%} stable")
     if "--no-dask" in argv:
         return
     try:
@@ -68,11 +95,12 @@ def main(argv):
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         td_ssc(10, scheduler=client)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         td_ssc(200, scheduler=client, chunk_size=5000)
-        t_dask = time.perf_counter() - t
+        t_dask, c_dask = time.perf_counter() - t, time.process_time() - c
     print(f"200 x 200 map on a 2-worker LocalCluster: {t_dask:.2f} s vs in-process {t200:.2f} s "
-          f"(overhead {t_dask - t200:+.2f} s; this machine has 2 cores shared with other work)")
+          f"(overhead {t_dask - t200:+.2f} s; client CPU {c_dask:.2f} s; this machine has 2 "
+          "cores shared with other sessions)")
 
 
 if __name__ == "__main__":
