@@ -263,9 +263,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _extra_commands():
-    """Sub-commands defined in other study modules (reproduce, atlas, simulate)."""
+    """Sub-commands defined in other study modules (reproduce, atlas, simulate, map)."""
     found = []
-    for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.margins"):
+    for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.maps",
+                 "studies.margins"):
         try:
             module = __import__(name, fromlist=["register"])
         except ModuleNotFoundError as exc:
