@@ -183,8 +183,11 @@ def _run(chunks, delay, margin, scheduler, progress):
     except ImportError:
         raise ValueError("scheduler= needs the optional dask extra (pip install -e .[dask])") from None
     if isinstance(scheduler, str) and scheduler == "processes":
+        from contextlib import nullcontext
+        from dask.diagnostics import ProgressBar          # dask's own bar, on stdout
         tasks = [dask.delayed(_solve_chunk)(c, delay, margin) for c in chunks]
-        out = list(dask.compute(*tasks, scheduler="processes"))
+        with ProgressBar() if progress is not None else nullcontext():
+            out = list(dask.compute(*tasks, scheduler="processes"))
         if progress is not None:
             progress(total, total)
         return out
@@ -205,6 +208,7 @@ def _run(chunks, delay, margin, scheduler, progress):
         raise ValueError(f"scheduler must be None, 'processes', an address or a "
                          f"distributed.Client, got {scheduler!r}")
     try:
+        # the futures also show on the cluster's own dashboard (client.dashboard_link)
         futures = client.map(_solve_chunk, chunks, delay=delay, margin=margin, pure=False)
         done = 0
         for fut in as_completed(futures):
