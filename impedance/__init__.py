@@ -36,3 +36,11 @@ from .scan import Scan, to_frd
 from .scanfile import read_scan, write_scan
 
 __all__ += ["Port", "as_port", "Scan", "to_frd", "read_scan", "write_scan", "Network"]
+
+# issue 11: PLL, operating point, dq model
+from .dq_model import PLLPort, dq_admittance, dq_port, dq_population_poles, pll_statespace
+from .operating_point import ClassPoint, OperatingPoint, operating_point
+from .pll import PLL, DCLink
+
+__all__ += ["PLL", "DCLink", "operating_point", "OperatingPoint", "ClassPoint", "dq_admittance",
+            "dq_port", "PLLPort", "pll_statespace", "dq_population_poles"]

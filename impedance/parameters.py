@@ -168,6 +168,19 @@ class Inverter:
         Leakage inductance of the inverter's transformer winding, eqs. 6-7 [H].
     rating : float, default 500e3
         Rated power [W], used to express hosting capacity in W.
+    pll : PLL, optional
+        Synchronization (:class:`impedance.PLL`); default ``None``: the
+        paper's inverter, whose current reference does not depend on its
+        terminal voltage (issue 11).
+    dc_link : DCLink, optional
+        DC-link voltage loop (:class:`impedance.DCLink`); default ``None``.
+    P : float, optional
+        Active-power set-point per inverter [W], in [-rating, rating]
+        (positive: injected into the grid); default ``None``, the rated power
+        ``rating``. Used only by the operating point (issue 11).
+    Q : float, default 0
+        Reactive-power set-point per inverter [var] (positive: injected,
+        capacitive), ``|Q| <= rating``; default 0, unity power factor.
     """
 
     L1: float
@@ -182,11 +195,37 @@ class Inverter:
     Td: float
     LT: float = 0.0
     rating: float = 500e3
+    pll: object = None
+    dc_link: object = None
+    P: float | None = None
+    Q: float = 0.0
 
     def __post_init__(self):
         for name, (unit, high, strict) in _INVERTER_FIELDS.items():
             object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
                                                        low_open=strict))
+        from .pll import PLL, DCLink              # pll.py imports this module
+        if self.pll is not None and not isinstance(self.pll, PLL):
+            raise ValueError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
+        if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
+            raise ValueError(f"dc_link must be an impedance.DCLink or None, "
+                             f"got {type(self.dc_link).__name__}")
+        if self.P is not None:
+            object.__setattr__(self, "P", check_range("P", self.P, "W", self.rating,
+                                                      low=-self.rating))
+        object.__setattr__(self, "Q", check_range("Q", self.Q, "var", self.rating,
+                                                  low=-self.rating))
+
+    @property
+    def active_power(self) -> float:
+        """Active-power set-point [W]: ``P``, or ``rating`` when ``P`` is None."""
+        return self.rating if self.P is None else self.P
+
+    def with_pll(self, bandwidth: float, damping: float = 0.707) -> "Inverter":
+        """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz] and
+        damping ratio ``damping`` [-] (:class:`impedance.PLL`)."""
+        from .pll import PLL
+        return dataclasses.replace(self, pll=PLL(bandwidth, damping))
 
     @property
     def kpwm(self) -> float:
@@ -334,6 +373,7 @@ _KNOWN_KEYS = {
     "delays": ("values",),
     "published": ("delay_limit",),
     "grid": ("default",),
+    "pll": ("bandwidth", "damping"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
@@ -446,7 +486,11 @@ def load_plant(path: str | Path | None = None) -> dict:
         [s]; ``f_s``: sampling frequency [Hz], in (0, ``F_S_MAX``];
         ``u_pv_rms``: rated phase voltage [V rms] (default 156 V, Table I);
         ``source``: the file read; ``published``: the paper's published
-        results in the file, if any.
+        results in the file, if any; ``pll``: the :class:`impedance.PLL` of
+        the file's ``[pll]`` table (``bandwidth`` [Hz], ``damping`` [-],
+        default 0.707), or ``None``. The inverter itself never gets it
+        (``plant["inverter"].pll is None``: the paper's inverter); use
+        ``inverter.replace(pll=plant["pll"])``.
     """
     text, source = _read_text(path)
     try:
@@ -510,7 +554,20 @@ def _parse_plant(raw: dict, source: str) -> dict:
     for key, value in published.items():
         _number(source, f"[published] {key}", value)
     u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
-    return {"inverter": inverter, "network": net, "grids": grids, "grid": grids[default],
+    pll = None
+    if "pll" in raw:                            # issue 11: not part of the paper's inverter
+        from .pll import PLL
+        pll_raw = raw["pll"]
+        for key in _KNOWN_KEYS["pll"]:
+            if key in pll_raw:
+                _number(source, f"[pll] {key}", pll_raw[key])
+        if "bandwidth" not in pll_raw:
+            raise _PlantError(f"plant file {source}: [pll] lacks bandwidth [Hz]")
+        try:
+            pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707))
+        except ValueError as exc:
+            raise _PlantError(f"plant file {source}: [pll] {exc}") from None
+    return {"pll": pll, "inverter": inverter, "network": net, "grids": grids, "grid": grids[default],
             "grid_name": default, "network_grid": network_grid, "LT": LT,
             "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,
             "published": published}

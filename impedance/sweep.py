@@ -150,6 +150,6 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
 
 def inverters_from_sweep(ds) -> dict[str, Inverter]:
     """Rebuild the ``Inverter`` objects from a sweep's per-inverter coordinates."""
-    names = [f.name for f in dataclasses.fields(Inverter)]
+    names = list(_INVERTER_FIELDS)         # the Table I fields; pll etc. are not swept
     return {str(lbl): Inverter(**{n: float(ds[n].values[i]) for n in names})
             for i, lbl in enumerate(ds["inverter"].values)}

@@ -1,0 +1,348 @@
+"""The inverter with its PLL as a 2 x 2 dq admittance (issue 11).
+
+Frame and signs: real-frame dq vectors ``[d, q]`` of a frame rotating at
+``w1 = 2 pi f1`` (:mod:`impedance.ports`); a class's own frame has its d-axis
+on its port voltage (amplitude ``U``, :class:`impedance.operating_point.ClassPoint`);
+``i`` is the current of one inverter out of its port, ``v`` the port
+voltage; the admittance is ``Y = -di/dv`` (the Norton sign of eq. 7).
+
+Derivation, step by step
+------------------------
+1. The paper's current loop (eqs. 1-9) is linear and symmetric in the
+   stationary frame: ``i = H_pv(s) i* - Y_pv(s) v`` for space vectors. A
+   rotating frame sees it at ``s + j w1`` (``x_dq = x_ab e^{-j w1 t}``), so
+   in real dq form ``i = H0(s) i*_dq - Y0(s) v`` with ``H0``, ``Y0`` the
+   frame-symmetric matrices of :func:`impedance.ports.siso_to_dq`
+   (``[[A, -B], [B, A]]``-type, the same in every frame of this speed).
+2. Steady state at ``s = j w1`` (phasors): ``I0 = H_pv(j w1) I* - Y_pv(j w1) U``;
+   the reference that holds the set-point current ``I0`` is
+   ``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` (``I* = I0`` within the PR's
+   finite resonant gain).
+3. The PLL (:mod:`impedance.pll`): ``dtheta = G_pll(s) v_q / U`` (Wen,
+   Boroyevich, Burgos, Mattavelli, Shen, IEEE TPEL 31(1) 2016, eqs. 10-13,
+   with the normalised PI).
+4. Where the PLL acts. The paper's PR controller and the capacitor-current
+   damping act in the stationary frame on measured quantities; only the
+   reference is formed in the PLL frame and rotated to the stationary frame by
+   the PLL angle: ``i*_ab = e^{j theta_pll} I*``. In the grid frame this is
+   ``e^{j dtheta} I* ~ I* + j I* dtheta``:
+   ``di*_d = -Im(I*) dtheta``, ``di*_q = Re(I*) dtheta``. (A controller
+   implemented in the PLL frame would also rotate the measured current,
+   ``-j I0 dtheta``, which enters with the opposite sign and cancels this up
+   to ``j(I* - I0)``, and its output voltage, ``+j V0 dtheta``: Wen et al.'s
+   matrices ``G_pll^i`` and ``G_pll^d``. Those terms do not exist here.)
+5. Hence ``i = -Y0 v + H0 r G_pll(s) v_q / U`` with ``r = [-Im I*, Re I*]``:
+
+       Y(s) = Y0(s) - (H0(s) r) [0, G_pll(s) / U],
+
+   only the q column changes. At low frequency ``H0 -> I``, ``G_pll -> 1``:
+   ``Y_qq -> Y0_qq - Re(I*) / U = Y0_qq - P / (1.5 U^2)``, the negative
+   conductance of a grid-following inverter below its PLL bandwidth; the d
+   column is the paper's (no dc-link loop).
+6. To the common (bus) frame, where the class's port voltage has the angle
+   ``phi``: ``Y_bus = T(phi) Y T(phi)^T`` with ``T`` the rotation; ``Y0`` and
+   ``H0`` commute with ``T``, only the PLL term turns.
+
+The state-space model (:func:`pll_statespace`) is the second derivation: the
+circuit's states of :func:`impedance.inverter_statespace` in the rotating
+frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
+(the PI integrator and the angle), with a Pade delay.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .delay import check_delay_model
+from .inverter import norton
+from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
+from .parameters import Grid, Inverter
+from .ports import Asymptote, siso_to_dq
+from .statespace import _I2, _class_block, _resonance, rational_delay_order
+
+__all__ = ["dq_admittance", "dq_response", "dq_port", "PLLPort", "pll_statespace",
+           "DQStateSpace", "dq_population_poles", "rotation"]
+
+TWO_PI = 2 * np.pi
+
+
+def rotation(phi: float) -> np.ndarray:
+    """``T(phi) = [[cos, -sin], [sin, cos]]``: a dq vector turned by ``phi`` [rad]."""
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, -s], [s, c]])
+
+
+def _point(inv: Inverter, point, index: int = 0) -> ClassPoint:
+    if point is None:
+        return ClassPoint(U=math.sqrt(2) * U_GRID_RMS, current=0j, angle=0.0,
+                          f1=inv.omega_0 / TWO_PI)
+    if isinstance(point, OperatingPoint):
+        return point[index]
+    if isinstance(point, ClassPoint):
+        return point
+    raise ValueError(f"operating_point must be an OperatingPoint, a ClassPoint or None, "
+                     f"got {type(point).__name__}")
+
+
+def _check_model(inv):
+    if not isinstance(inv, Inverter):
+        raise ValueError(f"inverter must be an Inverter, got {type(inv).__name__}")
+    if inv.dc_link is not None:
+        raise ValueError("the dq model does not represent the dc-link loop yet (dc_link is set); "
+                         "use dc_link=None (dc voltage taken as constant)")
+
+
+def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
+    """``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` [A] (module docstring, step 2)."""
+    nt = norton(inv, np.array([1j * TWO_PI * point.f1]), delay)
+    return complex((point.current + nt.Y_pv[0] * point.U) / nt.H_pv[0])
+
+
+def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int = 0) -> np.ndarray:
+    """dq admittance (module docstring) at complex ``s`` [rad/s]: shape ``s.shape + (2, 2)`` [S]."""
+    _check_model(inv)
+    check_delay_model(delay)
+    pt = _point(inv, point, index)
+    s = np.asarray(s, dtype=complex)
+    w1 = TWO_PI * pt.f1
+    sp, sm = s + 1j * w1, s - 1j * w1
+    both = norton(inv, np.stack([sp, sm]), delay)
+    out = np.empty(s.shape + (2, 2), dtype=complex)
+    yp, ym = both.Y_pv[0], both.Y_pv[1]
+    out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)              # siso_to_dq, inlined
+    out[..., 0, 1] = 0.5j * (yp - ym)
+    out[..., 1, 0] = -out[..., 0, 1]
+    if inv.pll is None:
+        return out
+    hp, hm = both.H_pv[0], both.H_pv[1]
+    Ha, Hb = 0.5 * (hp + hm), 0.5j * (hp - hm)                      # H0 = [[Ha, Hb], [-Hb, Ha]]
+    Istar = reference_current(inv, pt, delay)
+    rd, rq = -Istar.imag, Istar.real
+    g = inv.pll.response(s) / pt.U
+    col = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
+    if pt.angle == 0:
+        out[..., :, 1] -= col
+        return out
+    T = rotation(pt.angle)
+    dY = np.zeros_like(out)
+    dY[..., :, 1] = col
+    return out - T @ dY @ T.T
+
+
+def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "exact",
+                  index: int = 0) -> np.ndarray:
+    """Small-signal dq admittance of one inverter with its PLL (module docstring).
+
+    Parameters
+    ----------
+    inv : Inverter
+        With ``pll`` (or without: then the frame-converted eq. 7).
+    frequency : array_like of float
+        Frequencies in the dq frame [Hz], finite.
+    operating_point : OperatingPoint, ClassPoint or None
+        The class's steady state (:func:`impedance.operating_point`); ``None``:
+        no current at the rated voltage (the PLL then has no effect).
+    delay : str, default "exact"
+    index : int, default 0
+        The class in an :class:`OperatingPoint`.
+
+    Returns
+    -------
+    ndarray of complex, shape (n, 2, 2)
+        ``[[Ydd, Ydq], [Yqd, Yqq]]`` [S] in the bus frame.
+    """
+    f = np.atleast_1d(np.asarray(frequency, dtype=float))
+    if f.ndim != 1 or not np.all(np.isfinite(f)):
+        raise ValueError("frequency must be a 1-D array of finite values [Hz]")
+    return dq_response(inv, 1j * TWO_PI * f, operating_point, delay, index)
+
+
+@dataclass(frozen=True)
+class PLLPort:
+    """An inverter with its PLL at its operating point as a dq admittance port.
+
+    ``open_loop_rhp_poles`` is ``None``: the criteria count the poles of the
+    inverter alone on a stiff bus themselves (the PLL alone is stable: on a
+    stiff bus ``v_q = 0`` and its loop is the stable ``G_pll``).
+    """
+    inverter: Inverter
+    point: ClassPoint
+    delay: str = "exact"
+    ports = 2
+    frame = "dq"
+    kind = "admittance"
+    open_loop_rhp_poles = None
+    axis_poles = ()
+
+    def __post_init__(self):
+        _check_model(self.inverter)
+        check_delay_model(self.delay)
+        if not isinstance(self.point, ClassPoint):
+            raise ValueError(f"point must be a ClassPoint, got {type(self.point).__name__}")
+
+    @property
+    def f1(self) -> float:
+        return self.point.f1
+
+    def response(self, s) -> np.ndarray:
+        return dq_response(self.inverter, s, self.point, self.delay)
+
+    def features(self) -> tuple:
+        """PR and LCL resonances moved to ``|f -+ f1|``, and the PLL's ``fn``."""
+        from .ports import InverterPort
+        out = []
+        for fc, hw in InverterPort(self.inverter, self.delay).features():
+            out += [(abs(fc - self.f1), hw), (fc + self.f1, hw)]
+        if self.inverter.pll is not None:
+            fn = self.inverter.pll.bandwidth
+            out.append((fn, fn))
+        return tuple(out)
+
+    def asymptote(self) -> Asymptote:
+        """``I / ((L2 + LT) s)``: the PLL term decays faster."""
+        return Asymptote(np.eye(2) / (self.inverter.L2 + self.inverter.LT), -1)
+
+    def limit_at_infinity(self):
+        return self.asymptote().limit()
+
+    def statespace(self):
+        if self.delay == "exact":
+            return None
+        return pll_statespace(self.inverter, self.point, self.delay)
+
+
+def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:
+    """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`)."""
+    _check_model(inv)
+    return PLLPort(inv, _point(inv, operating_point, index), delay)
+
+
+@dataclass(frozen=True, eq=False)
+class DQStateSpace:
+    """Per-unit dq model of one class: ``dx/dtau = A x + B v``, ``i = C x``.
+
+    ``tau = omega_ref t``; ``v`` [per unit of ``V_b``] and ``i`` [per unit of
+    ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
+    states of :func:`impedance.inverter_statespace`, d then q, then
+    ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``.
+    """
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    omega_ref: float
+    V_b: float
+    I_b: float
+
+    def admittance(self, s) -> np.ndarray:
+        """``Y(s) = -di/dv`` [S], shape ``s.shape + (2, 2)``, at ``s`` [rad/s]."""
+        s = np.asarray(s, dtype=complex)
+        eye = np.eye(self.A.shape[0])
+        out = np.empty((s.size, 2, 2), dtype=complex)
+        for k, x in enumerate(s.reshape(-1) / self.omega_ref):
+            out[k] = self.C @ np.linalg.solve(x * eye - self.A, self.B)
+        return (-self.I_b / self.V_b * out).reshape(s.shape + (2, 2))
+
+    def eigenvalues(self) -> np.ndarray:
+        """Poles of the class alone on a stiff bus [rad/s]."""
+        return self.omega_ref * scipy.linalg.eigvals(self.A)
+
+
+def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
+                   omega_ref: float | None = None, V_b: float | None = None,
+                   index: int = 0) -> DQStateSpace:
+    """dq state space of one inverter with its PLL, Pade delay (module docstring).
+
+    Built from the circuit block of :func:`impedance.inverter_statespace`
+    (stationary frame, per unit) without using eqs. 6-9: in the frame
+    rotating at ``w1`` each state pair obeys ``x_d' = A x_d + w1 x_q``,
+    ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,
+    ``xi' = wn^2 e`` with ``e = v_q / U - dtheta``, and the reference
+    ``i* = I* + j I* dtheta``.
+
+    Parameters
+    ----------
+    inv : Inverter
+    operating_point : OperatingPoint, ClassPoint or None
+    delay : str, default "pade4"
+        ``"pade1"`` ... ``"pade6"``.
+    omega_ref, V_b : float, optional
+        Time and voltage scales [rad/s, V]; default the LCL resonance and ``kpwm``.
+    index : int
+        Class of an OperatingPoint.
+    """
+    _check_model(inv)
+    m = rational_delay_order(delay)
+    pt = _point(inv, operating_point, index)
+    w = _resonance(inv) if omega_ref is None else float(omega_ref)
+    Vb = inv.kpwm if V_b is None else float(V_b)
+    blk = _class_block(inv, m, w, Vb)
+    A1, bu, br = blk["A"], blk["b_bus"], blk["b_ref"]
+    n = A1.shape[0]
+    I_b = blk["I_b"]
+    w1 = TWO_PI * pt.f1 / w
+    eye = np.eye(n)
+    A = np.zeros((2 * n + 2, 2 * n + 2))
+    A[:n, :n] = A1
+    A[n:2 * n, n:2 * n] = A1
+    A[:n, n:2 * n] = w1 * eye
+    A[n:2 * n, :n] = -w1 * eye
+    B = np.zeros((2 * n + 2, 2))
+    B[:n, 0] = bu
+    B[n:2 * n, 1] = bu
+    th, xi = 2 * n, 2 * n + 1
+    if inv.pll is not None:
+        Istar = reference_current(inv, pt, delay) / I_b
+        A[:n, th] = br * (-Istar.imag)
+        A[n:2 * n, th] = br * Istar.real
+        wn, z = inv.pll.omega_n / w, inv.pll.damping
+        # e = (Vb / U) v_q - dtheta
+        A[th, th], A[th, xi] = -2 * z * wn, 1.0
+        B[th, 1] = 2 * z * wn * Vb / pt.U
+        A[xi, th] = -wn**2
+        B[xi, 1] = wn**2 * Vb / pt.U
+    else:
+        A[th, th] = A[xi, xi] = -1.0        # decoupled, stable: no PLL
+    C = np.zeros((2, 2 * n + 2))
+    C[0, _I2] = C[1, n + _I2] = 1.0
+    if pt.angle:
+        T = rotation(pt.angle)
+        B = B @ T.T                          # v_local = T^T v_bus
+        C = T @ C                            # i_bus = T i_local
+    return DQStateSpace(A=A, B=B, C=C, omega_ref=w, V_b=Vb, I_b=I_b)
+
+
+def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
+                        delay: str = "pade4") -> np.ndarray:
+    """Closed-loop poles of a population with PLLs on ``Grid(L, R)`` [rad/s].
+
+    Each class is one representative inverter (:func:`pll_statespace`) whose
+    current counts ``N_k`` times; the bus voltage is algebraic (an inductor
+    cutset): with ``i_g = sum N_k I_b,k C_k x_k`` and the grid
+    ``v = (R + w1 L J) i_g + L di_g/dt`` in dq (``J = [[0, -1], [1, 0]]``),
+    ``v = (I - L w_ref sum N_k I_b,k C_k B_k / V_b)^-1 (...) x``. Classes with
+    ``N_k > 1`` add their poles alone on a stiff bus (differential modes).
+    Feeders are not represented.
+    """
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    classes = [(inv, float(n)) for inv, n in population]
+    w = max(_resonance(inv) for inv, _ in classes)
+    Vb = max(inv.kpwm for inv, _ in classes)
+    blocks = [pll_statespace(inv, operating_point, delay, w, Vb, k)
+              for k, (inv, _) in enumerate(classes)]
+    A_open = scipy.linalg.block_diag(*[b.A for b in blocks])
+    B_all = np.vstack([b.B for b in blocks])
+    w1 = TWO_PI * operating_point.f1
+    J = np.array([[0.0, -1.0], [1.0, 0.0]])
+    Zr = grid.R * np.eye(2) + w1 * grid.L * J
+    NC = np.hstack([n * b.I_b * b.C for b, (_, n) in zip(blocks, classes)])      # i_g [A]
+    NCA = np.hstack([n * b.I_b * b.C @ b.A for b, (_, n) in zip(blocks, classes)])
+    G = sum(n * b.I_b * b.C @ b.B for b, (_, n) in zip(blocks, classes)) * grid.L * w / Vb
+    K = np.linalg.solve(np.eye(2) - G, (Zr @ NC + grid.L * w * NCA) / Vb)
+    poles = [w * scipy.linalg.eigvals(A_open + B_all @ K)]
+    poles += [b.eigenvalues() for b, (_, n) in zip(blocks, classes) if n > 1]
+    return np.concatenate(poles)

@@ -1,0 +1,226 @@
+"""Steady-state power flow of a population on its grid (issue 11).
+
+Phasors are amplitude-invariant space vectors of the fundamental
+(``x = (2/3)(x_a + a x_b + a^2 x_c)``, ``|x|`` the phase peak value), so the
+power of one inverter is ``S = P + j Q = 1.5 v conj(i)``. The frame is the
+one of the dq models: rotating at ``f1``, its d-axis on the bus voltage.
+
+Each class ``k`` (``N_k`` identical inverters, set-points ``P_k``, ``Q_k``
+per inverter at its port) feeds the bus through its feeder ``Z_f,k`` (shared,
+so it carries ``N_k i_k``); the bus feeds the ideal grid source ``E`` through
+``Z_g = R + j w1 L``::
+
+    v_k = v_bus + Z_f,k N_k i_k,     1.5 v_k conj(i_k) = P_k + j Q_k,
+    v_bus = E + Z_g sum_k N_k i_k.
+
+Without feeders, with ``v_bus = U`` real and ``S = sum_k N_k S_k``,
+``|E|^2 U^2 = (U^2 - a)^2 + b^2`` where ``a + j b = Z_g conj(S) / 1.5``:
+a quadratic in ``U^2`` whose larger root is the operating point (the
+high-voltage solution). It is real only while
+``|E|^4 + 4 a |E|^2 - 4 b^2 >= 0``; scaling ``S`` by ``t`` the largest
+transferable power is ``t_max S`` with
+``t_max = |E|^2 (a1 + sqrt(a1^2 + b1^2)) / (2 b1^2)`` (``a1, b1`` of
+``S``). With ``R = 0`` and unity power factor this is the textbook
+``P_max = 1.5 |E|^2 / (2 X) = 3 E_rms^2 / (2 X)``. With feeders the
+equations are solved by Newton's method from that point, and the maximum
+by bisection on ``t``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parameters import Grid, Inverter, check_range
+
+__all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
+
+U_GRID_RMS = 156.0      #: default grid phase voltage [V rms]: Table I's 156 V (270 V line)
+
+
+@dataclass(frozen=True)
+class ClassPoint:
+    """Operating point of one inverter of a class, in the frame of its port voltage.
+
+    Attributes
+    ----------
+    U : float
+        Amplitude of the port voltage [V] (phase peak).
+    current : complex
+        Current of one inverter, ``i_d + j i_q`` [A], in the frame whose d-axis
+        is the port voltage.
+    angle : float
+        Angle of the port voltage in the common (bus) frame [rad].
+    f1 : float
+        Fundamental frequency [Hz].
+    """
+    U: float
+    current: complex
+    angle: float = 0.0
+    f1: float = 50.0
+
+    @property
+    def power(self) -> complex:
+        """``P + j Q = 1.5 U conj(i)`` of one inverter [VA]."""
+        return 1.5 * self.U * np.conj(self.current)
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Power flow of a population (module docstring).
+
+    Attributes
+    ----------
+    bus : complex
+        Bus voltage [V], real (the frame's d-axis).
+    source : complex
+        Grid source voltage ``E`` in that frame [V].
+    classes : tuple of ClassPoint
+        One per class, in population order.
+    counts : tuple of float
+    f1 : float
+        [Hz]
+    """
+    bus: complex
+    source: complex
+    classes: tuple
+    counts: tuple
+    f1: float
+
+    def __getitem__(self, k) -> ClassPoint:
+        return self.classes[k]
+
+    def __len__(self) -> int:
+        return len(self.classes)
+
+
+def _setpoints(classes):
+    return np.array([inv.active_power + 1j * inv.Q for inv, _ in classes])
+
+
+def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_GRID_RMS,
+                    f1: float = 50.0) -> OperatingPoint:
+    """The steady state of a population at its set-points ``P``, ``Q``.
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, count)
+        Classes and counts; each inverter's ``active_power`` and ``Q`` are
+        its set-points per inverter at its port.
+    grid : Grid
+        ``R + s L`` between the bus and the ideal source.
+    feeders : sequence of (Grid or None), optional
+        One per class (shared by the class's inverters).
+    u_grid_rms : float, default 156
+        Phase voltage of the grid source [V rms] (Table I: 270 V line).
+    f1 : float, default 50
+        Fundamental frequency [Hz].
+
+    Returns
+    -------
+    OperatingPoint
+
+    Raises
+    ------
+    ValueError
+        When no real solution exists: the power cannot be transferred at this
+        grid strength; the message gives the largest transferable power.
+    """
+    classes = []
+    for i, item in enumerate(population):
+        inv, n = item
+        if not isinstance(inv, Inverter):
+            raise ValueError(f"population[{i}][0] must be an Inverter, got {type(inv).__name__}")
+        classes.append((inv, check_range(f"population[{i}] count", n, "1", 1e6)))
+    if not classes:
+        raise ValueError("population must hold at least one (Inverter, count) class")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid for the power flow, got {type(grid).__name__}")
+    E = math.sqrt(2) * check_range("u_grid_rms", u_grid_rms, "V", 1e6, low_open=True)
+    f1 = check_range("f1", f1, "Hz", 1e4, low_open=True)
+    w1 = 2 * math.pi * f1
+    N = np.array([n for _, n in classes])
+    S_k = _setpoints(classes)
+    Zg = complex(grid.R, w1 * grid.L)
+    fd = [None] * len(classes) if feeders is None else list(feeders)
+    if len(fd) != len(classes):
+        raise ValueError(f"feeders must give one entry per class ({len(classes)}), got {len(fd)}")
+    for k, f in enumerate(fd):
+        if f is not None and not isinstance(f, Grid):
+            raise ValueError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
+    Zf = np.array([0j if f is None else complex(f.R, w1 * f.L) for f in fd])
+
+    def lumped(t):
+        """Bus voltage amplitude without feeders at power scale t, or None."""
+        S = t * np.sum(N * S_k)
+        ab = Zg * np.conj(S) / 1.5
+        a, b = ab.real, ab.imag
+        disc = E**4 + 4 * a * E**2 - 4 * b * b
+        if disc < 0:
+            return None
+        x = (2 * a + E * E + math.sqrt(disc)) / 2
+        return math.sqrt(x) if x > 0 else None
+
+    def solve(t, U0=None):
+        """(bus U, class currents, class voltages) at power scale t, or None."""
+        U = lumped(t) if U0 is None else U0
+        if U is None:
+            return None
+        if not np.any(Zf):
+            i = np.conj(t * S_k / (1.5 * U))
+            return U, i, np.full(len(classes), complex(U))
+        # Newton on the bus voltage (real U: frame) and the source angle
+        # unknowns z = [U, phi, Re/Im i_k]; residuals: source magnitude, powers.
+        def resid(z):
+            U, i = z[0], z[1::2] + 1j * z[2::2]
+            v = U + Zf * N * i
+            r_s = 1.5 * v * np.conj(i) - t * S_k
+            e = U - Zg * np.sum(N * i)
+            return np.concatenate([[abs(e) - E], np.column_stack([r_s.real, r_s.imag]).ravel()
+                                   / max(abs(S_k).max(), 1.0)])
+        i0 = np.conj(t * S_k / (1.5 * U))
+        z = np.concatenate([[U], np.column_stack([i0.real, i0.imag]).ravel()])
+        for _ in range(60):
+            r = resid(z)
+            if np.max(np.abs(r[1:])) < 1e-12 and abs(r[0]) < 1e-9 * E:
+                break
+            J = np.empty((r.size, z.size))
+            for j in range(z.size):
+                dz = np.zeros(z.size)
+                dz[j] = 1e-7 * max(abs(z[j]), 1.0)
+                J[:, j] = (resid(z + dz) - r) / dz[j]
+            step, *_ = np.linalg.lstsq(J, -r, rcond=None)
+            z = z + step
+            if z[0] <= 0 or not np.all(np.isfinite(z)):
+                return None
+        else:
+            return None
+        if np.max(np.abs(resid(z))) > 1e-6:
+            return None
+        U, i = z[0], z[1::2] + 1j * z[2::2]
+        return U, i, U + Zf * N * i
+
+    sol = solve(1.0)
+    if sol is None:
+        lo, hi = 0.0, 1.0
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if solve(mid) is None:
+                hi = mid
+            else:
+                lo = mid
+        P = float(np.sum(N * S_k.real))
+        Q = float(np.sum(N * S_k.imag))
+        raise ValueError(
+            f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
+            f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
+            f"E = {u_grid_rms:g} V rms): no real power-flow solution; at this power factor "
+            f"at most {lo * P / 1e6:.6g} MW ({lo:.4g} of the set-points)")
+    U, i, v = sol
+    src = U - Zg * np.sum(N * i)
+    points = tuple(ClassPoint(U=float(abs(vk)), current=complex(ik * np.exp(-1j * np.angle(vk))),
+                              angle=float(np.angle(vk)), f1=f1) for ik, vk in zip(i, v))
+    return OperatingPoint(bus=complex(U), source=complex(src), classes=points,
+                          counts=tuple(float(n) for n in N), f1=f1)

@@ -1,0 +1,134 @@
+"""Synchronization and outer-loop parameters of a grid-following inverter (issue 11).
+
+:class:`PLL`: a synchronous-reference-frame PLL (SRF-PLL) with a PI loop
+filter. :class:`DCLink`: the dc-link voltage controller with its capacitor and
+the PV array as a source. Both are frozen dataclasses held by
+:class:`impedance.Inverter` (fields ``pll`` and ``dc_link``, default ``None``:
+the paper's inverter, which has neither).
+
+Bandwidth and gains
+-------------------
+The SRF-PLL measures the port voltage in its own frame, ``v_q^pll``, and
+drives it to zero: ``d theta/dt = w1 + (kp + ki/s) v_q^pll``. Linearized
+about a port voltage of amplitude ``U1`` aligned on the d-axis,
+``v_q^pll = v_q - U1 dtheta`` (e.g. Wen, Boroyevich, Burgos, Mattavelli,
+Shen, "Analysis of D-Q small-signal impedance of grid-tied inverters",
+IEEE TPEL 31(1), 2016, eq. 12), so that
+
+    dtheta = G_pll(s) v_q / U1,
+    G_pll(s) = (2 zeta wn s + wn^2) / (s^2 + 2 zeta wn s + wn^2),
+
+with ``kp = 2 zeta wn / U1`` and ``ki = wn^2 / U1`` [rad/s/V, rad/s^2/V].
+``bandwidth`` here is the natural frequency ``fn = wn / (2 pi)`` [Hz] of
+this second-order loop (for ``zeta = 0.707`` the -3 dB frequency of
+``G_pll`` is about ``2.06 fn``). The model takes the PI to act on
+``v_q^pll / |v|`` (amplitude normalisation, common practice), so the loop
+keeps ``wn`` and ``zeta`` at every operating voltage;
+:meth:`PLL.from_gains` converts the gains of an un-normalised PLL tuned at
+the amplitude ``U1``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .parameters import check_range
+
+__all__ = ["PLL", "DCLink", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX", "DC_SOURCES"]
+
+PLL_BANDWIDTH_MAX = 1e4     #: largest PLL natural frequency [Hz]
+PLL_DAMPING_MAX = 100.0     #: largest PLL damping ratio [-]
+DC_SOURCES = ("power", "current")
+
+
+@dataclass(frozen=True)
+class PLL:
+    """SRF-PLL with a PI loop filter (module docstring).
+
+    Parameters
+    ----------
+    bandwidth : float
+        Natural frequency ``fn = wn / (2 pi)`` of the linearized PLL loop
+        [Hz], in (0, 1e4].
+    damping : float, default 0.707
+        Damping ratio ``zeta`` [-], in (0, 100].
+    """
+
+    bandwidth: float
+    damping: float = 0.707
+
+    def __post_init__(self):
+        object.__setattr__(self, "bandwidth", check_range(
+            "PLL bandwidth", self.bandwidth, "Hz", PLL_BANDWIDTH_MAX, low_open=True))
+        object.__setattr__(self, "damping", check_range(
+            "PLL damping", self.damping, "-", PLL_DAMPING_MAX, low_open=True))
+
+    @property
+    def omega_n(self) -> float:
+        """Natural angular frequency ``wn`` [rad/s]."""
+        return 2 * math.pi * self.bandwidth
+
+    def gains(self, U1: float) -> tuple[float, float]:
+        """PI gains ``(kp, ki)`` of an un-normalised PLL at the amplitude ``U1`` [V]:
+        ``kp = 2 zeta wn / U1`` [rad/s/V], ``ki = wn^2 / U1`` [rad/s^2/V]."""
+        U1 = check_range("U1", U1, "V", 1e6, low_open=True)
+        return 2 * self.damping * self.omega_n / U1, self.omega_n**2 / U1
+
+    @classmethod
+    def from_gains(cls, kp: float, ki: float, U1: float) -> "PLL":
+        """The PLL of PI gains ``kp`` [rad/s/V], ``ki`` [rad/s^2/V] at the voltage
+        amplitude ``U1`` [V]: ``wn = sqrt(ki U1)``, ``zeta = kp U1 / (2 wn)``."""
+        kp = check_range("PLL kp", kp, "rad/s/V", 1e9, low_open=True)
+        ki = check_range("PLL ki", ki, "rad/s^2/V", 1e12, low_open=True)
+        U1 = check_range("U1", U1, "V", 1e6, low_open=True)
+        wn = math.sqrt(ki * U1)
+        return cls(bandwidth=wn / (2 * math.pi), damping=kp * U1 / (2 * wn))
+
+    def response(self, s):
+        """``G_pll(s) = dtheta U1 / v_q`` [-] at complex ``s`` [rad/s]."""
+        import numpy as np
+        s = np.asarray(s, dtype=complex)
+        wn, z = self.omega_n, self.damping
+        return (2 * z * wn * s + wn**2) / (s * s + 2 * z * wn * s + wn**2)
+
+
+@dataclass(frozen=True)
+class DCLink:
+    """DC-link voltage controller, capacitor and PV source.
+
+    Parameters
+    ----------
+    C : float
+        DC-link capacitance [F], in (0, 1].
+    kp : float
+        Proportional gain of the PI voltage controller [A/V], in [0, 1e6].
+    ki : float
+        Integral gain [A/(V s)], in [0, 1e9].
+    source : {"power", "current"}, default "power"
+        The PV array as a constant-power or a constant-current source.
+    Vdc_ref : float, optional
+        DC voltage reference [V]; default the inverter's ``Vdc``.
+
+    Notes
+    -----
+    The dq small-signal model (:func:`impedance.dq_admittance`) does not
+    represent the dc-link loop yet and says so (``ValueError``).
+    """
+
+    C: float
+    kp: float
+    ki: float
+    source: str = "power"
+    Vdc_ref: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "C", check_range("DC-link C", self.C, "F", 1.0, low_open=True))
+        object.__setattr__(self, "kp", check_range("DC-link kp", self.kp, "A/V", 1e6))
+        object.__setattr__(self, "ki", check_range("DC-link ki", self.ki, "A/(V s)", 1e9))
+        if self.source not in DC_SOURCES:
+            raise ValueError(f"DC-link source must be one of {', '.join(DC_SOURCES)}, "
+                             f"got {self.source!r}")
+        if self.Vdc_ref is not None:
+            object.__setattr__(self, "Vdc_ref", check_range("DC-link Vdc_ref", self.Vdc_ref, "V",
+                                                            1e5, low_open=True))
