@@ -1,0 +1,244 @@
+"""Generalized Nyquist criterion for classes with a PLL: 2 x 2 dq models (issue 11).
+
+A class with a PLL has no frame-symmetric admittance: its dq matrix
+(:func:`impedance.dq_admittance`) depends on the operating point, so every
+verdict first solves the power flow (:func:`impedance.operating_point`) of
+the population at its set-points, then judges
+
+    det(I + Z_g sum_k N_k Y_k(s)) = 0          (2 x 2, no feeders)
+
+or, with class feeders, the ``2K x 2K`` return ratio of
+:mod:`criteria.generalized` with 2 x 2 blocks. The models are known on the
+whole imaginary axis (the delay is exact), so the contour is closed: the
+phase of ``det(I + L(j w))`` is followed from ``w = 0`` (where the real-frame
+matrices are real, so ``det`` is real) to where it has settled on its limit
+``det(I + L(inf))`` (``Y_k ~ I / (L2'_k s)``, ``Z ~ L s I``), on a grid
+refined until no turn can hide (:func:`criteria.winding.nyquist_turns`;
+real-frame matrices give ``det(I + L(-j w)) = conj det(I + L(j w))``).
+
+Open-loop poles: the class alone on a stiff bus. Its PLL then sees ``v_q =
+0`` and is the stable ``G_pll``; the current loop in the dq frame has the
+poles ``p -+ j w1`` of the siso loop's poles ``p``: twice the siso count
+(:func:`criteria.alone_verdict`). ``Z = P - turns``.
+
+The evidence names the mechanism: the characteristic locus closest to -1,
+its frequency in the dq frame, and which channel its eigenvector lives in
+(``"d"``, ``"q"``, or ``"symmetric"`` when ``|v_d| ~ |v_q|``, the mode of a
+frame-symmetric, harmonic, instability).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance import Grid, Inverter, check_delay_model, grid_impedance
+from impedance.dq_model import dq_port
+from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
+from impedance.ports import siso_to_dq
+
+from .nyquist import _settled_top, alone_verdict
+from .winding import base_omega, nyquist_turns
+
+__all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable"]
+
+TWO_PI = 2 * np.pi
+
+
+def has_pll(population) -> bool:
+    """True when any class of ``(class, count)`` pairs is an Inverter with a PLL."""
+    return any(isinstance(c, Inverter) and c.pll is not None for c, _ in population)
+
+
+@dataclass(frozen=True)
+class DQVerdict:
+    """Verdict of the dq generalized Nyquist criterion, with its evidence.
+
+    Attributes
+    ----------
+    stable : bool
+    encirclements : int
+        Clockwise encirclements of the origin by ``det(I + L)``.
+    open_loop_rhp_poles, closed_loop_rhp_poles : int
+    converged : bool
+    operating_point : OperatingPoint
+    closest_approach : float
+        ``min |1 + lambda|`` over the loci and the axis [-].
+    critical_frequency : float
+        Where it occurs, in the dq frame [Hz] (a dq frequency ``f`` is
+        ``f1 -+ f`` in the stationary frame); when unstable, where a locus
+        crosses the real axis left of -1 (the unstable mode's frequency).
+    channel : str
+        ``"d"``, ``"q"`` or ``"symmetric"`` (module docstring).
+    frequency : ndarray
+        Refined grid [Hz].
+    det : ndarray
+        ``det(I + L)`` on it.
+    notes : tuple of str
+    """
+    stable: bool
+    encirclements: int
+    open_loop_rhp_poles: int
+    closed_loop_rhp_poles: int
+    converged: bool
+    operating_point: OperatingPoint = field(repr=False)
+    closest_approach: float = float("nan")
+    critical_frequency: float = float("nan")
+    channel: str = ""
+    frequency: np.ndarray = field(repr=False, default=None)
+    det: np.ndarray = field(repr=False, default=None)
+    notes: tuple = ()
+    method: str = "nyquist (dq, exact delay)"
+
+
+def dq_return_ratio(ports, counts, grid: Grid, s, feeders=None, f1: float = 50.0) -> np.ndarray:
+    """Return ratio at ``s`` [rad/s]: ``(S, 2, 2)`` without feeders, ``(S, 2K, 2K)`` with."""
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    w1 = TWO_PI * f1
+    Zg = siso_to_dq(lambda x: grid_impedance(grid, x), s, w1)
+    Y = [p.response(s) for p in ports]
+    if feeders is None or all(f is None for f in feeders):
+        return Zg @ sum(n * y for n, y in zip(counts, Y))
+    K = len(ports)
+    out = np.zeros((s.size, 2 * K, 2 * K), dtype=complex)
+    Zf = [None if f is None else siso_to_dq(lambda x, f=f: grid_impedance(f, x), s, w1)
+          for f in feeders]
+    for k in range(K):
+        for j in range(K):
+            M = Zg * counts[j] + (Zf[k] * counts[k] if j == k and Zf[k] is not None else 0.0)
+            out[:, 2 * k:2 * k + 2, 2 * j:2 * j + 2] = Y[k] @ M
+    return out
+
+
+def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
+               u_grid_rms: float = U_GRID_RMS, f1: float = 50.0,
+               operating_point_: OperatingPoint | None = None) -> DQVerdict:
+    """Judge a population whose classes may have PLLs (module docstring).
+
+    Parameters
+    ----------
+    population : sequence of (Inverter, count)
+    grid : Grid
+    delay : str, default "exact"
+    feeders : sequence of (Grid or None), optional
+    u_grid_rms : float, default 156
+        Grid source phase voltage [V rms] for the power flow.
+    f1 : float, default 50
+        Fundamental frequency [Hz].
+    operating_point_ : OperatingPoint, optional
+        A power flow already solved for this population (else solved here;
+        an infeasible one raises ``ValueError``).
+    """
+    check_delay_model(delay)
+    full = [(c, float(n)) for c, n in population]
+    for i, (c, n) in enumerate(full):
+        if not isinstance(c, Inverter):
+            raise ValueError(f"population[{i}][0] must be an Inverter for the dq criterion, "
+                             f"got {type(c).__name__}")
+        if not np.isfinite(n) or n < 0:
+            raise ValueError(f"population[{i}] count must be finite and >= 0, got {n!r}")
+    keep = [k for k, (_, n) in enumerate(full) if n > 0]
+    if not keep:
+        raise ValueError("population is empty: at least one class needs a positive count")
+    pop = [full[k] for k in keep]
+    fd = None if feeders is None else [feeders[k] for k in keep]
+    if not isinstance(grid, Grid):
+        raise ValueError(f"the dq criterion needs a Grid (R + sL), got {type(grid).__name__}")
+    op = operating_point_ if operating_point_ is not None else operating_point(
+        pop, grid, fd, u_grid_rms, f1)
+    ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]
+    N = np.array([n for _, n in pop])
+    K = len(pop)
+    # limit at infinity
+    h = np.array([1.0 / (inv.L2 + inv.LT) for inv, _ in pop])
+    if fd is None or all(f is None for f in fd):
+        det_inf = (1.0 + grid.L * np.sum(N * h)) ** 2
+    else:
+        Lf = [0.0 if f is None else f.L for f in fd]
+        Linf = h[:, None] * (grid.L * N[None, :] + np.diag([lf * n for lf, n in zip(Lf, N)]))
+        det_inf = np.linalg.det(np.eye(K) + Linf) ** 2
+    m = 2 if (fd is None or all(f is None for f in fd)) else 2 * K
+
+    def loop(s):
+        return np.linalg.det(np.eye(m) + dq_return_ratio(ports, N, grid, s, fd, op.f1))
+
+    f_top = _settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
+    feats = [ft for p in ports for ft in p.features()]
+    omega = base_omega(feats, f_top)
+    turns = nyquist_turns(lambda s: loop(s) - 1.0, omega, limit=det_inf - 1.0)
+    n_ccw = int(np.rint(turns.turns))
+    residual = float(abs(turns.turns - n_ccw))
+    alone = [alone_verdict(inv, delay) for inv, _ in pop]
+    P = 2 * sum(a.rhp_zeros for a in alone)
+    Z = P - n_ccw
+    diff = any((not a.stable) and n > 1 for a, n in zip(alone, N))
+    stable = bool(Z == 0 and not diff and residual <= 0.1 and turns.converged)
+    # evidence: the locus closest to -1 and its eigenvector's channel
+    w = turns.axis.omega
+    L = dq_return_ratio(ports, N, grid, 1j * w, fd, op.f1)
+    lam, vec = np.linalg.eig(L)
+    dist = np.abs(1.0 + lam)
+    i, k = np.unravel_index(np.argmin(dist), dist.shape)
+    closest = float(dist[i, k])
+    if not stable:
+        # the crossing of the negative real axis left of -1 nearest the axis: the frequency
+        # of the unstable mode's encirclement (not the closest approach to -1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            off = np.where(lam.real < -1, np.abs(lam.imag) / np.abs(lam), np.inf)
+        if np.isfinite(off).any():
+            i, k = np.unravel_index(np.argmin(off), off.shape)
+    v = vec[i][:, k].reshape(-1, 2)
+    share_q = float(np.sum(np.abs(v[:, 1]) ** 2) / np.sum(np.abs(v) ** 2))
+    channel = "q" if share_q > 0.8 else "d" if share_q < 0.2 else "symmetric"
+    notes = []
+    for (inv, n), a in zip(pop, alone):
+        if not a.stable:
+            notes.append(f"a class (Td = {inv.Td * 1e6:.4g} us) is unstable alone on a stiff bus")
+    if residual > 0.1:
+        notes.append(f"encirclement count not whole (off by {residual:.2f})")
+    if not turns.converged:
+        notes.append("refinement did not resolve the locus near 0: marginal case")
+    return DQVerdict(stable=stable, encirclements=-n_ccw, open_loop_rhp_poles=int(P),
+                     closed_loop_rhp_poles=int(Z), converged=turns.converged,
+                     operating_point=op, closest_approach=closest,
+                     critical_frequency=float(w[i] / TWO_PI), channel=channel,
+                     frequency=w / TWO_PI, det=turns.axis.values, notes=tuple(notes))
+
+
+def dq_first_unstable(added: Inverter, grid: Grid, n_max: int = 2000, base=(),
+                      delay: str = "exact", **options) -> int | None:
+    """Smallest whole count of ``added`` (beside ``base``) that is unstable or
+    cannot be supplied (infeasible power flow), searched upward from 1 by
+    doubling and bisection; ``None`` if none up to ``n_max``.
+
+    Assumes the plant is stable at 1 and that once lost, stability does not
+    return before ``n_max`` (true of the sub-synchronous limit, which only
+    tightens as the power grows; not of the paper's harmonic boundaries).
+    """
+    base = tuple(base)
+
+    def ok(n):
+        try:
+            return dq_verdict(base + ((added, n),), grid, delay, **options).stable
+        except ValueError as exc:
+            if "infeasible" in str(exc):
+                return False
+            raise
+
+    if not ok(1):
+        return 1
+    lo, hi = 1, 2
+    while hi <= n_max and ok(hi):
+        lo, hi = hi, 2 * hi
+    if hi > n_max:
+        if ok(n_max):
+            return None
+        hi = n_max
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return hi
