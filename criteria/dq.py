@@ -41,7 +41,8 @@ from impedance.ports import siso_to_dq
 from .nyquist import _settled_top, alone_verdict
 from .winding import base_omega, nyquist_turns
 
-__all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable"]
+__all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
+           "DQPoleVerdict", "dq_pole_verdict"]
 
 TWO_PI = 2 * np.pi
 
@@ -242,3 +243,40 @@ def dq_first_unstable(added: Inverter, grid: Grid, n_max: int = 2000, base=(),
         else:
             hi = mid
     return hi
+
+
+@dataclass(frozen=True)
+class DQPoleVerdict:
+    """Closed-loop poles of a population with PLLs (:func:`impedance.dq_population_poles`).
+
+    Attributes
+    ----------
+    stable : bool
+    poles : ndarray
+        [rad/s]
+    abscissa : float
+        Largest real part [1/s].
+    operating_point : OperatingPoint
+    """
+    stable: bool
+    poles: np.ndarray = field(repr=False)
+    abscissa: float
+    operating_point: OperatingPoint = field(repr=False)
+    delay: str = "pade4"
+    method: str = "poles (dq)"
+
+
+def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
+                    u_grid_rms: float = U_GRID_RMS, f1: float = 50.0) -> DQPoleVerdict:
+    """Verdict from the closed-loop poles of the dq state space (Pade delay)."""
+    if feeders is not None and any(f is not None for f in feeders):
+        raise ValueError("method 'poles' cannot represent class feeders for dq classes; "
+                         "use method='nyquist'")
+    pop = [(c, float(n)) for c, n in population if float(n) > 0]
+    if not pop:
+        raise ValueError("population is empty: at least one class needs a positive count")
+    op = operating_point(pop, grid, None, u_grid_rms, f1)
+    from impedance.dq_model import dq_population_poles
+    poles = dq_population_poles(pop, grid, op, delay)
+    a = float(np.max(poles.real))
+    return DQPoleVerdict(stable=a < 0, poles=poles, abscissa=a, operating_point=op, delay=delay)

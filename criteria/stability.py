@@ -33,7 +33,9 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         between the class and the bus, shared by that class's inverters
         (:mod:`criteria.nyquist`). Only ``"nyquist"`` can represent them.
     **options
-        Passed to the method: ``frequency`` [Hz] for ``"nyquist"``, ``Ts`` [s]
+        Passed to the method (a class with a PLL, ``Inverter.pll``, is judged
+        in the dq frame at its operating point by :mod:`criteria.dq`, which
+        takes ``u_grid_rms`` [V] and ``f1`` [Hz]): ``frequency`` [Hz] for ``"nyquist"``, ``Ts`` [s]
         for ``"sampled"``.
 
     Returns
@@ -45,6 +47,15 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     check_method(method)
     check_delay_model(delay)
     pop = check_ports_population(population)
+    from .dq import dq_pole_verdict, dq_verdict, has_pll
+    if has_pll(pop):                            # issue 11: dq classes, operating point first
+        fd = check_feeders(feeders, len(pop))
+        if method == "nyquist":
+            return dq_verdict(pop, grid, delay=delay, feeders=fd, **options)
+        if method == "poles":
+            return dq_pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
+        raise ValueError("method 'sampled' has no model of the PLL; classes with a PLL need "
+                         "method='nyquist' or 'poles'")
     grid_port(grid)
     fd = check_feeders(feeders, len(pop))
     if method == "nyquist":

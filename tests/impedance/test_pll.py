@@ -248,3 +248,17 @@ def test_reference_current_holds_the_set_point(inv):
     s = np.array([2j * np.pi * 5e4])
     ref = siso_to_dq(lambda x: im.norton(model, x).Y_pv, s, W1)
     assert np.allclose(dq_response(model, s, c), ref, rtol=1e-3, atol=0)
+
+
+def test_is_stable_dispatches_pll_classes(inv):
+    grid = im.Grid(L=10e-6)
+    model = inv.with_pll(100.0)
+    v = criteria.is_stable([(model, 10)], grid)
+    assert v.method.startswith("nyquist (dq") and not v.stable
+    p = criteria.is_stable([(model, 10)], grid, method="poles", delay="pade4")
+    assert p.method == "poles (dq)" and p.stable == v.stable
+    assert criteria.is_stable([(model, 2)], grid).stable
+    with pytest.raises(ValueError, match="sampled"):
+        criteria.is_stable([(model, 2)], grid, method="sampled")
+    with pytest.raises(ValueError, match="infeasible"):
+        criteria.is_stable([(model, 30)], grid)

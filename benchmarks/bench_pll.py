@@ -1,0 +1,39 @@
+"""Benchmark (issue 11): the dq admittance of one class with a PLL on 1,000
+frequencies (target < 2 ms) and one dq verdict (exact delay).
+
+Run: python benchmarks/bench_pll.py
+"""
+
+import time
+
+import numpy as np
+
+import impedance as im
+from criteria.dq import dq_first_unstable, dq_verdict
+
+
+def best(func, repeat=20):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main():
+    plant = im.load_plant()
+    inv = im.Inverter.paper().replace(LT=plant["LT"]).with_pll(20.0)
+    grid = im.Grid(L=10e-6)
+    op = im.operating_point([(inv, 10)], grid)
+    f = np.geomspace(0.1, 1e4, 1000)
+    t_adm = best(lambda: im.dq_admittance(inv, f, op))
+    t_ver = best(lambda: dq_verdict([(inv, 10)], grid), 5)
+    t_lim = best(lambda: dq_first_unstable(inv, grid, 100), 3)
+    print(f"dq admittance, 1,000 frequencies: {t_adm * 1e3:.3f} ms (target < 2 ms)")
+    print(f"dq verdict (exact delay, one population): {t_ver * 1e3:.1f} ms")
+    print(f"first unstable count, one class, 1..100: {t_lim * 1e3:.1f} ms (target < 100 ms)")
+
+
+if __name__ == "__main__":
+    main()
