@@ -61,7 +61,7 @@ from .delay import check_delay_model
 from .inverter import norton
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter
-from .ports import Asymptote, siso_to_dq
+from .ports import Asymptote
 from .statespace import _I2, _class_block, _resonance, rational_delay_order
 
 __all__ = ["dq_admittance", "dq_response", "dq_port", "PLLPort", "pll_statespace",
