@@ -35,7 +35,7 @@ still see a stiff terminal: the class alone is judged without its feeder.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -459,6 +459,11 @@ def port_alone_verdict(obj, delay: str = "exact"):
         return alone_verdict(obj, delay)
     if isinstance(obj, InverterPort):
         return alone_verdict(obj.inverter, obj.delay)
+    siso = getattr(obj, "siso", None)                  # a dq view of a siso port (DQPort)
+    if siso is not None and getattr(obj, "frame", "") == "dq" and \
+            isinstance(siso, (Inverter, InverterPort)):
+        v = port_alone_verdict(siso)
+        return replace(v, rhp_zeros=2 * v.rhp_zeros)   # each pole p at p -+ j w1
     P = getattr(obj, "open_loop_rhp_poles", None)
     P = 0 if P is None else int(P)
     return AloneVerdict(stable=P == 0, rhp_zeros=P, count_residual=0.0, frequency=np.zeros(0),

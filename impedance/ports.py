@@ -283,8 +283,10 @@ class DQPort:
 
     @property
     def open_loop_rhp_poles(self):
-        # a pole p of Y gives dq poles p -+ j w1: same count in the RHP
-        return self.siso.open_loop_rhp_poles
+        # a pole p of Y gives the dq poles p - j w1 and p + j w1 (the real 2x2 frame
+        # holds Y(s + j w1) and Y(s - j w1)): twice the siso count in the RHP
+        P = self.siso.open_loop_rhp_poles
+        return None if P is None else 2 * int(P)
 
     @property
     def axis_poles(self) -> tuple:

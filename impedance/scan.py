@@ -57,8 +57,10 @@ class Scan:
         Frequencies [Hz] (>= 0) where the response has poles on the imaginary
         axis (at ``+-`` each) that the scan excludes.
     open_loop_rhp_poles : int or None, default None
-        RHP poles of the response, when known; ``None``: unknown (criteria
-        state their assumption, usually 0).
+        RHP poles of the response, when known, counted in the scan's own frame
+        (a dq scan of a frame-symmetric siso response has twice the siso
+        count: each pole ``p`` appears at ``p - j w1`` and ``p + j w1``);
+        ``None``: unknown (criteria state their assumption, usually 0).
     """
 
     frequency: np.ndarray
@@ -255,7 +257,8 @@ class Scan:
             f = np.asarray(frequency, dtype=float)
             values = siso_to_dq(lambda s: self.at(s.imag / TWO_PI), 1j * TWO_PI * f, TWO_PI * f1)
             poles = sorted({abs(p - f1) for p in self.axis_poles} | {p + f1 for p in self.axis_poles})
-            return Scan(f, values, self.kind, "dq", f1, tuple(poles), self.open_loop_rhp_poles)
+            P = None if self.open_loop_rhp_poles is None else 2 * self.open_loop_rhp_poles
+            return Scan(f, values, self.kind, "dq", f1, tuple(poles), P)
         V = self.values
         scale = np.abs(V).reshape(V.shape[0], -1).max(axis=1)
         asym = np.maximum(np.abs(V[:, 0, 0] - V[:, 1, 1]), np.abs(V[:, 0, 1] + V[:, 1, 0]))
@@ -271,7 +274,11 @@ class Scan:
         Ym = self.at(f - f1)
         values = Ym[..., 0, 0] - 1j * Ym[..., 0, 1]
         poles = sorted({p + f1 for p in self.axis_poles} | {abs(p - f1) for p in self.axis_poles})
-        return Scan(f, values, self.kind, "siso", f1, tuple(poles), self.open_loop_rhp_poles)
+        P = self.open_loop_rhp_poles
+        if P is not None and P % 2:
+            raise ValueError(f"a frame-symmetric dq scan has an even number of RHP poles "
+                             f"(twice the siso count); open_loop_rhp_poles = {P}")
+        return Scan(f, values, self.kind, "siso", f1, tuple(poles), None if P is None else P // 2)
 
     def to_kind(self, kind: str) -> "Scan":
         """Impedance <-> admittance: reciprocal (siso) or matrix inverse (dq).
