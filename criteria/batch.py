@@ -39,11 +39,12 @@ import numpy as np
 from impedance import Grid, Inverter, check_delay_model
 from impedance.inverter import _norton_arrays
 
-from .nyquist import alone_verdict, class_features, merge_population
+from .nyquist import (alone_verdict, check_ports_population, class_features, class_port,
+                      grid_port, merge_population)
 from .population import check_count, check_population
 from .winding import phase_change
 
-__all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries"]
+__all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
 
 TWO_PI = 2 * np.pi
 F_TOP = 1e6          # top of the shared grid [Hz]; the loci are settled there
@@ -97,13 +98,21 @@ class BoundaryProblem:
     n_max: float = 2000.0
 
 
+def is_model_problem(base, added, grid) -> bool:
+    """Model inverters on a Grid: the winding path. Anything else (a Scan, a Network,
+    a dq port) goes to the band-limited path (:func:`_solve_band`)."""
+    return isinstance(added, Inverter) and isinstance(grid, Grid) and \
+        all(isinstance(c, Inverter) for c, _ in base)
+
+
 def _problem(item) -> BoundaryProblem:
     p = item if isinstance(item, BoundaryProblem) else BoundaryProblem(*item)
-    base = check_population(p.base, allow_empty=True, name="base")
-    if not isinstance(p.added, Inverter):
-        raise ValueError(f"added must be an Inverter, got {type(p.added).__name__}")
-    if not isinstance(p.grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(p.grid).__name__}")
+    if is_model_problem(tuple(p.base), p.added, p.grid):
+        base = check_population(p.base, allow_empty=True, name="base")
+    else:                                             # ports: scans, networks, dq models
+        base = check_ports_population(tuple(p.base), allow_empty=True, name="base")
+        class_port(p.added, name="added")
+        grid_port(p.grid)
     n_max = check_count("n_max", p.n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {p.n_max!r}")
@@ -162,6 +171,8 @@ class BatchBoundaries:
     notes: tuple = ()
     frequency_points: int = field(default=0)
     unstable_above: np.ndarray | None = None
+    bands: tuple = ()
+    assumptions: tuple = ()
 
     def __len__(self):
         return self.counts.shape[0]
@@ -179,6 +190,8 @@ class BatchBoundaries:
                   unstable_alone=self.unstable_alone[i])
         if self.unstable_above is not None:
             kw["unstable_above"] = float(self.unstable_above[i])
+        if self.bands and self.bands[i] is not None:
+            kw["band"], kw["assumptions"] = self.bands[i], self.assumptions[i]
         return Boundaries(**kw)
 
 
@@ -330,6 +343,21 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
             raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
         if any(p.feeders is not None and any(f.L or f.R for f in p.feeders) for p in probs):
             raise ValueError("margin= is defined for one port (no feeders)")
+    model = [i for i, p in enumerate(probs) if is_model_problem(p.base, p.added, p.grid)]
+    if len(model) == len(probs):
+        return _solve_models(probs, delay, margin, chunk_elements)
+    if margin is not None:
+        raise ValueError("margin= here is for model problems; for scans use "
+                         "criteria.stable_counts(..., margin=...)")
+    band = [i for i in range(len(probs)) if i not in set(model)]
+    parts = [(band, _solve_band([probs[i] for i in band], delay))]
+    if model:
+        parts.append((model, _solve_models([probs[i] for i in model], delay, None, chunk_elements)))
+    return _merge(len(probs), parts, delay)
+
+
+def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
+    """The winding path: model inverters on Grids (module docstring)."""
     P = len(probs)
     alone, above, P_open = [], np.full(P, np.inf), np.zeros(P, dtype=int)
     for i, p in enumerate(probs):
@@ -516,3 +544,276 @@ def _by_verdicts(p, cs, delay, top):
     st = [_fallback_verdict(p, x, delay) for x in probes]
     keep = [k for k in range(len(cs)) if st[1 + 2 * k] != st[2 + 2 * k]]
     return [cs[k][0] for k in keep], [cs[k][1] for k in keep], bool(st[0])
+
+
+# -- band-limited problems: scans, networks, dq ports ------------------------
+#
+# When a class or the grid is a port known only on a band (a Scan), the same
+# characteristic F = (I + L_B) + N A is solved on the band's samples: a pole
+# pair is on the axis where an eigenvalue q of -A^-1 (I + L_B) is real (q =
+# -(1 + L_B) / A for one port), the zeros of Im q between samples are polished
+# by the ports' own responses (a Scan's stated log-magnitude / unwrapped-phase
+# interpolation), and the side of each candidate is judged by the band-limited
+# crossing count (criteria.bandlimited.BandLoop) just below and above it, not
+# by a winding (the data do not close the contour).
+
+_PROBE = 0.005          # verdicts this far (or less) either side of a candidate [inverters]
+_SPLIT = 1e-7           # relative step of the derivative dq/dw at a polished crossing
+
+
+def _same_class(a, b) -> bool:
+    return a is b or (isinstance(a, Inverter) and isinstance(b, Inverter) and a == b)
+
+
+def _band_classes(p: BoundaryProblem):
+    """``(classes, base counts, index of the added class, feeders or None)``: without
+    feeders identical classes merge (the added class joins an identical base class);
+    with feeders each entry keeps its own feeder and the added class comes last."""
+    classes, counts, fd = [], [], []
+    for k, (c, n) in enumerate(p.base):
+        if p.feeders is None:
+            if n <= 0:
+                continue
+            j = next((i for i, x in enumerate(classes) if _same_class(x, c)), None)
+            if j is not None:
+                counts[j] += n
+                continue
+        else:
+            fd.append(p.feeders[k])
+        classes.append(c)
+        counts.append(n)
+    j = None if p.feeders is not None else next(
+        (i for i, x in enumerate(classes) if _same_class(x, p.added)), None)
+    if j is None:
+        classes.append(p.added)
+        counts.append(0.0)
+        j = len(classes) - 1
+        if p.feeders is not None:
+            fd.append(p.feeders[-1])
+    return classes, np.array(counts, dtype=float), j, (fd if p.feeders is not None else None)
+
+
+def _port_alone(c, delay, role, count=None):
+    """An :class:`AloneInstability` for a class unstable alone: a model by its own
+    Nyquist count, a scan only when its ``open_loop_rhp_poles`` says so."""
+    from .boundaries import AloneInstability, _alone_instability
+    if isinstance(c, Inverter):
+        return _alone_instability("nyquist", c, delay, {}, role, count)
+    P = getattr(c, "open_loop_rhp_poles", None)
+    if not P:
+        return None
+    return AloneInstability(Td=float(getattr(c, "Td", np.nan)), frequency=float("nan"),
+                            criterion=f"{type(c).__name__} with open_loop_rhp_poles = {P} (given)",
+                            role=role, count=count)
+
+
+def _band_frequency(classes, grid, delay):
+    """None when a port has a band (the scans' samples are used); otherwise the
+    model grid of :func:`criteria.margins.margins` (resonances, 1e-2 Hz .. 100 kHz)."""
+    from .winding import base_omega
+    ports = [class_port(c) for c in classes] + [grid_port(grid)]
+    if any(hasattr(pt, "band") for pt in ports):
+        return None
+    feats = [ft for pt in ports for ft in pt.features()]
+    return base_omega(feats, 1e5)[1:] / TWO_PI
+
+
+def _eig2(Q):
+    """Eigenvalues of 2 x 2 matrices ``Q`` (..., 2, 2), closed form, shape (..., 2)."""
+    tr = Q[..., 0, 0] + Q[..., 1, 1]
+    det = Q[..., 0, 0] * Q[..., 1, 1] - Q[..., 0, 1] * Q[..., 1, 0]
+    disc = np.sqrt(tr * tr / 4 - det)
+    return np.stack([tr / 2 + disc, tr / 2 - disc], axis=-1)
+
+
+def _track2(lam):
+    """Order the two eigenvalue branches (S, 2) by continuity along the samples."""
+    p, c = lam[:-1], lam[1:]
+    swap = (np.abs(p[:, 0] - c[:, 1]) + np.abs(p[:, 1] - c[:, 0])
+            < np.abs(p[:, 0] - c[:, 0]) + np.abs(p[:, 1] - c[:, 1]))
+    parity = np.concatenate([[False], np.cumsum(swap) % 2 == 1])
+    return np.where(parity[:, None], lam[:, ::-1], lam)
+
+
+def _band_q(Y, Zg, Zf, counts, j):
+    """Candidate counts ``q`` (S, m) of the characteristic ``(I + L_B) + N A``.
+
+    ``Y`` (K, S, m, m) class admittances, ``Zg`` (S, m, m), ``Zf`` (K, S, m, m)
+    feeders or None, ``counts`` (K,) base counts, ``j`` the added class."""
+    m = Zg.shape[-1]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if m == 1:
+            y, zg = Y[..., 0, 0], Zg[..., 0, 0]
+            if Zf is None:
+                F0 = 1 + zg * np.tensordot(counts, y, axes=1)
+                A = zg * y[j]
+            else:
+                zf = Zf[..., 0, 0]
+                SB = np.sum(counts[:, None] * y / (1 + counts[:, None] * y * zf), axis=0)
+                F0 = 1 + zg * SB
+                A = y[j] * (zg + F0 * zf[j])
+            return (-F0 / A)[:, None]
+        if Zf is not None:
+            raise ValueError("critical counts of dq ports with class feeders are not "
+                             "implemented; give the feeders in the siso frame")
+        M = np.eye(2) + Zg @ np.einsum("k,ksab->sab", counts, Y)
+        A = Zg @ Y[j]
+        return _eig2(-np.linalg.solve(A, M))
+
+
+def _loop_responses(loop, w):
+    """The loop's port responses at angular frequencies ``w`` [rad/s] inside the band."""
+    s = 1j * np.asarray(w, dtype=float)
+    m = 1 if loop.frame == "siso" else 2
+    shape = (s.size, m, m)
+    Y = np.stack([np.asarray(pt.response(s)).reshape(shape) for pt in loop.ports])
+    Zg = np.asarray(loop.grid_port.response(s)).reshape(shape)
+    Zf = None if loop.Zf is None or loop.feeder_ports is None else np.stack(
+        [np.asarray(pt.response(s)).reshape(shape) for pt in loop.feeder_ports])
+    if loop.Zf is not None and loop.feeder_ports is None:
+        Zf = np.zeros_like(Y)
+    return Y, Zg, Zf
+
+
+def _solve_one_band(p: BoundaryProblem, delay: str):
+    from .bandlimited import BandLoop
+    classes, b_counts, j, fd = _band_classes(p)
+    recs = [r for r in (_port_alone(c, delay, "base", float(n))
+                        for c, n in zip(classes, b_counts) if n > 0) if r is not None]
+    above = float("inf")
+    if any(r.count > 1 for r in recs):
+        above = 0.0
+    else:
+        rec = _port_alone(p.added, delay, "added")
+        if rec is not None:
+            recs.append(rec)
+            above = max(0.0, 1.0 - b_counts[j])
+    top = min(p.n_max, above)
+    loop = BandLoop(classes, p.grid, delay, fd, frequency=_band_frequency(classes, p.grid, delay))
+    f = loop.frequency
+    lo, hi = loop.band
+    row = b_counts.copy()
+    row[j] += 1.0
+    assumptions = tuple(loop.assumptions(row)) + (
+        f"critical counts: where q = -(1 + L_B)/A is real on the {f.size} samples of "
+        f"{lo:.6g}..{hi:.6g} Hz ({loop.frame} frame), polished between samples by the ports' "
+        "responses (a scan's log-magnitude / unwrapped-phase interpolation); each side judged "
+        "by the band-limited crossing count",)
+    note = ""
+    if top <= 0:
+        return [], [], False, [], tuple(recs), above, note, (lo, hi), assumptions
+    q = _band_q(loop.Y, loop.Zg, loop.Zf, b_counts, j)            # (S, m)
+    if q.shape[1] == 2:
+        q = _track2(q)
+    qa, qb = q[:-1], q[1:]
+    ok = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & ~loop.gap[:, None]
+          & (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * top)
+          & np.isfinite(qa) & np.isfinite(qb))
+    iv, br = np.nonzero(ok)
+    cands = []
+    if iv.size:
+        wa, wb = TWO_PI * f[iv], TWO_PI * f[iv + 1]
+        va, vb = qa[iv, br], qb[iv, br]
+
+        def q_at(k, w):
+            Y, Zg, Zf = _loop_responses(loop, w)
+            qq = _band_q(Y, Zg, Zf, b_counts, j)
+            if qq.shape[1] == 1:
+                return qq[:, 0]
+            t = np.log(w / wa[k]) / np.log(wb[k] / wa[k])
+            guess = va[k] + t * (vb[k] - va[k])                  # the branch nearest the chord
+            pick = np.argmin(np.abs(qq - guess[:, None]), axis=1)
+            return qq[np.arange(w.size), pick]
+
+        wc = _illinois(lambda k, w: q_at(k, w).imag, wa, wb)
+        qc = q_at(np.arange(wc.size), wc)
+        keep = (qc.real > 0) & (qc.real <= top) & (np.abs(qc.imag) <= 1e-6 * np.abs(qc))
+        kk = np.flatnonzero(keep)
+        h = _SPLIT * wc[kk]
+        slope = np.abs(q_at(kk, wc[kk] + h) - q_at(kk, wc[kk] - h)) / (2 * h)   # |dq/dw| [s/rad]
+        cands = sorted(zip(qc.real[kk].tolist(), (wc[kk] / TWO_PI).tolist(), slope.tolist()))
+    merged = []
+    for c, fc, sl in cands:                                # a pair touching at once: one candidate
+        if merged and c - merged[-1][0] <= 1e-9 * max(c, 1.0):
+            continue
+        merged.append((c, fc, sl))
+    values = [c for c, _, _ in merged]
+    edges = [0.0] + values + [top]
+    probes = [min(1e-3, edges[1] / 2)]
+    ds = []
+    for k, (c, fc, sl) in enumerate(merged):
+        d = min(_PROBE, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
+        probes += [c - d, c + d]
+        ds.append(d)
+    fj = f
+    if merged:
+        # at a count d from c the locus passes about d |A| from -1 within about
+        # d / |dq/dw| of f_c: samples of the stated interpolation there, for every
+        # probe's d (a crossing and its mirror in dq are two candidates), keep the
+        # turn of 1 + L about -1 between samples small
+        d0, d1 = 0.02 * min(ds), 50 * max(_PROBE, max(ds))
+        x = np.geomspace(d0, d1, int(np.ceil(np.log(d1 / d0) / np.log(1.4))) + 1)
+        extra = [fc + np.concatenate([-x, [0.0], x]) / max(sl, 1e-300) / TWO_PI
+                 for _, fc, sl in merged]
+        extra = np.concatenate(extra)
+        fj = np.unique(np.concatenate([f, extra[(extra > lo) & (extra < hi)]]))
+    judge_loop = BandLoop(classes, p.grid, delay, fd, frequency=fj) if merged else loop
+    rows = np.repeat(b_counts[None, :], len(probes), axis=0)
+    rows[:, j] += probes
+    r = judge_loop.judge(rows)
+    st, amb = r["stable"], r["ambiguous"]
+    if amb.any():
+        k = int(np.flatnonzero(amb)[0])
+        note = (f"undecided: the band-limited count is ambiguous at {probes[k]:.4g} added "
+                "(a phase step over 45 deg of 1 + L near -1 between samples): scan more densely")
+    keep = [k for k in range(len(merged)) if st[1 + 2 * k] != st[2 + 2 * k]]
+    return ([merged[k][0] for k in keep], [merged[k][1] for k in keep], bool(st[0]), values,
+            tuple(recs), above, note, (lo, hi), assumptions)
+
+
+def _solve_band(probs, delay: str) -> BatchBoundaries:
+    """Band-limited problems, one :class:`BandLoop` each (section comment above)."""
+    out = [_solve_one_band(p, delay) for p in probs]
+    P = len(probs)
+    B = max([len(o[0]) for o in out] + [0])
+    Cn = max([len(o[3]) for o in out] + [0])
+    counts, freqs = np.full((P, B), np.nan), np.full((P, B), np.nan)
+    cands, dirs = np.full((P, Cn), np.nan), np.full((P, Cn), np.nan)
+    for i, o in enumerate(out):
+        counts[i, :len(o[0])], freqs[i, :len(o[1])] = o[0], o[1]
+        cands[i, :len(o[3])] = o[3]
+    return BatchBoundaries(counts=counts, frequencies=freqs,
+                           stable_at_start=np.array([o[2] for o in out], dtype=bool),
+                           candidates=cands, directions=dirs,
+                           unstable_alone=tuple(o[4] for o in out),
+                           n_max=np.array([p.n_max for p in probs]), delay=delay,
+                           notes=tuple(o[6] for o in out),
+                           unstable_above=np.array([o[5] for o in out]),
+                           bands=tuple(o[7] for o in out), assumptions=tuple(o[8] for o in out))
+
+
+def _merge(n: int, parts, delay: str) -> BatchBoundaries:
+    """Results of index subsets back in problem order (NaN padded)."""
+    def wide(name):
+        return max(getattr(r, name).shape[1] for _, r in parts)
+    arrays = {}
+    for name in ("counts", "frequencies", "candidates", "directions"):
+        a = np.full((n, wide(name)), np.nan)
+        for idx, r in parts:
+            v = getattr(r, name)
+            a[np.asarray(idx), :v.shape[1]] = v
+        arrays[name] = a
+    stable0, n_max, above = np.zeros(n, dtype=bool), np.zeros(n), np.full(n, np.inf)
+    alone, notes, bands, assum = [()] * n, [""] * n, [None] * n, [()] * n
+    for idx, r in parts:
+        for k, i in enumerate(idx):
+            stable0[i], n_max[i] = r.stable_at_start[k], r.n_max[k]
+            above[i] = r.unstable_above[k]
+            alone[i] = r.unstable_alone[k]
+            notes[i] = r.notes[k] if r.notes else ""
+            if r.bands:
+                bands[i], assum[i] = r.bands[k], r.assumptions[k]
+    return BatchBoundaries(stable_at_start=stable0, unstable_alone=tuple(alone), n_max=n_max,
+                           delay=delay, method="nyquist", notes=tuple(notes),
+                           unstable_above=above, bands=tuple(bands), assumptions=tuple(assum),
+                           **arrays)

@@ -43,12 +43,13 @@ from scipy.optimize import brentq
 from impedance import Grid, Inverter, characteristic_parts, check_delay_model, grid_impedance
 from impedance import norton, pade_coefficients, pade_order
 
-from .nyquist import _Loop, alone_verdict, class_features, merge_population
+from .nyquist import (_Loop, alone_verdict, check_ports_population, class_features, class_port,
+                      grid_port, merge_population)
 from .population import check_count, check_feeders, check_population
 from .winding import base_omega, phase_change
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
-           "stable_counts", "delay_limit", "METHODS"]
+           "stable_counts", "modulus_margins", "delay_limit", "METHODS"]
 
 TWO_PI = 2 * np.pi
 
@@ -138,6 +139,13 @@ class Boundaries:
         unstable alone, 0 when a base class of count above one is (then every
         count is unstable and ``stable_at_start`` is False). ``counts`` lie
         at or below it.
+    band : tuple of float or None
+        ``(f_min, f_max)`` [Hz] of the samples that judged a band-limited
+        problem (a scanned class or grid); ``None`` for models (whole axis).
+    assumptions : tuple of str
+        What a band-limited result takes for granted (scanned classes stable on
+        their own, ``P = 0``, unless given; no crossing outside the band; how
+        the counts were found).
     """
     counts: tuple
     frequencies: tuple
@@ -149,6 +157,8 @@ class Boundaries:
     note: str = ""
     unstable_alone: tuple = ()
     unstable_above: float = float("inf")
+    band: tuple | None = None
+    assumptions: tuple = ()
 
     def __iter__(self):
         return iter(self.counts)
@@ -160,12 +170,24 @@ class Boundaries:
         return self.counts[i]
 
 
+def _is_model(base, added, grid) -> bool:
+    return isinstance(added, Inverter) and isinstance(grid, Grid) and \
+        all(isinstance(c, Inverter) for c, _ in base)
+
+
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
-    base = check_population(base, allow_empty=True, name="base")
-    if not isinstance(added, Inverter):
-        raise ValueError(f"added must be an Inverter, got {type(added).__name__}")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    base = check_ports_population(base, allow_empty=True, name="base")
+    if _is_model(base, added, grid):
+        base = check_population(base, allow_empty=True, name="base")
+    else:
+        if method != "nyquist":
+            what = [f"{type(c).__name__} class" for c, _ in base if not isinstance(c, Inverter)]
+            what += [] if isinstance(added, Inverter) else [f"added {type(added).__name__}"]
+            what += [] if isinstance(grid, Grid) else [f"grid {type(grid).__name__}"]
+            raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
+                             f"got {', '.join(what)}: use method='nyquist' for scans and networks")
+        class_port(added, delay, name="added")
+        grid_port(grid)
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {n_max!r}")
@@ -429,12 +451,14 @@ class StableRanges:
     ----------
     ranges : tuple of (int, int)
         Inclusive integer ranges of stable counts, within 0..n_max (never
-        above ``boundaries.unstable_above``).
+        above ``boundaries.unstable_above``); with ``margin``, only those that
+        also hold the modulus margin.
     boundaries : Boundaries
         The critical counts they come from.
     """
     ranges: tuple
     boundaries: Boundaries
+    margin: float | None = None
 
     def describe(self, symbol: str = "N") -> str:
         """Plain text, e.g. ``"N <= 18 or N >= 700 (boundaries 18.04 @ 209 Hz, ...)"``, or
@@ -468,6 +492,8 @@ class StableRanges:
                     f"unstable at every {symbol} >= {first}: {added[0].describe()}"
         if text is None:
             text = f"no stable {symbol} in 0..{n_max}"
+        if self.margin is not None:
+            text += f" holding modulus margin >= {self.margin:g}"
         if b.counts:
             text += " (boundaries " + ", ".join(
                 f"{c:.2f} @ {f:.1f} Hz" for c, f in zip(b.counts, b.frequencies)) + ")"
@@ -487,10 +513,17 @@ def _last_integer_below(x: float) -> int:
 
 def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
                   delay: str = "exact", n_max: float = 2000, feeders=None,
-                  **options) -> StableRanges:
+                  margin: float | None = None, **options) -> StableRanges:
     """Integer ranges of ``added`` counts that keep the plant stable, as the paper
     prints them (Tables II-IV), from :func:`critical_counts` (same parameters;
-    ``feeders``: the base classes in order, then the added class).
+    ``feeders``: the base classes in order, then the added class; a class or the
+    grid may be a scan or another port with ``method="nyquist"``).
+
+    ``margin`` [-], optional: keep only the stable counts whose modulus margin
+    ``min_f sigma_min(I + L)`` (``|1 + L|`` for one port) is at least ``margin``,
+    the modulus margin of :func:`criteria.margins.margins` (a model's criterion
+    grid with its minimum refined, a scan's samples), evaluated at every stable
+    integer count at once. ``N = 0`` with an empty base has no loop (margin 1).
 
     Between consecutive boundaries ``c_i < c_{i+1}`` of a stable stretch the
     stable counts are the integers strictly inside; a count equal to a
@@ -505,14 +538,99 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     ranges = _integer_ranges(b)
     if any(a.role == "added" for a in b.unstable_alone) and not b.stable_at_start \
             and b.unstable_above > 0:
-        base = check_population(base, allow_empty=True, name="base")
-        base_ok = (not any(n > 0 for _, n in base)) or bool(_verdicts(
-            method, base, added, grid, delay, np.zeros(1), options,
-            check_feeders(feeders, len(base) + 1))[0])
+        base = check_ports_population(base, allow_empty=True, name="base")
+        fd = check_feeders(feeders, len(base) + 1)
+        if not any(n > 0 for _, n in base):
+            base_ok = True
+        elif _is_model(base, added, grid):
+            base_ok = bool(_verdicts(method, check_population(base, allow_empty=True), added,
+                                     grid, delay, np.zeros(1), options, fd)[0])
+        else:
+            from .stability import is_stable
+            base_ok = bool(is_stable(list(base), grid, delay=delay,
+                                     feeders=None if fd is None else fd[:-1]).stable)
         if base_ok:
             ranges = ([(0, ranges[0][1])] + ranges[1:] if ranges and ranges[0][0] == 1
                       else [(0, 0)] + ranges)
-    return StableRanges(ranges=tuple(ranges), boundaries=b)
+    if margin is not None:
+        margin = float(margin)
+        if not np.isfinite(margin) or margin <= 0:
+            raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
+        ranges = _margin_ranges(ranges, base, added, grid, delay, feeders, margin)
+    return StableRanges(ranges=tuple(ranges), boundaries=b, margin=margin)
+
+
+def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=None) -> np.ndarray:
+    """Modulus margin ``min_f sigma_min(I + L)`` [-] of ``base`` plus each of ``counts``
+    (> 0) added inverters, as :func:`criteria.margins.margins` computes it for each
+    population, for all counts at once (model grid and local refinement of the
+    minimum, or the scans' samples)."""
+    from .bandlimited import BandLoop
+    from .nyquist import is_band_limited
+    from .winding import base_omega
+    base = check_ports_population(base, allow_empty=True, name="base")
+    counts = np.asarray(counts, dtype=float)
+    fd = check_feeders(feeders, len(base) + 1)
+    keep = [k for k, (_, n) in enumerate(base) if n > 0]
+    classes = [base[k][0] for k in keep] + [added]
+    fdk = None if fd is None else [fd[k] for k in keep] + [fd[-1]]
+    rows = np.zeros((counts.size, len(classes)))
+    rows[:, :-1] = [base[k][1] for k in keep]
+    rows[:, -1] = counts
+    ports = [class_port(c, delay) for c in classes]
+    gp = grid_port(grid)
+    limited = is_band_limited(gp) or any(is_band_limited(p) for p in ports)
+    frequency = None
+    if not limited:
+        frequency = base_omega([ft for p in ports + [gp] for ft in p.features()], 1e5)[1:] / TWO_PI
+    loop = BandLoop(classes, grid, delay, fdk, frequency)
+
+    def sigma(lp, r):
+        L = lp.return_ratio(r)
+        if L.shape[-1] == 1:
+            return np.abs(1 + L[..., 0, 0])
+        return np.linalg.svd(np.eye(L.shape[-1]) + L, compute_uv=False)[..., -1]
+
+    f = loop.frequency
+    out, arg = np.empty(counts.size), np.empty(counts.size, dtype=int)
+    step = max(1, 2_000_000 // f.size)
+    for lo in range(0, counts.size, step):
+        sg = sigma(loop, rows[lo:lo + step])
+        arg[lo:lo + step] = np.argmin(sg, axis=1)
+        out[lo:lo + step] = sg[np.arange(sg.shape[0]), arg[lo:lo + step]]
+    if not limited:                               # refine each minimum as margins() does
+        inner = (arg > 0) & (arg < f.size - 1)
+        for i in np.unique(arg[inner]):
+            sel = np.flatnonzero(inner & (arg == i))
+            fine = BandLoop(classes, grid, delay, fdk, np.linspace(f[i - 1], f[i + 1], 401))
+            out[sel] = np.minimum(out[sel], sigma(fine, rows[sel]).min(axis=1))
+    return out
+
+
+def _margin_ranges(ranges, base, added, grid, delay, feeders, margin) -> list:
+    """The integers of ``ranges`` whose modulus margin is at least ``margin``."""
+    n = np.array([k for lo, hi in ranges for k in range(lo, hi + 1)], dtype=int)
+    ok = np.zeros(n.size, dtype=bool)
+    pos = n > 0
+    if pos.any():
+        ok[pos] = modulus_margins(base, added, grid, n[pos], delay, feeders) >= margin
+    if (~pos).any():                              # N = 0: the base alone
+        base_pop = check_ports_population(base, allow_empty=True, name="base")
+        if any(c > 0 for _, c in base_pop):
+            from .margins import margins as _margins
+            fd = check_feeders(feeders, len(base_pop) + 1)
+            ok[~pos] = _margins(list(base_pop), grid, delay=delay,
+                                feeders=None if fd is None else fd[:-1]).modulus_margin >= margin
+        else:
+            ok[~pos] = 1.0 >= margin              # no loop: sigma_min(I) = 1
+    good = n[ok]
+    out = []
+    for k in good:
+        if out and k == out[-1][1] + 1:
+            out[-1] = (out[-1][0], int(k))
+        else:
+            out.append((int(k), int(k)))
+    return out
 
 
 def _integer_ranges(b: Boundaries) -> list:
