@@ -32,6 +32,11 @@ EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers
       Table V's grid (L = 4.0 uH): one boundary, 307.27, far from the paper's
   pvhosting boundaries --base 67.5us:8 --add 75us --feeder 75us=5uH,1mOhm
       a 5 uH, 1 mOhm feeder in front of each 75 us inverter
+  pvhosting scan --add 75us --output scan.csv && pvhosting boundaries --add-scan scan.csv
+      the added class from a frequency scan (band-limited Nyquist; here a time-domain scan
+      of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62]
+  pvhosting boundaries --base-scan scan.csv:8 --add 75us --grid-scan grid.csv --margin 0.2
+      scanned base class, scanned grid, counts holding a modulus margin of 0.2
 
 {GRID_HELP}
 Ranges: delays 0-10 ms, counts 0-1e6 (whole numbers), --n-max up to 1e5,
@@ -128,20 +133,37 @@ def _cmd_boundaries(args):
     from criteria import stable_counts
     from .specs import feeders_for, format_population, in_range, parse_class, \
         parse_feeders, parse_population, strict_json
+    from .specs import describe_class, parse_scan_class, read_scan_file
     in_range("--n-max", args.n_max, "n_max")
+    if (args.add is None) == (args.add_scan is None):
+        raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
+    if args.margin is not None and not (math.isfinite(args.margin) and args.margin > 0):
+        raise UsageError(f"--margin must be a positive modulus margin, got {args.margin!r}")
     feeders = parse_feeders(args.feeder)
     plant, inverter, grid = _plant(args)
     base = parse_population(args.base, inverter) if args.base else []
-    added = parse_class(args.add, inverter, count_required=False)
+    base += [parse_scan_class(t, "--base-scan") for t in args.base_scan]
+    if args.add_scan is not None:
+        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
+    else:
+        added = parse_class(args.add, inverter, count_required=False)
+    if args.grid_scan is not None:
+        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
+    scanned = args.add_scan is not None or bool(args.base_scan) or args.grid_scan is not None
     opts = {"Ts": 1.0 / plant["f_s"]} if args.method == "sampled" else {}
     if feeders:
+        if scanned:
+            raise UsageError("--feeder applies to model classes by delay; it cannot be "
+                             "combined with --add-scan, --base-scan or --grid-scan")
         opts["feeders"] = feeders_for(feeders, [inv for inv, _ in base] + [added])
     r = stable_counts(base, added, grid, method=args.method, delay=args.delay, n_max=args.n_max,
-                      **opts)
+                      margin=args.margin, **opts)
     b = r.boundaries
     alone = _unstable_alone(b)
     ranges = [list(x) for x in r.ranges]
     summary = ("stable for " if r.ranges else "") + r.describe("N")
+    if scanned:
+        return _print_scanned(args, base, added, grid, r, summary, alone, describe_class)
     if args.json:
         notes = []
         if any(not math.isfinite(f) for f in b.frequencies):
@@ -170,6 +192,42 @@ def _cmd_boundaries(args):
           f"grid L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm{feeder_text}; method {b.method}, "
           f"delay {b.delay}")
     print(summary)
+    return 0
+
+
+def _print_scanned(args, base, added, grid, r, summary, alone, describe_class):
+    """Output of ``boundaries`` when a class or the grid is a scan."""
+    from .specs import strict_json
+    b = r.boundaries
+    base_text = "; ".join(f"{describe_class(c)} x {n:g}" for c, n in base) or "(empty)"
+    grid_text = describe_class(grid) if not hasattr(grid, "L") else \
+        f"L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm"
+    if args.json:
+        notes = []
+        if math.isinf(b.unstable_above):
+            notes.append("unstable_above: null, no class is unstable alone")
+        doc = {"base": base_text, "added": describe_class(added),
+               "added_scan": args.add_scan, "base_scans": list(args.base_scan),
+               "grid": grid_text, "grid_scan": args.grid_scan, "method": b.method,
+               "delay": b.delay, "n_max": b.n_max, "margin": r.margin,
+               "band_Hz": list(b.band) if b.band else None,
+               "assumptions": list(b.assumptions), "note": b.note,
+               "critical_counts": list(b.counts), "crossing_frequencies_Hz": list(b.frequencies),
+               "stable_at_start": b.stable_at_start, "stable_ranges": [list(x) for x in r.ranges],
+               "unstable_above": b.unstable_above, "unstable_alone": alone, "summary": summary}
+        doc = strict_json(doc, notes)
+        doc["notes"] = notes
+        print(json.dumps(doc, indent=2, allow_nan=False))
+        return 0
+    print(f"base: {base_text}; added: {describe_class(added)}; grid {grid_text}; "
+          f"method {b.method} (band-limited), delay {b.delay}")
+    print(summary)
+    if b.band:
+        print(f"band: {b.band[0]:.6g}..{b.band[1]:.6g} Hz")
+    for a in b.assumptions:
+        print(f"assumes: {a}")
+    if b.note:
+        print(f"note: {b.note}")
     return 0
 
 
@@ -234,8 +292,18 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog=EPILOG_BOUNDARIES, formatter_class=raw)
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." e.g. "67.5us:8" '
                    "(default: empty, as Table II)")
-    p.add_argument("--add", required=True, help="delay of the added class, e.g. 75us")
-    p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled")
+    p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
+    p.add_argument("--add-scan", dest="add_scan", metavar="FILE", default=None,
+                   help="the added class as a frequency scan (CSV or netCDF, see "
+                        "impedance.read_scan; e.g. from 'pvhosting scan'), instead of --add")
+    p.add_argument("--base-scan", dest="base_scan", action="append", default=[],
+                   metavar="FILE:COUNT", help="a scanned base class and its count (repeatable)")
+    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE", default=None,
+                   help="the grid impedance as a scan (a file without a kind is an impedance)")
+    p.add_argument("--margin", type=float, default=None, metavar="M",
+                   help="keep only counts whose modulus margin min sigma_min(I + L) is >= M")
+    p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled "
+                   "(scans: nyquist only)")
     p.add_argument("--delay", default=None,
                    help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
     p.add_argument("--n-max", dest="n_max", type=float, default=2000,
@@ -263,10 +331,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _extra_commands():
-    """Sub-commands defined in other study modules (reproduce, atlas, simulate, map)."""
+    """Sub-commands defined in other study modules (reproduce, atlas, simulate, map,
+    margins, scan)."""
     found = []
     for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.maps",
-                 "studies.margins"):
+                 "studies.margins", "studies.scan"):
         try:
             module = __import__(name, fromlist=["register"])
         except ModuleNotFoundError as exc:

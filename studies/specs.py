@@ -16,7 +16,8 @@ from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_MAX, TD_MAX
 
 __all__ = ["parse_delay", "parse_class", "parse_population", "format_population",
-           "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS"]
+           "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS", "read_scan_file",
+           "parse_scan_class", "describe_class"]
 
 #: Accepted ranges of the command line's values: name -> (low, high, unit,
 #: low is inclusive). The library checks its own ranges as well.
@@ -163,3 +164,36 @@ def strict_json(obj, notes: list, path: str = ""):
             notes.append(f"{path}: null where the value is not a finite number ({obj!r})")
         return None
     return obj
+
+
+def read_scan_file(path: str, kind: str, option: str):
+    """The :class:`impedance.Scan` in ``path`` (CSV or netCDF); a file that states no
+    kind is read as ``kind``. Errors name the option and the file."""
+    from impedance import read_scan
+    try:
+        try:
+            return read_scan(path)
+        except ValueError as exc:
+            if "kind" not in str(exc):
+                raise
+            return read_scan(path, kind=kind)
+    except (ValueError, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"{option} {path}: {msg}") from None
+
+
+def parse_scan_class(text: str, option: str = "--base-scan"):
+    """``"FILE:COUNT"`` -> ``(Scan, count)`` (an admittance unless the file says otherwise)."""
+    path, sep, count = text.rpartition(":")
+    if not sep or not path:
+        raise ValueError(f"{option} {text!r} lacks a count; write FILE:COUNT, e.g. inverter.csv:20")
+    n = _count(count, text)
+    return read_scan_file(path, "admittance", option), n
+
+
+def describe_class(c) -> str:
+    """``"75 us"`` for a model inverter, ``"scan 1..9990 Hz"`` for a Scan."""
+    if isinstance(c, Inverter):
+        return f"{c.Td * 1e6:g} us"
+    lo, hi = c.band
+    return f"scan ({c.frame}, {lo:.4g}..{hi:.4g} Hz)"

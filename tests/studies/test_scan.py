@@ -1,0 +1,106 @@
+"""A scan of the digital loop on the time-domain circuit simulator, and the CLI that
+takes scans (issue 9)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from criteria import critical_counts
+from impedance import Grid, Inverter, norton, read_scan
+from impedance.sampled import sampled_admittance
+from studies.cli import main
+from studies.scan import time_domain_scan
+
+GRID = Grid(L=38e-6, R=0)
+TS = 50e-6                                   # the paper's f_s = 20 kHz
+
+
+@pytest.fixture(scope="module")
+def inv75():
+    return Inverter.paper().with_delay(75e-6)
+
+
+def test_time_domain_scan_agrees_with_sampled_admittance_per_band(inv75):
+    """Against the harmonic-balance formula of impedance.sampled_admittance (a different
+    derivation: Van Loan integral and the steady state of the one-period map solved
+    directly): 1e-8 relative in every band up to f_s/2 = 10 kHz. Against the
+    continuous model (eqs. 7-9, ZOH and sampler replaced by exp(-s Td)) the scan
+    differs by the sampling itself: < 0.2 % below 100 Hz, < 1.5 % below 500 Hz,
+    < 5 % below 2 kHz, up to 37 % above (13 % measured at 3.2 kHz; the bound
+    impedance.sampled_admittance documents)."""
+    f = np.geomspace(5, 9900, 36)
+    s = time_domain_scan(inv75, f, TS)
+    ref = sampled_admittance(inv75, f, TS)
+    cont = norton(inv75, 2j * np.pi * f).Y_pv
+    for lo, hi in ((0, 100), (100, 1000), (1000, 5000), (5000, 1e4)):
+        band = (f >= lo) & (f < hi)
+        assert np.max(np.abs(s.values[band] - ref[band]) / np.abs(ref[band])) < 1e-8, (lo, hi)
+    dev = np.abs(s.values - cont) / np.abs(cont)
+    assert np.max(dev[f < 100]) < 2e-3
+    assert np.max(dev[f < 500]) < 1.5e-2
+    assert np.max(dev[f < 2000]) < 5e-2
+    assert np.max(dev) < 0.37
+
+
+def test_counts_from_the_time_domain_scan_agree_with_method_sampled(inv75):
+    """Table II, 75 us: the scan's counts differ from method='sampled' by less than half
+    an inverter (measured 0.04 and 0.27): the sampled closed loop also couples the
+    sidebands w + k 2 pi/Ts through the grid, which a scan at the perturbation frequency
+    does not see."""
+    s = time_domain_scan(inv75, np.geomspace(1, 9990, 1500), TS)
+    b = critical_counts([], s, GRID)
+    ref = critical_counts([], inv75, GRID, method="sampled", Ts=TS)
+    assert len(b.counts) == len(ref.counts) == 2
+    assert b.stable_at_start and ref.stable_at_start
+    assert np.max(np.abs(np.subtract(b.counts, ref.counts))) < 0.5
+
+
+def test_time_domain_scan_refuses_frequencies_above_half_the_sampling_rate(inv75):
+    with pytest.raises(ValueError, match="f_s/2"):
+        time_domain_scan(inv75, [100.0, 12e3], TS)
+
+
+def test_cli_scan_then_boundaries_from_the_file(tmp_path, capsys):
+    out = tmp_path / "scan.csv"
+    assert main(["scan", "--add", "75us", "--points", "400", "--output", str(out)]) == 0
+    s = read_scan(out)
+    assert s.kind == "admittance" and s.band == pytest.approx((1.0, 9990.0))
+    capsys.readouterr()
+    model = tmp_path / "model.csv"
+    assert main(["scan", "--add", "75us", "--source", "model", "--f-max", "2e4", "--points",
+                 "4000", "--output", str(model)]) == 0
+    capsys.readouterr()
+    assert main(["boundaries", "--add-scan", str(model), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    # Table II 75 us (data/paper_tables.csv: N < 20, N > 708)
+    assert doc["stable_ranges"] == [[0, 19], [709, 2000]]
+    assert doc["band_Hz"] == [1.0, 20000.0]
+    assert any("P = 0 assumed" in a for a in doc["assumptions"])
+    assert main(["boundaries", "--base-scan", f"{model}:8", "--add", "75us",
+                 "--grid-scan", str(tmp_path / "g.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--grid-scan" in err
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["boundaries"], "--add DELAY or --add-scan FILE"),
+    (["boundaries", "--add", "75us", "--add-scan", "x.csv"], "one of them"),
+    (["boundaries", "--add-scan", "missing.csv"], "--add-scan missing.csv"),
+    (["boundaries", "--add", "75us", "--base-scan", "nocount.csv"], "lacks a count"),
+    (["boundaries", "--add", "75us", "--margin", "-1"], "--margin"),
+    (["scan", "--add", "75us", "--f-max", "2e4", "--output", "x.csv"], "f_s/2"),
+    (["scan", "--add", "75us", "--output", "x.txt"], ".csv or .nc"),
+])
+def test_cli_bad_scan_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv, words):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err
+
+
+def test_cli_boundaries_margin(capsys):
+    assert main(["boundaries", "--add", "75us", "--margin", "0.1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    # criteria.margins: 0.120 at N = 3, 0.079 at N = 4 (tests/criteria/test_scan_counts.py)
+    assert doc["stable_ranges"] == [[0, 3]]
