@@ -1,5 +1,6 @@
 """Verdict times on scans (issue 9): a 2-port dq population from 1,000-point scans
-beside the model path (exact delay, adaptive grid). Not a timed test.
+beside the model path (exact delay, adaptive grid), and critical counts of one
+scanned class beside the model path. Not a timed test.
 
     python benchmarks/bench_scans.py
 """
@@ -8,7 +9,7 @@ import time
 
 import numpy as np
 
-from criteria import is_stable
+from criteria import critical_counts, is_stable
 from criteria.bandlimited import BandLoop
 from impedance import Grid, Inverter, Scan
 
@@ -41,6 +42,20 @@ def main():
     print(f"same population, model path (exact delay, adaptive grid): {t_model * 1e3:.2f} ms")
     print(f"BandLoop.judge, 100 count vectors at once: {t_batch * 1e3:.2f} ms "
           f"({t_batch * 10:.3f} ms per verdict)")
+    for points in (3000, 12000):
+        fs = np.geomspace(1, 2e4, points)
+        scan = Scan.from_model(b, fs)
+        t_cc = best(lambda: critical_counts([], scan, grid), repeat=10)
+        print(f"critical counts of one scanned class (75 us, {points} points, 1 Hz-20 kHz): "
+              f"{t_cc * 1e3:.1f} ms (target < 50 ms)")
+    t_cm = best(lambda: critical_counts([], b, grid), repeat=10)
+    print(f"critical counts of the same class, model path (batched winding): {t_cm * 1e3:.1f} ms")
+    base = [(Scan.from_model(a, np.geomspace(1, 2e4, 3000)), 8)]
+    scan = Scan.from_model(b, np.geomspace(1, 2e4, 3000))
+    t_b = best(lambda: critical_counts(base, scan, grid), repeat=10)
+    t_bm = best(lambda: critical_counts([(a, 8)], b, grid), repeat=10)
+    print(f"with a scanned base class (Table III I): {t_b * 1e3:.1f} ms; model path "
+          f"{t_bm * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":
