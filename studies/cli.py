@@ -35,8 +35,9 @@ EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers
   pvhosting scan --add 75us --output scan.csv && pvhosting boundaries --add-scan scan.csv
       the added class from a frequency scan (band-limited Nyquist; here a time-domain scan
       of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62]
-  pvhosting boundaries --base-scan scan.csv:8 --add 75us --grid-scan grid.csv --margin 0.2
-      scanned base class, scanned grid, counts holding a modulus margin of 0.2
+  pvhosting scan --add 67.5us --output base.csv && pvhosting boundaries --base-scan base.csv:8 --add 75us --margin 0.2
+      a scanned base class; only counts holding a modulus margin of 0.2 (--grid-scan FILE:
+      the grid impedance from a scan as well)
 
 {GRID_HELP}
 Ranges: delays 0-10 ms, counts 0-1e6 (whole numbers), --n-max up to 1e5,
