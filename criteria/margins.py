@@ -158,22 +158,27 @@ def _crossovers(f, lam):
     """Gain and phase margins of the loci ``lam`` (S, n) (module docstring)."""
     gm, gf, pm, pf = np.nan, np.nan, np.nan, np.nan
     best_g, best_p = np.inf, np.inf
+    n_gain = n_phase = 0
+    rising = False
     for k in range(lam.shape[1]):
         a, b = lam[:-1, k], lam[1:, k]
         sc = (np.sign(a.imag) != np.sign(b.imag)) & (a.imag != b.imag)
         for i in np.flatnonzero(sc):
             t = a[i].imag / (a[i].imag - b[i].imag)
             re = a[i].real + t * (b[i].real - a[i].real)
+            n_gain += re < 0
             if re < 0 and abs(np.log(-re)) < best_g:
                 best_g, gm, gf = abs(np.log(-re)), 1.0 / -re, f[i] + t * (f[i + 1] - f[i])
         ma, mb = np.abs(a), np.abs(b)
         for i in np.flatnonzero((ma - 1) * (mb - 1) < 0):
+            n_phase += 1
             t = (1 - ma[i]) / (mb[i] - ma[i])
             z = a[i] + t * (b[i] - a[i])
             margin = (np.degrees(np.angle(z)) + 360.0) % 360.0 - 180.0      # 180 + arg, wrapped
             if abs(margin) < best_p:
                 best_p, pm, pf = abs(margin), margin, f[i] + t * (f[i + 1] - f[i])
-    return float(gm), float(gf), float(pm), float(pf)
+                rising = bool(mb[i] > ma[i])
+    return float(gm), float(gf), float(pm), float(pf), int(n_gain), int(n_phase), rising
 
 
 def margins(population, grid, delay: str = "exact", feeders=None, frequency=None) -> Margins:
@@ -222,7 +227,16 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
         if s2[j] < mm:
             mm, mf = float(s2[j]), float(fine.frequency[j])
     lam = loop.loci(counts)[0]
-    gm, gf, pm, pf = _crossovers(f, lam)
+    gm, gf, pm, pf, n_gain, n_phase, rising = _crossovers(f, lam)
+    if rising:
+        notes.append("phase_margin: |L| rises through 1 at the reported crossover (the locus "
+                     "leaves the unit circle as frequency grows), so a negative value does not "
+                     "mean instability there (the Nyquist verdict decides)")
+    for what, n in (("gain_margin", n_gain), ("phase_margin", n_phase)):
+        if n > 1:
+            notes.append(f"{what}: {n} crossovers in the band (positive frequencies); the one "
+                         "closest to -1 is reported, and with several its sign alone does not "
+                         "decide stability (the Nyquist verdict does)")
     if not np.isfinite(gm):
         notes.append("gain_margin: no locus crosses the negative real axis in the band")
     if not np.isfinite(pm):

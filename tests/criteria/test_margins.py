@@ -67,3 +67,23 @@ def test_model_and_dq_scan_margins_agree():
     assert b.frame == "dq"
     assert b.modulus_margin == pytest.approx(a.modulus_margin, rel=2e-2)
     assert abs(b.modulus_frequency - a.modulus_frequency) == pytest.approx(50.0, rel=2e-2)
+
+
+def test_phase_margin_note_where_the_gain_rises_through_one():
+    """Table III case I at N3 = 10 is stable (N3 < 18), yet |L| rises through 1 near
+    246 Hz just above -1: a negative phase margin there must come with a note."""
+    from criteria import is_stable
+    from impedance.inverter import norton
+    inv = Inverter.paper()
+    pop = [(inv.with_delay(67.5e-6), 8), (inv, 10)]
+    grid = Grid(L=38e-6)
+
+    def L(f):
+        s = 2j * np.pi * f
+        return grid.L * s * sum(n * norton(i, s, "exact").Y_pv for i, n in pop)
+
+    assert abs(L(240.0)) < 1 < abs(L(250.0))                 # rising through the unit circle
+    assert is_stable(pop, grid).stable
+    m = margins(pop, grid)
+    assert 240 < m.phase_frequency < 250 and m.phase_margin < 0
+    assert any("rises through 1" in n for n in m.notes)
