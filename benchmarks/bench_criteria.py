@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     problems = paper_problems(Inverter.paper(), include_zero_delay=False)
     run_ours(problems)                                   # warm-up
     times = []
-    from criteria import alone_verdict
+    from criteria.nyquist import alone_verdict
     for _ in range(args.repeats):
         alone_verdict.cache_clear()                      # no help from an earlier repeat
         t = time.perf_counter()

@@ -10,6 +10,8 @@ import numpy as np
 
 import impedance as im
 from criteria.dq import dq_first_unstable, dq_verdict
+from impedance.dq_model import dq_admittance
+from impedance.operating_point import operating_point
 
 
 def best(func, repeat=20):
@@ -25,9 +27,9 @@ def main():
     plant = im.load_plant()
     inv = im.Inverter.paper().replace(LT=plant["LT"]).with_pll(20.0)
     grid = im.Grid(L=10e-6)
-    op = im.operating_point([(inv, 10)], grid)
+    op = operating_point([(inv, 10)], grid)
     f = np.geomspace(0.1, 1e4, 1000)
-    t_adm = best(lambda: im.dq_admittance(inv, f, op))
+    t_adm = best(lambda: dq_admittance(inv, f, op))
     t_ver = best(lambda: dq_verdict([(inv, 10)], grid), 5)
     t_lim = best(lambda: dq_first_unstable(inv, grid, 100), 3)
     print(f"dq admittance, 1,000 frequencies: {t_adm * 1e3:.3f} ms (target < 2 ms)")

@@ -66,12 +66,13 @@ def main(argv=None) -> int:
     import numpy as np
 
     import impedance
+    from impedance.sweep import frequency_grid
 
     plant = impedance.load_plant()
     inverter = plant["inverter"]
     delays = np.linspace(*DELAYS_US, N_INVERTERS) * 1e-6
     inverters = {f"Td={1e6 * td:.2f}us": inverter.with_delay(td) for td in delays}
-    frequency = impedance.frequency_grid(1.0, 20e3, N_POINTS)
+    frequency = frequency_grid(1.0, 20e3, N_POINTS)
     grid = plant["grid"]
 
     def run():

@@ -26,7 +26,7 @@ makes every count unstable (no search); an added class makes every count above
 one unstable (its differential modes see a stiff bus), so the search runs on
 ``(0, 1]`` only (one inverter sees ``L2 + Lg`` and may be stable on a soft
 grid). The open-loop RHP poles of the classes present (``Y_pv``'s, counted by
-:func:`criteria.alone_verdict`) are added to the closed-loop count at the start.
+:func:`criteria.nyquist.alone_verdict`) are added to the closed-loop count at the start.
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from impedance import Grid, Inverter, check_delay_model
+from impedance import Grid, Inverter
+from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
 from .nyquist import (alone_verdict, check_ports_population, class_features, class_port,

@@ -28,7 +28,7 @@ Those are reported in ``Boundaries.unstable_alone`` (never as a boundary);
 the search for boundaries runs only where the aggregated loop decides.
 
 Delay limit (eq. 11). The inverter alone has a root on the axis at ``j w``
-when ``P0(j w) + D(j w Td) P1(j w) = 0`` (:func:`impedance.characteristic_parts`);
+when ``P0(j w) + D(j w Td) P1(j w) = 0`` (:func:`impedance.inverter.characteristic_parts`);
 the delay model is all-pass on the axis, so ``|P0| = |P1|`` fixes ``w`` and
 the phase of ``D`` fixes ``Td``.
 """
@@ -40,8 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from impedance import Grid, Inverter, characteristic_parts, check_delay_model, grid_impedance
-from impedance import norton, pade_coefficients, pade_order
+from impedance import Grid, Inverter, norton
+from impedance.delay import check_delay_model, pade_coefficients, pade_order
+from impedance.inverter import characteristic_parts, grid_impedance
 
 from .nyquist import (_Loop, alone_verdict, check_ports_population, class_features, class_port,
                       grid_port, merge_population)

@@ -33,7 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance import Grid, Inverter, check_delay_model, grid_impedance
+from impedance import Grid, Inverter
+from impedance.delay import check_delay_model
+from impedance.inverter import grid_impedance
 from impedance.dq_model import dq_port
 from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq

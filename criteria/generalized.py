@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance import Grid, check_delay_model, grid_impedance
+from impedance import Grid
+from impedance.delay import check_delay_model
+from impedance.inverter import grid_impedance
 from impedance.ports import GridPort
 
 from .nyquist import (_coefficient, _settled_top, alone_notes, check_ports_population, class_port,

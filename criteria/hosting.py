@@ -27,7 +27,9 @@ import math
 
 import numpy as np
 
-from impedance import Grid, Inverter, check_delay_model, make_dataset
+from impedance import Grid, Inverter
+from impedance.dataset import make_dataset
+from impedance.delay import check_delay_model
 from impedance.parameters import _INVERTER_FIELDS
 
 from .batch import BoundaryProblem, solve_boundaries

@@ -25,7 +25,9 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from impedance import Grid, inverters_from_sweep, make_dataset, validate_dataset
+from impedance import Grid
+from impedance.dataset import make_dataset, validate_dataset
+from impedance.sweep import inverters_from_sweep
 
 from .nyquist import _Loop, alone_verdict, class_features, stability_rule
 from .winding import phase_change

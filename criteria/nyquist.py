@@ -39,7 +39,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from impedance import Grid, Inverter, characteristic, check_delay_model, grid_impedance, norton
+from impedance import Grid, Inverter, norton
+from impedance.delay import check_delay_model
+from impedance.inverter import characteristic, grid_impedance
 from impedance.ports import GridPort, InverterPort, Port, as_port, product_limit
 
 from .population import check_feeders, check_population
@@ -150,7 +152,7 @@ class AloneVerdict:
     ----------
     stable : bool
     rhp_zeros : int
-        Right-half-plane zeros of :func:`impedance.characteristic`, i.e. RHP
+        Right-half-plane zeros of :func:`impedance.inverter.characteristic`, i.e. RHP
         poles of ``Y_pv``.
     count_residual : float
         Distance of the raw count from a whole number (evidence of a clean count).
@@ -215,7 +217,7 @@ def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
 
 
 def _rightmost_zero(inv: Inverter, delay: str) -> complex:
-    """Rightmost zero of :func:`impedance.characteristic` with Re >= 0 [rad/s], or nan.
+    """Rightmost zero of :func:`impedance.inverter.characteristic` with Re >= 0 [rad/s], or nan.
 
     Pade models: the eigenvalues of the state space. Exact delay: the Pade-6
     poles in the right half plane, each polished by Newton's method on the
@@ -527,7 +529,7 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         return bandlimited_verdict(pop, grid, delay=delay, feeders=fd, frequency=frequency)
     omega = None
     if frequency is not None:
-        from impedance import check_frequency
+        from impedance.sweep import check_frequency
         omega = TWO_PI * check_frequency(frequency)
     if fd is None:
         merged = merge_population(pop)

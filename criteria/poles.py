@@ -15,7 +15,7 @@ kinds of modes:
 
 Every verdict carries its accuracy evidence: each pole is checked against the
 frequency-domain model of :mod:`impedance.inverter` (the Norton admittances of
-eqs. 7-9 and :func:`impedance.characteristic`, with the same Pade model),
+eqs. 7-9 and :func:`impedance.inverter.characteristic`, with the same Pade model),
 which is built separately from the state space. The check is the relative
 Newton correction ``|F(p) / F'(p)| / |p|`` of the characteristic function
 ``F`` at the pole ``p``: the first-order estimate of the pole's relative error,
@@ -39,7 +39,8 @@ import numpy as np
 import scipy.optimize
 from scipy.optimize import linear_sum_assignment
 
-from impedance import Grid, Inverter, characteristic, grid_impedance, norton
+from impedance import Grid, Inverter, norton
+from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
@@ -105,7 +106,7 @@ def _active(population, name="population"):
 def alone_poles(inverter: Inverter, delay: str = "pade2") -> np.ndarray:
     """Poles of one inverter alone on a stiff bus (with its ``LT``) [rad/s].
 
-    The zeros of :func:`impedance.characteristic`; the root locus of Fig. 4
+    The zeros of :func:`impedance.inverter.characteristic`; the root locus of Fig. 4
     as ``Td`` varies.
 
     Parameters

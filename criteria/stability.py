@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from impedance import Grid, Inverter, check_delay_model
+from impedance import Grid, Inverter
+from impedance.delay import check_delay_model
 
 from .boundaries import check_method
 from .nyquist import check_ports_population, grid_port, nyquist_verdict
@@ -27,7 +28,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         Impedance-ratio Nyquist (any delay model), closed-loop poles (Pade
         delay models) or the exact sampled-data transition matrix.
     delay : str, default "exact"
-        Delay model; see :data:`impedance.DELAY_MODELS`.
+        Delay model; see :data:`impedance.delay.DELAY_MODELS`.
     feeders : sequence of (Grid or None), optional
         One per class of ``population``, in its order: a series ``R + s L``
         between the class and the bus, shared by that class's inverters

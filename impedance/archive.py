@@ -75,7 +75,7 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
     Parameters
     ----------
     ds : xarray.Dataset
-        A Dataset made by pvhosting (see :func:`impedance.validate_dataset`).
+        A Dataset made by pvhosting (see :func:`impedance.dataset.validate_dataset`).
     path : str or Path
         Destination ``.nc`` file; its directory must exist.
     overwrite : bool, default False

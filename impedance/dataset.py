@@ -65,7 +65,7 @@ def validate_dataset(ds) -> xr.Dataset:
         raise ValueError(f"expected an xarray.Dataset made by pvhosting, got {type(ds).__name__}")
     if ds.attrs.get("toolkit") != TOOLKIT or "pvhosting_kind" not in ds.attrs:
         raise ValueError("Dataset is not a pvhosting Dataset (attrs 'toolkit' and "
-                         "'pvhosting_kind' missing); build it with impedance.make_dataset")
+                         "'pvhosting_kind' missing); build it with impedance.dataset.make_dataset")
     for name, var in ds.variables.items():
         for key in ("units", "long_name"):
             if key not in var.attrs:

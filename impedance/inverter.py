@@ -101,7 +101,7 @@ def norton(inv: Inverter, s, delay: str = "exact") -> Norton:
     s : array_like of complex
         Laplace variable [rad/s].
     delay : str, default "exact"
-        Delay model name, see :data:`impedance.DELAY_MODELS`.
+        Delay model name, see :data:`impedance.delay.DELAY_MODELS`.
 
     Returns
     -------

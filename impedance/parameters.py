@@ -173,7 +173,7 @@ class Inverter:
         paper's inverter, whose current reference does not depend on its
         terminal voltage (issue 11).
     dc_link : DCLink, optional
-        DC-link voltage loop (:class:`impedance.DCLink`); default ``None``.
+        DC-link voltage loop (:class:`impedance.pll.DCLink`); default ``None``.
     P : float, optional
         Active-power set-point per inverter [W], in [-rating, rating]
         (positive: injected into the grid); default ``None``, the rated power
@@ -208,7 +208,7 @@ class Inverter:
         if self.pll is not None and not isinstance(self.pll, PLL):
             raise ValueError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
         if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
-            raise ValueError(f"dc_link must be an impedance.DCLink or None, "
+            raise ValueError(f"dc_link must be an impedance.pll.DCLink or None, "
                              f"got {type(self.dc_link).__name__}")
         if self.P is not None:
             object.__setattr__(self, "P", check_range("P", self.P, "W", self.rating,

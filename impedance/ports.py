@@ -172,7 +172,7 @@ class InverterPort:
     ----------
     inverter : Inverter
     delay : str, default "exact"
-        Delay model (:data:`impedance.DELAY_MODELS`).
+        Delay model (:data:`impedance.delay.DELAY_MODELS`).
     open_loop_rhp_poles : int or None, default None
         RHP poles of ``Y_pv`` (the inverter alone on a stiff bus) when the
         caller knows them; the port does not count them itself (criteria do,
@@ -214,7 +214,7 @@ class InverterPort:
         return self.asymptote().limit()
 
     def statespace(self):
-        """:func:`impedance.inverter_statespace` for a Pade delay, else ``None``."""
+        """:func:`impedance.statespace.inverter_statespace` for a Pade delay, else ``None``."""
         if self.delay == "exact":
             return None
         from .statespace import inverter_statespace

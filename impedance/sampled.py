@@ -353,7 +353,7 @@ def held_input_map(A, B, Ts: float, lam) -> HeldMap:
 
 
 def check_classes(population, name: str = "population") -> tuple[tuple[Inverter, float], ...]:
-    """Minimal check of a population (``criteria.check_population`` does it fully):
+    """Minimal check of a population (``criteria.population.check_population`` does it fully):
     a non-empty sequence of ``(Inverter, count)`` with finite counts >= 0."""
     if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
         raise ValueError(f"{name} must be a sequence of (Inverter, count) pairs, "
@@ -620,7 +620,7 @@ def sampled_model(population, grid: Grid, Ts: float | None = None,
     ----------
     population : sequence of (Inverter, count)
         Classes on the common bus (already validated, e.g. by
-        ``criteria.check_population``; checked here only minimally). A class
+        ``criteria.population.check_population``; checked here only minimally). A class
         of count 0 is kept: it does not load the bus and its states are those
         of the inverter alone on the bus.
     grid : Grid

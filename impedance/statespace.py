@@ -84,7 +84,7 @@ def rational_delay_order(delay: str) -> int:
     Parameters
     ----------
     delay : str
-        A name from :data:`impedance.DELAY_MODELS`.
+        A name from :data:`impedance.delay.DELAY_MODELS`.
 
     Returns
     -------
@@ -138,7 +138,7 @@ def pade_realization(order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, fl
     """Balanced state-space realization of the ``(m, m)`` Pade approximant of ``exp(-x)``.
 
     ``P(x) = C (x I - A)^-1 B + D`` equals ``sum(num[k] x**k)/sum(den[k] x**k)``
-    of :func:`impedance.pade_coefficients` in the normalized variable
+    of :func:`impedance.delay.pade_coefficients` in the normalized variable
     ``x = s Td``. The realization is balanced (both Gramians are the
     identity, the Hankel singular values of an all-pass being all one), so its
     entries are of the order of the pole magnitudes (a few units) instead of
@@ -398,7 +398,7 @@ def inverter_statespace(inverter: Inverter, delay: str = "pade2",
         Inputs ``u_g`` (the bus voltage) [V], ``i_ref[0]`` [A]; output
         ``i2[0]`` [A]. Its transfer functions are ``-Y_pv`` and ``H_pv`` of
         eqs. 6-7; its eigenvalues are the zeros of
-        :func:`impedance.characteristic`.
+        :func:`impedance.inverter.characteristic`.
     """
     inv = _check_inverter(inverter)
     m = rational_delay_order(delay)
@@ -457,7 +457,7 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
     Parameters
     ----------
     population : sequence of (Inverter, float)
-        Classes and counts (see :func:`criteria.check_population`).
+        Classes and counts (see :func:`criteria.population.check_population`).
     grid : Grid
         Grid seen from the common bus.
     delay : str, default "pade2"

@@ -103,7 +103,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     frequency : array_like
         Frequencies [Hz], positive and strictly increasing.
     delay : str, default "exact"
-        Delay model, a name of :data:`impedance.DELAY_MODELS`.
+        Delay model, a name of :data:`impedance.delay.DELAY_MODELS`.
 
     Returns
     -------

@@ -10,8 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from criteria import alone_poles, critical_counts, is_stable, root_locus
-from impedance import frequency_grid, make_dataset, sweep
+from criteria import critical_counts, is_stable
+from criteria.poles import alone_poles, root_locus
+from impedance import sweep
+from impedance.dataset import make_dataset
+from impedance.sweep import frequency_grid
 
 from . import figures
 
@@ -96,7 +99,7 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
     """Simulations of ``problem`` with several counts of the added class, stacked:
     the added class's current deviation per run along ``class``."""
     import xarray as xr
-    from impedance import simulate
+    from impedance.simulation import simulate
     runs = []
     for n in counts:
         ds = simulate(list(problem.base) + [(problem.added, float(n))], grid, duration, Ts=Ts)

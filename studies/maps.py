@@ -103,7 +103,7 @@ def parse_spread(spec: str):
 
 def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
     """The paper's Table II cases (delay, calibrated grid) on axes ``x``, ``y`` [SI]."""
-    from criteria import short_circuit_power
+    from criteria.hosting import short_circuit_power
     from .problems import paper_problems
     have = {"Ssc": short_circuit_power(grid, voltage, f_grid), "L": grid.L, "R": grid.R,
             "kd": inverter.kd}
@@ -260,7 +260,8 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     Ssc, and the ``kd`` that maximizes the smallest hosting capacity over a span of
     grid strengths for the paper's delays. Returns ``(lines, archives)``."""
     import matplotlib.pyplot as plt
-    from criteria import hosting_map, short_circuit_power
+    from criteria import hosting_map
+    from criteria.hosting import short_circuit_power
     from . import mapfigures as mf
     t0 = time.perf_counter()
     tds = np.unique(np.concatenate([np.linspace(*Td[:2], Td[2]), delays]))

@@ -60,7 +60,7 @@ class Reproduction:
     published_delay_limit : float
         Eq. 11 [s].
     delay_limits : dict
-        ``"method:delay" -> criteria.DelayLimit``.
+        ``"method:delay" -> criteria.boundaries.DelayLimit``.
     grids : dict
         ``"table_v"`` (Grid.from_network) and ``"calibrated"``.
     LT : dict

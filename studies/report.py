@@ -13,7 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from impedance import frequency_grid, make_dataset, sweep, toolkit_version, write_archive
+from impedance import sweep, write_archive
+from impedance.dataset import make_dataset, toolkit_version
+from impedance.sweep import frequency_grid
 
 from .output import prepare_output, staged_output
 

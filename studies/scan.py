@@ -184,7 +184,8 @@ def register(sub, parser_class, add_plant_options, plant_loader):
 
 
 def _cmd_scan(args, plant_loader):
-    from impedance import frequency_grid, write_scan
+    from impedance import write_scan
+    from impedance.sweep import frequency_grid
     from .output import check_output_file
     from .specs import in_range, parse_class
     if not str(args.output).endswith((".csv", ".nc")):

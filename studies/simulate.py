@@ -8,7 +8,8 @@ import math
 from dataclasses import dataclass
 
 from criteria import is_stable
-from impedance import growth_rate, simulate, write_archive
+from impedance import write_archive
+from impedance.simulation import growth_rate, simulate
 from impedance.circuit_sim import circuit_run
 
 __all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "MAP_TOLERANCE",

@@ -14,7 +14,8 @@ from criteria.boundaries import AloneInstability, Boundaries
 from criteria.nyquist import _Loop, alone_verdict, class_features, merge_population
 from criteria.population import check_feeders, check_population
 from criteria.winding import base_omega, phase_change
-from impedance import Grid, grid_impedance, norton
+from impedance import Grid, norton
+from impedance.inverter import grid_impedance
 
 TWO_PI = 2 * np.pi
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from criteria import critical_counts, root_locus, stability_map
+from criteria import critical_counts, stability_map
+from criteria.poles import root_locus
 from impedance import Grid, Inverter, sweep
 from studies.problems import paper_problems
 

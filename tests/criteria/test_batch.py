@@ -4,7 +4,8 @@ criterion (issue 10)."""
 import numpy as np
 import pytest
 
-from criteria import critical_counts, delay_limit, nyquist_verdict
+from criteria import critical_counts, delay_limit
+from criteria.nyquist import nyquist_verdict
 from criteria.batch import BoundaryProblem, solve_boundaries
 from criteria.generalized import generalized_nyquist, return_ratio
 from impedance import Grid, Inverter

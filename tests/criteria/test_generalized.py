@@ -4,7 +4,7 @@ case checked against an independent equivalence."""
 import numpy as np
 import pytest
 
-from criteria import nyquist_verdict
+from criteria.nyquist import nyquist_verdict
 from criteria.generalized import generalized_nyquist, return_ratio
 from impedance import Grid, Inverter
 
@@ -35,7 +35,7 @@ def test_det_of_return_ratio_is_scalar_characteristic_without_feeders():
     s = 2j * np.pi * np.geomspace(1, 1e4, 50)
     L = return_ratio(pop, g, s)
     det = np.linalg.det(np.eye(2) + L)
-    from criteria import minor_loop_gain
+    from criteria.nyquist import minor_loop_gain
     np.testing.assert_allclose(det, 1 + minor_loop_gain(pop, g, s), rtol=1e-12)
 
 

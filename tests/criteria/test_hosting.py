@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from criteria import critical_counts, nyquist_verdict
+from criteria import critical_counts
+from criteria.nyquist import nyquist_verdict
 from criteria.hosting import grid_from_ssc, hosting_map, short_circuit_power
 from impedance import Grid, Inverter
 

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from criteria.winding import phase_change
-from criteria import alone_verdict, is_stable, nyquist_verdict
+from criteria import is_stable
+from criteria.nyquist import alone_verdict, nyquist_verdict
 from impedance import Grid, Inverter
 
 

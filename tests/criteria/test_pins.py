@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, fsolve
 
-from criteria import critical_counts, sampled_verdict, stable_counts
+from criteria import critical_counts, stable_counts
+from criteria.sampled import sampled_verdict
 from impedance import Grid, Inverter
 from studies.problems import paper_problems
 

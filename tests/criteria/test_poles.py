@@ -7,7 +7,8 @@ import scipy.optimize
 
 from criteria.poles import (_crossings, alone_poles, closed_loop_poles, pole_critical_counts,
                             pole_delay_limit, pole_residuals, pole_verdict, root_locus)
-from impedance import Grid, Inverter, characteristic, grid_impedance, norton
+from impedance import Grid, Inverter, norton
+from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import population_statespace
 
 

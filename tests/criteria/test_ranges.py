@@ -6,7 +6,9 @@ import time
 import numpy as np
 import pytest
 
-from criteria import check_count, critical_counts, is_stable, sampled_verdict
+from criteria import critical_counts, is_stable
+from criteria.population import check_count
+from criteria.sampled import sampled_verdict
 from criteria import winding
 from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, F_S_MAX, TD_MAX_PERIODS

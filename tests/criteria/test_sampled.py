@@ -22,7 +22,9 @@ from scipy.optimize import brentq
 
 from criteria.sampled import (SampledVerdict, alone_eigenvalues, sampled_critical_counts,
                               sampled_delay_limit, sampled_verdict)
-from impedance import Grid, Inverter, grid_impedance, pade_coefficients
+from impedance import Grid, Inverter
+from impedance.delay import pade_coefficients
+from impedance.inverter import grid_impedance
 from impedance.sampled import sampled_admittance
 
 US = 1e-6

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from criteria import critical_counts, delay_limit, sampled_verdict, stability_map
+from criteria import critical_counts, delay_limit, stability_map
+from criteria.sampled import sampled_verdict
 from impedance import Grid, Inverter, sweep
 from studies.problems import paper_problems
 

@@ -8,7 +8,8 @@ the band-limited crossing count that judges scans.
 import numpy as np
 import pytest
 
-from criteria import critical_counts, is_stable, nyquist_verdict, stable_counts
+from criteria import critical_counts, is_stable, stable_counts
+from criteria.nyquist import nyquist_verdict
 from criteria.margins import margins
 from impedance import Grid, Inverter, Scan
 from studies.problems import paper_problems

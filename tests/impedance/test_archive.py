@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from impedance import (Grid, Inverter, frequency_grid, make_dataset, open_archive, sweep,
-                       write_archive)
+from impedance import Grid, Inverter, open_archive, sweep, write_archive
+from impedance.dataset import make_dataset
+from impedance.sweep import frequency_grid
 from impedance.archive import COMPLEX_ENCODING
 
 US = 1e-6

@@ -5,8 +5,7 @@ from math import factorial
 import numpy as np
 import pytest
 
-from impedance import (DELAY_MODELS, check_delay_model, delay_response, pade_coefficients,
-                       pade_order)
+from impedance.delay import DELAY_MODELS, check_delay_model, delay_response, pade_coefficients, pade_order
 from lcl_reference import pade_reference
 
 TS = 1 / 20e3          # sampling period of the paper [s]

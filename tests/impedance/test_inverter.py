@@ -4,9 +4,10 @@ of the circuit of Fig. 2, and ``characteristic`` against state-space poles."""
 import numpy as np
 import pytest
 
-from impedance import (DELAY_MODELS, Grid, Inverter, characteristic, current_gain,
-                       grid_impedance, norton, norton_admittance, norton_gain,
-                       output_admittance, pr_controller)
+from impedance import Grid, Inverter, norton
+from impedance.delay import DELAY_MODELS
+from impedance.inverter import (characteristic, current_gain, grid_impedance, norton_admittance, norton_gain,
+                                output_admittance, pr_controller)
 from lcl_reference import circuit_current, closed_loop_poles
 
 RTOL = 1e-9

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from impedance import Grid, Network, Port, Scan, as_port, grid_impedance, load_plant
+from impedance import Grid, Network, Scan, as_port, load_plant
+from impedance.inverter import grid_impedance
+from impedance.ports import Port
 
 TWO_PI = 2 * np.pi
 W1 = TWO_PI * 50.0

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impedance import Grid, Inverter, load_plant, transformer_inductance
+from impedance import Grid, Inverter, load_plant
+from impedance.parameters import transformer_inductance
 from lcl_reference import closed_loop_poles
 
 PAPER_TOML = Path(__file__).resolve().parents[2] / "data" / "paper.toml"

@@ -8,7 +8,10 @@ import pytest
 import criteria
 import impedance as im
 from criteria.dq import dq_first_unstable, dq_verdict
-from impedance.dq_model import dq_response, reference_current
+from impedance.dq_model import (dq_admittance, dq_population_poles, dq_response, pll_statespace,
+                                reference_current)
+from impedance.operating_point import operating_point
+from impedance.pll import DCLink
 from impedance.ports import siso_to_dq
 
 W1 = 2 * np.pi * 50
@@ -47,18 +50,18 @@ def test_pll_rejects_bad_parameters(args):
 
 def test_dclink_and_inverter_validation(inv):
     with pytest.raises(ValueError, match="source"):
-        im.DCLink(C=10e-3, kp=1.0, ki=10.0, source="battery")
+        DCLink(C=10e-3, kp=1.0, ki=10.0, source="battery")
     with pytest.raises(ValueError, match="DC-link C"):
-        im.DCLink(C=-1.0, kp=1.0, ki=10.0)
+        DCLink(C=-1.0, kp=1.0, ki=10.0)
     with pytest.raises(ValueError, match="pll must be"):
         inv.replace(pll=20.0)
     with pytest.raises(ValueError, match="P must be at most"):
         inv.replace(P=2 * inv.rating)
     with pytest.raises(ValueError, match="Q"):
         inv.replace(Q=float("nan"))
-    dc = inv.replace(dc_link=im.DCLink(C=10e-3, kp=1.0, ki=10.0))
+    dc = inv.replace(dc_link=DCLink(C=10e-3, kp=1.0, ki=10.0))
     with pytest.raises(ValueError, match="dc-link"):
-        im.dq_admittance(dc, [1.0])
+        dq_admittance(dc, [1.0])
     # frozen and hashable, defaults: the paper's inverter, rated power at unity power factor
     a, b = inv.with_pll(20.0), inv.with_pll(20.0)
     assert hash(a) == hash(b) and a == b and a != inv
@@ -86,21 +89,21 @@ def test_operating_point_hand_arithmetic(inv):
     X = W1 * 10e-6
     p_max = 3 * 156.0**2 / (2 * X)                  # 11.62 MW = 23.2 inverters of 500 kW
     n_ok = math.floor(p_max / inv.rating)
-    op = im.operating_point([(inv, n_ok)], grid)
+    op = operating_point([(inv, n_ok)], grid)
     c = op[0]
     assert c.power == pytest.approx(inv.rating, rel=1e-12)
     # |E| from the bus voltage and the current: U - j X N I (I real, R = 0)
     E = abs(op.bus - 1j * X * n_ok * c.current)
     assert E == pytest.approx(math.sqrt(2) * 156.0, rel=1e-12)
     with pytest.raises(ValueError, match="infeasible.*at most 11.6"):
-        im.operating_point([(inv, n_ok + 1)], grid)
+        operating_point([(inv, n_ok + 1)], grid)
 
 
 def test_operating_point_with_feeders_satisfies_the_power_flow(inv):
     a, b = inv.replace(Q=100e3), inv.with_delay(67.5e-6).replace(P=250e3)
     grid = im.Grid(L=8e-6, R=1e-3)
     feeders = [im.Grid(L=2e-6, R=0.5e-3), None]
-    op = im.operating_point([(a, 4), (b, 6)], grid, feeders)
+    op = operating_point([(a, 4), (b, 6)], grid, feeders)
     Zg = complex(grid.R, W1 * grid.L)
     Zf = complex(0.5e-3, W1 * 2e-6)
     i = [c.current * np.exp(1j * c.angle) for c in op.classes]      # bus frame
@@ -120,7 +123,7 @@ def test_paper_limit_equals_frame_converted_eq7(inv):
     s = 2j * np.pi * f
     ref = siso_to_dq(lambda x: im.norton(inv, x).Y_pv, s, W1)
     def err(model):
-        Y = im.dq_admittance(model, f, im.operating_point([(model, 10)], im.Grid(L=10e-6)))
+        Y = dq_admittance(model, f, operating_point([(model, 10)], im.Grid(L=10e-6)))
         return np.max(np.abs(Y - ref) / np.abs(ref).max(axis=(1, 2))[:, None, None])
 
     for model in (inv, inv.replace(P=0.0).with_pll(1e-12), inv.replace(P=1.0).with_pll(1e-12)):
@@ -157,25 +160,25 @@ def test_paper_limit_keeps_table_verdicts(plant, base, td, counts):
 
 def test_analytic_equals_statespace_same_pade(inv):
     model = inv.with_pll(30.0, 0.9).replace(Q=-150e3)
-    op = im.operating_point([(model, 8), (inv.with_pll(10.0), 3)], im.Grid(L=6e-6, R=1e-3),
+    op = operating_point([(model, 8), (inv.with_pll(10.0), 3)], im.Grid(L=6e-6, R=1e-3),
                             [im.Grid(L=1e-6), None])
     f = np.geomspace(0.05, 2e4, 60)
     for k in (0, 1):
         m = model if k == 0 else inv.with_pll(10.0)
         for delay in ("pade2", "pade6"):
-            Ya = im.dq_admittance(m, f, op, delay, index=k)
-            Ys = im.pll_statespace(m, op, delay, index=k).admittance(2j * np.pi * f)
+            Ya = dq_admittance(m, f, op, delay, index=k)
+            Ys = pll_statespace(m, op, delay, index=k).admittance(2j * np.pi * f)
             err = np.abs(Ya - Ys) / np.abs(Ya).max(axis=(1, 2))[:, None, None]
             assert err.max() < 1e-9
 
 
 def test_statespace_pade6_approaches_exact_delay(inv):
     model = inv.with_pll(20.0)
-    op = im.operating_point([(model, 10)], im.Grid(L=10e-6))
-    ss = im.pll_statespace(model, op, "pade6")
+    op = operating_point([(model, 10)], im.Grid(L=10e-6))
+    ss = pll_statespace(model, op, "pade6")
     for band, tol in (((0.05, 200.0), 1e-9), ((200.0, 2000.0), 1e-6)):
         f = np.geomspace(*band, 40)
-        Ye = im.dq_admittance(model, f, op, "exact")
+        Ye = dq_admittance(model, f, op, "exact")
         err = np.abs(Ye - ss.admittance(2j * np.pi * f)) / np.abs(Ye).max(axis=(1, 2))[:, None, None]
         assert err.max() < tol
 
@@ -184,16 +187,16 @@ def test_statespace_pade6_approaches_exact_delay(inv):
 
 def test_q_axis_non_passive_below_pll_bandwidth(inv):
     model = inv.with_pll(20.0)
-    op = im.operating_point([(model, 10)], im.Grid(L=10e-6))
+    op = operating_point([(model, 10)], im.Grid(L=10e-6))
     c = op[0]
     f = np.geomspace(0.01, 20.0, 200)
-    Y = im.dq_admittance(model, f, op)
+    Y = dq_admittance(model, f, op)
     assert np.all(Y[:, 1, 1].real < 0)
     assert np.all(Y[:, 0, 0].real > 0)
     # hand arithmetic at low frequency: -P / (1.5 U^2), P = 500 kW
     assert Y[0, 1, 1].real == pytest.approx(-500e3 / (1.5 * c.U**2), rel=2e-3)
     # without the PLL the q axis is the paper's, passive there
-    assert np.all(im.dq_admittance(inv, f, op)[:, 1, 1].real > 0)
+    assert np.all(dq_admittance(inv, f, op)[:, 1, 1].real > 0)
 
 
 def test_higher_pll_bandwidth_lowers_subsynchronous_limit(inv):
@@ -227,11 +230,11 @@ def test_dq_nyquist_equals_closed_loop_poles_on_random_plants(inv):
         grid = im.Grid(L=10 ** rng.uniform(-6.3, -4.6), R=rng.uniform(0, 2e-3))
         for n in (1, 4, 15, 40):
             try:
-                op = im.operating_point([(model, n)], grid)
+                op = operating_point([(model, n)], grid)
             except ValueError:
                 continue
             v = dq_verdict([(model, n)], grid, "pade4", operating_point_=op)
-            poles = im.dq_population_poles([(model, n)], grid, op, "pade4")
+            poles = dq_population_poles([(model, n)], grid, op, "pade4")
             assert v.stable == bool(np.all(poles.real < 0))
             verdicts.append(v.stable)
     assert any(verdicts) and not all(verdicts)
@@ -239,7 +242,7 @@ def test_dq_nyquist_equals_closed_loop_poles_on_random_plants(inv):
 
 def test_reference_current_holds_the_set_point(inv):
     model = inv.with_pll(20.0).replace(Q=200e3)
-    op = im.operating_point([(model, 5)], im.Grid(L=5e-6))
+    op = operating_point([(model, 5)], im.Grid(L=5e-6))
     c = op[0]
     nt = im.norton(model, np.array([1j * W1]))
     Istar = reference_current(model, c)

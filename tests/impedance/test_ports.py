@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from criteria.nyquist import _Loop, class_features
-from impedance import Grid, Inverter, Network, Port, Scan, as_port, norton
-from impedance.ports import (Asymptote, DQPort, GridPort, InverterPort, dq_to_siso_parts,
+from impedance import Grid, Inverter, Network, Scan, as_port, norton
+from impedance.ports import (Asymptote, DQPort, GridPort, InverterPort, Port, dq_to_siso_parts,
                              product_limit, siso_to_dq)
 
 W1 = 2 * np.pi * 50.0

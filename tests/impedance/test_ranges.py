@@ -6,9 +6,9 @@ import time
 import numpy as np
 import pytest
 
-from impedance import Grid, Inverter, frequency_grid
+from impedance import Grid, Inverter
 from impedance import parameters as P
-from impedance.sweep import check_frequency
+from impedance.sweep import check_frequency, frequency_grid
 
 PAPER = Inverter.paper()
 

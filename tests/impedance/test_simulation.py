@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from criteria.sampled import sampled_verdict
-from impedance import Grid, Inverter, validate_dataset
+from impedance import Grid, Inverter
+from impedance.dataset import validate_dataset
 from impedance.simulation import growth_rate, rated_current, simulate
 
 GRID = Grid(L=38e-6)

@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from impedance import (DELAY_MODELS, Grid, Inverter, check_frequency, frequency_grid,
-                       inverters_from_sweep, norton, sweep, toolkit_version, validate_dataset)
-from impedance.dataset import CONVENTIONS
+from impedance import Grid, Inverter, norton, sweep
+from impedance.dataset import CONVENTIONS, toolkit_version, validate_dataset
+from impedance.delay import DELAY_MODELS
+from impedance.sweep import check_frequency, frequency_grid, inverters_from_sweep
 
 US = 1e-6
 RESPONSES = ("Y_pv", "Y_eq", "G", "H_pv")

@@ -15,8 +15,12 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.collections import PathCollection, PolyCollection  # noqa: E402
 
-from criteria import Boundaries, DelayLimit, NyquistVerdict  # noqa: E402
-from impedance import Grid, Inverter, frequency_grid, make_dataset, sweep  # noqa: E402
+from criteria import Boundaries  # noqa: E402
+from criteria.boundaries import DelayLimit  # noqa: E402
+from criteria.nyquist import NyquistVerdict  # noqa: E402
+from impedance import Grid, Inverter, sweep  # noqa: E402
+from impedance.dataset import make_dataset  # noqa: E402
+from impedance.sweep import frequency_grid  # noqa: E402
 from studies import figures  # noqa: E402
 
 UNIT = re.compile(r"\[[^\]]+\]|\([^)]+\)")
@@ -416,11 +420,11 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
                (mod["impedance.inverter"], "_norton_arrays"), (mod["impedance.sweep"], "_norton_arrays"),
                (mod["criteria.nyquist"], "norton"),
                (mod["criteria.boundaries"], "norton"),
-               (impedance, "grid_impedance"), (impedance, "characteristic"), (impedance, "sweep"),
-               (criteria, "nyquist_verdict"), (mod["criteria.nyquist"], "nyquist_verdict"),
+               (mod["impedance.inverter"], "grid_impedance"), (mod["impedance.inverter"], "characteristic"),
+               (impedance, "sweep"), (mod["criteria.nyquist"], "nyquist_verdict"),
                (criteria, "critical_counts"), (mod["criteria.boundaries"], "critical_counts"),
                (criteria, "delay_limit"), (mod["criteria.boundaries"], "delay_limit"),
-               (criteria, "is_stable"), (criteria, "minor_loop_gain")]
+               (criteria, "is_stable"), (mod["criteria.nyquist"], "minor_loop_gain")]
     for module, name in targets:
         monkeypatch.setattr(module, name, boom)     # raises if the name went away
     for name in ("norton", "nyquist_verdict", "critical_counts", "delay_limit", "sweep",

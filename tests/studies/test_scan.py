@@ -22,13 +22,13 @@ def inv75():
 
 
 def test_time_domain_scan_agrees_with_sampled_admittance_per_band(inv75):
-    """Against the harmonic-balance formula of impedance.sampled_admittance (a different
+    """Against the harmonic-balance formula of impedance.sampled.sampled_admittance (a different
     derivation: Van Loan integral and the steady state of the one-period map solved
     directly): 1e-8 relative in every band up to f_s/2 = 10 kHz. Against the
     continuous model (eqs. 7-9, ZOH and sampler replaced by exp(-s Td)) the scan
     differs by the sampling itself: < 0.2 % below 100 Hz, < 1.5 % below 500 Hz,
     < 5 % below 2 kHz, up to 37 % above (13 % measured at 3.2 kHz; the bound
-    impedance.sampled_admittance documents)."""
+    impedance.sampled.sampled_admittance documents)."""
     f = np.geomspace(5, 9900, 36)
     s = time_domain_scan(inv75, f, TS)
     ref = sampled_admittance(inv75, f, TS)
