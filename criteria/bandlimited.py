@@ -49,6 +49,7 @@ from impedance import Grid, Inverter
 from impedance.ports import DQPort, GridPort, InverterPort
 
 from .nyquist import class_port, grid_port, port_alone_verdict, stability_rule
+from .population import check_population
 
 __all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "AMBIGUOUS_STEP"]
 
@@ -341,8 +342,7 @@ def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, fr
         Always build the K m x K m return ratio (else the m x m bus loop
         when there is no feeder; the nonzero eigenloci are the same).
     """
-    from .nyquist import check_ports_population
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     keep = [k for k, (_, n) in enumerate(pop) if n > 0]
     merged = tuple(pop[k] for k in keep)
     fd = None if feeders is None else [feeders[k] for k in keep]

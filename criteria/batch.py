@@ -40,8 +40,7 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
-from .nyquist import (alone_verdict, check_ports_population, class_features, class_port,
-                      grid_port, merge_population)
+from .nyquist import alone_verdict, class_features, class_port, grid_port, merge_population
 from .population import check_count, check_population
 from .winding import phase_change
 
@@ -111,7 +110,7 @@ def _problem(item) -> BoundaryProblem:
     if is_model_problem(tuple(p.base), p.added, p.grid):
         base = check_population(p.base, allow_empty=True, name="base")
     else:                                             # ports: scans, networks, dq models
-        base = check_ports_population(tuple(p.base), allow_empty=True, name="base")
+        base = check_population(tuple(p.base), allow_empty=True, name="base", ports=True)
         class_port(p.added, name="added")
         grid_port(p.grid)
     n_max = check_count("n_max", p.n_max)

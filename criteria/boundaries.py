@@ -44,8 +44,7 @@ from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.inverter import characteristic_parts, grid_impedance
 
-from .nyquist import (_Loop, alone_verdict, check_ports_population, class_features, class_port,
-                      grid_port, merge_population)
+from .nyquist import _Loop, alone_verdict, class_features, class_port, grid_port, merge_population
 from .population import check_count, check_feeders, check_population
 from .winding import base_omega, phase_change
 
@@ -177,7 +176,7 @@ def _is_model(base, added, grid) -> bool:
 
 
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
-    base = check_ports_population(base, allow_empty=True, name="base")
+    base = check_population(base, allow_empty=True, name="base", ports=True)
     if _is_model(base, added, grid):
         base = check_population(base, allow_empty=True, name="base")
     else:
@@ -539,7 +538,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     ranges = _integer_ranges(b)
     if any(a.role == "added" for a in b.unstable_alone) and not b.stable_at_start \
             and b.unstable_above > 0:
-        base = check_ports_population(base, allow_empty=True, name="base")
+        base = check_population(base, allow_empty=True, name="base", ports=True)
         fd = check_feeders(feeders, len(base) + 1)
         if not any(n > 0 for _, n in base):
             base_ok = True
@@ -569,7 +568,7 @@ def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=Non
     from .bandlimited import BandLoop
     from .nyquist import is_band_limited
     from .winding import base_omega
-    base = check_ports_population(base, allow_empty=True, name="base")
+    base = check_population(base, allow_empty=True, name="base", ports=True)
     counts = np.asarray(counts, dtype=float)
     fd = check_feeders(feeders, len(base) + 1)
     keep = [k for k, (_, n) in enumerate(base) if n > 0]
@@ -616,7 +615,7 @@ def _margin_ranges(ranges, base, added, grid, delay, feeders, margin) -> list:
     if pos.any():
         ok[pos] = modulus_margins(base, added, grid, n[pos], delay, feeders) >= margin
     if (~pos).any():                              # N = 0: the base alone
-        base_pop = check_ports_population(base, allow_empty=True, name="base")
+        base_pop = check_population(base, allow_empty=True, name="base", ports=True)
         if any(c > 0 for _, c in base_pop):
             from .margins import margins as _margins
             fd = check_feeders(feeders, len(base_pop) + 1)

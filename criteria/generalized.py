@@ -32,9 +32,9 @@ from impedance.delay import check_delay_model
 from impedance.inverter import grid_impedance
 from impedance.ports import GridPort
 
-from .nyquist import (_coefficient, _settled_top, alone_notes, check_ports_population, class_port,
-                      class_features, grid_port, is_band_limited, port_alone_verdict, stability_rule)
-from .population import check_feeders
+from .nyquist import (_coefficient, _settled_top, alone_notes, class_features, class_port, grid_port,
+                      is_band_limited, port_alone_verdict, stability_rule)
+from .population import check_feeders, check_population
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
@@ -61,7 +61,7 @@ def return_ratio(population, grid: Grid, s, feeders=None, delay: str = "exact") 
         Series impedance between each class and the bus, shared by the class.
     delay : str
     """
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     check_delay_model(delay)
     fd = _feeders(feeders, len(pop))
     s = np.atleast_1d(np.asarray(s, dtype=complex))
@@ -152,7 +152,7 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     -------
     GeneralizedVerdict
     """
-    full = check_ports_population(population)
+    full = check_population(population, ports=True)
     check_delay_model(delay)
     gp = grid_port(grid)
     if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in full):

@@ -36,7 +36,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bandlimited import BandLoop
-from .nyquist import check_ports_population, class_port, grid_port, is_band_limited
+from .nyquist import class_port, grid_port, is_band_limited
+from .population import check_population
 from .winding import base_omega
 
 __all__ = ["Margins", "PortPassivity", "margins"]
@@ -195,7 +196,7 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     Margins
     """
     from .population import check_feeders
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     fd = check_feeders(feeders, len(pop))
     keep = [k for k, (_, n) in enumerate(pop) if n > 0]
     classes = [pop[k][0] for k in keep]

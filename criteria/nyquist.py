@@ -110,31 +110,6 @@ def is_band_limited(port) -> bool:
     return port.frame != "siso" or getattr(port, "asymptote", lambda: None)() is None
 
 
-def check_ports_population(population, allow_empty: bool = False, name: str = "population"):
-    """Validate ``(class, count)`` pairs where a class is an Inverter or a Port.
-
-    Returns a tuple of ``(class, float)``; the counts are checked as in
-    :func:`criteria.population.check_count`."""
-    from collections.abc import Sequence
-
-    from .population import check_count
-    if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
-        raise ValueError(f"{name} must be a sequence of (class, count) pairs, "
-                         f"got {type(population).__name__}")
-    out = []
-    for i, item in enumerate(population):
-        if not (isinstance(item, Sequence) and len(item) == 2):
-            raise ValueError(f"{name}[{i}] must be a (class, count) pair, got {item!r}")
-        obj, count = item
-        if not isinstance(obj, (Inverter, InverterPort)) and not isinstance(obj, Port):
-            raise ValueError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
-                             f"got {type(obj).__name__}")
-        out.append((obj, check_count(f"{name}[{i}] count", count)))
-    if not allow_empty and sum(c for _, c in out) == 0:
-        raise ValueError(f"{name} is empty: at least one class needs a positive count")
-    return tuple(out)
-
-
 def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarray:
     """Minor-loop gain ``L(s) = Z_g(s) sum_k N_k Y_pv,k(s)`` [-] at ``s`` [rad/s]."""
     pop = check_population(population)
@@ -520,7 +495,7 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         With feeders, ``L`` holds ``det(I + L) - 1`` of the generalized
         criterion, whose winding decides.
     """
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     check_delay_model(delay)
     gp = grid_port(grid)
     fd = check_feeders(feeders, len(pop))

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX
+from impedance.ports import InverterPort, Port
 
 __all__ = ["Population", "check_population", "check_count", "check_feeders"]
 
@@ -59,24 +60,43 @@ def check_feeders(feeders, n: int, name: str = "feeders"):
     return tuple(out) if any(f.L or f.R for f in out) else None
 
 
-def check_population(population, allow_empty: bool = False, name: str = "population"
-                     ) -> tuple[tuple[Inverter, float], ...]:
-    """Validate a population and return it as a tuple of ``(Inverter, float)``.
+def check_population(population, allow_empty: bool = False, name: str = "population",
+                     ports: bool = False) -> tuple[tuple[Inverter, float], ...]:
+    """Validate a population and return it as a tuple of ``(class, float)`` pairs.
 
-    Classes with count 0 are kept (they change nothing). ``allow_empty``
-    permits an empty sequence or one whose counts are all zero.
+    The one population validator of the criteria (issue 9). Classes with
+    count 0 are kept (they change nothing); counts are checked by
+    :func:`check_count`.
+
+    Parameters
+    ----------
+    population : sequence of (class, count)
+        The classes and their counts [-].
+    allow_empty : bool, default False
+        Permit an empty sequence or one whose counts are all zero.
+    name : str, default "population"
+        The parameter's name in error messages.
+    ports : bool, default False
+        ``False``: every class must be an :class:`Inverter` (the model methods
+        ``poles`` and ``sampled``); ``True``: a class may also be any
+        :class:`impedance.ports.Port` (e.g. a Scan), for the Nyquist criteria.
     """
+    what = "(class, count)" if ports else "(Inverter, count)"
     if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
-        raise ValueError(f"{name} must be a sequence of (Inverter, count) pairs, "
+        raise ValueError(f"{name} must be a sequence of {what} pairs, "
                          f"got {type(population).__name__}")
     out = []
     for i, item in enumerate(population):
         if not (isinstance(item, Sequence) and len(item) == 2):
-            raise ValueError(f"{name}[{i}] must be an (Inverter, count) pair, got {item!r}")
-        inv, count = item
-        if not isinstance(inv, Inverter):
-            raise ValueError(f"{name}[{i}][0] must be an Inverter, got {type(inv).__name__}")
-        out.append((inv, check_count(f"{name}[{i}] count", count)))
+            article = "a" if ports else "an"
+            raise ValueError(f"{name}[{i}] must be {article} {what} pair, got {item!r}")
+        obj, count = item
+        if ports and not isinstance(obj, (Inverter, InverterPort, Port)):
+            raise ValueError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
+                             f"got {type(obj).__name__}")
+        if not ports and not isinstance(obj, Inverter):
+            raise ValueError(f"{name}[{i}][0] must be an Inverter, got {type(obj).__name__}")
+        out.append((obj, check_count(f"{name}[{i}] count", count)))
     if not allow_empty and sum(c for _, c in out) == 0:
         raise ValueError(f"{name} is empty: at least one class needs a positive count")
     return tuple(out)

@@ -6,7 +6,7 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 
 from .boundaries import check_method
-from .nyquist import check_ports_population, grid_port, nyquist_verdict
+from .nyquist import grid_port, nyquist_verdict
 from .population import check_feeders, check_population
 
 __all__ = ["is_stable"]
@@ -47,7 +47,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     """
     check_method(method)
     check_delay_model(delay)
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     from .dq import dq_pole_verdict, dq_verdict, has_pll
     if has_pll(pop):                            # issue 11: dq classes, operating point first
         fd = check_feeders(feeders, len(pop))
