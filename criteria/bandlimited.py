@@ -48,8 +48,8 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.ports import DQPort, GridPort, InverterPort
 
-from .nyquist import class_port, grid_port, port_alone_verdict, stability_rule
-from .population import check_population
+from .nyquist import class_port, port_alone_verdict, stability_rule
+from .population import check_grid, check_population
 
 __all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "AMBIGUOUS_STEP"]
 
@@ -158,7 +158,7 @@ class BandLoop:
         self.classes = tuple(classes)
         self.delay = delay
         ports = [class_port(c, delay, f"class {i}") for i, c in enumerate(self.classes)]
-        gp = grid_port(grid)
+        gp = check_grid(grid, ports=True)
         allp = ports + [gp]
         self.frame = "dq" if any(p.frame == "dq" for p in allp) else "siso"
         f1s = {round(float(p.f1), 9) for p in allp if p.frame == "dq" and hasattr(p, "f1")}

@@ -40,8 +40,8 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
-from .nyquist import alone_verdict, class_features, class_port, grid_port, merge_population
-from .population import check_count, check_population
+from .nyquist import alone_verdict, class_features, class_port, merge_population
+from .population import check_count, check_grid, check_population
 from .winding import phase_change
 
 __all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
@@ -112,7 +112,7 @@ def _problem(item) -> BoundaryProblem:
     else:                                             # ports: scans, networks, dq models
         base = check_population(tuple(p.base), allow_empty=True, name="base", ports=True)
         class_port(p.added, name="added")
-        grid_port(p.grid)
+        check_grid(p.grid, ports=True)
     n_max = check_count("n_max", p.n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {p.n_max!r}")
@@ -611,7 +611,7 @@ def _band_frequency(classes, grid, delay):
     """None when a port has a band (the scans' samples are used); otherwise the
     model grid of :func:`criteria.margins.margins` (resonances, 1e-2 Hz .. 100 kHz)."""
     from .winding import base_omega
-    ports = [class_port(c) for c in classes] + [grid_port(grid)]
+    ports = [class_port(c) for c in classes] + [check_grid(grid, ports=True)]
     if any(hasattr(pt, "band") for pt in ports):
         return None
     feats = [ft for pt in ports for ft in pt.features()]

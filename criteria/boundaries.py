@@ -44,8 +44,8 @@ from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.inverter import characteristic_parts, grid_impedance
 
-from .nyquist import _Loop, alone_verdict, class_features, class_port, grid_port, merge_population
-from .population import check_count, check_feeders, check_population
+from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
+from .population import check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
@@ -187,7 +187,7 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
             raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
                              f"got {', '.join(what)}: use method='nyquist' for scans and networks")
         class_port(added, delay, name="added")
-        grid_port(grid)
+        check_grid(grid, ports=True)
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {n_max!r}")
@@ -578,7 +578,7 @@ def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=Non
     rows[:, :-1] = [base[k][1] for k in keep]
     rows[:, -1] = counts
     ports = [class_port(c, delay) for c in classes]
-    gp = grid_port(grid)
+    gp = check_grid(grid, ports=True)
     limited = is_band_limited(gp) or any(is_band_limited(p) for p in ports)
     frequency = None
     if not limited:

@@ -41,6 +41,7 @@ from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_poin
 from impedance.ports import siso_to_dq
 
 from .nyquist import _settled_top, alone_verdict
+from .population import check_grid
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
@@ -146,8 +147,7 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
         raise ValueError("population is empty: at least one class needs a positive count")
     pop = [full[k] for k in keep]
     fd = None if feeders is None else [feeders[k] for k in keep]
-    if not isinstance(grid, Grid):
-        raise ValueError(f"the dq criterion needs a Grid (R + sL), got {type(grid).__name__}")
+    check_grid(grid, purpose=" (R + sL) for the dq criterion")
     op = operating_point_ if operating_point_ is not None else operating_point(
         pop, grid, fd, u_grid_rms, f1)
     ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]

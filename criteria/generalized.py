@@ -32,9 +32,9 @@ from impedance.delay import check_delay_model
 from impedance.inverter import grid_impedance
 from impedance.ports import GridPort
 
-from .nyquist import (_coefficient, _settled_top, alone_notes, class_features, class_port, grid_port,
+from .nyquist import (_coefficient, _settled_top, alone_notes, class_features, class_port,
                       is_band_limited, port_alone_verdict, stability_rule)
-from .population import check_feeders, check_population
+from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
@@ -67,7 +67,7 @@ def return_ratio(population, grid: Grid, s, feeders=None, delay: str = "exact") 
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     N = np.array([n for _, n in pop])
     Y = np.stack([class_port(c, delay).response(s) for c, _ in pop], axis=-1)  # (S, K)
-    Zg = grid_port(grid).response(s)[:, None, None]
+    Zg = check_grid(grid, ports=True).response(s)[:, None, None]
     Zf = np.stack([grid_impedance(f, s) for f in fd], axis=-1)                 # (S, K)
     M = Zg * N[None, None, :] + np.einsum("sk,kj->skj", Zf * N, np.eye(len(pop)))
     return Y[:, :, None] * M
@@ -154,7 +154,7 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     """
     full = check_population(population, ports=True)
     check_delay_model(delay)
-    gp = grid_port(grid)
+    gp = check_grid(grid, ports=True)
     if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in full):
         from .bandlimited import bandlimited_verdict
         return bandlimited_verdict(full, grid, delay=delay, feeders=check_feeders(feeders, len(full)),

@@ -33,7 +33,7 @@ from impedance.delay import check_delay_model
 from impedance.parameters import _INVERTER_FIELDS
 
 from .batch import BoundaryProblem, solve_boundaries
-from .population import check_count, check_population
+from .population import check_count, check_grid, check_population
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
 
@@ -321,8 +321,7 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
     check_delay_model(delay)
     if not isinstance(inverter, Inverter):
         raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     added = inverter if added is None else added
     if not isinstance(added, Inverter):
         raise ValueError(f"added must be an Inverter, got {type(added).__name__}")

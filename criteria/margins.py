@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bandlimited import BandLoop
-from .nyquist import class_port, grid_port, is_band_limited
-from .population import check_population
+from .nyquist import class_port, is_band_limited
+from .population import check_grid, check_population
 from .winding import base_omega
 
 __all__ = ["Margins", "PortPassivity", "margins"]
@@ -203,7 +203,7 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     counts = np.array([[pop[k][1] for k in keep]])
     fdk = None if fd is None else [fd[k] for k in keep]
     ports = [class_port(c, delay) for c in classes]
-    gp = grid_port(grid)
+    gp = check_grid(grid, ports=True)
     limited = is_band_limited(gp) or any(is_band_limited(p) for p in ports)
     notes = []
     if frequency is None and not limited:

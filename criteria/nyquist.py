@@ -44,7 +44,7 @@ from impedance.delay import check_delay_model
 from impedance.inverter import characteristic, grid_impedance
 from impedance.ports import GridPort, InverterPort, Port, as_port, product_limit
 
-from .population import check_feeders, check_population
+from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns, phase_change
 
 __all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict", "stability_rule",
@@ -87,21 +87,6 @@ def class_port(obj, delay: str = "exact", name: str = "class"):
         if not hasattr(obj, "to_kind"):
             raise ValueError(f"{name} is an impedance port; a class must be an admittance")
         obj = obj.to_kind("admittance")
-    return obj
-
-
-def grid_port(obj, name: str = "grid"):
-    """The grid as an impedance port: a :class:`Grid`, an :class:`impedance.Network`
-    or any impedance :class:`Port` (a Scan of kind admittance is inverted)."""
-    if isinstance(obj, Grid):
-        return GridPort(obj)
-    if not isinstance(obj, Port):
-        raise ValueError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
-                         f"of kind impedance), got {type(obj).__name__}")
-    if obj.kind == "admittance":
-        if not hasattr(obj, "to_kind"):
-            raise ValueError(f"{name} is an admittance port; the grid must be an impedance")
-        obj = obj.to_kind("impedance")
     return obj
 
 
@@ -328,7 +313,7 @@ class _Loop:
         self.grid = grid
         self.delay = delay
         self.ports = tuple(class_port(c, delay) for c in self.inverters)
-        self.grid_port = grid_port(grid)
+        self.grid_port = check_grid(grid, ports=True)
         fd = None if feeders is None else tuple(feeders)
         self.feeders = fd if fd is not None and any(f.L or f.R for f in fd) else None
         self._alone = {}
@@ -497,7 +482,7 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
     """
     pop = check_population(population, ports=True)
     check_delay_model(delay)
-    gp = grid_port(grid)
+    gp = check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
     if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in pop):
         from .bandlimited import bandlimited_verdict

@@ -44,16 +44,10 @@ from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
-from .population import check_population
+from .population import check_grid, check_population
 
 __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
            "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]
-
-
-def _check_grid(grid) -> Grid:
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
-    return grid
 
 
 def _check_inverter(inv, name: str) -> Inverter:
@@ -127,7 +121,7 @@ def alone_poles(inverter: Inverter, delay: str = "pade2") -> np.ndarray:
 
 def _modes(population, grid, delay):
     classes = _active(population)
-    _check_grid(grid)
+    check_grid(grid)
     rational_delay_order(delay)
     agg = population_statespace(classes, grid, delay).eigenvalues()
     poles, labels = [agg], ["aggregated"] * agg.size
@@ -191,7 +185,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
         docstring).
     """
     classes = _active(population)
-    _check_grid(grid)
+    check_grid(grid)
     rational_delay_order(delay)
     p = np.asarray(poles, dtype=complex).reshape(-1)
     modes = np.full(p.size, "aggregated") if modes is None else np.asarray(modes)
@@ -332,7 +326,7 @@ def _family(base, added_inverter, grid, delay):
     base = check_population(base, allow_empty=True, name="base")
     base = tuple((inv, N) for inv, N in base if N > 0)
     _check_inverter(added_inverter, "added_inverter")
-    _check_grid(grid)
+    check_grid(grid)
     rational_delay_order(delay)
     return count_family(base + ((added_inverter, 0.0),), grid, delay, index=-1)
 

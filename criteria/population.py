@@ -13,10 +13,10 @@ import numbers
 from collections.abc import Sequence
 
 from impedance import Grid, Inverter
-from impedance.parameters import COUNT_MAX
+from impedance.parameters import COUNT_MAX, check_grid
 from impedance.ports import InverterPort, Port
 
-__all__ = ["Population", "check_population", "check_count", "check_feeders"]
+__all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders"]
 
 Population = Sequence[tuple[Inverter, float]]
 

@@ -28,7 +28,7 @@ from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 
-from .population import check_count, check_population
+from .population import check_count, check_grid, check_population
 
 __all__ = ["SampledVerdict", "sampled_verdict", "sampled_critical_counts",
            "sampled_delay_limit", "alone_eigenvalues"]
@@ -128,12 +128,6 @@ def alone_eigenvalues(inverter: Inverter, Ts: float | None = None,
                          check_discretization(discretization))
 
 
-def _check_grid(grid):
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
-    return grid
-
-
 def sampled_verdict(population, grid: Grid, Ts: float | None = None,
                     discretization: str = "tustin_prewarp") -> SampledVerdict:
     """Stability of a population on a common bus from the exact sampled-data model.
@@ -158,7 +152,7 @@ def sampled_verdict(population, grid: Grid, Ts: float | None = None,
         class with ``N_k > 1``, the inverter alone is stable.
     """
     pop = check_population(population)
-    _check_grid(grid)
+    check_grid(grid)
     Ts = _period(Ts, pop)
     check_discretization(discretization)
     active = tuple((inv, n) for inv, n in pop if n > 0)
@@ -245,7 +239,7 @@ def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: floa
     base = check_population(base, allow_empty=True, name="base")
     if not isinstance(added_inverter, Inverter):
         raise ValueError(f"added_inverter must be an Inverter, got {type(added_inverter).__name__}")
-    _check_grid(grid)
+    check_grid(grid)
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {n_max!r}")

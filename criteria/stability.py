@@ -6,8 +6,8 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 
 from .boundaries import check_method
-from .nyquist import grid_port, nyquist_verdict
-from .population import check_feeders, check_population
+from .nyquist import nyquist_verdict
+from .population import check_feeders, check_grid, check_population
 
 __all__ = ["is_stable"]
 
@@ -57,7 +57,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
             return dq_pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
         raise ValueError("method 'sampled' has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
-    grid_port(grid)
+    check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
     if method == "nyquist":
         return nyquist_verdict(pop, grid, delay=delay, feeders=fd, **options)

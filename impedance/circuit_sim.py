@@ -44,7 +44,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from .parameters import Grid, Inverter
+from .parameters import Grid, Inverter, check_grid
 
 __all__ = ["CircuitMap", "circuit_map", "circuit_run", "propagate"]
 
@@ -194,8 +194,7 @@ def circuit_map(population, grid: Grid, Ts: float) -> CircuitMap:
     CircuitMap
         ``tagged`` attribute: the group index of each class's tagged inverter.
     """
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     if not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
         raise ValueError(f"Ts must be a positive sampling period [s], got {Ts!r}")
     groups, tagged = [], []

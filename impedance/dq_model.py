@@ -60,7 +60,7 @@ import scipy.linalg
 from .delay import check_delay_model
 from .inverter import norton
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
-from .parameters import Grid, Inverter
+from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote
 from .statespace import _I2, _class_block, _resonance, rational_delay_order
 
@@ -327,8 +327,7 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     ``N_k > 1`` add their poles alone on a stiff bus (differential modes).
     Feeders are not represented.
     """
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     classes = [(inv, float(n)) for inv, n in population]
     w = max(_resonance(inv) for inv, _ in classes)
     Vb = max(inv.kpwm for inv, _ in classes)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import Grid, Inverter, check_range
+from .parameters import Grid, Inverter, check_grid, check_range
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
 
@@ -136,8 +136,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         classes.append((inv, check_range(f"population[{i}] count", n, "1", 1e6)))
     if not classes:
         raise ValueError("population must hold at least one (Inverter, count) class")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid for the power flow, got {type(grid).__name__}")
+    check_grid(grid, purpose=" for the power flow")
     E = math.sqrt(2) * check_range("u_grid_rms", u_grid_rms, "V", 1e6, low_open=True)
     f1 = check_range("f1", f1, "Hz", 1e4, low_open=True)
     w1 = 2 * math.pi * f1

@@ -53,7 +53,7 @@ from importlib import resources
 from pathlib import Path
 
 __all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
-           "check_range", "transformer_inductance", "PARAMETER_RANGES"]
+           "check_range", "check_grid", "transformer_inductance", "PARAMETER_RANGES"]
 
 TD_MAX = 10e-3                      #: largest total digital delay [s]
 TD_MAX_PERIODS = 10.0               #: largest delay in sampling periods where Ts is known [-]
@@ -327,6 +327,41 @@ class Grid:
         Z_lo = 1j * X_T + Z_line * (U_lo / U_hi)**2   # step 3, at U_lo
         Z_ref = Z_lo * (U_ref / U_lo)**2              # step 4, at U_ref
         return cls(L=Z_ref.imag / (2 * math.pi * f), R=Z_ref.real)
+
+
+def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = ""):
+    """The one grid check (issue 9): the grid argument of a model or a criterion.
+
+    Parameters
+    ----------
+    grid : Grid, Network or impedance Port
+        The grid seen from the common bus.
+    ports : bool, default False
+        ``False``: a :class:`Grid` (R + sL) is required (state-space, sampled-data,
+        time-domain and dq models) and returned as is. ``True``: the grid is
+        returned as an impedance port: a :class:`Grid` as a ``GridPort``, a
+        Network or any impedance :class:`impedance.ports.Port` as is, a port of
+        kind admittance (e.g. a Scan) inverted.
+    name : str, default "grid"
+        The parameter's name in error messages.
+    purpose : str, default ""
+        Appended to "must be a Grid" in the message (e.g. " for the power flow").
+    """
+    if not ports:
+        if not isinstance(grid, Grid):
+            raise ValueError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
+        return grid
+    from .ports import GridPort, Port              # impedance.ports imports this module
+    if isinstance(grid, Grid):
+        return GridPort(grid)
+    if not isinstance(grid, Port):
+        raise ValueError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
+                         f"of kind impedance), got {type(grid).__name__}")
+    if grid.kind == "admittance":
+        if not hasattr(grid, "to_kind"):
+            raise ValueError(f"{name} is an admittance port; the grid must be an impedance")
+        grid = grid.to_kind("impedance")
+    return grid
 
 
 def transformer_inductance(uz: float, S: float, U: float, f_grid: float = 50.0) -> float:

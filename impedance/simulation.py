@@ -27,7 +27,7 @@ import numpy as np
 
 from .circuit_sim import propagate
 from .dataset import make_dataset
-from .parameters import Grid, check_positive
+from .parameters import Grid, check_grid, check_positive
 from .sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
                       sampling_period)
 
@@ -221,8 +221,7 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     classes = check_classes(population)
     if sum(n for _, n in classes) == 0:
         raise ValueError("population is empty: at least one class needs a positive count")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     duration = check_positive("duration", duration, "s")

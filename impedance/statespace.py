@@ -66,7 +66,7 @@ import numpy as np
 import scipy.linalg
 
 from .delay import DELAY_MODELS, check_delay_model, pade_coefficients, pade_order
-from .parameters import Grid, Inverter, check_positive
+from .parameters import Grid, Inverter, check_grid, check_positive
 
 __all__ = ["StateSpace", "CountFamily", "pade_realization", "rational_delay_order",
            "inverter_statespace", "population_statespace", "count_family"]
@@ -473,8 +473,7 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
         ``i_g`` [A] and ``u_bus`` [V].
     """
     classes = _check_classes(population)
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     m = rational_delay_order(delay)
     w = (max(_resonance(inv) for inv, _ in classes) if omega_ref is None
          else check_positive("omega_ref", omega_ref, "rad/s"))

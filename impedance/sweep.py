@@ -12,7 +12,7 @@ from .delay import DELAY_MODELS, check_delay_model
 from .inverter import _FIELDS as _NORTON_FIELDS
 from .inverter import Norton, _norton_arrays, grid_impedance
 from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, Grid, Inverter, _INVERTER_FIELDS,
-                         check_range)
+                         check_grid, check_range)
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
 
@@ -119,8 +119,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     for label, inv in inverters.items():
         if not isinstance(inv, Inverter):
             raise ValueError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     labels = [str(k) for k in inverters]
     if len(set(labels)) != len(labels):
         raise ValueError("inverter labels must be unique")

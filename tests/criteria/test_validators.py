@@ -39,3 +39,28 @@ def test_counts_and_empty(inv):
     with pytest.raises(ValueError, match="is empty"):
         check_population([(inv, 0)])
     assert check_population([], allow_empty=True, ports=True) == ()
+
+
+def test_grid_check_models_and_ports(inv, scan):
+    from criteria.population import check_grid
+    from impedance import Network
+    from impedance.ports import GridPort
+
+    grid = Grid(L=38e-6, R=0.1)
+    assert check_grid(grid) is grid
+    with pytest.raises(ValueError, match="^grid must be a Grid, got Scan$"):
+        check_grid(scan)
+    with pytest.raises(ValueError, match="^grid must be a Grid for the power flow, got str$"):
+        check_grid("38uH", purpose=" for the power flow")
+    port = check_grid(grid, ports=True)
+    assert isinstance(port, GridPort)
+    s = 2j * np.pi * np.array([50.0, 1e3])
+    assert np.allclose(port.response(s), 0.1 + s * 38e-6)     # R + sL by hand
+    net = Network().series(R=0.1, L=38e-6)
+    assert check_grid(net, ports=True) is net
+    with pytest.raises(ValueError, match="^grid must be a Grid, got Network$"):
+        check_grid(net)
+    z = check_grid(scan, ports=True)                          # an admittance scan, inverted
+    assert z.kind == "impedance"
+    with pytest.raises(ValueError, match="grid must be a Grid, a Network or a Port"):
+        check_grid(1.0, ports=True)
