@@ -48,7 +48,8 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.ports import DQPort, GridPort, InverterPort
 
-from .nyquist import class_port, grid_port, port_alone_verdict, stability_rule
+from .nyquist import class_port, port_alone_verdict, stability_rule
+from .population import check_grid, check_population
 
 __all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "AMBIGUOUS_STEP"]
 
@@ -157,7 +158,7 @@ class BandLoop:
         self.classes = tuple(classes)
         self.delay = delay
         ports = [class_port(c, delay, f"class {i}") for i, c in enumerate(self.classes)]
-        gp = grid_port(grid)
+        gp = check_grid(grid, ports=True)
         allp = ports + [gp]
         self.frame = "dq" if any(p.frame == "dq" for p in allp) else "siso"
         f1s = {round(float(p.f1), 9) for p in allp if p.frame == "dq" and hasattr(p, "f1")}
@@ -341,8 +342,7 @@ def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, fr
         Always build the K m x K m return ratio (else the m x m bus loop
         when there is no feeder; the nonzero eigenloci are the same).
     """
-    from .nyquist import check_ports_population
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     keep = [k for k, (_, n) in enumerate(pop) if n > 0]
     merged = tuple(pop[k] for k in keep)
     fd = None if feeders is None else [feeders[k] for k in keep]

@@ -28,7 +28,7 @@ Those are reported in ``Boundaries.unstable_alone`` (never as a boundary);
 the search for boundaries runs only where the aggregated loop decides.
 
 Delay limit (eq. 11). The inverter alone has a root on the axis at ``j w``
-when ``P0(j w) + D(j w Td) P1(j w) = 0`` (:func:`impedance.characteristic_parts`);
+when ``P0(j w) + D(j w Td) P1(j w) = 0`` (:func:`impedance.inverter.characteristic_parts`);
 the delay model is all-pass on the axis, so ``|P0| = |P1|`` fixes ``w`` and
 the phase of ``D`` fixes ``Td``.
 """
@@ -40,12 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from impedance import Grid, Inverter, characteristic_parts, check_delay_model, grid_impedance
-from impedance import norton, pade_coefficients, pade_order
+from impedance import Grid, Inverter, norton
+from impedance.delay import check_delay_model, pade_coefficients, pade_order
+from impedance.inverter import characteristic_parts, grid_impedance
 
-from .nyquist import (_Loop, alone_verdict, check_ports_population, class_features, class_port,
-                      grid_port, merge_population)
-from .population import check_count, check_feeders, check_population
+from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
+from .population import check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
@@ -176,7 +176,7 @@ def _is_model(base, added, grid) -> bool:
 
 
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
-    base = check_ports_population(base, allow_empty=True, name="base")
+    base = check_population(base, allow_empty=True, name="base", ports=True)
     if _is_model(base, added, grid):
         base = check_population(base, allow_empty=True, name="base")
     else:
@@ -187,7 +187,7 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
             raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
                              f"got {', '.join(what)}: use method='nyquist' for scans and networks")
         class_port(added, delay, name="added")
-        grid_port(grid)
+        check_grid(grid, ports=True)
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
         raise ValueError(f"n_max must be positive, got {n_max!r}")
@@ -538,7 +538,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     ranges = _integer_ranges(b)
     if any(a.role == "added" for a in b.unstable_alone) and not b.stable_at_start \
             and b.unstable_above > 0:
-        base = check_ports_population(base, allow_empty=True, name="base")
+        base = check_population(base, allow_empty=True, name="base", ports=True)
         fd = check_feeders(feeders, len(base) + 1)
         if not any(n > 0 for _, n in base):
             base_ok = True
@@ -568,7 +568,7 @@ def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=Non
     from .bandlimited import BandLoop
     from .nyquist import is_band_limited
     from .winding import base_omega
-    base = check_ports_population(base, allow_empty=True, name="base")
+    base = check_population(base, allow_empty=True, name="base", ports=True)
     counts = np.asarray(counts, dtype=float)
     fd = check_feeders(feeders, len(base) + 1)
     keep = [k for k, (_, n) in enumerate(base) if n > 0]
@@ -578,7 +578,7 @@ def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=Non
     rows[:, :-1] = [base[k][1] for k in keep]
     rows[:, -1] = counts
     ports = [class_port(c, delay) for c in classes]
-    gp = grid_port(grid)
+    gp = check_grid(grid, ports=True)
     limited = is_band_limited(gp) or any(is_band_limited(p) for p in ports)
     frequency = None
     if not limited:
@@ -615,7 +615,7 @@ def _margin_ranges(ranges, base, added, grid, delay, feeders, margin) -> list:
     if pos.any():
         ok[pos] = modulus_margins(base, added, grid, n[pos], delay, feeders) >= margin
     if (~pos).any():                              # N = 0: the base alone
-        base_pop = check_ports_population(base, allow_empty=True, name="base")
+        base_pop = check_population(base, allow_empty=True, name="base", ports=True)
         if any(c > 0 for _, c in base_pop):
             from .margins import margins as _margins
             fd = check_feeders(feeders, len(base_pop) + 1)

@@ -39,10 +39,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from impedance import Grid, Inverter, characteristic, check_delay_model, grid_impedance, norton
+from impedance import Grid, Inverter, norton
+from impedance.delay import check_delay_model
+from impedance.inverter import characteristic, grid_impedance
 from impedance.ports import GridPort, InverterPort, Port, as_port, product_limit
 
-from .population import check_feeders, check_population
+from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns, phase_change
 
 __all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict", "stability_rule",
@@ -88,49 +90,9 @@ def class_port(obj, delay: str = "exact", name: str = "class"):
     return obj
 
 
-def grid_port(obj, name: str = "grid"):
-    """The grid as an impedance port: a :class:`Grid`, an :class:`impedance.Network`
-    or any impedance :class:`Port` (a Scan of kind admittance is inverted)."""
-    if isinstance(obj, Grid):
-        return GridPort(obj)
-    if not isinstance(obj, Port):
-        raise ValueError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
-                         f"of kind impedance), got {type(obj).__name__}")
-    if obj.kind == "admittance":
-        if not hasattr(obj, "to_kind"):
-            raise ValueError(f"{name} is an admittance port; the grid must be an impedance")
-        obj = obj.to_kind("impedance")
-    return obj
-
-
 def is_band_limited(port) -> bool:
     """A port known only on part of the imaginary axis (a Scan): no asymptote, or dq."""
     return port.frame != "siso" or getattr(port, "asymptote", lambda: None)() is None
-
-
-def check_ports_population(population, allow_empty: bool = False, name: str = "population"):
-    """Validate ``(class, count)`` pairs where a class is an Inverter or a Port.
-
-    Returns a tuple of ``(class, float)``; the counts are checked as in
-    :func:`criteria.population.check_count`."""
-    from collections.abc import Sequence
-
-    from .population import check_count
-    if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
-        raise ValueError(f"{name} must be a sequence of (class, count) pairs, "
-                         f"got {type(population).__name__}")
-    out = []
-    for i, item in enumerate(population):
-        if not (isinstance(item, Sequence) and len(item) == 2):
-            raise ValueError(f"{name}[{i}] must be a (class, count) pair, got {item!r}")
-        obj, count = item
-        if not isinstance(obj, (Inverter, InverterPort)) and not isinstance(obj, Port):
-            raise ValueError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
-                             f"got {type(obj).__name__}")
-        out.append((obj, check_count(f"{name}[{i}] count", count)))
-    if not allow_empty and sum(c for _, c in out) == 0:
-        raise ValueError(f"{name} is empty: at least one class needs a positive count")
-    return tuple(out)
 
 
 def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarray:
@@ -150,7 +112,7 @@ class AloneVerdict:
     ----------
     stable : bool
     rhp_zeros : int
-        Right-half-plane zeros of :func:`impedance.characteristic`, i.e. RHP
+        Right-half-plane zeros of :func:`impedance.inverter.characteristic`, i.e. RHP
         poles of ``Y_pv``.
     count_residual : float
         Distance of the raw count from a whole number (evidence of a clean count).
@@ -215,7 +177,7 @@ def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
 
 
 def _rightmost_zero(inv: Inverter, delay: str) -> complex:
-    """Rightmost zero of :func:`impedance.characteristic` with Re >= 0 [rad/s], or nan.
+    """Rightmost zero of :func:`impedance.inverter.characteristic` with Re >= 0 [rad/s], or nan.
 
     Pade models: the eigenvalues of the state space. Exact delay: the Pade-6
     poles in the right half plane, each polished by Newton's method on the
@@ -351,7 +313,7 @@ class _Loop:
         self.grid = grid
         self.delay = delay
         self.ports = tuple(class_port(c, delay) for c in self.inverters)
-        self.grid_port = grid_port(grid)
+        self.grid_port = check_grid(grid, ports=True)
         fd = None if feeders is None else tuple(feeders)
         self.feeders = fd if fd is not None and any(f.L or f.R for f in fd) else None
         self._alone = {}
@@ -518,16 +480,16 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         With feeders, ``L`` holds ``det(I + L) - 1`` of the generalized
         criterion, whose winding decides.
     """
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     check_delay_model(delay)
-    gp = grid_port(grid)
+    gp = check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
     if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in pop):
         from .bandlimited import bandlimited_verdict
         return bandlimited_verdict(pop, grid, delay=delay, feeders=fd, frequency=frequency)
     omega = None
     if frequency is not None:
-        from impedance import check_frequency
+        from impedance.sweep import check_frequency
         omega = TWO_PI * check_frequency(frequency)
     if fd is None:
         merged = merge_population(pop)

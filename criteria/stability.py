@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from impedance import Grid, Inverter, check_delay_model
+from impedance import Grid, Inverter
+from impedance.delay import check_delay_model
 
 from .boundaries import check_method
-from .nyquist import check_ports_population, grid_port, nyquist_verdict
-from .population import check_feeders, check_population
+from .nyquist import nyquist_verdict
+from .population import check_feeders, check_grid, check_population
 
 __all__ = ["is_stable"]
 
@@ -27,7 +28,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         Impedance-ratio Nyquist (any delay model), closed-loop poles (Pade
         delay models) or the exact sampled-data transition matrix.
     delay : str, default "exact"
-        Delay model; see :data:`impedance.DELAY_MODELS`.
+        Delay model; see :data:`impedance.delay.DELAY_MODELS`.
     feeders : sequence of (Grid or None), optional
         One per class of ``population``, in its order: a series ``R + s L``
         between the class and the bus, shared by that class's inverters
@@ -46,7 +47,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     """
     check_method(method)
     check_delay_model(delay)
-    pop = check_ports_population(population)
+    pop = check_population(population, ports=True)
     from .dq import dq_pole_verdict, dq_verdict, has_pll
     if has_pll(pop):                            # issue 11: dq classes, operating point first
         fd = check_feeders(feeders, len(pop))
@@ -56,7 +57,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
             return dq_pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
         raise ValueError("method 'sampled' has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
-    grid_port(grid)
+    check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
     if method == "nyquist":
         return nyquist_verdict(pop, grid, delay=delay, feeders=fd, **options)

@@ -71,7 +71,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import expm
 
-from .parameters import Grid, Inverter, check_positive, load_plant
+from .parameters import Grid, Inverter, check_grid, check_positive, load_plant
 
 __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledModel",
            "check_discretization", "sampling_period", "delay_split", "pr_discrete",
@@ -353,7 +353,7 @@ def held_input_map(A, B, Ts: float, lam) -> HeldMap:
 
 
 def check_classes(population, name: str = "population") -> tuple[tuple[Inverter, float], ...]:
-    """Minimal check of a population (``criteria.check_population`` does it fully):
+    """Minimal check of a population (``criteria.population.check_population`` does it fully):
     a non-empty sequence of ``(Inverter, count)`` with finite counts >= 0."""
     if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
         raise ValueError(f"{name} must be a sequence of (Inverter, count) pairs, "
@@ -594,8 +594,7 @@ def plant_matrices(population, grid: Grid) -> ContinuousPlant:
     ContinuousPlant
     """
     classes = check_classes(population)
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     Ts = sampling_period(None)
     p = _parts(tuple((inv.with_delay(max(inv.Td, Ts / 2)), n) for inv, n in classes), grid, Ts,
                "tustin", None)
@@ -620,7 +619,7 @@ def sampled_model(population, grid: Grid, Ts: float | None = None,
     ----------
     population : sequence of (Inverter, count)
         Classes on the common bus (already validated, e.g. by
-        ``criteria.check_population``; checked here only minimally). A class
+        ``criteria.population.check_population``; checked here only minimally). A class
         of count 0 is kept: it does not load the bus and its states are those
         of the inverter alone on the bus.
     grid : Grid
@@ -638,8 +637,7 @@ def sampled_model(population, grid: Grid, Ts: float | None = None,
         differential modes; see :func:`alone_model`).
     """
     classes = check_classes(population)
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     counts = np.array([c for _, c in classes])
@@ -683,8 +681,7 @@ def transition_family(population, grid: Grid, index: int, counts, Ts: float | No
         ``Phi`` at each count, states as in :func:`sampled_model`.
     """
     classes = check_classes(population)
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    check_grid(grid)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) \
             or not 0 <= index < len(classes):
         raise ValueError(f"index must be an integer from 0 to {len(classes) - 1}, got {index!r}")
