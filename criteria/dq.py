@@ -19,7 +19,9 @@ real-frame matrices give ``det(I + L(-j w)) = conj det(I + L(j w))``).
 Open-loop poles: the class alone on a stiff bus. Its PLL then sees ``v_q =
 0`` and is the stable ``G_pll``; the current loop in the dq frame has the
 poles ``p -+ j w1`` of the siso loop's poles ``p``: twice the siso count
-(:func:`criteria.alone_verdict`). ``Z = P - turns``.
+(:func:`criteria.alone_verdict`). A dc-link loop closes through the current
+loop even on a stiff bus; its class's count comes from the state space
+(:func:`_alone_rhp`). ``Z = P - turns``.
 
 The evidence names the mechanism: the characteristic locus closest to -1,
 its frequency in the dq frame, and which channel its eigenvector lives in
@@ -170,10 +172,10 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     turns = nyquist_turns(lambda s: loop(s) - 1.0, omega, limit=det_inf - 1.0)
     n_ccw = int(np.rint(turns.turns))
     residual = float(abs(turns.turns - n_ccw))
-    alone = [alone_verdict(inv, delay) for inv, _ in pop]
-    P = 2 * sum(a.rhp_zeros for a in alone)
+    rhp = [_alone_rhp(inv, op, k, delay) for k, (inv, _) in enumerate(pop)]
+    P = sum(rhp)
     Z = P - n_ccw
-    diff = any((not a.stable) and n > 1 for a, n in zip(alone, N))
+    diff = any(r > 0 and n > 1 for r, n in zip(rhp, N))
     stable = bool(Z == 0 and not diff and residual <= 0.1 and turns.converged)
     # evidence: the locus closest to -1 and its eigenvector's channel
     w = turns.axis.omega
@@ -193,8 +195,8 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     share_q = float(np.sum(np.abs(v[:, 1]) ** 2) / np.sum(np.abs(v) ** 2))
     channel = "q" if share_q > 0.8 else "d" if share_q < 0.2 else "symmetric"
     notes = []
-    for (inv, n), a in zip(pop, alone):
-        if not a.stable:
+    for (inv, n), r in zip(pop, rhp):
+        if r > 0:
             notes.append(f"a class (Td = {inv.Td * 1e6:.4g} us) is unstable alone on a stiff bus")
     if residual > 0.1:
         notes.append(f"encirclement count not whole (off by {residual:.2f})")
@@ -205,6 +207,22 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
                      operating_point=op, closest_approach=closest,
                      critical_frequency=float(w[i] / TWO_PI), channel=channel,
                      frequency=w / TWO_PI, det=turns.axis.values, notes=tuple(notes))
+
+
+def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
+    """Open-loop RHP poles of class ``k`` alone on a stiff bus, in the dq frame.
+
+    Without a dc link: twice the siso count of the current loop (the PLL alone
+    is the stable ``G_pll``). With one, the dc loop closes through the current
+    loop (``dP_ac = 1.5 U i_d``) and may be unstable by itself (a constant-current
+    array needs ``1.5 U kp > P / V0``): the count is taken from the eigenvalues of
+    :func:`impedance.pll_statespace` (Pade-6 for the exact delay).
+    """
+    if inv.dc_link is None:
+        return 2 * alone_verdict(inv, delay).rhp_zeros
+    from impedance.dq_model import pll_statespace
+    model = "pade6" if delay == "exact" else delay
+    return int(np.count_nonzero(pll_statespace(inv, op, model, index=k).eigenvalues().real > 0))
 
 
 def dq_first_unstable(added: Inverter, grid: Grid, n_max: int = 2000, base=(),

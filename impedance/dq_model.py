@@ -40,8 +40,31 @@ Derivation, step by step
    conductance of a grid-following inverter below its PLL bandwidth; the d
    column is the paper's (no dc-link loop).
 6. To the common (bus) frame, where the class's port voltage has the angle
-   ``phi``: ``Y_bus = T(phi) Y T(phi)^T`` with ``T`` the rotation; ``Y0`` and
-   ``H0`` commute with ``T``, only the PLL term turns.
+   ``phi``: ``Y_bus = T(phi) Y T(phi)^T`` with ``T`` the rotation (``Y0`` and
+   ``H0`` commute with ``T``: only the PLL and dc-link terms turn).
+7. The dc-link loop (:class:`impedance.DCLink`, optional). Power balance of
+   the capacitor, linearized: ``C V0 s dVdc = dP_pv - dP_ac`` with
+   ``P_ac = 1.5 (v_d i_d + v_q i_q)`` at the port (lossless filter), so
+   ``dP_ac = 1.5 (U i_d + I0^T v)``, and ``dP_pv = c dVdc`` (``c = 0``: constant
+   power; ``c = P / V0``: constant current). The PI adds to the d-axis
+   reference in the PLL frame ``di*_d = K(s) dVdc``, ``K = kp + ki/s`` (error
+   ``Vdc - Vdc_ref``: more dc voltage, more ac current); the modulator
+   divides by the measured ``Vdc``, so ``kpwm`` stays fixed. With
+   ``D = C V0 s - c`` and ``q = s D / (1.5 (kp s + ki))``, eliminating
+   ``dVdc`` (``i = -Y_pll v - h_d lambda`` with ``h_d = H0 e_d``,
+   ``lambda = 1.5 K dP_ac / (1.5 D)`` and so ``U i_d + I0^T v = q lambda``):
+
+       Y = Y_pll + h_d (I0^T - U Y_pll[0, :]) / (q + U H0_dd),
+
+   finite at ``s = 0``. Below the dc-loop bandwidth ``q -> 0`` and
+   ``U di_d = -I0^T v``: the inverter holds its ac power, a constant-power
+   source, ``Y_dd -> P / (1.5 U^2)`` (module :mod:`impedance.pll`).
+   In this Norton sign (``i`` out of the port) that is positive for an
+   inverter feeding power: its current falls as the voltage rises, the
+   "negative incremental resistance" of the constant-power literature in the
+   source convention (``dv/di_out = -1.5 U^2 / P``); for a rectifier
+   (``P < 0``) ``Y_dd`` itself is negative. Without the loop ``Y_dd -> Y0_dd``,
+   the current source's near-zero conductance.
 
 The state-space model (:func:`pll_statespace`) is the second derivation: the
 circuit's states of :func:`impedance.inverter_statespace` in the rotating
@@ -91,9 +114,17 @@ def _point(inv: Inverter, point, index: int = 0) -> ClassPoint:
 def _check_model(inv):
     if not isinstance(inv, Inverter):
         raise ValueError(f"inverter must be an Inverter, got {type(inv).__name__}")
-    if inv.dc_link is not None:
-        raise ValueError("the dq model does not represent the dc-link loop yet (dc_link is set); "
-                         "use dc_link=None (dc voltage taken as constant)")
+
+
+def dc_operating_voltage(inv: Inverter) -> float:
+    """Steady dc-link voltage ``V0`` [V]: ``Vdc_ref``, or the inverter's ``Vdc``."""
+    dc = inv.dc_link
+    return inv.Vdc if dc is None or dc.Vdc_ref is None else dc.Vdc_ref
+
+
+def _dc_source_slope(inv: Inverter, point: ClassPoint) -> float:
+    """``dP_pv/dVdc`` [W/V]: 0 for a constant-power array, ``P / V0`` for constant current."""
+    return 0.0 if inv.dc_link.source == "power" else point.power.real / dc_operating_voltage(inv)
 
 
 def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
@@ -116,21 +147,38 @@ def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int =
     out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)              # siso_to_dq, inlined
     out[..., 0, 1] = 0.5j * (yp - ym)
     out[..., 1, 0] = -out[..., 0, 1]
-    if inv.pll is None:
+    if inv.pll is None and inv.dc_link is None:
         return out
     hp, hm = both.H_pv[0], both.H_pv[1]
     Ha, Hb = 0.5 * (hp + hm), 0.5j * (hp - hm)                      # H0 = [[Ha, Hb], [-Hb, Ha]]
-    Istar = reference_current(inv, pt, delay)
-    rd, rq = -Istar.imag, Istar.real
-    g = inv.pll.response(s) / pt.U
-    col = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
+    if inv.pll is not None:
+        Istar = reference_current(inv, pt, delay)
+        rd, rq = -Istar.imag, Istar.real
+        g = inv.pll.response(s) / pt.U
+        out[..., :, 1] -= np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
+    if inv.dc_link is not None:
+        out = _dc_link_term(inv, pt, s, out, Ha, Hb)
     if pt.angle == 0:
-        out[..., :, 1] -= col
         return out
-    T = rotation(pt.angle)
-    dY = np.zeros_like(out)
-    dY[..., :, 1] = col
-    return out - T @ dY @ T.T
+    T = rotation(pt.angle)                                          # step 6 (Y0 commutes)
+    return T @ out @ T.T
+
+
+def _dc_link_term(inv, pt, s, Y, Ha, Hb):
+    """Close the dc-link loop on the class-frame admittance ``Y`` (step 7 of the
+    module docstring): ``Y + h_d (I0^T - U Y[0, :]) / (q + U H0_dd)``."""
+    dc = inv.dc_link
+    if dc.kp == 0 and dc.ki == 0:
+        return Y                                   # no controller: the reference ignores Vdc
+    V0 = dc_operating_voltage(inv)
+    D = dc.C * V0 * s - _dc_source_slope(inv, pt)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = s * D / (1.5 * (dc.kp * s + dc.ki))
+    I0 = pt.current
+    row = np.stack([I0.real - pt.U * Y[..., 0, 0], I0.imag - pt.U * Y[..., 0, 1]], axis=-1)
+    hd = np.stack([Ha, -Hb], axis=-1)               # H0 e_d
+    den = (q + pt.U * Ha)[..., None, None]
+    return Y + hd[..., :, None] * row[..., None, :] / den
 
 
 def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "exact",
@@ -200,6 +248,13 @@ class PLLPort:
         if self.inverter.pll is not None:
             fn = self.inverter.pll.bandwidth
             out.append((fn, fn))
+        dc = self.inverter.dc_link
+        if dc is not None:                  # dc-loop crossover and natural frequency
+            cv = dc.C * dc_operating_voltage(self.inverter)
+            for f in (1.5 * self.point.U * dc.kp / cv / TWO_PI,
+                      math.sqrt(1.5 * self.point.U * dc.ki / cv) / TWO_PI):
+                if f > 0:
+                    out.append((f, f))
         return tuple(out)
 
     def asymptote(self) -> Asymptote:
@@ -228,7 +283,8 @@ class DQStateSpace:
     ``tau = omega_ref t``; ``v`` [per unit of ``V_b``] and ``i`` [per unit of
     ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
     states of :func:`impedance.inverter_statespace`, d then q, then
-    ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``.
+    ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``, then with a dc
+    link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``.
     """
     A: np.ndarray
     B: np.ndarray
@@ -261,7 +317,8 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     rotating at ``w1`` each state pair obeys ``x_d' = A x_d + w1 x_q``,
     ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,
     ``xi' = wn^2 e`` with ``e = v_q / U - dtheta``, and the reference
-    ``i* = I* + j I* dtheta``.
+    ``i* = I* + j I* dtheta``; a dc link adds ``dVdc`` and its PI's integral
+    (module docstring, step 7).
 
     Parameters
     ----------
@@ -294,6 +351,20 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     B[:n, 0] = bu
     B[n:2 * n, 1] = bu
     th, xi = 2 * n, 2 * n + 1
+    dc = inv.dc_link
+    if dc is not None:                       # two more states: dVdc / V_b, PI integral / I_b
+        A = np.pad(A, ((0, 2), (0, 2)))
+        B = np.pad(B, ((0, 2), (0, 0)))
+        y, z = 2 * n + 2, 2 * n + 3
+        V0 = dc_operating_voltage(inv)
+        k = 1.0 / (w * dc.C * V0)            # C V0 dVdc/dt = c dVdc - dP_ac (step 7)
+        I0 = pt.current
+        A[y, y] = k * _dc_source_slope(inv, pt)
+        A[y, _I2] = -k * 1.5 * pt.U * I_b / Vb
+        B[y, 0], B[y, 1] = -k * 1.5 * I0.real, -k * 1.5 * I0.imag
+        A[z, y] = dc.ki * Vb / (w * I_b)
+        A[:n, y] += br * dc.kp * Vb / I_b    # di*_d = kp dVdc + integral
+        A[:n, z] += br
     if inv.pll is not None:
         Istar = reference_current(inv, pt, delay) / I_b
         A[:n, th] = br * (-Istar.imag)
@@ -306,7 +377,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         B[xi, 1] = wn**2 * Vb / pt.U
     else:
         A[th, th] = A[xi, xi] = -1.0        # decoupled, stable: no PLL
-    C = np.zeros((2, 2 * n + 2))
+    C = np.zeros((2, A.shape[0]))
     C[0, _I2] = C[1, n + _I2] = 1.0
     if pt.angle:
         T = rotation(pt.angle)

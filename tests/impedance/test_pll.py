@@ -56,9 +56,6 @@ def test_dclink_and_inverter_validation(inv):
         inv.replace(P=2 * inv.rating)
     with pytest.raises(ValueError, match="Q"):
         inv.replace(Q=float("nan"))
-    dc = inv.replace(dc_link=im.DCLink(C=10e-3, kp=1.0, ki=10.0))
-    with pytest.raises(ValueError, match="dc-link"):
-        im.dq_admittance(dc, [1.0])
     # frozen and hashable, defaults: the paper's inverter, rated power at unity power factor
     a, b = inv.with_pll(20.0), inv.with_pll(20.0)
     assert hash(a) == hash(b) and a == b and a != inv
