@@ -1,5 +1,6 @@
 """Benchmark (issue 11): the dq admittance of one class with a PLL on 1,000
-frequencies (target < 2 ms) and one dq verdict (exact delay).
+frequencies (target < 2 ms), one dq verdict (exact delay), and the weak-grid
+study (target < 30 s).
 
 Run: python benchmarks/bench_pll.py
 """
@@ -33,6 +34,12 @@ def main():
     print(f"dq admittance, 1,000 frequencies: {t_adm * 1e3:.3f} ms (target < 2 ms)")
     print(f"dq verdict (exact delay, one population): {t_ver * 1e3:.1f} ms")
     print(f"first unstable count, one class, 1..100: {t_lim * 1e3:.1f} ms (target < 100 ms)")
+    from studies.weakgrid import weakgrid_study
+    t = time.perf_counter()
+    res = weakgrid_study()
+    t_study = time.perf_counter() - t
+    print(f"weak-grid study ({res.binding.size} cases, with examples): {t_study:.1f} s "
+          f"(target < 30 s)")
 
 
 if __name__ == "__main__":

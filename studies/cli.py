@@ -266,7 +266,7 @@ def _extra_commands():
     """Sub-commands defined in other study modules (reproduce, atlas, simulate, map)."""
     found = []
     for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.maps",
-                 "studies.margins"):
+                 "studies.margins", "studies.weakgrid"):
         try:
             module = __import__(name, fromlist=["register"])
         except ModuleNotFoundError as exc:

@@ -1,0 +1,361 @@
+"""Weak-grid study (issue 11): hosting capacity against the short-circuit power at
+the bus, with and without the PLL, and which limit binds.
+
+For each short-circuit power ``Ssc`` (:func:`criteria.hosting.grid_from_ssc`,
+purely inductive, referred to the 270 V side), PLL bandwidth and delay:
+
+* **power flow**: the largest whole count whose operating point exists at
+  rated power and unity power factor (:func:`impedance.operating_point`;
+  ``P_max = 3 E^2 / (2 X) = Ssc / 2`` for ``R = 0``);
+* **harmonic**: the paper's model without PLL, the first critical count of
+  :func:`criteria.critical_counts` (Nyquist, exact delay);
+* **PLL**: the smallest whole count, among the feasible ones, at which the dq
+  model with the PLL is unstable: closed-loop poles of
+  :func:`impedance.dq_population_poles` (Pade-6) on every count from 1 up,
+  the first unstable one and the one below confirmed by the dq generalized
+  Nyquist criterion with the exact delay (:func:`criteria.dq.dq_verdict`);
+  should they disagree, the Nyquist verdicts decide by a local search.
+
+The hosting capacity is the smallest of (power flow), (harmonic boundary,
+rounded down), (PLL count - 1); ``binding`` names it: ``"pll"`` when the dq
+model loses stability below the harmonic boundary (a PLL-driven mode),
+``"harmonic"`` when the harmonic boundary comes first, ``"power flow"`` when
+neither happens before the power can no longer be transferred.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from criteria import critical_counts
+from criteria.dq import dq_verdict
+from criteria.hosting import grid_from_ssc
+from impedance import dq_admittance, dq_population_poles, load_plant, make_dataset, operating_point
+from impedance.pll_simulation import simulate_pll
+
+__all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", "register",
+           "SSC", "BANDWIDTHS", "DELAYS"]
+
+SSC = np.geomspace(2e6, 60e6, 10)          #: default short-circuit powers [VA]
+BANDWIDTHS = (5.0, 20.0, 50.0)              #: default PLL natural frequencies [Hz]
+DELAYS = (67.5e-6, 75e-6, 82.5e-6)          #: the paper's delays [s]
+
+
+def power_flow_limit(inv, grid, n_max: int = 100_000) -> int:
+    """Largest whole count whose power flow exists (0 if not even one)."""
+    def ok(n):
+        try:
+            operating_point([(inv, n)], grid)
+            return True
+        except ValueError as exc:
+            if "infeasible" in str(exc):
+                return False
+            raise
+    if not ok(1):
+        return 0
+    lo, hi = 1, 2
+    while hi <= n_max and ok(hi):
+        lo, hi = hi, 2 * hi
+    if hi > n_max:
+        return n_max
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def pll_limit(inv, grid, n_feasible: int, delay: str = "pade6") -> tuple[int | None, str]:
+    """First unstable whole count of ``inv`` (with its PLL) up to ``n_feasible`` and the
+    channel of its mode (module docstring), or ``(None, "")``."""
+    def poles_stable(n):
+        op = operating_point([(inv, n)], grid)
+        return bool(np.all(dq_population_poles([(inv, n)], grid, op, delay).real < 0))
+
+    first = next((n for n in range(1, n_feasible + 1) if not poles_stable(n)), None)
+    if first is None:
+        return None, ""
+    v = dq_verdict([(inv, first)], grid)
+    below = first == 1 or dq_verdict([(inv, first - 1)], grid).stable
+    if v.stable or not below:               # Pade and exact delay disagree: Nyquist decides
+        first = next((n for n in range(max(first - 3, 1), n_feasible + 1)
+                      if not dq_verdict([(inv, n)], grid).stable), None)
+        if first is None:
+            return None, ""
+        v = dq_verdict([(inv, first)], grid)
+    return first, v.channel
+
+
+@dataclass
+class WeakGridResult:
+    """Hosting limits against grid strength (module docstring).
+
+    Attributes
+    ----------
+    ssc : ndarray
+        Short-circuit powers [VA].
+    bandwidths : ndarray
+        PLL natural frequencies [Hz].
+    delays : ndarray
+        Total digital delays [s].
+    power_flow : ndarray, shape (ssc,)
+        Largest feasible count [inverters].
+    harmonic : ndarray, shape (delay, ssc)
+        First critical count of the paper's model without PLL (NaN: none up to n_max).
+    pll : ndarray, shape (bandwidth, delay, ssc)
+        First unstable whole count with the PLL (NaN: none before the power-flow limit).
+    channel : ndarray of str, shape (bandwidth, delay, ssc)
+        ``"d"``, ``"q"`` or ``"symmetric"``: the unstable mode's channel.
+    hosting : ndarray, shape (bandwidth, delay, ssc)
+        Hosting capacity [inverters].
+    binding : ndarray of str, shape (bandwidth, delay, ssc)
+        ``"pll"``, ``"harmonic"`` or ``"power flow"``.
+    rating : float
+        [W]
+    seconds : float
+        Computing time [s].
+    cases : dict
+        Stable and unstable example cases for the atlases.
+    """
+    ssc: np.ndarray
+    bandwidths: np.ndarray
+    delays: np.ndarray
+    power_flow: np.ndarray
+    harmonic: np.ndarray
+    pll: np.ndarray
+    channel: np.ndarray
+    hosting: np.ndarray
+    binding: np.ndarray
+    rating: float
+    n_max: float
+    seconds: float = 0.0
+    cases: dict = field(default_factory=dict, repr=False)
+
+    def to_dataset(self):
+        """The result as a pvhosting Dataset (archived by the study)."""
+        dims3 = ("bandwidth", "Td", "Ssc")
+        code = {"pll": 0, "harmonic": 1, "power flow": 2}
+        return make_dataset(
+            "weak_grid_hosting",
+            {"power_flow_limit": (("Ssc",), self.power_flow.astype(float),
+                                  {"units": "1", "long_name": "largest count with a power-flow solution"}),
+             "harmonic_limit": (("Td", "Ssc"), self.harmonic,
+                                {"units": "1", "long_name": "first critical count without PLL (paper's model)"}),
+             "pll_limit": (dims3, self.pll,
+                           {"units": "1", "long_name": "first unstable count with the PLL (dq model)"}),
+             "hosting_capacity": (dims3, self.hosting.astype(float),
+                                  {"units": "1", "long_name": "largest stable feasible count"}),
+             "binding": (dims3, np.vectorize(code.get)(self.binding).astype(np.int8),
+                         {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power flow"})},
+            {"Ssc": ("Ssc", self.ssc, {"units": "VA", "long_name": "short-circuit power at the bus"}),
+             "Td": ("Td", self.delays, {"units": "s", "long_name": "total digital delay"}),
+             "bandwidth": ("bandwidth", self.bandwidths,
+                           {"units": "Hz", "long_name": "PLL natural frequency"})},
+            {"rating": self.rating, "n_max": self.n_max, "set_point": "rated power, unity power factor",
+             "grid": "purely inductive, from Ssc at 270 V", "method": "poles (pade6) + nyquist (dq, exact)"})
+
+    def describe(self) -> list[str]:
+        """Report lines: the limits per case and which binds."""
+        lines = ["| PLL [Hz] | Td [us] | Ssc [MVA] | power flow | harmonic | PLL | hosting | binds |",
+                 "|---|---|---|---|---|---|---|---|"]
+        for b, bw in enumerate(self.bandwidths):
+            for d, td in enumerate(self.delays):
+                for s, ssc in enumerate(self.ssc):
+                    h = self.harmonic[d, s]
+                    p = self.pll[b, d, s]
+                    lines.append(
+                        f"| {bw:g} | {td * 1e6:g} | {ssc / 1e6:.3g} | {self.power_flow[s]} | "
+                        f"{'-' if np.isnan(h) else f'{h:.2f}'} | "
+                        f"{'-' if np.isnan(p) else f'{p:.0f} ({self.channel[b, d, s]})'} | "
+                        f"{self.hosting[b, d, s]} | {self.binding[b, d, s]} |")
+        return lines
+
+
+def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
+                   n_max: float = 2000.0, examples: bool = True, progress=None) -> WeakGridResult:
+    """Compute the weak-grid hosting limits (module docstring).
+
+    Parameters
+    ----------
+    inverter : Inverter, optional
+        Without PLL (the study adds one); default the paper's with its
+        split-winding leakage ``LT`` from Table V.
+    ssc : array_like
+        Short-circuit powers [VA].
+    bandwidths : sequence of float
+        PLL natural frequencies [Hz] (damping 0.707).
+    delays : sequence of float
+        [s]
+    n_max : float
+        Largest count for the harmonic search.
+    examples : bool
+        Also pick the stable and unstable example cases (and their data) for
+        the atlases.
+    """
+    t0 = time.perf_counter()
+    if inverter is None:
+        plant = load_plant()
+        inverter = plant["inverter"].replace(LT=plant["LT"])
+    inverter = inverter.replace(pll=None)
+    ssc = np.asarray(ssc, dtype=float)
+    bws = np.asarray(bandwidths, dtype=float)
+    tds = np.asarray(delays, dtype=float)
+    if ssc.ndim != 1 or ssc.size == 0 or np.any(~np.isfinite(ssc)) or np.any(ssc <= 0):
+        raise ValueError(f"ssc must be a non-empty 1-D array of positive powers [VA], got {ssc!r}")
+    if bws.ndim != 1 or bws.size == 0 or tds.ndim != 1 or tds.size == 0:
+        raise ValueError("bandwidths and delays must be non-empty sequences [Hz, s]")
+    grids = [grid_from_ssc(float(x)) for x in ssc]
+    pf = np.array([power_flow_limit(inverter, g) for g in grids])
+    harm = np.full((tds.size, ssc.size), np.nan)
+    for d, td in enumerate(tds):
+        if progress:
+            progress(f"harmonic limits, Td = {td * 1e6:g} us")
+        for s, g in enumerate(grids):
+            b = critical_counts([], inverter.with_delay(float(td)), g, n_max=n_max)
+            if len(b):
+                harm[d, s] = b.counts[0]
+    shape = (bws.size, tds.size, ssc.size)
+    pll = np.full(shape, np.nan)
+    chan = np.full(shape, "", dtype=object)
+    for b, bw in enumerate(bws):
+        if progress:
+            progress(f"PLL limits, {bw:g} Hz")
+        for d, td in enumerate(tds):
+            model = inverter.with_delay(float(td)).with_pll(float(bw))
+            for s, g in enumerate(grids):
+                n, c = pll_limit(model, g, int(pf[s]))
+                if n is not None:
+                    pll[b, d, s], chan[b, d, s] = n, c
+    h_harm = np.where(np.isnan(harm), np.inf, np.floor(harm))[None]
+    h_pll = np.where(np.isnan(pll), np.inf, pll - 1)
+    hosting = np.minimum(np.minimum(h_pll, h_harm), pf[None, None, :]).astype(int)
+    binding = np.where(h_pll < np.minimum(h_harm, pf), "pll",
+                       np.where(h_harm <= pf, "harmonic", "power flow")).astype(object)
+    res = WeakGridResult(ssc=ssc, bandwidths=bws, delays=tds, power_flow=pf, harmonic=harm,
+                         pll=pll, channel=chan, hosting=hosting, binding=binding,
+                         rating=inverter.rating, n_max=n_max)
+    if examples:
+        res.cases = _example_cases(res, inverter, grids)
+    res.seconds = time.perf_counter() - t0
+    return res
+
+
+def _example_cases(res, inverter, grids):
+    """A PLL-driven instability (the fastest PLL, the middle delay, the grid nearest
+    20 MVA where the PLL binds): the largest stable count and a count 20 % beyond the
+    limit (a clear growth rate): dq admittances, eigenloci, simulated waveforms."""
+    d = res.delays.size // 2
+    b = res.bandwidths.size - 1
+    where = [s for s in range(res.ssc.size) if res.binding[b, d, s] == "pll"]
+    if not where:
+        return {}
+    s = min(where, key=lambda k: abs(math.log(res.ssc[k] / 20e6)))
+    n_bad = int(res.pll[b, d, s])
+    grid = grids[s]
+    model = inverter.with_delay(float(res.delays[d])).with_pll(float(res.bandwidths[b]))
+    f = np.geomspace(1.0, 5e3, 600)
+    cases = {"ssc": float(res.ssc[s]), "grid": grid, "bandwidth": float(res.bandwidths[b]),
+             "Td": float(res.delays[d]), "frequency": f, "runs": []}
+    from impedance import grid_impedance
+    from impedance.ports import siso_to_dq
+    w1 = 2 * np.pi * 50.0
+    Zg = siso_to_dq(lambda x: grid_impedance(grid, x), 2j * np.pi * f, w1)
+    n_far = min(n_bad + max(1, math.ceil(0.2 * n_bad)), int(res.power_flow[s]))
+    for n in (n_bad - 1, n_far):
+        if n < 1:
+            continue
+        op = operating_point([(model, n)], grid)
+        Y = dq_admittance(model, f, op)
+        lam = np.linalg.eigvals(Zg @ (n * Y))
+        v = dq_verdict([(model, n)], grid)
+        poles = dq_population_poles([(model, n)], grid, op, "pade6")
+        p = poles[np.argmax(poles.real)]
+        rate = max(abs(p.real), 5.0)
+        dur = float(min(0.25, 7.0 / rate))
+        sim = simulate_pll(model, op, dur, count=n, grid=grid, kick=1e-3 if p.real < 0 else 1e-5,
+                           decimate=4)
+        cases["runs"].append({"count": n, "stable": v.stable, "Y": Y, "loci": lam, "pole": p,
+                              "verdict": v, "sim": sim})
+    return cases
+
+
+def _report(res, figures) -> str:
+    lines = [f"# Weak-grid study: hosting capacity against short-circuit power (issue 11)", "",
+             f"Rated power {res.rating / 1e3:g} kW per inverter, unity power factor; grids from "
+             f"Ssc at 270 V, purely inductive; PLL damping 0.707. Computed in {res.seconds:.1f} s.",
+             "", "Limits in inverters (first unstable count; harmonic: the paper's boundary):", ""]
+    lines += res.describe()
+    lines += [""] + [f"![{cap}]({name})\n\n*{cap}*\n" for name, cap in figures]
+    return "\n".join(lines) + "\n"
+
+
+def write_study(res, out: Path) -> list[str]:
+    """Figures, report and archive of ``res`` into the directory ``out``."""
+    from impedance import write_archive
+
+    from . import dqfigures
+    names = []
+    dqfigures.close(dqfigures.plot_weakgrid_limits(res, out / "weakgrid_limits.png"))
+    names.append(("weakgrid_limits.png",
+                  "Hosting limits against short-circuit power, one panel per delay: power-flow "
+                  "limit (black dashed), the paper's harmonic boundary without PLL (grey), and the "
+                  "first unstable count with a PLL of each bandwidth (coloured); the hosting "
+                  "capacity is the lowest curve."))
+    c = res.cases
+    if c:
+        label = (f"Ssc = {c['ssc'] / 1e6:.3g} MVA, PLL {c['bandwidth']:g} Hz, "
+                 f"Td = {c['Td'] * 1e6:g} us")
+        dqfigures.close(dqfigures.plot_dq_bode(c, out / "dq_bode.png", title=f"dq admittance, {label}"))
+        dqfigures.close(dqfigures.plot_dq_nyquist(c, out / "dq_nyquist.png",
+                                                  title=f"Eigenloci of Z_g N Y, {label}"))
+        dqfigures.close(dqfigures.plot_dq_waveforms(c, out / "dq_waveforms.png",
+                                                    title=f"Simulated nonlinear model, {label}"))
+        names += [("dq_bode.png", "dq Bode atlas: magnitude and phase of the four entries of "
+                   "one inverter's dq admittance at the stable and the unstable count, and the "
+                   "grid's |Z_g| against |1/(N Y_qq)|."),
+                  ("dq_nyquist.png", "dq Nyquist atlas: both eigenloci of the return ratio "
+                   "Z_g N Y(jw) for w from -5 kHz to 5 kHz, at the stable and the unstable "
+                   "count; the unstable one encircles -1."),
+                  ("dq_waveforms.png", "Time-domain waveforms of the nonlinear simulation "
+                   "(continuous exact delay, SRF-PLL): deviation of one inverter's d and q "
+                   "current from the steady state, and the PLL angle error.")]
+    write_archive(res.to_dataset(), out / "weakgrid.nc")
+    (out / "weakgrid.md").write_text(_report(res, names))
+    return [n for n, _ in names] + ["weakgrid.nc", "weakgrid.md"]
+
+
+def register(sub, parser_class, add_plant_options, plant_loader):
+    """The ``pvhosting weakgrid`` sub-command."""
+    import argparse
+    p = sub.add_parser(
+        "weakgrid", help="hosting capacity against short-circuit power, with a PLL",
+        description="Hosting capacity of one inverter class against the short-circuit power at "
+        "the bus (2-60 MVA) for PLL bandwidths 5, 20, 50 Hz and the delays 67.5, 75, 82.5 us: "
+        "the power-flow limit, the paper's harmonic boundary and the PLL (dq) limit, with dq "
+        "Bode, Nyquist and waveform figures of a PLL-driven instability.",
+        epilog="example:\n  pvhosting weakgrid --output weakgrid/\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--output", default="weakgrid", help="output directory (default: %(default)s)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier pvhosting weakgrid in --output (never other files)")
+    add_plant_options(p)
+    p.set_defaults(func=lambda args: _cmd_weakgrid(args, plant_loader))
+
+
+def _cmd_weakgrid(args, plant_loader):
+    from .output import prepare_output, staged_output
+    out = prepare_output(args.output, args.overwrite)
+    plant, inverter, _ = plant_loader(args)
+    if args.LT is None:
+        inverter = inverter.replace(LT=plant["LT"])
+    res = weakgrid_study(inverter)
+    with staged_output(out, "weakgrid", args.overwrite) as tmp:
+        names = write_study(res, Path(tmp))
+    binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
+    print(f"wrote {out}/: {', '.join(names)}; {res.binding.size} cases, binding limit: "
+          + ", ".join(f"{k} {v}" for k, v in binds.items()) + f" ({res.seconds:.1f} s)")
+    return 0

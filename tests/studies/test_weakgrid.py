@@ -1,0 +1,72 @@
+"""Issue 11: the weak-grid study, end to end (small) and its physics."""
+
+import numpy as np
+import pytest
+
+import impedance as im
+from criteria.dq import dq_verdict
+from criteria.hosting import grid_from_ssc
+from studies import cli
+from studies.weakgrid import power_flow_limit, weakgrid_study, write_study
+
+
+@pytest.fixture(scope="module")
+def small():
+    return weakgrid_study(ssc=[5e6, 20e6], bandwidths=(5.0, 50.0), delays=(75e-6,))
+
+
+def test_power_flow_limit_hand_arithmetic():
+    # R = 0, unity power factor: P_max = 3 E^2 / (2 X) = Ssc / 2 at E = 156 V (270 V line)
+    inv = im.Inverter.paper()
+    for ssc in (5e6, 20e6):
+        assert power_flow_limit(inv, grid_from_ssc(ssc)) == int(ssc / 2 / 500e3)
+
+
+def test_small_study_end_to_end(small, tmp_path):
+    r = small
+    assert r.pll.shape == r.hosting.shape == (2, 1, 2)
+    assert list(r.power_flow) == [5, 20]
+    # hosting = the smallest limit; PLL-driven where the dq model fails first
+    for b in range(2):
+        for s in range(2):
+            lims = [r.power_flow[s], np.floor(r.harmonic[0, s]),
+                    np.inf if np.isnan(r.pll[b, 0, s]) else r.pll[b, 0, s] - 1]
+            assert r.hosting[b, 0, s] == min(lims)
+    out = tmp_path / "wg"
+    out.mkdir()
+    names = write_study(r, out)
+    for n in names:
+        assert (out / n).stat().st_size > 0
+    ds = im.open_archive(out / "weakgrid.nc")
+    assert ds["pll_limit"].shape == (2, 1, 2) and ds.Ssc.attrs["units"] == "VA"
+    assert "| 50 | 75 | 20 |" in (out / "weakgrid.md").read_text()
+
+
+def test_raising_pll_bandwidth_lowers_the_pll_limit_on_a_weak_grid(small):
+    slow, fast = small.pll[0, 0], small.pll[1, 0]
+    assert np.all(np.isnan(slow))                         # 5 Hz: none before the power flow
+    assert np.all(fast < small.power_flow)                # 50 Hz: below it, PLL-driven
+    assert list(small.binding[1, 0]) == ["pll", "pll"] and set(small.channel[1, 0]) == {"q"}
+
+
+def test_stiff_grid_no_pll_driven_instability_before_the_harmonic_one():
+    # A 20 MW plant (40 inverters) on 1 GVA (SCR 50): with any PLL bandwidth the dq verdict
+    # equals the paper model's (without PLL) at 75 and 85 us. With R = 0 every limit scales
+    # with Ssc (N L is what counts), so "stiff" is relative to the plant: the PLL-driven
+    # limits of the study all lie at SCR = Ssc / (N rating) below 10.
+    grid = grid_from_ssc(1e9)
+    inv = im.Inverter.paper()
+    for td in (75e-6, 85e-6):
+        paper = dq_verdict([(inv.with_delay(td), 40)], grid).stable
+        for bw in (5.0, 50.0, 100.0):
+            assert dq_verdict([(inv.with_delay(td).with_pll(bw), 40)], grid).stable == paper
+    r = weakgrid_study(ssc=[10e6, 40e6], bandwidths=(20.0, 100.0), delays=(75e-6, 82.5e-6),
+                       examples=False)
+    scr = r.ssc[None, None, :] / (r.pll * r.rating)
+    assert np.all(scr[np.isfinite(scr)] < 10)
+
+
+def test_cli_weakgrid_is_registered(capsys):
+    parser = cli.build_parser()
+    args = parser.parse_args(["weakgrid", "--output", "x"])
+    assert args.command == "weakgrid"
