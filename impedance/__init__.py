@@ -11,7 +11,8 @@ from .dataset import toolkit_version
 from .inverter import norton
 from .network import Network
 from .parameters import Grid, Inverter, load_plant
-from .pll import PLL
+from .dq_model import dq_admittance
+from .pll import PLL, DCLink
 from .ports import as_port
 from .scan import Scan, to_frd
 from .scanfile import read_scan, write_scan
@@ -22,5 +23,6 @@ from . import dq_model, operating_point, sampled, simulation, statespace  # noqa
 
 __version__ = toolkit_version()
 
-__all__ = ["Inverter", "Grid", "Network", "Scan", "PLL", "load_plant", "norton", "sweep",
-           "read_scan", "write_scan", "write_archive", "open_archive", "as_port", "to_frd"]
+__all__ = ["Inverter", "Grid", "Network", "Scan", "PLL", "DCLink", "load_plant", "norton", "sweep",
+           "dq_admittance", "read_scan", "write_scan", "write_archive", "open_archive", "as_port",
+           "to_frd"]

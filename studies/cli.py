@@ -334,10 +334,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Sub-commands defined in other study modules (reproduce, atlas, simulate, map,
-    margins, scan)."""
+    margins, scan, weakgrid)."""
     found = []
     for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.maps",
-                 "studies.margins", "studies.scan"):
+                 "studies.margins", "studies.scan", "studies.weakgrid"):
         try:
             module = __import__(name, fromlist=["register"])
         except ModuleNotFoundError as exc:

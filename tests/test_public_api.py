@@ -12,8 +12,9 @@ import impedance
 
 ROOT = Path(__file__).resolve().parents[1]
 
-IMPEDANCE_ALL = ["Inverter", "Grid", "Network", "Scan", "PLL", "load_plant", "norton", "sweep",
-                 "read_scan", "write_scan", "write_archive", "open_archive", "as_port", "to_frd"]
+IMPEDANCE_ALL = ["Inverter", "Grid", "Network", "Scan", "PLL", "DCLink", "load_plant", "norton",
+                 "sweep", "dq_admittance", "read_scan", "write_scan", "write_archive",
+                 "open_archive", "as_port", "to_frd"]
 CRITERIA_ALL = ["is_stable", "critical_counts", "stable_counts", "delay_limit", "generalized_nyquist",
                 "stability_map", "hosting_map", "margins", "Boundaries", "StableRanges", "METHODS"]
 
