@@ -602,9 +602,12 @@ def _port_alone(c, delay, role, count=None):
     P = getattr(c, "open_loop_rhp_poles", None)
     if not P:
         return None
+    band = getattr(c, "band", None)
+    label = getattr(c, "label", None) or (
+        f"{getattr(c, 'frame', 'siso')}, {band[0]:.6g}..{band[1]:.6g} Hz" if band else None)
     return AloneInstability(Td=float(getattr(c, "Td", np.nan)), frequency=float("nan"),
                             criterion=f"{type(c).__name__} with open_loop_rhp_poles = {P} (given)",
-                            role=role, count=count)
+                            role=role, count=count, label=label)
 
 
 def _band_frequency(classes, grid, delay):

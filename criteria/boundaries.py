@@ -85,17 +85,25 @@ class AloneInstability:
         ``"base"`` or ``"added"``.
     count : float or None
         The class's count in the base (``None`` for the added class).
+    label : str or None
+        What names a class without a delay (a scan): a file name or a label,
+        e.g. ``"inverter.csv"``; ``None`` if there is none.
     """
     Td: float
     frequency: float
     criterion: str
     role: str
     count: float | None = None
+    label: str | None = None
 
     def describe(self) -> str:
         """E.g. ``"the added class (90 us) is unstable alone (mode at 3297 Hz, nyquist
-        (exact delay))"``."""
-        td = f"{self.Td * 1e6:.4g} us"
+        (exact delay))"``; a class of unknown delay (a scan) is named ``"scanned class
+        LABEL"``."""
+        if np.isfinite(self.Td):
+            td = f"{self.Td * 1e6:.4g} us"
+        else:
+            td = "scanned class" + (f" {self.label}" if self.label else "")
         if self.role == "added":
             who = f"the added class ({td})"
         else:

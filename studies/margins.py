@@ -35,35 +35,18 @@ def register(sub, parser_class, add_plant_options, plant_loader):
     p.set_defaults(func=lambda args: _cmd_margins(args, plant_loader))
 
 
-def _read(path: str, kind: str):
-    from impedance import read_scan
-    try:
-        return read_scan(path)
-    except ValueError as exc:
-        if "kind" not in str(exc):
-            raise
-        return read_scan(path, kind=kind)
-
-
-def _scan_class(text: str):
-    from .specs import _count
-    path, sep, count = text.rpartition(":")
-    if not sep or not path:
-        raise ValueError(f"--scan {text!r} lacks a count; write FILE:COUNT, e.g. inverter.csv:20")
-    return _read(path, "admittance"), _count(count, text)
-
-
 def _cmd_margins(args, plant_loader):
-    from .specs import parse_class, parse_population, strict_json
+    from .specs import parse_class, parse_population, parse_scan_class, read_scan_file, \
+        strict_json
     _, inverter, grid = plant_loader(args)
     population = parse_population(args.base, inverter) if args.base else []
     if args.add:
         population.append(parse_class(args.add, inverter))
-    population += [_scan_class(t) for t in args.scan]
+    population += [parse_scan_class(t, "--scan") for t in args.scan]
     if not population:
         raise ValueError("no class given: use --base, --add or --scan")
     if args.grid_scan:
-        grid = _read(args.grid_scan, "impedance")
+        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
     m = margins(population, grid)
     doc = m.to_dict()
     if args.json:
