@@ -16,6 +16,18 @@ Axes (names of ``axes=``):
   ``L``, ``Ssc``, ``SCR`` and one of ``R``, ``XR``;
 - ``N_base<k>``: the count of base class ``k`` (0-based, order of ``base``).
 
+Scanned classes (issue 9). ``added`` and base classes may be
+:class:`impedance.scan.Scan` admittances (or other admittance ports), and the
+grid, when no grid axis is given, a :class:`impedance.Network` or an impedance
+scan; those problems go through the band-limited path of the batched solver
+(:func:`criteria.batch.solve_boundaries`). A scan has no parameters, so only the
+axes that do not change a scanned class apply: ``N_base<k>`` and the grid axes
+(on a :class:`impedance.Grid`); an inverter-field axis that would change a
+scanned class (``Td`` of a scanned added class, ``all_<field>`` with any scanned
+class), ``spread=`` over a scanned class and ``margin=`` (model problems only)
+raise ``ValueError`` saying why. ``hosting_mw`` of a scanned added class is NaN
+(a scan states no rating).
+
 The map is split into chunks of problems in a fixed way, so the in-process
 run and a dask run compute exactly the same numbers.
 """
@@ -27,10 +39,12 @@ import math
 
 import numpy as np
 
-from impedance import Grid, Inverter, check_delay_model, make_dataset
-from impedance.parameters import _INVERTER_FIELDS
+from impedance.dataset import make_dataset
+from impedance.delay import check_delay_model
+from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
-from .batch import BoundaryProblem, solve_boundaries
+from .batch import BoundaryProblem, is_model_problem, solve_boundaries
+from .nyquist import check_ports_population, class_port, grid_port
 from .population import check_count, check_population
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
@@ -91,8 +105,42 @@ def _check_axes(axes, n_base, rating):
     return out
 
 
+def _check_scan_axes(ax, classes, grid, spread):
+    """Refuse the axes (and tolerances) that would change a scanned class or a grid that
+    is not a :class:`Grid`: a scan has no parameters to change."""
+    scanned = [k for k, c in enumerate(classes) if not isinstance(c, Inverter)]
+    n_base = len(classes) - 1
+    who = lambda k: "the added class" if k == n_base else f"base class {k}"    # noqa: E731
+    for name in ax:
+        if name in _INVERTER_FIELDS and n_base in scanned:
+            raise ValueError(f"axis {name!r} changes the added class, which is a "
+                             f"{type(classes[-1]).__name__} (a scan has no {name}); axes that "
+                             "apply to scans: N_base<k> and the grid axes "
+                             + ", ".join(GRID_AXES))
+        if name.startswith("all_") and scanned:
+            raise ValueError(f"axis {name!r} changes every class, but {who(scanned[0])} is a "
+                             f"{type(classes[scanned[0]]).__name__} (a scan has no "
+                             f"{name[4:]}); axes that apply to scans: N_base<k> and the grid "
+                             "axes " + ", ".join(GRID_AXES))
+        if name in GRID_AXES and not isinstance(grid, Grid):
+            raise ValueError(f"axis {name!r} changes the grid's R-L branch, but the grid is a "
+                             f"{type(grid).__name__}; grid axes need grid= a Grid")
+    if spread and scanned:
+        raise ValueError(f"spread= perturbs inverter fields, but {who(scanned[0])} is a "
+                         f"{type(classes[scanned[0]]).__name__}: give scanned classes no spread")
+
+
+def _class_text(c) -> str:
+    if isinstance(c, Inverter):
+        return f"{c.Td * 1e6:g}us"
+    band = getattr(c, "band", None)
+    return type(c).__name__ + (f"({band[0]:.6g}..{band[1]:.6g} Hz)" if band else "")
+
+
 def _grid(grid, vals, voltage, f_grid, rating):
     """The cell's grid from the grid-axis values in ``vals``."""
+    if not isinstance(grid, Grid):                    # a Network or a scan: no grid axes
+        return grid
     w = 2 * math.pi * f_grid
     if "SCR" in vals or "Ssc" in vals:
         Ssc = vals["SCR"] * rating if "SCR" in vals else vals["Ssc"]
@@ -255,7 +303,7 @@ def _bands(counts, stable0, n_max):
     return low, high
 
 
-def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inverter | None = None,
+def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                 method: str = "nyquist", delay: str = "exact", margin: float | None = None,
                 n_max: float = 1000, rating: float | None = None, scheduler=None,
                 samples: int | None = None, spread: dict | None = None, seed=None,
@@ -265,15 +313,16 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
 
     Parameters
     ----------
-    inverter : Inverter
+    inverter : Inverter or Scan
         The plant's inverter; the added class when ``added`` is None.
-    grid : Grid
-        Grid at the bus; axes override its fields.
+    grid : Grid, Network or impedance Scan
+        Grid at the bus; axes override its fields (a Grid only).
     axes : dict of str to 1-D array
-        See the module docstring for the names and what they change.
-    base : sequence of (Inverter, count)
+        See the module docstring for the names and what they change (and
+        which apply to scanned classes).
+    base : sequence of (Inverter or Scan, count)
         The plant before the addition.
-    added : Inverter, optional
+    added : Inverter or Scan, optional
     method, delay : str
         ``"nyquist"`` with ``"exact"`` or ``"padeK"``.
     margin : float, optional
@@ -318,13 +367,15 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
                          f"got {method!r}")
     check_delay_model(delay)
     if not isinstance(inverter, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+        class_port(inverter, name="inverter")
     if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+        grid_port(grid)
     added = inverter if added is None else added
     if not isinstance(added, Inverter):
-        raise ValueError(f"added must be an Inverter, got {type(added).__name__}")
-    base = check_population(base, allow_empty=True, name="base")
+        class_port(added, name="added")
+    scanned_base = _pairs(base) and not all(isinstance(item[0], Inverter) for item in base)
+    base = (check_ports_population if scanned_base else check_population)(
+        base, allow_empty=True, name="base")
     n_max = check_count("n_max", n_max)
     if n_max <= 0 or n_max > 1e6:
         raise ValueError(f"n_max must be in (0, 1e6] inverters, got {n_max!r}")
@@ -340,6 +391,7 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
     spread = _check_spread(spread, samples)
     S = int(samples) if samples is not None else 0
     classes = [inv for inv, _ in base] + [added]
+    _check_scan_axes(ax, classes, grid, spread)
     draws = _draws(spread, S, len(classes), seed) if S else {}
     names = list(ax)
     shape = tuple(ax[n].size for n in names)
@@ -377,7 +429,7 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
         has_one = (low <= 1) & (high >= 1)
     hosting = np.where(has_one, high, 0).max(axis=1, initial=0).astype(int)
     M = int(np.prod(shape))
-    rated = np.array([p.added.rating for p in problems[:M]])
+    rated = np.array([getattr(p.added, "rating", np.nan) for p in problems[:M]])
     dims = tuple(names)
     at = lambda a: a[:M].reshape(shape + a.shape[1:])          # noqa: E731
     one = {"units": "1"}
@@ -417,15 +469,25 @@ def hosting_map(inverter: Inverter, grid: Grid, axes: dict, base=(), added: Inve
     if S:
         _monte_carlo(data, coords, counts[M:], low[M:], high[M:], hosting[M:], shape, dims, S,
                      n_max, confidence, draws, spread, len(base))
-    attrs = {"method": method, "delay_model": delay, "n_max": float(n_max), "voltage": voltage,
-             "f_grid": f_grid, "added_Td": added.Td, "samples": S,
-             "base": "; ".join(f"{inv.Td * 1e6:g}us:{n:g}" for inv, n in base),
+    band_limited = not all(is_model_problem(p.base, p.added, p.grid) for p in problems[:1])
+    attrs = {"method": method + (" (band-limited)" if band_limited else ""), "delay_model": delay, "n_max": float(n_max), "voltage": voltage,
+             "f_grid": f_grid, "added_Td": getattr(added, "Td", np.nan), "samples": S,
+             "added": _class_text(added),
+             "base": "; ".join(f"{_class_text(inv)}:{n:g}" for inv, n in base),
              "axes_apply_to": "inverter fields: added class; all_<field>: every class"}
     if rating is not None:
         attrs["rating"] = float(rating)
     if seed is not None:
         attrs["seed"] = str(seed)
     return make_dataset("hosting_map", data, coords, attrs)
+
+
+def _pairs(base) -> bool:
+    """``base`` looks like a sequence of pairs (else the validators say what is wrong)."""
+    try:
+        return all(len(item) == 2 for item in base)
+    except TypeError:
+        return False
 
 
 def _axis_attrs(name):

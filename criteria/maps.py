@@ -18,16 +18,28 @@ such populations), and what is still undecided, or has a locus that has not
 settled at the top of the grid, is judged again by the per-population
 refined Nyquist path (:class:`criteria.nyquist._Loop`). With feeders (a
 determinant not linear in the counts) every population takes that path.
+
+Scanned classes (issue 9): given ``{label: class}`` and a grid instead of a
+sweep, model inverters on a :class:`impedance.Grid` take the path above; a
+population with a scan (or a network grid) is judged by the band-limited
+crossing count (:mod:`criteria.bandlimited`): the ports are evaluated once on
+the scans' samples and every row of counts is judged from them, with the
+band, the assumptions and, per population, whether the data decide it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import xarray as xr
 
-from impedance import Grid, inverters_from_sweep, make_dataset, validate_dataset
+from impedance.dataset import make_dataset, validate_dataset
+from impedance.delay import check_delay_model
+from impedance.parameters import Grid, Inverter
+from impedance.sweep import inverters_from_sweep
 
-from .nyquist import _Loop, alone_verdict, class_features, stability_rule
+from .nyquist import _Loop, alone_verdict, class_features, class_port, grid_port, stability_rule
 from .winding import phase_change
 from .population import check_count, check_feeders
 
@@ -43,24 +55,35 @@ TWO_PI = 2 * np.pi
 GUARD = 0.0125          # sagitta / chord of an arc turning by pi/32: tan(pi/128) / 2
 
 
-def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> xr.Dataset:
+def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
+                  delay: str = "exact") -> xr.Dataset:
     """Judge every population in ``counts`` by the impedance-ratio Nyquist criterion.
 
     Parameters
     ----------
-    sweep_ds : xarray.Dataset
+    sweep_ds : xarray.Dataset or mapping of str to (Inverter or Port)
         An admittance sweep: it supplies the inverter classes (per-inverter
         coordinates), the grid (``grid_L``, ``grid_R``), the delay model
         (attribute ``delay_model``) and its frequencies as the starting grid
         (refined adaptively and extended to settle, so the verdict does not
-        depend on the sweep's density).
+        depend on the sweep's density). Or the classes themselves,
+        ``{label: class}``, a class being an :class:`impedance.Inverter`, an
+        :class:`impedance.scan.Scan` or another admittance port; then
+        ``grid`` is required. Model classes on a :class:`impedance.Grid`
+        take the path of a sweep; anything else (a scan, a network grid) is
+        judged by the band-limited criterion (:class:`criteria.bandlimited.BandLoop`,
+        one evaluation of the ports, all count rows vectorized).
     counts : xarray.DataArray
-        Non-negative counts with dimension ``inverter`` (labels of the sweep)
-        and any others.
+        Non-negative counts with dimension ``inverter`` (labels of the sweep
+        or of the mapping) and any others.
     feeders : sequence of (Grid or None), optional
         One per class along the ``inverter`` dimension of ``counts``, in its
         order: a series ``R + s L`` between the class and the bus, shared by
         the class's inverters (:mod:`criteria.nyquist`).
+    grid : Grid, Network or impedance Port, optional
+        With a mapping of classes only: the grid at the bus.
+    delay : str, default "exact"
+        With a mapping of classes only: delay model of the model inverters.
 
     Returns
     -------
@@ -68,11 +91,30 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
         ``stable``, ``encirclements``, ``open_loop_rhp_poles``,
         ``closest_approach`` (``min |1 + L(jw)|`` on the grid that judged the
         population: the shared one or its own refined one) over the dimensions
-        of ``counts`` other than ``inverter``, and ``counts`` itself.
+        of ``counts`` other than ``inverter``, and ``counts`` itself. On the
+        band-limited path also ``decided`` (0 where neighbouring samples leave
+        a crossing ambiguous; ``stable`` is 0 there), attributes ``band_min``,
+        ``band_max`` [Hz], ``frame`` and ``assumptions``.
     """
-    validate_dataset(sweep_ds)
-    if sweep_ds.attrs.get("pvhosting_kind") != "admittance_sweep":
-        raise ValueError("sweep_ds must be an admittance sweep made by impedance.sweep")
+    if isinstance(sweep_ds, xr.Dataset):
+        if grid is not None:
+            raise ValueError("grid= is for a mapping of classes; a sweep Dataset names its grid")
+        validate_dataset(sweep_ds)
+        if sweep_ds.attrs.get("pvhosting_kind") != "admittance_sweep":
+            raise ValueError("sweep_ds must be an admittance sweep made by impedance.sweep")
+        invs = inverters_from_sweep(sweep_ds)
+        grid = Grid(L=float(sweep_ds["grid_L"]), R=float(sweep_ds["grid_R"]))
+        delay = sweep_ds.attrs["delay_model"]
+    elif isinstance(sweep_ds, Mapping):
+        invs = _check_classes(sweep_ds)
+        if grid is None:
+            raise ValueError("grid= is required with a mapping of classes (a Grid, a Network or "
+                             "an impedance Scan)")
+        grid_port(grid)
+        check_delay_model(delay)
+    else:
+        raise ValueError("sweep_ds must be an admittance sweep Dataset or a mapping "
+                         f"{{label: Inverter or Scan}}, got {type(sweep_ds).__name__}")
     if not isinstance(counts, xr.DataArray) or "inverter" not in counts.dims:
         raise ValueError("counts must be an xarray.DataArray with an 'inverter' dimension")
     values = np.asarray(counts.values, dtype=float)
@@ -80,14 +122,14 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
         raise ValueError("counts must be finite and non-negative")
     if values.size:
         check_count("counts (largest)", float(values.max()))
-    invs = inverters_from_sweep(sweep_ds)
     labels = [str(x) for x in counts["inverter"].values] if "inverter" in counts.coords \
         else list(invs)
+    if len(labels) != counts.sizes["inverter"]:
+        raise ValueError(f"counts has {counts.sizes['inverter']} inverter entries but "
+                         f"{len(labels)} classes; label the 'inverter' dimension")
     unknown = [lbl for lbl in labels if lbl not in invs]
     if unknown:
-        raise ValueError(f"counts name inverters not in the sweep: {unknown}")
-    grid = Grid(L=float(sweep_ds["grid_L"]), R=float(sweep_ds["grid_R"]))
-    delay = sweep_ds.attrs["delay_model"]
+        raise ValueError(f"counts name inverters not in the {'sweep' if isinstance(sweep_ds, xr.Dataset) else 'classes'}: {unknown}")
     other = [d for d in counts.dims if d != "inverter"]
     c = counts.transpose(*other, "inverter")
     rows = np.asarray(c.values, dtype=float).reshape(-1, len(labels))
@@ -95,11 +137,26 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
         raise ValueError("every population needs at least one inverter (a row of counts is all zero)")
     fd = check_feeders(feeders, len(labels))
     classes = [invs[lbl] for lbl in labels]
-    loop = _Loop(classes, grid, delay, fd)
-    if loop.feeders is None:
-        N, P, stable, closest = _shared_grid_verdicts(loop, rows)
+    extra, attrs = {}, {"delay_model": delay, "method": "nyquist"}
+    if isinstance(grid, Grid) and all(isinstance(k, Inverter) for k in classes):
+        loop = _Loop(classes, grid, delay, fd)
+        if loop.feeders is None:
+            N, P, stable, closest = _shared_grid_verdicts(loop, rows)
+        else:
+            N, P, stable, closest = _refined_verdicts(loop, rows)
     else:
-        N, P, stable, closest = _refined_verdicts(loop, rows)
+        N, P, stable, closest, decided, band_loop = _band_verdicts(classes, grid, delay, fd, rows)
+        shape = [c.sizes[d] for d in other]
+        extra["decided"] = (tuple(other), decided.reshape(shape).astype(np.int8), {
+            "units": "1", "long_name": "the band-limited count is decided (1) or ambiguous (0)"})
+        lo, hi = band_loop.band
+        attrs.update(method="nyquist (band-limited)", band_min=lo, band_max=hi,
+                     frame=band_loop.frame,
+                     assumptions="; ".join(band_loop.assumptions(rows.max(axis=0))))
+    if isinstance(grid, Grid):
+        attrs.update(grid_L=grid.L, grid_R=grid.R)
+    else:
+        attrs["grid"] = type(grid).__name__
     shape = [c.sizes[d] for d in other]
     dims = tuple(other)
     coords = {d: c[d] for d in other if d in c.coords}
@@ -120,14 +177,39 @@ def stability_map(sweep_ds: xr.Dataset, counts: xr.DataArray, feeders=None) -> x
         "counts": (dims + ("inverter",), rows.reshape(shape + [len(labels)]),
                    {"units": "1", "long_name": "inverters per class"}),
     }
+    data.update(extra)
     if fd is not None:
         data["feeder_L"] = (("inverter",), np.array([f.L for f in fd]),
                             {"units": "H", "long_name": "feeder inductance per class"})
         data["feeder_R"] = (("inverter",), np.array([f.R for f in fd]),
                             {"units": "Ohm", "long_name": "feeder resistance per class"})
-    return make_dataset("stability_map", data, coords,
-                        {"delay_model": delay, "method": "nyquist",
-                         "grid_L": grid.L, "grid_R": grid.R})
+    return make_dataset("stability_map", data, coords, attrs)
+
+
+def _check_classes(classes) -> dict:
+    """``{label: class}`` with string labels and admittance classes (Inverter or Port)."""
+    if not classes:
+        raise ValueError("the mapping of classes is empty; give {label: Inverter or Scan}")
+    out = {}
+    for label, obj in classes.items():
+        class_port(obj, name=f"class {label!r}")
+        out[str(label)] = obj
+    return out
+
+
+def _band_verdicts(classes, grid, delay, feeders, rows):
+    """Band-limited verdicts of every row of counts on one :class:`BandLoop`:
+    ``(N, P, stable, closest, decided, loop)``."""
+    from .bandlimited import BandLoop
+    from .batch import _band_frequency
+    loop = BandLoop(classes, grid, delay, feeders, frequency=_band_frequency(classes, grid, delay))
+    parts = []
+    for i in range(0, rows.shape[0], CHUNK):
+        r = loop.judge(rows[i:i + CHUNK])
+        closest = np.abs(1 + r["loci"]).min(axis=(1, 2))
+        parts.append((r["N"], r["P"], r["stable"], closest, ~r["ambiguous"]))
+    N, P, stable, closest, decided = (np.concatenate(x) for x in zip(*parts))
+    return N.astype(int), P.astype(int), stable, closest, decided, loop
 
 
 def _refined_verdicts(loop, rows):
