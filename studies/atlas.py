@@ -16,7 +16,7 @@ from impedance import frequency_grid, make_dataset, sweep
 from . import figures
 
 __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_loads",
-           "hosting_data", "reproduction_figures", "register"]
+           "atlas_responses", "hosting_data", "reproduction_figures", "register"]
 
 
 def _close(fig):
@@ -57,6 +57,84 @@ def nyquist_entries(base, added, grid, boundaries, delay="exact"):
     return entries
 
 
+def _is_model(c) -> bool:
+    from impedance.parameters import Grid, Inverter
+    return isinstance(c, (Inverter, Grid))
+
+
+def common_band(classes, grid):
+    """``(f_min, f_max)`` [Hz] shared by every scan among ``classes`` and ``grid``
+    (the band of a band-limited verdict), or None when all are models."""
+    bands = [c.band for c in list(classes) + [grid] if hasattr(c, "band")]
+    if not bands:
+        return None
+    lo, hi = max(b[0] for b in bands), min(b[1] for b in bands)
+    if lo >= hi:
+        raise ValueError("the scans do not overlap: bands " + ", ".join(
+            f"{a:.6g}..{b:.6g} Hz" for a, b in bands) + "; an atlas needs one common band")
+    return float(lo), float(hi)
+
+
+def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 4000):
+    """What the Bode atlas draws, for model and scanned classes alike.
+
+    All models on a Grid: :func:`impedance.sweep` on 1 Hz .. 10 kHz. With a scan
+    (a class, or the grid): the same variables (``Y_pv`` per class, ``Z_grid``)
+    on a log grid from ``min(1 Hz, f_min)`` to ``max(10 kHz, f_max)`` with the
+    scans' own samples inside the common band added; a scan is given by its
+    stated interpolation inside its band and NaN outside it (never extrapolated);
+    a dq scan by its siso equivalent (frame-symmetric scans only).
+
+    Returns
+    -------
+    (xarray.Dataset, (f_min, f_max) or None)
+        The responses and the common band of the scans.
+    """
+    import xarray as xr
+
+    from criteria.nyquist import class_port, grid_port
+    band = common_band(classes.values(), grid)
+    if band is None and all(_is_model(c) for c in list(classes.values()) + [grid]):
+        return sweep(classes, grid, frequency_grid(1.0, 10e3, points)), None
+    lo, hi = band if band is not None else (1.0, 10e3)
+    f = frequency_grid(min(1.0, lo), max(10e3, hi), points)
+    own = [c.frequency for c in list(classes.values()) + [grid] if hasattr(c, "band")]
+    f = np.unique(np.concatenate([f] + [x[(x >= lo) & (x <= hi)] for x in own]))
+
+    def siso(port, what):
+        if port.frame == "siso":
+            return port
+        if not hasattr(port, "to_frame"):
+            raise ValueError(f"{what} is a dq model: the atlas draws siso responses")
+        try:
+            return port.to_frame("siso")
+        except ValueError as exc:
+            raise ValueError(f"{what}: the atlas draws siso responses; {exc}") from None
+
+    def response(port):
+        out = np.full(f.size, np.nan + 0j)
+        inside = np.ones(f.size, bool)
+        if hasattr(port, "band"):
+            a, b = port.band
+            inside = (f >= a) & (f <= b)
+        out[inside] = np.asarray(port.response(2j * np.pi * f[inside])).reshape(-1)
+        return out
+
+    labels = list(classes)
+    Y = np.stack([response(siso(class_port(c, delay, f"class {k}"), f"class {k}"))
+                  for k, c in classes.items()])
+    Zg = response(siso(grid_port(grid), "the grid"))
+    Td = [float(getattr(c, "Td", np.nan)) for c in classes.values()]
+    ds = xr.Dataset(
+        {"Y_pv": (("inverter", "frequency"), Y, {"units": "S", "long_name": "admittance of one inverter"}),
+         "Z_grid": (("frequency",), Zg, {"units": "Ohm", "long_name": "grid impedance"})},
+        coords={"frequency": ("frequency", f, {"units": "Hz", "long_name": "frequency"}),
+                "inverter": ("inverter", np.array(labels, dtype=object)),
+                "Td": ("inverter", np.array(Td), {"units": "s", "long_name": "total digital delay"})},
+        attrs={"band_min": band[0] if band else np.nan, "band_max": band[1] if band else np.nan})
+    return ds, band
+
+
 def boundary_loads(sweep_ds, label, base_counts, added_label, boundaries):
     """``Z_load = 1 / sum N_k Y_pv,k`` from a sweep at each boundary count."""
     loads = []
@@ -65,7 +143,9 @@ def boundary_loads(sweep_ds, label, base_counts, added_label, boundaries):
                    np.zeros(sweep_ds.sizes["frequency"], dtype=complex))
     for c, f in zip(boundaries.counts, boundaries.frequencies):
         total = base_sum + c * Y.sel(inverter=added_label).values
-        loads.append({"label": f"{label}, N = {c:.2f}", "Z_load": 1.0 / total,
+        with np.errstate(invalid="ignore"):            # NaN outside a scan's band
+            Z_load = 1.0 / total
+        loads.append({"label": f"{label}, N = {c:.2f}", "Z_load": Z_load,
                       "frequency_cross": f if np.isfinite(f) else None})
     return loads
 
@@ -238,13 +318,26 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         description="Draw the Bode atlas (Y_pv of each class, Z_grid against the aggregated "
         "plant impedance at the boundaries), the Nyquist atlas (one inverter inside and outside "
         "each boundary) and the root locus of the added class, for a base plant plus an added "
-        "class.",
-        epilog="example (default grid 'calibrated', L = 38 uH, R = 0):\n"
+        "class. Classes and the grid may be frequency scans (--add-scan, --base-scan, "
+        "--grid-scan): they are drawn like models inside the scan band, which the figures mark; "
+        "their verdicts are band-limited, and a root locus needs models only.",
+        epilog="examples (default grid 'calibrated', L = 38 uH, R = 0):\n"
                "  pvhosting atlas --base 67.5us:8 --add 75us --output atlas/\n"
-               "      Table III, case I: boundaries 18.07 and 699.74, three PNG figures\n",
+               "      Table III, case I: boundaries 18.07 and 699.74, three PNG figures\n"
+               "  pvhosting scan --add 75us --output scan.csv && "
+               "pvhosting atlas --base 67.5us:8 --add-scan scan.csv --output atlas/\n"
+               "      the added class from a frequency scan: Bode and Nyquist atlases over "
+               "the scan band\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
-    p.add_argument("--add", required=True, help="delay of the added class, e.g. 75us")
+    p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
+    p.add_argument("--add-scan", dest="add_scan", metavar="FILE", default=None,
+                   help="the added class as a frequency scan (CSV or netCDF, see "
+                        "impedance.read_scan; e.g. from 'pvhosting scan'), instead of --add")
+    p.add_argument("--base-scan", dest="base_scan", action="append", default=[],
+                   metavar="FILE:COUNT", help="a scanned base class and its count (repeatable)")
+    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE", default=None,
+                   help="the grid impedance as a scan (a file without a kind is an impedance)")
     p.add_argument("--output", default="atlas", help="output directory (default: %(default)s)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier pvhosting atlas in --output (never other files)")
@@ -254,31 +347,72 @@ def register(sub, parser_class, add_plant_options, plant_loader):
     p.set_defaults(func=lambda args: _cmd_atlas(args, plant_loader))
 
 
+def _name(c, names) -> str:
+    """A class in a figure title: its delay (``75 µs``) or its scan file's name."""
+    return names.get(id(c)) or (_us(c.Td) if hasattr(c, "Td") else "scan")
+
+
 def _cmd_atlas(args, plant_loader):
+    from .cli import UsageError
     from .output import prepare_output, staged_output
-    from .specs import in_range, parse_class, parse_population
+    from .specs import in_range, parse_class, parse_population, parse_scan_class, read_scan_file
     in_range("--n-max", args.n_max, "n_max")
-    out = prepare_output(args.output, args.overwrite)
+    if (args.add is None) == (args.add_scan is None):
+        raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
     _, inverter, grid = plant_loader(args)
     base = parse_population(args.base, inverter) if args.base else []
-    added = parse_class(args.add, inverter, count_required=False)
+    names = {}
+    for text in args.base_scan:
+        scan, n = parse_scan_class(text, "--base-scan")
+        names[id(scan)] = f"scan {Path(text.rpartition(':')[0]).name}"
+        base.append((scan, n))
+    if args.add_scan is not None:
+        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
+        names[id(added)] = f"scan {Path(args.add_scan).name}"
+    else:
+        added = parse_class(args.add, inverter, count_required=False)
+    if args.grid_scan is not None:
+        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
+    # labels of the Bode atlas's legend: a model class shows its delay, a scan its file
+    keys = [f"base{i}" + (f": {names[id(c)]}" if id(c) in names else "")
+            for i, (c, _) in enumerate(base)]
+    added_key = "added" + (f": {names[id(added)]}" if id(added) in names else "")
+    classes = dict(zip(keys, [c for c, _ in base]))
+    classes[added_key] = added
+    band = common_band(classes.values(), grid)          # before any output: bad bands refused
+    out = prepare_output(args.output, args.overwrite)
     b = critical_counts(base, added, grid, n_max=args.n_max)
+    models = band is None and all(_is_model(c) for c in list(classes.values()) + [grid])
+    label = (f"base {' + '.join(f'{n:g} × {_name(c, names)}' for c, n in base) or 'empty'}, "
+             f"add {_name(added, names)}" + (f", grid scan {Path(args.grid_scan).name}"
+                                             if args.grid_scan else ""))
+    band_note = f" ({figures.band_text(band)})" if band else ""
+    written = ["bode_atlas.png"]
     with staged_output(out, "atlas", args.overwrite) as tmp:
-        label = (f"base {' + '.join(f'{n:g} × {_us(inv.Td)}' for inv, n in base) or 'empty'}, "
-                 f"add {_us(added.Td)}")
-        classes = {f"base{i}": inv for i, (inv, _) in enumerate(base)}
-        classes["added"] = added
-        sw = sweep(classes, grid, frequency_grid(1.0, 10e3, 4000))
-        loads = boundary_loads(sw, label, {f"base{i}": n for i, (_, n) in enumerate(base)},
-                               "added", b)
-        _close(figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}", path=tmp / "bode_atlas.png"))
+        sw, _ = atlas_responses(classes, grid)
+        loads = boundary_loads(sw, f"add {_name(added, names)}",
+                               {k: n for k, (_, n) in zip(keys, base)}, added_key, b)
+        _close(figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}{band_note}",
+                                       path=tmp / "bode_atlas.png", band=band))
         if len(b):
+            kind = "band-limited Nyquist atlas" if band else "Nyquist atlas"
             _close(figures.plot_nyquist_atlas(nyquist_entries(base, added, grid, b),
-                                       title=f"Nyquist atlas: {label}", path=tmp / "nyquist_atlas.png"))
-        loc = root_locus(base, added, grid, locus_counts(args.n_max), delay="pade2")
-        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
-                                path=tmp / "root_locus.png"))
-    print(f"wrote {out}/: bode_atlas.png, root_locus.png"
-          + (", nyquist_atlas.png" if len(b) else " (no boundary below n_max: no Nyquist atlas)")
-          + f"; boundaries {', '.join(f'{c:.2f}' for c in b.counts) or 'none'}")
+                                              title=f"{kind[0].upper()}{kind[1:]}: {label}{band_note}",
+                                              path=tmp / "nyquist_atlas.png"))
+            written.append("nyquist_atlas.png")
+        if models:
+            loc = root_locus(base, added, grid, locus_counts(args.n_max), delay="pade2")
+            _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
+                                           path=tmp / "root_locus.png"))
+            written.append("root_locus.png")
+    notes = []
+    if not len(b):
+        notes.append("no boundary below n_max: no Nyquist atlas")
+    if not models:
+        notes.append("no root locus: a scan has no poles")
+    print(f"wrote {out}/: {', '.join(written)}" + (f" ({'; '.join(notes)})" if notes else "")
+          + f"; boundaries {', '.join(f'{c:.2f}' for c in b.counts) or 'none'}"
+          + (f"; {figures.band_text(band)}, band-limited verdicts" if band else ""))
+    if b.note:
+        print(f"note: {b.note}")
     return 0

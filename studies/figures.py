@@ -403,8 +403,8 @@ def plot_root_locus(counts, poles, boundaries=None, title: str = "Closed-loop po
 
 # --------------------------------------------------------------------------- impedance ratio
 def _td_values(ds, dim):
-    if "Td" in ds.coords and ds["Td"].dims == (dim,):
-        return [float(v) for v in ds["Td"].values]
+    if "Td" in ds.coords and ds["Td"].dims == (dim,):          # NaN: a scanned class
+        return [float(v) if math.isfinite(float(v)) else None for v in ds["Td"].values]
     out = []
     for label in ds[dim].values:
         m = re.match(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(us|µs|ms|s)\b", str(label))
@@ -428,7 +428,8 @@ def _crossings(f, a, b):
 
 @_styled
 def plot_bode_atlas(sweep_ds, boundary_loads=None,
-                    title: str = "Inverter admittances and the impedance ratio", *, fig=None, path=None):
+                    title: str = "Inverter admittances and the impedance ratio", *, fig=None, path=None,
+                    band=None):
     """Bode atlas of an admittance sweep and the impedance-ratio picture (eqs. 12-15).
 
     Panels: ``|Y_pv|`` [dB S] and its phase [deg] for each inverter class;
@@ -438,11 +439,17 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
     180 deg is the critical point). Where the magnitudes meet, a vertical line
     and the phase difference there are marked.
 
+    Scanned classes are drawn like model classes where they are known (NaN
+    outside a scan's band leaves a gap); with ``band`` the frequencies outside
+    it are shaded on every panel, dashed vertical lines mark its edges and the
+    legend says ``"scan band a..b Hz"``.
+
     Parameters
     ----------
     sweep_ds : xarray.Dataset
-        From :func:`impedance.sweep`: ``Y_pv`` (inverter, frequency),
-        ``Z_grid`` (frequency), per-inverter coordinate ``Td`` [s],
+        From :func:`impedance.sweep` (or :func:`studies.atlas.atlas_responses`):
+        ``Y_pv`` (inverter, frequency), ``Z_grid`` (frequency), per-inverter
+        coordinate ``Td`` [s] (NaN for a scanned class: its label names it),
         ``frequency`` [Hz].
     boundary_loads : list of dict, optional
         Each ``{"label": str, "Z_load": complex array on sweep_ds.frequency
@@ -452,11 +459,17 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
         Title naming the case.
     fig : matplotlib Figure, optional
     path : str or Path, optional
+    band : (float, float), optional
+        ``(f_min, f_max)`` [Hz] of the scans behind the verdicts.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    if band is not None:
+        band = tuple(float(x) for x in band)
+        if len(band) != 2 or not (0 < band[0] < band[1]) or not math.isfinite(band[1]):
+            raise ValueError(f"band must be (f_min, f_max) [Hz] with 0 < f_min < f_max, got {band!r}")
     for name in ("Y_pv", "Z_grid"):
         if name not in sweep_ds:
             raise ValueError(f"sweep_ds must hold {name!r} (an impedance.sweep Dataset)")
@@ -502,8 +515,10 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
             fc = load.get("frequency_cross")
             marks = [float(fc)] if fc is not None and np.isfinite(fc) else _crossings(f, Zg, Zl)
             at_marks = []
+            known = np.isfinite(dphi)                  # a scan's band only
             for fx in marks:
-                at = float(np.interp(np.log(fx), np.log(f), np.unwrap(np.radians(dphi))))
+                at = float(np.interp(np.log(fx), np.log(f[known]),
+                                     np.unwrap(np.radians(dphi[known]))))
                 at = np.mod(np.degrees(at), 360.0)
                 at_marks.append(f"{_fmt_freq(fx)}: Δφ = {at:.2f}°")
                 for ax in (ax_m, ax_p):
@@ -524,8 +539,38 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
         ax_p.legend(**outside, title="at |Z_grid| = |Z_load|", fontsize=8)
     axes[-1].set_xlabel("frequency [Hz]")
     axes[-1].set_xlim(f[0], f[-1])
+    if band is not None:
+        _mark_band(axes, band, f[0], f[-1])
     fig.suptitle(title)
     return _finish(fig, path, own)
+
+
+def band_text(band) -> str:
+    """``"scan band 1..2e+04 Hz"``: the words every figure uses for a scan's band."""
+    return f"scan band {band[0]:.6g}..{band[1]:.6g} Hz"
+
+
+def _mark_band(axes, band, f0, f1):
+    """Shade the frequencies outside ``band`` and draw its edges on every panel; name it
+    in the first panel's legend (beside the axes)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    lo, hi = band
+    for ax in axes:
+        for a, b in ((f0, lo), (hi, f1)):
+            if b > a:
+                ax.axvspan(a, b, color="0.5", alpha=0.12, lw=0, zorder=0)
+        for x in (lo, hi):
+            if f0 <= x <= f1:
+                ax.axvline(x, color="0.3", ls="--", lw=1.0, zorder=0.5)
+    lg = axes[0].get_legend()
+    handles = list(lg.legend_handles) if lg is not None else []
+    labels = [t.get_text() for t in lg.get_texts()] if lg is not None else []
+    handles += [Line2D([], [], color="0.3", ls="--", lw=1.0),
+                Patch(color="0.5", alpha=0.12, lw=0)]
+    labels += [band_text(band), "outside the scan band (no data)"]
+    axes[0].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.025, 1.0),
+                   borderaxespad=0.0)
 
 
 # --------------------------------------------------------------------------- Nyquist
@@ -602,8 +647,32 @@ def _nyquist_detail(ax, branches, colors, scale, closest, z_close, at):
 def _verdict_color(verdict):
     pop = getattr(verdict, "population", ())
     if pop and len(pop) == 1:
-        return delay_color(pop[0][0].Td)
+        Td = getattr(pop[0][0], "Td", None)            # a scan has none
+        if Td is not None and math.isfinite(Td):
+            return delay_color(Td)
     return "0.15"
+
+
+_UNDECIDED_COLOR = "darkorange"
+
+
+def _verdict_words(v):
+    """``(title lines, colour)`` of a verdict: stable / unstable / undecided, and for a
+    band-limited verdict its band."""
+    if v.stable is None:
+        word, color = "undecided", _UNDECIDED_COLOR
+    else:
+        word, color = ("stable", _STABLE_COLOR) if v.stable else ("unstable", _UNSTABLE_COLOR)
+    band = getattr(v, "band", None)
+    if band is not None:
+        word += f" (band-limited, {band[0]:.6g}..{band[1]:.6g} Hz)"
+    if v.encirclements is None:
+        count = "crossings left of −1 ambiguous: scan more densely"
+    else:
+        count = (f"{v.encirclements} clockwise encirclement(s) of −1"
+                 + (" (band, mirrored)" if band is not None else "")
+                 + f", Z = {v.closed_loop_rhp_poles}")
+    return word, count, color
 
 
 def _symlog_ticks(R):
@@ -628,6 +697,10 @@ NYQUIST_DEFINITION = ("L = Z_g · Σ N_k Y_pv,k: grid impedance times the summed
                       "Z = N + P: closed-loop poles in the right half-plane (N clockwise "
                       "encirclements of −1, P open-loop right-half-plane poles).")
 
+#: The third line under the title when a verdict is band-limited (from scans).
+BAND_DEFINITION = ("Band-limited (scans): the loci over the scan band only, not closed; N counts "
+                   "their crossings of the real axis left of −1, mirrored to ω < 0.")
+
 
 @_styled
 def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k Y_pv,k",
@@ -644,14 +717,21 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
     panel's title gives its verdict, the clockwise encirclements of -1, the
     closed-loop right-half-plane poles ``Z = N + P`` and the closest approach.
 
+    A band-limited verdict (:class:`criteria.bandlimited.BandVerdict`, from
+    scans) is drawn over its band only, never closed: its loci's end points
+    are marked (a square at the band's lowest frequency, a triangle at its
+    highest) and the title says "band-limited" with the band, and
+    "undecided" when the data leave a crossing ambiguous.
+
     Parameters
     ----------
     entries : sequence of (str, NyquistVerdict)
         A label naming the case (e.g. ``"N = 21"``) and its verdict
         (``.frequency`` [Hz], ``.L``, ``.stable``, ``.encirclements``,
         ``.closest_approach``, ``.closest_frequency`` [Hz]). A
-        :class:`criteria.GeneralizedVerdict` (``.eigenloci``) draws each
-        characteristic locus.
+        :class:`criteria.GeneralizedVerdict` or a band-limited verdict
+        (``.eigenloci``) draws each characteristic locus; a band-limited one
+        (``.band``) may have ``stable`` and ``encirclements`` None (undecided).
     title : str
     fig : matplotlib Figure, optional
     path : str or Path, optional
@@ -671,6 +751,10 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
     nrows = math.ceil(len(entries) / ncols)
     side, gap_x, left, right = 4.3, 3.75, 0.85, 0.3     # gap_x holds the detail inset
     head, foot, top, bottom = 0.85, 0.55, 0.95, 0.5     # panel title, x label, suptitle, legend
+    banded = any(getattr(v, "band", None) is not None for _, v in entries)
+    if banded:
+        bottom = 0.8                                     # two legend rows (band end markers)
+        top = 1.1                                        # a third line of definition
     W = left + right + ncols * side + ncols * gap_x - 0.6
     H = top + bottom + nrows * (head + side + foot)
     fig, own = _figure(fig, (math.ceil(W * 10) / 10, math.ceil(H * 10) / 10))   # whole pixels
@@ -713,6 +797,12 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
             ax.plot(z.real, -z.imag, color=c, lw=1.1, ls="--", label="ω < 0 (mirror)" if k == 0 else None)
             _arrows(ax, z, window, c, compress=True)
             _arrows(ax, np.conj(z), window, c, reverse=True, count=2, compress=True)
+        if getattr(v, "band", None) is not None:          # the loci end where the data end
+            for k, (z, c) in enumerate(zip(branches, colors)):
+                ax.plot(z[0].real, z[0].imag, "s", ms=6, mfc="white", mec=c, mew=1.5, zorder=6,
+                        label=f"locus at {_fmt_freq(f[0])} (band start)" if k == 0 else None)
+                ax.plot(z[-1].real, z[-1].imag, "^", ms=7, mfc=c, mec="k", mew=0.8, zorder=6,
+                        label=f"locus at {_fmt_freq(f[-1])} (band end)" if k == 0 else None)
         ax.plot(-1, 0, marker="+", color="tab:red", ms=14, mew=2.5, ls="none", zorder=5,
                 label="critical point −1")
         ax.plot([-1, z_close.real], [0, z_close.imag], color="tab:red", lw=1, ls=":")
@@ -729,24 +819,30 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
             axis.set_minor_locator(NullLocator())
         ax.tick_params(axis="x", labelrotation=90, labelsize=8)
         ax.tick_params(axis="y", labelsize=8)
-        cross = [abs(re + 1) for _, re in getattr(v, "crossings", ())]
+        cross = [abs(c[-2] + 1) if len(c) == 4 else abs(c[1] + 1)     # (locus, f, re, sign)
+                 for c in getattr(v, "crossings", ())]
         scale = max([closest] + ([min(cross)] if cross else []))
         if 0 < scale < 0.1:
             _nyquist_detail(ax, branches, colors, scale, closest, z_close, at)
         ax.set_xlabel("Re L(jω) [-] (log beyond ±1)")
         ax.set_ylabel("Im L(jω) [-] (log beyond ±1)")
-        verdict = "stable" if v.stable else "unstable"
-        ax.set_title(f"{label}: {verdict}\n{v.encirclements} clockwise encirclement(s) of −1, "
-                     f"Z = {v.closed_loop_rhp_poles}\nmin |1 + L| = {closest:.3g} at "
-                     f"{_fmt_freq(f_close)}",
-                     color=_STABLE_COLOR if v.stable else _UNSTABLE_COLOR, fontsize=10)
+        verdict, count, tcolor = _verdict_words(v)
+        ax.set_title(f"{label}: {verdict}\n{count}\nmin |1 + L| = {closest:.3g} at "
+                     f"{_fmt_freq(f_close)}", color=tcolor, fontsize=10)
     for ax in axes[len(entries):]:
         ax.set_visible(False)
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False,
+    handles, labels = [], []
+    for ax in axes[:len(entries)]:                    # band end markers may be in some panels only
+        for h, lb in zip(*ax.get_legend_handles_labels()):
+            if lb not in labels:
+                handles.append(h)
+                labels.append(lb)
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels) if len(labels) <= 5 else 4,
+               frameon=False,
                bbox_to_anchor=(0.5, 0.05 / H), borderaxespad=0.0)
     fig.suptitle(title, y=1 - 0.12 / H, va="top")
-    fig.text(0.5, 1 - 0.45 / H, NYQUIST_DEFINITION, ha="center", va="top", fontsize=8.5, color="0.25")
+    fig.text(0.5, 1 - 0.45 / H, NYQUIST_DEFINITION + ("\n" + BAND_DEFINITION if banded else ""),
+             ha="center", va="top", fontsize=8.5, color="0.25")
     return _finish(fig, path, own)
 
 
