@@ -95,7 +95,8 @@ def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 400
     """
     import xarray as xr
 
-    from criteria.nyquist import class_port, grid_port
+    from criteria.nyquist import class_port
+    from criteria.population import check_grid
     band = common_band(classes.values(), grid)
     if band is None and all(_is_model(c) for c in list(classes.values()) + [grid]):
         return sweep(classes, grid, frequency_grid(1.0, 10e3, points)), None
@@ -126,7 +127,7 @@ def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 400
     labels = list(classes)
     Y = np.stack([response(siso(class_port(c, delay, f"class {k}"), f"class {k}"))
                   for k, c in classes.items()])
-    Zg = response(siso(grid_port(grid), "the grid"))
+    Zg = response(siso(check_grid(grid, ports=True), "the grid"))
     Td = [float(getattr(c, "Td", np.nan)) for c in classes.values()]
     ds = xr.Dataset(
         {"Y_pv": (("inverter", "frequency"), Y, {"units": "S", "long_name": "admittance of one inverter"}),

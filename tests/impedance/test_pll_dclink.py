@@ -6,6 +6,8 @@ import pytest
 import criteria
 import impedance as im
 from criteria.dq import dq_verdict
+from impedance.dq_model import pll_statespace
+from impedance.operating_point import operating_point
 from impedance.pll_simulation import dq_frequency_scan
 
 
@@ -21,12 +23,12 @@ DC = dict(C=10e-3, kp=1.0, ki=20.0)       # about 13 Hz crossover: 1.5 U kp / (2
 def test_dclink_analytic_equals_statespace_same_pade(inv, source):
     for model in (inv.replace(dc_link=im.DCLink(**DC, source=source)),
                   inv.with_pll(20.0).replace(dc_link=im.DCLink(**DC, source=source), Q=-100e3)):
-        op = im.operating_point([(model, 8), (inv.with_pll(10.0), 3)], im.Grid(L=6e-6, R=1e-3),
+        op = operating_point([(model, 8), (inv.with_pll(10.0), 3)], im.Grid(L=6e-6, R=1e-3),
                                 [im.Grid(L=1e-6), None])          # class 0 off the bus angle
         f = np.geomspace(0.01, 2e4, 60)
         for delay in ("pade2", "pade6"):
             Ya = im.dq_admittance(model, f, op, delay)
-            Ys = im.pll_statespace(model, op, delay).admittance(2j * np.pi * f)
+            Ys = pll_statespace(model, op, delay).admittance(2j * np.pi * f)
             err = np.abs(Ya - Ys) / np.abs(Ya).max(axis=(1, 2))[:, None, None]
             assert err.max() < 1e-9
 
@@ -43,7 +45,7 @@ def test_dclink_constant_power_below_its_bandwidth(inv):
     f = np.array([1e-3, 0.1])
     for P in (500e3, -300e3):
         model = inv.with_pll(20.0).replace(dc_link=dc, P=P)
-        op = im.operating_point([(model, 10)], grid)
+        op = operating_point([(model, 10)], grid)
         g = P / (1.5 * op[0].U ** 2)          # hand arithmetic: 7.2 S at 500 kW, 311 V
         Y = im.dq_admittance(model, f, op)
         assert Y[0, 0, 0].real == pytest.approx(g, rel=1e-4)
@@ -52,7 +54,7 @@ def test_dclink_constant_power_below_its_bandwidth(inv):
         assert abs(no_dc[0, 0, 0].real) < 0.01 * abs(g)
     # well above the dc-loop bandwidth the loop fades: the admittance without it
     model = inv.with_pll(20.0).replace(dc_link=dc)
-    op = im.operating_point([(model, 10)], grid)
+    op = operating_point([(model, 10)], grid)
     hi = np.array([2000.0])
     Y, Y0 = im.dq_admittance(model, hi, op), im.dq_admittance(model.replace(dc_link=None), hi, op)
     assert np.abs(Y - Y0).max() < 0.02 * np.abs(Y0).max()
@@ -67,8 +69,8 @@ def test_constant_current_array_needs_enough_gain(inv):
     for kp, stable in ((1.5, False), (6.0, True)):
         model = inv.with_pll(20.0).replace(dc_link=im.DCLink(C=10e-3, kp=kp, ki=20.0,
                                                              source="current"))
-        op = im.operating_point([(model, 1)], grid)
-        ss = im.pll_statespace(model, op, "pade6")
+        op = operating_point([(model, 1)], grid)
+        ss = pll_statespace(model, op, "pade6")
         assert bool(np.all(ss.eigenvalues().real < 0)) == stable
         # the dq criterion counts those open-loop poles and agrees with the closed loop
         v = dq_verdict([(model, 1)], grid)
@@ -78,7 +80,7 @@ def test_constant_current_array_needs_enough_gain(inv):
 
 def test_dclink_simulation_matches_analytic(inv):
     model = inv.with_pll(20.0).replace(dc_link=im.DCLink(**DC))
-    op = im.operating_point([(model, 10)], im.Grid(L=10e-6))
+    op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0])
     Ys = dq_frequency_scan(model, op, f, settle=0.2)
     Ya = im.dq_admittance(model, f, op)

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 import impedance as im
-from impedance.dq_model import reference_current
+from impedance.dq_model import dq_population_poles, reference_current
+from impedance.operating_point import operating_point
+from impedance.simulation import growth_rate
 from impedance.pll_simulation import dq_frequency_scan, simulate_pll, steady_reference
 
 
@@ -17,7 +19,7 @@ def inv():
 def test_steady_reference_equals_the_norton_one(inv):
     # the simulator solves its own circuit at j w1 (exact delay); eqs. 6-9 give the same I*
     model = inv.with_pll(20.0).replace(Q=150e3)
-    op = im.operating_point([(model, 10)], im.Grid(L=10e-6))
+    op = operating_point([(model, 10)], im.Grid(L=10e-6))
     Istar, X, _ = steady_reference(model, op[0].current, op[0].U)
     assert Istar == pytest.approx(reference_current(model, op[0]), rel=1e-9)
     assert X[2] == pytest.approx(op[0].current, rel=1e-12)
@@ -31,7 +33,7 @@ def test_frequency_scan_matches_analytic_dq_admittance(inv):
     amplitude (1 % of U: the PLL's sin() and the power's products are second order,
     < 1e-4). The delay is the same continuous exp(-s Td) as the analytic model."""
     model = inv.with_pll(20.0).replace(Q=100e3)
-    op = im.operating_point([(model, 10)], im.Grid(L=10e-6))
+    op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0, 1000.0])
     Ys = dq_frequency_scan(model, op, f, amplitude=0.01, settle=0.2)
     Ya = im.dq_admittance(model, f, op)
@@ -46,20 +48,20 @@ def test_growth_rate_matches_dominant_closed_loop_pole(inv):
     # weak grid (23 MVA), fast PLL (50 Hz): a PLL-driven mode near 270 Hz in dq
     grid, n = im.Grid(L=10e-6), 15
     model = inv.with_pll(50.0)
-    op = im.operating_point([(model, n)], grid)
-    poles = im.dq_population_poles([(model, n)], grid, op, "pade6")
+    op = operating_point([(model, n)], grid)
+    poles = dq_population_poles([(model, n)], grid, op, "pade6")
     p = poles[np.argmax(poles.real)]
     assert p.real > 50
     sim = simulate_pll(model, op, 0.1, count=n, grid=grid, kick=1e-7, decimate=2)
     dev = sim.current[0] - sim.I0
     assert np.abs(dev).max() < 0.01 * abs(sim.I0)         # still small signal at the end
-    rate = im.growth_rate(sim.time, np.vstack([dev.real, dev.imag]))
+    rate = growth_rate(sim.time, np.vstack([dev.real, dev.imag]))
     assert rate == pytest.approx(p.real, rel=0.05)
 
 
 def test_unperturbed_run_stays_at_the_operating_point(inv):
     model = inv.with_pll(20.0).replace(dc_link=None)
-    op = im.operating_point([(model, 5)], im.Grid(L=10e-6))
+    op = operating_point([(model, 5)], im.Grid(L=10e-6))
     sim = simulate_pll(model, op, 0.02, count=5, grid=im.Grid(L=10e-6))
     assert np.abs(sim.current[0] - sim.I0).max() < 1e-3 * abs(sim.I0)
     assert np.abs(sim.voltage[0] - op.bus).max() < 1e-3 * abs(op.bus)
@@ -69,7 +71,7 @@ def test_unperturbed_run_stays_at_the_operating_point(inv):
 @pytest.mark.parametrize("kwargs, match", [({"duration": -1.0}, "duration"),
                                            ({"duration": 0.01, "step": 1e-3}, "step")])
 def test_simulation_rejects_bad_input(inv, kwargs, match):
-    op = im.operating_point([(inv, 1)], im.Grid(L=10e-6))
+    op = operating_point([(inv, 1)], im.Grid(L=10e-6))
     with pytest.raises(ValueError, match=match):
         simulate_pll(inv, op, **kwargs)
     with pytest.raises(ValueError, match="Td must be positive"):
