@@ -154,6 +154,15 @@ class Boundaries:
         What a band-limited result takes for granted (scanned classes stable on
         their own, ``P = 0``, unless given; no crossing outside the band; how
         the counts were found).
+    channels : tuple of str
+        Classes with a PLL (:func:`criteria.dq.dq_critical_counts`): the channel of
+        the critical mode at each boundary, ``"d"``, ``"q"`` or ``"symmetric"``
+        (then ``frequencies`` are in the dq frame); empty otherwise.
+    feasible_up_to : float
+        Largest count whose power flow exists (classes with a PLL); above it the
+        set-points cannot be supplied and no count is stable. ``inf`` when every
+        count up to ``n_max`` is feasible (and for the paper's model, which has
+        no operating point).
     """
     counts: tuple
     frequencies: tuple
@@ -167,6 +176,8 @@ class Boundaries:
     unstable_above: float = float("inf")
     band: tuple | None = None
     assumptions: tuple = ()
+    channels: tuple = ()
+    feasible_up_to: float = float("inf")
 
     def __iter__(self):
         return iter(self.counts)
@@ -181,6 +192,11 @@ class Boundaries:
 def _is_model(base, added, grid) -> bool:
     return isinstance(added, Inverter) and isinstance(grid, Grid) and \
         all(isinstance(c, Inverter) for c, _ in base)
+
+
+def _has_dc_link(base, added) -> bool:
+    return any(isinstance(c, Inverter) and c.dc_link is not None
+               for c in [c for c, _ in base] + [added])
 
 
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
@@ -408,6 +424,9 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     """
     check_method(method)
     base, n_max, feeders = _check_common(base, added, grid, n_max, delay, feeders, method)
+    from .dq import dq_critical_counts, has_pll
+    if has_pll(list(base) + [(added, 1)]) or _has_dc_link(base, added):
+        return dq_critical_counts(base, added, grid, method, delay, n_max, feeders, **options)
     if method == "poles":
         from impedance.statespace import rational_delay_order
         rational_delay_order(delay)
@@ -500,9 +519,16 @@ class StableRanges:
                     f"unstable at every {symbol} >= {first}: {added[0].describe()}"
         if text is None:
             text = f"no stable {symbol} in 0..{n_max}"
+        if b.feasible_up_to < b.n_max:
+            text += (f"; infeasible above {symbol} = {b.feasible_up_to:.4g} (no power-flow "
+                     "solution at the set-points)")
         if self.margin is not None:
             text += f" holding modulus margin >= {self.margin:g}"
-        if b.counts:
+        if b.counts and b.channels:                  # dq classes: dq-frame mode, channel
+            text += " (boundaries " + ", ".join(
+                f"{c:.2f} @ {f:.1f} Hz dq, {ch}" for c, f, ch in
+                zip(b.counts, b.frequencies, b.channels)) + ")"
+        elif b.counts:
             text += " (boundaries " + ", ".join(
                 f"{c:.2f} @ {f:.1f} Hz" for c, f in zip(b.counts, b.frequencies)) + ")"
         return text
@@ -550,7 +576,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         fd = check_feeders(feeders, len(base) + 1)
         if not any(n > 0 for _, n in base):
             base_ok = True
-        elif _is_model(base, added, grid):
+        elif _is_model(base, added, grid) and not b.method.endswith("(dq)"):
             base_ok = bool(_verdicts(method, check_population(base, allow_empty=True), added,
                                      grid, delay, np.zeros(1), options, fd)[0])
         else:
@@ -560,6 +586,9 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         if base_ok:
             ranges = ([(0, ranges[0][1])] + ranges[1:] if ranges and ranges[0][0] == 1
                       else [(0, 0)] + ranges)
+    if margin is not None and b.method.endswith("(dq)"):
+        raise ValueError("margin= is not available for classes with a PLL (dq models); "
+                         "use criteria.dq.dq_verdict's closest_approach per count")
     if margin is not None:
         margin = float(margin)
         if not np.isfinite(margin) or margin <= 0:
@@ -643,7 +672,7 @@ def _margin_ranges(ranges, base, added, grid, delay, feeders, margin) -> list:
 
 def _integer_ranges(b: Boundaries) -> list:
     """Integer stable ranges from the boundaries (:func:`stable_counts`)."""
-    top = min(b.n_max, b.unstable_above)
+    top = min(b.n_max, b.unstable_above, b.feasible_up_to)
     edges = [0.0] + list(b.counts) + [top]
     ranges = []
     stable = b.stable_at_start                  # alternates at each boundary

@@ -47,7 +47,7 @@ from .population import check_grid
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
-           "DQPoleVerdict", "dq_pole_verdict"]
+           "DQPoleVerdict", "dq_pole_verdict", "dq_critical_counts", "feasible_count"]
 
 TWO_PI = 2 * np.pi
 
@@ -154,20 +154,8 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
         pop, grid, fd, u_grid_rms, f1)
     ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]
     N = np.array([n for _, n in pop])
-    K = len(pop)
-    # limit at infinity
-    h = np.array([1.0 / (inv.L2 + inv.LT) for inv, _ in pop])
-    if fd is None or all(f is None for f in fd):
-        det_inf = (1.0 + grid.L * np.sum(N * h)) ** 2
-    else:
-        Lf = [0.0 if f is None else f.L for f in fd]
-        Linf = h[:, None] * (grid.L * N[None, :] + np.diag([lf * n for lf, n in zip(Lf, N)]))
-        det_inf = np.linalg.det(np.eye(K) + Linf) ** 2
-    m = 2 if (fd is None or all(f is None for f in fd)) else 2 * K
-
-    def loop(s):
-        return np.linalg.det(np.eye(m) + dq_return_ratio(ports, N, grid, s, fd, op.f1))
-
+    det_inf = _det_limit(pop, grid, fd)
+    loop = _det_function(ports, N, grid, fd, op.f1)
     f_top = _settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
     feats = [ft for p in ports for ft in p.features()]
     omega = base_omega(feats, f_top)
@@ -209,6 +197,26 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
                      operating_point=op, closest_approach=closest,
                      critical_frequency=float(w[i] / TWO_PI), channel=channel,
                      frequency=w / TWO_PI, det=turns.axis.values, notes=tuple(notes))
+
+
+def _det_limit(pop, grid, fd) -> complex:
+    """``det(I + L(inf))`` (module docstring): ``Y_k ~ I / (L2'_k s)``, ``Z ~ L s I``."""
+    N = np.array([n for _, n in pop])
+    h = np.array([1.0 / (inv.L2 + inv.LT) for inv, _ in pop])
+    if fd is None or all(f is None for f in fd):
+        return (1.0 + grid.L * np.sum(N * h)) ** 2
+    Lf = [0.0 if f is None else f.L for f in fd]
+    Linf = h[:, None] * (grid.L * N[None, :] + np.diag([lf * n for lf, n in zip(Lf, N)]))
+    return np.linalg.det(np.eye(len(pop)) + Linf) ** 2
+
+
+def _det_function(ports, N, grid, fd, f1):
+    """``s -> det(I + L(s))`` of one population."""
+    m = 2 if (fd is None or all(f is None for f in fd)) else 2 * len(ports)
+
+    def loop(s):
+        return np.linalg.det(np.eye(m) + dq_return_ratio(ports, N, grid, s, fd, f1))
+    return loop
 
 
 def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
@@ -300,3 +308,254 @@ def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
     poles = dq_population_poles(pop, grid, op, delay)
     a = float(np.max(poles.real))
     return DQPoleVerdict(stable=a < 0, poles=poles, abscissa=a, operating_point=op, delay=delay)
+
+
+# --- boundaries of a population with PLLs (issue 11) -------------------------------------
+#
+# The linear-in-N closed form of :mod:`criteria.boundaries` (``n = q(w)``) needs an
+# admittance that does not depend on the count. With a PLL it does: the operating point
+# (bus voltage, currents, angles) moves with N. So the search is direct: a verdict at
+# every whole count up to the power-flow limit, then each change of verdict between two
+# neighbours refined by bisection in continuous N (the operating point is continuous in N).
+
+
+def _infeasible(exc: ValueError) -> bool:
+    return "infeasible" in str(exc)
+
+
+def _population(base, added, n, feeders):
+    """``(population, feeders)`` with ``n`` added inverters, classes of zero count dropped."""
+    full = list(base) + [(added, float(n))]
+    keep = [k for k, (_, c) in enumerate(full) if c > 0]
+    fd = None if feeders is None else [feeders[k] for k in keep]
+    return [full[k] for k in keep], fd
+
+
+def feasible_count(base, added: Inverter, grid: Grid, n_max: float, feeders=None,
+                   u_grid_rms: float = U_GRID_RMS, f1: float = 50.0) -> float:
+    """Largest count of ``added`` (beside ``base``) whose power flow exists, to 1e-6
+    inverters relative (:func:`impedance.operating_point`); ``inf`` when every count
+    up to ``n_max`` is feasible, 0 when not even the base alone is."""
+    def ok(n):
+        pop, fd = _population(base, added, n, feeders)
+        if not pop:
+            return True
+        try:
+            operating_point(pop, grid, fd, u_grid_rms, f1)
+            return True
+        except ValueError as exc:
+            if _infeasible(exc):
+                return False
+            raise
+
+    if ok(n_max):
+        return float("inf")
+    if not ok(0.0):
+        return 0.0
+    lo, hi = 0.0, float(n_max)
+    while hi - lo > 1e-6 * max(hi, 1.0):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
+    """dq Nyquist verdicts (bool array) at each of ``counts``.
+
+    All counts are judged together: ``det(I + L)`` of every count on one grid (the
+    starting grid of :func:`dq_verdict` with the features and settled top of the
+    smallest and largest count), refined as :func:`criteria.winding.phase_change`
+    refines it for many populations (one evaluation of each class's current loop per
+    grid point, :func:`impedance.dq_model.dq_responses`). Where the refined grid
+    resolves a count's locus (no phase step above pi/8, no magnitude ratio above 2,
+    settled on its limit over the last decade) its turns are those :func:`dq_verdict`
+    finds; any other count (a locus through or near the origin, at a boundary) is
+    judged by :func:`dq_verdict` itself.
+    """
+    counts = np.asarray(counts, dtype=float)
+    return np.concatenate([_chunk_verdicts(base, added, grid, counts[i:i + CHUNK], delay, feeders,
+                                           u_grid_rms, f1) for i in range(0, counts.size, CHUNK)])
+
+
+CHUNK = 64      #: counts judged together on one refined grid (:func:`_shared_verdicts`)
+
+
+def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
+    from impedance.dq_model import dq_responses
+    from impedance.inverter import grid_impedance
+    from impedance.ports import siso_to_dq
+    from .winding import phase_change
+    M = counts.size
+    pops, ops, fds = [], [], []
+    for n in counts:
+        pop, fd = _population(base, added, n, feeders)
+        pops.append(pop)
+        fds.append(fd)
+        ops.append(operating_point(pop, grid, fd, u_grid_rms, f1))
+    lumped = feeders is None or all(f is None for f in feeders)
+    same = all(len(p) == len(pops[0]) for p in pops)
+    if not (lumped and same):                        # feeders: one population at a time
+        return np.array([dq_verdict(p, grid, delay, fd, u_grid_rms, f1, operating_point_=op).stable
+                         for p, fd, op in zip(pops, fds, ops)], dtype=bool)
+    classes = [c for c, _ in pops[0]]
+    N = np.array([[c for _, c in p] for p in pops])             # (M, K)
+    lim = np.array([_det_limit(p, grid, None) for p in pops])
+    w1 = TWO_PI * ops[0].f1
+
+    def det(omega, rows=slice(None)):
+        s = 1j * np.asarray(omega, dtype=float)
+        Zg = siso_to_dq(lambda x: grid_impedance(grid, x), s, w1)
+        idx = np.arange(M)[rows]
+        total = 0.0
+        for k, inv in enumerate(classes):
+            Y = dq_responses(inv, s, [ops[j][k] for j in idx], delay)
+            total = total + N[idx, k][:, None, None, None] * Y
+        return np.linalg.det(np.eye(2) + Zg[None] @ total)
+
+    f_top = 1e5
+    feats = []
+    for j in sorted({0, M - 1}):
+        rows = slice(j, j + 1)
+        f_top = max(f_top, _settled_top(lambda w: det(w, rows)[0],
+                                        lambda w: np.full(np.size(w), lim[j]), 1e5, 0.5))
+        feats += [ft for p in (dq_port(inv, ops[j], delay, k) for k, inv in enumerate(classes))
+                  for ft in p.features()]
+    pc = phase_change(det, base_omega(feats, f_top), max_rounds=30, max_points=20_000)
+    F = pc.values
+    last = pc.omega >= pc.omega[-1] / 10
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = F[:, 1:] / F[:, :-1]
+        fine = (np.all(np.isfinite(ratio), axis=1)
+                & np.all(np.abs(np.angle(ratio)) <= np.pi / 8, axis=1)
+                & np.all(np.abs(np.log(np.abs(ratio))) <= np.log(2.0), axis=1)
+                & np.all(np.abs(F[:, last] - lim[:, None]) < 0.5 * np.abs(lim)[:, None], axis=1))
+        turns = (np.sum(np.angle(ratio), axis=1) + np.angle(lim / F[:, -1])) / np.pi
+    out = np.zeros(M, dtype=bool)
+    for j in range(M):
+        if not fine[j]:
+            out[j] = dq_verdict(pops[j], grid, delay, None, u_grid_rms, f1,
+                                operating_point_=ops[j]).stable
+            continue
+        n_ccw = int(np.rint(turns[j]))
+        rhp = [_alone_rhp(inv, ops[j], k, delay) for k, inv in enumerate(classes)]
+        diff = any(r > 0 and c > 1 for r, c in zip(rhp, N[j]))
+        out[j] = bool(sum(rhp) - n_ccw == 0 and not diff and abs(turns[j] - n_ccw) <= 0.1)
+    return out
+
+
+def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
+                       delay: str = "exact", n_max: float = 2000, feeders=None,
+                       u_grid_rms: float = U_GRID_RMS, f1: float = 50.0, tol: float = 1e-3):
+    """Critical counts of ``added`` beside ``base`` when a class has a PLL (or a dc link).
+
+    Called by :func:`criteria.critical_counts` for such classes (same parameters;
+    ``u_grid_rms`` [V rms] and ``f1`` [Hz] for the power flow).
+
+    Algorithm. The admittances depend on the count through the operating point, so
+    the boundaries are not the closed-form ``n = q(w)`` of :mod:`criteria.boundaries`:
+
+    1. the power-flow limit ``feasible_up_to`` (:func:`feasible_count`): above it the
+       set-points cannot be supplied; those counts are infeasible, never stable, and
+       nothing is searched there;
+    2. a verdict at ``N = 1e-3`` (``stable_at_start``) and at every whole count up to
+       ``min(n_max, feasible_up_to)``: ``"nyquist"``, the dq generalized Nyquist
+       criterion with all counts on one shared frequency grid (:func:`_shared_verdicts`);
+       ``"poles"``, :func:`dq_pole_verdict` (Pade delay);
+    3. each change of verdict between neighbours bisected in continuous ``N`` to
+       ``tol`` inverters (with the same method); the boundary is the bracket's middle.
+
+    Two boundaries within one inverter of each other (a stable or unstable window
+    narrower than one count) are not resolved. The evidence of each boundary, from the
+    Nyquist verdict on the stable side of the final bracket: the frequency of the
+    critical mode in the dq frame (a dq frequency ``f`` is ``f1 -+ f`` in the
+    stationary frame; ``"poles"``: ``|Im p| / 2 pi`` of the rightmost pole on the
+    unstable side) and its channel, ``"d"``, ``"q"`` or ``"symmetric"``.
+
+    Returns
+    -------
+    Boundaries
+        With ``frequencies`` in the dq frame [Hz], ``channels``, ``feasible_up_to``
+        and a ``note`` that says how they were found.
+    """
+    from .boundaries import Boundaries, _alone_instability
+    if method not in ("nyquist", "poles"):
+        raise ValueError(f"method {method!r} has no model of the PLL; classes with a PLL need "
+                         "method='nyquist' or 'poles'")
+    if method == "poles":
+        from impedance.statespace import rational_delay_order
+        rational_delay_order(delay)
+        if feeders is not None and any(f is not None for f in feeders):
+            raise ValueError("method 'poles' cannot represent class feeders for dq classes; "
+                             "use method='nyquist'")
+    tol = float(tol)
+    if not (np.isfinite(tol) and 0 < tol <= 0.1):
+        raise ValueError(f"tol must be in (0, 0.1] inverters, got {tol!r}")
+    base = [(c, float(n)) for c, n in base]
+    n_max = float(n_max)
+    common = dict(method=f"{method} (dq)", delay=delay, n_max=n_max)
+    # classes unstable alone (without a dc link the siso criterion's count, twice)
+    alone = []
+    for inv, n in base:
+        if n > 0 and inv.dc_link is None:
+            a = _alone_instability(method, inv.replace(pll=None), delay, {}, "base", n)
+            if a is not None:
+                alone.append(a)
+    if any(a.count > 1 for a in alone):
+        return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
+                          unstable_alone=tuple(alone), unstable_above=0.0, **common,
+                          note="a base class is unstable alone: every count is unstable")
+    unstable_above = float("inf")
+    if added.dc_link is None:
+        a = _alone_instability(method, added.replace(pll=None), delay, {}, "added")
+        if a is not None:
+            alone.append(a)
+            same = sum(n for inv, n in base if inv == added) if feeders is None else 0.0
+            unstable_above = max(0.0, 1.0 - same)
+    feasible = feasible_count(base, added, grid, n_max, feeders, u_grid_rms, f1)
+    top = min(n_max, unstable_above, feasible)
+    how = (f"dq {method}: verdicts at every whole count up to {int(np.floor(top))}, each "
+           f"change bisected to {tol:g} inverters; frequencies in the dq frame")
+    if np.isfinite(feasible):
+        how += (f"; power flow infeasible above N = {feasible:.4g} (the set-points cannot be "
+                "transferred): those counts are never stable")
+    kw = dict(unstable_alone=tuple(alone), unstable_above=unstable_above,
+              feasible_up_to=feasible, **common)
+    if top <= 0:
+        return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
+                          note=how, **kw)
+
+    def verdicts(counts):
+        if method == "nyquist":
+            return _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1)
+        out = []
+        for n in counts:
+            pop, _ = _population(base, added, n, None)
+            out.append(dq_pole_verdict(pop, grid, delay, None, u_grid_rms, f1).stable)
+        return np.array(out, dtype=bool)
+
+    start = min(1e-3, top / 2)
+    grid_n = np.concatenate([[start], np.arange(1.0, np.floor(top) + 1.0)])
+    ok = verdicts(grid_n)
+    counts, freqs, chans = [], [], []
+    for i in np.nonzero(ok[:-1] != ok[1:])[0]:
+        lo, hi = float(grid_n[i]), float(grid_n[i + 1])
+        s_lo = bool(ok[i])
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            if bool(verdicts([mid])[0]) == s_lo:
+                lo = mid
+            else:
+                hi = mid
+        stable_side, unstable_side = (lo, hi) if s_lo else (hi, lo)
+        pop, fd = _population(base, added, stable_side, feeders)
+        v = dq_verdict(pop, grid, "exact" if method == "poles" else delay, fd, u_grid_rms, f1)
+        f = v.critical_frequency
+        if method == "poles":
+            pop, _ = _population(base, added, unstable_side, None)
+            pv = dq_pole_verdict(pop, grid, delay, None, u_grid_rms, f1)
+            f = float(abs(pv.poles[np.argmax(pv.poles.real)].imag) / TWO_PI)
+        counts.append(0.5 * (lo + hi))
+        freqs.append(float(f))
+        chans.append(v.channel)
+    return Boundaries(counts=tuple(counts), frequencies=tuple(freqs), stable_at_start=bool(ok[0]),
+                      candidates=tuple(counts), channels=tuple(chans), note=how, **kw)

@@ -87,7 +87,7 @@ from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote
 from .statespace import _I2, _class_block, _resonance, rational_delay_order
 
-__all__ = ["dq_admittance", "dq_response", "dq_port", "PLLPort", "pll_statespace",
+__all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
            "DQStateSpace", "dq_population_poles", "rotation"]
 
 TWO_PI = 2 * np.pi
@@ -137,31 +137,51 @@ def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int =
     """dq admittance (module docstring) at complex ``s`` [rad/s]: shape ``s.shape + (2, 2)`` [S]."""
     _check_model(inv)
     check_delay_model(delay)
-    pt = _point(inv, point, index)
+    return dq_responses(inv, s, [_point(inv, point, index)], delay)[0]
+
+
+def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
+    """:func:`dq_response` of one class at many operating points at once (one
+    evaluation of the current loop, shared): shape ``(len(points),) + s.shape + (2, 2)``
+    [S]. ``points``: ClassPoints of one fundamental frequency."""
+    _check_model(inv)
+    check_delay_model(delay)
+    pts = list(points)
+    if not pts or any(not isinstance(p, ClassPoint) for p in pts):
+        raise ValueError("points must be a non-empty sequence of ClassPoint")
+    f1 = pts[0].f1
+    if any(p.f1 != f1 for p in pts):
+        raise ValueError("points must share one fundamental frequency f1")
     s = np.asarray(s, dtype=complex)
-    w1 = TWO_PI * pt.f1
-    sp, sm = s + 1j * w1, s - 1j * w1
-    both = norton(inv, np.stack([sp, sm]), delay)
-    out = np.empty(s.shape + (2, 2), dtype=complex)
+    w1 = TWO_PI * f1
+    both = norton(inv, np.stack([s + 1j * w1, s - 1j * w1]), delay)
+    Y0 = np.empty(s.shape + (2, 2), dtype=complex)
     yp, ym = both.Y_pv[0], both.Y_pv[1]
-    out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)              # siso_to_dq, inlined
-    out[..., 0, 1] = 0.5j * (yp - ym)
-    out[..., 1, 0] = -out[..., 0, 1]
+    Y0[..., 0, 0] = Y0[..., 1, 1] = 0.5 * (yp + ym)                # siso_to_dq, inlined
+    Y0[..., 0, 1] = 0.5j * (yp - ym)
+    Y0[..., 1, 0] = -Y0[..., 0, 1]
     if inv.pll is None and inv.dc_link is None:
-        return out
+        return np.broadcast_to(Y0, (len(pts),) + Y0.shape).copy()
     hp, hm = both.H_pv[0], both.H_pv[1]
     Ha, Hb = 0.5 * (hp + hm), 0.5j * (hp - hm)                      # H0 = [[Ha, Hb], [-Hb, Ha]]
     if inv.pll is not None:
-        Istar = reference_current(inv, pt, delay)
-        rd, rq = -Istar.imag, Istar.real
-        g = inv.pll.response(s) / pt.U
-        out[..., :, 1] -= np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
-    if inv.dc_link is not None:
-        out = _dc_link_term(inv, pt, s, out, Ha, Hb)
-    if pt.angle == 0:
-        return out
-    T = rotation(pt.angle)                                          # step 6 (Y0 commutes)
-    return T @ out @ T.T
+        nt1 = norton(inv, np.array([1j * w1]), delay)              # step 2, shared
+        G = inv.pll.response(s)
+    out = np.empty((len(pts),) + Y0.shape, dtype=complex)
+    for k, pt in enumerate(pts):
+        Y = Y0.copy()
+        if inv.pll is not None:
+            Istar = complex((pt.current + nt1.Y_pv[0] * pt.U) / nt1.H_pv[0])
+            rd, rq = -Istar.imag, Istar.real
+            g = G / pt.U
+            Y[..., :, 1] -= np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
+        if inv.dc_link is not None:
+            Y = _dc_link_term(inv, pt, s, Y, Ha, Hb)
+        if pt.angle != 0:
+            T = rotation(pt.angle)                                  # step 6 (Y0 commutes)
+            Y = T @ Y @ T.T
+        out[k] = Y
+    return out
 
 
 def _dc_link_term(inv, pt, s, Y, Ha, Hb):
