@@ -14,7 +14,21 @@ Axes (names of ``axes=``):
   (fixes the split; without it ``Ssc`` keeps the X/R of ``grid``); ``SCR`` =
   ``Ssc / rating`` with the plant rating ``rating=`` [W]. At most one of
   ``L``, ``Ssc``, ``SCR`` and one of ``R``, ``XR``;
-- ``N_base<k>``: the count of base class ``k`` (0-based, order of ``base``).
+- ``N_base<k>``: the count of base class ``k`` (0-based, order of ``base``);
+- ``pll_bandwidth`` [Hz]: the natural frequency of the added class's PLL
+  (:meth:`impedance.Inverter.with_pll`, keeping its damping, 0.707 if it had none).
+
+Classes with a PLL (issue 11). When a class of a cell has a PLL (or a dc link)
+the admittances depend on the count through the operating point, so the
+batched closed form does not apply: each such cell is solved by the dq
+boundary search, :func:`criteria.critical_counts` ->
+:func:`criteria.dq.dq_critical_counts` (verdicts at every whole count up to
+the power-flow limit, then bisection), one cell after another in chunks of at
+most ``DQ_CHUNK`` cells (so ``progress`` reports as it goes; a 10 x 10 map
+takes seconds). Those maps add ``feasible_up_to`` (the power-flow limit per
+cell; the hosting count never exceeds it) and their ``crossing_frequency`` is in
+the dq frame (``attrs["frequency_frame"] = "dq"``). ``margin=`` is not
+available for them (ValueError).
 
 Scanned classes (issue 9). ``added`` and base classes may be
 :class:`impedance.scan.Scan` admittances (or other admittance ports), and the
@@ -54,6 +68,8 @@ GRID_AXES = {"L": ("H", "grid inductance"), "R": ("Ohm", "grid resistance"),
              "XR": ("1", "grid X/R ratio at f_grid"),
              "SCR": ("1", "short-circuit ratio Ssc / plant rating")}
 CONNECT_TIMEOUT = "5s"
+DQ_CHUNK = 10       #: cells per chunk of a map with PLL classes (solved one by one)
+PLL_AXES = {"pll_bandwidth": ("Hz", "PLL natural frequency of the added class")}
 
 
 def short_circuit_power(grid: Grid, voltage: float = 270.0, f_grid: float = 50.0) -> float:
@@ -83,7 +99,7 @@ def _check_axes(axes, n_base, rating):
         raise ValueError("axes must be a non-empty dict of name -> 1-D array")
     fields = [f for f in _INVERTER_FIELDS]
     known = fields + [f"all_{f}" for f in fields] + list(GRID_AXES) \
-        + [f"N_base{k}" for k in range(n_base)]
+        + [f"N_base{k}" for k in range(n_base)] + list(PLL_AXES)
     out = {}
     for name, values in axes.items():
         if name not in known:
@@ -92,7 +108,7 @@ def _check_axes(axes, n_base, rating):
         if v.ndim != 1 or v.size == 0 or not np.all(np.isfinite(v)):
             raise ValueError(f"axis {name!r} must be a non-empty 1-D array of finite numbers, "
                              f"got {values!r}")
-        if name in ("Ssc", "SCR", "XR") and np.any(v <= 0):
+        if name in ("Ssc", "SCR", "XR", "pll_bandwidth") and np.any(v <= 0):
             raise ValueError(f"axis {name!r} must be positive, got {v[v <= 0][0]!r}")
         if name.startswith("N_base") or name in ("L", "R"):
             if np.any(v < 0):
@@ -207,13 +223,38 @@ def _perturb(inv, draws, spread, s, k):
         raise ValueError(f"spread {spread} makes a parameter non-physical in draw {s}: {e}") from None
 
 
+def _is_dq(problem) -> bool:
+    """A class of the problem has a PLL or a dc link (operating-point dependent)."""
+    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None)
+               for c in [c for c, _ in problem.base] + [problem.added])
+
+
 def _solve_chunk(problems, delay, margin):
     """One chunk through the batched solver, as plain arrays (picklable)."""
+    if any(_is_dq(p) for p in problems):
+        return _solve_dq_chunk(problems, delay)
     b = solve_boundaries(problems, delay=delay, margin=margin)
     alone_f = np.array([r[0].frequency if r else np.nan for r in b.unstable_alone])
     flag = np.array([bool(r) for r in b.unstable_alone])
     return (b.counts, b.frequencies, b.stable_at_start, flag, alone_f, b.margin_count,
-            b.unstable_above)
+            b.unstable_above, np.full(len(problems), np.inf))
+
+
+def _solve_dq_chunk(problems, delay):
+    """Cells with PLL classes, one dq boundary search each (module docstring)."""
+    from .boundaries import critical_counts
+    bs = [critical_counts(p.base, p.added, p.grid, delay=delay, n_max=p.n_max, feeders=p.feeders)
+          for p in problems]
+    B = max([len(b) for b in bs] + [1])
+    counts, freqs = np.full((len(bs), B), np.nan), np.full((len(bs), B), np.nan)
+    for i, b in enumerate(bs):
+        counts[i, :len(b)] = b.counts
+        freqs[i, :len(b)] = b.frequencies
+    alone_f = np.array([b.unstable_alone[0].frequency if b.unstable_alone else np.nan for b in bs])
+    return (counts, freqs, np.array([b.stable_at_start for b in bs]),
+            np.array([bool(b.unstable_alone) for b in bs]), alone_f,
+            np.full(len(bs), np.nan), np.array([b.unstable_above for b in bs]),
+            np.array([b.feasible_up_to for b in bs]))
 
 
 def _run(chunks, delay, margin, scheduler, progress):
@@ -390,10 +431,14 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
     S = int(samples) if samples is not None else 0
     classes = [inv for inv, _ in base] + [added]
     _check_scan_axes(ax, classes, grid, spread)
+    if "pll_bandwidth" in ax and not isinstance(added, Inverter):
+        raise ValueError(f"axis 'pll_bandwidth' needs a model added class (Inverter), got "
+                         f"{type(added).__name__}")
     draws = _draws(spread, S, len(classes), seed) if S else {}
     names = list(ax)
     shape = tuple(ax[n].size for n in names)
-    inv_ax = [n for n in names if n in _INVERTER_FIELDS or n.startswith("all_")]
+    inv_ax = [n for n in names if n in _INVERTER_FIELDS or n.startswith("all_")
+              or n in PLL_AXES]
     grid_ax = [n for n in names if n in GRID_AXES]
     grids, invs = {}, {}
     problems = []
@@ -406,22 +451,31 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
             ik = (s,) + tuple(v[n] for n in inv_ax)
             if ik not in invs:
                 every = {n[4:]: v[n] for n in inv_ax if n.startswith("all_")}
-                own = {n: v[n] for n in inv_ax if not n.startswith("all_")}
+                own = {n: v[n] for n in inv_ax if not n.startswith("all_") and n not in PLL_AXES}
                 cl = [c.replace(**every) if every else c for c in classes]
                 cl[-1] = cl[-1].replace(**own) if own else cl[-1]
+                if "pll_bandwidth" in v:
+                    pll = cl[-1].pll
+                    cl[-1] = cl[-1].with_pll(v["pll_bandwidth"],
+                                             0.707 if pll is None else pll.damping)
                 invs[ik] = [c if s < 0 else _perturb(c, draws, spread, s, k)
                             for k, c in enumerate(cl)]
             cl = invs[ik]
             b = tuple((c, v.get(f"N_base{k}", n)) for k, (c, (_, n)) in enumerate(zip(cl, base)))
             problems.append(BoundaryProblem(b, cl[-1], grids[gk], None, n_max))
-    chunks = [problems[i:i + chunk_size] for i in range(0, len(problems), chunk_size)]
+    dq = any(_is_dq(p) for p in problems)
+    if dq and margin is not None:
+        raise ValueError("margin= is not available for classes with a PLL (dq models)")
+    step = min(chunk_size, DQ_CHUNK) if dq else chunk_size
+    chunks = [problems[i:i + step] for i in range(0, len(problems), step)]
     res = _run(chunks, delay, margin, scheduler, progress)
     B = max(r[0].shape[1] for r in res)
     counts, freqs = _pad([r[0] for r in res], B), _pad([r[1] for r in res], B)
     stable0 = np.concatenate([r[2] for r in res])
     flag, alone_f = np.concatenate([r[3] for r in res]), np.concatenate([r[4] for r in res])
     above = np.concatenate([r[6] for r in res])
-    low, high = _bands(counts, stable0, np.minimum(n_max, above))
+    feasible = np.concatenate([r[7] for r in res])
+    low, high = _bands(counts, stable0, np.minimum(np.minimum(n_max, above), feasible))
     # every count 1..hosting is stable (0 when one inverter is not)
     with np.errstate(invalid="ignore"):
         has_one = (low <= 1) & (high >= 1)
@@ -453,6 +507,9 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         "alone_frequency": (dims, at(alone_f),
                             {"units": "Hz", "long_name": "mode of the class unstable alone"}),
     }
+    if dq:
+        data["feasible_up_to"] = (dims, at(feasible), dict(one, long_name=(
+            "largest count with a power-flow solution (inf: all up to n_max)")))
     if margin is not None:
         mc = np.concatenate([r[5] for r in res])
         hm = np.where(np.isfinite(mc), np.minimum(hosting, np.ceil(mc - 1e-9) - 1), hosting)
@@ -473,6 +530,9 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
              "added": _class_text(added),
              "base": "; ".join(f"{_class_text(inv)}:{n:g}" for inv, n in base),
              "axes_apply_to": "inverter fields: added class; all_<field>: every class"}
+    if dq:
+        attrs["frequency_frame"] = "dq"
+        attrs["method"] = "nyquist (dq, per cell)"
     if rating is not None:
         attrs["rating"] = float(rating)
     if seed is not None:
@@ -489,6 +549,8 @@ def _pairs(base) -> bool:
 
 
 def _axis_attrs(name):
+    if name in PLL_AXES:
+        return {"units": PLL_AXES[name][0], "long_name": PLL_AXES[name][1]}
     if name in GRID_AXES:
         return {"units": GRID_AXES[name][0], "long_name": GRID_AXES[name][1]}
     if name.startswith("N_base"):
