@@ -265,6 +265,14 @@ def _run_reproduction(plant_path, variants, progress) -> Reproduction:
     zp = next(p for p in problems if p.table == "II" and p.added.Td == 0)
     zero = zero_delay_evidence(inverter, zp.paper_lower, zp.paper_upper)
     timings["zero_delay"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    _progress(progress, "weak grid: a small PLL and power-flow study (issue 11)")
+    from .weakgrid import DELAYS, weakgrid_study
+    extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]),
+                                        ssc=np.geomspace(2e6, 60e6, 6), bandwidths=(5.0, 50.0),
+                                        delays=DELAYS, examples=False)
+    timings["weakgrid"] = time.perf_counter() - t
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,

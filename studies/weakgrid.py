@@ -42,6 +42,7 @@ from impedance.operating_point import operating_point
 from impedance.pll_simulation import simulate_pll
 
 __all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", "register",
+           "report_section",
            "SSC", "BANDWIDTHS", "DELAYS"]
 
 SSC = np.geomspace(2e6, 60e6, 10)          #: default short-circuit powers [VA]
@@ -72,25 +73,26 @@ def power_flow_limit(inv, grid, n_max: int = 100_000) -> int:
     return lo
 
 
-def pll_limit(inv, grid, n_feasible: int, delay: str = "pade6") -> tuple[int | None, str]:
-    """First unstable whole count of ``inv`` (with its PLL) up to ``n_feasible`` and the
-    channel of its mode (module docstring), or ``(None, "")``."""
+def pll_limit(inv, grid, n_feasible: int, delay: str = "pade6") -> tuple:
+    """First unstable whole count of ``inv`` (with its PLL) up to ``n_feasible``, the
+    channel of its mode and its frequency in the dq frame [Hz] (module docstring), or
+    ``(None, "", nan)``."""
     def poles_stable(n):
         op = operating_point([(inv, n)], grid)
         return bool(np.all(dq_population_poles([(inv, n)], grid, op, delay).real < 0))
 
     first = next((n for n in range(1, n_feasible + 1) if not poles_stable(n)), None)
     if first is None:
-        return None, ""
+        return None, "", math.nan
     v = dq_verdict([(inv, first)], grid)
     below = first == 1 or dq_verdict([(inv, first - 1)], grid).stable
     if v.stable or not below:               # Pade and exact delay disagree: Nyquist decides
         first = next((n for n in range(max(first - 3, 1), n_feasible + 1)
                       if not dq_verdict([(inv, n)], grid).stable), None)
         if first is None:
-            return None, ""
+            return None, "", math.nan
         v = dq_verdict([(inv, first)], grid)
-    return first, v.channel
+    return first, v.channel, v.critical_frequency
 
 
 @dataclass
@@ -121,6 +123,9 @@ class WeakGridResult:
         [W]
     seconds : float
         Computing time [s].
+    mode_frequency : ndarray, shape (bandwidth, delay, ssc)
+        Frequency of the unstable mode at the PLL limit, in the dq frame [Hz]
+        (NaN where there is none).
     cases : dict
         Stable and unstable example cases for the atlases.
     """
@@ -136,6 +141,7 @@ class WeakGridResult:
     rating: float
     n_max: float
     seconds: float = 0.0
+    mode_frequency: np.ndarray = None
     cases: dict = field(default_factory=dict, repr=False)
 
     def to_dataset(self):
@@ -150,6 +156,10 @@ class WeakGridResult:
                                 {"units": "1", "long_name": "first critical count without PLL (paper's model)"}),
              "pll_limit": (dims3, self.pll,
                            {"units": "1", "long_name": "first unstable count with the PLL (dq model)"}),
+             "pll_mode_frequency": (dims3, np.full(self.pll.shape, np.nan)
+                                    if self.mode_frequency is None else self.mode_frequency,
+                                    {"units": "Hz", "long_name": "dq-frame frequency of the "
+                                                                 "unstable mode at the PLL limit"}),
              "hosting_capacity": (dims3, self.hosting.astype(float),
                                   {"units": "1", "long_name": "largest stable feasible count"}),
              "binding": (dims3, np.vectorize(code.get)(self.binding).astype(np.int8),
@@ -224,15 +234,16 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     shape = (bws.size, tds.size, ssc.size)
     pll = np.full(shape, np.nan)
     chan = np.full(shape, "", dtype=object)
+    fmode = np.full(shape, np.nan)
     for b, bw in enumerate(bws):
         if progress:
             progress(f"PLL limits, {bw:g} Hz")
         for d, td in enumerate(tds):
             model = inverter.with_delay(float(td)).with_pll(float(bw))
             for s, g in enumerate(grids):
-                n, c = pll_limit(model, g, int(pf[s]))
+                n, c, fm = pll_limit(model, g, int(pf[s]))
                 if n is not None:
-                    pll[b, d, s], chan[b, d, s] = n, c
+                    pll[b, d, s], chan[b, d, s], fmode[b, d, s] = n, c, fm
     h_harm = np.where(np.isnan(harm), np.inf, np.floor(harm))[None]
     h_pll = np.where(np.isnan(pll), np.inf, pll - 1)
     hosting = np.minimum(np.minimum(h_pll, h_harm), pf[None, None, :]).astype(int)
@@ -240,7 +251,7 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
                        np.where(h_harm <= pf, "harmonic", "power flow")).astype(object)
     res = WeakGridResult(ssc=ssc, bandwidths=bws, delays=tds, power_flow=pf, harmonic=harm,
                          pll=pll, channel=chan, hosting=hosting, binding=binding,
-                         rating=inverter.rating, n_max=n_max)
+                         rating=inverter.rating, n_max=n_max, mode_frequency=fmode)
     if examples:
         res.cases = _example_cases(res, inverter, grids)
     res.seconds = time.perf_counter() - t0
@@ -284,6 +295,48 @@ def _example_cases(res, inverter, grids):
         cases["runs"].append({"count": n, "stable": v.stable, "Y": Y, "loci": lam, "pole": p,
                               "verdict": v, "sim": sim})
     return cases
+
+
+def report_section(res, inverter, grid) -> list[str]:
+    """Lines of the reproduction report's section "Weak grid: PLL and power-flow limits"
+    from a (small) study ``res`` and the power-flow limit of ``inverter`` on ``grid``
+    (the calibrated grid of the reproduction)."""
+    from criteria.dq import feasible_count
+    binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
+    n_pf = feasible_count([], inverter.replace(pll=None), grid, 1e6)
+    f = res.mode_frequency
+    f = f[np.isfinite(f)] if f is not None else np.array([])
+    lines = ["## Weak grid: PLL and power-flow limits (issue 11)", "",
+             f"Beyond the paper: the same inverter with an SRF-PLL (damping 0.707) at rated "
+             f"power ({res.rating / 1e3:g} kW, unity power factor), on purely inductive grids of "
+             f"{res.ssc.min() / 1e6:.3g}-{res.ssc.max() / 1e6:.3g} MVA at 270 V, PLL "
+             + ", ".join(f"{b:g}" for b in res.bandwidths) + " Hz, delays "
+             + ", ".join(f"{d * 1e6:g}" for d in res.delays) + " us "
+             f"({res.binding.size} cases, {res.seconds:.1f} s; `pvhosting weakgrid` computes "
+             "the full study with figures). Which limit binds: "
+             + ", ".join(f"{k} {v}" for k, v in binds.items()) + ".", ""]
+    lines.append(f"- **Power flow.** The paper's counts (tens to hundreds of inverters on one "
+                 f"bus) cannot be supplied at rated power: on the calibrated grid "
+                 f"(L = {grid.L * 1e6:.3g} uH) the power flow has no solution above "
+                 f"N = {n_pf:.3g} inverters (P_max = 3 E^2 / (2 X)), far below Table II's "
+                 "boundaries. The paper's model has no operating point (its admittance does not "
+                 "depend on the set-point), so its boundaries say nothing about whether the grid "
+                 "can carry the power.")
+    if f.size:
+        lines.append(f"- **PLL.** Where the PLL binds, the critical mode lies at "
+                     f"{f.min():.0f}-{f.max():.0f} Hz in the dq frame (channel "
+                     + ", ".join(sorted({c for c in res.channel.ravel() if c})) + "), "
+                     "not sub-synchronous: with the paper's inverter the PLL destabilizes a mode "
+                     "in the band of the delay-driven harmonic modes at lower counts, rather than "
+                     "a slow mode; a faster PLL binds earlier, and a 5 Hz PLL not before the "
+                     "power-flow limit.")
+    lines += ["", "| PLL [Hz] | Td [us] | Ssc [MVA] | hosting | binds |", "|---|---|---|---|---|"]
+    for b, bw in enumerate(res.bandwidths):
+        for d, td in enumerate(res.delays):
+            for s, ssc in enumerate(res.ssc):
+                lines.append(f"| {bw:g} | {td * 1e6:g} | {ssc / 1e6:.3g} | "
+                             f"{res.hosting[b, d, s]} | {res.binding[b, d, s]} |")
+    return lines + [""]
 
 
 def _report(res, figures) -> str:
@@ -345,17 +398,42 @@ def register(sub, parser_class, add_plant_options, plant_loader):
     p.add_argument("--output", default="weakgrid", help="output directory (default: %(default)s)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier pvhosting weakgrid in --output (never other files)")
+    p.add_argument("--ssc", default=None, metavar="MVA,...",
+                   help="short-circuit powers [MVA], comma-separated (default 10 from 2 to 60)")
+    p.add_argument("--bandwidths", default=None, metavar="HZ,...",
+                   help="PLL natural frequencies [Hz], comma-separated (default 5,20,50)")
+    p.add_argument("--delays", default=None, metavar="US,...",
+                   help="total delays [us], comma-separated (default 67.5,75,82.5)")
+    p.add_argument("--no-examples", action="store_true",
+                   help="skip the example case (dq Bode, Nyquist and waveform figures)")
     add_plant_options(p)
     p.set_defaults(func=lambda args: _cmd_weakgrid(args, plant_loader))
 
 
+def _numbers(text, option, scale, default):
+    """``"1,2.5"`` -> array of floats times ``scale``; ValueError naming the option."""
+    if text is None:
+        return default
+    try:
+        v = np.array([float(x) for x in text.split(",")]) * scale
+    except ValueError:
+        raise ValueError(f"{option} must be comma-separated numbers, got {text!r}") from None
+    if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ValueError(f"{option} must be positive finite numbers, got {text!r}")
+    return v
+
+
 def _cmd_weakgrid(args, plant_loader):
     from .output import prepare_output, staged_output
+    ssc = _numbers(args.ssc, "--ssc", 1e6, SSC)
+    bws = _numbers(args.bandwidths, "--bandwidths", 1.0, BANDWIDTHS)
+    tds = _numbers(args.delays, "--delays", 1e-6, DELAYS)
     out = prepare_output(args.output, args.overwrite)
     plant, inverter, _ = plant_loader(args)
     if args.LT is None:
         inverter = inverter.replace(LT=plant["LT"])
-    res = weakgrid_study(inverter)
+    res = weakgrid_study(inverter, ssc=ssc, bandwidths=bws, delays=tds,
+                         examples=not args.no_examples)
     with staged_output(out, "weakgrid", args.overwrite) as tmp:
         names = write_study(res, Path(tmp))
     binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
