@@ -66,6 +66,48 @@ Derivation, step by step
    (``P < 0``) ``Y_dd`` itself is negative. Without the loop ``Y_dd -> Y0_dd``,
    the current source's near-zero conductance.
 
+8. PCC-voltage feed-forward (:class:`impedance.pll.FeedForward`, optional).
+   The measured port voltage ``v`` (the PCC, the voltage the PLL measures;
+   with ``LT = 0`` also the filter terminal) is added to the modulator command
+   in the stationary frame, ``m += g H_ff(s) v / kpwm``, so the bridge
+   voltage of Fig. 2 gets ``+ F(s) v`` with ``F = g G_d(s) H_ff(s)``
+   (``H_ff = 1`` or ``1 / (1 + s / wc)``). The circuit is linear: by
+   superposition the extra bridge voltage adds ``X_pv(s) F(s) v`` to ``i``,
+   where ``X_pv`` is the current per unit bridge voltage of the closed
+   current loop on a stiff port. From the denominator of eqs. 8-9,
+   ``den = G_d kpwm (kd s^2 + wr^2 G_c) + L1 s (s^2 + wres^2)``, on the
+   filter terminal ``X = wr^2 / den`` (the bare LCL's ``1 / (L1 L2 Cf s^3 +
+   (L1 + L2) s)`` closed by the loop; ``G = X kpwm G_d G_c`` is eq. 8);
+   behind ``LT`` (eqs. 6-7, the terminal voltage ``v + LT s i``)
+   ``X_pv = X / (1 + Y_eq LT s)``. Hence
+
+       H_pv unchanged,    Y_pv,ff(s) = Y_pv(s) - g G_d(s) H_ff(s) X_pv(s),
+
+   with ``LT = 0``: ``Y_eq,ff = (q + G_d c - g G_d H_ff wr^2) / den``
+   (``q = (L1/L2) s^2 + wr^2``, ``c = kpwm kd s / L2``). With ``g = 1``,
+   no delay and no filter the ``wr^2`` of ``q`` cancels: ``Y -> (L1/L2 s^2 +
+   c) / den``, which vanishes like ``s`` where ``den`` is dominated by
+   ``kpwm wr^2 G_c`` -- the feed-forward removes the grid voltage from the
+   loop. With a delay the cancellation is only ``1 - G_d H_ff``, small at
+   low frequency but a phase-shifted copy of the voltage where ``w Td`` is
+   not small: the standard result that full grid-voltage feed-forward
+   reshapes the output admittance of an LCL-filtered inverter, and that the
+   delay makes the reshaped admittance non-passive in a band (X. Wang,
+   X. Ruan, S. Liu, C. K. Tse, "Full feedforward of grid voltage for
+   grid-connected inverter with LCL filter to suppress current distortion
+   due to grid voltage harmonics", IEEE TPEL 25(12) 2010; D. Yang, X. Ruan,
+   H. Wu, "Impedance shaping of the grid-connected inverter with LCL filter
+   to improve its adaptability to the weak grid condition", IEEE TPEL
+   29(11) 2014). In the
+   rotating frame it is one more frame-symmetric term of step 1 (``Y0``
+   built from ``Y_pv,ff``), which also enters ``I*`` (step 2); the PLL and
+   dc-link terms (steps 5, 7) are unchanged, since the feed-forward uses the
+   measured ``v`` in the stationary frame, not the PLL angle, and the
+   modulator's ``Vdc`` compensation keeps ``kpwm`` fixed. The state-space
+   model adds, per axis, ``g y_ff`` to the command before the delay, with
+   ``y_ff = v`` or the filter's state ``y' = wc (v - y) -+ w1 y`` (rotating
+   frame); the simulation adds ``g y_ff`` (stationary frame) likewise.
+
 The state-space model (:func:`pll_statespace`) is the second derivation: the
 circuit's states of :func:`impedance.inverter_statespace` in the rotating
 frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
@@ -80,15 +122,17 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .delay import check_delay_model
-from .inverter import norton
+from .delay import _delay, check_delay_model
+from .inverter import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote
-from .statespace import _I2, _class_block, _resonance, rational_delay_order
+from .statespace import _I1, _I2, _class_block, _resonance, pade_realization, \
+    rational_delay_order
 
 __all__ = ["dq_admittance", "dq_response", "dq_port", "PLLPort", "pll_statespace",
-           "DQStateSpace", "dq_population_poles", "rotation"]
+           "DQStateSpace", "dq_population_poles", "rotation", "bridge_current_gain",
+           "feedforward_norton", "feedforward_admittance"]
 
 TWO_PI = 2 * np.pi
 
@@ -127,9 +171,44 @@ def _dc_source_slope(inv: Inverter, point: ClassPoint) -> float:
     return 0.0 if inv.dc_link.source == "power" else point.power.real / dc_operating_voltage(inv)
 
 
+def bridge_current_gain(inv: Inverter, s, delay: str = "exact") -> np.ndarray:
+    """``X_pv(s)``: port current per unit of a voltage added at the bridge, with the
+    current loop closed and the port short-circuited [S] (module docstring, step 8)."""
+    check_delay_model(delay)
+    s = np.asarray(s, dtype=complex)
+    Gd = _delay(s, inv.Td, delay)
+    wr2 = 1.0 / (inv.L2 * inv.Cf)
+    wres2 = (inv.L1 + inv.L2) / (inv.L1 * inv.L2 * inv.Cf)
+    den = Gd * inv.kpwm * (inv.kd * s * s + wr2 * pr_controller(inv, s)) \
+        + inv.L1 * s * (s * s + wres2)
+    X = wr2 / den
+    if inv.LT == 0:
+        return X
+    return X / (1.0 + norton(inv, s, delay).Y_eq * inv.LT * s)
+
+
+def feedforward_norton(inv: Inverter, s, delay: str = "exact") -> Norton:
+    """Eqs. 6-9 with the PCC-voltage feed-forward of ``inv`` (module docstring,
+    step 8): ``Y_pv - g G_d H_ff X_pv``; ``G``, ``Y_eq`` (without the
+    feed-forward) and ``H_pv`` as eqs. 6-9. Without ``inv.feedforward``: eqs. 6-9."""
+    nt = norton(inv, s, delay)
+    ff = inv.feedforward
+    if ff is None or ff.gain == 0:
+        return nt
+    s = np.asarray(s, dtype=complex)
+    F = _delay(s, inv.Td, delay) * ff.response(s)
+    return nt._replace(Y_pv=nt.Y_pv - F * bridge_current_gain(inv, s, delay))
+
+
+def feedforward_admittance(inv: Inverter, s, delay: str = "exact") -> np.ndarray:
+    """Stationary-frame (siso) Norton admittance with the feed-forward at ``s``
+    [rad/s], ``Y_pv,ff`` [S] (module docstring, step 8)."""
+    return feedforward_norton(inv, s, delay).Y_pv
+
+
 def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
     """``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` [A] (module docstring, step 2)."""
-    nt = norton(inv, np.array([1j * TWO_PI * point.f1]), delay)
+    nt = feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay)
     return complex((point.current + nt.Y_pv[0] * point.U) / nt.H_pv[0])
 
 
@@ -141,7 +220,7 @@ def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int =
     s = np.asarray(s, dtype=complex)
     w1 = TWO_PI * pt.f1
     sp, sm = s + 1j * w1, s - 1j * w1
-    both = norton(inv, np.stack([sp, sm]), delay)
+    both = feedforward_norton(inv, np.stack([sp, sm]), delay)
     out = np.empty(s.shape + (2, 2), dtype=complex)
     yp, ym = both.Y_pv[0], both.Y_pv[1]
     out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)              # siso_to_dq, inlined
@@ -284,7 +363,8 @@ class DQStateSpace:
     ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
     states of :func:`impedance.inverter_statespace`, d then q, then
     ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``, then with a dc
-    link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``.
+    link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``, then with a
+    filtered feed-forward its two filter states ``/ V_b`` (d, q).
     """
     A: np.ndarray
     B: np.ndarray
@@ -318,7 +398,8 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,
     ``xi' = wn^2 e`` with ``e = v_q / U - dtheta``, and the reference
     ``i* = I* + j I* dtheta``; a dc link adds ``dVdc`` and its PI's integral
-    (module docstring, step 7).
+    (module docstring, step 7); the feed-forward adds ``g v`` (or ``g y``, a
+    first-order filter's two states) to the command before the delay (step 8).
 
     Parameters
     ----------
@@ -377,6 +458,8 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         B[xi, 1] = wn**2 * Vb / pt.U
     else:
         A[th, th] = A[xi, xi] = -1.0        # decoupled, stable: no PLL
+    if inv.feedforward is not None and inv.feedforward.gain != 0:
+        A, B = _feedforward_states(inv, A, B, n, m, w, w1)
     C = np.zeros((2, A.shape[0]))
     C[0, _I2] = C[1, n + _I2] = 1.0
     if pt.angle:
@@ -384,6 +467,42 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         B = B @ T.T                          # v_local = T^T v_bus
         C = T @ C                            # i_bus = T i_local
     return DQStateSpace(A=A, B=B, C=C, omega_ref=w, V_b=Vb, I_b=I_b)
+
+
+def _command_column(inv: Inverter, n: int, m: int, w: float) -> np.ndarray:
+    """How a per-unit voltage added to the command before the delay enters one
+    axis of :func:`impedance.statespace._class_block` (its delay realisation)."""
+    col = np.zeros(n)
+    if inv.Td > 0:
+        _, Bp, _, Dp = pade_realization(m)
+        col[5:5 + m] = Bp / (w * inv.Td)
+        col[_I1] = Dp
+    else:
+        col[_I1] = 1.0
+    return col
+
+
+def _feedforward_states(inv, A, B, n, m, w, w1):
+    """Add the feed-forward (module docstring, step 8) to the per-unit dq model:
+    ``g v`` into the command of each axis, or ``g y`` with two filter states
+    ``y' = wc (v - y) -+ w1 y`` appended (d then q)."""
+    ff = inv.feedforward
+    col = _command_column(inv, n, m, w)
+    if ff.cutoff is None:
+        B = B.copy()
+        B[:n, 0] += ff.gain * col
+        B[n:2 * n, 1] += ff.gain * col
+        return A, B
+    A = np.pad(A, ((0, 2), (0, 2)))
+    B = np.pad(B, ((0, 2), (0, 0)))
+    yd, yq = A.shape[0] - 2, A.shape[0] - 1
+    wc = ff.omega_c / w
+    A[yd, yd] = A[yq, yq] = -wc
+    A[yd, yq], A[yq, yd] = w1, -w1            # the stationary filter seen at s + j w1
+    B[yd, 0] = B[yq, 1] = wc
+    A[:n, yd] += ff.gain * col
+    A[n:2 * n, yq] += ff.gain * col
+    return A, B
 
 
 def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,

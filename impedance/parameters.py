@@ -181,6 +181,11 @@ class Inverter:
     Q : float, default 0
         Reactive-power set-point per inverter [var] (positive: injected,
         capacitive), ``|Q| <= rating``; default 0, unity power factor.
+    feedforward : FeedForward, optional
+        PCC-voltage feed-forward (:class:`impedance.pll.FeedForward`); default
+        ``None``: none, the paper's controller. Needs ``pll``: only the dq
+        model (:mod:`impedance.dq_model`) represents it, and the criteria pick
+        that model by the PLL.
     """
 
     L1: float
@@ -199,17 +204,25 @@ class Inverter:
     dc_link: object = None
     P: float | None = None
     Q: float = 0.0
+    feedforward: object = None
 
     def __post_init__(self):
         for name, (unit, high, strict) in _INVERTER_FIELDS.items():
             object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
                                                        low_open=strict))
-        from .pll import PLL, DCLink              # pll.py imports this module
+        from .pll import PLL, DCLink, FeedForward   # pll.py imports this module
         if self.pll is not None and not isinstance(self.pll, PLL):
             raise ValueError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
         if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
             raise ValueError(f"dc_link must be an impedance.pll.DCLink or None, "
                              f"got {type(self.dc_link).__name__}")
+        if self.feedforward is not None:
+            if not isinstance(self.feedforward, FeedForward):
+                raise ValueError(f"feedforward must be an impedance.pll.FeedForward or None, "
+                                 f"got {type(self.feedforward).__name__}")
+            if self.pll is None:
+                raise ValueError("feedforward needs a pll: only the dq model represents the "
+                                 "feed-forward (the siso models of eqs. 6-9 do not)")
         if self.P is not None:
             object.__setattr__(self, "P", check_range("P", self.P, "W", self.rating,
                                                       low=-self.rating))

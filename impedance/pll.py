@@ -35,11 +35,14 @@ from dataclasses import dataclass
 
 from .parameters import check_range
 
-__all__ = ["PLL", "DCLink", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX", "DC_SOURCES"]
+__all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX",
+           "DC_SOURCES", "FEEDFORWARD_GAIN_MAX", "FEEDFORWARD_CUTOFF_MAX"]
 
 PLL_BANDWIDTH_MAX = 1e4     #: largest PLL natural frequency [Hz]
 PLL_DAMPING_MAX = 100.0     #: largest PLL damping ratio [-]
 DC_SOURCES = ("power", "current")
+FEEDFORWARD_GAIN_MAX = 10.0     #: largest feed-forward gain [-]
+FEEDFORWARD_CUTOFF_MAX = 1e6    #: largest feed-forward low-pass cut-off [Hz]
 
 
 @dataclass(frozen=True)
@@ -138,3 +141,49 @@ class DCLink:
         if self.Vdc_ref is not None:
             object.__setattr__(self, "Vdc_ref", check_range("DC-link Vdc_ref", self.Vdc_ref, "V",
                                                             1e5, low_open=True))
+
+
+@dataclass(frozen=True)
+class FeedForward:
+    """PCC-voltage feed-forward of the current controller (issue 11).
+
+    The measured port (PCC) voltage ``v``, optionally low-pass filtered, is
+    added to the modulator command in the stationary frame, as the rest of the
+    paper's controller (Fig. 2): ``m += gain H_ff(s) v / kpwm``, so that the
+    bridge voltage gets ``+ gain G_d(s) H_ff(s) v`` (``G_d`` the digital
+    delay). ``gain = 1`` cancels the grid voltage at the bridge but for the
+    delay and the filter. The effect on the admittance: :mod:`impedance.dq_model`.
+
+    Parameters
+    ----------
+    gain : float, default 1
+        Feed-forward gain [-] per unit of ``kpwm``, in [0, 10].
+    cutoff : float, optional
+        Cut-off frequency of a first-order low-pass ``H_ff = 1 / (1 + s / wc)``,
+        ``wc = 2 pi cutoff`` [Hz], in (0, 1e6]; default ``None``: no filter,
+        ``H_ff = 1``.
+    """
+
+    gain: float = 1.0
+    cutoff: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "gain", check_range(
+            "feed-forward gain", self.gain, "-", FEEDFORWARD_GAIN_MAX))
+        if self.cutoff is not None:
+            object.__setattr__(self, "cutoff", check_range(
+                "feed-forward cutoff", self.cutoff, "Hz", FEEDFORWARD_CUTOFF_MAX,
+                low_open=True))
+
+    @property
+    def omega_c(self) -> float | None:
+        """Cut-off angular frequency ``wc`` [rad/s], or ``None`` without a filter."""
+        return None if self.cutoff is None else 2 * math.pi * self.cutoff
+
+    def response(self, s):
+        """``gain H_ff(s)`` [-] at complex ``s`` [rad/s] (without the delay)."""
+        import numpy as np
+        s = np.asarray(s, dtype=complex)
+        if self.cutoff is None:
+            return np.full(s.shape, complex(self.gain))
+        return self.gain / (1.0 + s / self.omega_c)
