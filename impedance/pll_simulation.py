@@ -31,6 +31,10 @@ sequence). One representative inverter of a class of ``N`` feeds the source
   ``delta = kp (Vdc - Vdc_ref) + zeta``, ``zeta' = ki (Vdc - Vdc_ref)``;
   the modulator divides by the measured ``Vdc`` (the ac side sees ``kpwm``
   fixed), as :func:`impedance.dq_admittance` assumes.
+* PCC-voltage feed-forward (optional, :class:`impedance.pll.FeedForward`):
+  ``w += g y`` with ``y = v`` (the port voltage, stationary frame) or the
+  low-pass state ``y' = wc (v - y)``, a sixth state of the linear part, so it
+  is delayed with the rest of the command.
 
 Integration: the linear part (LCL, grid, PR) exactly over each step with its
 inputs ``v_inv``, ``i*``, ``E`` linear between the step points (first-order
@@ -77,7 +81,20 @@ def _matrices(inv: Inverter, N: float, grid: Grid):
     # bus voltage v = E + N R i2 + N L (uc - E - N R i2) / Lt = vx.x + ve E
     vx = np.array([0.0, N * grid.L / Lt, Rt - N * grid.L * Rt / Lt, 0.0, 0.0])
     ve = 1.0 - N * grid.L / Lt
-    return A, B, cx, cr, vx, ve
+    ce = 0.0                                # w = cx.x + cr i* + ce E
+    ff = inv.feedforward
+    if ff is not None and ff.gain != 0:
+        if ff.cutoff is None:               # w += g v
+            cx = cx + ff.gain * vx
+            ce = ff.gain * ve
+        else:                               # w += g y, y' = wc (v - y): a sixth state
+            wc = ff.omega_c
+            A = np.pad(A, ((0, 1), (0, 1)))
+            B = np.pad(B, ((0, 1), (0, 0)))
+            A[5, :5], A[5, 5] = wc * vx, -wc
+            B[5, 2] = wc * ve
+            cx, vx = np.append(cx, ff.gain), np.append(vx, 0.0)
+    return A, B, cx, cr, vx, ve, ce
 
 
 def steady_reference(inv: Inverter, I0: complex, E: complex, N: float = 1.0,
@@ -86,15 +103,15 @@ def steady_reference(inv: Inverter, I0: complex, E: complex, N: float = 1.0,
     phasor ``E`` [V], and the steady state (phasors at ``t = 0``), from this
     module's own equations at ``s = j w1`` with the exact delay."""
     grid = Grid(L=0.0) if grid is None else grid
-    A, B, cx, cr, _, _ = _matrices(inv, N, grid)
+    A, B, cx, cr, _, _, ce = _matrices(inv, N, grid)
     w1 = TWO_PI * f1
     d = np.exp(-1j * w1 * inv.Td)
-    S = 1j * w1 * np.eye(5) - A - np.outer(B[:, 0] * d, cx)
+    S = 1j * w1 * np.eye(A.shape[0]) - A - np.outer(B[:, 0] * d, cx)
     a = np.linalg.solve(S, B[:, 0] * d * cr + B[:, 1])      # X per unit I*
-    b = np.linalg.solve(S, B[:, 2])                          # X per unit E
+    b = np.linalg.solve(S, B[:, 2] + B[:, 0] * d * ce)       # X per unit E
     Istar = (I0 - b[2] * E) / a[2]
     X = a * Istar + b * E
-    return complex(Istar), X, complex(cx @ X + cr * Istar)
+    return complex(Istar), X, complex(cx @ X + cr * Istar + ce * E)
 
 
 def _foh(A, B, h):
@@ -192,7 +209,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     K = int(math.ceil(inv.Td / step - 1e-9))
     h = inv.Td / K
     n = int(math.ceil(duration / h))
-    A, B, cx, cr, vx, ve = _matrices(inv, count, grid)
+    A, B, cx, cr, vx, ve, ce = _matrices(inv, count, grid)
     P, G0, G1 = _foh(A, B, h)
     I0 = complex(pt.current)                    # bus angle 0: class frame = bus frame
     Istar, X, W = steady_reference(inv, I0, E0, count, grid, f1)
@@ -274,7 +291,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
         u0 = np.stack([buf[(k + 1 - K - 1) % (K + 1)], istar_k, E_k])   # v_inv(t_k) = w_{k-K}
         u1 = np.stack([buf[(k + 1 - K) % (K + 1)], istar1, E1])
         x = P @ x + G0 @ u0 + G1 @ u1
-        buf[(k + 1) % (K + 1)] = cx @ x + cr * istar1
+        buf[(k + 1) % (K + 1)] = cx @ x + cr * istar1 + ce * E1
         E_k, istar_k = E1, istar1
     return PLLSimulation(time=keep * h, current=out_i, voltage=out_v, angle=out_a, vdc=out_dc,
                          I0=I0, step=h)
