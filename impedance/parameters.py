@@ -421,7 +421,7 @@ _KNOWN_KEYS = {
     "delays": ("values",),
     "published": ("delay_limit",),
     "grid": ("default",),
-    "pll": ("bandwidth", "damping"),
+    "pll": ("bandwidth", "damping", "feedforward_gain", "feedforward_cutoff"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
@@ -538,7 +538,10 @@ def load_plant(path: str | Path | None = None) -> dict:
         the file's ``[pll]`` table (``bandwidth`` [Hz], ``damping`` [-],
         default 0.707), or ``None``. The inverter itself never gets it
         (``plant["inverter"].pll is None``: the paper's inverter); use
-        ``inverter.replace(pll=plant["pll"])``.
+        ``inverter.replace(pll=plant["pll"])``; ``feedforward``: the
+        :class:`impedance.pll.FeedForward` of ``[pll]`` ``feedforward_gain``
+        [-] and ``feedforward_cutoff`` [Hz] (optional; no key: no filter), or
+        ``None`` when the file has no ``feedforward_gain`` (the default: off).
     """
     text, source = _read_text(path)
     try:
@@ -602,7 +605,7 @@ def _parse_plant(raw: dict, source: str) -> dict:
     for key, value in published.items():
         _number(source, f"[published] {key}", value)
     u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
-    pll = None
+    pll = feedforward = None
     if "pll" in raw:                            # issue 11: not part of the paper's inverter
         from .pll import PLL
         pll_raw = raw["pll"]
@@ -615,7 +618,18 @@ def _parse_plant(raw: dict, source: str) -> dict:
             pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707))
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [pll] {exc}") from None
-    return {"pll": pll, "inverter": inverter, "network": net, "grids": grids, "grid": grids[default],
+        if "feedforward_gain" in pll_raw:       # optional; absent: no feed-forward
+            from .pll import FeedForward
+            try:
+                feedforward = FeedForward(pll_raw["feedforward_gain"],
+                                          pll_raw.get("feedforward_cutoff"))
+            except ValueError as exc:
+                raise _PlantError(f"plant file {source}: [pll] {exc}") from None
+        elif "feedforward_cutoff" in pll_raw:
+            raise _PlantError(f"plant file {source}: [pll] feedforward_cutoff needs "
+                              "feedforward_gain [-]")
+    return {"pll": pll, "feedforward": feedforward, "inverter": inverter, "network": net,
+            "grids": grids, "grid": grids[default],
             "grid_name": default, "network_grid": network_grid, "LT": LT,
             "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,
             "published": published}

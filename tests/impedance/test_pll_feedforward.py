@@ -2,6 +2,7 @@
 (:class:`impedance.pll.FeedForward`, step 8 of :mod:`impedance.dq_model`)."""
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -153,3 +154,18 @@ def test_full_feedforward_without_delay_removes_low_frequency_admittance(inv):
     filt = feedforward_admittance(model.replace(feedforward=FeedForward(1.0, 100.0)), s)[0]
     assert filt == pytest.approx(s[0] / (2 * np.pi * 100.0) / (model.kpwm * model.kp)
                                  + model.kd * model.Cf * s[0] / model.kp, rel=1e-2)
+
+
+def test_plant_file_feedforward_keys(tmp_path):
+    assert im.load_plant()["feedforward"] is None                # the paper's plant: off
+    text = (Path(__file__).resolve().parents[2] / "data" / "paper.toml").read_text()
+    path = tmp_path / "ff.toml"
+    path.write_text(text.replace("[pll]\n", "[pll]\nfeedforward_gain = 0.9\n"
+                                 "feedforward_cutoff = 250.0\n"))
+    assert im.load_plant(path)["feedforward"] == FeedForward(0.9, 250.0)
+    path.write_text(text.replace("[pll]\n", "[pll]\nfeedforward_cutoff = 250.0\n"))
+    with pytest.raises(ValueError, match="feedforward_cutoff needs feedforward_gain"):
+        im.load_plant(path)
+    path.write_text(text.replace("[pll]\n", "[pll]\nfeedforward_gain = 20.0\n"))
+    with pytest.raises(ValueError, match=r"ff.toml: \[pll\] feed-forward gain"):
+        im.load_plant(path)
