@@ -194,11 +194,6 @@ def _is_model(base, added, grid) -> bool:
         all(isinstance(c, Inverter) for c, _ in base)
 
 
-def _has_dc_link(base, added) -> bool:
-    return any(isinstance(c, Inverter) and c.dc_link is not None
-               for c in [c for c, _ in base] + [added])
-
-
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
     base = check_population(base, allow_empty=True, name="base", ports=True)
     if _is_model(base, added, grid):
@@ -425,7 +420,7 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     check_method(method)
     base, n_max, feeders = _check_common(base, added, grid, n_max, delay, feeders, method)
     from .dq import dq_critical_counts, has_pll
-    if has_pll(list(base) + [(added, 1)]) or _has_dc_link(base, added):
+    if has_pll(list(base) + [(added, 1)]):
         return dq_critical_counts(base, added, grid, method, delay, n_max, feeders, **options)
     if method == "poles":
         from impedance.statespace import rational_delay_order

@@ -53,8 +53,12 @@ TWO_PI = 2 * np.pi
 
 
 def has_pll(population) -> bool:
-    """True when any class of ``(class, count)`` pairs is an Inverter with a PLL."""
-    return any(isinstance(c, Inverter) and c.pll is not None for c, _ in population)
+    """True when any class of ``(class, count)`` pairs is an Inverter that needs the dq
+    model: one with a PLL, a dc-link loop or a PCC-voltage feed-forward (their
+    admittance depends on the operating point or is not frame-symmetric)."""
+    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
+                                            or getattr(c, "feedforward", None) is not None)
+               for c, _ in population)
 
 
 @dataclass(frozen=True)

@@ -181,6 +181,11 @@ class Inverter:
     Q : float, default 0
         Reactive-power set-point per inverter [var] (positive: injected,
         capacitive), ``|Q| <= rating``; default 0, unity power factor.
+    feedforward : FeedForward, optional
+        PCC-voltage feed-forward (:class:`impedance.pll.FeedForward`); default
+        ``None``: none, the paper's controller. Needs ``pll``: only the dq
+        model (:mod:`impedance.dq_model`) represents it, and the criteria pick
+        that model by the PLL.
     """
 
     L1: float
@@ -199,17 +204,25 @@ class Inverter:
     dc_link: object = None
     P: float | None = None
     Q: float = 0.0
+    feedforward: object = None
 
     def __post_init__(self):
         for name, (unit, high, strict) in _INVERTER_FIELDS.items():
             object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
                                                        low_open=strict))
-        from .pll import PLL, DCLink              # pll.py imports this module
+        from .pll import PLL, DCLink, FeedForward   # pll.py imports this module
         if self.pll is not None and not isinstance(self.pll, PLL):
             raise ValueError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
         if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
             raise ValueError(f"dc_link must be an impedance.pll.DCLink or None, "
                              f"got {type(self.dc_link).__name__}")
+        if self.feedforward is not None:
+            if not isinstance(self.feedforward, FeedForward):
+                raise ValueError(f"feedforward must be an impedance.pll.FeedForward or None, "
+                                 f"got {type(self.feedforward).__name__}")
+            if self.pll is None:
+                raise ValueError("feedforward needs a pll: only the dq model represents the "
+                                 "feed-forward (the siso models of eqs. 6-9 do not)")
         if self.P is not None:
             object.__setattr__(self, "P", check_range("P", self.P, "W", self.rating,
                                                       low=-self.rating))
@@ -408,7 +421,7 @@ _KNOWN_KEYS = {
     "delays": ("values",),
     "published": ("delay_limit",),
     "grid": ("default",),
-    "pll": ("bandwidth", "damping"),
+    "pll": ("bandwidth", "damping", "feedforward_gain", "feedforward_cutoff"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
@@ -525,7 +538,10 @@ def load_plant(path: str | Path | None = None) -> dict:
         the file's ``[pll]`` table (``bandwidth`` [Hz], ``damping`` [-],
         default 0.707), or ``None``. The inverter itself never gets it
         (``plant["inverter"].pll is None``: the paper's inverter); use
-        ``inverter.replace(pll=plant["pll"])``.
+        ``inverter.replace(pll=plant["pll"])``; ``feedforward``: the
+        :class:`impedance.pll.FeedForward` of ``[pll]`` ``feedforward_gain``
+        [-] and ``feedforward_cutoff`` [Hz] (optional; no key: no filter), or
+        ``None`` when the file has no ``feedforward_gain`` (the default: off).
     """
     text, source = _read_text(path)
     try:
@@ -589,7 +605,7 @@ def _parse_plant(raw: dict, source: str) -> dict:
     for key, value in published.items():
         _number(source, f"[published] {key}", value)
     u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
-    pll = None
+    pll = feedforward = None
     if "pll" in raw:                            # issue 11: not part of the paper's inverter
         from .pll import PLL
         pll_raw = raw["pll"]
@@ -602,7 +618,18 @@ def _parse_plant(raw: dict, source: str) -> dict:
             pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707))
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [pll] {exc}") from None
-    return {"pll": pll, "inverter": inverter, "network": net, "grids": grids, "grid": grids[default],
+        if "feedforward_gain" in pll_raw:       # optional; absent: no feed-forward
+            from .pll import FeedForward
+            try:
+                feedforward = FeedForward(pll_raw["feedforward_gain"],
+                                          pll_raw.get("feedforward_cutoff"))
+            except ValueError as exc:
+                raise _PlantError(f"plant file {source}: [pll] {exc}") from None
+        elif "feedforward_cutoff" in pll_raw:
+            raise _PlantError(f"plant file {source}: [pll] feedforward_cutoff needs "
+                              "feedforward_gain [-]")
+    return {"pll": pll, "feedforward": feedforward, "inverter": inverter, "network": net,
+            "grids": grids, "grid": grids[default],
             "grid_name": default, "network_grid": network_grid, "LT": LT,
             "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,
             "published": published}
