@@ -422,6 +422,7 @@ _KNOWN_KEYS = {
     "published": ("delay_limit",),
     "grid": ("default",),
     "pll": ("bandwidth", "damping", "feedforward_gain", "feedforward_cutoff"),
+    "dc_link": ("C", "kp", "ki", "source", "Vdc_ref"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
@@ -628,7 +629,23 @@ def _parse_plant(raw: dict, source: str) -> dict:
         elif "feedforward_cutoff" in pll_raw:
             raise _PlantError(f"plant file {source}: [pll] feedforward_cutoff needs "
                               "feedforward_gain [-]")
-    return {"pll": pll, "feedforward": feedforward, "inverter": inverter, "network": net,
+    dc_link = None
+    if "dc_link" in raw:                        # optional outer loop; absent: none (the paper's)
+        from .pll import DCLink
+        dc_raw = raw["dc_link"]
+        for key in ("C", "kp", "ki", "Vdc_ref"):
+            if key in dc_raw:
+                _number(source, f"[dc_link] {key}", dc_raw[key])
+        missing = [k for k in ("C", "kp", "ki") if k not in dc_raw]
+        if missing:
+            raise _PlantError(f"plant file {source}: [dc_link] lacks {', '.join(missing)}")
+        try:
+            dc_link = DCLink(dc_raw["C"], dc_raw["kp"], dc_raw["ki"],
+                             dc_raw.get("source", "power"), dc_raw.get("Vdc_ref"))
+        except ValueError as exc:
+            raise _PlantError(f"plant file {source}: [dc_link] {exc}") from None
+    return {"pll": pll, "feedforward": feedforward, "dc_link": dc_link, "inverter": inverter,
+            "network": net,
             "grids": grids, "grid": grids[default],
             "grid_name": default, "network_grid": network_grid, "LT": LT,
             "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,

@@ -1,6 +1,7 @@
 """Issue 11: the inverter with a PLL as a dq model -- limits, derivations, physics, verdicts."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -262,3 +263,20 @@ def test_is_stable_dispatches_pll_classes(inv):
         criteria.is_stable([(model, 2)], grid, method="sampled")
     with pytest.raises(ValueError, match="infeasible"):
         criteria.is_stable([(model, 30)], grid)
+
+
+def test_plant_file_dc_link_table(tmp_path):
+    """[dc_link] is optional (the paper has none); given, it becomes a DCLink, and
+    missing or wrong keys are errors naming the file and the key."""
+    src = (Path(im.__file__).parent / "paper.toml").read_text()
+    assert im.load_plant()["dc_link"] is None
+    on = src.replace("# [dc_link]  ", "[dc_link]  ").replace("# C = 10e-3", "C = 10e-3") \
+        .replace("# kp = 1.0 ", "kp = 1.0 ").replace("# ki = 10.0", "ki = 10.0")
+    (tmp_path / "dc.toml").write_text(on)
+    assert im.load_plant(tmp_path / "dc.toml")["dc_link"] == DCLink(C=10e-3, kp=1.0, ki=10.0)
+    (tmp_path / "bad.toml").write_text(on.replace("ki = 10.0", "ki = -1.0"))
+    with pytest.raises(ValueError, match=r"bad.toml: \[dc_link\]"):
+        im.load_plant(tmp_path / "bad.toml")
+    (tmp_path / "short.toml").write_text(on.replace("ki = 10.0", ""))
+    with pytest.raises(ValueError, match=r"\[dc_link\] lacks ki"):
+        im.load_plant(tmp_path / "short.toml")
