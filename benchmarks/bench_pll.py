@@ -35,7 +35,16 @@ def main():
     t_lim = best(lambda: dq_first_unstable(inv, grid, 100), 3)
     print(f"dq admittance, 1,000 frequencies: {t_adm * 1e3:.3f} ms (target < 2 ms)")
     print(f"dq verdict (exact delay, one population): {t_ver * 1e3:.1f} ms")
-    print(f"first unstable count, one class, 1..100: {t_lim * 1e3:.1f} ms (target < 100 ms)")
+    print(f"first unstable count, one class, 1..100: {t_lim * 1e3:.1f} ms")
+    from criteria import critical_counts
+    from criteria.hosting import grid_from_ssc
+    for label, g in (("10 uH grid", grid), ("calibrated 38 uH grid", im.Grid(L=38e-6)),
+                     ("Ssc = 20 MVA", grid_from_ssc(20e6))):
+        t_cc = best(lambda: critical_counts([], inv, g, n_max=1000), 3)
+        b = critical_counts([], inv, g, n_max=1000)
+        print(f"critical counts of one dq class (PLL 20 Hz), {label}: {t_cc * 1e3:.1f} ms "
+              f"(target < 100 ms); counts {[round(c, 3) for c in b]}, power flow ends at "
+              f"{b.feasible_up_to:.3f}")
     from studies.weakgrid import weakgrid_study
     t = time.perf_counter()
     res = weakgrid_study()
