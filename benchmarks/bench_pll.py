@@ -1,6 +1,7 @@
 """Benchmark (issue 11): the dq admittance of one class with a PLL on 1,000
-frequencies (target < 2 ms), one dq verdict (exact delay), and the weak-grid
-study (target < 30 s).
+frequencies (target < 2 ms), one dq verdict (exact delay), critical counts of one dq
+class (target < 100 ms), and the weak-grid study (target < 30 s; its PLL limits come
+from the same critical-count search).
 
 Run: python benchmarks/bench_pll.py
 """
@@ -35,7 +36,8 @@ def main():
     t_lim = best(lambda: dq_first_unstable(inv, grid, 100), 3)
     print(f"dq admittance, 1,000 frequencies: {t_adm * 1e3:.3f} ms (target < 2 ms)")
     print(f"dq verdict (exact delay, one population): {t_ver * 1e3:.1f} ms")
-    print(f"first unstable count, one class, 1..100: {t_lim * 1e3:.1f} ms")
+    print(f"first unstable count, one class, 1..100 (dq_first_unstable: the critical-count "
+          f"search): {t_lim * 1e3:.1f} ms")
     from criteria import critical_counts
     from criteria.hosting import grid_from_ssc
     for label, g in (("10 uH grid", grid), ("calibrated 38 uH grid", im.Grid(L=38e-6)),

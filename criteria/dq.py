@@ -47,6 +47,7 @@ from .population import check_grid
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
+           "first_unstable_count",
            "DQPoleVerdict", "dq_pole_verdict", "dq_critical_counts", "feasible_count"]
 
 TWO_PI = 2 * np.pi
@@ -239,42 +240,43 @@ def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
     return int(np.count_nonzero(pll_statespace(inv, op, model, index=k).eigenvalues().real > 0))
 
 
+def first_unstable_count(b) -> tuple:
+    """First unstable whole count ``N >= 1`` of a search's :class:`Boundaries` ``b``
+    within the counts it judged, and the index in ``b.counts`` of the boundary where
+    that stability was lost: ``(n, k)``; ``(1, None)`` when the plant is unstable from
+    the start; ``(None, None)`` when every whole count judged is stable.
+
+    The boundaries alternate (each is a change of verdict, from ``b.stable_at_start``)
+    and lie between whole counts (:func:`dq_critical_counts` judges every whole count),
+    so the count is the boundary rounded down, plus one. Counts above
+    ``b.feasible_up_to`` (no power flow) and ``b.unstable_above`` are not included.
+    """
+    c = tuple(b.counts)
+    lost, gained = (c[0::2], c[1::2]) if b.stable_at_start else ((0.0,) + c[1::2], c[0::2])
+    for j, a in enumerate(lost):
+        hi = gained[j] if j < len(gained) else np.inf
+        n = max(1, int(np.floor(a)) + 1)
+        if n < hi:
+            k = (2 * j if b.stable_at_start else 2 * j - 1)
+            return n, (k if k >= 0 else None)
+    return None, None
+
+
 def dq_first_unstable(added: Inverter, grid: Grid, n_max: int = 2000, base=(),
                       delay: str = "exact", **options) -> int | None:
-    """Smallest whole count of ``added`` (beside ``base``) that is unstable or
-    cannot be supplied (infeasible power flow), searched upward from 1 by
-    doubling and bisection; ``None`` if none up to ``n_max``.
+    """Smallest whole count of ``added`` (beside ``base``) that is unstable or cannot be
+    supplied (infeasible power flow); ``None`` if none up to ``n_max``.
 
-    Assumes the plant is stable at 1 and that once lost, stability does not
-    return before ``n_max`` (true of the sub-synchronous limit, which only
-    tightens as the power grows; not of the paper's harmonic boundaries).
+    A thin wrapper over :func:`dq_critical_counts` (method ``"nyquist"``, the search of
+    :func:`criteria.critical_counts` for PLL classes; ``options`` are its ``feeders``,
+    ``u_grid_rms``, ``f1``, ``tol``) and :func:`first_unstable_count`.
     """
-    base = tuple(base)
-
-    def ok(n):
-        try:
-            return dq_verdict(base + ((added, n),), grid, delay, **options).stable
-        except ValueError as exc:
-            if "infeasible" in str(exc):
-                return False
-            raise
-
-    if not ok(1):
-        return 1
-    lo, hi = 1, 2
-    while hi <= n_max and ok(hi):
-        lo, hi = hi, 2 * hi
-    if hi > n_max:
-        if ok(n_max):
-            return None
-        hi = n_max
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ok(mid):
-            lo = mid
-        else:
-            hi = mid
-    return hi
+    b = dq_critical_counts(tuple(base), added, grid, "nyquist", delay, n_max, **options)
+    n, _ = first_unstable_count(b)
+    if n is None:                       # stable up to the power-flow limit (or n_max)
+        top = min(b.feasible_up_to, b.unstable_above)
+        n = int(np.floor(top)) + 1 if np.isfinite(top) else None
+    return n if n is not None and n <= n_max else None
 
 
 @dataclass(frozen=True)

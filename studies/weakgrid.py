@@ -10,11 +10,12 @@ purely inductive, referred to the 270 V side), PLL bandwidth and delay:
 * **harmonic**: the paper's model without PLL, the first critical count of
   :func:`criteria.critical_counts` (Nyquist, exact delay);
 * **PLL**: the smallest whole count, among the feasible ones, at which the dq
-  model with the PLL is unstable: closed-loop poles of
-  :func:`impedance.dq_population_poles` (Pade-6) on every count from 1 up,
-  the first unstable one and the one below confirmed by the dq generalized
-  Nyquist criterion with the exact delay (:func:`criteria.dq.dq_verdict`);
-  should they disagree, the Nyquist verdicts decide by a local search.
+  model with the PLL is unstable: :func:`criteria.critical_counts` on the class
+  with its PLL (:func:`criteria.dq.dq_critical_counts`: dq generalized Nyquist
+  verdicts, exact delay, at every whole count up to the power-flow limit, each
+  change bisected in N), its first boundary where stability is lost rounded
+  down to the last stable count, plus one (:func:`criteria.dq.first_unstable_count`);
+  the channel and dq-frame frequency of the mode are that boundary's.
 
 The hosting capacity is the smallest of (power flow), (harmonic boundary,
 rounded down), (PLL count - 1); ``binding`` names it: ``"pll"`` when the dq
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from criteria import critical_counts
-from criteria.dq import dq_verdict
+from criteria.dq import dq_verdict, first_unstable_count
 from criteria.hosting import grid_from_ssc
 from impedance import dq_admittance, load_plant
 from impedance.dataset import make_dataset
@@ -73,26 +74,17 @@ def power_flow_limit(inv, grid, n_max: int = 100_000) -> int:
     return lo
 
 
-def pll_limit(inv, grid, n_feasible: int, delay: str = "pade6") -> tuple:
-    """First unstable whole count of ``inv`` (with its PLL) up to ``n_feasible``, the
-    channel of its mode and its frequency in the dq frame [Hz] (module docstring), or
-    ``(None, "", nan)``."""
-    def poles_stable(n):
-        op = operating_point([(inv, n)], grid)
-        return bool(np.all(dq_population_poles([(inv, n)], grid, op, delay).real < 0))
-
-    first = next((n for n in range(1, n_feasible + 1) if not poles_stable(n)), None)
-    if first is None:
+def pll_limit(inv, grid, n_max: float = 2000.0) -> tuple:
+    """First unstable whole count of ``inv`` (with its PLL) up to its power-flow limit
+    (and ``n_max``), the channel of its mode and its frequency in the dq frame [Hz]
+    (module docstring: :func:`criteria.critical_counts`), or ``(None, "", nan)``."""
+    b = critical_counts([], inv, grid, n_max=n_max)
+    n, k = first_unstable_count(b)
+    if n is None or n > b.feasible_up_to:
         return None, "", math.nan
-    v = dq_verdict([(inv, first)], grid)
-    below = first == 1 or dq_verdict([(inv, first - 1)], grid).stable
-    if v.stable or not below:               # Pade and exact delay disagree: Nyquist decides
-        first = next((n for n in range(max(first - 3, 1), n_feasible + 1)
-                      if not dq_verdict([(inv, n)], grid).stable), None)
-        if first is None:
-            return None, "", math.nan
-        v = dq_verdict([(inv, first)], grid)
-    return first, v.channel, v.critical_frequency
+    if k is None:                           # unstable from the start: no boundary
+        return n, "", math.nan
+    return n, b.channels[k], b.frequencies[k]
 
 
 @dataclass
@@ -169,7 +161,7 @@ class WeakGridResult:
              "bandwidth": ("bandwidth", self.bandwidths,
                            {"units": "Hz", "long_name": "PLL natural frequency"})},
             {"rating": self.rating, "n_max": self.n_max, "set_point": "rated power, unity power factor",
-             "grid": "purely inductive, from Ssc at 270 V", "method": "poles (pade6) + nyquist (dq, exact)"})
+             "grid": "purely inductive, from Ssc at 270 V", "method": "critical_counts: nyquist (dq, exact delay)"})
 
     def describe(self) -> list[str]:
         """Report lines: the limits per case and which binds."""
@@ -204,7 +196,7 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     delays : sequence of float
         [s]
     n_max : float
-        Largest count for the harmonic search.
+        Largest count for the harmonic and PLL searches.
     examples : bool
         Also pick the stable and unstable example cases (and their data) for
         the atlases.
@@ -241,7 +233,7 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
         for d, td in enumerate(tds):
             model = inverter.with_delay(float(td)).with_pll(float(bw))
             for s, g in enumerate(grids):
-                n, c, fm = pll_limit(model, g, int(pf[s]))
+                n, c, fm = pll_limit(model, g, n_max)
                 if n is not None:
                     pll[b, d, s], chan[b, d, s], fmode[b, d, s] = n, c, fm
     h_harm = np.where(np.isnan(harm), np.inf, np.floor(harm))[None]

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import impedance as im
+from criteria import critical_counts
 from criteria.dq import dq_verdict
 from criteria.hosting import grid_from_ssc
 from studies import cli
@@ -47,6 +48,25 @@ def test_raising_pll_bandwidth_lowers_the_pll_limit_on_a_weak_grid(small):
     assert np.all(np.isnan(slow))                         # 5 Hz: none before the power flow
     assert np.all(fast < small.power_flow)                # 50 Hz: below it, PLL-driven
     assert list(small.binding[1, 0]) == ["pll", "pll"] and set(small.channel[1, 0]) == {"q"}
+
+
+def test_pll_limit_is_critical_counts_first_loss_of_stability(small):
+    # one dq boundary search: the study's PLL limit, channel and mode frequency are those of
+    # criteria.critical_counts on the class with its PLL (20 MVA, 75 us)
+    plant = im.load_plant()
+    inv = plant["inverter"].replace(LT=plant["LT"]).with_delay(75e-6)
+    grid = grid_from_ssc(20e6)
+    fast = critical_counts([], inv.with_pll(50.0), grid)        # 50 Hz: the PLL binds
+    assert fast.stable_at_start and fast.counts[0] < fast.feasible_up_to
+    assert small.pll[1, 0, 1] == np.floor(fast.counts[0]) + 1
+    assert small.hosting[1, 0, 1] == np.floor(fast.counts[0]) and small.binding[1, 0, 1] == "pll"
+    assert small.channel[1, 0, 1] == fast.channels[0]
+    assert small.mode_frequency[1, 0, 1] == fast.frequencies[0]
+    slow = critical_counts([], inv.with_pll(5.0), grid)         # 5 Hz: the power flow binds
+    assert slow.stable_at_start and all(c > slow.feasible_up_to for c in slow.counts)
+    assert np.isnan(small.pll[0, 0, 1]) and small.binding[0, 0, 1] == "power flow"
+    # P_max = Ssc / 2 = 10 MW: 20 inverters of 500 kW
+    assert small.hosting[0, 0, 1] == np.floor(slow.feasible_up_to) == 20
 
 
 def test_stiff_grid_no_pll_driven_instability_before_the_harmonic_one():
