@@ -316,6 +316,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
 
 def register(sub, parser_class, add_plant_options, plant_loader):
     """The ``pvhosting atlas`` sub-command."""
+    from .cli import add_scan_options
     import argparse
     p = sub.add_parser(
         "atlas", help="Bode, Nyquist and root-locus atlases for a population",
@@ -335,13 +336,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
     p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
-    p.add_argument("--add-scan", dest="add_scan", metavar="FILE", default=None,
-                   help="the added class as a frequency scan (CSV or netCDF, see "
-                        "impedance.read_scan; e.g. from 'pvhosting scan'), instead of --add")
-    p.add_argument("--base-scan", dest="base_scan", action="append", default=[],
-                   metavar="FILE:COUNT", help="a scanned base class and its count (repeatable)")
-    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE", default=None,
-                   help="the grid impedance as a scan (a file without a kind is an impedance)")
+    add_scan_options(p)
     p.add_argument("--output", default="atlas", help="output directory (default: %(default)s)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier pvhosting atlas in --output (never other files)")

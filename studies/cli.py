@@ -85,6 +85,17 @@ def _plant(args):
     return plant, inverter, grid
 
 
+def add_scan_options(p) -> None:
+    """The options that take classes and the grid from scan files (boundaries, atlas)."""
+    p.add_argument("--add-scan", dest="add_scan", metavar="FILE", default=None,
+                   help="the added class as a frequency scan (CSV or netCDF, see "
+                        "impedance.read_scan; e.g. from 'pvhosting scan'), instead of --add")
+    p.add_argument("--base-scan", dest="base_scan", action="append", default=[],
+                   metavar="FILE:COUNT", help="a scanned base class and its count (repeatable)")
+    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE", default=None,
+                   help="the grid impedance as a scan (a file without a kind is an impedance)")
+
+
 def _add_plant_options(p):
     p.add_argument("--plant", metavar="FILE", help="your plant file (default: the paper's; "
                    "'pvhosting plant --write FILE' writes a copy to start from)")
@@ -295,13 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." e.g. "67.5us:8" '
                    "(default: empty, as Table II)")
     p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
-    p.add_argument("--add-scan", dest="add_scan", metavar="FILE", default=None,
-                   help="the added class as a frequency scan (CSV or netCDF, see "
-                        "impedance.read_scan; e.g. from 'pvhosting scan'), instead of --add")
-    p.add_argument("--base-scan", dest="base_scan", action="append", default=[],
-                   metavar="FILE:COUNT", help="a scanned base class and its count (repeatable)")
-    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE", default=None,
-                   help="the grid impedance as a scan (a file without a kind is an impedance)")
+    add_scan_options(p)
     p.add_argument("--margin", type=float, default=None, metavar="M",
                    help="keep only counts whose modulus margin min sigma_min(I + L) is >= M")
     p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled "

@@ -197,3 +197,4 @@ def describe_class(c) -> str:
         return f"{c.Td * 1e6:g} us"
     lo, hi = c.band
     return f"scan ({c.frame}, {lo:.4g}..{hi:.4g} Hz)"
+
