@@ -39,7 +39,7 @@ from impedance.delay import check_delay_model
 from impedance.parameters import Grid, Inverter
 from impedance.sweep import inverters_from_sweep
 
-from .nyquist import _Loop, alone_verdict, class_features, class_port, stability_rule
+from .nyquist import _Loop, class_features, class_port, stability_rule
 from .winding import phase_change
 from .population import check_count, check_feeders, check_grid
 
@@ -230,20 +230,19 @@ def _shared_grid_verdicts(loop, rows, rounds: int = 4):
     A population whose sampled polygon comes too close to the origin is judged again
     after the segments concerned (the union over such populations) are split in
     four; after ``rounds`` rounds the rest takes the per-population refined path."""
-    invs, grid, delay = loop.inverters, loop.grid, loop.delay
+    invs = loop.inverters
 
-    def Lk(w):
+    def Lk(w):                                        # per-class loop gains Z_g Y_k
         s = 1j * np.asarray(w, dtype=float)
-        return np.stack([(grid.R + s * grid.L) * loop_Y(inv, s, delay) for inv in invs])
+        return loop.grid_port.response(s) * np.stack([p.response(s) for p in loop.ports])
 
     feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(invs)})
     start = np.unique(np.concatenate([np.geomspace(1e-2, 1e6, 200)] + [
         np.linspace(max(fc - hw, 1e-2), fc + hw, 41) for fc, hw in feats if fc > 0 < hw]))
     pc = phase_change(Lk, TWO_PI * start, max_step=np.pi / 32, max_ratio=1.05)
     omega, Lw = pc.omega, pc.values
-    alone = [alone_verdict(inv, delay) for inv in invs]
+    alone = [loop.alone(inv) for inv in invs]
     rhp = np.array([a.rhp_zeros for a in alone])
-    h = np.array([1.0 / (inv.L2 + inv.LT) for inv in invs])
     n = rows.shape[0]
     N = np.zeros(n, dtype=int)
     closest = np.zeros(n)
@@ -275,7 +274,7 @@ def _shared_grid_verdicts(loop, rows, rounds: int = 4):
             b *= b
             near = np.minimum(mag2[:, 1:], mag2[:, :-1]) < b
             bad = near.any(axis=1)
-            F_inf = 1.0 + grid.L * (c @ h)
+            F_inf = loop.F_inf(c)
             bad |= np.abs(re[:, -1] + 1j * im[:, -1] - F_inf) >= 0.5 * np.abs(F_inf)
             sb = np.signbit(im)
             r, k = np.nonzero(sb[:, 1:] != sb[:, :-1])
@@ -308,8 +307,3 @@ def _shared_grid_verdicts(loop, rows, rounds: int = 4):
         N2, P2, s2, c2 = _refined_verdicts(loop, rows[idx])
         N[idx], P[idx], stable[idx], closest[idx] = N2, P2, s2, c2
     return N, P, stable, closest
-
-
-def loop_Y(inv, s, delay):
-    from impedance import norton
-    return norton(inv, s, delay).Y_pv
