@@ -44,6 +44,7 @@ from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.inverter import characteristic_parts, grid_impedance
 
+from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
 from .population import check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
@@ -189,14 +190,9 @@ class Boundaries:
         return self.counts[i]
 
 
-def _is_model(base, added, grid) -> bool:
-    return isinstance(added, Inverter) and isinstance(grid, Grid) and \
-        all(isinstance(c, Inverter) for c, _ in base)
-
-
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
     base = check_population(base, allow_empty=True, name="base", ports=True)
-    if _is_model(base, added, grid):
+    if is_model_problem(base, added, grid):
         base = check_population(base, allow_empty=True, name="base")
     else:
         if method != "nyquist":
@@ -571,7 +567,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         fd = check_feeders(feeders, len(base) + 1)
         if not any(n > 0 for _, n in base):
             base_ok = True
-        elif _is_model(base, added, grid) and not b.method.endswith("(dq)"):
+        elif is_model_problem(base, added, grid) and not b.method.endswith("(dq)"):
             base_ok = bool(_verdicts(method, check_population(base, allow_empty=True), added,
                                      grid, delay, np.zeros(1), options, fd)[0])
         else:
