@@ -52,30 +52,19 @@ _NO_FEEDER = Grid(L=0.0)
 _FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
 
 def _alone_records(p: BoundaryProblem, delay: str):
-    """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``, as
-    :func:`criteria.critical_counts` defines them (module docstring of
-    :mod:`criteria.boundaries`): a base class of count above one unstable alone
-    makes every count unstable (``unstable_above = 0``); an added class unstable
-    alone makes every count above one unstable (``1 - `` the count of an identical
-    base class, no feeders)."""
-    from .boundaries import _alone_instability
-    feeders = p.feeders is not None
-    present = tuple((inv, n) for inv, n in p.base if n > 0) if feeders else \
-        merge_population(p.base)
-    recs = [r for r in (_alone_instability("nyquist", inv, delay, {}, "base", n)
-                        for inv, n in present) if r is not None]
+    """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``:
+    the records and ``unstable_above`` as :func:`criteria.critical_counts` has them
+    (:func:`criteria.boundaries._unstable_alone`), and the RHP poles of the classes
+    present (the added class's too, unless it joins an identical base class or the
+    base already makes every count unstable)."""
+    from .boundaries import _unstable_alone
+    recs, above, present = _unstable_alone("nyquist", p.base, p.added, delay, {}, p.feeders)
     P0 = sum(alone_verdict(inv, delay).rhp_zeros for inv, _ in present)
-    if any(r.count > 1 for r in recs):
-        return tuple(recs), 0.0, P0
-    above = float("inf")
-    same = 0.0 if feeders else dict(present).get(p.added, 0.0)
-    if not (same > 0):                                # the added class is a new class
+    fatal = any(r.role == "base" and r.count > 1 for r in recs)
+    same = 0.0 if p.feeders is not None else dict(present).get(p.added, 0.0)
+    if not fatal and not (same > 0):                  # the added class is a new class
         P0 += alone_verdict(p.added, delay).rhp_zeros
-    rec = _alone_instability("nyquist", p.added, delay, {}, "added")
-    if rec is not None:
-        recs.append(rec)
-        above = max(0.0, 1.0 - same)
-    return tuple(recs), above, P0
+    return recs, above, P0
 
 
 @dataclass(frozen=True)

@@ -338,6 +338,27 @@ def _alone_instability(method, inv, delay, options, role, count=None):
                             count=count)
 
 
+def _unstable_alone(method, base, added, delay, options, feeders):
+    """``(records, unstable_above, present classes)`` of the classes unstable alone
+    (module docstring): a base class of count above one makes every count unstable
+    (``unstable_above = 0``, the added class is not judged); an added class makes
+    every count above one unstable (``1 -`` the count of an identical base class,
+    no feeders)."""
+    present = merge_population(base) if feeders is None else \
+        tuple((inv, n) for inv, n in base if n > 0)
+    recs = [r for r in (_alone_instability(method, inv, delay, options, "base", n)
+                        for inv, n in present) if r is not None]
+    if any(r.count > 1 for r in recs):                   # differential modes in the base
+        return tuple(recs), 0.0, present
+    above = float("inf")
+    rec = _alone_instability(method, added, delay, options, "added")
+    if rec is not None:
+        recs.append(rec)
+        same = dict(present).get(added, 0.0) if feeders is None else 0.0
+        above = max(0.0, 1.0 - same)                     # the added inverters' own class
+    return tuple(recs), above, present
+
+
 def _classes(base, added, feeders):
     """Inverters, base counts and feeders of the loop: without feeders the base is
     merged and the added class joins an identical base class; with feeders each
@@ -428,22 +449,10 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         from .batch import BoundaryProblem, solve_boundaries
         return solve_boundaries([BoundaryProblem(base, added, grid, feeders, n_max)],
                                 delay=delay).boundaries(0)
-    present = merge_population(base) if feeders is None else \
-        tuple((inv, n) for inv, n in base if n > 0)
-    alone = [_alone_instability(method, inv, delay, options, "base", n) for inv, n in present]
-    alone = [a for a in alone if a is not None]
+    alone, unstable_above, _ = _unstable_alone(method, base, added, delay, options, feeders)
     common = dict(method=method, delay=delay, n_max=float(n_max))
-    if any(a.count > 1 for a in alone):                  # differential modes in the base
-        return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
-                          unstable_alone=tuple(alone), unstable_above=0.0, **common)
-    added_alone = _alone_instability(method, added, delay, options, "added")
-    unstable_above = float("inf")
-    if added_alone is not None:
-        alone.append(added_alone)
-        same = dict(present).get(added, 0.0) if feeders is None else 0.0
-        unstable_above = max(0.0, 1.0 - same)           # the added inverters' own class
     top = min(n_max, unstable_above)
-    if top <= 0:                                         # two of them from the first one on
+    if top <= 0:                    # differential modes in the base, or two added from the first
         return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
                           unstable_alone=tuple(alone), unstable_above=unstable_above, **common)
     cands = sorted(_candidates(method, base, added, grid, delay, top, options, feeders))
