@@ -42,7 +42,7 @@ from impedance.dq_model import dq_port
 from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
-from .nyquist import _settled_top, alone_verdict
+from .nyquist import _settled_top, alone_verdict, stability_rule
 from .population import check_grid
 from .winding import base_omega, nyquist_turns
 
@@ -170,8 +170,7 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     rhp = [_alone_rhp(inv, op, k, delay) for k, (inv, _) in enumerate(pop)]
     P = sum(rhp)
     Z = P - n_ccw
-    diff = any(r > 0 and n > 1 for r, n in zip(rhp, N))
-    stable = bool(Z == 0 and not diff and residual <= 0.1 and turns.converged)
+    stable = bool(stability_rule(Z, [r == 0 for r in rhp], N, residual, turns.converged)[0])
     # evidence: the locus closest to -1 and its eigenvector's channel
     w = turns.axis.omega
     L = dq_return_ratio(ports, N, grid, 1j * w, fd, op.f1)
@@ -444,8 +443,8 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
             continue
         n_ccw = int(np.rint(turns[j]))
         rhp = [_alone_rhp(inv, ops[j], k, delay) for k, inv in enumerate(classes)]
-        diff = any(r > 0 and c > 1 for r, c in zip(rhp, N[j]))
-        out[j] = bool(sum(rhp) - n_ccw == 0 and not diff and abs(turns[j] - n_ccw) <= 0.1)
+        out[j] = bool(stability_rule(sum(rhp) - n_ccw, [r == 0 for r in rhp], N[j],
+                                     abs(turns[j] - n_ccw), True)[0])
     return out
 
 
