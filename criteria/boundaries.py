@@ -44,6 +44,7 @@ from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.inverter import characteristic_parts, grid_impedance
 
+from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
 from .population import check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
@@ -189,14 +190,9 @@ class Boundaries:
         return self.counts[i]
 
 
-def _is_model(base, added, grid) -> bool:
-    return isinstance(added, Inverter) and isinstance(grid, Grid) and \
-        all(isinstance(c, Inverter) for c, _ in base)
-
-
 def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist"):
     base = check_population(base, allow_empty=True, name="base", ports=True)
-    if _is_model(base, added, grid):
+    if is_model_problem(base, added, grid):
         base = check_population(base, allow_empty=True, name="base")
     else:
         if method != "nyquist":
@@ -342,6 +338,27 @@ def _alone_instability(method, inv, delay, options, role, count=None):
                             count=count)
 
 
+def _unstable_alone(method, base, added, delay, options, feeders):
+    """``(records, unstable_above, present classes)`` of the classes unstable alone
+    (module docstring): a base class of count above one makes every count unstable
+    (``unstable_above = 0``, the added class is not judged); an added class makes
+    every count above one unstable (``1 -`` the count of an identical base class,
+    no feeders)."""
+    present = merge_population(base) if feeders is None else \
+        tuple((inv, n) for inv, n in base if n > 0)
+    recs = [r for r in (_alone_instability(method, inv, delay, options, "base", n)
+                        for inv, n in present) if r is not None]
+    if any(r.count > 1 for r in recs):                   # differential modes in the base
+        return tuple(recs), 0.0, present
+    above = float("inf")
+    rec = _alone_instability(method, added, delay, options, "added")
+    if rec is not None:
+        recs.append(rec)
+        same = dict(present).get(added, 0.0) if feeders is None else 0.0
+        above = max(0.0, 1.0 - same)                     # the added inverters' own class
+    return tuple(recs), above, present
+
+
 def _classes(base, added, feeders):
     """Inverters, base counts and feeders of the loop: without feeders the base is
     merged and the added class joins an identical base class; with feeders each
@@ -432,22 +449,10 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         from .batch import BoundaryProblem, solve_boundaries
         return solve_boundaries([BoundaryProblem(base, added, grid, feeders, n_max)],
                                 delay=delay).boundaries(0)
-    present = merge_population(base) if feeders is None else \
-        tuple((inv, n) for inv, n in base if n > 0)
-    alone = [_alone_instability(method, inv, delay, options, "base", n) for inv, n in present]
-    alone = [a for a in alone if a is not None]
+    alone, unstable_above, _ = _unstable_alone(method, base, added, delay, options, feeders)
     common = dict(method=method, delay=delay, n_max=float(n_max))
-    if any(a.count > 1 for a in alone):                  # differential modes in the base
-        return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
-                          unstable_alone=tuple(alone), unstable_above=0.0, **common)
-    added_alone = _alone_instability(method, added, delay, options, "added")
-    unstable_above = float("inf")
-    if added_alone is not None:
-        alone.append(added_alone)
-        same = dict(present).get(added, 0.0) if feeders is None else 0.0
-        unstable_above = max(0.0, 1.0 - same)           # the added inverters' own class
     top = min(n_max, unstable_above)
-    if top <= 0:                                         # two of them from the first one on
+    if top <= 0:                    # differential modes in the base, or two added from the first
         return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
                           unstable_alone=tuple(alone), unstable_above=unstable_above, **common)
     cands = sorted(_candidates(method, base, added, grid, delay, top, options, feeders))
@@ -571,7 +576,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         fd = check_feeders(feeders, len(base) + 1)
         if not any(n > 0 for _, n in base):
             base_ok = True
-        elif _is_model(base, added, grid) and not b.method.endswith("(dq)"):
+        elif is_model_problem(base, added, grid) and not b.method.endswith("(dq)"):
             base_ok = bool(_verdicts(method, check_population(base, allow_empty=True), added,
                                      grid, delay, np.zeros(1), options, fd)[0])
         else:
