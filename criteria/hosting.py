@@ -224,9 +224,9 @@ def _perturb(inv, draws, spread, s, k):
 
 
 def _is_dq(problem) -> bool:
-    """A class of the problem has a PLL or a dc link (operating-point dependent)."""
-    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None)
-               for c in [c for c, _ in problem.base] + [problem.added])
+    """A class of the problem needs the dq model (:func:`criteria.dq.has_pll`)."""
+    from .dq import has_pll
+    return has_pll(list(problem.base) + [(problem.added, 1)])
 
 
 def _solve_chunk(problems, delay, margin):
