@@ -40,7 +40,7 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
-from .nyquist import alone_verdict, class_features, class_port, merge_population
+from .nyquist import alone_verdict, class_features, class_port
 from .population import check_count, check_grid, check_population
 from .winding import phase_change
 
