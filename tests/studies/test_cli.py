@@ -291,7 +291,9 @@ def test_plant_command_summary_and_template(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "L1 = 90 uH" in out and "f_s = 20 kHz" in out
     assert re.search(r"calibrated +L = 38 uH, R = 0 uOhm +\(default\)", out)
-    assert re.search(r"table_v +L = 3.998 uH", out)                  # Table V: 4.0 uH
+    # Table V by hand: X = 0.105 * (10 kV)^2 / 6.3 MVA + 20 km * 0.34 Ohm/km * (10/110)^2
+    # = 1.7229 Ohm at 10 kV, times (270 V / 10 kV)^2, over 2 pi 50 Hz: L = 3.998 uH
+    assert re.search(r"table_v +L = 3.998 uH", out)
     path = tmp_path / "mine.toml"
     assert main(["plant", "--write", str(path)]) == 0
     assert path.read_text() == (ROOT / "data" / "paper.toml").read_text()

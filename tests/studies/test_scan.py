@@ -102,5 +102,11 @@ def test_cli_bad_scan_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys
 def test_cli_boundaries_margin(capsys):
     assert main(["boundaries", "--add", "75us", "--margin", "0.1", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    # criteria.margins: 0.120 at N = 3, 0.079 at N = 4 (tests/criteria/test_scan_counts.py)
-    assert doc["stable_ranges"] == [[0, 3]]
+    # by hand: min_f |1 + N Z_g Y_pv| is 0.120 at N = 3 and 0.079 at N = 4 (dense grid)
+    f = np.geomspace(1, 2e4, 200_000)
+    s = 2j * np.pi * f
+    loop = s * GRID.L * norton(Inverter.paper().with_delay(75e-6), s).Y_pv
+    margin = [np.abs(1 + n * loop).min() for n in range(10)]
+    last = max(n for n in range(10) if margin[n] >= 0.1)
+    assert last == 3 and margin[last + 1] < 0.1
+    assert doc["stable_ranges"] == [[0, last]]
