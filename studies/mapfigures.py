@@ -30,6 +30,21 @@ def _figure(size=(7.0, 5.0)):
     return plt.figure(figsize=size, dpi=100)
 
 
+def _line_figure():
+    """A figure with one axes at the fixed position of the line plots."""
+    fig = _figure((7.0, 4.5))
+    return fig, fig.add_axes([0.11, 0.12, 0.85, 0.78])
+
+
+def _finish(fig, ax, title, path, legend_loc):
+    """Title, legend at ``legend_loc``, and ``savefig(path)`` unless ``path`` is None."""
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc=legend_loc, fontsize=7)
+    if path is not None:
+        fig.savefig(path)
+    return fig
+
+
 def _edges(v):
     v = np.asarray(v, dtype=float)
     if v.size == 1:
@@ -84,8 +99,7 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
 def plot_bands(ds, x: str, sel: dict | None = None, title: str = "", path=None, n_max=None):
     """Stable bands (green) and unstable bands (red) of the added count against axis
     ``x``, at the cell ``sel`` of the other axes."""
-    fig = _figure((7.0, 4.5))
-    ax = fig.add_axes([0.11, 0.12, 0.85, 0.78])
+    fig, ax = _line_figure()
     cut = ds.sel(sel or {}, method="nearest") if sel else ds
     fx, lx = axis_scale(x, ds[x].attrs)
     xs = cut[x].values * fx
@@ -105,18 +119,13 @@ def plot_bands(ds, x: str, sel: dict | None = None, title: str = "", path=None, 
     ax.set_ylim(0, top)
     ax.set_xlabel(lx)
     ax.set_ylabel("added inverters N [-]")
-    ax.set_title(title, fontsize=9)
-    ax.legend(loc="upper left", fontsize=7)
-    if path is not None:
-        fig.savefig(path)
-    return fig
+    return _finish(fig, ax, title, path, "upper left")
 
 
 def plot_probability(ds, cells, title: str = "", path=None):
     """Probability of instability against the added count for a few cells
     (``cells``: list of ``(sel dict, label)``)."""
-    fig = _figure((7.0, 4.5))
-    ax = fig.add_axes([0.11, 0.12, 0.85, 0.78])
+    fig, ax = _line_figure()
     n = ds["count"].values
     for sel, lbl in cells:
         p = ds["probability_unstable"].sel(sel, method="nearest").values
@@ -125,25 +134,16 @@ def plot_probability(ds, cells, title: str = "", path=None):
     ax.set_ylabel("probability of instability [-]")
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlim(0, n[-1])
-    ax.set_title(title, fontsize=9)
-    ax.legend(loc="lower right", fontsize=7)
-    if path is not None:
-        fig.savefig(path)
-    return fig
+    return _finish(fig, ax, title, path, "lower right")
 
 
 def plot_kd_study(kd, worst, delays, best, title: str = "", path=None):
     """Worst-case hosting count over a span of grid strengths against ``kd``, one
     line per delay (``worst``: delays x kd); the best ``kd`` of each marked."""
-    fig = _figure((7.0, 4.5))
-    ax = fig.add_axes([0.11, 0.12, 0.85, 0.78])
+    fig, ax = _line_figure()
     for Td, w, b in zip(delays, worst, best):
         line, = ax.plot(np.asarray(kd) * 1e3, w, label=f"Td = {Td * 1e6:g} us")
         ax.plot(b * 1e3, np.max(w), "o", color=line.get_color())
     ax.set_xlabel("active-damping gain kd [1e-3 1/A]")
     ax.set_ylabel("smallest hosting capacity over the span [inverters]")
-    ax.set_title(title, fontsize=9)
-    ax.legend(loc="best", fontsize=7)
-    if path is not None:
-        fig.savefig(path)
-    return fig
+    return _finish(fig, ax, title, path, "best")
