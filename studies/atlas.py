@@ -314,9 +314,9 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     return lines
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting atlas`` sub-command."""
-    from .cli import add_scan_options
+    from .cli import add_output_dir_options, add_scan_options
     import argparse
     p = sub.add_parser(
         "atlas", help="Bode, Nyquist and root-locus atlases for a population",
@@ -337,9 +337,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
     p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
     add_scan_options(p)
-    p.add_argument("--output", default="atlas", help="output directory (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier pvhosting atlas in --output (never other files)")
+    add_output_dir_options(p, "atlas", "atlas")
     p.add_argument("--n-max", dest="n_max", type=float, default=1000,
                    help="largest count, up to 1e5 (default: %(default)s)")
     add_plant_options(p)

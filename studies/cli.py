@@ -96,6 +96,19 @@ def add_scan_options(p) -> None:
                    help="the grid impedance as a scan (a file without a kind is an impedance)")
 
 
+def add_output_dir_options(p, default, what) -> None:
+    """``--output DIR`` and ``--overwrite`` of a command that writes a directory through
+    :func:`studies.output.staged_output` (reproduce, atlas, map, weakgrid). ``default``
+    ``None`` makes ``--output`` required; ``what`` names the earlier output it replaces."""
+    if default is None:
+        p.add_argument("--output", required=True, help="output directory")
+    else:
+        p.add_argument("--output", default=default,
+                       help="output directory (default: %(default)s)")
+    p.add_argument("--overwrite", action="store_true",
+                   help=f"replace an earlier pvhosting {what} in --output (never other files)")
+
+
 def _add_plant_options(p):
     p.add_argument("--plant", metavar="FILE", help="your plant file (default: the paper's; "
                    "'pvhosting plant --write FILE' writes a copy to start from)")
@@ -333,7 +346,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_plant)
 
     for register in _extra_commands():
-        register(sub, _Parser, _add_plant_options, _plant)
+        register(sub, _add_plant_options, _plant)
     return parser
 
 

@@ -117,9 +117,10 @@ def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
     return out
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting map`` sub-command."""
     import argparse
+    from .cli import add_output_dir_options
     p = sub.add_parser(
         "map", help="hosting-capacity maps against two parameters (archive and figures)",
         description="Critical counts and hosting capacity (inverters and MW) of an added "
@@ -141,9 +142,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
                    help="plant rating for the SCR axis, e.g. 100MW")
     p.add_argument("--n-max", dest="n_max", type=float, default=1000,
                    help="largest count, up to 1e5 (default: %(default)s)")
-    p.add_argument("--output", required=True, help="output directory")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier pvhosting map in --output (never other files)")
+    add_output_dir_options(p, None, "map")
     add_plant_options(p)
     p.set_defaults(func=lambda args: _cmd_map(args, plant_loader))
 

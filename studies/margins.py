@@ -9,7 +9,7 @@ from criteria.margins import margins
 __all__ = ["register"]
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting margins`` sub-command."""
     import argparse
     p = sub.add_parser(

@@ -298,9 +298,10 @@ def comparison_rows(rep: Reproduction):
     return rows
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting reproduce`` sub-command."""
     import argparse
+    from .cli import add_output_dir_options
     p = sub.add_parser(
         "reproduce", help="reproduce the paper: eq. 11, Tables II-IV, figures, report, archives",
         description="Reproduce Liu, Zhou, Molinas: the delay limit (eq. 11) and Tables II-IV by "
@@ -309,9 +310,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         "CSV tables, PNG figures and netCDF archives.",
         epilog="example:\n  pvhosting reproduce --output results/\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--output", default="results", help="output directory (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier pvhosting output in --output (never other files)")
+    add_output_dir_options(p, "results", "output")
     p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's; "
                    "'pvhosting plant --write FILE' writes a copy to start from)")
     p.add_argument("--quick", action="store_true",

@@ -154,7 +154,7 @@ EPILOG = """examples:
 """
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting scan`` sub-command."""
     import argparse
     p = sub.add_parser(

@@ -167,7 +167,7 @@ def _parse_pop(text, inverter):
     return pop
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting simulate`` sub-command."""
     import argparse
     p = sub.add_parser(

@@ -376,9 +376,10 @@ def write_study(res, out: Path) -> list[str]:
     return [n for n, _ in names] + ["weakgrid.nc", "weakgrid.md"]
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting weakgrid`` sub-command."""
     import argparse
+    from .cli import add_output_dir_options
     p = sub.add_parser(
         "weakgrid", help="hosting capacity against short-circuit power, with a PLL",
         description="Hosting capacity of one inverter class against the short-circuit power at "
@@ -387,9 +388,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
         "Bode, Nyquist and waveform figures of a PLL-driven instability.",
         epilog="example:\n  pvhosting weakgrid --output weakgrid/\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--output", default="weakgrid", help="output directory (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier pvhosting weakgrid in --output (never other files)")
+    add_output_dir_options(p, "weakgrid", "weakgrid")
     p.add_argument("--ssc", default=None, metavar="MVA,...",
                    help="short-circuit powers [MVA], comma-separated (default 10 from 2 to 60)")
     p.add_argument("--bandwidths", default=None, metavar="HZ,...",
