@@ -350,26 +350,14 @@ def _name(c, names) -> str:
 
 
 def _cmd_atlas(args, plant_loader):
-    from .cli import UsageError
+    from .cli import UsageError, classes_from_args
     from .output import prepare_output, staged_output
-    from .specs import in_range, parse_class, parse_population, parse_scan_class, read_scan_file
+    from .specs import in_range
     in_range("--n-max", args.n_max, "n_max")
     if (args.add is None) == (args.add_scan is None):
         raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
     _, inverter, grid = plant_loader(args)
-    base = parse_population(args.base, inverter) if args.base else []
-    names = {}
-    for text in args.base_scan:
-        scan, n = parse_scan_class(text, "--base-scan")
-        names[id(scan)] = f"scan {Path(text.rpartition(':')[0]).name}"
-        base.append((scan, n))
-    if args.add_scan is not None:
-        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
-        names[id(added)] = f"scan {Path(args.add_scan).name}"
-    else:
-        added = parse_class(args.add, inverter, count_required=False)
-    if args.grid_scan is not None:
-        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
+    base, added, grid, names = classes_from_args(args, inverter, grid)
     # labels of the Bode atlas's legend: a model class shows its delay, a scan its file
     keys = [f"base{i}" + (f": {names[id(c)]}" if id(c) in names else "")
             for i, (c, _) in enumerate(base)]

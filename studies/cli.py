@@ -109,6 +109,28 @@ def add_output_dir_options(p, default, what) -> None:
                    help=f"replace an earlier pvhosting {what} in --output (never other files)")
 
 
+def classes_from_args(args, inverter, grid):
+    """``(base, added, grid, names)`` from --base/--base-scan, --add/--add-scan and
+    --grid-scan (see :func:`add_scan_options`); ``names`` maps ``id()`` of each class
+    read from a file to ``"scan FILE"`` (the file's name) for titles and legends."""
+    from pathlib import Path
+    from .specs import parse_class, parse_population, parse_scan_class, read_scan_file
+    base = parse_population(args.base, inverter) if args.base else []
+    names = {}
+    for text in args.base_scan:
+        scan, n = parse_scan_class(text, "--base-scan")
+        names[id(scan)] = f"scan {Path(text.rpartition(':')[0]).name}"
+        base.append((scan, n))
+    if args.add_scan is not None:
+        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
+        names[id(added)] = f"scan {Path(args.add_scan).name}"
+    else:
+        added = parse_class(args.add, inverter, count_required=False)
+    if args.grid_scan is not None:
+        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
+    return base, added, grid, names
+
+
 def _add_plant_options(p):
     p.add_argument("--plant", metavar="FILE", help="your plant file (default: the paper's; "
                    "'pvhosting plant --write FILE' writes a copy to start from)")
@@ -157,9 +179,8 @@ def _unstable_alone(b):
 
 def _cmd_boundaries(args):
     from criteria import stable_counts
-    from .specs import feeders_for, format_population, in_range, parse_class, \
-        parse_feeders, parse_population, strict_json
-    from .specs import describe_class, parse_scan_class, read_scan_file
+    from .specs import describe_class, feeders_for, format_population, in_range, \
+        parse_feeders, strict_json
     in_range("--n-max", args.n_max, "n_max")
     if (args.add is None) == (args.add_scan is None):
         raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
@@ -167,14 +188,7 @@ def _cmd_boundaries(args):
         raise UsageError(f"--margin must be a positive modulus margin, got {args.margin!r}")
     feeders = parse_feeders(args.feeder)
     plant, inverter, grid = _plant(args)
-    base = parse_population(args.base, inverter) if args.base else []
-    base += [parse_scan_class(t, "--base-scan") for t in args.base_scan]
-    if args.add_scan is not None:
-        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
-    else:
-        added = parse_class(args.add, inverter, count_required=False)
-    if args.grid_scan is not None:
-        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
+    base, added, grid, _ = classes_from_args(args, inverter, grid)
     scanned = args.add_scan is not None or bool(args.base_scan) or args.grid_scan is not None
     opts = {"Ts": 1.0 / plant["f_s"]} if args.method == "sampled" else {}
     if feeders:
