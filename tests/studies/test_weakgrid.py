@@ -40,7 +40,8 @@ def test_small_study_end_to_end(small, tmp_path):
         assert (out / n).stat().st_size > 0
     ds = im.open_archive(out / "weakgrid.nc")
     assert ds["pll_limit"].shape == (2, 1, 2) and ds.Ssc.attrs["units"] == "VA"
-    assert "| 50 | 75 | 20 |" in (out / "weakgrid.md").read_text()
+    # power flow at 20 MVA: Ssc / 2 / 500 kW = 20 inverters (hand arithmetic)
+    assert "| 50 | 75 | 20 | 20 |" in (out / "weakgrid.md").read_text()
 
 
 def test_raising_pll_bandwidth_lowers_the_pll_limit_on_a_weak_grid(small):

@@ -19,7 +19,7 @@ def test_small_weakgrid_run_writes_its_files(tmp_path, capsys):
     assert ds["pll_limit"].shape == (2, 1, 2)
     assert ds["pll_mode_frequency"].attrs["units"] == "Hz"
     text = (out / "weakgrid.md").read_text()
-    assert "| 50 | 75 | 20 |" in text
+    assert "| 50 | 75 | 20 | 20 |" in text                 # power flow Ssc / 2 / 500 kW = 20
     # a second run into the same directory needs --overwrite
     assert main(["weakgrid", "--output", str(out), "--ssc", "5", "--bandwidths", "5",
                  "--delays", "75", "--no-examples"]) == 2
