@@ -314,9 +314,9 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     return lines
 
 
-def register(sub, parser_class, add_plant_options, plant_loader):
+def register(sub, add_plant_options, plant_loader):
     """The ``pvhosting atlas`` sub-command."""
-    from .cli import add_scan_options
+    from .cli import add_output_dir_options, add_scan_options
     import argparse
     p = sub.add_parser(
         "atlas", help="Bode, Nyquist and root-locus atlases for a population",
@@ -337,9 +337,7 @@ def register(sub, parser_class, add_plant_options, plant_loader):
     p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
     p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
     add_scan_options(p)
-    p.add_argument("--output", default="atlas", help="output directory (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier pvhosting atlas in --output (never other files)")
+    add_output_dir_options(p, "atlas", "atlas")
     p.add_argument("--n-max", dest="n_max", type=float, default=1000,
                    help="largest count, up to 1e5 (default: %(default)s)")
     add_plant_options(p)
@@ -352,26 +350,14 @@ def _name(c, names) -> str:
 
 
 def _cmd_atlas(args, plant_loader):
-    from .cli import UsageError
+    from .cli import UsageError, classes_from_args
     from .output import prepare_output, staged_output
-    from .specs import in_range, parse_class, parse_population, parse_scan_class, read_scan_file
+    from .specs import in_range
     in_range("--n-max", args.n_max, "n_max")
     if (args.add is None) == (args.add_scan is None):
         raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
     _, inverter, grid = plant_loader(args)
-    base = parse_population(args.base, inverter) if args.base else []
-    names = {}
-    for text in args.base_scan:
-        scan, n = parse_scan_class(text, "--base-scan")
-        names[id(scan)] = f"scan {Path(text.rpartition(':')[0]).name}"
-        base.append((scan, n))
-    if args.add_scan is not None:
-        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
-        names[id(added)] = f"scan {Path(args.add_scan).name}"
-    else:
-        added = parse_class(args.add, inverter, count_required=False)
-    if args.grid_scan is not None:
-        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
+    base, added, grid, names = classes_from_args(args, inverter, grid)
     # labels of the Bode atlas's legend: a model class shows its delay, a scan its file
     keys = [f"base{i}" + (f": {names[id(c)]}" if id(c) in names else "")
             for i, (c, _) in enumerate(base)]
