@@ -42,7 +42,7 @@ import numpy as np
 from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model
 from impedance.inverter import characteristic, grid_impedance
-from impedance.ports import GridPort, InverterPort, Port, as_port, product_limit
+from impedance.ports import GridPort, InverterPort, Port, as_kind, as_port, product_limit
 
 from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns, phase_change
@@ -83,11 +83,7 @@ def class_port(obj, delay: str = "exact", name: str = "class"):
     if not isinstance(obj, Port):
         raise ValueError(f"{name} must be an Inverter or a Port (e.g. an impedance.Scan), "
                          f"got {type(obj).__name__}")
-    if obj.kind == "impedance":
-        if not hasattr(obj, "to_kind"):
-            raise ValueError(f"{name} is an impedance port; a class must be an admittance")
-        obj = obj.to_kind("admittance")
-    return obj
+    return as_kind(obj, "admittance", name, "a class")
 
 
 def is_band_limited(port) -> bool:

@@ -364,17 +364,13 @@ def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = "")
         if not isinstance(grid, Grid):
             raise ValueError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
         return grid
-    from .ports import GridPort, Port              # impedance.ports imports this module
+    from .ports import GridPort, Port, as_kind     # impedance.ports imports this module
     if isinstance(grid, Grid):
         return GridPort(grid)
     if not isinstance(grid, Port):
         raise ValueError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
                          f"of kind impedance), got {type(grid).__name__}")
-    if grid.kind == "admittance":
-        if not hasattr(grid, "to_kind"):
-            raise ValueError(f"{name} is an admittance port; the grid must be an impedance")
-        grid = grid.to_kind("impedance")
-    return grid
+    return as_kind(grid, "impedance", name, "the grid")
 
 
 def transformer_inductance(uz: float, S: float, U: float, f_grid: float = 50.0) -> float:

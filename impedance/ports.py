@@ -44,7 +44,7 @@ from .inverter import grid_impedance, norton
 from .parameters import Grid, Inverter, check_positive
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
-           "dq_to_siso_parts", "product_limit", "FRAMES", "KINDS"]
+           "dq_to_siso_parts", "product_limit", "as_kind", "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
 FRAMES = ("siso", "dq")
@@ -125,6 +125,18 @@ def product_limit(*asymptotes: Asymptote):
         coef = np.matmul(coef, a.coefficient) if np.ndim(coef) else coef * a.coefficient
         power += a.power
     return Asymptote(coef, power).limit() if power <= 0 or not np.any(coef) else _improper(power)
+
+
+def as_kind(port, kind: str, name: str, role: str):
+    """``port`` as a port of ``kind``: as is, or, if it is of the other kind,
+    inverted by its ``to_kind`` (e.g. a Scan); ``ValueError`` naming ``name``
+    (the parameter) and ``role`` (e.g. "the grid") when it cannot be."""
+    other, = (k for k in KINDS if k != kind)
+    if port.kind == other:
+        if not hasattr(port, "to_kind"):
+            raise ValueError(f"{name} is an {other} port; {role} must be an {kind}")
+        port = port.to_kind(kind)
+    return port
 
 
 def _improper(power):
