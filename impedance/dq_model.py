@@ -127,7 +127,7 @@ from .inverter import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote
-from .statespace import _I1, _I2, _class_block, _resonance, pade_realization, \
+from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
     rational_delay_order
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
@@ -153,11 +153,6 @@ def _point(inv: Inverter, point, index: int = 0) -> ClassPoint:
         return point
     raise ValueError(f"operating_point must be an OperatingPoint, a ClassPoint or None, "
                      f"got {type(point).__name__}")
-
-
-def _check_model(inv):
-    if not isinstance(inv, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inv).__name__}")
 
 
 def dc_operating_voltage(inv: Inverter) -> float:
@@ -214,7 +209,7 @@ def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") ->
 
 def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int = 0) -> np.ndarray:
     """dq admittance (module docstring) at complex ``s`` [rad/s]: shape ``s.shape + (2, 2)`` [S]."""
-    _check_model(inv)
+    _check_inverter(inv)
     check_delay_model(delay)
     return dq_responses(inv, s, [_point(inv, point, index)], delay)[0]
 
@@ -223,7 +218,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     """:func:`dq_response` of one class at many operating points at once (one
     evaluation of the current loop, shared): shape ``(len(points),) + s.shape + (2, 2)``
     [S]. ``points``: ClassPoints of one fundamental frequency."""
-    _check_model(inv)
+    _check_inverter(inv)
     check_delay_model(delay)
     pts = list(points)
     if not pts or any(not isinstance(p, ClassPoint) for p in pts):
@@ -326,7 +321,7 @@ class PLLPort:
     axis_poles = ()
 
     def __post_init__(self):
-        _check_model(self.inverter)
+        _check_inverter(self.inverter)
         check_delay_model(self.delay)
         if not isinstance(self.point, ClassPoint):
             raise ValueError(f"point must be a ClassPoint, got {type(self.point).__name__}")
@@ -371,7 +366,7 @@ class PLLPort:
 
 def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:
     """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`)."""
-    _check_model(inv)
+    _check_inverter(inv)
     return PLLPort(inv, _point(inv, operating_point, index), delay)
 
 
@@ -432,7 +427,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     index : int
         Class of an OperatingPoint.
     """
-    _check_model(inv)
+    _check_inverter(inv)
     m = rational_delay_order(delay)
     pt = _point(inv, operating_point, index)
     w = _resonance(inv) if omega_ref is None else float(omega_ref)
