@@ -42,6 +42,7 @@ import numpy as np
 from .delay import check_delay_model
 from .inverter import grid_impedance, norton
 from .parameters import Grid, Inverter, check_positive
+from .statespace import _resonance
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
            "dq_to_siso_parts", "product_limit", "as_kind", "FRAMES", "KINDS"]
@@ -211,9 +212,8 @@ class InverterPort:
         ``omega_0`` with ``40 omega_i + 0.5 Hz``; ``w_res = sqrt((L1 + L2')/(L1 L2' Cf))``
         and ``1/sqrt(L1 Cf)`` with 30 % (``L2' = L2 + LT``)."""
         inv = self.inverter
-        L2 = inv.L2 + inv.LT
         feats = [(inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5)]
-        for w in (np.sqrt((inv.L1 + L2) / (inv.L1 * L2 * inv.Cf)), 1 / np.sqrt(inv.L1 * inv.Cf)):
+        for w in (_resonance(inv), 1 / np.sqrt(inv.L1 * inv.Cf)):
             feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
         return tuple(feats)
 
