@@ -45,7 +45,7 @@ from .parameters import Grid, Inverter, check_positive
 from .statespace import _resonance
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
-           "dq_to_siso_parts", "product_limit", "as_kind", "FRAMES", "KINDS"]
+           "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind", "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
 FRAMES = ("siso", "dq")
@@ -168,6 +168,12 @@ def siso_to_dq(response, s, w1: float) -> np.ndarray:
     out[..., 0, 1] = 0.5j * (yp - ym)
     out[..., 1, 0] = -out[..., 0, 1]
     return out
+
+
+def frame_shifted(frequencies, f1: float) -> tuple:
+    """``|f - f1|`` and ``f + f1`` for each ``f`` [Hz], sorted and unique: where a
+    siso axis pole appears in the frame rotating at ``f1`` (and back)."""
+    return tuple(sorted({abs(f - f1) for f in frequencies} | {f + f1 for f in frequencies}))
 
 
 def dq_to_siso_parts(Y) -> tuple[np.ndarray, np.ndarray]:
@@ -303,8 +309,7 @@ class DQPort:
     @property
     def axis_poles(self) -> tuple:
         """A siso axis pole at ``f0`` [Hz] appears at ``|f0 - f1|`` and ``f0 + f1``."""
-        f0 = getattr(self.siso, "axis_poles", ())
-        return tuple(sorted({abs(p - self.f1) for p in f0} | {p + self.f1 for p in f0}))
+        return frame_shifted(getattr(self.siso, "axis_poles", ()), self.f1)
 
     def response(self, s) -> np.ndarray:
         """dq matrices [S or Ohm], shape ``s.shape + (2, 2)``."""

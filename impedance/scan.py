@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .parameters import check_positive
-from .ports import FRAMES, KINDS, TWO_PI, as_port, siso_to_dq
+from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
 
 __all__ = ["Scan", "to_frd"]
 
@@ -256,9 +256,8 @@ class Scan:
                                      f"with f1 = {f1:.6g} Hz (needs f +- f1 inside the band)")
             f = np.asarray(frequency, dtype=float)
             values = siso_to_dq(lambda s: self.at(s.imag / TWO_PI), 1j * TWO_PI * f, TWO_PI * f1)
-            poles = sorted({abs(p - f1) for p in self.axis_poles} | {p + f1 for p in self.axis_poles})
             P = None if self.open_loop_rhp_poles is None else 2 * self.open_loop_rhp_poles
-            return Scan(f, values, self.kind, "dq", f1, tuple(poles), P)
+            return Scan(f, values, self.kind, "dq", f1, frame_shifted(self.axis_poles, f1), P)
         V = self.values
         scale = np.abs(V).reshape(V.shape[0], -1).max(axis=1)
         asym = np.maximum(np.abs(V[:, 0, 0] - V[:, 1, 1]), np.abs(V[:, 0, 1] + V[:, 1, 0]))
@@ -272,13 +271,13 @@ class Scan:
             frequency = np.unique(np.concatenate([f1 + fd, f1 - fd[fd < f1]]))
         f = np.asarray(frequency, dtype=float)
         Ym = self.at(f - f1)
-        values = Ym[..., 0, 0] - 1j * Ym[..., 0, 1]
-        poles = sorted({p + f1 for p in self.axis_poles} | {abs(p - f1) for p in self.axis_poles})
+        values = dq_to_siso_parts(Ym)[0]
         P = self.open_loop_rhp_poles
         if P is not None and P % 2:
             raise ValueError(f"a frame-symmetric dq scan has an even number of RHP poles "
                              f"(twice the siso count); open_loop_rhp_poles = {P}")
-        return Scan(f, values, self.kind, "siso", f1, tuple(poles), None if P is None else P // 2)
+        return Scan(f, values, self.kind, "siso", f1, frame_shifted(self.axis_poles, f1),
+                    None if P is None else P // 2)
 
     def to_kind(self, kind: str) -> "Scan":
         """Impedance <-> admittance: reciprocal (siso) or matrix inverse (dq).
