@@ -126,7 +126,7 @@ from .delay import _delay, check_delay_model
 from .inverter import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
-from .ports import Asymptote
+from .ports import Asymptote, dq_from_parts
 from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
     rational_delay_order
 
@@ -229,11 +229,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     s = np.asarray(s, dtype=complex)
     w1 = TWO_PI * f1
     both = feedforward_norton(inv, np.stack([s + 1j * w1, s - 1j * w1]), delay)
-    Y0 = np.empty(s.shape + (2, 2), dtype=complex)
-    yp, ym = both.Y_pv[0], both.Y_pv[1]
-    Y0[..., 0, 0] = Y0[..., 1, 1] = 0.5 * (yp + ym)                # siso_to_dq, inlined
-    Y0[..., 0, 1] = 0.5j * (yp - ym)
-    Y0[..., 1, 0] = -Y0[..., 0, 1]
+    Y0 = dq_from_parts(both.Y_pv[0], both.Y_pv[1], s.shape)     # siso_to_dq, one evaluation
     if inv.pll is None and inv.dc_link is None:
         return np.broadcast_to(Y0, (len(pts),) + Y0.shape).copy()
     hp, hm = both.H_pv[0], both.H_pv[1]

@@ -45,7 +45,8 @@ from .parameters import Grid, Inverter, check_positive
 from .statespace import _resonance
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
-           "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind", "FRAMES", "KINDS"]
+           "dq_from_parts", "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind",
+           "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
 FRAMES = ("siso", "dq")
@@ -161,9 +162,17 @@ def siso_to_dq(response, s, w1: float) -> np.ndarray:
     ndarray of complex, shape ``s.shape + (2, 2)``
     """
     s = np.asarray(s, dtype=complex)
-    yp = np.asarray(response(s + 1j * w1))
-    ym = np.asarray(response(s - 1j * w1))
-    out = np.empty(s.shape + (2, 2), dtype=complex)
+    return dq_from_parts(response(s + 1j * w1), response(s - 1j * w1), s.shape)
+
+
+def dq_from_parts(yp, ym, shape: tuple | None = None) -> np.ndarray:
+    """dq matrices from ``(Y(s + j w1), Y(s - j w1))`` (the module docstring's
+    ``Ydd = Yqq``, ``Ydq = -Yqd``; inverse of :func:`dq_to_siso_parts`): shape
+    ``shape + (2, 2)``, by default the broadcast shape of ``yp`` and ``ym``."""
+    yp, ym = np.asarray(yp), np.asarray(ym)
+    if shape is None:
+        shape = np.broadcast_shapes(yp.shape, ym.shape)
+    out = np.empty(tuple(shape) + (2, 2), dtype=complex)
     out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)
     out[..., 0, 1] = 0.5j * (yp - ym)
     out[..., 1, 0] = -out[..., 0, 1]
