@@ -203,8 +203,12 @@ def feedforward_admittance(inv: Inverter, s, delay: str = "exact") -> np.ndarray
 
 def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
     """``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` [A] (module docstring, step 2)."""
-    nt = feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay)
-    return complex((point.current + nt.Y_pv[0] * point.U) / nt.H_pv[0])
+    return _reference(feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay), point)
+
+
+def _reference(nt1: Norton, point: ClassPoint) -> complex:
+    """:func:`reference_current` from the Norton model ``nt1`` at ``j w1`` alone."""
+    return complex((point.current + nt1.Y_pv[0] * point.U) / nt1.H_pv[0])
 
 
 def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int = 0) -> np.ndarray:
@@ -241,7 +245,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     for k, pt in enumerate(pts):
         Y = Y0.copy()
         if inv.pll is not None:
-            Istar = complex((pt.current + nt1.Y_pv[0] * pt.U) / nt1.H_pv[0])
+            Istar = _reference(nt1, pt)
             rd, rq = -Istar.imag, Istar.real
             g = G / pt.U
             Y[..., :, 1] -= np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
