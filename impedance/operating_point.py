@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import Grid, Inverter, check_grid, check_range
+from .parameters import COUNT_MAX, Grid, Inverter, check_grid, check_range
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
 
@@ -133,7 +133,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         inv, n = item
         if not isinstance(inv, Inverter):
             raise ValueError(f"population[{i}][0] must be an Inverter, got {type(inv).__name__}")
-        classes.append((inv, check_range(f"population[{i}] count", n, "1", 1e6)))
+        classes.append((inv, check_range(f"population[{i}] count", n, "1", COUNT_MAX)))
     if not classes:
         raise ValueError("population must hold at least one (Inverter, count) class")
     check_grid(grid, purpose=" for the power flow")

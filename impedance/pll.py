@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .parameters import check_range
+from .parameters import CAPACITANCE_MAX, VDC_MAX, check_range
 
 __all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX",
            "DC_SOURCES", "FEEDFORWARD_GAIN_MAX", "FEEDFORWARD_CUTOFF_MAX"]
@@ -132,7 +132,8 @@ class DCLink:
     Vdc_ref: float | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "C", check_range("DC-link C", self.C, "F", 1.0, low_open=True))
+        object.__setattr__(self, "C", check_range("DC-link C", self.C, "F", CAPACITANCE_MAX,
+                                                  low_open=True))
         object.__setattr__(self, "kp", check_range("DC-link kp", self.kp, "A/V", 1e6))
         object.__setattr__(self, "ki", check_range("DC-link ki", self.ki, "A/(V s)", 1e9))
         if self.source not in DC_SOURCES:
@@ -140,7 +141,7 @@ class DCLink:
                              f"got {self.source!r}")
         if self.Vdc_ref is not None:
             object.__setattr__(self, "Vdc_ref", check_range("DC-link Vdc_ref", self.Vdc_ref, "V",
-                                                            1e5, low_open=True))
+                                                            VDC_MAX, low_open=True))
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ import numpy as np
 import scipy.linalg
 
 from .operating_point import ClassPoint, OperatingPoint
-from .parameters import Grid, Inverter, check_range
+from .parameters import COUNT_MAX, Grid, Inverter, check_range
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]
 
@@ -192,7 +192,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
         raise ValueError(f"Td must be positive for the delay buffer [s], got {inv.Td!r}")
     duration = check_range("duration", duration, "s", 10.0, low_open=True)
     step = check_range("step", step, "s", H_MAX, low_open=True)
-    count = check_range("count", count, "1", 1e6, low_open=True)
+    count = check_range("count", count, "1", COUNT_MAX, low_open=True)
     if isinstance(point, OperatingPoint):
         if len(point) != 1:
             raise ValueError(f"point must hold one class (no feeders), got {len(point)}")
