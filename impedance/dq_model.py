@@ -126,8 +126,8 @@ from .delay import _delay, check_delay_model
 from .inverter import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
-from .ports import Asymptote
-from .statespace import _I1, _I2, _class_block, _resonance, pade_realization, \
+from .ports import Asymptote, dq_from_parts
+from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
     rational_delay_order
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
@@ -153,11 +153,6 @@ def _point(inv: Inverter, point, index: int = 0) -> ClassPoint:
         return point
     raise ValueError(f"operating_point must be an OperatingPoint, a ClassPoint or None, "
                      f"got {type(point).__name__}")
-
-
-def _check_model(inv):
-    if not isinstance(inv, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inv).__name__}")
 
 
 def dc_operating_voltage(inv: Inverter) -> float:
@@ -208,13 +203,17 @@ def feedforward_admittance(inv: Inverter, s, delay: str = "exact") -> np.ndarray
 
 def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
     """``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` [A] (module docstring, step 2)."""
-    nt = feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay)
-    return complex((point.current + nt.Y_pv[0] * point.U) / nt.H_pv[0])
+    return _reference(feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay), point)
+
+
+def _reference(nt1: Norton, point: ClassPoint) -> complex:
+    """:func:`reference_current` from the Norton model ``nt1`` at ``j w1`` alone."""
+    return complex((point.current + nt1.Y_pv[0] * point.U) / nt1.H_pv[0])
 
 
 def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int = 0) -> np.ndarray:
     """dq admittance (module docstring) at complex ``s`` [rad/s]: shape ``s.shape + (2, 2)`` [S]."""
-    _check_model(inv)
+    _check_inverter(inv)
     check_delay_model(delay)
     return dq_responses(inv, s, [_point(inv, point, index)], delay)[0]
 
@@ -223,7 +222,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     """:func:`dq_response` of one class at many operating points at once (one
     evaluation of the current loop, shared): shape ``(len(points),) + s.shape + (2, 2)``
     [S]. ``points``: ClassPoints of one fundamental frequency."""
-    _check_model(inv)
+    _check_inverter(inv)
     check_delay_model(delay)
     pts = list(points)
     if not pts or any(not isinstance(p, ClassPoint) for p in pts):
@@ -234,11 +233,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     s = np.asarray(s, dtype=complex)
     w1 = TWO_PI * f1
     both = feedforward_norton(inv, np.stack([s + 1j * w1, s - 1j * w1]), delay)
-    Y0 = np.empty(s.shape + (2, 2), dtype=complex)
-    yp, ym = both.Y_pv[0], both.Y_pv[1]
-    Y0[..., 0, 0] = Y0[..., 1, 1] = 0.5 * (yp + ym)                # siso_to_dq, inlined
-    Y0[..., 0, 1] = 0.5j * (yp - ym)
-    Y0[..., 1, 0] = -Y0[..., 0, 1]
+    Y0 = dq_from_parts(both.Y_pv[0], both.Y_pv[1], s.shape)     # siso_to_dq, one evaluation
     if inv.pll is None and inv.dc_link is None:
         return np.broadcast_to(Y0, (len(pts),) + Y0.shape).copy()
     hp, hm = both.H_pv[0], both.H_pv[1]
@@ -250,7 +245,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     for k, pt in enumerate(pts):
         Y = Y0.copy()
         if inv.pll is not None:
-            Istar = complex((pt.current + nt1.Y_pv[0] * pt.U) / nt1.H_pv[0])
+            Istar = _reference(nt1, pt)
             rd, rq = -Istar.imag, Istar.real
             g = G / pt.U
             Y[..., :, 1] -= np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
@@ -326,7 +321,7 @@ class PLLPort:
     axis_poles = ()
 
     def __post_init__(self):
-        _check_model(self.inverter)
+        _check_inverter(self.inverter)
         check_delay_model(self.delay)
         if not isinstance(self.point, ClassPoint):
             raise ValueError(f"point must be a ClassPoint, got {type(self.point).__name__}")
@@ -371,7 +366,7 @@ class PLLPort:
 
 def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:
     """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`)."""
-    _check_model(inv)
+    _check_inverter(inv)
     return PLLPort(inv, _point(inv, operating_point, index), delay)
 
 
@@ -432,7 +427,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     index : int
         Class of an OperatingPoint.
     """
-    _check_model(inv)
+    _check_inverter(inv)
     m = rational_delay_order(delay)
     pt = _point(inv, operating_point, index)
     w = _resonance(inv) if omega_ref is None else float(omega_ref)

@@ -42,9 +42,11 @@ import numpy as np
 from .delay import check_delay_model
 from .inverter import grid_impedance, norton
 from .parameters import Grid, Inverter, check_positive
+from .statespace import _resonance
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
-           "dq_to_siso_parts", "product_limit", "FRAMES", "KINDS"]
+           "dq_from_parts", "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind",
+           "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
 FRAMES = ("siso", "dq")
@@ -127,6 +129,18 @@ def product_limit(*asymptotes: Asymptote):
     return Asymptote(coef, power).limit() if power <= 0 or not np.any(coef) else _improper(power)
 
 
+def as_kind(port, kind: str, name: str, role: str):
+    """``port`` as a port of ``kind``: as is, or, if it is of the other kind,
+    inverted by its ``to_kind`` (e.g. a Scan); ``ValueError`` naming ``name``
+    (the parameter) and ``role`` (e.g. "the grid") when it cannot be."""
+    other, = (k for k in KINDS if k != kind)
+    if port.kind == other:
+        if not hasattr(port, "to_kind"):
+            raise ValueError(f"{name} is an {other} port; {role} must be an {kind}")
+        port = port.to_kind(kind)
+    return port
+
+
 def _improper(power):
     raise ValueError(f"the product grows like s**{power} at infinity; the loop is not proper")
 
@@ -148,13 +162,27 @@ def siso_to_dq(response, s, w1: float) -> np.ndarray:
     ndarray of complex, shape ``s.shape + (2, 2)``
     """
     s = np.asarray(s, dtype=complex)
-    yp = np.asarray(response(s + 1j * w1))
-    ym = np.asarray(response(s - 1j * w1))
-    out = np.empty(s.shape + (2, 2), dtype=complex)
+    return dq_from_parts(response(s + 1j * w1), response(s - 1j * w1), s.shape)
+
+
+def dq_from_parts(yp, ym, shape: tuple | None = None) -> np.ndarray:
+    """dq matrices from ``(Y(s + j w1), Y(s - j w1))`` (the module docstring's
+    ``Ydd = Yqq``, ``Ydq = -Yqd``; inverse of :func:`dq_to_siso_parts`): shape
+    ``shape + (2, 2)``, by default the broadcast shape of ``yp`` and ``ym``."""
+    yp, ym = np.asarray(yp), np.asarray(ym)
+    if shape is None:
+        shape = np.broadcast_shapes(yp.shape, ym.shape)
+    out = np.empty(tuple(shape) + (2, 2), dtype=complex)
     out[..., 0, 0] = out[..., 1, 1] = 0.5 * (yp + ym)
     out[..., 0, 1] = 0.5j * (yp - ym)
     out[..., 1, 0] = -out[..., 0, 1]
     return out
+
+
+def frame_shifted(frequencies, f1: float) -> tuple:
+    """``|f - f1|`` and ``f + f1`` for each ``f`` [Hz], sorted and unique: where a
+    siso axis pole appears in the frame rotating at ``f1`` (and back)."""
+    return tuple(sorted({abs(f - f1) for f in frequencies} | {f + f1 for f in frequencies}))
 
 
 def dq_to_siso_parts(Y) -> tuple[np.ndarray, np.ndarray]:
@@ -199,9 +227,8 @@ class InverterPort:
         ``omega_0`` with ``40 omega_i + 0.5 Hz``; ``w_res = sqrt((L1 + L2')/(L1 L2' Cf))``
         and ``1/sqrt(L1 Cf)`` with 30 % (``L2' = L2 + LT``)."""
         inv = self.inverter
-        L2 = inv.L2 + inv.LT
         feats = [(inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5)]
-        for w in (np.sqrt((inv.L1 + L2) / (inv.L1 * L2 * inv.Cf)), 1 / np.sqrt(inv.L1 * inv.Cf)):
+        for w in (_resonance(inv), 1 / np.sqrt(inv.L1 * inv.Cf)):
             feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
         return tuple(feats)
 
@@ -291,8 +318,7 @@ class DQPort:
     @property
     def axis_poles(self) -> tuple:
         """A siso axis pole at ``f0`` [Hz] appears at ``|f0 - f1|`` and ``f0 + f1``."""
-        f0 = getattr(self.siso, "axis_poles", ())
-        return tuple(sorted({abs(p - self.f1) for p in f0} | {p + self.f1 for p in f0}))
+        return frame_shifted(getattr(self.siso, "axis_poles", ()), self.f1)
 
     def response(self, s) -> np.ndarray:
         """dq matrices [S or Ohm], shape ``s.shape + (2, 2)``."""
