@@ -5,31 +5,53 @@ imaginary axis, so the Nyquist contour cannot be closed from the data. As
 scan tools do, the criterion counts the signed crossings of the real axis
 left of -1 by each characteristic locus ``lambda_i(j w)`` of the return ratio
 over the band, and mirrors them to negative frequencies (conjugate symmetry
-of real systems: the mirrored half of the locus, traversed in the opposite
-direction, crosses the same points in the same sense). A crossing from
-``Im < 0`` to ``Im > 0`` at ``Re < -1`` (``w > 0``) is one clockwise
-encirclement of -1 per half contour; ``N = 2 sum(signs)`` and the closed
-loop has ``Z = P + N`` right-half-plane poles.
+of real systems). A crossing from ``Im < 0`` to ``Im > 0`` at ``Re < -1``
+(``w > 0``) is one clockwise encirclement of -1 per half contour;
+``N = 2 sum(signs)`` and the closed loop has ``Z = P + N`` right-half-plane
+poles.
 
-What the data do not say is stated, never filled in: the verdict reports the
-band, the loci's end points and the assumption that outside the band no
-locus crosses the real axis left of -1 (credible when the loci end inside
-the unit circle; a note says when they do not), and that a scanned port
-without ``open_loop_rhp_poles`` is stable on its own (``P = 0``).
+One evaluation for every question. The loci are those of the ports' stated
+responses (a scan's own interpolation, :class:`impedance.Scan`), evaluated
+on the scans' samples, the geometric midpoint of every interval, and more
+points wherever ``1 + lambda`` turns by more than :data:`REFINE_STEP`
+between neighbours (bisection of the interpolant, so a crossing's side of
+-1 is that of the interpolant, not of a chord between samples).
+:func:`criteria.critical_counts`, :func:`criteria.stability_map`,
+:func:`criteria.hosting_map` and :func:`criteria.margins` use this same
+loop, so their answers cannot contradict each other.
 
-Ambiguity. Between two neighbouring samples the locus is not known; the
-criterion takes the chord. Where the chord crosses the real axis while the
-phase of ``1 + lambda`` (seen from -1) steps by more than pi/4, the data do
-not tell on which side of -1 the locus crosses; the verdict is then
-undecided (``stable is None``) and lists those intervals. The samples are the
-union of the scans' own frequencies inside the common band (a model port is
-evaluated exactly there, a scan at another scan's frequencies by its stated
-interpolation in log-frequency of log-magnitude and unwrapped phase).
+Resolution, measured (:mod:`criteria.resolution`). Every scan is read three
+ways (its stated interpolation, a cartesian interpolation of the same
+samples, and the scan decimated by two); the largest difference of the
+return ratio between readings, ``delta(f)``, taken over each point and its
+neighbours, is the uncertainty of the loci. Where
+``sigma_min(I + L(j w)) <= delta`` somewhere, -1 lies within what the data
+do not say and the verdict is **undecided** (``stable is None``), naming
+the band to rescan. Elsewhere no reading can change the count (a homotopy
+between readings cannot pass a zero of ``det(I + L)``). A scan with fewer
+than :data:`criteria.resolution.MIN_SAMPLES` samples cannot be measured and
+never decides; nor does a scan whose samples suggest an undeclared pole on
+the axis (:func:`criteria.resolution.suspected_axis_poles`).
 
-Poles on the axis. A port's ``axis_poles`` inside the band are passed on a
-small semicircle into the right half plane; the locus then sweeps a large
-clockwise arc from its value just below the pole to its value just above,
-which is counted like any other crossing of the negative real axis.
+Poles on the axis (``axis_poles`` of a port, e.g. a series capacitor, whose
+dq impedance has a pole at ``f1``). Each is passed on a small semicircle to
+its right; the locus then sweeps a large clockwise arc of ``k pi`` for a
+pole of order ``k``, from its value just below the pole to its value just
+above. The order is estimated from the data on both sides (``|lambda| ~
+|f - f_p|**-k``), the arc's sense and extent from the phase on both sides,
+and its crossings of the negative real axis are counted like any other. A
+locus that does not grow toward the pole is joined across it as usual; data
+that stop short of the pole (``|lambda| <`` :data:`ARC_MIN` at the gap) or
+whose two sides disagree leave the verdict undecided. A pole at ``f = 0``
+(siso) closes the contour's low end the same way (counted once, it is its
+own mirror).
+
+Band coverage. Where a locus at a band edge lies outside the unit circle, a
+crossing beyond the band cannot be excluded unless the data show the locus
+settling toward a positive real number there (its phase within 45 deg of 0
+over the last tenth of the band, in log frequency, as an L-filter converter
+on an inductive grid does). Otherwise the verdict holds within the band only
+(``within_band``) and says so.
 
 Frames. When any port is dq (2 x 2 real-frame matrices), every port is taken
 to the dq frame (model ports by :class:`impedance.ports.DQPort`, siso scans
@@ -48,15 +70,24 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.ports import DQPort, GridPort, InverterPort
 
-from .nyquist import class_port, port_alone_verdict, stability_rule
+from .nyquist import alone_notes, class_port, port_alone_verdict, stability_rule
 from .population import check_grid, check_population
+from .resolution import MIN_SAMPLES, is_data, readings, suspected_axis_poles
 
-__all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "AMBIGUOUS_STEP"]
+__all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN"]
 
 TWO_PI = 2 * np.pi
-#: Phase step of ``1 + lambda`` between neighbours above which a crossing is ambiguous [rad].
-AMBIGUOUS_STEP = np.pi / 4
+#: Turn of ``1 + lambda`` between neighbouring points above which the interval is bisected [rad].
+REFINE_STEP = np.pi / 8
+#: Smallest ``|lambda|`` on both sides of an axis-pole gap for its arc to count as large [-].
+ARC_MIN = 10.0
+_ORDER_TOL = 0.3            # a pole order estimate within this of a whole number
+_ARC_PHASE_TOL = np.pi / 3  # the phase either side of a pole within this of k pi
 _POLE_RTOL = 1e-9
+_MAX_ROUNDS = 10
+_MAX_POINTS = 400_000
+_EDGE_FRACTION = 0.1        # the band edge region (fraction of the log band) for settling
+_SETTLED_PHASE = np.pi / 4
 
 
 @dataclass(frozen=True)
@@ -66,7 +97,7 @@ class BandVerdict:
     Attributes
     ----------
     stable : bool or None
-        ``None`` when the data leave a crossing ambiguous (see ``ambiguous``).
+        ``None`` when the data do not decide (see ``undecided_reasons``).
     decided : bool
     encirclements : int or None
         ``N``: clockwise encirclements of -1, the band's crossings mirrored.
@@ -80,22 +111,33 @@ class BandVerdict:
         ``"siso"`` or ``"dq"``.
     crossings : tuple
         ``(locus, frequency [Hz], Re lambda, sign)``: real-axis crossings left
-        of -1 at positive frequency (sign +1 from Im < 0 to Im > 0).
+        of -1 at positive frequency (sign +1 from Im < 0 to Im > 0); an arc
+        round an axis pole is listed at the pole with ``Re = -inf``.
     ends : tuple
         ``(lambda(f_min), lambda(f_max))`` of each locus.
     ambiguous : tuple
-        ``(locus, f_a, f_b)`` [Hz]: intervals where ``1 + lambda`` turns by
-        more than :data:`AMBIGUOUS_STEP` between neighbouring samples.
+        ``(locus, f_a, f_b)`` [Hz]: bands where -1 lies within the loci's
+        uncertainty (``locus`` is the one nearest -1), or where an axis pole
+        cannot be passed; rescan there.
     closest_approach : float
-        ``min |1 + lambda|`` over loci and band [-].
+        ``min sigma_min(I + L)`` over the band [-] (``min |1 + lambda|`` for
+        one port).
     closest_frequency : float
         Where it occurs [Hz].
+    uncertainty : float
+        The loci's uncertainty ``delta`` there [-] (the readings' spread).
+    within_band : bool
+        True when a locus ends outside the unit circle at a band edge where
+        the data do not show it settling: the verdict holds within ``band``
+        only (a crossing beyond it cannot be excluded).
+    undecided_reasons : tuple of str
+        Why the data do not decide (empty when decided).
     alone : tuple of AloneVerdict
     assumptions : tuple of str
         What the verdict takes for granted (open-loop poles, the contour).
     notes : tuple of str
     frequency : ndarray
-        Samples [Hz].
+        Points of the evaluation [Hz].
     eigenloci : ndarray
         ``lambda_i(j 2 pi frequency)``, shape ``(frequency.size, n_loci)``.
     """
@@ -120,6 +162,9 @@ class BandVerdict:
     eigenloci: np.ndarray = field(repr=False)
     method: str = "nyquist (band-limited)"
     converged: bool = True
+    uncertainty: float = 0.0
+    within_band: bool = False
+    undecided_reasons: tuple = ()
 
 
 def _in_frame(port, frame, f1):
@@ -134,11 +179,69 @@ def _in_frame(port, frame, f1):
     return DQPort(port, f1)
 
 
-class BandLoop:
-    """A population on a grid, evaluated on the samples of a common band.
+def _sigma_min(M):
+    """Smallest singular value of square matrices ``M`` (..., n, n)."""
+    n = M.shape[-1]
+    if n == 1:
+        return np.abs(M[..., 0, 0])
+    if n == 2:
+        fro2 = np.sum(np.abs(M) ** 2, axis=(-2, -1))
+        det = np.abs(M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0])
+        disc = np.sqrt(np.maximum(fro2 * fro2 - 4 * det * det, 0.0))
+        small = 2 * det * det / np.maximum(fro2 + disc, 1e-300)     # stable: (fro2 - disc) / 2
+        return np.sqrt(np.maximum(small, 0.0))
+    return np.linalg.svd(M, compute_uv=False)[..., -1]
 
-    Build once, judge many count vectors (:meth:`judge`): the responses are
-    evaluated at construction, so a count sweep costs only the loop algebra.
+
+def _eig2(L):
+    tr = L[..., 0, 0] + L[..., 1, 1]
+    det = L[..., 0, 0] * L[..., 1, 1] - L[..., 0, 1] * L[..., 1, 0]
+    disc = np.sqrt(tr * tr / 4 - det)
+    return np.stack([tr / 2 + disc, tr / 2 - disc], axis=-1)
+
+
+def _eigs(L):
+    """Eigenvalues (R, S, n) of return ratios (R, S, n, n), in no particular order."""
+    n = L.shape[-1]
+    if n == 1:
+        return L[..., 0]
+    if n == 2:
+        return _eig2(L)
+    return np.linalg.eigvals(L)
+
+
+def _step(ea, eb):
+    """Turn [rad] of ``1 + lambda`` seen between two points' eigenvalue sets (R, W, n),
+    each eigenvalue paired with its nearest on the other side (both orders for two)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if ea.shape[-1] == 1:
+            return np.abs(np.angle((1 + eb) / (1 + ea)))
+        if ea.shape[-1] == 2:
+            s1 = np.abs(np.angle((1 + eb) / (1 + ea)))
+            s2 = np.abs(np.angle((1 + eb[..., ::-1]) / (1 + ea)))
+            d1 = np.abs(eb - ea).sum(axis=-1)
+            d2 = np.abs(eb[..., ::-1] - ea).sum(axis=-1)
+            return np.where((d1 <= d2)[..., None], s1, s2)
+        j = np.argmin(np.abs(ea[..., :, None] - eb[..., None, :]), axis=-1)
+        return np.abs(np.angle((1 + np.take_along_axis(eb, j, axis=-1)) / (1 + ea)))
+
+
+def _track_rows(lam):
+    """Order two eigenvalue branches (R, S, 2) by continuity along the points."""
+    p, c = lam[:, :-1], lam[:, 1:]
+    swap = (np.abs(p[..., 0] - c[..., 1]) + np.abs(p[..., 1] - c[..., 0])
+            < np.abs(p[..., 0] - c[..., 0]) + np.abs(p[..., 1] - c[..., 1]))
+    parity = np.concatenate([np.zeros((lam.shape[0], 1), bool),
+                             np.cumsum(swap, axis=1) % 2 == 1], axis=1)
+    return np.where(parity[..., None], lam[..., ::-1], lam)
+
+
+class BandLoop:
+    """A population on a grid, evaluated on the points of a common band.
+
+    Build once, judge many count vectors (:meth:`judge`): the responses (all
+    three readings of every scan) are evaluated at construction; a count
+    sweep costs the loop algebra and the refinement near -1.
 
     Parameters
     ----------
@@ -151,6 +254,8 @@ class BandLoop:
         One per class (see :mod:`criteria.generalized`).
     frequency : array_like, optional
         Samples [Hz]; default the union of the scans' samples in the band.
+    expand : bool, default False
+        Always build the K m x K m return ratio.
     """
 
     def __init__(self, classes, grid, delay: str = "exact", feeders=None, frequency=None,
@@ -189,6 +294,7 @@ class BandLoop:
         for p in self.ports + [self.grid_port] + (self.feeder_ports or []):
             poles |= set(getattr(p, "axis_poles", ()))
         self.axis_poles = tuple(sorted(p for p in poles if lo < p < hi))
+        self.origin_pole = self.frame == "siso" and 0.0 in poles
         if frequency is None:
             f = np.unique(np.concatenate([p.frequency for p in scans]))
             f = f[(f >= lo) & (f <= hi)]
@@ -204,21 +310,77 @@ class BandLoop:
             f = f[np.abs(f - fp) > _POLE_RTOL * fp]
         if f.size < 2:
             raise ValueError(f"the common band {lo:.6g}..{hi:.6g} Hz holds fewer than 2 samples")
+        self.samples = f
+        gap = self._gap(f)
+        f = np.unique(np.concatenate([f, np.sqrt(f[:-1] * f[1:])[~gap]]))
+        # what the data cannot say whatever the counts
+        self.static_reasons = []
+        self._readings = []
+        for name, p in self._named_ports():
+            r = readings(p)
+            self._readings.append(r)
+            if is_data(p):
+                n_in = int(np.count_nonzero((p.frequency >= lo) & (p.frequency <= hi)))
+                if r[2] is None or n_in < MIN_SAMPLES:
+                    self.static_reasons.append(
+                        f"{name} has {n_in} sample(s) in the band {lo:.6g}..{hi:.6g} Hz: too few "
+                        f"to measure its resolution (at least {MIN_SAMPLES}); rescan densely")
+                for fp in suspected_axis_poles(p, getattr(p, "axis_poles", ())):
+                    self.static_reasons.append(
+                        f"the data suggest a pole on the imaginary axis near {fp:.6g} Hz ({name}: "
+                        "the response grows toward it from both sides); declare it with "
+                        "axis_poles=(...) or rescan densely there")
         self.frequency = f
-        s = 1j * TWO_PI * f
-        m = 1 if self.frame == "siso" else 2
-        shape = (f.size, m, m)
-        self.Y = np.stack([np.asarray(p.response(s)).reshape(shape) for p in self.ports])
-        self.Zg = np.asarray(self.grid_port.response(s)).reshape(shape)
-        self.Zf = None if self.feeder_ports is None else np.stack(
-            [np.asarray(p.response(s)).reshape(shape) for p in self.feeder_ports])
-        if self.Zf is None and expand and len(self.ports) > 1:
-            self.Zf = np.zeros((len(self.ports),) + shape, dtype=complex)
-        # intervals that straddle an axis pole: the locus goes round a large arc there
-        self.gap = np.zeros(f.size - 1, dtype=bool)
-        for fp in self.axis_poles:
-            self.gap |= (f[:-1] < fp) & (f[1:] > fp)
+        self._expand = expand
+        self._set_responses(f, self._evaluate(f))
         self._alone = {}
+
+    # -- evaluation ------------------------------------------------------------
+    def _named_ports(self):
+        out = [(f"class {i} ({type(c).__name__})", p)
+               for i, (c, p) in enumerate(zip(self.classes, self.ports))]
+        return out + [("the grid", self.grid_port)]
+
+    def _gap(self, f):
+        gap = np.zeros(f.size - 1, dtype=bool)
+        for fp in self.axis_poles:
+            gap |= (f[:-1] < fp) & (f[1:] > fp)
+        return gap
+
+    def _evaluate(self, f):
+        """Responses at ``f`` [Hz]: ``Y`` (3, K, S, m, m), ``Zg`` (3, S, m, m), ``Zf``
+        (K, S, m, m) or None; one entry per reading (models evaluated once)."""
+        s = 1j * TWO_PI * np.asarray(f, dtype=float)
+        m = 1 if self.frame == "siso" else 2
+        shape = (s.size, m, m)
+        cache = {}
+
+        def ev(p):
+            if p is None:
+                return np.full(shape, np.nan + 0j)
+            key = id(p)
+            if key not in cache:
+                cache[key] = np.asarray(p.response(s)).reshape(shape)
+            return cache[key]
+
+        rs = self._readings
+        Y = np.stack([np.stack([ev(r[k]) for r in rs[:-1]]) for k in range(3)])
+        Zg = np.stack([ev(rs[-1][k]) for k in range(3)])
+        Zf = None if self.feeder_ports is None else np.stack(
+            [np.asarray(p.response(s)).reshape(shape) for p in self.feeder_ports])
+        return Y, Zg, Zf
+
+    def _set_responses(self, f, resp):
+        Y, Zg, Zf = resp
+        self._Yr, self._Zgr = Y, Zg
+        self.Y, self.Zg, self.Zf = Y[0], Zg[0], Zf
+        if self.Zf is None and self._expand_default() and len(self.ports) > 1:
+            self.Zf = np.zeros_like(self.Y)
+        self.gap = self._gap(f)
+        self._d = self._spread(Y, Zg)                                    # (K, S)
+
+    def _expand_default(self):
+        return getattr(self, "_expand", False)
 
     def alone(self, c):
         key = id(c)
@@ -226,89 +388,289 @@ class BandLoop:
             self._alone[key] = port_alone_verdict(c, self.delay)
         return self._alone[key]
 
-    def return_ratio(self, counts) -> np.ndarray:
-        """Return ratio for rows of counts: ``(R, S, m, m)`` without feeders (the
-        bus loop ``Z_g sum N_k Y_k``), ``(R, S, K m, K m)`` with them."""
-        counts = np.atleast_2d(np.asarray(counts, dtype=float))
-        NY = np.einsum("rk,ksij->rsij", counts, self.Y)
-        if self.Zf is None:
-            return self.Zg[None] @ NY
-        K, S, m, _ = self.Y.shape
+    # -- loop algebra ------------------------------------------------------------
+    @staticmethod
+    def _ratio(Y, Zg, Zf, counts):
+        NY = np.einsum("rk,ksij->rsij", counts, Y)
+        if Zf is None:
+            return Zg[None] @ NY
+        K, S, m, _ = Y.shape
         R = counts.shape[0]
         out = np.zeros((R, S, K * m, K * m), dtype=complex)
         for k in range(K):
             for j in range(K):
-                M = self.Zg * counts[:, j, None, None, None] + (
-                    self.Zf[k] * counts[:, k, None, None, None] if j == k else 0.0)
-                out[:, :, k * m:(k + 1) * m, j * m:(j + 1) * m] = self.Y[k][None] @ M
+                M = Zg * counts[:, j, None, None, None] + (
+                    Zf[k] * counts[:, k, None, None, None] if j == k else 0.0)
+                out[:, :, k * m:(k + 1) * m, j * m:(j + 1) * m] = Y[k][None] @ M
         return out
 
-    def loci(self, counts) -> np.ndarray:
-        """Characteristic loci ``(R, S, n)``, continuous in frequency."""
-        L = self.return_ratio(counts)
+    def return_ratio(self, counts) -> np.ndarray:
+        """Return ratio for rows of counts: ``(R, S, m, m)`` without feeders (the
+        bus loop ``Z_g sum N_k Y_k``), ``(R, S, K m, K m)`` with them."""
+        counts = np.atleast_2d(np.asarray(counts, dtype=float))
+        return self._ratio(self.Y, self.Zg, self.Zf, counts)
+
+    @staticmethod
+    def _loci_of(L):
         n = L.shape[-1]
         if n == 1:
             return L[..., 0]
         if n == 2:
-            tr = L[..., 0, 0] + L[..., 1, 1]
-            det = L[..., 0, 0] * L[..., 1, 1] - L[..., 0, 1] * L[..., 1, 0]
-            disc = np.sqrt(tr * tr / 4 - det)
-            lam = np.stack([tr / 2 + disc, tr / 2 - disc], axis=-1)
-            p, c = lam[:, :-1], lam[:, 1:]
-            swap = (np.abs(p[..., 0] - c[..., 1]) + np.abs(p[..., 1] - c[..., 0])
-                    < np.abs(p[..., 0] - c[..., 0]) + np.abs(p[..., 1] - c[..., 1]))
-            parity = np.concatenate([np.zeros((lam.shape[0], 1), bool),
-                                     np.cumsum(swap, axis=1) % 2 == 1], axis=1)
-            return np.where(parity[..., None], lam[..., ::-1], lam)
+            return _track_rows(_eig2(L))
         from .generalized import _track
         return np.stack([_track(np.linalg.eigvals(row)) for row in L])
 
+    def loci(self, counts) -> np.ndarray:
+        """Characteristic loci ``(R, S, n)``, continuous in frequency."""
+        return self._loci_of(self.return_ratio(counts))
+
+    def _uncertainty(self, Y, Zg, Zf, d, counts, L0):
+        """``delta`` (R, S): the readings' spread of the return ratio, dilated by one
+        point on each side (never across an axis-pole gap)."""
+        if Zf is None:
+            delta = counts @ d                                       # sum_k N_k |dL_k|
+        else:
+            delta = np.zeros(L0.shape[:2])
+            for r in (1, 2):
+                Lr = self._ratio(self._Yr_at[r], self._Zgr_at[r], Zf, counts)
+                with np.errstate(invalid="ignore"):
+                    dr = np.sqrt(np.sum(np.abs(Lr - L0) ** 2, axis=(-2, -1)))
+                delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
+        out = delta.copy()
+        gap = self._gap_at
+        left = np.concatenate([delta[:, :1], np.where(gap[None], 0.0, delta[:, :-1])], axis=1)
+        right = np.concatenate([np.where(gap[None], 0.0, delta[:, 1:]), delta[:, -1:]], axis=1)
+        return np.maximum(out, np.maximum(left, right))
+
+    def _zf_like(self, resp):
+        """Feeder responses of an evaluation, zeros when the loop is only expanded."""
+        Y, _, Zf = resp
+        if Zf is None and self.Zf is not None:
+            return np.zeros_like(Y[0])
+        return Zf
+
+    @staticmethod
+    def _spread(Y, Zg):
+        """Per class and point, the largest ``|Z_g,r Y_k,r - Z_g,0 Y_k,0|`` over readings."""
+        with np.errstate(invalid="ignore"):
+            dn = np.stack([np.sqrt(np.sum(np.abs(Zg[r][None] @ Y[r] - Zg[0][None] @ Y[0]) ** 2,
+                                          axis=(-2, -1))) for r in (1, 2)])
+        return np.where(np.isnan(dn), np.inf, dn).max(axis=0)
+
+    def _refined(self, counts):
+        """The loop's points plus the geometric midpoints that bisect every interval
+        where ``1 + lambda`` turns by more than :data:`REFINE_STEP` for some row
+        (recursively, up to ``_MAX_ROUNDS``), with all readings evaluated there."""
+        f, Yr, Zgr, Zf, d = self.frequency, self._Yr, self._Zgr, self.Zf, self._d
+        e = _eigs(self._ratio(Yr[0], Zgr[0], Zf, counts))
+        flag = np.any(_step(e[:, :-1], e[:, 1:]) > REFINE_STEP, axis=(0, 2)) & ~self.gap
+        idx = np.flatnonzero(flag)
+        fa, fb, ea, eb = f[idx], f[idx + 1], e[:, idx], e[:, idx + 1]
+        new = []
+        total = 0
+        for _ in range(_MAX_ROUNDS):
+            ok = fb - fa > 1e-12 * fb
+            fa, fb, ea, eb = fa[ok], fb[ok], ea[:, ok], eb[:, ok]
+            if not fa.size or total + fa.size > _MAX_POINTS:
+                break
+            m = np.sqrt(fa * fb)
+            resp = self._evaluate(m)
+            em = _eigs(self._ratio(resp[0][0], resp[1][0], self._zf_like(resp), counts))
+            new.append((m, resp))
+            total += m.size
+            left = np.any(_step(ea, em) > REFINE_STEP, axis=(0, 2))
+            right = np.any(_step(em, eb) > REFINE_STEP, axis=(0, 2))
+            fa, fb = np.concatenate([fa[left], m[right]]), np.concatenate([m[left], fb[right]])
+            ea = np.concatenate([ea[:, left], em[:, right]], axis=1)
+            eb = np.concatenate([em[:, left], eb[:, right]], axis=1)
+        if not new:
+            return f, Yr, Zgr, Zf, d
+        fm = np.concatenate([m for m, _ in new])
+        order = np.argsort(np.concatenate([f, fm]), kind="stable")
+        f = np.concatenate([f, fm])[order]
+        Yr = np.concatenate([Yr] + [r[0] for _, r in new], axis=2)[:, :, order]
+        Zgr = np.concatenate([Zgr] + [r[1] for _, r in new], axis=1)[:, order]
+        if Zf is not None:
+            Zf = np.concatenate([Zf] + [self._zf_like(r) for _, r in new], axis=1)[:, order]
+        d = np.concatenate([d] + [self._spread(r[0], r[1]) for _, r in new], axis=1)[:, order]
+        return f, Yr, Zgr, Zf, d
+
+    # -- the verdict ---------------------------------------------------------------
     def judge(self, counts):
-        """Crossings and ambiguity for rows of counts.
+        """Crossings, uncertainty and decision for rows of counts.
 
         Returns
         -------
         dict of arrays
-            ``N`` (R,) clockwise encirclements (mirrored), ``ambiguous`` (R,)
-            bool, ``P`` (R,), ``stable`` (R,) bool (False where ambiguous; see
-            ``ambiguous``), ``loci`` (R, S, n) and the per-interval masks
-            ``cross_sign`` (R, S-1, n) and ``step_bad`` (R, S-1, n).
+            ``N`` (R,) clockwise encirclements (mirrored), ``ambiguous`` (R,) bool
+            (the data do not decide), ``P`` (R,), ``stable`` (R,) bool (False where
+            undecided), ``within_band`` (R,) bool, ``loci`` (R, S, n),
+            ``frequency`` (S,) [Hz] the refined points, ``sigma`` and ``delta``
+            (R, S), ``unresolved`` (R, S) bool (``sigma <= delta``),
+            ``cross_sign`` and ``cross_re`` (R, S-1, n), ``arcs`` (list of
+            ``(row, locus, f_p, count)``), ``arc_bad`` (list of ``(row, f_p, why)``).
         """
         counts = np.atleast_2d(np.asarray(counts, dtype=float))
-        lam = self.loci(counts)
+        f, Yr, Zgr, Zf, d = self._refined(counts)
+        gap = self._gap(f)
+        self._gap_at, self._Yr_at, self._Zgr_at = gap, Yr, Zgr
+        L0 = self._ratio(Yr[0], Zgr[0], Zf, counts)
+        lam = self._loci_of(L0)
+        n = L0.shape[-1]
+        sigma = _sigma_min(np.eye(n) + L0)
+        delta = self._uncertainty(Yr[0], Zgr[0], Zf, d, counts, L0)
+        unresolved = sigma <= delta
+
         a, b = lam[:, :-1], lam[:, 1:]
         up_a, up_b = a.imag >= 0, b.imag >= 0
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(up_a != up_b, a.imag / (a.imag - b.imag), 0.0)
         re = a.real + t * (b.real - a.real)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.abs(np.angle((1 + b) / (1 + a)))
-        # across an axis pole a locus either stays put (chord) or swings round a large arc
-        gap = self.gap[None, :, None] & (step > AMBIGUOUS_STEP)
-        sign = np.where((up_a != up_b) & (re < -1) & ~gap, np.where(up_b, 1, -1), 0)
-        arc = np.zeros(sign.shape, dtype=int)
-        arc_bad = np.zeros(sign.shape, dtype=bool)
-        if gap.any():
-            ang_a, ang_b = np.angle(a), np.angle(b)
-            sweep = np.mod(ang_a - ang_b, TWO_PI)                   # clockwise, from arg a to arg b
-            passes = np.mod(ang_a - np.pi, TWO_PI) < sweep          # ... through angle pi
-            arc = np.where(gap & passes, 1, 0)
-            arc_bad = gap & ((np.abs(a) <= 1) | (np.abs(b) <= 1))
-        # a crossing of the real axis whose side of -1 rests on a large turn about -1
-        step_bad = ((step > AMBIGUOUS_STEP) & (up_a != up_b) & ~gap) | arc_bad
-        N = 2 * (sign.sum(axis=(1, 2)) + arc.sum(axis=(1, 2)))
-        ambiguous = step_bad.any(axis=(1, 2))
+        sign = np.where((up_a != up_b) & (re < -1) & ~gap[None, :, None], np.where(up_b, 1, -1), 0)
+        N = 2 * sign.sum(axis=(1, 2))
+        arcs, arc_bad = [], []
+        arc_total = np.zeros(counts.shape[0], dtype=int)
+        for g in np.flatnonzero(gap):
+            fp = next(p for p in self.axis_poles if f[g] < p < f[g + 1])
+            self._arc(lam, f, g, fp, arcs, arc_bad, arc_total, sign)
+        N = 2 * sign.sum(axis=(1, 2)) + 2 * arc_total
+        if self.origin_pole:
+            origin = np.zeros(counts.shape[0], dtype=int)
+            self._origin_arc(lam, f, arcs, arc_bad, origin)
+            N = N + origin
+        within = self._within_band(lam, f)
+        bad_rows = np.zeros(counts.shape[0], dtype=bool)
+        for r, _, _ in arc_bad:
+            bad_rows[r] = True
+        ambiguous = unresolved.any(axis=1) | bad_rows | bool(self.static_reasons)
         present = counts > 0
         P = np.array([sum(self.alone(c).rhp_zeros for c, on in zip(self.classes, row) if on)
                       for row in present]) + self._grid_P()
         alone_ok = [self.alone(c).stable for c in self.classes]
-        stable = stability_rule(N + P, alone_ok, counts, np.zeros(len(N)), True) & ~ambiguous
-        return dict(N=N, P=P, ambiguous=ambiguous, stable=stable, loci=lam,
-                    cross_sign=sign + arc, cross_re=re, step_bad=step_bad)
+        reading = stability_rule(N + P, alone_ok, counts, np.zeros(len(N)), True)
+        stable = reading & ~ambiguous
+        return dict(N=N, P=P, ambiguous=ambiguous, stable=stable, stable_reading=reading,
+                    within_band=within, loci=lam,
+                    frequency=f, sigma=sigma, delta=delta, unresolved=unresolved,
+                    cross_sign=sign, cross_re=re, arcs=arcs, arc_bad=arc_bad)
+
+    def _arc(self, lam, f, g, fp, arcs, arc_bad, arc_total, sign):
+        """The large arc round the axis pole ``fp`` in gap interval ``g`` (module docstring)."""
+        R, S, n = lam.shape
+        if g < 1 or g + 2 > S - 1:
+            for r in range(R):
+                arc_bad.append((r, fp, "the band ends too close to the pole to see both sides"))
+            return
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kl = -(np.log(np.abs(lam[:, g])) - np.log(np.abs(lam[:, g - 1]))) / (
+                np.log(fp - f[g]) - np.log(fp - f[g - 1]))
+            kr = -(np.log(np.abs(lam[:, g + 1])) - np.log(np.abs(lam[:, g + 2]))) / (
+                np.log(f[g + 1] - fp) - np.log(f[g + 2] - fp))
+        for r in range(R):
+            for k in range(n):
+                a, b = lam[r, g, k], lam[r, g + 1, k]
+                ol, orr = kl[r, k], kr[r, k]
+                if abs(ol) < _ORDER_TOL and abs(orr) < _ORDER_TOL:
+                    # this locus does not see the pole: joined across the gap as usual
+                    if (a.imag >= 0) != (b.imag >= 0):
+                        tt = a.imag / (a.imag - b.imag)
+                        if a.real + tt * (b.real - a.real) < -1:
+                            sign[r, g, k] = 1 if b.imag >= 0 else -1
+                    continue
+                order = int(np.rint(ol))
+                if order < 1 or abs(ol - order) > _ORDER_TOL or abs(orr - order) > _ORDER_TOL:
+                    arc_bad.append((r, fp, f"locus {k} grows toward the pole like |f - fp|^-"
+                                           f"{ol:.2g} below and ^-{orr:.2g} above it: no clean "
+                                           "pole order; scan closer to the pole on both sides"))
+                    continue
+                if min(abs(a), abs(b)) < ARC_MIN:
+                    arc_bad.append((r, fp, f"the data stop short of the pole (|lambda| = "
+                                           f"{min(abs(a), abs(b)):.3g} < {ARC_MIN:g} at the gap); "
+                                           "scan closer to the pole"))
+                    continue
+                cnt = self._arc_count(np.angle(a), np.angle(b), order)
+                if cnt is None:
+                    arc_bad.append((r, fp, f"the phase on both sides of the pole does not match "
+                                           f"a pole of order {order}; scan closer to the pole"))
+                    continue
+                arc_total[r] += cnt
+                if cnt:
+                    arcs.append((r, k, fp, cnt))
+
+    @staticmethod
+    def _arc_count(theta_a, theta_b, order):
+        """Clockwise passes of angle pi on the arc from ``theta_a`` to ``theta_b``
+        sweeping about ``order * pi``; None when the sides disagree with that."""
+        d0 = np.mod(theta_a - theta_b, TWO_PI)
+        target = order * np.pi
+        sweep = d0 + TWO_PI * np.rint((target - d0) / TWO_PI)
+        if abs(sweep - target) > _ARC_PHASE_TOL:
+            return None
+        return int(np.floor((theta_a - np.pi) / TWO_PI) - np.floor((theta_a - sweep - np.pi) / TWO_PI))
+
+    def _origin_arc(self, lam, f, arcs, arc_bad, origin):
+        """The arc round a pole at ``f = 0`` (siso), from ``conj(lambda(f_min))`` to
+        ``lambda(f_min)``: its own mirror, counted once."""
+        R, S, n = lam.shape
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kk = -(np.log(np.abs(lam[:, 1])) - np.log(np.abs(lam[:, 0]))) / (np.log(f[1] / f[0]))
+        for r in range(R):
+            for k in range(n):
+                a, ok = lam[r, 0, k], kk[r, k]
+                if abs(ok) < _ORDER_TOL:
+                    continue
+                order = int(np.rint(ok))
+                if order < 1 or abs(ok - order) > _ORDER_TOL or abs(a) < ARC_MIN:
+                    arc_bad.append((r, 0.0, f"locus {k} at f_min = {f[0]:.6g} Hz (|lambda| = "
+                                            f"{abs(a):.3g}, growth order {ok:.2g}) does not show "
+                                            "the pole at f = 0 clearly; scan lower"))
+                    continue
+                cnt = self._arc_count(-np.angle(a), np.angle(a), order)
+                if cnt is None:
+                    arc_bad.append((r, 0.0, "the phase at f_min does not match the pole at f = 0"))
+                    continue
+                origin[r] += cnt
+                if cnt:
+                    arcs.append((r, k, 0.0, cnt))
+
+    def _within_band(self, lam, f):
+        """Rows where a locus ends outside the unit circle at a band edge that the
+        data do not show settling toward a positive real number."""
+        x = np.log(f)
+        span = x[-1] - x[0]
+        out = np.zeros(lam.shape[0], dtype=bool)
+        ends = [("top", x >= x[-1] - _EDGE_FRACTION * span, -1)]
+        if not self.origin_pole:
+            ends.append(("bottom", x <= x[0] + _EDGE_FRACTION * span, 0))
+        for _, region, i in ends:
+            if np.count_nonzero(region) < 3:
+                region = np.zeros(f.size, dtype=bool)
+                region[[i, i - 1 if i == -1 else 1, i - 2 if i == -1 else 2]] = True
+            outside = np.abs(lam[:, i]) >= 1                                  # (R, n)
+            settled = np.all(np.abs(np.angle(lam[:, region])) <= _SETTLED_PHASE, axis=1)
+            out |= np.any(outside & ~settled, axis=1)
+        return out
 
     def _grid_P(self):
         P = getattr(self.grid_port, "open_loop_rhp_poles", None)
         return 0 if P is None else int(P)
+
+    # -- words -------------------------------------------------------------------
+    def reasons(self, r: dict, row: int) -> list:
+        """Why row ``row`` of a :meth:`judge` result is undecided (empty if decided)."""
+        out = list(self.static_reasons)
+        f = r["frequency"]
+        bad = r["unresolved"][row]
+        if bad.any():
+            lo, hi = _runs(f, bad)[0]
+            i = int(np.argmax(np.where(bad, r["delta"][row] - r["sigma"][row], -np.inf)))
+            nb = len(_runs(f, bad))
+            out.append(f"-1 lies within the data's uncertainty between {lo:.6g} and {hi:.6g} Hz"
+                       + (f" (and {nb - 1} more band(s))" if nb > 1 else "")
+                       + f": min sigma(I + L) = {r['sigma'][row, i]:.3g} against a spread of "
+                       f"{r['delta'][row, i]:.3g} between readings of the scans; rescan densely there")
+        out += [f"axis pole at {fp:.6g} Hz: {why}" for rr, fp, why in r["arc_bad"] if rr == row]
+        return out
 
     def assumptions(self, counts_row):
         out = []
@@ -324,6 +686,25 @@ class BandLoop:
         out.append(f"contour not closed by the data: only {lo:.6g}..{hi:.6g} Hz (and its mirror) is "
                    "counted; outside it no locus is assumed to cross the real axis left of -1")
         return out
+
+    def assumes_P0(self, counts_row) -> bool:
+        """True when a scanned class present or the grid has an unknown RHP pole count."""
+        for c, n in zip(self.classes, counts_row):
+            if n > 0 and not isinstance(c, (Inverter, InverterPort)) and \
+                    getattr(c, "open_loop_rhp_poles", None) is None:
+                return True
+        return getattr(self.grid_port, "open_loop_rhp_poles", 0) is None
+
+
+def _runs(f, mask):
+    """Contiguous runs of ``mask`` as ``(f_first, f_last)`` [Hz]."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return []
+    cut = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate([[idx[0]], idx[cut + 1]])
+    stops = np.concatenate([idx[cut], [idx[-1]]])
+    return [(float(f[max(a - 1, 0)]), float(f[min(b + 1, f.size - 1)])) for a, b in zip(starts, stops)]
 
 
 def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, frequency=None,
@@ -350,40 +731,44 @@ def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, fr
     counts = np.array([[n for _, n in merged]])
     r = loop.judge(counts)
     lam = r["loci"][0]
-    f = loop.frequency
+    f = r["frequency"]
     crossings = []
     for i, k in zip(*np.nonzero(r["cross_sign"][0])):
         a, b = lam[i, k], lam[i + 1, k]
         t = a.imag / (a.imag - b.imag) if a.imag != b.imag else 0.0
         fc = f[i] * (f[i + 1] / f[i]) ** min(max(t, 0.0), 1.0)     # log-frequency interpolation
         crossings.append((int(k), float(fc), float(r["cross_re"][0, i, k]), int(r["cross_sign"][0, i, k])))
-    amb = tuple((int(k), float(f[i]), float(f[i + 1])) for i, k in zip(*np.nonzero(r["step_bad"][0])))
-    ends = tuple((complex(lam[0, k]), complex(lam[-1, k])) for k in range(lam.shape[1]))
+    crossings += [(int(k), float(fp), float("-inf"), int(c)) for _, k, fp, c in r["arcs"]]
+    reasons = loop.reasons(r, 0) if r["ambiguous"][0] else []
+    amb = []
     dist = np.abs(1 + lam)
-    i, k = np.unravel_index(np.argmin(dist), dist.shape)
+    for lo_, hi_ in _runs(f, r["unresolved"][0]):
+        sel = (f >= lo_) & (f <= hi_)
+        kk = int(np.argmin(dist[sel].min(axis=0)))
+        amb.append((kk, lo_, hi_))
+    amb += [(0, float(fp), float(fp)) for _, fp, _ in r["arc_bad"]]
+    ends = tuple((complex(lam[0, k]), complex(lam[-1, k])) for k in range(lam.shape[1]))
+    sig = r["sigma"][0]
+    i = int(np.argmin(sig))
     alone = tuple(loop.alone(c) for c, _ in merged)
-    notes = []
-    from .nyquist import alone_notes
-    notes += alone_notes([(c, n) for c, n in merged if isinstance(c, Inverter)],
-                         [a for (c, _), a in zip(merged, alone) if isinstance(c, Inverter)], delay)
+    notes = alone_notes([(c, n) for c, n in merged if isinstance(c, Inverter)],
+                        [a for (c, _), a in zip(merged, alone) if isinstance(c, Inverter)], delay)
     lo, hi = loop.band
-    for kk, (e0, e1) in enumerate(ends):
-        for where, e in ((f"{f[0]:.6g} Hz", e0), (f"{f[-1]:.6g} Hz", e1)):
-            if abs(e) >= 1:
-                notes.append(f"locus {kk} ends outside the unit circle at {where} (|lambda| = "
-                             f"{abs(e):.3g}): a crossing left of -1 beyond the band cannot be excluded")
-    if amb:
-        notes.append(f"undecided: {len(amb)} interval(s) where 1 + lambda turns by more than "
-                     f"{np.degrees(AMBIGUOUS_STEP):.0f} deg between neighbouring samples (first "
-                     f"{amb[0][1]:.6g}..{amb[0][2]:.6g} Hz, locus {amb[0][0]}); the data do not say "
-                     "on which side of -1 the locus passes: scan more densely there")
+    within = bool(r["within_band"][0])
+    if within:
+        notes.append(f"a locus ends outside the unit circle at a band edge where the data do not "
+                     f"show it settling: a crossing left of -1 beyond {lo:.6g}..{hi:.6g} Hz cannot "
+                     "be excluded, so the verdict holds within the band only")
+    if reasons:
+        notes += ["undecided: " + x for x in reasons]
     decided = not bool(r["ambiguous"][0])
     N, P = int(r["N"][0]), int(r["P"][0])
     return BandVerdict(stable=bool(r["stable"][0]) if decided else None, decided=decided,
                        encirclements=N if decided else None, open_loop_rhp_poles=P,
                        closed_loop_rhp_poles=N + P if decided else None, band=(lo, hi),
-                       frame=loop.frame, crossings=tuple(crossings), ends=ends, ambiguous=amb,
-                       closest_approach=float(dist[i, k]), closest_frequency=float(f[i]),
+                       frame=loop.frame, crossings=tuple(crossings), ends=ends, ambiguous=tuple(amb),
+                       closest_approach=float(sig[i]), closest_frequency=float(f[i]),
                        alone=alone, assumptions=tuple(loop.assumptions(counts[0])),
                        notes=tuple(notes), population=merged, delay=delay, frequency=f,
-                       eigenloci=lam)
+                       eigenloci=lam, uncertainty=float(r["delta"][0, i]), within_band=within,
+                       undecided_reasons=tuple(reasons))

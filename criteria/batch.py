@@ -146,6 +146,11 @@ class BatchBoundaries:
         margin (``inf`` if never up to ``n_max``), when a margin was asked for.
     notes : tuple of str
         Per problem, why a fallback to verdicts was needed ("" normally).
+    undecided, undecided_reasons, within_band, assumes_P0 : tuple
+        Per problem (band-limited problems; empty for models): the count
+        intervals where the data do not decide, why, whether a verdict holds
+        within the band only, and whether an unknown RHP pole count was taken
+        as 0 (see :class:`criteria.boundaries.Boundaries`).
     """
     counts: np.ndarray
     frequencies: np.ndarray
@@ -162,6 +167,10 @@ class BatchBoundaries:
     unstable_above: np.ndarray | None = None
     bands: tuple = ()
     assumptions: tuple = ()
+    undecided: tuple = ()
+    undecided_reasons: tuple = ()
+    within_band: tuple = ()
+    assumes_P0: tuple = ()
 
     def __len__(self):
         return self.counts.shape[0]
@@ -181,6 +190,11 @@ class BatchBoundaries:
             kw["unstable_above"] = float(self.unstable_above[i])
         if self.bands and self.bands[i] is not None:
             kw["band"], kw["assumptions"] = self.bands[i], self.assumptions[i]
+        if self.undecided:
+            kw["undecided"] = tuple(self.undecided[i])
+            kw["undecided_reasons"] = tuple(self.undecided_reasons[i])
+            kw["within_band"] = bool(self.within_band[i])
+            kw["assumes_P0"] = bool(self.assumes_P0[i])
         return Boundaries(**kw)
 
 
@@ -627,6 +641,24 @@ def _track2(lam):
     return np.where(parity[:, None], lam[:, ::-1], lam)
 
 
+def _pencil2(M, A):
+    """Roots ``q`` (S, 2) of ``det(M + q A) = 0`` for 2 x 2 matrices (S, 2, 2),
+    closed form: ``det(A) q**2 + c q + det(M)`` with ``c = M00 A11 + M11 A00 -
+    M01 A10 - M10 A01``. A singular ``A`` (e.g. an R-L grid's dq impedance at
+    ``f = f1``) gives a root at infinity, not an error."""
+    a = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+    c = M[:, 0, 0] * A[:, 1, 1] + M[:, 1, 1] * A[:, 0, 0] - M[:, 0, 1] * A[:, 1, 0] \
+        - M[:, 1, 0] * A[:, 0, 1]
+    d = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        disc = np.sqrt(c * c - 4 * a * d)
+        big = np.where(np.abs(-c + disc) >= np.abs(-c - disc), -c + disc, -c - disc)
+        q1 = big / (2 * a)                         # the root of larger modulus
+        q2 = 2 * d / big                           # and the other, without cancellation
+    q1 = np.where(a == 0, complex(np.inf), q1)
+    return np.stack([q1, q2], axis=-1)
+
+
 def _band_q(Y, Zg, Zf, counts, j):
     """Candidate counts ``q`` (S, m) of the characteristic ``(I + L_B) + N A``.
 
@@ -649,8 +681,7 @@ def _band_q(Y, Zg, Zf, counts, j):
             raise ValueError("critical counts of dq ports with class feeders are not "
                              "implemented; give the feeders in the siso frame")
         M = np.eye(2) + Zg @ np.einsum("k,ksab->sab", counts, Y)
-        A = Zg @ Y[j]
-        return _eig2(-np.linalg.solve(A, M))
+        return _pencil2(M, Zg @ Y[j])
 
 
 def _loop_responses(loop, w):
@@ -665,6 +696,111 @@ def _loop_responses(loop, w):
     if loop.Zf is not None and loop.feeder_ports is None:
         Zf = np.zeros_like(Y)
     return Y, Zg, Zf
+
+
+def _band_candidates(loop, b_counts, j, top):
+    """``(count, frequency [Hz], |dq/dw|)`` where ``q`` is real in ``(0, top]``, on the
+    loop's points and polished by the ports' stated responses."""
+    f = loop.frequency
+    q = _band_q(loop.Y, loop.Zg, loop.Zf, b_counts, j)            # (S, m)
+    if q.shape[1] == 2:
+        q = _track2(q)
+    qa, qb = q[:-1], q[1:]
+    ok = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & ~loop.gap[:, None]
+          & (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * top)
+          & np.isfinite(qa) & np.isfinite(qb))
+    iv, br = np.nonzero(ok)
+    if not iv.size:
+        return []
+    wa, wb = TWO_PI * f[iv], TWO_PI * f[iv + 1]
+    va, vb = qa[iv, br], qb[iv, br]
+
+    def q_at(k, w):
+        Y, Zg, Zf = _loop_responses(loop, w)
+        qq = _band_q(Y, Zg, Zf, b_counts, j)
+        if qq.shape[1] == 1:
+            return qq[:, 0]
+        t = np.log(w / wa[k]) / np.log(wb[k] / wa[k])
+        guess = va[k] + t * (vb[k] - va[k])                  # the branch nearest the chord
+        pick = np.argmin(np.abs(qq - guess[:, None]), axis=1)
+        return qq[np.arange(w.size), pick]
+
+    wc = _illinois(lambda k, w: q_at(k, w).imag, wa, wb)
+    qc = q_at(np.arange(wc.size), wc)
+    keep = (qc.real > 0) & (qc.real <= top) & (np.abs(qc.imag) <= 1e-6 * np.abs(qc))
+    kk = np.flatnonzero(keep)
+    h = _SPLIT * wc[kk]
+    slope = np.abs(q_at(kk, wc[kk] + h) - q_at(kk, wc[kk] - h)) / (2 * h)   # |dq/dw| [s/rad]
+    cands = sorted(zip(qc.real[kk].tolist(), (wc[kk] / TWO_PI).tolist(), slope.tolist()))
+    merged = []
+    for c, fc, sl in cands:                                # a pair touching at once: one candidate
+        if merged and c - merged[-1][0] <= 1e-9 * max(c, 1.0):
+            continue
+        merged.append((c, fc, sl))
+    return merged
+
+
+_LADDER = (1e-7, 1e-5, 1e-3, 1e-2, 3e-2, 0.1)     # relative offsets probed either side of a candidate
+_GRID_PROBES = 40                                # geometric probes of (0, top] for wide undecided bands
+_BISECT = 8                                      # halvings of each undecided band's end (in log count)
+
+
+def _count_rows(b_counts, j, x):
+    rows = np.repeat(b_counts[None, :], len(x), axis=0)
+    rows[:, j] += np.asarray(x, dtype=float)
+    return rows
+
+
+def _undecided_counts(loop, b_counts, j, top, values):
+    """Count intervals ``(lo, hi)`` in ``(0, top]`` where the band-limited verdict is
+    undecided (the same :meth:`BandLoop.judge` that :func:`criteria.is_stable` uses),
+    their reasons, and whether any probe holds within the band only."""
+    lo_x = min(1e-3, top * 1e-6)
+    xs = set(np.geomspace(lo_x, top, _GRID_PROBES).tolist())
+    for c in values:
+        for e in _LADDER:
+            for x in (c * (1 - e), c * (1 + e)):
+                if 0 < x <= top:
+                    xs.add(x)
+        xs.add(c)
+    x = np.array(sorted(xs))
+    r = loop.judge(_count_rows(b_counts, j, x))
+    amb = r["ambiguous"]
+    within = bool(r["within_band"].any())
+    reasons = []
+    if amb.any():
+        reasons = loop.reasons(r, int(np.flatnonzero(amb)[0]))
+    if loop.static_reasons:
+        return [(0.0, float(top))], reasons, within
+    runs = []
+    idx = np.flatnonzero(amb)
+    if idx.size:
+        cut = np.flatnonzero(np.diff(idx) > 1)
+        starts = np.concatenate([[idx[0]], idx[cut + 1]])
+        stops = np.concatenate([idx[cut], [idx[-1]]])
+        runs = list(zip(starts.tolist(), stops.tolist()))
+    # each end lies between a decided probe and an undecided one: bisect in log count
+    lo_in = np.array([x[a] for a, _ in runs])
+    lo_out = np.array([x[a - 1] if a > 0 else 0.0 for a, _ in runs])
+    hi_in = np.array([x[b] for _, b in runs])
+    hi_out = np.array([x[b + 1] if b + 1 < x.size else np.inf for _, b in runs])
+    for _ in range(_BISECT if runs else 0):
+        lo_mid = np.where(lo_out > 0, np.sqrt(lo_in * np.maximum(lo_out, 1e-300)), 0.5 * lo_in)
+        hi_mid = np.where(np.isfinite(hi_out), np.sqrt(hi_in * np.where(np.isfinite(hi_out),
+                                                                        hi_out, 1.0)), hi_in)
+        rr = loop.judge(_count_rows(b_counts, j, np.concatenate([lo_mid, hi_mid])))["ambiguous"]
+        a_lo, a_hi = rr[:len(runs)], rr[len(runs):]
+        lo_in, lo_out = np.where(a_lo, lo_mid, lo_in), np.where(a_lo, lo_out, lo_mid)
+        hi_in, hi_out = np.where(a_hi, hi_mid, hi_in), np.where(a_hi, hi_out, hi_mid)
+    out = []
+    for a, b, (ia, ib) in zip(lo_out, hi_out, runs):
+        lo_v = 0.0 if ia == 0 else float(a)
+        hi_v = float(top) if not np.isfinite(b) else float(b)
+        if out and lo_v <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], hi_v))
+        else:
+            out.append((lo_v, hi_v))
+    return out, reasons, within
 
 
 def _solve_one_band(p: BoundaryProblem, delay: str):
@@ -687,101 +823,64 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
     row = b_counts.copy()
     row[j] += 1.0
     assumptions = tuple(loop.assumptions(row)) + (
-        f"critical counts: where q = -(1 + L_B)/A is real on the {f.size} samples of "
+        f"critical counts: where q = -(1 + L_B)/A is real on the {f.size} points of "
         f"{lo:.6g}..{hi:.6g} Hz ({loop.frame} frame), polished between samples by the ports' "
         "responses (a scan's log-magnitude / unwrapped-phase interpolation); each side judged "
-        "by the band-limited crossing count",)
-    note = ""
+        "by the band-limited crossing count, and the counts where the data do not decide "
+        "found by the same verdict",)
+    extra = dict(band=(lo, hi), assumptions=assumptions, undecided=(), reasons=(),
+                 within_band=False, assumes_P0=loop.assumes_P0(row))
     if top <= 0:
-        return [], [], False, [], tuple(recs), above, note, (lo, hi), assumptions
-    q = _band_q(loop.Y, loop.Zg, loop.Zf, b_counts, j)            # (S, m)
-    if q.shape[1] == 2:
-        q = _track2(q)
-    qa, qb = q[:-1], q[1:]
-    ok = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & ~loop.gap[:, None]
-          & (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * top)
-          & np.isfinite(qa) & np.isfinite(qb))
-    iv, br = np.nonzero(ok)
-    cands = []
-    if iv.size:
-        wa, wb = TWO_PI * f[iv], TWO_PI * f[iv + 1]
-        va, vb = qa[iv, br], qb[iv, br]
-
-        def q_at(k, w):
-            Y, Zg, Zf = _loop_responses(loop, w)
-            qq = _band_q(Y, Zg, Zf, b_counts, j)
-            if qq.shape[1] == 1:
-                return qq[:, 0]
-            t = np.log(w / wa[k]) / np.log(wb[k] / wa[k])
-            guess = va[k] + t * (vb[k] - va[k])                  # the branch nearest the chord
-            pick = np.argmin(np.abs(qq - guess[:, None]), axis=1)
-            return qq[np.arange(w.size), pick]
-
-        wc = _illinois(lambda k, w: q_at(k, w).imag, wa, wb)
-        qc = q_at(np.arange(wc.size), wc)
-        keep = (qc.real > 0) & (qc.real <= top) & (np.abs(qc.imag) <= 1e-6 * np.abs(qc))
-        kk = np.flatnonzero(keep)
-        h = _SPLIT * wc[kk]
-        slope = np.abs(q_at(kk, wc[kk] + h) - q_at(kk, wc[kk] - h)) / (2 * h)   # |dq/dw| [s/rad]
-        cands = sorted(zip(qc.real[kk].tolist(), (wc[kk] / TWO_PI).tolist(), slope.tolist()))
-    merged = []
-    for c, fc, sl in cands:                                # a pair touching at once: one candidate
-        if merged and c - merged[-1][0] <= 1e-9 * max(c, 1.0):
-            continue
-        merged.append((c, fc, sl))
+        return dict(counts=[], freqs=[], stable0=False, cands=[], recs=tuple(recs), above=above,
+                    note="", **extra)
+    merged = _band_candidates(loop, b_counts, j, top)
     values = [c for c, _, _ in merged]
     edges = [0.0] + values + [top]
     probes = [min(1e-3, edges[1] / 2)]
-    ds = []
-    for k, (c, fc, sl) in enumerate(merged):
+    for k, c in enumerate(values):
         d = min(_PROBE, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
         probes += [c - d, c + d]
-        ds.append(d)
-    fj = f
-    if merged:
-        # at a count d from c the locus passes about d |A| from -1 within about
-        # d / |dq/dw| of f_c: samples of the stated interpolation there, for every
-        # probe's d (a crossing and its mirror in dq are two candidates), keep the
-        # turn of 1 + L about -1 between samples small
-        d0, d1 = 0.02 * min(ds), 50 * max(_PROBE, max(ds))
-        x = np.geomspace(d0, d1, int(np.ceil(np.log(d1 / d0) / np.log(1.4))) + 1)
-        extra = [fc + np.concatenate([-x, [0.0], x]) / max(sl, 1e-300) / TWO_PI
-                 for _, fc, sl in merged]
-        extra = np.concatenate(extra)
-        fj = np.unique(np.concatenate([f, extra[(extra > lo) & (extra < hi)]]))
-    judge_loop = BandLoop(classes, p.grid, delay, fd, frequency=fj) if merged else loop
-    rows = np.repeat(b_counts[None, :], len(probes), axis=0)
-    rows[:, j] += probes
-    r = judge_loop.judge(rows)
-    st, amb = r["stable"], r["ambiguous"]
-    if amb.any():
-        k = int(np.flatnonzero(amb)[0])
-        note = (f"undecided: the band-limited count is ambiguous at {probes[k]:.4g} added "
-                "(a phase step over 45 deg of 1 + L near -1 between samples): scan more densely")
+    r = loop.judge(_count_rows(b_counts, j, probes))
+    st = r["stable_reading"]
     keep = [k for k in range(len(merged)) if st[1 + 2 * k] != st[2 + 2 * k]]
-    return ([merged[k][0] for k in keep], [merged[k][1] for k in keep], bool(st[0]), values,
-            tuple(recs), above, note, (lo, hi), assumptions)
+    undecided, reasons, within = _undecided_counts(loop, b_counts, j, top, values)
+    extra.update(undecided=tuple(undecided), reasons=tuple(reasons),
+                 within_band=within or bool(r["within_band"].any()))
+    note = ""
+    if undecided:
+        a, b = undecided[0]
+        note = (f"undecided for {a:.4g} < N < {b:.4g}" + (
+            f" (and {len(undecided) - 1} more interval(s))" if len(undecided) > 1 else "")
+            + (": " + reasons[0] if reasons else ""))
+    return dict(counts=[merged[k][0] for k in keep], freqs=[merged[k][1] for k in keep],
+                stable0=bool(st[0]), cands=values, recs=tuple(recs), above=above, note=note,
+                **extra)
 
 
 def _solve_band(probs, delay: str) -> BatchBoundaries:
     """Band-limited problems, one :class:`BandLoop` each (section comment above)."""
     out = [_solve_one_band(p, delay) for p in probs]
     P = len(probs)
-    B = max([len(o[0]) for o in out] + [0])
-    Cn = max([len(o[3]) for o in out] + [0])
+    B = max([len(o["counts"]) for o in out] + [0])
+    Cn = max([len(o["cands"]) for o in out] + [0])
     counts, freqs = np.full((P, B), np.nan), np.full((P, B), np.nan)
     cands, dirs = np.full((P, Cn), np.nan), np.full((P, Cn), np.nan)
     for i, o in enumerate(out):
-        counts[i, :len(o[0])], freqs[i, :len(o[1])] = o[0], o[1]
-        cands[i, :len(o[3])] = o[3]
+        counts[i, :len(o["counts"])], freqs[i, :len(o["freqs"])] = o["counts"], o["freqs"]
+        cands[i, :len(o["cands"])] = o["cands"]
     return BatchBoundaries(counts=counts, frequencies=freqs,
-                           stable_at_start=np.array([o[2] for o in out], dtype=bool),
+                           stable_at_start=np.array([o["stable0"] for o in out], dtype=bool),
                            candidates=cands, directions=dirs,
-                           unstable_alone=tuple(o[4] for o in out),
+                           unstable_alone=tuple(o["recs"] for o in out),
                            n_max=np.array([p.n_max for p in probs]), delay=delay,
-                           notes=tuple(o[6] for o in out),
-                           unstable_above=np.array([o[5] for o in out]),
-                           bands=tuple(o[7] for o in out), assumptions=tuple(o[8] for o in out))
+                           notes=tuple(o["note"] for o in out),
+                           unstable_above=np.array([o["above"] for o in out]),
+                           bands=tuple(o["band"] for o in out),
+                           assumptions=tuple(o["assumptions"] for o in out),
+                           undecided=tuple(o["undecided"] for o in out),
+                           undecided_reasons=tuple(o["reasons"] for o in out),
+                           within_band=tuple(o["within_band"] for o in out),
+                           assumes_P0=tuple(o["assumes_P0"] for o in out))
 
 
 def _merge(n: int, parts, delay: str) -> BatchBoundaries:
@@ -797,6 +896,7 @@ def _merge(n: int, parts, delay: str) -> BatchBoundaries:
         arrays[name] = a
     stable0, n_max, above = np.zeros(n, dtype=bool), np.zeros(n), np.full(n, np.inf)
     alone, notes, bands, assum = [()] * n, [""] * n, [None] * n, [()] * n
+    und, why, within, p0 = [()] * n, [()] * n, [False] * n, [False] * n
     for idx, r in parts:
         for k, i in enumerate(idx):
             stable0[i], n_max[i] = r.stable_at_start[k], r.n_max[k]
@@ -805,7 +905,12 @@ def _merge(n: int, parts, delay: str) -> BatchBoundaries:
             notes[i] = r.notes[k] if r.notes else ""
             if r.bands:
                 bands[i], assum[i] = r.bands[k], r.assumptions[k]
+            if r.undecided:
+                und[i], why[i] = r.undecided[k], r.undecided_reasons[k]
+                within[i], p0[i] = r.within_band[k], r.assumes_P0[k]
     return BatchBoundaries(stable_at_start=stable0, unstable_alone=tuple(alone), n_max=n_max,
                            delay=delay, method="nyquist", notes=tuple(notes),
                            unstable_above=above, bands=tuple(bands), assumptions=tuple(assum),
+                           undecided=tuple(und), undecided_reasons=tuple(why),
+                           within_band=tuple(within), assumes_P0=tuple(p0),
                            **arrays)

@@ -164,6 +164,19 @@ class Boundaries:
         set-points cannot be supplied and no count is stable. ``inf`` when every
         count up to ``n_max`` is feasible (and for the paper's model, which has
         no operating point).
+    undecided : tuple of (float, float)
+        Count intervals ``(lo, hi)`` where the data do not decide (a scan that
+        does not resolve the loci near -1 there, an axis pole the data cannot
+        pass, too few samples); every verdict of these counts is undecided,
+        whatever side of a boundary they lie on. Empty for models.
+    undecided_reasons : tuple of str
+        Why, with the band to rescan.
+    within_band : bool
+        A verdict holds within ``band`` only: a locus ends outside the unit
+        circle at a band edge where the data do not show it settling.
+    assumes_P0 : bool
+        A scanned class or grid of unknown open-loop RHP pole count was taken
+        as stable on its own (``P = 0``).
     """
     counts: tuple
     frequencies: tuple
@@ -179,6 +192,15 @@ class Boundaries:
     assumptions: tuple = ()
     channels: tuple = ()
     feasible_up_to: float = float("inf")
+    undecided: tuple = ()
+    undecided_reasons: tuple = ()
+    within_band: bool = False
+    assumes_P0: bool = False
+
+    @property
+    def decided(self) -> bool:
+        """True when the data decide every count in ``0 < N <= n_max``."""
+        return not self.undecided
 
     def __iter__(self):
         return iter(self.counts)
@@ -486,6 +508,29 @@ class StableRanges:
     ranges: tuple
     boundaries: Boundaries
     margin: float | None = None
+    undecided: tuple = ()
+
+    @property
+    def decided(self) -> bool:
+        """True when no integer count in ``0..n_max`` is undecided."""
+        return not self.undecided
+
+    def headline(self, symbol: str = "N") -> str:
+        """One line for a report or the command line: ``"stable for N <= 18 or ..."``,
+        ``"undecided for 19 <= N <= 700: ..."``, ``"stable within 300-20000 Hz for ..."``,
+        with ``"(P = 0 assumed for a scan of unknown open-loop RHP poles)"`` when so."""
+        b = self.boundaries
+        text = self.describe(symbol)
+        if self.ranges:
+            lead = "stable"
+            if b.within_band and b.band:
+                lead += f" within {b.band[0]:.6g}-{b.band[1]:.6g} Hz"
+            text = f"{lead} for {text}"
+        elif b.within_band and b.band:
+            text += f" (within {b.band[0]:.6g}-{b.band[1]:.6g} Hz)"
+        if b.assumes_P0:
+            text += " (P = 0 assumed: a scan of unknown open-loop RHP poles is taken as stable alone)"
+        return text
 
     def describe(self, symbol: str = "N") -> str:
         """Plain text, e.g. ``"N <= 18 or N >= 700 (boundaries 18.04 @ 209 Hz, ...)"``, or
@@ -524,6 +569,12 @@ class StableRanges:
                      "solution at the set-points)")
         if self.margin is not None:
             text += f" holding modulus margin >= {self.margin:g}"
+        if self.undecided:
+            why = b.undecided_reasons[0] if b.undecided_reasons else "the data do not decide"
+            und = " or ".join(f"{symbol} = {lo}" if lo == hi else f"{lo} <= {symbol} <= {hi}"
+                              for lo, hi in self.undecided)
+            text = (f"undecided for {und}: {why}" if text.startswith("no stable")
+                    else f"{text}; undecided for {und}: {why}")
         if b.counts and b.channels:                  # dq classes: dq-frame mode, channel
             text += " (boundaries " + ", ".join(
                 f"{c:.2f} @ {f:.1f} Hz dq, {ch}" for c, f, ch in
@@ -570,6 +621,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     b = critical_counts(base, added, grid, method=method, delay=delay, n_max=n_max,
                         feeders=feeders, **options)
     ranges = _integer_ranges(b)
+    undecided = _undecided_integers(b)
     if any(a.role == "added" for a in b.unstable_alone) and not b.stable_at_start \
             and b.unstable_above > 0:
         base = check_population(base, allow_empty=True, name="base", ports=True)
@@ -594,7 +646,45 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         if not np.isfinite(margin) or margin <= 0:
             raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
         ranges = _margin_ranges(ranges, base, added, grid, delay, feeders, margin)
-    return StableRanges(ranges=tuple(ranges), boundaries=b, margin=margin)
+    ranges = _without(ranges, undecided)
+    return StableRanges(ranges=tuple(ranges), boundaries=b, margin=margin,
+                        undecided=tuple(undecided))
+
+
+def _undecided_integers(b: Boundaries) -> list:
+    """Integer ranges of counts inside ``b.undecided`` (the last interval's top end,
+    the search top, included)."""
+    top = int(np.floor(min(b.n_max, b.unstable_above, b.feasible_up_to) + 1e-9))
+    out = []
+    for lo, hi in b.undecided:
+        first = int(np.floor(lo)) + 1
+        last = min(top, int(np.floor(hi)) if hi >= top else int(np.ceil(hi)) - 1)
+        if first <= last:
+            if out and first <= out[-1][1] + 1:
+                out[-1] = (out[-1][0], max(out[-1][1], last))
+            else:
+                out.append((first, last))
+    return out
+
+
+def _without(ranges, holes) -> list:
+    """Integer ``ranges`` minus the integer ranges ``holes``."""
+    out = []
+    for lo, hi in ranges:
+        pieces = [(lo, hi)]
+        for a, b in holes:
+            nxt = []
+            for x, y in pieces:
+                if b < x or a > y:
+                    nxt.append((x, y))
+                    continue
+                if x < a:
+                    nxt.append((x, a - 1))
+                if b < y:
+                    nxt.append((b + 1, y))
+            pieces = nxt
+        out += pieces
+    return out
 
 
 def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=None) -> np.ndarray:

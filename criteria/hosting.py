@@ -236,8 +236,10 @@ def _solve_chunk(problems, delay, margin):
     b = solve_boundaries(problems, delay=delay, margin=margin)
     alone_f = np.array([r[0].frequency if r else np.nan for r in b.unstable_alone])
     flag = np.array([bool(r) for r in b.unstable_alone])
+    und = np.array([b.undecided[i][0][0] if b.undecided and b.undecided[i] else np.inf
+                    for i in range(len(problems))])
     return (b.counts, b.frequencies, b.stable_at_start, flag, alone_f, b.margin_count,
-            b.unstable_above, np.full(len(problems), np.inf))
+            b.unstable_above, np.full(len(problems), np.inf), und)
 
 
 def _solve_dq_chunk(problems, delay):
@@ -254,7 +256,8 @@ def _solve_dq_chunk(problems, delay):
     return (counts, freqs, np.array([b.stable_at_start for b in bs]),
             np.array([bool(b.unstable_alone) for b in bs]), alone_f,
             np.full(len(bs), np.nan), np.array([b.unstable_above for b in bs]),
-            np.array([b.feasible_up_to for b in bs]))
+            np.array([b.feasible_up_to for b in bs]),
+            np.array([b.undecided[0][0] if b.undecided else np.inf for b in bs]))
 
 
 def _run(chunks, delay, margin, scheduler, progress):
@@ -480,6 +483,11 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
     with np.errstate(invalid="ignore"):
         has_one = (low <= 1) & (high >= 1)
     hosting = np.where(has_one, high, 0).max(axis=1, initial=0).astype(int)
+    # a count the data do not decide is never hosted: stop below the first undecided interval
+    und_from = np.concatenate([r[8] for r in res])
+    limit = np.where(np.isfinite(und_from), np.ceil(und_from - 1e-9) - 1, np.inf)
+    undecided = limit < hosting + 1
+    hosting = np.where(undecided, np.maximum(np.minimum(hosting, limit), 0), hosting).astype(int)
     M = int(np.prod(shape))
     rated = np.array([getattr(p.added, "rating", np.nan) for p in problems[:M]])
     dims = tuple(names)
@@ -493,7 +501,14 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         "stable_at_start": (dims, at(stable0).astype(np.int8),
                             dict(one, long_name="stable just above zero added inverters (1/0)")),
         "hosting_count": (dims, at(hosting),
-                          dict(one, long_name="largest count below the first loss of stability")),
+                          dict(one, long_name="largest count below the first loss of stability "
+                                              "or the first count the data do not decide")),
+        "undecided": (dims, at(undecided).astype(np.int8), dict(
+            one, long_name="the data do not decide the count just above hosting_count (1/0)",
+            flag_values=np.array([0, 1], dtype=np.int8),
+            flag_meanings="decided undecided_above_hosting_count")),
+        "undecided_from": (dims, at(und_from), dict(one, long_name=(
+            "lowest count the data do not decide (inf: every count decided)"))),
         "hosting_mw": (dims, at(hosting[:M] * rated / 1e6),
                        {"units": "MW", "long_name": "rated power of the added inverters at "
                                                     "the hosting count"}),

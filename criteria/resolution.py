@@ -1,0 +1,146 @@
+"""How far the samples of a scan pin its response down: three readings of the data.
+
+A scan (:class:`impedance.Scan`) states one interpolation between its
+samples (log-frequency interpolation of log-magnitude and unwrapped phase).
+Whether the samples resolve the response is not assumed; it is measured by
+reading the same data three ways:
+
+``"stated"``
+    the scan's own interpolation;
+``"cartesian"``
+    the same samples joined linearly in log-frequency in real and imaginary
+    parts (a second interpolant through the same points);
+``"decimated"``
+    every other sample (first and last kept) with the stated interpolation.
+
+Where the three readings agree, the samples resolve the response; where they
+differ, the difference measures what the data do not say. A band-limited
+verdict (:mod:`criteria.bandlimited`) takes the largest difference of the
+return ratio between readings as the uncertainty of its loci and is
+undecided wherever -1 lies within it. Model ports are exact: every reading
+is the port itself.
+
+Poles on the imaginary axis. :func:`suspected_axis_poles` looks in a scan's
+own samples for a response that grows toward a gap or a sample from both
+sides while its phase steps by about pi there, the signature of an axis pole
+that was not declared in ``axis_poles``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "suspected_axis_poles"]
+
+TWO_PI = 2 * np.pi
+#: The three readings of a scan.
+READINGS = ("stated", "cartesian", "decimated")
+#: Fewest samples inside the band for which the resolution can be measured.
+MIN_SAMPLES = 3
+
+
+def is_data(port) -> bool:
+    """A port known by samples (a :class:`impedance.Scan`): it has ``frequency``,
+    ``values`` and a ``band``."""
+    return all(hasattr(port, a) for a in ("frequency", "values", "band"))
+
+
+class CartesianReading:
+    """A scan read with linear interpolation in log-frequency of the real and
+    imaginary parts (the ``"cartesian"`` reading); the Port attributes are the scan's.
+
+    Parameters
+    ----------
+    scan : Scan
+    """
+
+    def __init__(self, scan):
+        self.scan = scan
+        self.frequency, self.values, self.band = scan.frequency, scan.values, scan.band
+        self.kind, self.frame, self.ports = scan.kind, scan.frame, scan.ports
+        self.open_loop_rhp_poles = scan.open_loop_rhp_poles
+        self.axis_poles = scan.axis_poles
+
+    def at(self, f) -> np.ndarray:
+        """Response at signed frequencies ``f`` [Hz] inside the band."""
+        f = np.asarray(f, dtype=float)
+        fa = np.abs(f).ravel()
+        fs = self.frequency
+        lo, hi = self.band
+        fa = np.clip(fa, lo, hi)
+        x, xq = np.log(fs), np.log(fa)
+        i = np.clip(np.searchsorted(fs, fa, side="right") - 1, 0, fs.size - 2)
+        t = ((xq - x[i]) / (x[i + 1] - x[i]))[:, None]
+        flat = self.values.reshape(fs.size, -1)
+        out = flat[i] + t * (flat[i + 1] - flat[i])
+        neg = f.ravel() < 0
+        out[neg] = np.conj(out[neg])
+        return out.reshape(f.shape + self.values.shape[1:])
+
+    def response(self, s) -> np.ndarray:
+        """Response at ``s = j w`` [rad/s] on the imaginary axis inside the band."""
+        s = np.asarray(s, dtype=complex)
+        return self.at(s.imag / TWO_PI)
+
+
+def _decimated(scan):
+    """Every other sample of ``scan`` (first and last kept), or ``None`` when fewer
+    than :data:`MIN_SAMPLES` samples leave nothing to compare."""
+    n = scan.frequency.size
+    if n < MIN_SAMPLES:
+        return None
+    keep = np.arange(0, n, 2)
+    if keep[-1] != n - 1:
+        keep = np.append(keep, n - 1)
+    return type(scan)(scan.frequency[keep], scan.values[keep], scan.kind, scan.frame, scan.f1,
+                      scan.axis_poles, scan.open_loop_rhp_poles)
+
+
+def readings(port) -> tuple:
+    """``(stated, cartesian, decimated)`` views of ``port`` (module docstring).
+
+    A model port is returned three times (it is exact); a scan with fewer than
+    :data:`MIN_SAMPLES` samples has ``None`` as its decimated reading (its
+    resolution cannot be measured).
+    """
+    if not is_data(port):
+        return (port, port, port)
+    return (port, CartesianReading(port), _decimated(port))
+
+
+def suspected_axis_poles(scan, declared=(), phase_step: float = 0.6 * np.pi,
+                         growth: float = 2.0) -> tuple:
+    """Frequencies [Hz] where the samples of ``scan`` suggest an undeclared axis pole.
+
+    An interval ``[f_i, f_i+1]`` qualifies when some entry's unwrapped phase
+    steps by more than ``phase_step`` across it while its magnitude grows
+    toward it from both sides (by at least ``growth`` over the neighbouring
+    interval on each side), as ``1 / |f - f_p|**k`` does; so does a single
+    sample at least ``growth**2`` times larger than both neighbours. Intervals
+    holding a declared pole (``declared`` [Hz]) are skipped.
+
+    Returns
+    -------
+    tuple of float
+        Geometric centres [Hz] of the suspicious intervals (or the sample).
+    """
+    f = scan.frequency
+    n = f.size
+    if n < 4:
+        return ()
+    flat = scan.values.reshape(n, -1)
+    mag = np.abs(flat)
+    phase = np.unwrap(np.angle(flat), axis=0)
+    step = np.abs(np.diff(phase, axis=0))                       # (n-1, entries)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        i = np.arange(1, n - 2)
+        gap = np.any((step[i] > phase_step) & (mag[i] >= growth * mag[i - 1])
+                     & (mag[i + 1] >= growth * mag[i + 2]), axis=1)
+        j = np.arange(1, n - 1)
+        spike = np.any(mag[j] >= growth ** 2 * np.maximum(mag[j - 1], mag[j + 1]), axis=1)
+    out = [float(np.sqrt(f[k] * f[k + 1])) for k in i[gap]] + [float(f[k]) for k in j[spike]]
+    declared = [float(p) for p in declared]
+
+    def near_declared(fc):
+        return any(abs(fc - p) <= 0.05 * max(p, 1.0) for p in declared)
+    return tuple(sorted({fc for fc in out if not near_declared(fc)}))
