@@ -22,13 +22,13 @@ loop, so their answers cannot contradict each other.
 
 Resolution, measured (:mod:`criteria.resolution`). Every scan is read three
 ways (its stated interpolation, a cartesian interpolation of the same
-samples, and the scan decimated by two); the largest difference of the
-return ratio between readings, ``delta(f)``, taken over each point and its
-neighbours, is the uncertainty of the loci. Where
-``sigma_min(I + L(j w)) <= delta`` somewhere, -1 lies within what the data
-do not say and the verdict is **undecided** (``stable is None``), naming
-the band to rescan. Elsewhere no reading can change the count (a homotopy
-between readings cannot pass a zero of ``det(I + L)``). A scan with fewer
+samples, and the scan decimated by two); how far each locus moves between
+readings, ``delta_i(f)``, taken over each point and its neighbours, is its
+uncertainty (the decimated reading's move divided by
+:data:`DECIMATED_SCALE`, its Richardson estimate at the scan's own spacing). Where a chord of a locus passes within ``delta_i`` of -1, -1 lies
+within what the data do not say and the verdict is **undecided**
+(``stable is None``), naming the band to rescan. Elsewhere no reading moves
+a crossing to the other side of -1. A scan with fewer
 than :data:`criteria.resolution.MIN_SAMPLES` samples cannot be measured and
 never decides; nor does a scan whose samples suggest an undeclared pole on
 the axis (:func:`criteria.resolution.suspected_axis_poles`).
@@ -74,7 +74,8 @@ from .nyquist import alone_notes, class_port, port_alone_verdict, stability_rule
 from .population import check_grid, check_population
 from .resolution import MIN_SAMPLES, is_data, readings, suspected_axis_poles
 
-__all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN"]
+__all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN",
+           "DECIMATED_SCALE"]
 
 TWO_PI = 2 * np.pi
 #: Turn of ``1 + lambda`` between neighbouring points above which the interval is bisected [rad].
@@ -83,6 +84,11 @@ REFINE_STEP = np.pi / 8
 ARC_MIN = 10.0
 _ORDER_TOL = 0.3            # a pole order estimate within this of a whole number
 _ARC_PHASE_TOL = np.pi / 3  # the phase either side of a pole within this of k pi
+#: The decimated reading's spread is divided by this: an interpolant of second order
+#: errs about 4 times more at twice the spacing, so its error at the scan's own spacing
+#: is about (decimated - stated) / 3 (Richardson).
+DECIMATED_SCALE = 3.0
+_SCALE = {1: 1.0, 2: DECIMATED_SCALE}
 _POLE_RTOL = 1e-9
 _MAX_ROUNDS = 10
 _MAX_POINTS = 400_000
@@ -120,8 +126,7 @@ class BandVerdict:
         uncertainty (``locus`` is the one nearest -1), or where an axis pole
         cannot be passed; rescan there.
     closest_approach : float
-        ``min sigma_min(I + L)`` over the band [-] (``min |1 + lambda|`` for
-        one port).
+        ``min |1 + lambda_i|`` over loci and band [-].
     closest_frequency : float
         Where it occurs [Hz].
     uncertainty : float
@@ -179,20 +184,6 @@ def _in_frame(port, frame, f1):
     return DQPort(port, f1)
 
 
-def _sigma_min(M):
-    """Smallest singular value of square matrices ``M`` (..., n, n)."""
-    n = M.shape[-1]
-    if n == 1:
-        return np.abs(M[..., 0, 0])
-    if n == 2:
-        fro2 = np.sum(np.abs(M) ** 2, axis=(-2, -1))
-        det = np.abs(M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0])
-        disc = np.sqrt(np.maximum(fro2 * fro2 - 4 * det * det, 0.0))
-        small = 2 * det * det / np.maximum(fro2 + disc, 1e-300)     # stable: (fro2 - disc) / 2
-        return np.sqrt(np.maximum(small, 0.0))
-    return np.linalg.svd(M, compute_uv=False)[..., -1]
-
-
 def _eig2(L):
     tr = L[..., 0, 0] + L[..., 1, 1]
     det = L[..., 0, 0] * L[..., 1, 1] - L[..., 0, 1] * L[..., 1, 0]
@@ -224,6 +215,17 @@ def _step(ea, eb):
             return np.where((d1 <= d2)[..., None], s1, s2)
         j = np.argmin(np.abs(ea[..., :, None] - eb[..., None, :]), axis=-1)
         return np.abs(np.angle((1 + np.take_along_axis(eb, j, axis=-1)) / (1 + ea)))
+
+
+def _paired_distance(lam, er):
+    """``|lambda_i - er_j|`` (R, S, n) with each stated locus paired with its nearest
+    eigenvalue of the other reading (both orders for two loci)."""
+    if lam.shape[-1] == 1:
+        return np.abs(er - lam)
+    if lam.shape[-1] == 2:
+        d1, d2 = np.abs(er - lam), np.abs(er[..., ::-1] - lam)
+        return np.where((d1.sum(axis=-1) <= d2.sum(axis=-1))[..., None], d1, d2)
+    return np.abs(lam[..., :, None] - er[..., None, :]).min(axis=-1)
 
 
 def _track_rows(lam):
@@ -424,23 +426,24 @@ class BandLoop:
         """Characteristic loci ``(R, S, n)``, continuous in frequency."""
         return self._loci_of(self.return_ratio(counts))
 
-    def _uncertainty(self, Y, Zg, Zf, d, counts, L0):
-        """``delta`` (R, S): the readings' spread of the return ratio, dilated by one
-        point on each side (never across an axis-pole gap)."""
-        if Zf is None:
-            delta = counts @ d                                       # sum_k N_k |dL_k|
+    def _uncertainty(self, Yr, Zgr, Zf, d, counts, lam):
+        """``delta`` (R, S, n): how far each locus moves between readings, dilated by
+        one point on each side (never across an axis-pole gap). One port without
+        feeders: ``sum_k N_k max_r |Z_g,r Y_k,r - Z_g,0 Y_k,0|`` (the locus is linear in
+        the counts); otherwise each reading's eigenvalues paired with the stated ones."""
+        if Zf is None and lam.shape[-1] == 1:
+            delta = (counts @ d)[..., None]
         else:
-            delta = np.zeros(L0.shape[:2])
+            delta = np.zeros(lam.shape)
             for r in (1, 2):
-                Lr = self._ratio(self._Yr_at[r], self._Zgr_at[r], Zf, counts)
+                er = _eigs(self._ratio(Yr[r], Zgr[r], Zf, counts))
                 with np.errstate(invalid="ignore"):
-                    dr = np.sqrt(np.sum(np.abs(Lr - L0) ** 2, axis=(-2, -1)))
+                    dr = _paired_distance(lam, er) / _SCALE[r]
                 delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
-        out = delta.copy()
-        gap = self._gap_at
-        left = np.concatenate([delta[:, :1], np.where(gap[None], 0.0, delta[:, :-1])], axis=1)
-        right = np.concatenate([np.where(gap[None], 0.0, delta[:, 1:]), delta[:, -1:]], axis=1)
-        return np.maximum(out, np.maximum(left, right))
+        gap = self._gap_at[None, :, None]
+        left = np.concatenate([delta[:, :1], np.where(gap, 0.0, delta[:, :-1])], axis=1)
+        right = np.concatenate([np.where(gap, 0.0, delta[:, 1:]), delta[:, -1:]], axis=1)
+        return np.maximum(delta, np.maximum(left, right))
 
     def _zf_like(self, resp):
         """Feeder responses of an evaluation, zeros when the loop is only expanded."""
@@ -451,10 +454,11 @@ class BandLoop:
 
     @staticmethod
     def _spread(Y, Zg):
-        """Per class and point, the largest ``|Z_g,r Y_k,r - Z_g,0 Y_k,0|`` over readings."""
+        """Per class and point, the largest ``|Z_g,r Y_k,r - Z_g,0 Y_k,0|`` over readings
+        (the decimated reading's divided by :data:`DECIMATED_SCALE`)."""
         with np.errstate(invalid="ignore"):
             dn = np.stack([np.sqrt(np.sum(np.abs(Zg[r][None] @ Y[r] - Zg[0][None] @ Y[0]) ** 2,
-                                          axis=(-2, -1))) for r in (1, 2)])
+                                          axis=(-2, -1))) / _SCALE[r] for r in (1, 2)])
         return np.where(np.isnan(dn), np.inf, dn).max(axis=0)
 
     def _refined(self, counts):
@@ -505,8 +509,11 @@ class BandLoop:
             ``N`` (R,) clockwise encirclements (mirrored), ``ambiguous`` (R,) bool
             (the data do not decide), ``P`` (R,), ``stable`` (R,) bool (False where
             undecided), ``within_band`` (R,) bool, ``loci`` (R, S, n),
-            ``frequency`` (S,) [Hz] the refined points, ``sigma`` and ``delta``
-            (R, S), ``unresolved`` (R, S) bool (``sigma <= delta``),
+            ``frequency`` (S,) [Hz] the refined points, ``sigma`` (R, S) the
+            smallest ``|1 + lambda_i|``, ``delta`` (R, S, n) each locus's
+            uncertainty, ``slack`` (R, S) the least distance from -1 of a chord
+            at the point less its uncertainty,
+            ``unresolved`` (R, S) bool (``slack <= 0``), ``return_ratio`` (R, S, n, n),
             ``cross_sign`` and ``cross_re`` (R, S-1, n), ``arcs`` (list of
             ``(row, locus, f_p, count)``), ``arc_bad`` (list of ``(row, f_p, why)``).
         """
@@ -516,10 +523,23 @@ class BandLoop:
         self._gap_at, self._Yr_at, self._Zgr_at = gap, Yr, Zgr
         L0 = self._ratio(Yr[0], Zgr[0], Zf, counts)
         lam = self._loci_of(L0)
-        n = L0.shape[-1]
-        sigma = _sigma_min(np.eye(n) + L0)
-        delta = self._uncertainty(Yr[0], Zgr[0], Zf, d, counts, L0)
-        unresolved = sigma <= delta
+        R = counts.shape[0]
+        dist = np.abs(1 + lam)                                           # (R, S, n)
+        delta = self._uncertainty(Yr, Zgr, Zf, d, counts, lam)
+        # -1 within a locus's uncertainty anywhere on its chords (the refined polyline)
+        u, v = 1 + lam[:, :-1], 1 + lam[:, 1:]
+        w = v - u
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.clip(-np.real(np.conj(u) * w) / np.abs(w) ** 2, 0.0, 1.0)
+        seg = np.abs(u + np.nan_to_num(t) * w)                          # (R, S-1, n)
+        d_int = np.maximum(delta[:, :-1], delta[:, 1:])
+        reach = self._pole_reach(lam, gap)
+        skip = gap[None, :] | (reach[:, :-1] & reach[:, 1:])
+        slack_int = np.where(skip, np.inf, (seg - d_int).min(axis=-1))   # (R, S-1)
+        slack = np.minimum(np.concatenate([slack_int, np.full((R, 1), np.inf)], axis=1),
+                           np.concatenate([np.full((R, 1), np.inf), slack_int], axis=1))
+        unresolved = slack <= 0
+        sigma = dist.min(axis=-1)
 
         a, b = lam[:, :-1], lam[:, 1:]
         up_a, up_b = a.imag >= 0, b.imag >= 0
@@ -551,8 +571,24 @@ class BandLoop:
         stable = reading & ~ambiguous
         return dict(N=N, P=P, ambiguous=ambiguous, stable=stable, stable_reading=reading,
                     within_band=within, loci=lam,
-                    frequency=f, sigma=sigma, delta=delta, unresolved=unresolved,
+                    frequency=f, sigma=sigma, delta=delta, slack=slack, unresolved=unresolved,
+                    return_ratio=L0,
                     cross_sign=sign, cross_re=re, arcs=arcs, arc_bad=arc_bad)
+
+    @staticmethod
+    def _pole_reach(lam, gap):
+        """(R, S) points next to an axis-pole gap where a locus stays beyond
+        :data:`ARC_MIN` all the way to the gap: there the readings cannot measure
+        the response (it runs to infinity) and the arc's own checks decide."""
+        R, S, _ = lam.shape
+        big = np.abs(lam).max(axis=-1) >= ARC_MIN
+        out = np.zeros((R, S), dtype=bool)
+        for g in np.flatnonzero(gap):
+            run = np.cumprod(big[:, g::-1], axis=1).astype(bool)        # g, g-1, ... while big
+            out[:, g::-1] |= run
+            run = np.cumprod(big[:, g + 1:], axis=1).astype(bool)
+            out[:, g + 1:] |= run
+        return out
 
     def _arc(self, lam, f, g, fp, arcs, arc_bad, arc_total, sign):
         """The large arc round the axis pole ``fp`` in gap interval ``g`` (module docstring)."""
@@ -663,12 +699,17 @@ class BandLoop:
         bad = r["unresolved"][row]
         if bad.any():
             lo, hi = _runs(f, bad)[0]
-            i = int(np.argmax(np.where(bad, r["delta"][row] - r["sigma"][row], -np.inf)))
+            i = int(np.argmin(np.where(bad, r["slack"][row], np.inf)))
+            k = int(np.argmin(np.abs(1 + r["loci"][row, i]) - r["delta"][row, i]))
+            with np.errstate(invalid="ignore"):
+                seg = r["slack"][row, i] + r["delta"][row, i, k]
+            seg = seg if np.isfinite(seg) else 0.0
             nb = len(_runs(f, bad))
             out.append(f"-1 lies within the data's uncertainty between {lo:.6g} and {hi:.6g} Hz"
                        + (f" (and {nb - 1} more band(s))" if nb > 1 else "")
-                       + f": min sigma(I + L) = {r['sigma'][row, i]:.3g} against a spread of "
-                       f"{r['delta'][row, i]:.3g} between readings of the scans; rescan densely there")
+                       + f": the loci pass {max(seg, 0.0):.3g} from -1 against a spread "
+                       f"of {r['delta'][row, i, k]:.3g} between readings of the scans at "
+                       f"{f[i]:.6g} Hz; rescan densely there")
         out += [f"axis pole at {fp:.6g} Hz: {why}" for rr, fp, why in r["arc_bad"] if rr == row]
         return out
 
@@ -750,6 +791,7 @@ def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, fr
     ends = tuple((complex(lam[0, k]), complex(lam[-1, k])) for k in range(lam.shape[1]))
     sig = r["sigma"][0]
     i = int(np.argmin(sig))
+    k_near = int(np.argmin(dist[i]))
     alone = tuple(loop.alone(c) for c, _ in merged)
     notes = alone_notes([(c, n) for c, n in merged if isinstance(c, Inverter)],
                         [a for (c, _), a in zip(merged, alone) if isinstance(c, Inverter)], delay)
@@ -770,5 +812,5 @@ def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, fr
                        closest_approach=float(sig[i]), closest_frequency=float(f[i]),
                        alone=alone, assumptions=tuple(loop.assumptions(counts[0])),
                        notes=tuple(notes), population=merged, delay=delay, frequency=f,
-                       eigenloci=lam, uncertainty=float(r["delta"][0, i]), within_band=within,
+                       eigenloci=lam, uncertainty=float(r["delta"][0, i, k_near]), within_band=within,
                        undecided_reasons=tuple(reasons))

@@ -847,10 +847,12 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
     extra.update(undecided=tuple(undecided), reasons=tuple(reasons),
                  within_band=within or bool(r["within_band"].any()))
     note = ""
-    if undecided:
-        a, b = undecided[0]
+    whole = [(a, b) for a, b in undecided if np.floor(a) + 1 <= (b if b >= top else np.ceil(b) - 1)]
+    if whole:                           # intervals holding a count, not only a boundary's width
+        a, b = whole[0]
+        undecided_n = whole
         note = (f"undecided for {a:.4g} < N < {b:.4g}" + (
-            f" (and {len(undecided) - 1} more interval(s))" if len(undecided) > 1 else "")
+            f" (and {len(undecided_n) - 1} more interval(s))" if len(undecided_n) > 1 else "")
             + (": " + reasons[0] if reasons else ""))
     return dict(counts=[merged[k][0] for k in keep], freqs=[merged[k][1] for k in keep],
                 stable0=bool(st[0]), cands=values, recs=tuple(recs), above=above, note=note,

@@ -520,13 +520,20 @@ class StableRanges:
         ``"undecided for 19 <= N <= 700: ..."``, ``"stable within 300-20000 Hz for ..."``,
         with ``"(P = 0 assumed for a scan of unknown open-loop RHP poles)"`` when so."""
         b = self.boundaries
-        text = self.describe(symbol)
-        if self.ranges:
+        trivial = all(r == (0, 0) for r in self.ranges) and self.undecided
+        if trivial:                      # nothing decided but the plant without the class
+            why = b.undecided_reasons[0] if b.undecided_reasons else "the data do not decide"
+            text = "undecided for " + " or ".join(
+                f"{symbol} = {lo}" if lo == hi else f"{lo} <= {symbol} <= {hi}"
+                for lo, hi in self.undecided) + f": {why}"
+        else:
+            text = self.describe(symbol)
+        if self.ranges and not trivial:
             lead = "stable"
             if b.within_band and b.band:
                 lead += f" within {b.band[0]:.6g}-{b.band[1]:.6g} Hz"
             text = f"{lead} for {text}"
-        elif b.within_band and b.band:
+        elif b.within_band and b.band and not trivial:
             text += f" (within {b.band[0]:.6g}-{b.band[1]:.6g} Hz)"
         if b.assumes_P0:
             text += " (P = 0 assumed: a scan of unknown open-loop RHP poles is taken as stable alone)"

@@ -26,7 +26,11 @@ judge (:mod:`criteria.bandlimited`): the bus loop ``Z_g sum_k N_k Y_k``
 
 Models are evaluated on the criterion's own grid (PR and LCL resonances,
 1e-2 Hz to 100 kHz) and the modulus minimum is refined locally; scans on the
-samples of their common band, with no refinement beyond the data.
+points of the band-limited verdict (their samples, midpoints and the
+refinement near -1, all by the scans' stated interpolation), with the
+uncertainty that verdict measures (:mod:`criteria.bandlimited`): the modulus
+margin is reported where ``sigma_min - uncertainty`` is least, and is
+undecided when the uncertainty reaches it.
 """
 
 from __future__ import annotations
@@ -95,6 +99,15 @@ class Margins:
         True when a scan limits the band (margins outside it are unknown).
     frequency : ndarray
     notes : tuple of str
+    modulus_uncertainty : float
+        How far the data leave the modulus margin open [-]: the largest spread of
+        the loci between readings of the scans at ``modulus_frequency``
+        (:mod:`criteria.bandlimited`; 0 for models).
+    decided : bool
+        False when the data do not resolve the margins (``modulus_uncertainty``
+        at least the margin, too few samples, an axis pole the data cannot
+        pass): then the margins are no evidence of stability.
+    undecided_reasons : tuple of str
     """
     modulus_margin: float
     modulus_frequency: float
@@ -108,11 +121,16 @@ class Margins:
     band_limited: bool
     frequency: np.ndarray = field(repr=False)
     notes: tuple = ()
+    modulus_uncertainty: float = 0.0
+    decided: bool = True
+    undecided_reasons: tuple = ()
 
     def to_dict(self) -> dict:
         """Plain types for JSON (``nan`` where undefined; see ``notes``)."""
         return {
             "modulus_margin": self.modulus_margin, "modulus_frequency_Hz": self.modulus_frequency,
+            "modulus_uncertainty": self.modulus_uncertainty, "decided": self.decided,
+            "undecided_reasons": list(self.undecided_reasons),
             "gain_margin": self.gain_margin,
             "gain_margin_dB": float(20 * np.log10(self.gain_margin))
             if np.isfinite(self.gain_margin) and self.gain_margin > 0 else float("nan"),
@@ -217,17 +235,28 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     loop = BandLoop(classes, grid, delay, fdk, frequency)
     f = loop.frequency
     L = loop.return_ratio(counts)[0]
+    lam = loop.loci(counts)[0]
+    spread, reasons = np.zeros(f.size), []
+    if limited:                  # the verdict's own points, uncertainty and reasons
+        r = loop.judge(counts)
+        f, L, lam = r["frequency"], r["return_ratio"][0], r["loci"][0]
+        spread = r["delta"][0].max(axis=-1)
+        reasons = list(loop.static_reasons) + [
+            f"axis pole at {fp:.6g} Hz: {why}" for _, fp, why in r["arc_bad"]]
     eye = np.eye(L.shape[-1])
     sig = np.linalg.svd(eye + L, compute_uv=False)[:, -1]
-    i = int(np.argmin(sig))
-    mm, mf = float(sig[i]), float(f[i])
+    i = int(np.argmin(sig - spread))
+    mm, mf, mu = float(sig[i]), float(f[i]), float(spread[i])
+    if not np.isfinite(mu) or mu >= mm:
+        reasons.append(f"the modulus margin is not resolved by the data: {mm:.3g} at {mf:.6g} Hz "
+                       f"against a spread of {mu:.3g} between readings of the scans; rescan "
+                       "densely there")
     if not limited and 0 < i < f.size - 1:                     # refine the minimum of a model
         fine = BandLoop(classes, grid, delay, fdk, np.linspace(f[i - 1], f[i + 1], 401))
         s2 = np.linalg.svd(eye + fine.return_ratio(counts)[0], compute_uv=False)[:, -1]
         j = int(np.argmin(s2))
         if s2[j] < mm:
             mm, mf = float(s2[j]), float(fine.frequency[j])
-    lam = loop.loci(counts)[0]
     gm, gf, pm, pf, n_gain, n_phase, rising = _crossovers(f, lam)
     if rising:
         notes.append("phase_margin: |L| rises through 1 at the reported crossover (the locus "
@@ -244,12 +273,15 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
         notes.append("phase_margin: no locus crosses the unit circle in the band")
     pas = []
     names = [f"class {k}" for k in keep] + ["grid"]
+    fp = loop.frequency                   # the ports' own points (no refinement needed)
     for name, V in zip(names, list(loop.Y) + [loop.Zg]):
         nu = _passivity_index(V)
         j = int(np.argmin(nu))
-        pas.append(PortPassivity(name, f, nu, _bands(f, nu), float(nu[j]), float(f[j])))
+        pas.append(PortPassivity(name, fp, nu, _bands(fp, nu), float(nu[j]), float(fp[j])))
     if limited:
         notes.append(f"band-limited: margins hold on {loop.band[0]:.6g}..{loop.band[1]:.6g} Hz only")
+    notes += ["undecided: " + x for x in reasons]
     return Margins(modulus_margin=mm, modulus_frequency=mf, gain_margin=gm, gain_frequency=gf,
                    phase_margin=pm, phase_frequency=pf, passivity=tuple(pas), frame=loop.frame,
-                   band=loop.band, band_limited=bool(limited), frequency=f, notes=tuple(notes))
+                   band=loop.band, band_limited=bool(limited), frequency=f, notes=tuple(notes),
+                   modulus_uncertainty=mu, decided=not reasons, undecided_reasons=tuple(reasons))

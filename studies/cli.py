@@ -3,7 +3,9 @@
 Every sub-command has ``--help`` with examples that produce what they say.
 Bad input gives one line on stderr naming what is wrong and exit status 2,
 never a traceback; outputs are checked before anything is computed; Ctrl-C
-gives exit status 130 and leaves no half-written file.
+gives exit status 130 and leaves no half-written file. An answer from scans
+that the data do not decide for some counts (``undecided for a <= N <= b``)
+exits with status 3 (:data:`studies.specs.UNDECIDED_STATUS`), never 0.
 """
 
 from __future__ import annotations
@@ -201,7 +203,7 @@ def _cmd_boundaries(args):
     b = r.boundaries
     alone = _unstable_alone(b)
     ranges = [list(x) for x in r.ranges]
-    summary = ("stable for " if r.ranges else "") + r.describe("N")
+    summary = r.headline("N")
     if scanned:
         return _print_scanned(args, base, added, grid, r, summary, alone, describe_class)
     if args.json:
@@ -236,8 +238,9 @@ def _cmd_boundaries(args):
 
 
 def _print_scanned(args, base, added, grid, r, summary, alone, describe_class):
-    """Output of ``boundaries`` when a class or the grid is a scan."""
-    from .specs import strict_json
+    """Output of ``boundaries`` when a class or the grid is a scan: exit status
+    :data:`studies.specs.UNDECIDED_STATUS` when the data leave counts undecided."""
+    from .specs import UNDECIDED_STATUS, strict_json
     b = r.boundaries
     base_text = "; ".join(f"{describe_class(c)} x {n:g}" for c, n in base) or "(empty)"
     grid_text = describe_class(grid) if not hasattr(grid, "L") else \
@@ -254,11 +257,15 @@ def _print_scanned(args, base, added, grid, r, summary, alone, describe_class):
                "assumptions": list(b.assumptions), "note": b.note,
                "critical_counts": list(b.counts), "crossing_frequencies_Hz": list(b.frequencies),
                "stable_at_start": b.stable_at_start, "stable_ranges": [list(x) for x in r.ranges],
+               "undecided_ranges": [list(x) for x in r.undecided],
+               "undecided_intervals": [list(x) for x in b.undecided],
+               "undecided_reasons": list(b.undecided_reasons), "within_band": b.within_band,
+               "assumes_P0": b.assumes_P0,
                "unstable_above": b.unstable_above, "unstable_alone": alone, "summary": summary}
         doc = strict_json(doc, notes)
         doc["notes"] = notes
         print(json.dumps(doc, indent=2, allow_nan=False))
-        return 0
+        return UNDECIDED_STATUS if r.undecided else 0
     print(f"base: {base_text}; added: {describe_class(added)}; grid {grid_text}; "
           f"method {b.method} (band-limited), delay {b.delay}")
     print(summary)
@@ -268,7 +275,7 @@ def _print_scanned(args, base, added, grid, r, summary, alone, describe_class):
         print(f"assumes: {a}")
     if b.note:
         print(f"note: {b.note}")
-    return 0
+    return UNDECIDED_STATUS if r.undecided else 0
 
 
 def _cmd_plant(args):
@@ -303,7 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pvhosting", description=(
         "How many digitally controlled PV inverters can a grid connection host before the "
         "grid-side current loses stability? Models, Nyquist/pole/sampled verdicts and the "
-        "reproduction of Liu, Zhou, Molinas (Tables II-IV). " + GRID_HELP))
+        "reproduction of Liu, Zhou, Molinas (Tables II-IV). " + GRID_HELP),
+        epilog="exit status: 0 answered; 2 bad input; 3 undecided (from scans: the data do not "
+               "decide some counts or margins, the headline says which and why); 130 interrupted")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     raw = argparse.RawDescriptionHelpFormatter

@@ -6,6 +6,8 @@ import json
 
 from criteria.margins import margins
 
+from .specs import UNDECIDED_STATUS
+
 __all__ = ["register"]
 
 
@@ -54,10 +56,14 @@ def _cmd_margins(args, plant_loader):
         doc = strict_json(doc, notes)
         doc["notes"] = notes
         print(json.dumps(doc, indent=2, allow_nan=False))
-        return 0
+        return 0 if m.decided else UNDECIDED_STATUS
     band = f"{m.band[0]:.4g}..{m.band[1]:.4g} Hz" + (" (scan band)" if m.band_limited else "")
     print(f"frame {m.frame}, band {band}")
-    print(f"modulus margin {m.modulus_margin:.4g} at {m.modulus_frequency:.4g} Hz")
+    if not m.decided:
+        print(f"undecided: {m.undecided_reasons[0]}")
+    spread = f" +- {m.modulus_uncertainty:.2g} (the data's spread)" if m.modulus_uncertainty else ""
+    print(f"modulus margin {m.modulus_margin:.4g}{spread} at {m.modulus_frequency:.4g} Hz"
+          + ("" if m.decided else " (undecided)"))
     print(f"gain margin    {m.gain_margin:.4g} at {m.gain_frequency:.4g} Hz")
     print(f"phase margin   {m.phase_margin:.4g} deg at {m.phase_frequency:.4g} Hz")
     for p in m.passivity:
@@ -66,4 +72,4 @@ def _cmd_margins(args, plant_loader):
               f"not passive on {bands} Hz")
     for n in m.notes:
         print(f"note: {n}")
-    return 0
+    return 0 if m.decided else UNDECIDED_STATUS

@@ -21,6 +21,10 @@ __all__ = ["parse_delay", "parse_class", "parse_population", "format_population"
 
 #: Accepted ranges of the command line's values: name -> (low, high, unit,
 #: low is inclusive). The library checks its own ranges as well.
+#: Exit status of a command whose answer is undecided for some counts (the data do not
+#: decide them); 0 is a decided answer, 2 bad input, 130 an interrupt.
+UNDECIDED_STATUS = 3
+
 LIMITS = {
     "delay": (0.0, TD_MAX, "s", True),         # a few sampling periods is typical; 10 ms is far
     "count": (0.0, COUNT_MAX, "inverters", True),

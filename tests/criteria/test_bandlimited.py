@@ -41,7 +41,7 @@ def test_ambiguous_crossing_is_said_not_guessed():
     f = np.array([1e-3, 0.1, 0.8 * fc, 1.25 * fc, 2.0, 100.0])
     v = is_stable([(cubic_scan(8.2, f), 1)], ONE_OHM)
     assert v.stable is None and not v.decided and v.encirclements is None
-    assert v.ambiguous and v.ambiguous[0][1] == pytest.approx(0.8 * fc)
+    assert any(a <= fc <= b for _, a, b in v.ambiguous)           # the band to rescan holds it
     assert any("undecided" in n for n in v.notes)
     dense = is_stable([(cubic_scan(8.2, np.geomspace(1e-3, 100, 3000)), 1)], ONE_OHM)
     assert dense.decided and dense.stable is False

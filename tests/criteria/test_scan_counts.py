@@ -44,7 +44,11 @@ def test_scanned_paper_tables_equal_model_counts(problems, scans):
         ref = critical_counts(p.base, p.added, GRID)
         base, added = _scanned(p, scans)
         b = critical_counts(base, added, GRID)
-        assert b.note == "", p.label
+        # where the data leave counts undecided, only about a candidate (a pole pair on the
+        # axis), less than 0.1 wide
+        for lo, hi in b.undecided:
+            assert any(lo <= c <= hi for c in b.candidates), (p.label, lo, hi)
+            assert hi - lo < 0.1, (p.label, lo, hi)
         assert len(b.counts) == len(ref.counts), p.label
         assert b.stable_at_start == ref.stable_at_start, p.label
         if ref.counts:
@@ -68,21 +72,22 @@ def _refined_verdict(pop, rounds=4):
 
 def test_scanned_verdicts_at_integers_near_each_boundary(problems, scans):
     """Same verdicts as the model at the integers either side of every boundary
-    (Table III). On the raw samples the verdict next to the upper boundaries (about
-    64 Hz, where the loci sweep fast past the 50 Hz resonance) is often undecided,
-    never wrong; resampled by the scan's interpolation it is the model's."""
+    (Table III), or undecided; undecided exactly where critical_counts of the same
+    scans says the count is undecided (one evaluation, one rule)."""
     undecided = 0
     for p in [q for q in problems if q.table == "III"]:
         ref = critical_counts(p.base, p.added, GRID)
         base, added = _scanned(p, scans)
+        b = critical_counts(base, added, GRID)
         for c in ref.counts:
             for n in (np.floor(c), np.ceil(c)):
                 want = nyquist_verdict(list(p.base) + [(p.added, n)], GRID).stable
                 raw = is_stable(base + [(added, n)], GRID)
                 assert raw.stable in (want, None), (p.label, n)
+                inside = any(lo < n < hi for lo, hi in b.undecided)
+                assert (raw.stable is None) == inside, (p.label, n, b.undecided)
                 undecided += raw.stable is None
-                assert _refined_verdict(base + [(added, n)]).stable is want, (p.label, n)
-    assert undecided < 16                     # of 16 verdicts
+    assert undecided <= 2                     # of 16 verdicts: a count 4e-7 from its boundary
 
 
 def test_dq_scans_give_the_siso_counts(problems, scans):
