@@ -184,6 +184,19 @@ def _in_frame(port, frame, f1):
     return DQPort(port, f1)
 
 
+def _mm2(A, B):
+    """Products of stacks of 2 x 2 matrices, written out (much faster than ``@`` on
+    millions of tiny matrices)."""
+    out = np.empty(np.broadcast_shapes(A.shape, B.shape), dtype=complex)
+    a00, a01, a10, a11 = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
+    b00, b01, b10, b11 = B[..., 0, 0], B[..., 0, 1], B[..., 1, 0], B[..., 1, 1]
+    out[..., 0, 0] = a00 * b00 + a01 * b10
+    out[..., 0, 1] = a00 * b01 + a01 * b11
+    out[..., 1, 0] = a10 * b00 + a11 * b10
+    out[..., 1, 1] = a10 * b01 + a11 * b11
+    return out
+
+
 def _eig2(L):
     tr = L[..., 0, 0] + L[..., 1, 1]
     det = L[..., 0, 0] * L[..., 1, 1] - L[..., 0, 1] * L[..., 1, 0]
@@ -393,9 +406,12 @@ class BandLoop:
     # -- loop algebra ------------------------------------------------------------
     @staticmethod
     def _ratio(Y, Zg, Zf, counts):
-        NY = np.einsum("rk,ksij->rsij", counts, Y)
         if Zf is None:
-            return Zg[None] @ NY
+            K, S, m, _ = Y.shape
+            NY = (counts @ Y.reshape(K, -1)).reshape((counts.shape[0], S, m, m))
+            if m == 1:
+                return Zg[None] * NY
+            return _mm2(Zg[None], NY)
         K, S, m, _ = Y.shape
         R = counts.shape[0]
         out = np.zeros((R, S, K * m, K * m), dtype=complex)

@@ -740,9 +740,9 @@ def _band_candidates(loop, b_counts, j, top):
     return merged
 
 
-_LADDER = (1e-7, 1e-5, 1e-3, 1e-2, 3e-2, 0.1)     # relative offsets probed either side of a candidate
-_GRID_PROBES = 40                                # geometric probes of (0, top] for wide undecided bands
-_BISECT = 8                                      # halvings of each undecided band's end (in log count)
+_LADDER = (1e-6, 1e-4, 1e-2, 0.1)     # relative offsets probed either side of a candidate
+_GRID_PROBES = 16                                # geometric probes of (0, top] for wide undecided bands
+_BISECT = 6                                      # halvings of each undecided band's end (in log count)
 
 
 def _count_rows(b_counts, j, x):
