@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .delay import _delay, check_delay_model, delay_response
-from .parameters import Grid, Inverter
+from .parameters import Grid, Inverter, check_array
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
            "norton_admittance", "norton_gain", "grid_impedance", "characteristic",
@@ -28,7 +28,7 @@ class Norton(NamedTuple):
 
 
 def _s(s) -> np.ndarray:
-    s = np.asarray(s, dtype=complex)
+    s = check_array("s", s, "rad/s", "complex")
     if not np.all(np.isfinite(s)):
         raise ValueError("s must be finite complex frequencies [rad/s]")
     return s

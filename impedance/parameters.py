@@ -47,13 +47,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 __all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
-           "check_range", "check_grid", "transformer_inductance", "PARAMETER_RANGES"]
+           "check_range", "check_grid", "check_real", "check_array", "transformer_inductance", "PARAMETER_RANGES",
+           "ParameterTypeError"]
 
 TD_MAX = 10e-3                      #: largest total digital delay [s]
 TD_MAX_PERIODS = 10.0               #: largest delay in sampling periods where Ts is known [-]
@@ -70,13 +74,64 @@ FREQUENCY_POINTS_MAX = 10_000_000   #: most points of one frequency grid [-]
 FREQUENCY_MAX = 1e8                 #: highest frequency of a grid [Hz]
 
 
-def _check_finite(name: str, value: float, unit: str) -> float:
-    if isinstance(value, (str, bytes, bool)):      # float("1e-5") and float(True) would pass
-        raise ValueError(f"{name} must be a real number [{unit}], got {value!r}")
+class ParameterTypeError(TypeError, ValueError):
+    """A parameter of the wrong type (a string where a number belongs, ...).
+
+    A ``TypeError``, as Python raises for a wrong type; also a ``ValueError``,
+    so that callers that catch bad input as ``ValueError`` (the command line
+    among them) keep catching it."""
+
+
+def check_real(name: str, value, unit: str) -> float:
+    """``value`` as a float if it is a real number (not a string, bytes, bool or
+    complex), else :class:`ParameterTypeError` naming ``name``, the value and the
+    unit. Finite or not is left to the caller."""
+    if isinstance(value, (str, bytes, bool)) or _is_complex(value):
+        raise ParameterTypeError(f"{name} must be a real number [{unit}], got {value!r} "
+                                 f"({type(value).__name__})")
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number [{unit}], got {value!r}") from None
+        raise ParameterTypeError(f"{name} must be a real number [{unit}], got {value!r} "
+                                 f"({type(value).__name__})") from None
+
+
+def _is_complex(value) -> bool:
+    """True for a complex scalar (Python or numpy), whose ``float`` would fail or drop
+    the imaginary part."""
+    return isinstance(value, complex) or getattr(getattr(value, "dtype", None), "kind", "") == "c"
+
+
+_ARRAY_KINDS = {"real": "iuf", "complex": "iufc"}
+
+
+def check_array(name: str, value, unit: str, numbers_of: str = "real") -> np.ndarray:
+    """``value`` as a float (``numbers_of="real"``) or complex (``"complex"``) array,
+    or :class:`ParameterTypeError` naming ``name``, the value and the unit when it
+    holds anything else (strings such as ``"1,2"`` or ``["1", "2"]``, which numpy
+    would convert silently, booleans, ``None``; complex numbers where reals belong).
+    Shape and finiteness are left to the caller."""
+    kinds = _ARRAY_KINDS[numbers_of]
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):             # ragged nesting
+        a = np.asarray(value, dtype=object) if not isinstance(value, str) else np.asarray(value)
+    if a.dtype.kind == "O":
+        flat = a.ravel()
+        ok = all(isinstance(x, numbers.Number) and not isinstance(x, bool)
+                 and (numbers_of == "complex" or not _is_complex(x)) for x in flat)
+        if ok:
+            a = a.astype(complex if numbers_of == "complex" else float)
+    if a.dtype.kind not in kinds:
+        text = repr(value)
+        text = text if len(text) <= 60 else text[:57] + "..."
+        raise ParameterTypeError(f"{name} must be {numbers_of} numbers [{unit}], got {text} "
+                                 f"({type(value).__name__} of {a.dtype})")
+    return a.astype(complex if numbers_of == "complex" else float, copy=False)
+
+
+def _check_finite(name: str, value: float, unit: str) -> float:
+    v = check_real(name, value, unit)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite [{unit}], got {value!r}")
     return v

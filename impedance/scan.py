@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import check_positive
+from .parameters import ParameterTypeError, check_array, check_positive
 from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
 
 __all__ = ["Scan", "to_frd"]
@@ -78,11 +78,8 @@ class Scan:
             raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {self.kind!r}")
         if self.frame not in FRAMES:
             raise ValueError(f"frame must be one of {', '.join(FRAMES)}; got {self.frame!r}")
-        try:
-            f = np.array(self.frequency, dtype=float)
-            v = np.array(self.values, dtype=complex)
-        except (TypeError, ValueError):
-            raise ValueError("frequency must be real numbers [Hz] and values complex numbers") from None
+        f = check_array("frequency", self.frequency, "Hz")
+        v = check_array("values", self.values, "S or Ohm", "complex")
         if f.ndim != 1 or f.size < 2:
             raise ValueError(f"frequency must be a 1-D array of at least 2 points [Hz], got shape {f.shape}")
         if not np.all(np.isfinite(f)) or np.any(f <= 0):
@@ -100,11 +97,14 @@ class Scan:
             raise ValueError(f"values must be finite; values[{', '.join(map(str, bad))}] = "
                              f"{complex(v[tuple(bad)])!r} at {float(f[bad[0]])!r} Hz")
         f1 = check_positive("f1", self.f1, "Hz")
-        poles = tuple(float(p) for p in np.atleast_1d(np.asarray(self.axis_poles, dtype=float)))
+        poles = tuple(float(p) for p in np.atleast_1d(check_array("axis_poles", self.axis_poles, "Hz")))
         if any(not np.isfinite(p) or p < 0 for p in poles):
             raise ValueError(f"axis_poles must be finite frequencies >= 0 [Hz], got {self.axis_poles!r}")
         P = self.open_loop_rhp_poles
-        if P is not None and (isinstance(P, bool) or not isinstance(P, (int, np.integer)) or P < 0):
+        if P is not None and (isinstance(P, bool) or not isinstance(P, (int, np.integer))):
+            raise ParameterTypeError(f"open_loop_rhp_poles must be a whole number >= 0 or None, "
+                                     f"got {P!r} ({type(P).__name__})")
+        if P is not None and P < 0:
             raise ValueError(f"open_loop_rhp_poles must be a whole number >= 0 or None, got {P!r}")
         flat = v.reshape(f.size, -1)
         with np.errstate(divide="ignore"):
@@ -217,7 +217,7 @@ class Scan:
             Known RHP poles; default what the port knows.
         """
         port = as_port(obj, delay=delay, frame=frame, f1=f1)
-        f = np.asarray(frequency, dtype=float)
+        f = check_array("frequency", frequency, "Hz")
         P = port.open_loop_rhp_poles if open_loop_rhp_poles is None else open_loop_rhp_poles
         return cls(f, port.response(1j * TWO_PI * f), port.kind, frame, f1,
                    tuple(getattr(port, "axis_poles", ())), P)

@@ -329,3 +329,12 @@ def test_bad_network_value(plant, name, value):
 def test_bad_transformer_value(name, args):
     with pytest.raises(ValueError, match=rf"^{name} must be"):
         transformer_inductance(*args)
+
+
+def test_wrong_types_are_type_errors_that_old_callers_still_catch():
+    """issue 14: a string where a number belongs is a TypeError, and still a ValueError."""
+    from impedance.parameters import ParameterTypeError
+    for make in (lambda: Grid(L="38e-6"), lambda: Inverter.paper().replace(Td="75e-6")):
+        with pytest.raises(ParameterTypeError, match=r"must be a real number \[(H|s)\], got '"):
+            make()
+    assert issubclass(ParameterTypeError, TypeError) and issubclass(ParameterTypeError, ValueError)

@@ -251,3 +251,37 @@ def test_to_frd_without_control(monkeypatch, inv):
     monkeypatch.setitem(sys.modules, "control", None)
     with pytest.raises(ValueError, match="pip install"):
         to_frd(inv, [1.0, 2.0])
+
+
+# -- strings where numbers belong (issue 14) ----------------------------------------
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(axis_poles="50"), "axis_poles"),
+    (dict(axis_poles=["50"]), "axis_poles"),
+    (dict(f1="50"), "f1"),
+    (dict(f1=True), "f1"),
+    (dict(open_loop_rhp_poles="2"), "open_loop_rhp_poles"),
+    (dict(open_loop_rhp_poles=2.0), "open_loop_rhp_poles"),
+    (dict(frequency="1,2"), "frequency"),
+    (dict(frequency=["1", "2"]), "frequency"),
+    (dict(frequency=[1.0, 2.0 + 1j]), "frequency"),
+    (dict(values=["1", "2j"]), "values"),
+])
+def test_strings_are_refused_as_type_errors(kwargs, name):
+    args = dict(frequency=[1.0, 2.0], values=[1.0, 2.0], kind="admittance", frame="siso")
+    args.update(kwargs)
+    with pytest.raises(TypeError, match=rf"^{name} must be .*got") as err:
+        Scan(**args)
+    assert isinstance(err.value, ValueError)         # callers catching ValueError still do
+    (value,) = kwargs.values()
+    assert repr(value)[:10] in str(err.value)
+
+
+def test_from_model_and_norton_refuse_strings(inv):
+    with pytest.raises(TypeError, match=r"^frequency must be real numbers \[Hz\], got '1,2'"):
+        Scan.from_model(inv, "1,2")
+    with pytest.raises(TypeError, match=r"^f1 must be a real number \[Hz\], got '50'"):
+        Scan.from_model(inv, [1.0, 2.0], frame="dq", f1="50")
+    with pytest.raises(TypeError, match=r"^s must be complex numbers \[rad/s\], got '1j'"):
+        norton(inv, "1j")
+    # numbers of any numeric type are still numbers
+    np.testing.assert_allclose(norton(inv, [1j * W1]).Y_pv, norton(inv, np.array([1j * W1])).Y_pv)
