@@ -16,7 +16,7 @@ from .parameters import Grid, Inverter, check_array
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
            "norton_admittance", "norton_gain", "grid_impedance", "characteristic",
-           "characteristic_parts"]
+           "characteristic_parts", "rhp_poles_alone"]
 
 
 class Norton(NamedTuple):
@@ -179,3 +179,71 @@ def characteristic_parts(inv: Inverter, s) -> tuple[np.ndarray, np.ndarray]:
     P0 = (inv.L1 * L2 * inv.Cf * s**3 + (inv.L1 + L2) * s) * r / lead
     P1 = inv.kpwm * ctrl / lead
     return P0, P1
+
+
+def rhp_poles_alone(inv: Inverter, delay: str = "exact", max_points: int = 2_000_000) -> int | None:
+    """Right-half-plane poles of ``Y_pv`` (eq. 7): the inverter alone on a stiff bus.
+
+    The poles of ``Y_pv`` are the zeros of :func:`characteristic` ``Q``, which
+    tends to ``s^5`` for every delay model (``P1`` has degree 4). With no zero
+    on the imaginary axis, ``arg Q(j w)`` grows by ``(5 - 2 Z) pi / 2`` as
+    ``w`` goes from 0 to infinity (Mikhailov; a Pade model's denominator,
+    Hurwitz, cancels its own degree): ``Z`` is the count. The phase is
+    followed on a grid refined until no step exceeds 0.3 rad; the grid ends
+    where ``|P1 / P0| < 1e-3``, beyond which the phase of ``Q`` stays within
+    1e-3 rad of that of ``P0``, and the last turn to ``(j w)^5`` is read
+    directly.
+
+    Parameters
+    ----------
+    inv : Inverter
+    delay : str, default "exact"
+        Delay model (:data:`impedance.delay.DELAY_MODELS`).
+    max_points : int, default 2,000,000
+        Most grid points the refinement may use.
+
+    Returns
+    -------
+    int or None
+        The count; ``None`` when it cannot be told (a zero on or within
+        round-off of the imaginary axis, or a count that is not near a whole
+        number).
+    """
+    if not isinstance(inv, Inverter):
+        raise ValueError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_delay_model(delay)
+
+    def Q(w):
+        return characteristic(inv, 1j * w, delay)
+
+    L2 = inv.L2 + inv.LT
+    w_res = np.sqrt((inv.L1 + L2) / (inv.L1 * L2 * inv.Cf))
+    probe = np.geomspace(1.0, 1e13, 261)
+    P0, P1 = characteristic_parts(inv, 1j * probe)
+    loud = np.flatnonzero(np.abs(P1) >= 1e-3 * np.abs(P0))
+    w_loud = probe[loud[-1] + 1] if loud.size else 1.0     # beyond: |P1 / P0| < 1e-3
+    w_top = max(w_loud, 1e3 * w_res, 1e3 * inv.omega_0)
+    w_low = 1e-3 * min(inv.omega_i, inv.omega_0, w_res)
+    w = np.concatenate([[0.0], np.geomspace(w_low, w_top, 4000)])
+    if inv.Td > 0 and delay == "exact":          # the delay turns 0.3 rad a step where it counts
+        w_turn = probe[np.flatnonzero(np.abs(P1) >= 0.3 * np.abs(P0))[-1:] + 1]
+        if w_turn.size and w_turn[0] / (0.3 / inv.Td) < max_points:
+            w = np.union1d(w, np.arange(0.0, w_turn[0], 0.3 / inv.Td))
+    q = Q(w)
+    while True:
+        step = np.angle(q[1:] / q[:-1])
+        bad = np.flatnonzero(np.abs(step) > 0.3)
+        if bad.size == 0:
+            break
+        if w.size + bad.size > max_points:
+            return None
+        mid = np.where(w[bad] > 0, np.sqrt(w[bad] * w[bad + 1]), 0.5 * w[bad + 1])
+        w = np.insert(w, bad + 1, mid)
+        q = np.insert(q, bad + 1, Q(mid))
+    P0, P1 = characteristic_parts(inv, 1j * w)
+    if np.min(np.abs(q) / (np.abs(P0) + np.abs(P1))) < 1e-9:
+        return None                                 # a zero on (or at round-off from) the axis
+    total = step.sum() + np.angle((1j * w[-1]) ** 5 / q[-1])
+    raw = (5 - 2 * total / np.pi) / 2
+    z = int(np.rint(raw))
+    return z if abs(raw - z) < 0.05 and z >= 0 else None

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import ParameterTypeError, check_array, check_positive
+from .inverter import rhp_poles_alone
+from .parameters import Inverter, ParameterTypeError, check_array, check_positive
 from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
 
 __all__ = ["Scan", "to_frd"]
@@ -214,11 +215,17 @@ class Scan:
         delay : str, default "exact"
             Delay model of an inverter.
         open_loop_rhp_poles : int, optional
-            Known RHP poles; default what the port knows.
+            Known RHP poles in ``frame``; default what the port knows, and for
+            an ``Inverter`` the RHP poles of ``Y_pv`` alone on a stiff bus
+            (:func:`impedance.inverter.rhp_poles_alone`; twice that in dq),
+            so that a class unstable alone never passes for a stable one.
         """
         port = as_port(obj, delay=delay, frame=frame, f1=f1)
         f = check_array("frequency", frequency, "Hz")
         P = port.open_loop_rhp_poles if open_loop_rhp_poles is None else open_loop_rhp_poles
+        if P is None and isinstance(obj, Inverter):
+            n = rhp_poles_alone(obj, delay)
+            P = n if n is None or frame == "siso" else 2 * n
         return cls(f, port.response(1j * TWO_PI * f), port.kind, frame, f1,
                    tuple(getattr(port, "axis_poles", ())), P)
 

@@ -21,14 +21,20 @@ piece between switching instants is integrated exactly by ``expm``; the
 one-period map ``Psi(w)`` of the whole loop is built by stepping unit
 vectors, and ``2**k`` periods are stepped at once by repeated squaring (equal
 to stepping one period at a time to round-off, as :func:`impedance.circuit_sim.propagate`).
-Every frequency is one slice of a batch: no loop over frequencies.
+The frequencies are sliced into ten batches (progress is reported after each),
+never looped over one by one. Before any of it the one-period map of the loop
+alone is checked: a growing mode (the inverter unstable on a stiff bus) has no
+steady state to measure.
 """
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from scipy.linalg import expm
 
+from criteria.nyquist import alone_verdict
 from impedance import Grid, Inverter, Scan
 from impedance.circuit_sim import CircuitMap
 
@@ -65,7 +71,7 @@ def _step(cm: CircuitMap, pieces, Z):
 
 
 def time_domain_scan(inverter: Inverter, frequency, Ts: float | None = None,
-                     periods_log2: int = 17, substeps: int = 64) -> Scan:
+                     periods_log2: int = 17, substeps: int = 64, progress=None) -> Scan:
     """Admittance scan of one inverter by time-domain simulation (module docstring).
 
     Parameters
@@ -81,11 +87,16 @@ def time_domain_scan(inverter: Inverter, frequency, Ts: float | None = None,
         (6.6 s at 50 us: the PR resonance's transient decays like ``exp(-omega_i t)``).
     substeps : int, default 64
         Points per switching piece of the measured period (Simpson's rule).
+    progress : callable, optional
+        ``progress(done, total)`` after each tenth of the frequencies.
 
     Returns
     -------
     Scan
-        ``kind="admittance"``, ``frame="siso"`` [S].
+        ``kind="admittance"``, ``frame="siso"`` [S], ``open_loop_rhp_poles=0``:
+        the loop's one-period map is checked first, and an inverter unstable
+        alone (a growing mode, which no steady state would follow) is a
+        ``ValueError`` that names the delay and the mode's frequency.
     """
     from impedance.sampled import sampling_period
     if not isinstance(inverter, Inverter):
@@ -101,6 +112,44 @@ def time_domain_scan(inverter: Inverter, frequency, Ts: float | None = None,
     if not (isinstance(substeps, int) and substeps >= 2 and substeps % 2 == 0):
         raise ValueError(f"substeps must be an even whole number >= 2, got {substeps!r}")
     cm = CircuitMap([(inverter, 1.0)], Grid(L=0.0), Ts)     # stiff bus: u_bus = 0 in A
+    growing = _growing_modes(cm, inverter, Ts)
+    if growing.size:
+        fastest = growing[np.argmax(np.abs(growing))]
+        f_mode = abs(np.angle(fastest)) / (TWO_PI * Ts)
+        raise ValueError(f"the {inverter.Td * 1e6:g} us inverter is unstable alone on a stiff bus "
+                         f"(its sampled loop has {growing.size} growing modes, the fastest near "
+                         f"{f_mode:.4g} Hz, growing at {np.log(abs(fastest)) / Ts:.3g} 1/s): a "
+                         "time-domain scan never reaches a steady state; scan its model instead, "
+                         "which records the open-loop RHP poles")
+    chunks = np.array_split(np.arange(f.size), min(10, f.size))
+    I = np.empty(f.size, dtype=complex)
+    done = 0
+    for idx in chunks:
+        I[idx] = _current_response(cm, inverter, f[idx], Ts, periods_log2, substeps)
+        done += idx.size
+        if progress is not None:
+            progress(done, f.size)
+    return Scan(f, -I, "admittance", "siso", open_loop_rhp_poles=0)
+
+
+def _growing_modes(cm: CircuitMap, inverter: Inverter, Ts: float) -> np.ndarray:
+    """Eigenvalues ``z`` with ``|z| > 1`` of the one-period map of the loop on a stiff
+    bus (the bus-voltage state, which only drives the loop, left out)."""
+    A, B = cm._continuous()
+    G = np.zeros((1, 5, 5), dtype=complex)
+    G[:, :3, :3], G[:, :3, 3] = A, B[:, 0]
+    cuts = sorted({mu for _, mu in cm.delays if mu > 0} | {0.0})
+    spans = list(zip(cuts, cuts[1:] + [1.0]))
+    pieces = [([0] if a == cm.delays[0][1] else [], expm(G * (b - a) * Ts)) for a, b in spans]
+    n = cm.n + 1
+    Psi = _step(cm, pieces, np.eye(n, dtype=complex)[None].copy())[0, :-1, :-1]
+    z = np.linalg.eigvals(Psi)
+    return z[np.abs(z) > 1 + 1e-9]
+
+
+def _current_response(cm: CircuitMap, inverter: Inverter, f: np.ndarray, Ts: float,
+                      periods_log2: int, substeps: int) -> np.ndarray:
+    """Fourier coefficient ``I(w)`` [A per V] of ``i2`` at each of ``f`` [Hz] (one batch)."""
     A, B = cm._continuous()
     L2 = inverter.L2 + inverter.LT
     w = TWO_PI * f
@@ -140,8 +189,7 @@ def time_domain_scan(inverter: Inverter, frequency, Ts: float | None = None,
             vals.append(x[:, 2] * np.exp(-1j * w * (t0 + a * Ts + k * h)))
         v = np.stack(vals, axis=1)
         acc += h / 3 * (v[:, 0] + v[:, -1] + 4 * v[:, 1:-1:2].sum(axis=1) + 2 * v[:, 2:-1:2].sum(axis=1))
-    I = acc / Ts
-    return Scan(f, -I, "admittance", "siso")
+    return acc / Ts
 
 
 EPILOG = """examples:
@@ -212,9 +260,19 @@ def _cmd_scan(args, plant_loader):
     inv = parse_class(args.add, inverter, count_required=False)
     f = frequency_grid(args.f_min, f_max, args.points)
     if args.source == "simulation":
-        scan = time_domain_scan(inv, f, Ts)
+        def progress(done, total):
+            print(f"pvhosting scan: simulated {done} of {total} frequencies "
+                  f"({100 * done / total:.0f} %)", file=sys.stderr, flush=True)
+        scan = time_domain_scan(inv, f, Ts, progress=progress)
     else:
-        scan = Scan.from_model(inv, f, frame=args.frame)
+        alone = alone_verdict(inv)                  # the RHP poles of Y_pv alone, eq. 7
+        P = alone.rhp_zeros * (2 if args.frame == "dq" else 1)
+        if not alone.stable:
+            mode = alone.unstable_mode
+            where = f" (a mode near {abs(mode.imag) / TWO_PI:.4g} Hz grows)" if np.isfinite(mode) else ""
+            print(f"pvhosting scan: note: the {inv.Td * 1e6:g} us class is unstable alone on a stiff "
+                  f"bus{where}; the file records open_loop_rhp_poles = {P}", file=sys.stderr)
+        scan = Scan.from_model(inv, f, frame=args.frame, open_loop_rhp_poles=P)
     write_scan(scan, args.output, overwrite=args.overwrite)
     print(f"wrote {args.output}: {args.source} scan of the {inv.Td * 1e6:g} us inverter, "
           f"{args.frame}, {f.size} frequencies {args.f_min:g}-{f_max:g} Hz")

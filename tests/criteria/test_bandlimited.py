@@ -50,7 +50,8 @@ def test_ambiguous_crossing_is_said_not_guessed():
 def test_assumptions_are_stated():
     inv = Inverter.paper().with_delay(75e-6)
     f = np.geomspace(1, 2e4, 2000)
-    scan = Scan.from_model(inv, f)            # P unknown for a scan
+    model = Scan.from_model(inv, f)           # from_model counts P; a bare scan does not
+    scan = Scan(model.frequency, model.values, "admittance", "siso")
     v = is_stable([(scan, 5)], Grid(L=38e-6))
     assert v.open_loop_rhp_poles == 0
     assert any("P = 0 assumed" in a for a in v.assumptions)

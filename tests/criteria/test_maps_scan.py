@@ -62,7 +62,7 @@ def test_stability_map_of_scans_equals_the_model_sweep(scans):
     m = stability_map({"base": scans[0], "added": scans[1]}, counts, grid=GRID)
     assert m.attrs["method"] == "nyquist (band-limited)"
     assert (m.attrs["band_min"], m.attrs["band_max"]) == (1.0, 2e4)
-    assert "P = 0 assumed" in m.attrs["assumptions"]
+    assert "P = 0 open-loop RHP poles, as given" in m.attrs["assumptions"]   # from_model counts P
     assert m["decided"].values.all()
     np.testing.assert_array_equal(m["stable"].values.astype(bool), want)
     np.testing.assert_array_equal(m["encirclements"].values, ref["encirclements"].values)

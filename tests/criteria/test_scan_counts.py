@@ -115,7 +115,7 @@ def test_evidence_states_band_and_assumptions(problems, scans):
     b = critical_counts(*_scanned(p, scans), GRID)
     assert b.band == (1.0, 2e4)
     text = " ".join(b.assumptions)
-    assert "P = 0 assumed" in text and "1..20000 Hz" in text
+    assert "P = 0 open-loop RHP poles, as given" in text and "1..20000 Hz" in text
     assert critical_counts(p.base, p.added, GRID).band is None
 
 

@@ -183,3 +183,35 @@ def test_unknown_delay_model_is_refused(paper):
 def test_non_finite_s_is_refused(paper, bad):
     with pytest.raises(ValueError, match="^s must be finite"):
         norton(paper, np.array([1j, bad]))
+
+
+@pytest.mark.parametrize("delay", ["pade2", "pade4", "pade6"])
+def test_rhp_poles_alone_counts_the_state_space_poles(rng, delay):
+    """issue 14: the count a scan carries is the number of unstable eigenvalues of
+    the independent closed-loop state matrix (lcl_reference), not a guess."""
+    from impedance.inverter import rhp_poles_alone
+    counted = []
+    for _ in range(30):
+        inv = random_inverter(rng).replace(Td=rng.uniform(1e-6, 300e-6))
+        poles = closed_loop_poles(inv, delay)
+        if np.min(np.abs(poles.real) / np.abs(poles)) < 1e-6:
+            continue                                 # too close to the axis to count
+        want = int(np.sum(poles.real > 0))
+        assert rhp_poles_alone(inv, delay) == want, inv
+        counted.append(want)
+    assert len(set(counted)) >= 2                    # stable and unstable ones were tried
+
+
+def test_rhp_poles_alone_exact_delay_of_the_paper(paper):
+    """eq. 11: alone on a stiff bus the paper's inverter is stable for Td below about
+    86 us and loses stability by one complex pair; far beyond, a high-order Pade
+    model agrees where its accuracy holds (|s Td| < 3 at the unstable modes: error ~1e-7)."""
+    from impedance.inverter import rhp_poles_alone
+    assert rhp_poles_alone(paper.with_delay(75e-6)) == 0
+    assert rhp_poles_alone(paper.with_delay(85e-6)) == 0
+    assert rhp_poles_alone(paper.with_delay(87e-6)) == 2
+    for Td in (90e-6, 105e-6, 120e-6):
+        inv = paper.with_delay(Td)
+        poles = closed_loop_poles(inv, "pade6")
+        assert np.max(np.abs(poles[poles.real > 0]) * Td) < 3
+        assert rhp_poles_alone(inv) == int(np.sum(poles.real > 0))

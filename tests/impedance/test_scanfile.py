@@ -109,3 +109,29 @@ def test_bad_paths(tmp_path, dq_scan):
         read_scan(p, kind="impedance")
     with pytest.raises(ValueError, match="f1=60.0 contradicts"):
         read_scan(p, f1=60.0)
+
+
+# -- open-loop RHP poles travel with the data (issue 14) ------------------------------
+@pytest.mark.parametrize("suffix", [".csv", ".nc"])
+@pytest.mark.parametrize("frame, factor", [("siso", 1), ("dq", 2)])
+def test_model_scan_of_a_class_unstable_alone_keeps_its_poles(tmp_path, suffix, frame, factor):
+    """Td = 90 us is past eq. 11 (stable alone below about 86 us): Y_pv has one RHP
+    pair, so P = 2 in siso and 4 in dq; it must survive the file, never read as 0."""
+    f = np.geomspace(1, 2e4, 80)
+    for Td, siso_P in ((75e-6, 0), (90e-6, 2)):
+        scan = Scan.from_model(Inverter.paper().with_delay(Td), f, frame=frame)
+        assert scan.open_loop_rhp_poles == factor * siso_P
+        back = read_scan(write_scan(scan, tmp_path / f"{Td * 1e6:g}{suffix}"))
+        assert back.open_loop_rhp_poles == factor * siso_P
+
+
+def test_network_and_grid_scans_record_no_rhp_poles(tmp_path):
+    """A passive ladder has its poles in the closed left half-plane: P = 0, known."""
+    from impedance import Grid, Network
+    f = np.geomspace(1, 2e4, 80)
+    net = Network(f1=50.0).shunt_capacitor(C=20e-6).line(R=0.01, L=1e-4, compensation=0.3)
+    for obj in (net, Grid(L=38e-6)):
+        for frame in ("siso", "dq"):
+            back = read_scan(write_scan(Scan.from_model(obj, f, frame=frame),
+                                        tmp_path / f"{type(obj).__name__}{frame}.nc"))
+            assert back.open_loop_rhp_poles == 0

@@ -2,6 +2,7 @@
 takes scans (issue 9)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -66,7 +67,11 @@ def test_cli_scan_then_boundaries_from_the_file(tmp_path, capsys):
     assert main(["scan", "--add", "75us", "--points", "400", "--output", str(out)]) == 0
     s = read_scan(out)
     assert s.kind == "admittance" and s.band == pytest.approx((1.0, 9990.0))
-    capsys.readouterr()
+    assert s.open_loop_rhp_poles == 0            # the simulated loop settled: no growing mode
+    err = capsys.readouterr().err                # issue 14: progress during the simulation
+    lines = [ln for ln in err.splitlines() if "frequencies" in ln]
+    assert len(lines) == 10 and "40 of 400 frequencies (10 %)" in lines[0]
+    assert "400 of 400 frequencies (100 %)" in lines[-1]
     model = tmp_path / "model.csv"
     assert main(["scan", "--add", "75us", "--source", "model", "--f-max", "2e4", "--points",
                  "4000", "--output", str(model)]) == 0
@@ -76,7 +81,7 @@ def test_cli_scan_then_boundaries_from_the_file(tmp_path, capsys):
     # Table II 75 us (data/paper_tables.csv: N < 20, N > 708)
     assert doc["stable_ranges"] == [[0, 19], [709, 2000]]
     assert doc["band_Hz"] == [1.0, 20000.0]
-    assert any("P = 0 assumed" in a for a in doc["assumptions"])
+    assert any("P = 0 open-loop RHP poles, as given" in a for a in doc["assumptions"])
     assert main(["boundaries", "--base-scan", f"{model}:8", "--add", "75us",
                  "--grid-scan", str(tmp_path / "g.csv")]) == 2
     err = capsys.readouterr().err
@@ -110,3 +115,33 @@ def test_cli_boundaries_margin(capsys):
     last = max(n for n in range(10) if margin[n] >= 0.1)
     assert last == 3 and margin[last + 1] < 0.1
     assert doc["stable_ranges"] == [[0, last]]
+
+
+# -- a class unstable alone (issue 14) --------------------------------------------
+ALONE_90US_HZ = 3.30e3     # eq. 11 is crossed near 86 us by a pair near 3.3 kHz (test_unstable_alone)
+
+
+@pytest.mark.parametrize("frame, suffix, P", [("siso", ".csv", 2), ("dq", ".nc", 4)])
+def test_cli_model_scan_of_a_class_unstable_alone_records_its_poles(tmp_path, capsys, frame,
+                                                                    suffix, P):
+    """90 us is past eq. 11's 85.9 us: Y_pv has one RHP pair (twice that in dq); the file
+    must say so, never 'unknown' (which criteria read as P = 0)."""
+    out = tmp_path / f"c{suffix}"
+    assert main(["scan", "--add", "90us", "--source", "model", "--frame", frame,
+                 "--points", "200", "--output", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "90 us class is unstable alone" in err and f"open_loop_rhp_poles = {P}" in err
+    freq = float(re.search(r"mode near ([0-9.]+) Hz", err).group(1))
+    assert freq == pytest.approx(ALONE_90US_HZ, rel=0.02)
+    assert read_scan(out).open_loop_rhp_poles == P
+
+
+def test_cli_simulation_scan_of_a_class_unstable_alone_says_so(tmp_path, capsys):
+    out = tmp_path / "c.csv"
+    assert main(["scan", "--add", "90us", "--points", "200", "--output", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "90 us inverter is unstable alone" in err
+    assert "finite" not in err and "overflow" not in err
+    freq = float(re.search(r"fastest near ([0-9.]+) Hz", err).group(1))
+    assert freq == pytest.approx(ALONE_90US_HZ, rel=0.02)
+    assert not out.exists()
