@@ -51,6 +51,10 @@ def _join_complex(ds: xr.Dataset) -> xr.Dataset:
             continue
         base = var.attrs["complex_variable"]
         imag = ds.variables[f"{base}_imag"]
+        if var.attrs.get("units") != imag.attrs.get("units"):
+            raise ValueError(f"{name} has units {var.attrs.get('units')!r} but {base}_imag has "
+                             f"{imag.attrs.get('units')!r}; the parts of one complex variable "
+                             "share their units")
         attrs = {k: v for k, v in var.attrs.items() if k not in ("complex_variable", "complex_part")}
         # not re + 1j*im: 1j*inf gives a NaN real part and -0.0 + 0.0 loses the sign
         values = np.empty(var.shape, dtype=np.result_type(var.dtype, np.complex64))
@@ -143,8 +147,16 @@ def _rename_no_clobber(tmp: Path, path: Path) -> None:
         os.replace(tmp, path)
 
 
-def open_archive(path) -> xr.Dataset:
+def open_archive(path, validate: bool = True) -> xr.Dataset:
     """Read an archive written by :func:`write_archive` into memory.
+
+    Parameters
+    ----------
+    path : str or Path
+    validate : bool, default True
+        Check the Dataset with :func:`impedance.dataset.validate_dataset`;
+        ``False`` for a reader that checks what it needs itself (e.g. a scan
+        whose frequency is in kHz, converted by :func:`impedance.read_scan`).
 
     Returns
     -------
@@ -177,7 +189,8 @@ def open_archive(path) -> xr.Dataset:
         raise ValueError(f"archive {name} is truncated or corrupt: netCDF cannot read it "
                          f"({reason})") from None
     try:
-        return validate_dataset(_join_complex(loaded))
+        joined = _join_complex(loaded)
+        return validate_dataset(joined) if validate else joined
     except KeyError as exc:
         raise ValueError(f"archive {name}: complex variable lacks its part {exc}") from None
     except ValueError as exc:

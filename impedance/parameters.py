@@ -56,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
-           "check_range", "check_grid", "check_real", "check_array", "transformer_inductance", "PARAMETER_RANGES",
+           "check_range", "check_grid", "check_real", "check_finite", "check_array", "transformer_inductance", "PARAMETER_RANGES",
            "ParameterTypeError"]
 
 TD_MAX = 10e-3                      #: largest total digital delay [s]
@@ -130,7 +130,8 @@ def check_array(name: str, value, unit: str, numbers_of: str = "real") -> np.nda
     return a.astype(complex if numbers_of == "complex" else float, copy=False)
 
 
-def _check_finite(name: str, value: float, unit: str) -> float:
+def check_finite(name: str, value: float, unit: str) -> float:
+    """Return ``value`` as float: a real number (:func:`check_real`) and finite."""
     v = check_real(name, value, unit)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite [{unit}], got {value!r}")
@@ -139,7 +140,7 @@ def _check_finite(name: str, value: float, unit: str) -> float:
 
 def check_positive(name: str, value: float, unit: str) -> float:
     """Return ``value`` as float, or raise ``ValueError`` unless finite and > 0."""
-    v = _check_finite(name, value, unit)
+    v = check_finite(name, value, unit)
     if v <= 0:
         raise ValueError(f"{name} must be positive [{unit}], got {value!r}")
     return v
@@ -147,7 +148,7 @@ def check_positive(name: str, value: float, unit: str) -> float:
 
 def check_nonnegative(name: str, value: float, unit: str) -> float:
     """Return ``value`` as float, or raise ``ValueError`` unless finite and >= 0."""
-    v = _check_finite(name, value, unit)
+    v = check_finite(name, value, unit)
     if v < 0:
         raise ValueError(f"{name} must be non-negative [{unit}], got {value!r}")
     return v
@@ -157,7 +158,7 @@ def check_range(name: str, value: float, unit: str, high: float, low: float = 0.
                 low_open: bool = False) -> float:
     """Return ``value`` as float, or raise ``ValueError`` unless it is a real number
     in ``[low, high]`` (``(low, high]`` if ``low_open``), naming the range."""
-    v = _check_finite(name, value, unit)
+    v = check_finite(name, value, unit)
     span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
     if v < low or (low_open and v == low):
         kind = ("positive" if low_open else "non-negative") if low == 0 else f"above {low:g}"

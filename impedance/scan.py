@@ -20,15 +20,38 @@ symmetry ``Y(-j w) = conj(Y(j w))``; ``f = 0`` and frequencies outside
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
 from .inverter import rhp_poles_alone
-from .parameters import Inverter, ParameterTypeError, check_array, check_positive
+from .parameters import Inverter, ParameterTypeError, check_array, check_finite, check_positive
 from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
 
-__all__ = ["Scan", "to_frd"]
+__all__ = ["Scan", "to_frd", "non_passive_bands", "passivity_margin", "OPERATING_POINT_FIELDS", "RESPONSE_UNITS",
+           "FREQUENCY_UNITS"]
+
+#: Operating-point metadata a scan may carry: key -> (unit, what it is).
+OPERATING_POINT_FIELDS = {
+    "P": ("W", "active power the scanned element delivers to the bus (all `count` inverters)"),
+    "Q": ("var", "reactive power it delivers to the bus (> 0: supplied, over-excited)"),
+    "U": ("V", "bus voltage, rms phase-to-neutral (the toolkit's u_grid_rms; line = sqrt(3) U)"),
+    "count": ("1", "number of inverters the scan stands for"),
+}
+
+#: Units a scan file may give its response in: unit -> (kind, factor to S or Ohm).
+RESPONSE_UNITS = {
+    "S": ("admittance", 1.0), "mS": ("admittance", 1e-3), "uS": ("admittance", 1e-6),
+    "\u00b5S": ("admittance", 1e-6), "kS": ("admittance", 1e3),
+    "Ohm": ("impedance", 1.0), "mOhm": ("impedance", 1e-3), "uOhm": ("impedance", 1e-6),
+    "\u00b5Ohm": ("impedance", 1e-6), "kOhm": ("impedance", 1e3), "MOhm": ("impedance", 1e6),
+    "\u03a9": ("impedance", 1.0), "m\u03a9": ("impedance", 1e-3), "k\u03a9": ("impedance", 1e3),
+}
+
+#: Units a scan file may give its frequency in: unit -> factor to Hz.
+FREQUENCY_UNITS = {"Hz": 1.0, "kHz": 1e3, "MHz": 1e6}
 
 _RTOL_BAND = 1e-12          # a frequency this close (relative) to a band edge is inside
 
@@ -62,6 +85,31 @@ class Scan:
         (a dq scan of a frame-symmetric siso response has twice the siso
         count: each pole ``p`` appears at ``p - j w1`` and ``p + j w1``);
         ``None``: unknown (criteria state their assumption, usually 0).
+    operating_point : mapping, optional
+        Where the element was scanned (metadata; no criterion reads it): any
+        of ``P`` [W], ``Q`` [var], ``U`` [V rms, phase-to-neutral] and
+        ``count`` [-] (:data:`OPERATING_POINT_FIELDS`); kept read-only.
+
+    Conventions
+    -----------
+    * Admittance ``Y = i / v``: ``v`` the bus voltage (phase to neutral) at
+      the element's terminal, ``i`` the current *into* the element from the
+      bus. For an inverter this is the Norton admittance ``Y_pv`` of eq. 7
+      (``i_pv = H_pv i_ref - Y_pv v``: the current it delivers to the bus
+      falls by ``Y_pv v``); for an R-L grid ``Z = R + s L``, whose
+      admittance ``1 / Z`` has a positive real part (passive).
+    * dq matrices: rows are responses (currents ``i_d``, ``i_q`` for an
+      admittance), columns are excitations (voltages ``v_d``, ``v_q``)::
+
+          [[Y_dd, Y_dq],      Y_dq = d i_d / d v_q,
+           [Y_qd, Y_qq]]      Y_qd = d i_q / d v_d
+
+      (an impedance the other way round: rows voltages, columns currents).
+      The d axis lies on the bus (PCC) voltage space vector, the q axis
+      90 degrees ahead; a dq ``frequency`` is measured in the frame rotating
+      at ``f1``, so a stationary-frame component at ``f`` appears at
+      ``f - f1`` (and ``f + f1``). The R-L impedance in dq is
+      ``[[R + s L, -w1 L], [w1 L, R + s L]]``.
     """
 
     frequency: np.ndarray
@@ -71,6 +119,7 @@ class Scan:
     f1: float = 50.0
     axis_poles: tuple = ()
     open_loop_rhp_poles: int | None = None
+    operating_point: Mapping | None = None
     _logmag: np.ndarray = field(init=False, repr=False)
     _phase: np.ndarray = field(init=False, repr=False)
 
@@ -107,11 +156,13 @@ class Scan:
                                      f"got {P!r} ({type(P).__name__})")
         if P is not None and P < 0:
             raise ValueError(f"open_loop_rhp_poles must be a whole number >= 0 or None, got {P!r}")
+        op = _check_operating_point(self.operating_point)
         flat = v.reshape(f.size, -1)
         with np.errstate(divide="ignore"):
             logmag = np.log(np.abs(flat))
         for name, value in (("frequency", _readonly(f)), ("values", _readonly(v)), ("f1", f1),
                             ("axis_poles", poles), ("open_loop_rhp_poles", None if P is None else int(P)),
+                            ("operating_point", op),
                             ("_logmag", _readonly(logmag)),
                             ("_phase", _readonly(np.unwrap(np.angle(flat), axis=0)))):
             object.__setattr__(self, name, value)
@@ -201,7 +252,8 @@ class Scan:
     # -- conversions -------------------------------------------------------
     @classmethod
     def from_model(cls, obj, frequency, frame: str = "siso", f1: float = 50.0,
-                   delay: str = "exact", open_loop_rhp_poles: int | None = None) -> "Scan":
+                   delay: str = "exact", open_loop_rhp_poles: int | None = None,
+                   operating_point: Mapping | None = None) -> "Scan":
         """Scan a model (an ``Inverter``, a ``Grid`` or any siso Port, e.g. a Network).
 
         Parameters
@@ -219,6 +271,8 @@ class Scan:
             an ``Inverter`` the RHP poles of ``Y_pv`` alone on a stiff bus
             (:func:`impedance.inverter.rhp_poles_alone`; twice that in dq),
             so that a class unstable alone never passes for a stable one.
+        operating_point : mapping, optional
+            Metadata, see :class:`Scan`.
         """
         port = as_port(obj, delay=delay, frame=frame, f1=f1)
         f = check_array("frequency", frequency, "Hz")
@@ -227,7 +281,7 @@ class Scan:
             n = rhp_poles_alone(obj, delay)
             P = n if n is None or frame == "siso" else 2 * n
         return cls(f, port.response(1j * TWO_PI * f), port.kind, frame, f1,
-                   tuple(getattr(port, "axis_poles", ())), P)
+                   tuple(getattr(port, "axis_poles", ())), P, operating_point)
 
     def to_frame(self, frame: str, frequency=None, rtol: float = 1e-6) -> "Scan":
         """The same element in another frame (frame-symmetric elements only).
@@ -264,7 +318,8 @@ class Scan:
             f = np.asarray(frequency, dtype=float)
             values = siso_to_dq(lambda s: self.at(s.imag / TWO_PI), 1j * TWO_PI * f, TWO_PI * f1)
             P = None if self.open_loop_rhp_poles is None else 2 * self.open_loop_rhp_poles
-            return Scan(f, values, self.kind, "dq", f1, frame_shifted(self.axis_poles, f1), P)
+            return Scan(f, values, self.kind, "dq", f1, frame_shifted(self.axis_poles, f1), P,
+                        self.operating_point)
         V = self.values
         scale = np.abs(V).reshape(V.shape[0], -1).max(axis=1)
         asym = np.maximum(np.abs(V[:, 0, 0] - V[:, 1, 1]), np.abs(V[:, 0, 1] + V[:, 1, 0]))
@@ -284,7 +339,12 @@ class Scan:
             raise ValueError(f"a frame-symmetric dq scan has an even number of RHP poles "
                              f"(twice the siso count); open_loop_rhp_poles = {P}")
         return Scan(f, values, self.kind, "siso", f1, frame_shifted(self.axis_poles, f1),
-                    None if P is None else P // 2)
+                    None if P is None else P // 2, self.operating_point)
+
+    def non_passive_bands(self, rtol: float = 1e-9) -> tuple:
+        """Frequency intervals [Hz] where this scan is not passive; see
+        :func:`non_passive_bands`."""
+        return non_passive_bands(self, rtol)
 
     def to_kind(self, kind: str) -> "Scan":
         """Impedance <-> admittance: reciprocal (siso) or matrix inverse (dq).
@@ -302,7 +362,100 @@ class Scan:
             k = int(np.flatnonzero(det == 0)[0])
             raise ValueError(f"{self.kind} is singular at {self.frequency[k]:.6g} Hz; cannot invert")
         inv = 1.0 / V if self.frame == "siso" else np.linalg.inv(V)
-        return Scan(self.frequency, inv, kind, self.frame, self.f1)
+        return Scan(self.frequency, inv, kind, self.frame, self.f1,
+                    operating_point=self.operating_point)
+
+
+def passivity_margin(scan: Scan) -> np.ndarray:
+    """Per sample, the smallest eigenvalue of the Hermitian part ``(Y + Y^H) / 2``
+    relative to the size ``|Y|`` (largest singular value) of the response [-]:
+    ``Re Y / |Y|`` for siso. Negative where the element delivers power at that
+    frequency (not passive); the same for an impedance and its admittance."""
+    if not isinstance(scan, Scan):
+        raise ParameterTypeError(f"scan must be a Scan, got {type(scan).__name__}")
+    V = scan.values
+    if scan.frame == "siso":
+        size = np.abs(V)
+        low = V.real
+    else:
+        low = np.linalg.eigvalsh(0.5 * (V + np.conj(np.swapaxes(V, -1, -2))))[:, 0]   # lambda MIN
+        size = np.linalg.norm(V, ord=2, axis=(-2, -1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(size > 0, low / np.where(size > 0, size, 1.0), 0.0)
+
+
+def non_passive_bands(scan: Scan, rtol: float = 1e-9) -> tuple:
+    """Frequency intervals [Hz] where ``scan`` is not passive.
+
+    Passive at a frequency means the element absorbs power for every
+    excitation: ``Re Y >= 0`` (siso), or the Hermitian part ``(Y + Y^H) / 2``
+    positive semi-definite (dq: its *smallest* eigenvalue ``>= 0``); the same
+    test holds for an impedance. A sample is non-passive when that smallest
+    eigenvalue is below ``-rtol`` times ``|Y|`` (:func:`passivity_margin`), so
+    that round-off on a lossless element (``Re Z = 0``) does not count. A
+    passive grid (R, L, C) has no such band; an inverter's admittance usually
+    has one (the delay turns ``Re Y_pv`` negative above some frequency).
+
+    Parameters
+    ----------
+    scan : Scan
+    rtol : float, default 1e-9
+        Relative tolerance [-].
+
+    Returns
+    -------
+    tuple of (float, float)
+        ``(f_low, f_high)`` [Hz] per band, in increasing order; the edges are
+        where the margin, interpolated linearly in ``log f``, crosses
+        ``-rtol``, or the band edges of the scan. ``()`` when passive.
+    """
+    rtol = check_positive("rtol", rtol, "-")
+    m = passivity_margin(scan) + rtol              # < 0: not passive
+    f = scan.frequency
+    bad = m < 0
+    bands = []
+    k = 0
+    while k < f.size:
+        if not bad[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < f.size and bad[j + 1]:
+            j += 1
+        lo = f[0] if k == 0 else _crossing(f[k - 1], f[k], m[k - 1], m[k])
+        hi = f[-1] if j == f.size - 1 else _crossing(f[j], f[j + 1], m[j], m[j + 1])
+        bands.append((float(lo), float(hi)))
+        k = j + 1
+    return tuple(bands)
+
+
+def _crossing(fa, fb, ma, mb):
+    """Where the margin, linear in ``log f`` between ``(fa, ma)`` and ``(fb, mb)``,
+    is zero [Hz]."""
+    t = ma / (ma - mb)
+    return float(np.exp(np.log(fa) + t * (np.log(fb) - np.log(fa))))
+
+
+def _check_operating_point(op):
+    """``op`` as a read-only dict of floats, or ``None``; errors name the key."""
+    if op is None:
+        return None
+    if not isinstance(op, Mapping):
+        raise ParameterTypeError(f"operating_point must be a mapping of {', '.join(OPERATING_POINT_FIELDS)} "
+                                 f"or None, got {type(op).__name__}")
+    out = {}
+    for key, value in op.items():
+        if key not in OPERATING_POINT_FIELDS:
+            raise ValueError(f"operating_point has an unknown key {key!r}; known: "
+                             + ", ".join(f"{k} [{u}]" for k, (u, _) in OPERATING_POINT_FIELDS.items()))
+        unit = OPERATING_POINT_FIELDS[key][0]
+        x = check_finite(f"operating_point[{key!r}]", value, unit)
+        if key == "U" and x <= 0:
+            raise ValueError(f"operating_point['U'] must be positive [V], got {value!r}")
+        if key == "count" and (x < 0 or x != int(x)):
+            raise ValueError(f"operating_point['count'] must be a whole number >= 0, got {value!r}")
+        out[key] = x
+    return MappingProxyType(out)
 
 
 def to_frd(obj, frequency=None, delay: str = "exact"):

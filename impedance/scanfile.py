@@ -1,16 +1,34 @@
 """Scan files: CSV and netCDF readers and writers for :class:`impedance.Scan`.
 
+Conventions (the same as :class:`impedance.Scan`)
+--------------------------------------------------
+* An admittance is ``Y = i / v`` with ``v`` the bus voltage (phase to
+  neutral) at the element and ``i`` the current flowing *from the bus into
+  the element*; an inverter's is its Norton admittance ``Y_pv`` (eq. 7), and
+  a passive element has ``Re Y >= 0``. A tool that measures the current the
+  inverter *delivers* gives ``-Y``: negate it before writing.
+* dq entries are ``[[dd, dq], [qd, qq]]``, rows the responses (currents of an
+  admittance), columns the excitations (voltages): ``Ydq = d i_d / d v_q``.
+  The d axis is on the bus (PCC) voltage; a dq frequency is the frequency in
+  the frame rotating at ``f1`` (a stationary-frame ``f`` appears at
+  ``f - f1``). An R-L impedance is ``[[R + s L, -w1 L], [w1 L, R + s L]]``.
+
 CSV format
 ----------
 Optional comment lines ``# key = value`` (``kind``, ``frame``, ``f1_Hz``,
-``axis_poles_Hz`` as a ``;``-separated list, ``open_loop_rhp_poles``), then
-one header row, then one row per frequency. The first column is the
-frequency in Hz, named ``frequency_Hz`` or ``frequency [Hz]``. The other
-columns give the matrix entries row-major (siso: one entry; dq: dd, dq, qd,
-qq), each either as a pair ``<name>_real,<name>_imag`` or as one column of
-Python complex strings (``1.5-2e-3j``). A column name may carry its unit in
-brackets, which must then be ``S`` for an admittance and ``Ohm`` for an
-impedance. Example (a dq admittance)::
+``axis_poles_Hz`` as a ``;``-separated list, ``open_loop_rhp_poles`` as a
+whole number or ``unknown``, and the operating point ``P_W`` [W], ``Q_var``
+[var], ``U_V`` [V rms phase-to-neutral], ``count``), then one header row,
+then one row per frequency. A bad value is an error that names the field.
+The first column is the frequency, named ``frequency_Hz`` or ``frequency
+[Hz]`` (``kHz`` and ``MHz`` are converted). The other columns give the
+matrix entries row-major (siso: one entry; dq: dd, dq, qd, qq), each either
+as a pair ``<name>_real,<name>_imag`` or as one column of Python complex
+strings (``1.5-2e-3j``). A column name may carry its unit in brackets, one
+unit for all response columns: ``S``, ``mS``, ``uS``, ``kS`` (an admittance)
+or ``Ohm``, ``mOhm``, ``uOhm``, ``kOhm``, ``MOhm`` (an impedance), converted
+to S or Ohm; without a unit the values are S or Ohm. A UTF-8 byte-order mark
+(Excel's "CSV UTF-8") is skipped. Example (a dq admittance)::
 
     # kind = admittance
     # frame = dq
@@ -19,16 +37,20 @@ impedance. Example (a dq admittance)::
     1.0,0.5,-0.1,0.02+0.01j,-0.02-0.01j,0.5,-0.1
     2.0,0.49,-0.12,0.021+0.011j,-0.021-0.011j,0.49,-0.12
 
-The writer uses ``repr`` of each float (shortest round-trip form), so a
-written scan reads back bit for bit.
+The writer uses ``repr`` of each float (shortest round-trip form) in S or
+Ohm and Hz, so a written scan reads back bit for bit.
 
 netCDF format
 -------------
 A pvhosting Dataset (``pvhosting_kind = "scan"``) written by
 :func:`impedance.write_archive`: variable ``response`` on ``frequency``
-[Hz] (and ``row``, ``col`` for dq), complex stored as ``_real``/``_imag``
-pairs; attributes ``kind``, ``frame``, ``f1`` [Hz], ``axis_poles`` [Hz] (a
-``;``-separated string), ``open_loop_rhp_poles`` (a number or ``"unknown"``).
+(and ``row``, ``col`` for dq), complex stored as ``response_real`` /
+``response_imag``; attributes ``kind``, ``frame``, ``f1`` [Hz],
+``axis_poles`` [Hz] (a ``;``-separated string), ``open_loop_rhp_poles`` (a
+number or ``"unknown"``) and, when known, ``P_W``, ``Q_var``, ``U_V``,
+``count``. The reader honours the ``units`` attribute of ``frequency``
+(``Hz``, ``kHz``, ``MHz``) and of the response parts (the units of the CSV
+columns, the same for both parts) and refuses any other.
 """
 
 from __future__ import annotations
@@ -43,7 +65,9 @@ import numpy as np
 
 from .archive import _create_temporary, _rename_no_clobber, open_archive, write_archive
 from .dataset import make_dataset
-from .scan import Scan
+from .parameters import check_real
+from .ports import FRAMES, KINDS
+from .scan import FREQUENCY_UNITS, OPERATING_POINT_FIELDS, RESPONSE_UNITS, Scan
 
 __all__ = ["read_scan", "write_scan"]
 
@@ -52,8 +76,86 @@ _DQ_NAMES = ("dd", "dq", "qd", "qq")
 _HEADER = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
 
 
-def _list(text: str) -> tuple:
-    return tuple(float(x) for x in text.split(";") if x.strip())
+#: file key -> operating-point key (the same names in CSV headers and netCDF attributes)
+_OP_KEYS = {f"{key}_{unit}" if unit != "1" else key: key
+            for key, (unit, _) in OPERATING_POINT_FIELDS.items()}
+#: CSV header key -> metadata key
+_CSV_KEYS = {"kind": "kind", "frame": "frame", "f1_Hz": "f1", "axis_poles_Hz": "axis_poles",
+             "open_loop_rhp_poles": "rhp", **_OP_KEYS}
+#: metadata key -> its name in a CSV header / a netCDF attribute
+_NAMES = {"csv": {v: k for k, v in _CSV_KEYS.items()},
+          "nc": {"kind": "kind", "frame": "frame", "f1": "f1", "axis_poles": "axis_poles",
+                 "rhp": "open_loop_rhp_poles", **{v: k for k, v in _OP_KEYS.items()}}}
+
+
+def _real(text) -> float:
+    if isinstance(text, (bool, np.bool_)):
+        raise ValueError
+    x = float(text)
+    if not np.isfinite(x):
+        raise ValueError
+    return x
+
+
+def _list(text) -> tuple:
+    if isinstance(text, str):
+        return tuple(_real(x) for x in text.split(";") if x.strip())
+    return tuple(_real(x) for x in np.atleast_1d(text))
+
+
+def _whole(text):
+    if isinstance(text, str) and text.strip().lower() in ("unknown", ""):
+        return None
+    if isinstance(text, (bool, np.bool_)):
+        raise ValueError
+    x = float(text) if not isinstance(text, str) else int(text.strip())
+    if x != int(x) or x < 0:
+        raise ValueError
+    return int(x)
+
+
+def _choice(options):
+    def convert(text):
+        if text not in options:
+            raise ValueError
+        return text
+    return convert
+
+
+# metadata key -> (convert, what is expected)
+_META = {"kind": (_choice(KINDS), "one of " + ", ".join(KINDS)),
+         "frame": (_choice(FRAMES), "one of " + ", ".join(FRAMES)),
+         "f1": (_real, "a number [Hz] (finite)"),
+         "axis_poles": (_list, "a ';'-separated list of frequencies [Hz], e.g. 0.0;50.0"),
+         "rhp": (_whole, "a whole number >= 0 or 'unknown'"),
+         **{key: (_real, f"a finite number [{unit}]")
+            for key, (unit, _) in OPERATING_POINT_FIELDS.items()}}
+
+
+def _parse_meta(raw: dict, where: str, style: str) -> dict:
+    """Convert and check the metadata ``raw`` (metadata key -> text or attribute value);
+    a bad value is a ValueError naming the file, the field, the value and what is expected."""
+    out = {}
+    for key, value in raw.items():
+        if value is None:
+            out[key] = None
+            continue
+        convert, expected = _META[key]
+        if isinstance(value, str):
+            value = value.strip()
+        try:
+            out[key] = convert(value)
+        except (TypeError, ValueError):
+            field = _NAMES[style][key]
+            label = f"header field {field}" if style == "csv" else f"attribute {field}"
+            raise ValueError(f"{where}: {label} = {value!r} is not {expected}") from None
+    return out
+
+
+def _unit_factor(unit: str, table: dict, variable: str, where: str):
+    if unit not in table:
+        raise ValueError(f"{where}: {variable} has units {unit!r}; known: {', '.join(table)}")
+    return table[unit]
 
 
 def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
@@ -73,6 +175,8 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
     suffix = path.suffix.lower()
     poles = ";".join(repr(p) for p in scan.axis_poles)
     P = scan.open_loop_rhp_poles
+    op = {name: float(scan.operating_point[key]) for name, key in _OP_KEYS.items()
+          if scan.operating_point is not None and key in scan.operating_point}
     if suffix == ".nc":
         dims = ("frequency",) if scan.frame == "siso" else ("frequency", "row", "col")
         coords = {"frequency": ("frequency", scan.frequency, {"units": "Hz", "long_name": "frequency"})}
@@ -82,7 +186,7 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
         ds = make_dataset("scan", {"response": (dims, scan.values, {
             "units": _UNITS[scan.kind], "long_name": f"{scan.frame} {scan.kind}"})}, coords,
             {"kind": scan.kind, "frame": scan.frame, "f1": scan.f1, "axis_poles": poles,
-             "open_loop_rhp_poles": "unknown" if P is None else int(P)})
+             "open_loop_rhp_poles": "unknown" if P is None else int(P), **op})
         return write_archive(ds, path, overwrite=overwrite)
     if suffix != ".csv":
         raise ValueError(f"path {str(path)!r}: unknown scan format {suffix!r}; use .csv or .nc")
@@ -97,6 +201,8 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
     buf.write(f"# pvhosting scan\n# kind = {scan.kind}\n# frame = {scan.frame}\n"
               f"# f1_Hz = {scan.f1!r}\n# axis_poles_Hz = {poles}\n"
               f"# open_loop_rhp_poles = {'unknown' if P is None else int(P)}\n")
+    for name, value in op.items():
+        buf.write(f"# {name} = {value!r}\n")
     header = ["frequency_Hz"] + [f"{n}_{part} [{unit}]" for n in names for part in ("real", "imag")]
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
@@ -151,15 +257,28 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
     if not path.is_file():
         raise ValueError(f"scan file {str(path)!r} does not exist")
     suffix = path.suffix.lower()
+    where = str(path)
     if suffix == ".nc":
-        ds = open_archive(path)
+        ds = open_archive(path, validate=False)
         if ds.attrs.get("pvhosting_kind") != "scan" or "response" not in ds:
             raise ValueError(f"{path}: not a pvhosting scan archive (pvhosting_kind "
                              f"{ds.attrs.get('pvhosting_kind')!r})")
         a = ds.attrs
-        meta = {"kind": a.get("kind"), "frame": a.get("frame"), "f1": a.get("f1"),
-                "axis_poles": a.get("axis_poles"), "P": a.get("open_loop_rhp_poles")}
-        f, values = ds["frequency"].values, ds["response"].values
+        meta = _parse_meta({key: a.get(name) for key, name in _NAMES["nc"].items()}, where, "nc")
+        if "units" not in ds["frequency"].attrs:
+            raise ValueError(f"{where}: variable 'frequency' has no units; expected one of "
+                             f"{', '.join(FREQUENCY_UNITS)}")
+        f = ds["frequency"].values * _unit_factor(ds["frequency"].attrs["units"], FREQUENCY_UNITS,
+                                                  "variable 'frequency'", where)
+        values = ds["response"].values
+        unit = ds["response"].attrs.get("units")
+        if unit is not None:
+            unit_kind, factor = _unit_factor(unit, RESPONSE_UNITS, "variable 'response_real' / "
+                                             "'response_imag'", where)
+            if meta["kind"] is not None and meta["kind"] != unit_kind:
+                raise ValueError(f"{where}: response units {unit!r} contradict kind = {meta['kind']}")
+            meta["kind"] = unit_kind
+            values = values * factor
     elif suffix == ".csv":
         f, values, meta = _read_csv(path)
     else:
@@ -177,12 +296,12 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
     if f1 is None and meta["f1"] is None:
         f1 = 50.0
     else:
-        f1 = _pick("f1", None if f1 is None else float(f1), meta["f1"], where, float)
+        f1 = _pick("f1", None if f1 is None else check_real("f1", f1, "Hz"), meta["f1"], where, float)
     if axis_poles is None:
-        found = meta["axis_poles"]
-        axis_poles = _list(found) if isinstance(found, str) else ()
-    if open_loop_rhp_poles is None and meta["P"] not in (None, "unknown", ""):
-        open_loop_rhp_poles = int(meta["P"])
+        axis_poles = meta["axis_poles"] or ()
+    if open_loop_rhp_poles is None:
+        open_loop_rhp_poles = meta["rhp"]
+    op = {key: meta[key] for key in OPERATING_POINT_FIELDS if meta.get(key) is not None}
     n = f.size
     if values.ndim == 2:                                      # CSV: (n, entries)
         want = 1 if frame == "siso" else 4
@@ -191,16 +310,15 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
                              f"has {values.shape[1]}")
         values = values[:, 0] if frame == "siso" else values.reshape(n, 2, 2)
     try:
-        return Scan(f, values, kind, frame, f1, axis_poles, open_loop_rhp_poles)
+        return Scan(f, values, kind, frame, f1, axis_poles, open_loop_rhp_poles, op or None)
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
 
 
 def _read_csv(path: Path):
-    text = path.read_text()
-    meta = {"kind": None, "frame": None, "f1": None, "axis_poles": None, "P": None}
-    keys = {"kind": "kind", "frame": "frame", "f1_Hz": "f1", "axis_poles_Hz": "axis_poles",
-            "open_loop_rhp_poles": "P"}
+    text = path.read_text(encoding="utf-8-sig")         # a byte-order mark (Excel) is dropped
+    meta = dict.fromkeys(_META)
+    keys = _CSV_KEYS
     rows = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         if line.lstrip().startswith("#"):
@@ -210,11 +328,7 @@ def _read_csv(path: Path):
             continue
         if line.strip():
             rows.append((lineno, line))
-    if meta["f1"] is not None:
-        try:
-            meta["f1"] = float(meta["f1"])
-        except ValueError:
-            raise ValueError(f"{path}: f1_Hz = {meta['f1']!r} is not a number") from None
+    meta = _parse_meta(meta, str(path), "csv")
     if not rows:
         raise ValueError(f"{path}: no header row")
     (head_line, head), data = rows[0], rows[1:]
@@ -223,9 +337,12 @@ def _read_csv(path: Path):
     names = [n for n, _ in parsed]
     units = [u.strip() if u is not None else None for _, u in parsed]
     fname, funit = names[0], units[0]
-    if not (fname == "frequency_Hz" and funit in (None, "Hz")) and not (fname == "frequency" and funit == "Hz"):
+    if fname.startswith("frequency_") and funit is None:
+        fname, funit = "frequency", fname[len("frequency_"):]
+    if fname != "frequency" or funit is None:
         raise ValueError(f"{path}: line {head_line}: first column must be 'frequency_Hz' or "
-                         f"'frequency [Hz]', got {header[0]!r}")
+                         f"'frequency [Hz]' (or kHz, MHz), got {header[0]!r}")
+    f_factor = _unit_factor(funit, FREQUENCY_UNITS, f"column {header[0]!r}", str(path))
     # group columns into entries: <name>_real,<name>_imag pairs or one complex column
     entries, j = [], 1
     while j < len(names):
@@ -245,14 +362,18 @@ def _read_csv(path: Path):
     given_units = {u for u in units[1:] if u is not None}
     if len(given_units) > 1:
         raise ValueError(f"{path}: response columns have different units {sorted(given_units)}")
-    unit_kind = {v: k for k, v in _UNITS.items()}
+    factor = 1.0
     if given_units:
         u = given_units.pop()
-        if u not in unit_kind:
-            raise ValueError(f"{path}: unit [{u}] is neither [S] (admittance) nor [Ohm] (impedance)")
-        if meta["kind"] is not None and unit_kind[u] != meta["kind"]:
+        if u not in RESPONSE_UNITS:
+            known = {k: ", ".join(u for u, (kind, _) in RESPONSE_UNITS.items() if kind == k)
+                     for k in KINDS}
+            raise ValueError(f"{path}: unit [{u}] is neither an admittance unit ({known['admittance']}) "
+                             f"nor an impedance unit ({known['impedance']})")
+        unit_kind, factor = RESPONSE_UNITS[u]
+        if meta["kind"] is not None and unit_kind != meta["kind"]:
             raise ValueError(f"{path}: unit [{u}] contradicts kind = {meta['kind']}")
-        meta["kind"] = meta["kind"] or unit_kind[u]
+        meta["kind"] = unit_kind
     if not data:
         raise ValueError(f"{path}: no data rows after the header")
     f = np.empty(len(data))
@@ -271,8 +392,13 @@ def _read_csv(path: Path):
     bad = np.flatnonzero(np.diff(f) <= 0)
     if bad.size:
         r = int(bad[0]) + 1
-        raise ValueError(f"{path}: line {data[r][0]}: frequency {float(f[r])!r} Hz does not exceed the "
-                         f"previous {float(f[r - 1])!r} Hz (frequencies must be strictly increasing)")
+        raise ValueError(f"{path}: line {data[r][0]}: frequency {float(f[r])!r} {funit} does not exceed "
+                         f"the previous {float(f[r - 1])!r} {funit} (frequencies must be strictly "
+                         "increasing)")
+    if f_factor != 1.0:
+        f = f * f_factor
+    if factor != 1.0:
+        values = values * factor
     return f, values, meta
 
 

@@ -285,3 +285,69 @@ def test_from_model_and_norton_refuse_strings(inv):
         norton(inv, "1j")
     # numbers of any numeric type are still numbers
     np.testing.assert_allclose(norton(inv, [1j * W1]).Y_pv, norton(inv, np.array([1j * W1])).Y_pv)
+
+
+# -- passivity (issue 14) ---------------------------------------------------------------
+def test_rl_and_network_scans_are_passive():
+    from impedance import Network
+    f = np.geomspace(1, 2e4, 500)
+    net = Network(f1=50.0).shunt_capacitor(C=20e-6).line(R=0.01, L=1e-4, compensation=0.3)
+    for obj in (Grid(L=38e-6), Grid(L=38e-6, R=0.01), net):   # R = 0: Re Z = 0 exactly
+        for frame in ("siso", "dq"):
+            scan = Scan.from_model(obj, f, frame=frame)
+            assert scan.non_passive_bands() == ()
+            assert scan.to_kind("admittance").non_passive_bands() == ()
+
+
+def test_round_off_is_not_activity():
+    f = np.geomspace(1, 1e3, 50)
+    Z = (-1e-15 + 1j) * TWO_PI * f * 1e-4                    # an inductor, Re Z at round-off
+    assert Scan(f, Z, "impedance", "siso").non_passive_bands() == ()
+    assert Scan(f, -1e-6 + 1j * Z.imag, "impedance", "siso").non_passive_bands() == ((1.0, 1e3),)
+
+
+def test_dq_passivity_uses_the_smallest_eigenvalue():
+    """Hermitian part diag(1, -0.5): a q-axis excitation draws power out of the element,
+    so it is not passive although the largest eigenvalue (and the trace) is positive."""
+    f = np.geomspace(1, 1e3, 20)
+    V = np.broadcast_to(np.array([[1.0, 0.3j], [0.3j, -0.5]]), (f.size, 2, 2))
+    assert Scan(f, V, "admittance", "dq").non_passive_bands() == ((1.0, 1e3),)
+    W = np.broadcast_to(np.array([[1.0, 2.0], [-2.0, 0.5]]), (f.size, 2, 2))   # skew part only
+    assert Scan(f, W, "admittance", "dq").non_passive_bands() == ()
+
+
+def test_the_paper_inverter_is_not_passive_where_the_circuit_says(inv):
+    """Bands where Re Y_pv < 0, checked against the independent circuit solution
+    (lcl_reference: Y_pv = -i2 / u with i2 the current out of the inverter)."""
+    from lcl_reference import circuit_current
+    f = np.geomspace(1, 2e4, 3000)
+    bands = Scan.from_model(inv, f).non_passive_bands()
+    assert len(bands) >= 1
+    for lo, hi in bands:
+        mid = np.sqrt(lo * hi)
+        Y = -circuit_current(inv, 1j * TWO_PI * np.array([mid]), "exact", 0.0, 1.0, False)[0]
+        assert Y.real < 0, (lo, hi)
+        for edge, inside in ((lo, 1.001), (hi, 0.999)):         # the edges are the sign changes
+            if 1.0 < edge < 2e4:
+                s = 1j * TWO_PI * np.array([edge / 1.01, edge * 1.01])
+                y = -circuit_current(inv, s, "exact", 0.0, 1.0, False)
+                assert y[0].real * y[1].real < 0, edge
+    passive = [x for x in (10.0, 1e3) if not any(lo <= x <= hi for lo, hi in bands)]
+    assert passive                                           # and passive elsewhere
+    for x in passive:
+        Y = -circuit_current(inv, 1j * TWO_PI * np.array([x]), "exact", 0.0, 1.0, False)[0]
+        assert Y.real > 0
+
+
+def test_admittance_convention_is_current_into_the_element(inv):
+    """Y = i / v with i the current from the bus into the element: the scan of an
+    inverter is minus the current the independent circuit delivers per volt at the bus,
+    and dq rows are responses, columns excitations (Z_dq of R-L: dv_d/di_q = -w1 L)."""
+    from lcl_reference import circuit_current
+    f = np.geomspace(1, 2e4, 30)
+    delivered = circuit_current(inv, 1j * TWO_PI * f, "exact", 0.0, 1.0, False)
+    np.testing.assert_allclose(Scan.from_model(inv, f).values, -delivered, rtol=1e-9)
+    R, L = 0.01, 1e-4
+    Z = Scan.from_model(Grid(L=L, R=R), f, frame="dq").values
+    np.testing.assert_allclose(Z[:, 0, 1], -W1 * L, rtol=1e-12)
+    np.testing.assert_allclose(Z[:, 1, 0], W1 * L, rtol=1e-12)
