@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from decimal import Decimal
 
 from impedance import Grid, Inverter
@@ -168,18 +169,35 @@ def strict_json(obj, notes: list, path: str = ""):
 
 def read_scan_file(path: str, kind: str, option: str):
     """The :class:`impedance.Scan` in ``path`` (CSV or netCDF); a file that states no
-    kind is read as ``kind``. Errors name the option and the file."""
+    kind is read as ``kind``. Errors name the option and the file.
+
+    A grid (``kind="impedance"``) that is an admittance, or that is not passive
+    somewhere in its band, is read as it is (an active grid is legitimate) with a
+    one-line note on stderr: it may be an inverter's scan given as the grid."""
     from impedance import read_scan
     try:
         try:
-            return read_scan(path)
+            scan = read_scan(path)
         except ValueError as exc:
-            if "kind" not in str(exc):
+            if "kind not given" not in str(exc):
                 raise
-            return read_scan(path, kind=kind)
+            scan = read_scan(path, kind=kind)
     except (ValueError, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ValueError(f"{option} {path}: {msg}") from None
+    if kind == "impedance":
+        bands = scan.non_passive_bands()
+        notes = []
+        if scan.kind != "impedance":
+            notes.append(f"is an {scan.kind}")
+        if bands:
+            where = ", ".join(f"{lo:.4g}..{hi:.4g} Hz" for lo, hi in bands[:3])
+            more = f" (and {len(bands) - 3} more)" if len(bands) > 3 else ""
+            notes.append(f"is not passive at {where}{more}")
+        if notes:
+            print(f"note: {option} {path} {' and '.join(notes)}: is it an inverter's scan? "
+                  "(read as given)", file=sys.stderr)
+    return scan
 
 
 def parse_scan_class(text: str, option: str = "--base-scan"):

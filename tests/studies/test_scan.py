@@ -145,3 +145,23 @@ def test_cli_simulation_scan_of_a_class_unstable_alone_says_so(tmp_path, capsys)
     freq = float(re.search(r"fastest near ([0-9.]+) Hz", err).group(1))
     assert freq == pytest.approx(ALONE_90US_HZ, rel=0.02)
     assert not out.exists()
+
+
+def test_cli_notes_a_grid_scan_that_looks_like_an_inverter(tmp_path, capsys):
+    """issue 14: an inverter's admittance given as --grid-scan is read (an active grid
+    is legitimate) with one note naming its non-passive band; an R-L grid gets none."""
+    inv = tmp_path / "inv.csv"
+    assert main(["scan", "--add", "75us", "--source", "model", "--points", "300",
+                 "--output", str(inv)]) == 0
+    grid = tmp_path / "grid.csv"
+    from impedance import Scan, write_scan
+    write_scan(Scan.from_model(GRID, np.geomspace(1, 2e4, 300)), grid)
+    capsys.readouterr()
+    assert main(["boundaries", "--add", "75us", "--grid-scan", str(inv)]) == 0
+    notes = [ln for ln in capsys.readouterr().err.splitlines() if "note:" in ln]
+    assert len(notes) == 1
+    assert "is an admittance" in notes[0] and "is not passive at" in notes[0]
+    lo, hi = map(float, re.search(r"not passive at ([0-9.e+]+)\.\.([0-9.e+]+) Hz", notes[0]).groups())
+    assert lo < 100 < hi                 # Re Y_pv < 0 between about 64 and 235 Hz (test_scan.py)
+    assert main(["boundaries", "--add", "75us", "--grid-scan", str(grid)]) == 0
+    assert "note:" not in capsys.readouterr().err
