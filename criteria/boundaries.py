@@ -46,6 +46,7 @@ from impedance.inverter import characteristic_parts, grid_impedance
 
 from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
+from .options import check_options
 from .population import check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
 
@@ -426,7 +427,9 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         that class and the bus, shared by its inverters. Only
         ``method="nyquist"`` can represent them (ValueError otherwise).
     **options
-        Passed to the method (``Ts`` for ``"sampled"``).
+        Passed to the method: ``Ts`` [s] and ``discretization`` for
+        ``"sampled"``, ``u_grid_rms`` [V], ``f1`` [Hz] and ``tol`` for classes
+        with a PLL; anything else is a ``TypeError`` (:mod:`criteria.options`).
 
     Returns
     -------
@@ -435,6 +438,7 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         crossing frequency of each.
     """
     check_method(method)
+    check_options("critical_counts", method, options, base, added)
     base, n_max, feeders = _check_common(base, added, grid, n_max, delay, feeders, method)
     from .dq import dq_critical_counts, has_pll
     if has_pll(list(base) + [(added, 1)]):
@@ -567,6 +571,7 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     poles) but ``N = 0`` is the base alone, judged by its own verdict (an
     empty base counts as stable).
     """
+    check_options("stable_counts", method, options, base, added)
     b = critical_counts(base, added, grid, method=method, delay=delay, n_max=n_max,
                         feeders=feeders, **options)
     ranges = _integer_ranges(b)

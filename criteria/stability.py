@@ -7,6 +7,7 @@ from impedance.delay import check_delay_model
 
 from .boundaries import check_method
 from .nyquist import nyquist_verdict
+from .options import check_options
 from .population import check_feeders, check_grid, check_population
 
 __all__ = ["is_stable"]
@@ -34,7 +35,8 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         between the class and the bus, shared by that class's inverters
         (:mod:`criteria.nyquist`). Only ``"nyquist"`` can represent them.
     **options
-        Passed to the method (a class with a PLL, ``Inverter.pll``, is judged
+        Passed to the method; one it does not take is a ``TypeError``
+        (:mod:`criteria.options`). (A class with a PLL, ``Inverter.pll``, is judged
         in the dq frame at its operating point by :mod:`criteria.dq`, which
         takes ``u_grid_rms`` [V] and ``f1`` [Hz]): ``frequency`` [Hz] for ``"nyquist"``, ``Ts`` [s]
         for ``"sampled"``.
@@ -46,6 +48,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         ``.stable`` and the evidence behind it.
     """
     check_method(method)
+    check_options("is_stable", method, options, population)
     check_delay_model(delay)
     pop = check_population(population, ports=True)
     from .dq import dq_pole_verdict, dq_verdict, has_pll
