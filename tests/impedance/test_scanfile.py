@@ -261,3 +261,23 @@ def test_operating_point_is_checked_and_read_only():
     assert s.operating_point["P"] == 1.0
     with pytest.raises(TypeError):
         s.operating_point["P"] = 3.0
+
+
+def test_readme_section_on_scans_from_other_tools_runs(tmp_path, monkeypatch, capsys):
+    """issue 14: the README's conversion snippets run as written and write files that
+    read back (a magnitude/phase table of R = 10 mOhm, L = 38 uH; a motulator-style
+    result of an R-L branch)."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = text.split("## Bringing scans from other tools", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    assert len(blocks) == 2
+    monkeypatch.chdir(tmp_path)
+    for k, code in enumerate(blocks):
+        exec(compile(code, f"README scans-from-other-tools {k + 1}", "exec"), {})
+    grid = read_scan(tmp_path / "grid_scan.csv")
+    np.testing.assert_allclose(grid.values.imag, 2 * np.pi * grid.frequency * 38e-6, rtol=0.01)
+    assert grid.open_loop_rhp_poles == 0 and grid.operating_point["U"] == 230.0
+    assert read_scan(tmp_path / "motulator_scan.nc").frame == "dq"
+    assert "table: impedance" in capsys.readouterr().out
