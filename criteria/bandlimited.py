@@ -48,9 +48,11 @@ own mirror).
 
 Band coverage. Where a locus at a band edge lies outside the unit circle, a
 crossing beyond the band cannot be excluded unless the data show the locus
-settling toward a positive real number there (its phase within 45 deg of 0
+settling there: toward a positive real number (its phase within 45 deg of 0
 over the last tenth of the band, in log frequency, as an L-filter converter
-on an inductive grid does). Otherwise the verdict holds within the band only
+on an inductive grid does at high frequency), or shrinking toward the edge
+inside the right half plane (phase within 80 deg of 0, as the same loop does
+toward f = 0). Otherwise the verdict holds within the band only
 (``within_band``) and says so.
 
 Frames. When any port is dq (2 x 2 real-frame matrices), every port is taken
@@ -94,6 +96,7 @@ _MAX_ROUNDS = 10
 _MAX_POINTS = 400_000
 _EDGE_FRACTION = 0.1        # the band edge region (fraction of the log band) for settling
 _SETTLED_PHASE = np.pi / 4
+_SHRINKING_PHASE = 4 * np.pi / 9
 
 
 @dataclass(frozen=True)
@@ -687,7 +690,10 @@ class BandLoop:
 
     def _within_band(self, lam, f):
         """Rows where a locus ends outside the unit circle at a band edge that the
-        data do not show settling toward a positive real number."""
+        data do not show settling: toward a positive real number (phase within
+        45 deg of 0 over the edge region), or shrinking toward the edge inside the
+        right half plane (phase within 80 deg of 0), as an inductive grid's loop
+        does toward f = 0."""
         x = np.log(f)
         span = x[-1] - x[0]
         out = np.zeros(lam.shape[0], dtype=bool)
@@ -699,8 +705,12 @@ class BandLoop:
                 region = np.zeros(f.size, dtype=bool)
                 region[[i, i - 1 if i == -1 else 1, i - 2 if i == -1 else 2]] = True
             outside = np.abs(lam[:, i]) >= 1                                  # (R, n)
-            settled = np.all(np.abs(np.angle(lam[:, region])) <= _SETTLED_PHASE, axis=1)
-            out |= np.any(outside & ~settled, axis=1)
+            ph = np.abs(np.angle(lam[:, region]))
+            settled = np.all(ph <= _SETTLED_PHASE, axis=1)
+            mag = np.abs(lam[:, region])
+            toward = np.diff(mag, axis=1) > 0 if i == 0 else np.diff(mag, axis=1) < 0
+            shrinking = np.all(toward, axis=1) & np.all(ph <= _SHRINKING_PHASE, axis=1)
+            out |= np.any(outside & ~settled & ~shrinking, axis=1)
         return out
 
     def _grid_P(self):

@@ -754,7 +754,7 @@ def _count_rows(b_counts, j, x):
 def _undecided_counts(loop, b_counts, j, top, values):
     """Count intervals ``(lo, hi)`` in ``(0, top]`` where the band-limited verdict is
     undecided (the same :meth:`BandLoop.judge` that :func:`criteria.is_stable` uses),
-    their reasons, and whether any probe holds within the band only."""
+    the reason of each, and whether any probe holds within the band only."""
     lo_x = min(1e-3, top * 1e-6)
     xs = set(np.geomspace(lo_x, top, _GRID_PROBES).tolist())
     for c in values:
@@ -767,11 +767,8 @@ def _undecided_counts(loop, b_counts, j, top, values):
     r = loop.judge(_count_rows(b_counts, j, x))
     amb = r["ambiguous"]
     within = bool(r["within_band"].any())
-    reasons = []
-    if amb.any():
-        reasons = loop.reasons(r, int(np.flatnonzero(amb)[0]))
     if loop.static_reasons:
-        return [(0.0, float(top))], reasons, within
+        return [(0.0, float(top))], ["; ".join(loop.reasons(r, 0))], within
     runs = []
     idx = np.flatnonzero(amb)
     if idx.size:
@@ -792,7 +789,7 @@ def _undecided_counts(loop, b_counts, j, top, values):
         a_lo, a_hi = rr[:len(runs)], rr[len(runs):]
         lo_in, lo_out = np.where(a_lo, lo_mid, lo_in), np.where(a_lo, lo_out, lo_mid)
         hi_in, hi_out = np.where(a_hi, hi_mid, hi_in), np.where(a_hi, hi_out, hi_mid)
-    out = []
+    out, reasons = [], []
     for a, b, (ia, ib) in zip(lo_out, hi_out, runs):
         lo_v = 0.0 if ia == 0 else float(a)
         hi_v = float(top) if not np.isfinite(b) else float(b)
@@ -800,6 +797,7 @@ def _undecided_counts(loop, b_counts, j, top, values):
             out[-1] = (out[-1][0], max(out[-1][1], hi_v))
         else:
             out.append((lo_v, hi_v))
+            reasons.append("; ".join(loop.reasons(r, ia)))      # why its first probe is undecided
     return out, reasons, within
 
 
@@ -847,13 +845,13 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
     extra.update(undecided=tuple(undecided), reasons=tuple(reasons),
                  within_band=within or bool(r["within_band"].any()))
     note = ""
-    whole = [(a, b) for a, b in undecided if np.floor(a) + 1 <= (b if b >= top else np.ceil(b) - 1)]
+    whole = [k for k, (a, b) in enumerate(undecided)
+             if np.floor(a) + 1 <= (b if b >= top else np.ceil(b) - 1)]
     if whole:                           # intervals holding a count, not only a boundary's width
-        a, b = whole[0]
-        undecided_n = whole
-        note = (f"undecided for {a:.4g} < N < {b:.4g}" + (
-            f" (and {len(undecided_n) - 1} more interval(s))" if len(undecided_n) > 1 else "")
-            + (": " + reasons[0] if reasons else ""))
+        a, b = undecided[whole[0]]
+        note = (f"undecided for {a:.6g} < N < {b:.6g}" + (
+            f" (and {len(whole) - 1} more interval(s))" if len(whole) > 1 else "")
+            + (": " + reasons[whole[0]] if reasons[whole[0]] else ""))
     return dict(counts=[merged[k][0] for k in keep], freqs=[merged[k][1] for k in keep],
                 stable0=bool(st[0]), cands=values, recs=tuple(recs), above=above, note=note,
                 **extra)

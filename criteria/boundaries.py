@@ -171,7 +171,7 @@ class Boundaries:
         pass, too few samples); every verdict of these counts is undecided,
         whatever side of a boundary they lie on. Empty for models.
     undecided_reasons : tuple of str
-        Why, with the band to rescan.
+        Why, one per interval of ``undecided``, with the band to rescan.
     within_band : bool
         A verdict holds within ``band`` only: a locus ends outside the unit
         circle at a band edge where the data do not show it settling.
@@ -526,7 +526,7 @@ class StableRanges:
         b = self.boundaries
         trivial = all(r == (0, 0) for r in self.ranges) and self.undecided
         if trivial:                      # nothing decided but the plant without the class
-            why = b.undecided_reasons[0] if b.undecided_reasons else "the data do not decide"
+            why = _reason_for(b, self.undecided[0])
             text = "undecided for " + " or ".join(
                 f"{symbol} = {lo}" if lo == hi else f"{lo} <= {symbol} <= {hi}"
                 for lo, hi in self.undecided) + f": {why}"
@@ -581,7 +581,7 @@ class StableRanges:
         if self.margin is not None:
             text += f" holding modulus margin >= {self.margin:g}"
         if self.undecided:
-            why = b.undecided_reasons[0] if b.undecided_reasons else "the data do not decide"
+            why = _reason_for(b, self.undecided[0])
             und = " or ".join(f"{symbol} = {lo}" if lo == hi else f"{lo} <= {symbol} <= {hi}"
                               for lo, hi in self.undecided)
             text = (f"undecided for {und}: {why}" if text.startswith("no stable")
@@ -594,6 +594,15 @@ class StableRanges:
             text += " (boundaries " + ", ".join(
                 f"{c:.2f} @ {f:.1f} Hz" for c, f in zip(b.counts, b.frequencies)) + ")"
         return text
+
+
+def _reason_for(b: Boundaries, integers) -> str:
+    """The reason of the undecided interval of ``b`` that holds the integer range."""
+    lo, hi = integers
+    for (a, c), why in zip(b.undecided, b.undecided_reasons):
+        if a < hi and lo <= c:
+            return why or "the data do not decide"
+    return b.undecided_reasons[0] if b.undecided_reasons else "the data do not decide"
 
 
 def _first_integer_above(x: float) -> int:

@@ -74,7 +74,7 @@ def test_cli_scan_then_boundaries_from_the_file(tmp_path, capsys):
     assert "400 of 400 frequencies (100 %)" in lines[-1]
     model = tmp_path / "model.csv"
     assert main(["scan", "--add", "75us", "--source", "model", "--f-max", "2e4", "--points",
-                 "4000", "--output", str(model)]) == 0
+                 "20000", "--output", str(model)]) == 0
     capsys.readouterr()
     assert main(["boundaries", "--add-scan", str(model), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
