@@ -72,7 +72,7 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.ports import DQPort, GridPort, InverterPort
 
-from .nyquist import alone_notes, class_port, port_alone_verdict, stability_rule
+from .nyquist import alone_notes, class_port, mm2, port_alone_verdict, stability_rule, weighted
 from .population import check_grid, check_population
 from .resolution import MIN_SAMPLES, is_data, readings, suspected_axis_poles
 
@@ -187,17 +187,13 @@ def _in_frame(port, frame, f1):
     return DQPort(port, f1)
 
 
-def _mm2(A, B):
-    """Products of stacks of 2 x 2 matrices, written out (much faster than ``@`` on
-    millions of tiny matrices)."""
-    out = np.empty(np.broadcast_shapes(A.shape, B.shape), dtype=complex)
-    a00, a01, a10, a11 = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
-    b00, b01, b10, b11 = B[..., 0, 0], B[..., 0, 1], B[..., 1, 0], B[..., 1, 1]
-    out[..., 0, 0] = a00 * b00 + a01 * b10
-    out[..., 0, 1] = a00 * b01 + a01 * b11
-    out[..., 1, 0] = a10 * b00 + a11 * b10
-    out[..., 1, 1] = a10 * b01 + a11 * b11
-    return out
+def _mm(A, B):
+    """Products of stacks of m x m matrices: elementwise for m = 1, :func:`criteria.nyquist.mm2` for 2."""
+    if A.shape[-1] == 1:
+        return A * B
+    if A.shape[-1] == 2:
+        return mm2(A, B)
+    return A @ B
 
 
 def _eig2(L):
@@ -411,10 +407,10 @@ class BandLoop:
     def _ratio(Y, Zg, Zf, counts):
         if Zf is None:
             K, S, m, _ = Y.shape
-            NY = (counts @ Y.reshape(K, -1)).reshape((counts.shape[0], S, m, m))
+            NY = weighted(counts, Y)
             if m == 1:
                 return Zg[None] * NY
-            return _mm2(Zg[None], NY)
+            return mm2(Zg[None], NY)
         K, S, m, _ = Y.shape
         R = counts.shape[0]
         out = np.zeros((R, S, K * m, K * m), dtype=complex)
@@ -476,8 +472,8 @@ class BandLoop:
         """Per class and point, the largest ``|Z_g,r Y_k,r - Z_g,0 Y_k,0|`` over readings
         (the decimated reading's divided by :data:`DECIMATED_SCALE`)."""
         with np.errstate(invalid="ignore"):
-            dn = np.stack([np.sqrt(np.sum(np.abs(Zg[r][None] @ Y[r] - Zg[0][None] @ Y[0]) ** 2,
-                                          axis=(-2, -1))) / _SCALE[r] for r in (1, 2)])
+            dn = np.stack([np.sqrt(np.sum(np.abs(_mm(Zg[r][None], Y[r]) - _mm(Zg[0][None], Y[0]))
+                                          ** 2, axis=(-2, -1))) / _SCALE[r] for r in (1, 2)])
         return np.where(np.isnan(dn), np.inf, dn).max(axis=0)
 
     def _refined(self, counts):

@@ -40,7 +40,7 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
-from .nyquist import alone_verdict, class_features, class_port
+from .nyquist import alone_verdict, class_features, class_port, mm2, weighted
 from .population import check_count, check_grid, check_population
 from .winding import phase_change
 
@@ -669,7 +669,7 @@ def _band_q(Y, Zg, Zf, counts, j):
         if m == 1:
             y, zg = Y[..., 0, 0], Zg[..., 0, 0]
             if Zf is None:
-                F0 = 1 + zg * np.tensordot(counts, y, axes=1)
+                F0 = 1 + zg * weighted(counts[None], y)[0]
                 A = zg * y[j]
             else:
                 zf = Zf[..., 0, 0]
@@ -680,8 +680,8 @@ def _band_q(Y, Zg, Zf, counts, j):
         if Zf is not None:
             raise ValueError("critical counts of dq ports with class feeders are not "
                              "implemented; give the feeders in the siso frame")
-        M = np.eye(2) + Zg @ np.einsum("k,ksab->sab", counts, Y)
-        return _pencil2(M, Zg @ Y[j])
+        M = np.eye(2) + mm2(Zg, weighted(counts[None], Y)[0])
+        return _pencil2(M, mm2(Zg, Y[j]))
 
 
 def _loop_responses(loop, w):

@@ -53,6 +53,31 @@ __all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict",
 TWO_PI = 2 * np.pi
 
 
+def weighted(counts, Y) -> np.ndarray:
+    """``sum_k counts[r, k] Y[k]``, shape ``(R,) + Y.shape[1:]``, for a few classes K:
+    a loop over K, many times faster than numpy's matrix product of a float by a
+    complex array (which takes a generic loop)."""
+    counts = np.asarray(counts, dtype=float)
+    shape = (-1,) + (1,) * (Y.ndim - 1)
+    out = counts[:, 0].reshape(shape) * Y[0][None]
+    for k in range(1, Y.shape[0]):
+        out = out + counts[:, k].reshape(shape) * Y[k][None]
+    return out
+
+
+def mm2(A, B) -> np.ndarray:
+    """Products of stacks of 2 x 2 matrices, written out (much faster than ``@`` on
+    millions of tiny matrices)."""
+    out = np.empty(np.broadcast_shapes(A.shape, B.shape), dtype=complex)
+    a00, a01, a10, a11 = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
+    b00, b01, b10, b11 = B[..., 0, 0], B[..., 0, 1], B[..., 1, 0], B[..., 1, 1]
+    out[..., 0, 0] = a00 * b00 + a01 * b10
+    out[..., 0, 1] = a00 * b01 + a01 * b11
+    out[..., 1, 0] = a10 * b00 + a11 * b10
+    out[..., 1, 1] = a10 * b01 + a11 * b11
+    return out
+
+
 def merge_population(population) -> tuple[tuple[Inverter, float], ...]:
     """Drop zero counts and merge identical inverters (their poles are shared)."""
     merged: dict[Inverter, float] = {}
@@ -392,7 +417,7 @@ class _Loop:
         Y = np.stack([p.response(s) for p in self.ports])
         Zg = self.grid_port.response(s)
         if self.feeders is None:
-            return Zg * (counts @ Y)
+            return Zg * weighted(counts, Y)
         Zf = np.stack([grid_impedance(f, s) for f in self.feeders])
         return _feeder_det(counts, Y, Zf, Zg) - 1.0
 
