@@ -441,7 +441,7 @@ class BandLoop:
         """Characteristic loci ``(R, S, n)``, continuous in frequency."""
         return self._loci_of(self.return_ratio(counts))
 
-    def _uncertainty(self, Yr, Zgr, Zf, d, counts, lam):
+    def _uncertainty(self, Yr, Zgr, Zf, d, counts, lam, own):
         """``delta`` (R, S, n): how far each locus moves between readings, dilated by
         one point on each side (never across an axis-pole gap). One port without
         feeders: ``sum_k N_k max_r |Z_g,r Y_k,r - Z_g,0 Y_k,0|`` (the locus is linear in
@@ -455,10 +455,11 @@ class BandLoop:
                 with np.errstate(invalid="ignore"):
                     dr = _paired_distance(lam, er) / _SCALE[r]
                 delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
+        delta = self._own_spread(delta, own)
         gap = self._gap_at[None, :, None]
         left = np.concatenate([delta[:, :1], np.where(gap, 0.0, delta[:, :-1])], axis=1)
         right = np.concatenate([np.where(gap, 0.0, delta[:, 1:]), delta[:, -1:]], axis=1)
-        return np.maximum(delta, np.maximum(left, right))
+        return self._own_spread(np.maximum(delta, np.maximum(left, right)), own)
 
     def _zf_like(self, resp):
         """Feeder responses of an evaluation, zeros when the loop is only expanded."""
@@ -478,41 +479,94 @@ class BandLoop:
 
     def _refined(self, counts):
         """The loop's points plus the geometric midpoints that bisect every interval
-        where ``1 + lambda`` turns by more than :data:`REFINE_STEP` for some row
-        (recursively, up to ``_MAX_ROUNDS``), with all readings evaluated there."""
+        where ``1 + lambda`` turns by more than :data:`REFINE_STEP` (recursively, up
+        to ``_MAX_ROUNDS``), with all readings evaluated there.
+
+        Each row refines for itself: a midpoint belongs to the rows that asked for it
+        (``own``, (R, S)), and a sub-interval is judged again only for them, so a
+        row's points are those it would have alone, whatever else is judged with it.
+        """
         f, Yr, Zgr, Zf, d = self.frequency, self._Yr, self._Zgr, self.Zf, self._d
+        R = counts.shape[0]
         e = _eigs(self._ratio(Yr[0], Zgr[0], Zf, counts))
-        flag = np.any(_step(e[:, :-1], e[:, 1:]) > REFINE_STEP, axis=(0, 2)) & ~self.gap
-        idx = np.flatnonzero(flag)
+        flag = np.any(_step(e[:, :-1], e[:, 1:]) > REFINE_STEP, axis=2) & ~self.gap[None]
+        idx = np.flatnonzero(flag.any(axis=0))
         fa, fb, ea, eb = f[idx], f[idx + 1], e[:, idx], e[:, idx + 1]
+        who = flag[:, idx]                                            # (R, W) rows asking
         new = []
         total = 0
         for _ in range(_MAX_ROUNDS):
             ok = fb - fa > 1e-12 * fb
-            fa, fb, ea, eb = fa[ok], fb[ok], ea[:, ok], eb[:, ok]
+            fa, fb, ea, eb, who = fa[ok], fb[ok], ea[:, ok], eb[:, ok], who[:, ok]
             if not fa.size or total + fa.size > _MAX_POINTS:
                 break
             m = np.sqrt(fa * fb)
             resp = self._evaluate(m)
             em = _eigs(self._ratio(resp[0][0], resp[1][0], self._zf_like(resp), counts))
-            new.append((m, resp))
+            new.append((m, resp, who))
             total += m.size
-            left = np.any(_step(ea, em) > REFINE_STEP, axis=(0, 2))
-            right = np.any(_step(em, eb) > REFINE_STEP, axis=(0, 2))
-            fa, fb = np.concatenate([fa[left], m[right]]), np.concatenate([m[left], fb[right]])
-            ea = np.concatenate([ea[:, left], em[:, right]], axis=1)
-            eb = np.concatenate([em[:, left], eb[:, right]], axis=1)
+            left = np.any(_step(ea, em) > REFINE_STEP, axis=2) & who
+            right = np.any(_step(em, eb) > REFINE_STEP, axis=2) & who
+            lk, rk = left.any(axis=0), right.any(axis=0)
+            fa, fb = np.concatenate([fa[lk], m[rk]]), np.concatenate([m[lk], fb[rk]])
+            ea = np.concatenate([ea[:, lk], em[:, rk]], axis=1)
+            eb = np.concatenate([em[:, lk], eb[:, rk]], axis=1)
+            who = np.concatenate([left[:, lk], right[:, rk]], axis=1)
+        own = np.ones((R, f.size), dtype=bool)
         if not new:
-            return f, Yr, Zgr, Zf, d
-        fm = np.concatenate([m for m, _ in new])
+            return f, Yr, Zgr, Zf, d, own
+        fm = np.concatenate([m for m, _, _ in new])
         order = np.argsort(np.concatenate([f, fm]), kind="stable")
         f = np.concatenate([f, fm])[order]
-        Yr = np.concatenate([Yr] + [r[0] for _, r in new], axis=2)[:, :, order]
-        Zgr = np.concatenate([Zgr] + [r[1] for _, r in new], axis=1)[:, order]
+        own = np.concatenate([own] + [w for _, _, w in new], axis=1)[:, order]
+        Yr = np.concatenate([Yr] + [r[0] for _, r, _ in new], axis=2)[:, :, order]
+        Zgr = np.concatenate([Zgr] + [r[1] for _, r, _ in new], axis=1)[:, order]
         if Zf is not None:
-            Zf = np.concatenate([Zf] + [self._zf_like(r) for _, r in new], axis=1)[:, order]
-        d = np.concatenate([d] + [self._spread(r[0], r[1]) for _, r in new], axis=1)[:, order]
-        return f, Yr, Zgr, Zf, d
+            Zf = np.concatenate([Zf] + [self._zf_like(r) for _, r, _ in new], axis=1)[:, order]
+        d = np.concatenate([d] + [self._spread(r[0], r[1]) for _, r, _ in new], axis=1)[:, order]
+        return f, Yr, Zgr, Zf, d, own
+
+    def _own_loci(self, e, f, own):
+        """Tracked loci (R, S, n) from eigenvalues ``e``; at a point another row asked
+        for, a row's locus is its own chord there (linear in log f), so its polyline,
+        crossings and distances are those of its own points."""
+        if own.all():
+            return self._track(e)
+        x = np.log(f)
+        out = np.empty_like(e)
+        for r in range(e.shape[0]):
+            idx = np.flatnonzero(own[r])
+            lr = self._track(e[r:r + 1, idx])[0]
+            for k in range(e.shape[2]):
+                out[r, :, k] = np.interp(x, x[idx], lr[:, k].real) + \
+                    1j * np.interp(x, x[idx], lr[:, k].imag)
+        return out
+
+    @staticmethod
+    def _track(e):
+        if e.shape[-1] == 1:
+            return e
+        if e.shape[-1] == 2:
+            return _track_rows(e)
+        from .generalized import _track
+        return np.stack([_track(row) for row in e])
+
+    @staticmethod
+    def _own_spread(delta, own):
+        """At a point another row asked for, a row's uncertainty is the larger of its
+        own neighbours' (that of the chord it lies on)."""
+        if own.all():
+            return delta
+        out = delta.copy()
+        S = own.shape[1]
+        for r in np.flatnonzero(~own.all(axis=1)):
+            idx = np.flatnonzero(own[r])
+            pos = np.searchsorted(idx, np.arange(S))
+            left = idx[np.clip(pos - 1, 0, idx.size - 1)]
+            right = idx[np.clip(pos, 0, idx.size - 1)]
+            foreign = ~own[r]
+            out[r, foreign] = np.maximum(delta[r, left[foreign]], delta[r, right[foreign]])
+        return out
 
     # -- the verdict ---------------------------------------------------------------
     def judge(self, counts):
@@ -533,14 +587,14 @@ class BandLoop:
             ``(row, locus, f_p, count)``), ``arc_bad`` (list of ``(row, f_p, why)``).
         """
         counts = np.atleast_2d(np.asarray(counts, dtype=float))
-        f, Yr, Zgr, Zf, d = self._refined(counts)
+        f, Yr, Zgr, Zf, d, own = self._refined(counts)
         gap = self._gap(f)
         self._gap_at, self._Yr_at, self._Zgr_at = gap, Yr, Zgr
         L0 = self._ratio(Yr[0], Zgr[0], Zf, counts)
-        lam = self._loci_of(L0)
+        lam = self._own_loci(_eigs(L0), f, own)
         R = counts.shape[0]
         dist = np.abs(1 + lam)                                           # (R, S, n)
-        delta = self._uncertainty(Yr, Zgr, Zf, d, counts, lam)
+        delta = self._uncertainty(Yr, Zgr, Zf, d, counts, lam, own)
         # -1 within a locus's uncertainty anywhere on its chords (the refined polyline)
         u, v = 1 + lam[:, :-1], 1 + lam[:, 1:]
         w = v - u
@@ -565,9 +619,15 @@ class BandLoop:
         N = 2 * sign.sum(axis=(1, 2))
         arcs, arc_bad = [], []
         arc_total = np.zeros(counts.shape[0], dtype=int)
+        base = np.searchsorted(f, self.frequency)            # the loop's own points in f
         for g in np.flatnonzero(gap):
             fp = next(p for p in self.axis_poles if f[g] < p < f[g + 1])
-            self._arc(lam, f, g, fp, arcs, arc_bad, arc_total, sign)
+            b = int(np.searchsorted(self.frequency, f[g]))
+            # the pole order from the loop's own points, never from a refinement that
+            # other rows asked for (a row's verdict does not depend on its batch)
+            gm = int(base[b - 1]) if b >= 1 else -1
+            gp = int(base[b + 2]) if b + 2 < base.size else -1
+            self._arc(lam, f, g, gm, gp, fp, arcs, arc_bad, arc_total, sign)
         N = 2 * sign.sum(axis=(1, 2)) + 2 * arc_total
         if self.origin_pole:
             origin = np.zeros(counts.shape[0], dtype=int)
@@ -605,18 +665,20 @@ class BandLoop:
             out[:, g + 1:] |= run
         return out
 
-    def _arc(self, lam, f, g, fp, arcs, arc_bad, arc_total, sign):
-        """The large arc round the axis pole ``fp`` in gap interval ``g`` (module docstring)."""
+    def _arc(self, lam, f, g, gm, gp, fp, arcs, arc_bad, arc_total, sign):
+        """The large arc round the axis pole ``fp`` in gap interval ``g`` (module
+        docstring); ``gm`` and ``gp`` are the loop's own points before ``g`` and after
+        ``g + 1``, from which the pole's order is estimated."""
         R, S, n = lam.shape
-        if g < 1 or g + 2 > S - 1:
+        if gm < 0 or gp < 0:
             for r in range(R):
                 arc_bad.append((r, fp, "the band ends too close to the pole to see both sides"))
             return
         with np.errstate(divide="ignore", invalid="ignore"):
-            kl = -(np.log(np.abs(lam[:, g])) - np.log(np.abs(lam[:, g - 1]))) / (
-                np.log(fp - f[g]) - np.log(fp - f[g - 1]))
-            kr = -(np.log(np.abs(lam[:, g + 1])) - np.log(np.abs(lam[:, g + 2]))) / (
-                np.log(f[g + 1] - fp) - np.log(f[g + 2] - fp))
+            kl = -(np.log(np.abs(lam[:, g])) - np.log(np.abs(lam[:, gm]))) / (
+                np.log(fp - f[g]) - np.log(fp - f[gm]))
+            kr = -(np.log(np.abs(lam[:, g + 1])) - np.log(np.abs(lam[:, gp]))) / (
+                np.log(f[g + 1] - fp) - np.log(f[gp] - fp))
         for r in range(R):
             for k in range(n):
                 a, b = lam[r, g, k], lam[r, g + 1, k]

@@ -154,11 +154,6 @@ def test_an_undeclared_pole_never_gives_a_confident_verdict(N):
         assert near and min(abs(x - 50.0) for x in near) < 0.5, v.undecided_reasons
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library: BandLoop.judge refines one frequency grid for all rows, so the points next "
-    "to the axis-pole gap, and with them the pole-order estimate, depend on the other "
-    "counts judged with a row; critical_counts (40+ probe rows) then reports the brief's "
-    "dq scan undecided for 0 < N < 800 while is_stable (one row) decides N = 10..800"))
 def test_a_counts_decidedness_does_not_depend_on_the_counts_judged_with_it():
     from criteria.bandlimited import BandLoop
     inv, net, p, C, th, counts = _plant(75e-6, 0.2, 0.0)
@@ -166,4 +161,7 @@ def test_a_counts_decidedness_does_not_depend_on_the_counts_judged_with_it():
     x = np.geomspace(1e-3, 800, 40)                # critical_counts' probes of (0, 800]
     alone = np.array([loop.judge(np.array([[n]]))["ambiguous"][0] for n in x])
     assert not alone[x > 10].all()                  # decided alone: e.g. 12.2, 98.8, 800
-    np.testing.assert_array_equal(loop.judge(x[:, None])["ambiguous"], alone)
+    batch = loop.judge(x[:, None])
+    np.testing.assert_array_equal(batch["ambiguous"], alone)
+    for i, n in enumerate(x):                      # and the same count of encirclements
+        assert batch["N"][i] == loop.judge(np.array([[n]]))["N"][0], n
