@@ -155,7 +155,7 @@ def test_cli_notes_a_grid_scan_that_looks_like_an_inverter(tmp_path, capsys):
                  "--output", str(inv)]) == 0
     grid = tmp_path / "grid.csv"
     from impedance import Scan, write_scan
-    write_scan(Scan.from_model(GRID, np.geomspace(1, 2e4, 300)), grid)
+    write_scan(Scan.from_model(GRID, np.geomspace(1, 2e4, 3000)), grid)     # dense: decides
     capsys.readouterr()
     assert main(["boundaries", "--add", "75us", "--grid-scan", str(inv)]) == 0
     notes = [ln for ln in capsys.readouterr().err.splitlines() if "note:" in ln]
