@@ -557,16 +557,13 @@ class BandLoop:
         own neighbours' (that of the chord it lies on)."""
         if own.all():
             return delta
-        out = delta.copy()
         S = own.shape[1]
-        for r in np.flatnonzero(~own.all(axis=1)):
-            idx = np.flatnonzero(own[r])
-            pos = np.searchsorted(idx, np.arange(S))
-            left = idx[np.clip(pos - 1, 0, idx.size - 1)]
-            right = idx[np.clip(pos, 0, idx.size - 1)]
-            foreign = ~own[r]
-            out[r, foreign] = np.maximum(delta[r, left[foreign]], delta[r, right[foreign]])
-        return out
+        ar = np.arange(S)
+        left = np.maximum.accumulate(np.where(own, ar, 0), axis=1)
+        right = np.minimum.accumulate(np.where(own, ar, S - 1)[:, ::-1], axis=1)[:, ::-1]
+        rows = np.arange(own.shape[0])[:, None]
+        spread = np.maximum(delta[rows, left], delta[rows, right])
+        return np.where(own[..., None] if delta.ndim == 3 else own, delta, spread)
 
     # -- the verdict ---------------------------------------------------------------
     def judge(self, counts):

@@ -742,7 +742,8 @@ def _band_candidates(loop, b_counts, j, top):
 
 _LADDER = (1e-6, 1e-4, 1e-2, 0.1)     # relative offsets probed either side of a candidate
 _GRID_PROBES = 16                                # geometric probes of (0, top] for wide undecided bands
-_BISECT = 6                                      # halvings of each undecided band's end (in log count)
+_BISECT = 7                                      # ladders narrowing each undecided band's end
+_RUNG = 1                                        # counts per ladder
 
 
 def _count_rows(b_counts, j, x):
@@ -751,10 +752,11 @@ def _count_rows(b_counts, j, x):
     return rows
 
 
-def _undecided_counts(loop, b_counts, j, top, values):
+def _undecided_counts(loop, b_counts, j, top, values, probes):
     """Count intervals ``(lo, hi)`` in ``(0, top]`` where the band-limited verdict is
     undecided (the same :meth:`BandLoop.judge` that :func:`criteria.is_stable` uses),
-    the reason of each, and whether any probe holds within the band only."""
+    the reason of each, whether any count holds within the band only, and the stated
+    reading's verdicts at ``probes`` (judged in the same call)."""
     lo_x = min(1e-3, top * 1e-6)
     xs = set(np.geomspace(lo_x, top, _GRID_PROBES).tolist())
     for c in values:
@@ -764,11 +766,12 @@ def _undecided_counts(loop, b_counts, j, top, values):
                     xs.add(x)
         xs.add(c)
     x = np.array(sorted(xs))
-    r = loop.judge(_count_rows(b_counts, j, x))
-    amb = r["ambiguous"]
+    r = loop.judge(_count_rows(b_counts, j, np.concatenate([x, probes])))
+    stable_probes = r["stable_reading"][x.size:]
+    amb = r["ambiguous"][:x.size]
     within = bool(r["within_band"].any())
     if loop.static_reasons:
-        return [(0.0, float(top))], ["; ".join(loop.reasons(r, 0))], within
+        return [(0.0, float(top))], ["; ".join(loop.reasons(r, 0))], within, stable_probes
     runs = []
     idx = np.flatnonzero(amb)
     if idx.size:
@@ -776,29 +779,46 @@ def _undecided_counts(loop, b_counts, j, top, values):
         starts = np.concatenate([[idx[0]], idx[cut + 1]])
         stops = np.concatenate([idx[cut], [idx[-1]]])
         runs = list(zip(starts.tolist(), stops.tolist()))
-    # each end lies between a decided probe and an undecided one: bisect in log count
-    lo_in = np.array([x[a] for a, _ in runs])
-    lo_out = np.array([x[a - 1] if a > 0 else 0.0 for a, _ in runs])
-    hi_in = np.array([x[b] for _, b in runs])
-    hi_out = np.array([x[b + 1] if b + 1 < x.size else np.inf for _, b in runs])
+    # each end lies between a decided probe ("out") and an undecided one ("in"): narrow
+    # every bracket at once by a geometric ladder of counts inside it, twice
+    ends = [(x[a - 1] if a > 0 else 0.0, x[a]) for a, _ in runs] + \
+           [(x[b + 1] if b + 1 < x.size else np.inf, x[b]) for _, b in runs]
+    ends = np.array(ends, dtype=float).reshape(-1, 2)
+    live = np.isfinite(ends[:, 0])
     for _ in range(_BISECT if runs else 0):
-        lo_mid = np.where(lo_out > 0, np.sqrt(lo_in * np.maximum(lo_out, 1e-300)), 0.5 * lo_in)
-        hi_mid = np.where(np.isfinite(hi_out), np.sqrt(hi_in * np.where(np.isfinite(hi_out),
-                                                                        hi_out, 1.0)), hi_in)
-        rr = loop.judge(_count_rows(b_counts, j, np.concatenate([lo_mid, hi_mid])))["ambiguous"]
-        a_lo, a_hi = rr[:len(runs)], rr[len(runs):]
-        lo_in, lo_out = np.where(a_lo, lo_mid, lo_in), np.where(a_lo, lo_out, lo_mid)
-        hi_in, hi_out = np.where(a_hi, hi_mid, hi_in), np.where(a_hi, hi_out, hi_mid)
+        ladders = []
+        for (out_, in_), on in zip(ends, live):
+            if not on:
+                ladders.append(np.zeros(0))
+            elif out_ > 0:
+                ladders.append(np.geomspace(out_, in_, _RUNG + 2)[1:-1])
+            else:
+                ladders.append(np.linspace(out_, in_, _RUNG + 2)[1:-1])
+        flat = np.concatenate(ladders)
+        if not flat.size:
+            break
+        rr = loop.judge(_count_rows(b_counts, j, flat))["ambiguous"]
+        pos = 0
+        for k, lad in enumerate(ladders):
+            if not lad.size:
+                continue
+            a_k = rr[pos:pos + lad.size]
+            pos += lad.size
+            pts = np.concatenate([[ends[k, 0]], lad, [ends[k, 1]]])
+            flags = np.concatenate([[False], a_k, [True]])
+            first = int(np.argmax(flags))               # the first undecided from "out"
+            ends[k] = pts[first - 1], pts[first]
     out, reasons = [], []
-    for a, b, (ia, ib) in zip(lo_out, hi_out, runs):
-        lo_v = 0.0 if ia == 0 else float(a)
-        hi_v = float(top) if not np.isfinite(b) else float(b)
+    n = len(runs)
+    for k, (ia, ib) in enumerate(runs):
+        lo_v = 0.0 if ia == 0 else float(ends[k, 0])
+        hi_v = float(top) if not np.isfinite(ends[n + k, 0]) else float(ends[n + k, 0])
         if out and lo_v <= out[-1][1]:
             out[-1] = (out[-1][0], max(out[-1][1], hi_v))
         else:
             out.append((lo_v, hi_v))
             reasons.append("; ".join(loop.reasons(r, ia)))      # why its first probe is undecided
-    return out, reasons, within
+    return out, reasons, within, stable_probes
 
 
 def _solve_one_band(p: BoundaryProblem, delay: str):
@@ -838,12 +858,10 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
     for k, c in enumerate(values):
         d = min(_PROBE, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
         probes += [c - d, c + d]
-    r = loop.judge(_count_rows(b_counts, j, probes))
-    st = r["stable_reading"]
+    undecided, reasons, within, st = _undecided_counts(loop, b_counts, j, top, values,
+                                                       np.array(probes))
     keep = [k for k in range(len(merged)) if st[1 + 2 * k] != st[2 + 2 * k]]
-    undecided, reasons, within = _undecided_counts(loop, b_counts, j, top, values)
-    extra.update(undecided=tuple(undecided), reasons=tuple(reasons),
-                 within_band=within or bool(r["within_band"].any()))
+    extra.update(undecided=tuple(undecided), reasons=tuple(reasons), within_band=within)
     note = ""
     whole = [k for k, (a, b) in enumerate(undecided)
              if np.floor(a) + 1 <= (b if b >= top else np.ceil(b) - 1)]
