@@ -54,6 +54,11 @@ __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "crit
 
 TWO_PI = 2 * np.pi
 
+#: Why method 'sampled' refuses class feeders.
+SAMPLED_FEEDERS = ("method 'sampled' cannot represent class feeders: its sampled-data model has "
+                   "every class directly on the bus, and feeders with nonzero L or R were given; "
+                   "use method='nyquist' or method='poles' for feeders")
+
 #: Stability methods: name -> what it is.
 METHODS = {
     "nyquist": "impedance-ratio Nyquist of Z_g * sum N_k Y_pv,k (any delay model)",
@@ -208,9 +213,8 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
         raise ValueError(f"n_max must be positive, got {n_max!r}")
     check_delay_model(delay)
     feeders = check_feeders(feeders, len(base) + 1)
-    if feeders is not None and method != "nyquist":
-        raise ValueError(f"method {method!r} cannot represent class feeders (its model has the "
-                         "classes on one bus); use method='nyquist' for feeders")
+    if feeders is not None and method == "sampled":
+        raise ValueError(SAMPLED_FEEDERS)
     return base, n_max, feeders
 
 
@@ -301,7 +305,8 @@ def _candidates(method, base, added, grid, delay, n_max, options, feeders=None):
         return _q_crossings(base, added, grid, delay, n_max, feeders)
     if method == "poles":
         from .poles import pole_critical_counts
-        return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max))
+        return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max,
+                                         feeders=feeders))
     from .sampled import sampled_critical_counts
     return list(sampled_critical_counts(base, added, grid, n_max=n_max, **options))
 
@@ -384,7 +389,7 @@ def _verdicts(method, base, added, grid, delay, counts, options, feeders=None):
         return _nyquist_stability(invs, grid, delay, rows, fd)
     from .stability import is_stable
     return np.array([is_stable(list(zip(invs, row)), grid, method=method, delay=delay,
-                               **options).stable for row in rows])
+                               feeders=fd, **options).stable for row in rows])
 
 
 def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
@@ -423,8 +428,9 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
     feeders : sequence of (Grid or None), optional
         One per class: the base classes in the order given, then the added
         class last (``len(base) + 1``). Each is a series ``R + s L`` between
-        that class and the bus, shared by its inverters. Only
-        ``method="nyquist"`` can represent them (ValueError otherwise).
+        that class and the bus, shared by its inverters. ``method="nyquist"``
+        and ``"poles"`` represent them; ``"sampled"`` refuses them
+        (ValueError).
     **options
         Passed to the method (``Ts`` for ``"sampled"``).
 

@@ -26,6 +26,15 @@ Y_pv,k(s))`` with ``c_k = characteristic(inverter_k, s)``, expanded as
 finite at the poles of every ``Y_pv,k``; for the differential modes
 ``F = c_k``.
 
+Class feeders (``feeders=``, one series ``R + s L`` per class shared by its
+inverters, the convention of :mod:`criteria.nyquist`) enter the aggregated
+modes only (:func:`impedance.statespace.population_statespace`); the
+differential modes of a class still see a stiff class node, so they are the
+inverter alone without its feeder. With feeders the aggregated check uses
+``e_k = c_k (1 + N_k Y_pv,k Z_f,k)`` in place of ``c_k``:
+``F = prod_k e_k + Z_g sum_k N_k (Y_pv,k c_k) prod_{j != k} e_j``, which is
+``prod_k c_k det(I + L)`` of :mod:`criteria.generalized`.
+
 All poles are in rad/s, all frequencies in Hz. The pole method needs a
 rational delay model (``"pade1"`` ... ``"pade6"``).
 """
@@ -44,7 +53,7 @@ from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
-from .population import check_grid, check_population
+from .population import check_feeders, check_grid, check_population
 
 __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
            "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]
@@ -76,25 +85,32 @@ def _newton_residual(fun, p: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(r), r, np.inf)
 
 
-def _aggregated_function(classes, grid: Grid, delay: str):
-    """``F(s) = prod_k c_k (1 + Z_g sum_k N_k Y_pv,k)``, expanded (module docstring)."""
+def _aggregated_function(classes, grid: Grid, delay: str, feeders=None):
+    """``F(s) = prod_k c_k det(I + L)``, expanded (module docstring)."""
+    fd = [None] * len(classes) if feeders is None else list(feeders)
+
     def F(s):
         s = np.asarray(s, dtype=complex)
         c = [characteristic(inv, s, delay) for inv, _ in classes]
-        Y = [norton(inv, s, delay).Y_pv for inv, _ in classes]
+        Yc = [norton(inv, s, delay).Y_pv * ck for (inv, _), ck in zip(classes, c)]
+        e = [ck if f is None else ck + N * Yck * grid_impedance(f, s)
+             for ck, Yck, f, (_, N) in zip(c, Yc, fd, classes)]
         Zg = grid_impedance(grid, s)
-        total = np.prod(c, axis=0)
+        total = np.prod(e, axis=0)
         for k, (_, N) in enumerate(classes):
-            others = np.prod([c[j] for j in range(len(classes)) if j != k], axis=0) \
+            others = np.prod([e[j] for j in range(len(classes)) if j != k], axis=0) \
                 if len(classes) > 1 else 1.0
-            total = total + Zg * N * (Y[k] * c[k]) * others
+            total = total + Zg * N * Yc[k] * others
         return total
     return F
 
 
-def _active(population, name="population"):
+def _active(population, name="population", feeders=None):
+    """The classes with positive count and their feeders (None when there is none)."""
     pop = check_population(population, allow_empty=False, name=name)
-    return tuple((inv, N) for inv, N in pop if N > 0)
+    fd = check_feeders(feeders, len(pop))
+    keep = [k for k, (_, N) in enumerate(pop) if N > 0]
+    return tuple(pop[k] for k in keep), (None if fd is None else tuple(fd[k] for k in keep))
 
 
 def alone_poles(inverter: Inverter, delay: str = "pade2") -> np.ndarray:
@@ -119,21 +135,22 @@ def alone_poles(inverter: Inverter, delay: str = "pade2") -> np.ndarray:
     return _sorted(inverter_statespace(inverter, delay).eigenvalues())
 
 
-def _modes(population, grid, delay):
-    classes = _active(population)
+def _modes(population, grid, delay, feeders=None):
+    classes, fd = _active(population, feeders=feeders)
     check_grid(grid)
     rational_delay_order(delay)
-    agg = population_statespace(classes, grid, delay).eigenvalues()
+    agg = population_statespace(classes, grid, delay, feeders=fd).eigenvalues()
     poles, labels = [agg], ["aggregated"] * agg.size
     for k, (inv, N) in enumerate(classes):
         if N > 1:
             p = alone_poles(inv, delay)
             poles.append(p)
             labels += [f"differential[{k}]"] * p.size
-    return classes, np.concatenate(poles), np.array(labels)
+    return classes, fd, np.concatenate(poles), np.array(labels)
 
 
-def closed_loop_poles(population, grid: Grid, delay: str = "pade2") -> np.ndarray:
+def closed_loop_poles(population, grid: Grid, delay: str = "pade2", feeders=None
+                      ) -> np.ndarray:
     """Closed-loop poles of a population on a common bus [rad/s].
 
     The aggregated poles (eq. 13 / eq. 15 characteristic equation) and, for
@@ -150,18 +167,21 @@ def closed_loop_poles(population, grid: Grid, delay: str = "pade2") -> np.ndarra
         Grid seen from the common bus.
     delay : str, default "pade2"
         Rational delay model ``"pade1"`` ... ``"pade6"``.
+    feeders : sequence of (Grid or None), optional
+        One per class of ``population``, in its order: a series ``R + s L``
+        between the class and the bus, shared by its inverters.
 
     Returns
     -------
     ndarray of complex
         Poles, rightmost first [rad/s].
     """
-    _, p, _ = _modes(population, grid, delay)
+    _, _, p, _ = _modes(population, grid, delay, feeders)
     return _sorted(p)
 
 
 def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
-                   modes=None) -> np.ndarray:
+                   modes=None, feeders=None) -> np.ndarray:
     """Accuracy of poles against the frequency-domain characteristic functions.
 
     Parameters
@@ -177,6 +197,8 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
     modes : array_like of str, optional
         Per pole ``"aggregated"`` or ``"differential[k]"`` (``k`` counting
         the classes with positive count); default all aggregated.
+    feeders : sequence of (Grid or None), optional
+        One per class of ``population`` (see :func:`closed_loop_poles`).
 
     Returns
     -------
@@ -184,7 +206,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
         Relative Newton correction ``|F(p)/F'(p)|/|p|`` per pole [-] (module
         docstring).
     """
-    classes = _active(population)
+    classes, fd = _active(population, feeders=feeders)
     check_grid(grid)
     rational_delay_order(delay)
     p = np.asarray(poles, dtype=complex).reshape(-1)
@@ -193,7 +215,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
         raise ValueError(f"modes must have one entry per pole ({p.size}), got {modes.size}")
     out = np.empty(p.size)
     agg = modes == "aggregated"
-    out[agg] = _newton_residual(_aggregated_function(classes, grid, delay), p[agg])
+    out[agg] = _newton_residual(_aggregated_function(classes, grid, delay, fd), p[agg])
     for k, (inv, _) in enumerate(classes):
         sel = modes == f"differential[{k}]"
         out[sel] = _newton_residual(lambda s, inv=inv: characteristic(inv, s, delay), p[sel])
@@ -250,8 +272,8 @@ class PoleVerdict:
     notes: tuple = ()
 
 
-def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int = 4
-                 ) -> PoleVerdict:
+def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int = 4,
+                 feeders=None) -> PoleVerdict:
     """Pole verdict on a population on a common bus.
 
     Parameters
@@ -264,6 +286,10 @@ def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int 
         Rational delay model ``"pade1"`` ... ``"pade6"``.
     n_rightmost : int, default 4
         How many rightmost poles (one per conjugate pair) to report.
+    feeders : sequence of (Grid or None), optional
+        One per class of ``population``, in its order: a series ``R + s L``
+        between the class and the bus, shared by its inverters (module
+        docstring).
 
     Returns
     -------
@@ -272,10 +298,10 @@ def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int 
     if isinstance(n_rightmost, bool) or not isinstance(n_rightmost, (int, np.integer)) \
             or n_rightmost < 1:
         raise ValueError(f"n_rightmost must be a positive integer, got {n_rightmost!r}")
-    classes, p, labels = _modes(population, grid, delay)
+    classes, fd, p, labels = _modes(population, grid, delay, feeders)
     order = np.lexsort((-p.imag, -p.real))
     p, labels = p[order], labels[order]
-    res = pole_residuals(classes, grid, p, delay, labels)
+    res = pole_residuals(classes, grid, p, delay, labels, fd)
     upper = p[p.imag >= 0]
     top = p[0]
     notes = []
@@ -322,13 +348,15 @@ class RootLocus:
         return self.poles.real.max(axis=1)
 
 
-def _family(base, added_inverter, grid, delay):
+def _family(base, added_inverter, grid, delay, feeders=None):
     base = check_population(base, allow_empty=True, name="base")
-    base = tuple((inv, N) for inv, N in base if N > 0)
+    fd = check_feeders(feeders, len(base) + 1)
+    keep = [k for k, (_, N) in enumerate(base) if N > 0]
     _check_inverter(added_inverter, "added_inverter")
     check_grid(grid)
     rational_delay_order(delay)
-    return count_family(base + ((added_inverter, 0.0),), grid, delay, index=-1)
+    return count_family(tuple(base[k] for k in keep) + ((added_inverter, 0.0),), grid, delay,
+                        index=-1, feeders=None if fd is None else [fd[k] for k in keep] + [fd[-1]])
 
 
 def _match(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
@@ -433,15 +461,18 @@ def _coarse_grid(n_max: float, hints) -> np.ndarray:
     return np.unique(np.concatenate(pts))
 
 
-def _nyquist_hints(base, added_inverter, grid, delay, n_max):
+def _nyquist_hints(base, added_inverter, grid, delay, n_max, feeders=None):
     """Counts where the frequency-domain model sees a pole on the axis (same delay
     model); used only to place scan points, never as a verdict."""
     from .boundaries import _q_crossings
-    return [c for c, _ in _q_crossings(base, added_inverter, grid, delay, n_max)]
+    base = check_population(base, allow_empty=True, name="base")
+    return [c for c, _ in _q_crossings(base, added_inverter, grid, delay, n_max,
+                                       check_feeders(feeders, len(base) + 1))]
 
 
 def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str = "pade2",
-                         n_max: float = 2000, scan: str = "hinted") -> list[tuple[float, float]]:
+                         n_max: float = 2000, scan: str = "hinted", feeders=None
+                         ) -> list[tuple[float, float]]:
     """Counts of an added class where the aggregated loop changes stability.
 
     The spectral abscissa of the aggregated closed loop (eigenvalues only) is
@@ -472,6 +503,10 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     n_max : float, default 2000
         Largest added count scanned, positive.
     scan : {"hinted", "dense"}, default "hinted"
+    feeders : sequence of (Grid or None), optional
+        One per class: the base classes in the order given, then the added
+        class last; each a series ``R + s L`` between the class and the bus,
+        shared by its inverters (module docstring).
 
     Returns
     -------
@@ -491,7 +526,7 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
         raise ValueError(f"n_max must be a positive finite number of inverters, got {n_max!r}")
     if scan not in ("hinted", "dense"):
         raise ValueError(f"scan must be 'hinted' or 'dense', got {scan!r}")
-    fam = _family(base, added_inverter, grid, delay)
+    fam = _family(base, added_inverter, grid, delay, feeders)
 
     def abscissa(N):
         return float(fam.eigenvalues(N).real.max())
@@ -499,7 +534,8 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     if scan == "dense":
         points = _count_grid(n_max)
     else:
-        points = _coarse_grid(n_max, _nyquist_hints(base, added_inverter, grid, delay, n_max))
+        points = _coarse_grid(n_max, _nyquist_hints(base, added_inverter, grid, delay, n_max,
+                                                     feeders))
     out = []
     for N in _crossings(abscissa, points):
         p = fam.eigenvalues(N)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 
-from .boundaries import check_method
+from .boundaries import SAMPLED_FEEDERS, check_method
 from .nyquist import nyquist_verdict
 from .population import check_feeders, check_grid, check_population
 
@@ -32,7 +32,8 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     feeders : sequence of (Grid or None), optional
         One per class of ``population``, in its order: a series ``R + s L``
         between the class and the bus, shared by that class's inverters
-        (:mod:`criteria.nyquist`). Only ``"nyquist"`` can represent them.
+        (:mod:`criteria.nyquist`). ``"nyquist"`` and ``"poles"`` represent
+        them; ``"sampled"`` refuses them.
     **options
         Passed to the method (a class with a PLL, ``Inverter.pll``, is judged
         in the dq frame at its operating point by :mod:`criteria.dq`, which
@@ -69,12 +70,11 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
                          f"got {what}: use method='nyquist' for scans and networks")
     pop = check_population(pop)
-    if fd is not None:
-        raise ValueError(f"method {method!r} cannot represent class feeders (its model has the "
-                         "classes on one bus); use method='nyquist' for feeders")
     if method == "poles":
         from .poles import pole_verdict
-        return pole_verdict(pop, grid, delay=delay, **options)
+        return pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
+    if fd is not None:
+        raise ValueError(SAMPLED_FEEDERS)
     if delay != "exact":
         raise ValueError(f"method 'sampled' represents the delay exactly; delay must be 'exact', "
                          f"got {delay!r}")

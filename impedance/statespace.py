@@ -43,6 +43,24 @@ varying count for root loci. The differential modes inside a class (count
 above one) see a stiff bus: they are the inverter alone,
 :func:`inverter_statespace`.
 
+Feeders. Class ``k`` may reach the bus through a feeder ``R_f,k + s L_f,k``
+that its ``N_k`` inverters share (the convention of :mod:`criteria.nyquist`):
+it carries ``N_k i2_k``. Its terminal node ``u_k`` joins only inductors too
+(the ``L2'_k`` of its inverters and ``L_f,k``), so it is eliminated like the
+bus: from ``u_k = u_bus + N_k (R_f,k i2_k + L_f,k di2_k/dt)``,
+
+    (L2'_k + N_k L_f,k) di2_k/dt = uc_k - N_k R_f,k i2_k - u_bus
+
+so the aggregated class sees ``N_k L_f,k`` and ``N_k R_f,k`` in series with
+each of its inverters. With ``g_k = L2'_k/(L2'_k + N_k L_f,k)`` the ``i2_k``
+row and the bus-voltage entry of class ``k`` are scaled by ``g_k`` (and gain
+the resistive term), and so are ``a_k`` and the ``uc_k`` entry of ``h_k``
+(``h_k`` gains ``-a_k g_k N_k R_f,k i2_k``). The counts then no longer enter
+linearly; :meth:`StateSpace.matrix` and :meth:`CountFamily.matrix` apply
+these factors for each set of counts. The differential modes of a class
+still see a stiff node (their currents cancel in the feeder): they are the
+inverter alone, without its feeder.
+
 Scaling
 -------
 States are per unit and time is in units of ``1/omega_ref``: ``tau =
@@ -195,6 +213,11 @@ class StateSpace:
         ``k`` (``R i2_k + L uc_k/L2'_k`` in per unit).
     bus_weights : ndarray, shape (classes,)
         ``a_k = L/L2'_k`` [-].
+    feeder_ratio : ndarray, shape (classes,)
+        ``L_f,k / L2'_k`` of each class's feeder [-] (zeros without feeders).
+    feeder_resistance : ndarray, shape (classes,)
+        ``R_f,k`` per unit of the class's impedance base ``V_b/I_b,k`` [-]
+        (zeros without feeders).
     """
 
     A: np.ndarray
@@ -214,6 +237,13 @@ class StateSpace:
     bus_column: np.ndarray
     bus_rows: np.ndarray
     bus_weights: np.ndarray
+    feeder_ratio: np.ndarray = None
+    feeder_resistance: np.ndarray = None
+
+    def __post_init__(self):
+        for name in ("feeder_ratio", "feeder_resistance"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.zeros(len(self.counts)))
 
     @property
     def order(self) -> int:
@@ -231,7 +261,8 @@ class StateSpace:
         return N
 
     def matrix(self, counts=None) -> np.ndarray:
-        """Scaled ``A`` for other counts: ``A_open + b_bus (N.h)/(1 + N.a)``.
+        """Scaled ``A`` for other counts: ``A_open + b_bus (N.h)/(1 + N.a)``
+        (with the feeder factors of the module docstring, if any).
 
         Parameters
         ----------
@@ -241,7 +272,10 @@ class StateSpace:
         if not self.counts:
             return self.A
         N = self._counts(counts)
-        return self.A_open + np.outer(self.bus_column, N @ self.bus_rows) / (1.0 + N @ self.bus_weights)
+        A, b, H, a = _with_feeders(self.A_open, self.bus_column, self.bus_rows, self.bus_weights,
+                                   _i2_rows(self.state_names, len(N)), N, self.feeder_ratio,
+                                   self.feeder_resistance)
+        return A + np.outer(b, N @ H) / (1.0 + N @ a)
 
     def eigenvalues(self, counts=None) -> np.ndarray:
         """Eigenvalues of the system (the closed-loop poles) [rad/s]."""
@@ -278,9 +312,43 @@ class StateSpace:
                 self.D * Ty[:, None] / Tu[None, :])
 
 
+def _i2_rows(state_names, classes: int) -> np.ndarray:
+    """State index of ``i2[k]`` for each class ``k``."""
+    where = {name: i for i, name in enumerate(state_names)}
+    return np.array([where[f"i2[{k}]"] for k in range(classes)], dtype=int)
+
+
+def _with_feeders(A, b, H, a, rows, N, ratio, resistance):
+    """``(A, b, H, a)`` with the class feeders applied at counts ``N`` (module
+    docstring): the ``i2_k`` row and bus entry scaled by ``g_k = 1/(1 + N_k
+    L_f,k/L2'_k)`` plus the feeder resistance, and ``h_k``, ``a_k`` likewise.
+    Returns the inputs themselves when there is no feeder."""
+    ratio, resistance = np.asarray(ratio, dtype=float), np.asarray(resistance, dtype=float)
+    if not (np.any(ratio) or np.any(resistance)):
+        return A, b, H, a
+    A, b, H, a = A.copy(), b.copy(), np.array(H, dtype=float), np.array(a, dtype=float)
+    for k, i2 in enumerate(rows):
+        if not (ratio[k] or resistance[k]):
+            continue
+        g = 1.0 / (1.0 + N[k] * ratio[k])
+        uc = i2 + (_UC - _I2)
+        A[i2] *= g                              # (L2' + N Lf) di2/dt = uc - N Rf i2 - u_bus
+        A[i2, i2] += g * N[k] * resistance[k] * b[i2]      # b[i2] = -L1/L2'
+        b[i2] *= g
+        H[k, i2] -= a[k] * g * N[k] * resistance[k]
+        H[k, uc] *= g
+        a[k] *= g
+    return A, b, H, a
+
+
 @dataclass(frozen=True, eq=False)
 class CountFamily:
     """``A(N) = A_fixed + b (h0 + N h1)/(d0 + N d1)``: one class's count ``N`` varies.
+
+    With a feeder on the varying class, its ``i2`` row, its entry of ``b``,
+    ``h1`` and ``d1`` carry the feeder factors of the module docstring at
+    ``N`` (the fixed classes' feeders are in ``A_fixed``, ``b``, ``h0``,
+    ``d0``).
 
     Attributes
     ----------
@@ -297,6 +365,10 @@ class CountFamily:
         Time scale [rad/s].
     index : int
         Position of the varying class in the population.
+    feeder_ratio, feeder_resistance : float
+        The varying class's feeder, as in :class:`StateSpace` [-].
+    row : int
+        State index of the varying class's ``i2``.
     """
 
     A_fixed: np.ndarray
@@ -307,13 +379,18 @@ class CountFamily:
     d1: float
     omega_ref: float
     index: int
+    feeder_ratio: float = 0.0
+    feeder_resistance: float = 0.0
+    row: int = -1
 
     def matrix(self, count: float) -> np.ndarray:
         """Scaled system matrix for the varying count ``count``."""
         N = float(count)
         if not isfinite(N) or N < 0:
             raise ValueError(f"count must be finite and non-negative, got {count!r}")
-        return self.A_fixed + np.outer(self.b, self.h0 + N * self.h1) / (self.d0 + N * self.d1)
+        A, b, h1, d1 = _with_feeders(self.A_fixed, self.b, self.h1[None, :], [self.d1], [self.row],
+                                     [N], [self.feeder_ratio], [self.feeder_resistance])
+        return A + np.outer(b, self.h0 + N * h1[0]) / (self.d0 + N * d1[0])
 
     def eigenvalues(self, count: float) -> np.ndarray:
         """Closed-loop poles for the varying count ``count`` [rad/s]."""
@@ -442,8 +519,28 @@ def _check_classes(population) -> tuple:
     return tuple(out)
 
 
+def _check_feeders(feeders, h: int) -> list:
+    """``feeders``: None, or one Grid (or None, no feeder) per class."""
+    if feeders is None:
+        return [None] * h
+    if isinstance(feeders, (str, bytes, Grid)):
+        raise ValueError(f"feeders must be a sequence of Grid or None, one per class, "
+                         f"got {type(feeders).__name__}")
+    try:
+        fd = list(feeders)
+    except TypeError:
+        raise ValueError(f"feeders must be a sequence of Grid or None, one per class, "
+                         f"got {type(feeders).__name__}") from None
+    if len(fd) != h:
+        raise ValueError(f"feeders must give one Grid or None per class ({h}), got {len(fd)}")
+    for i, f in enumerate(fd):
+        if f is not None:
+            check_grid(f, name=f"feeders[{i}]")
+    return fd
+
+
 def population_statespace(population, grid: Grid, delay: str = "pade2",
-                          omega_ref: float | None = None) -> StateSpace:
+                          omega_ref: float | None = None, feeders=None) -> StateSpace:
     """Aggregated model of a population on a common bus behind ``Grid(L, R)``.
 
     One representative inverter per class; its grid-side current counts
@@ -465,6 +562,10 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
         own ``Td``.
     omega_ref : float, optional
         Time scale [rad/s]; default the highest LCL resonance of the classes.
+    feeders : sequence of (Grid or None), optional
+        One per class, in population order: a series ``R + s L`` between the
+        class and the bus, shared by that class's inverters (it carries
+        ``N_k i2_k``; module docstring). Default none.
 
     Returns
     -------
@@ -474,6 +575,7 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
     """
     classes = _check_classes(population)
     check_grid(grid)
+    fd = _check_feeders(feeders, len(classes))
     m = rational_delay_order(delay)
     w = (max(_resonance(inv) for inv, _ in classes) if omega_ref is None
          else check_positive("omega_ref", omega_ref, "rad/s"))
@@ -496,10 +598,15 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
         H[k, o + _I2] = grid.R / (w * inv.L1)           # R i2_k  (R I_b,k / V_b)
         C_i2[k, o + _I2] = 1.0
     N = np.array([c for _, c in classes])
-    den = 1.0 + N @ a
-    c_bus = (N @ H) / den                               # per-unit u_bus without u_g
-    A = A_open + np.outer(b_bus, c_bus)
-    B = np.column_stack([b_bus / den, B_ref])
+    ratio = np.array([f.L / blk["L2p"] if f is not None else 0.0 for f, blk in zip(fd, blocks)])
+    resistance = np.array([f.R / (w * inv.L1) if f is not None else 0.0       # R_f I_b,k / V_b
+                           for f, (inv, _) in zip(fd, classes)])
+    rows = offsets[:-1] + _I2
+    A_f, b_f, H_f, a_f = _with_feeders(A_open, b_bus, H, a, rows, N, ratio, resistance)
+    den = 1.0 + N @ a_f
+    c_bus = (N @ H_f) / den                             # per-unit u_bus without u_g
+    A = A_f + np.outer(b_f, c_bus)
+    B = np.column_stack([b_f / den, B_ref])
     I_b = np.array([blk["I_b"] for blk in blocks])
     I_gb = I_b[0]
     C_ig = (N * I_b / I_gb) @ C_i2
@@ -514,11 +621,12 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
                       output_names=tuple(f"i2[{k}]" for k in range(h)) + ("i_g", "u_bus"),
                       output_scale=np.concatenate([I_b, [I_gb, V_b]]), delay=delay,
                       counts=tuple(N.tolist()), A_open=A_open, bus_column=b_bus,
-                      bus_rows=H, bus_weights=a)
+                      bus_rows=H, bus_weights=a, feeder_ratio=ratio,
+                      feeder_resistance=resistance)
 
 
 def count_family(population, grid: Grid, delay: str = "pade2", index: int = -1,
-                 omega_ref: float | None = None) -> CountFamily:
+                 omega_ref: float | None = None, feeders=None) -> CountFamily:
     """The aggregated model with the count of one class as a free parameter.
 
     ``A(N) = A_fixed + b (h0 + N h1)/(d0 + N d1)``: each evaluation costs one
@@ -536,14 +644,20 @@ def count_family(population, grid: Grid, delay: str = "pade2", index: int = -1,
         The class whose count varies.
     omega_ref : float, optional
         Time scale [rad/s].
+    feeders : sequence of (Grid or None), optional
+        One per class, as in :func:`population_statespace`.
     """
-    ss = population_statespace(population, grid, delay, omega_ref)
+    ss = population_statespace(population, grid, delay, omega_ref, feeders)
     h = len(ss.counts)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not -h <= index < h:
         raise ValueError(f"index must be an integer in [{-h}, {h - 1}], got {index!r}")
     k = int(index) % h
     N = np.array(ss.counts)
     N[k] = 0.0
-    return CountFamily(A_fixed=ss.A_open, b=ss.bus_column, h0=N @ ss.bus_rows,
-                       h1=ss.bus_rows[k].copy(), d0=float(1.0 + N @ ss.bus_weights),
-                       d1=float(ss.bus_weights[k]), omega_ref=ss.omega_ref, index=k)
+    rows = _i2_rows(ss.state_names, h)
+    A, b, H, a = _with_feeders(ss.A_open, ss.bus_column, ss.bus_rows, ss.bus_weights, rows, N,
+                               ss.feeder_ratio, ss.feeder_resistance)
+    return CountFamily(A_fixed=A, b=b, h0=N @ H, h1=ss.bus_rows[k].copy(), d0=float(1.0 + N @ a),
+                       d1=float(ss.bus_weights[k]), omega_ref=ss.omega_ref, index=k,
+                       feeder_ratio=float(ss.feeder_ratio[k]),
+                       feeder_resistance=float(ss.feeder_resistance[k]), row=int(rows[k]))

@@ -31,7 +31,7 @@ EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers
   pvhosting boundaries --add 75us --grid table_v
       Table V's grid (L = 4.0 uH): one boundary, 307.27, far from the paper's
   pvhosting boundaries --base 67.5us:8 --add 75us --feeder 75us=5uH,1mOhm
-      a 5 uH, 1 mOhm feeder in front of each 75 us inverter
+      a 5 uH, 1 mOhm feeder shared by the 75 us inverters
   pvhosting scan --add 75us --output scan.csv && pvhosting boundaries --add-scan scan.csv
       the added class from a frequency scan (band-limited Nyquist; here a time-domain scan
       of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62]
@@ -343,8 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-max", dest="n_max", type=float, default=2000,
                    help="largest count, up to 1e5 (default: %(default)s)")
     p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",
-                   help="feeder impedance in front of each inverter of the class with that delay, "
-                        "e.g. 75us=5uH or 75us=5uH,1mOhm (repeatable)")
+                   help="feeder impedance between the bus and the class with that delay, shared "
+                        "by its inverters (methods nyquist and poles), e.g. 75us=5uH or "
+                        "75us=5uH,1mOhm (repeatable)")
     p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
     _add_plant_options(p)
     p.set_defaults(func=_cmd_boundaries)

@@ -4,6 +4,7 @@ independent circuit model with every inverter, feeder and the grid as elements
 
 import numpy as np
 import pytest
+import scipy.optimize
 import xarray as xr
 
 from criteria import critical_counts, generalized_nyquist, is_stable, stability_map, stable_counts
@@ -91,16 +92,90 @@ def test_added_class_unstable_alone_with_feeders():
     assert ((0, 1) in r.ranges) == _reference([(_us(75), 10), (_us(90), 1)], fd)
 
 
-def test_feeders_are_refused_where_the_model_cannot_hold_them():
+def test_sampled_refuses_feeders_and_says_so():
     pop = [(_us(75), 3)]
-    for method, delay in (("poles", "pade2"), ("sampled", "exact")):
-        with pytest.raises(ValueError, match="cannot represent class feeders"):
-            is_stable(pop, GRID, method=method, delay=delay, feeders=[Grid(L=1e-6)])
-        with pytest.raises(ValueError, match="cannot represent class feeders"):
-            critical_counts([], _us(75), GRID, method=method, delay=delay,
-                            feeders=[Grid(L=1e-6)])
+    with pytest.raises(ValueError, match="method 'sampled' cannot represent class feeders.*"
+                                         "'nyquist' or method='poles'"):
+        is_stable(pop, GRID, method="sampled", delay="exact", feeders=[Grid(L=1e-6)])
+    with pytest.raises(ValueError, match="method 'sampled' cannot represent class feeders"):
+        critical_counts([], _us(75), GRID, method="sampled", delay="exact",
+                        feeders=[Grid(L=1e-6)])
     # no feeder at all (None or zero) is accepted by every method
     assert is_stable(pop, GRID, method="poles", delay="pade2", feeders=[None]).stable
+
+
+def _random_plant(rng, max_count=40):
+    """1-3 classes (60-85 us), random counts, feeders L 0-20 uH and R 0-5 mOhm (each
+    zero now and then), grid L 10-80 uH."""
+    K = int(rng.integers(1, 4))
+    pop = [(_us(float(rng.uniform(60, 85))), int(rng.integers(1, max_count + 1)))
+           for _ in range(K)]
+    fd = [Grid(L=float(rng.choice([0.0, rng.uniform(0, 20e-6)])),
+               R=float(rng.choice([0.0, 0.0, rng.uniform(0, 5e-3)]))) for _ in range(K)]
+    return pop, fd, Grid(L=float(rng.uniform(10e-6, 80e-6)))
+
+
+def test_pole_verdicts_with_feeders_equal_the_nyquist_verdicts_on_random_plants():
+    rng = np.random.default_rng(14)
+    judged = stable = ignoring = 0
+    for _ in range(60):
+        pop, fd, grid = _random_plant(rng)
+        ny = is_stable(pop, grid, method="nyquist", delay="pade2", feeders=fd)
+        if ny.closest_approach < 1e-3:              # too close to marginal to call
+            continue
+        po = is_stable(pop, grid, method="poles", delay="pade2", feeders=fd)
+        gn = generalized_nyquist(pop, grid, fd, delay="pade2")
+        assert po.stable == ny.stable == gn.stable, (pop, fd, grid)
+        assert po.residual < 1e-6, (pop, fd, grid)    # poles against det(I + L) of the Norton model
+        judged += 1
+        stable += po.stable
+        ignoring += is_stable(pop, grid, method="poles", delay="pade2").stable != po.stable
+    # the plants cover both verdicts, and the feeders change some of them
+    assert judged >= 50 and 10 <= stable <= judged - 10 and ignoring >= 3, \
+        (judged, stable, ignoring)
+
+
+def test_pole_locations_with_feeders_equal_the_circuit_model():
+    """Rightmost pole and every pole (with the differential modes' multiplicity N - 1)
+    against the model with every inverter and feeder written out."""
+    rng = np.random.default_rng(7)
+    plants = [_random_plant(rng, max_count=6) for _ in range(4)]
+    plants.append(([(_us(67.5), 8), (_us(75), 12)], [None, Grid(L=5e-6, R=1e-3)], GRID))
+    for pop, fd, grid in plants:
+        v = is_stable(pop, grid, method="poles", delay="pade2", feeders=fd)
+        want = ref.poles([(ref.params(inv), n, f.L if f else 0.0, f.R if f else 0.0)
+                          for (inv, n), f in zip(pop, fd)], grid.L, grid.R)
+        top = want[np.argmax(want.real)]
+        assert abs(v.poles[0].real - top.real) < 1e-6 * abs(top), (pop, fd, v.poles[0], top)
+        assert abs(abs(v.poles[0].imag) - abs(top.imag)) < 1e-6 * abs(top), (pop, fd)
+        mult = np.array([1 if m == "aggregated" else pop[int(m[13:-1])][1] - 1 for m in v.modes])
+        mine = np.repeat(v.poles, mult)
+        assert mine.size == want.size
+        cost = np.abs(mine[:, None] - want[None, :]) / np.maximum(np.abs(want[None, :]), 1.0)
+        r, c = scipy.optimize.linear_sum_assignment(cost)
+        assert cost[r, c].max() < 1e-5, (pop, fd)    # the reference pencil is badly scaled
+
+
+@pytest.mark.parametrize("R", [0.0, 1e-4, 1e-3])
+def test_pole_critical_counts_with_a_feeder_equal_the_nyquist_boundaries(R):
+    """Table III's plant (8 x 67.5 us, 38 uH) with 75 us inverters added behind a shared
+    5 uH feeder: both methods give the same boundaries to 0.01 inverters. With R = 1 mOhm
+    the feeder's N R damps the loop and no boundary is left up to 2000."""
+    base, fd = [(_us(67.5), 8)], [None, Grid(L=5e-6, R=R)]
+    ny = critical_counts(base, _us(75), GRID, delay="pade2", feeders=fd)
+    po = critical_counts(base, _us(75), GRID, method="poles", delay="pade2", feeders=fd)
+    assert len(po.counts) == len(ny.counts) and po.stable_at_start == ny.stable_at_start
+    assert np.all(np.abs(np.subtract(po.counts, ny.counts)) < 0.01), (po.counts, ny.counts)
+    assert np.allclose(po.frequencies, ny.frequencies, rtol=1e-3)
+    # the circuit model (every inverter written out, so only small counts) on either
+    # side of the first boundary, or across the counts where it lies without the feeder
+    lo, hi = (int(np.floor(po.counts[0])), int(np.ceil(po.counts[0]))) if po.counts else (18, 25)
+    left, right = (_reference(base + [(_us(75), n)], fd) for n in (lo, hi))
+    assert left and right != bool(po.counts), (R, lo, hi)
+    if R == 0.0:                                # the feeder moves the boundary down from 18.07
+        assert 16 < po.counts[0] < 17.5
+    r = stable_counts(base, _us(75), GRID, method="poles", delay="pade2", feeders=fd)
+    assert r.ranges == stable_counts(base, _us(75), GRID, delay="pade2", feeders=fd).ranges
 
 
 @pytest.mark.parametrize("feeders, message", [

@@ -152,6 +152,39 @@ def test_population_transfer_verifies_the_bus_elimination(paper):
     np.testing.assert_allclose(G[:, 2, 0], -Ysum / den, rtol=1e-9)
 
 
+def test_population_transfer_with_feeders_verifies_the_terminal_elimination(paper):
+    """Class k behind a shared feeder Z_f,k: N_k i2_k = -N_k Y_k/(1 + N_k Y_k Z_f,k) u_bus
+    (Norton model, the feeder carrying the class's summed current), u_bus = u_g + Z_g i_g."""
+    pop = [(paper.replace(LT=20e-6), 7.0), (paper.replace(Td=60e-6, L1=120e-6, kd=0.002), 3.5)]
+    grid = Grid(L=30e-6, R=0.01)
+    fd = [Grid(L=8e-6, R=2e-3), None]
+    ss = population_statespace(pop, grid, "pade3", feeders=fd)
+    s = 2j * np.pi * np.array([20.0, 50.0, 300.0, 2e3, 8e3])
+    G = ss.transfer(s)
+    Y = [norton(inv, s, "pade3").Y_pv for inv, _ in pop]
+    Zf = [grid_impedance(f, s) if f else 0.0 for f in fd]
+    Zg = grid_impedance(grid, s)
+    load = [N * y / (1 + N * y * z) for (_, N), y, z in zip(pop, Y, Zf)]   # per class at the bus
+    den = 1 + Zg * sum(load)
+    np.testing.assert_allclose(G[:, 3, 0], 1 / den, rtol=1e-9)              # u_bus / u_g
+    np.testing.assert_allclose(G[:, 2, 0], -sum(load) / den, rtol=1e-9)     # i_g / u_g
+    for k, (_, N) in enumerate(pop):
+        np.testing.assert_allclose(G[:, k, 0], -load[k] / N / den, rtol=1e-9)
+    # other counts: matrix() and count_family() apply the feeders as a rebuild does
+    fam = count_family(pop, grid, "pade3", index=0, feeders=fd)
+    for N in [0.0, 0.4, 7.0, 300.0]:
+        want = population_statespace([(pop[0][0], N), pop[1]], grid, "pade3", feeders=fd).A
+        np.testing.assert_allclose(ss.matrix([N, 3.5]), want, atol=1e-14)
+        np.testing.assert_allclose(fam.matrix(N), want, atol=1e-14)
+    # a zero feeder is no feeder
+    np.testing.assert_allclose(population_statespace(pop, grid, "pade3", feeders=[None, Grid(L=0.0)]).A,
+                               population_statespace(pop, grid, "pade3").A, atol=0)
+    with pytest.raises(ValueError, match="one Grid or None per class"):
+        population_statespace(pop, grid, feeders=[None])
+    with pytest.raises(ValueError, match=r"feeders\[1\] must be a Grid"):
+        population_statespace(pop, grid, feeders=[None, 1e-6])
+
+
 def test_si_model_is_the_same_system(paper):
     ss = population_statespace([(paper, 5.0), (paper.with_delay(60e-6), 2.0)],
                                Grid(38e-6, 0.005), "pade2")

@@ -369,6 +369,27 @@ def test_feeder_of_zero_changes_nothing_and_unknown_class_is_refused(capsys):
     assert "names no class" in capsys.readouterr().err
 
 
+def test_boundaries_with_a_feeder_by_poles_equal_nyquist(capsys):
+    """Issue 14: --method poles represents a shared feeder (5 uH in front of the 75 us
+    class moves Table III's lower boundary from 18.07 to 16.26); sampled refuses it."""
+    args = ["boundaries", "--base", "67.5us:8", "--add", "75us", "--feeder", "75us=5uH",
+            "--delay", "pade2", "--n-max", "100", "--json"]
+    assert main(args + ["--method", "poles"]) == 0
+    poles = _strict(capsys.readouterr().out)
+    assert main(args + ["--method", "nyquist"]) == 0
+    ny = _strict(capsys.readouterr().out)
+    assert poles["method"] == "poles" and len(poles["critical_counts"]) == 1
+    assert poles["critical_counts"] == pytest.approx(ny["critical_counts"], abs=0.01)
+    assert 16 < poles["critical_counts"][0] < 17.5 and poles["stable_ranges"] == [[0, 16]]
+    assert main(["boundaries", "--base", "67.5us:8", "--add", "75us", "--feeder",
+                 "75us=5uH,1mOhm", "--method", "poles", "--delay", "pade2"]) == 0
+    assert "stable for all N <= 2000" in capsys.readouterr().out
+    assert main(["boundaries", "--add", "75us", "--feeder", "75us=5uH", "--method",
+                 "sampled"]) == 2
+    err = capsys.readouterr().err
+    assert "sampled" in err and "cannot represent class feeders" in err and len(err.splitlines()) == 1
+
+
 def test_ci_runs_the_readme_commands():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
