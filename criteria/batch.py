@@ -41,7 +41,7 @@ from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
 from .nyquist import alone_verdict, class_features, class_port
-from .population import check_count, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import phase_change
 
 __all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
@@ -84,7 +84,7 @@ class BoundaryProblem:
     added: Inverter
     grid: Grid
     feeders: tuple | None = None
-    n_max: float = 2000.0
+    n_max: float = N_MAX_DEFAULT
 
 
 def is_model_problem(base, added, grid) -> bool:

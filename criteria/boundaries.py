@@ -46,7 +46,7 @@ from impedance.inverter import characteristic_parts, grid_impedance
 
 from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
-from .population import check_count, check_feeders, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
@@ -393,7 +393,7 @@ def _verdicts(method, base, added, grid, delay, counts, options, feeders=None):
 
 
 def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                    delay: str = "exact", n_max: float = 2000, feeders=None,
+                    delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                     **options) -> Boundaries:
     """Counts of ``added`` inverters at which the plant's stability changes.
 
@@ -424,7 +424,8 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         Delay model (``"poles"`` needs a Pade model; ``"sampled"`` needs
         ``"exact"``, it represents the delay itself).
     n_max : float, default 2000
-        Largest count considered, at most ``COUNT_MAX`` (1e6).
+        Largest count considered (the search limit,
+        :data:`criteria.population.N_MAX_DEFAULT`), at most ``COUNT_MAX`` (1e6).
     feeders : sequence of (Grid or None), optional
         One per class: the base classes in the order given, then the added
         class last (``len(base) + 1``). Each is a series ``R + s L`` between
@@ -552,7 +553,7 @@ def _last_integer_below(x: float) -> int:
 
 
 def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                  delay: str = "exact", n_max: float = 2000, feeders=None,
+                  delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                   margin: float | None = None, **options) -> StableRanges:
     """Integer ranges of ``added`` counts that keep the plant stable, as the paper
     prints them (Tables II-IV), from :func:`critical_counts` (same parameters;

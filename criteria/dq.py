@@ -43,7 +43,7 @@ from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_poin
 from impedance.ports import siso_to_dq
 
 from .nyquist import _settled_top, alone_verdict, stability_rule
-from .population import check_grid
+from .population import N_MAX_DEFAULT, check_grid
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
@@ -261,7 +261,7 @@ def first_unstable_count(b) -> tuple:
     return None, None
 
 
-def dq_first_unstable(added: Inverter, grid: Grid, n_max: int = 2000, base=(),
+def dq_first_unstable(added: Inverter, grid: Grid, n_max: float = N_MAX_DEFAULT, base=(),
                       delay: str = "exact", **options) -> int | None:
     """Smallest whole count of ``added`` (beside ``base``) that is unstable or cannot be
     supplied (infeasible power flow); ``None`` if none up to ``n_max``.
@@ -449,7 +449,7 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
 
 
 def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                       delay: str = "exact", n_max: float = 2000, feeders=None,
+                       delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                        u_grid_rms: float = U_GRID_RMS, f1: float = 50.0, tol: float = 1e-3):
     """Critical counts of ``added`` beside ``base`` when a class has a PLL (or a dc link).
 

@@ -59,7 +59,7 @@ from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .nyquist import class_port
-from .population import check_count, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
 
@@ -346,7 +346,7 @@ def _bands(counts, stable0, n_max):
 
 def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                 method: str = "nyquist", delay: str = "exact", margin: float | None = None,
-                n_max: float = 1000, rating: float | None = None, scheduler=None,
+                n_max: float = N_MAX_DEFAULT, rating: float | None = None, scheduler=None,
                 samples: int | None = None, spread: dict | None = None, seed=None,
                 progress=None, voltage: float = 270.0, f_grid: float = 50.0,
                 confidence: float = 0.95, chunk_size: int = 10000):
@@ -370,8 +370,12 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         Required modulus margin ``min_w |1 + L(jw)|`` [-] (one port): adds
         ``margin_count`` (the count where it is first lost, on the solver's
         refined grid) and ``hosting_count_margin``.
-    n_max : float, default 1000
-        Largest count considered.
+    n_max : float, default 2000
+        Largest count considered, the search limit (the default is
+        :data:`criteria.population.N_MAX_DEFAULT`, as for
+        :func:`criteria.critical_counts`). A cell with no boundary up to it
+        has ``hosting_count = n_max`` and ``at_search_limit = 1``: at least
+        ``n_max``, not a capacity.
     rating : float, optional
         Plant rating [W] for the ``SCR`` axis.
     scheduler : None, "processes", str or distributed.Client

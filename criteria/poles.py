@@ -53,7 +53,7 @@ from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
-from .population import check_feeders, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
 
 __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
            "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]
@@ -471,7 +471,7 @@ def _nyquist_hints(base, added_inverter, grid, delay, n_max, feeders=None):
 
 
 def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str = "pade2",
-                         n_max: float = 2000, scan: str = "hinted", feeders=None
+                         n_max: float = N_MAX_DEFAULT, scan: str = "hinted", feeders=None
                          ) -> list[tuple[float, float]]:
     """Counts of an added class where the aggregated loop changes stability.
 

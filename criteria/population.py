@@ -16,9 +16,14 @@ from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, check_grid
 from impedance.ports import InverterPort, Port
 
-__all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders"]
+__all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",
+           "N_MAX_DEFAULT"]
 
 Population = Sequence[tuple[Inverter, float]]
+
+#: Default search limit of the boundary searches and hosting maps [inverters]: no
+#: boundary found up to it means "at least N_MAX_DEFAULT", never a capacity of it.
+N_MAX_DEFAULT = 2000.0
 
 
 def check_count(name: str, value) -> float:

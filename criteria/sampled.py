@@ -28,7 +28,7 @@ from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 
-from .population import check_count, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 
 __all__ = ["SampledVerdict", "sampled_verdict", "sampled_critical_counts",
            "sampled_delay_limit", "alone_eigenvalues"]
@@ -197,7 +197,7 @@ def _count_grid(n_max: float) -> np.ndarray:
 
 
 def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: float | None = None,
-                            n_max: float = 2000, discretization: str = "tustin_prewarp"
+                            n_max: float = N_MAX_DEFAULT, discretization: str = "tustin_prewarp"
                             ) -> list[tuple[float, float]]:
     """Counts of the added class at which the sampled verdict changes.
 

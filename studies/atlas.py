@@ -12,6 +12,7 @@ import numpy as np
 
 from criteria import critical_counts, is_stable
 from criteria.poles import alone_poles, root_locus
+from criteria.population import N_MAX_DEFAULT
 from impedance import sweep
 from impedance.dataset import make_dataset
 from impedance.sweep import frequency_grid
@@ -154,7 +155,7 @@ def boundary_loads(sweep_ds, label, base_counts, added_label, boundaries):
     return loads
 
 
-def hosting_data(inverter, grid, Td, n_max=2000.0):
+def hosting_data(inverter, grid, Td, n_max=N_MAX_DEFAULT):
     """First two critical counts against the delay (Table II as a curve), as a Dataset."""
     lower = np.full(len(Td), np.nan)
     upper = np.full(len(Td), np.nan)
@@ -338,8 +339,8 @@ def register(sub, add_plant_options, plant_loader):
     p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
     add_scan_options(p)
     add_output_dir_options(p, "atlas", "atlas")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit)")
     add_plant_options(p)
     p.set_defaults(func=lambda args: _cmd_atlas(args, plant_loader))
 
@@ -352,8 +353,8 @@ def _name(c, names) -> str:
 def _cmd_atlas(args, plant_loader):
     from .cli import UsageError, classes_from_args
     from .output import prepare_output, staged_output
-    from .specs import in_range
-    in_range("--n-max", args.n_max, "n_max")
+    from .specs import search_limit
+    args.n_max = search_limit(args.n_max)
     if (args.add is None) == (args.add_scan is None):
         raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
     _, inverter, grid = plant_loader(args)

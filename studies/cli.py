@@ -179,9 +179,9 @@ def _unstable_alone(b):
 
 def _cmd_boundaries(args):
     from criteria import stable_counts
-    from .specs import describe_class, feeders_for, format_population, in_range, \
-        parse_feeders, strict_json
-    in_range("--n-max", args.n_max, "n_max")
+    from .specs import describe_class, feeders_for, format_population, parse_feeders, \
+        search_limit, strict_json
+    args.n_max = search_limit(args.n_max)
     if (args.add is None) == (args.add_scan is None):
         raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
     if args.margin is not None and not (math.isfinite(args.margin) and args.margin > 0):
@@ -340,8 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(scans: nyquist only)")
     p.add_argument("--delay", default=None,
                    help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
-    p.add_argument("--n-max", dest="n_max", type=float, default=2000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit)")
     p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",
                    help="feeder impedance between the bus and the class with that delay, shared "
                         "by its inverters (methods nyquist and poles), e.g. 75us=5uH or "

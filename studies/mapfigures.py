@@ -103,7 +103,7 @@ def plot_bands(ds, x: str, sel: dict | None = None, title: str = "", path=None, 
     cut = ds.sel(sel or {}, method="nearest") if sel else ds
     fx, lx = axis_scale(x, ds[x].attrs)
     xs = cut[x].values * fx
-    top = float(n_max if n_max is not None else ds.attrs.get("n_max", 1000))
+    top = float(n_max if n_max is not None else ds.attrs["n_max"])
     ax.fill_between(xs, 0, top, color="tab:red", alpha=0.25, step="mid", lw=0,
                     label="unstable")
     lows = cut["stable_low"].transpose(x, "band").values

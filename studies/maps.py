@@ -140,8 +140,10 @@ def register(sub, add_plant_options, plant_loader):
                    help="dask scheduler: 'processes' or tcp://host:8786 (default: in-process)")
     p.add_argument("--rating", default=None, metavar="W",
                    help="plant rating for the SCR axis, e.g. 100MW")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit "
+                        "of every command); a cell without a boundary up to it hosts at least "
+                        "n_max")
     add_output_dir_options(p, None, "map")
     add_plant_options(p)
     p.set_defaults(func=lambda args: _cmd_map(args, plant_loader))
@@ -165,7 +167,7 @@ def _cmd_map(args, plant_loader):
     from impedance import write_archive
     from . import mapfigures
     from .output import prepare_output, staged_output
-    from .specs import in_range, parse_class, parse_population
+    from .specs import parse_class, parse_population, search_limit
     axes = {}
     for spec in args.axis:
         name, values = parse_axis(spec)
@@ -180,7 +182,7 @@ def _cmd_map(args, plant_loader):
     rating = None if args.rating is None else _value(args.rating, "W", "--rating")
     if rating is not None and not rating > 0:
         raise ValueError(f"--rating must be positive, got {args.rating!r}")
-    in_range("--n-max", args.n_max, "n_max")
+    args.n_max = search_limit(args.n_max)
     if args.scheduler is not None and args.scheduler != "processes" \
             and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", args.scheduler):
         raise ValueError(f"--scheduler must be 'processes' or an address like "

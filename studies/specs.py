@@ -17,7 +17,7 @@ from impedance.parameters import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_
 
 __all__ = ["parse_delay", "parse_class", "parse_population", "format_population",
            "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS", "read_scan_file",
-           "parse_scan_class", "describe_class"]
+           "parse_scan_class", "describe_class", "search_limit"]
 
 #: Accepted ranges of the command line's values: name -> (low, high, unit,
 #: low is inclusive). The library checks its own ranges as well.
@@ -60,6 +60,15 @@ def in_range(name: str, value, kind: str, label: str | None = None):
         left = "[" if closed else "("
         raise ValueError(f"{label} must be in {left}{lo:g}, {hi:g}] {unit}, got {value!r}")
     return value
+
+
+def search_limit(value) -> float:
+    """``--n-max``: ``value`` checked against ``LIMITS["n_max"]``, or the library's
+    search limit :data:`criteria.population.N_MAX_DEFAULT` when not given (None)."""
+    if value is None:
+        from criteria.population import N_MAX_DEFAULT
+        return N_MAX_DEFAULT
+    return in_range("--n-max", value, "n_max")
 
 
 def parse_delay(text: str) -> float:

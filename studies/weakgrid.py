@@ -36,6 +36,7 @@ import numpy as np
 from criteria import critical_counts
 from criteria.dq import dq_verdict, first_unstable_count
 from criteria.hosting import grid_from_ssc
+from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
 from impedance.dataset import make_dataset
 from impedance.dq_model import dq_population_poles
@@ -74,7 +75,7 @@ def power_flow_limit(inv, grid, n_max: int = 100_000) -> int:
     return lo
 
 
-def pll_limit(inv, grid, n_max: float = 2000.0) -> tuple:
+def pll_limit(inv, grid, n_max: float = N_MAX_DEFAULT) -> tuple:
     """First unstable whole count of ``inv`` (with its PLL) up to its power-flow limit
     (and ``n_max``), the channel of its mode and its frequency in the dq frame [Hz]
     (module docstring: :func:`criteria.critical_counts`), or ``(None, "", nan)``."""
@@ -181,7 +182,7 @@ class WeakGridResult:
 
 
 def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
-                   n_max: float = 2000.0, examples: bool = True, progress=None) -> WeakGridResult:
+                   n_max: float = N_MAX_DEFAULT, examples: bool = True, progress=None) -> WeakGridResult:
     """Compute the weak-grid hosting limits (module docstring).
 
     Parameters

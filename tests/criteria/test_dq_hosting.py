@@ -22,11 +22,11 @@ def test_small_pll_map_matches_per_cell_search():
     for i, s in enumerate(ssc):
         for j, f in enumerate(bw):
             inv, g = INV.with_pll(float(f)), grid_from_ssc(float(s))
-            b = critical_counts([], inv, g, n_max=1000)
+            b = critical_counts([], inv, g)
             got = ds.critical_count.values[i, j]
             assert np.allclose(got[~np.isnan(got)], b.counts, atol=1e-9)
             assert ds.feasible_up_to.values[i, j] == pytest.approx(b.feasible_up_to)
-            r = stable_counts([], inv, g, n_max=1000)
+            r = stable_counts([], inv, g)
             first = next((hi for lo, hi in r.ranges if lo <= 1 <= hi), 0)
             assert ds.hosting_count.values[i, j] == first
     # the faster PLL hosts fewer inverters on both grids (issue 11, physics sanity)

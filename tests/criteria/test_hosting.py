@@ -9,6 +9,7 @@ import pytest
 from criteria import critical_counts
 from criteria.nyquist import nyquist_verdict
 from criteria.hosting import grid_from_ssc, hosting_map, short_circuit_power
+from criteria.population import N_MAX_DEFAULT
 from impedance import Grid, Inverter
 
 
@@ -31,15 +32,33 @@ def test_td_ssc_map_matches_per_problem_critical_counts(inv):
     for t in Td:
         for s in Ssc:
             L = 270.0 ** 2 / s / (2 * math.pi * 50)          # hand arithmetic, R = 0
-            ref = critical_counts((), inv.with_delay(t), Grid(L=L), n_max=1000)
+            ref = critical_counts((), inv.with_delay(t), Grid(L=L))
             np.testing.assert_allclose(_counts(ds, Td=t, Ssc=s), ref.counts, atol=1e-6, rtol=0)
             h = ds["hosting_count"].sel(Td=t, Ssc=s).item()
-            assert h == (math.ceil(ref.counts[0]) - 1 if ref.counts else 1000)
+            assert h == (math.ceil(ref.counts[0]) - 1 if ref.counts else N_MAX_DEFAULT)
             assert ds["hosting_mw"].sel(Td=t, Ssc=s).item() == pytest.approx(h * 0.5)
     # the paper's Table II cell (75 us, L = 38 uH): N <= 19, then 709 <= N
     cell = ds.sel(Td=75e-6, Ssc=s38)
     assert cell["stable_low"].values[:2].tolist() == [0, 709]
     assert cell["stable_high"].values[0] == 19
+
+
+def test_maps_and_boundary_searches_share_one_search_limit(inv):
+    """Issue 14: hosting_map used to stop at 1000 while critical_counts and
+    stable_counts went to 2000; one default, N_MAX_DEFAULT = 2000."""
+    import inspect
+    from criteria import stable_counts
+    from criteria.batch import BoundaryProblem
+    from criteria.poles import pole_critical_counts
+    assert N_MAX_DEFAULT == 2000
+    for fn in (hosting_map, critical_counts, stable_counts, pole_critical_counts):
+        assert inspect.signature(fn).parameters["n_max"].default == N_MAX_DEFAULT, fn
+    assert BoundaryProblem((), inv, Grid(L=38e-6)).n_max == N_MAX_DEFAULT
+    # 75 us on 38 uH: stable again from 709 (Table II); a map stopping at 1000 and one at
+    # 2000 agree there, and the default map reports its own limit
+    ds = hosting_map(inv, Grid(L=38e-6), {"Td": [75e-6]})
+    assert ds.attrs["n_max"] == 2000
+    assert ds["stable_high"].values[0, 1] == 2000
 
 
 def test_ssc_scr_xr_conversions_by_hand():
@@ -62,15 +81,14 @@ def test_scr_and_base_count_axes(inv):
     R = Z / math.sqrt(65)
     grid = Grid(L=8 * R / (100 * math.pi), R=R)
     for n in (2.0, 8.0):
-        ref = critical_counts(((base[0][0], n),), inv, grid, n_max=1000)
+        ref = critical_counts(((base[0][0], n),), inv, grid)
         np.testing.assert_allclose(_counts(ds, SCR=3.0, XR=8.0, N_base0=n), ref.counts, atol=1e-6)
 
 
 def test_all_classes_axis_retunes_base_and_added(inv):
     b = inv.with_delay(82.5e-6)
     ds = hosting_map(inv, Grid(L=38e-6), {"all_kd": [0.0019]}, base=((b, 2.0),))
-    ref = critical_counts(((b.replace(kd=0.0019), 2.0),), inv.replace(kd=0.0019), Grid(L=38e-6),
-                          n_max=1000)
+    ref = critical_counts(((b.replace(kd=0.0019), 2.0),), inv.replace(kd=0.0019), Grid(L=38e-6))
     np.testing.assert_allclose(_counts(ds, all_kd=0.0019), ref.counts, atol=1e-6)
 
 

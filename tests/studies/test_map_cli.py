@@ -7,6 +7,7 @@ import pytest
 import xarray as xr
 
 from criteria import critical_counts
+from criteria.population import N_MAX_DEFAULT
 from impedance import Grid, Inverter
 from studies.cli import main
 from studies.maps import parse_axis, parse_spread
@@ -21,9 +22,10 @@ def test_small_map_writes_archive_and_figures(tmp_path, capsys):
     assert {"map.nc", "hosting_inverters.png", "hosting_mw.png", "bands.png"} <= names
     ds = xr.open_dataset(out / "map.nc")
     assert ds["Td"].values.tolist() == pytest.approx([60e-6, 67.5e-6, 75e-6, 82.5e-6])
+    assert ds.attrs["n_max"] == N_MAX_DEFAULT           # the CLI's default is the library's
     inv = Inverter.paper()
     L = 270.0 ** 2 / 20e6 / (2 * math.pi * 50)                # Ssc = U^2 / (w L), by hand
-    ref = critical_counts((), inv.with_delay(75e-6), Grid(L=L), n_max=1000)
+    ref = critical_counts((), inv.with_delay(75e-6), Grid(L=L))
     c = ds["critical_count"].sel(Td=75e-6, Ssc=20e6, method="nearest").values
     np.testing.assert_allclose(c[~np.isnan(c)], ref.counts, atol=1e-6)
     h = int(ds["hosting_count"].sel(Td=75e-6, Ssc=20e6, method="nearest"))
@@ -83,3 +85,11 @@ def test_parsers_by_hand():
     assert parse_axis("kd=1.7e-3")[1].tolist() == [1.7e-3]
     assert parse_spread("kd=10%") == ("kd", 0.1)
     assert parse_spread("Td=2us") == ("Td", ("uniform", 2e-6))
+
+
+@pytest.mark.parametrize("command", ["map", "boundaries", "atlas"])
+def test_n_max_help_states_the_library_default(command, capsys):
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"(default: {N_MAX_DEFAULT:g}, the search limit" in text
