@@ -344,6 +344,11 @@ def _bands(counts, stable0, n_max):
     return low, high
 
 
+#: What a hosting count equal to the search limit means (attribute of the map).
+SEARCH_LIMIT_COMMENT = ("where at_search_limit is 1 the value is the search limit n_max: the "
+                        "capacity is at least that, not equal to it")
+
+
 def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                 method: str = "nyquist", delay: str = "exact", margin: float | None = None,
                 n_max: float = N_MAX_DEFAULT, rating: float | None = None, scheduler=None,
@@ -402,6 +407,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         ``stable_at_start``, ``hosting_count`` (the largest ``N`` with every
         count ``1..N`` stable; 0 if one inverter is not), ``hosting_mw`` [MW]
         (rated power of the added inverters at the hosting count),
+        ``at_search_limit`` (1 where the hosting count is the search limit
+        ``n_max``: at least ``n_max``, flag_values/flag_meanings),
         ``unstable_alone``, ``unstable_above``, ``alone_frequency`` [Hz] (axes); ``stable_low``, ``stable_high``
         (axes, band). With ``samples``: ``probability_unstable`` (axes,
         count), ``hosting_count_confidence`` (axes), ``sample_hosting_count``
@@ -497,10 +504,17 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         "stable_at_start": (dims, at(stable0).astype(np.int8),
                             dict(one, long_name="stable just above zero added inverters (1/0)")),
         "hosting_count": (dims, at(hosting),
-                          dict(one, long_name="largest count below the first loss of stability")),
+                          dict(one, long_name="largest count below the first loss of stability",
+                               comment=SEARCH_LIMIT_COMMENT)),
         "hosting_mw": (dims, at(hosting[:M] * rated / 1e6),
                        {"units": "MW", "long_name": "rated power of the added inverters at "
-                                                    "the hosting count"}),
+                                                    "the hosting count",
+                        "comment": SEARCH_LIMIT_COMMENT}),
+        "at_search_limit": (dims, at(hosting >= np.floor(n_max + 1e-9)).astype(np.int8),
+                            dict(one, long_name="hosting count at the search limit n_max: no "
+                                 "loss of stability found up to n_max, the capacity is at least "
+                                 "n_max", flag_values=np.array([0, 1], dtype=np.int8),
+                                 flag_meanings="below_search_limit at_least_search_limit")),
         "stable_low": (dims + ("band",), at(low), dict(one, long_name="lowest stable count of band")),
         "stable_high": (dims + ("band",), at(high),
                         dict(one, long_name="highest stable count of band")),

@@ -156,7 +156,11 @@ def boundary_loads(sweep_ds, label, base_counts, added_label, boundaries):
 
 
 def hosting_data(inverter, grid, Td, n_max=N_MAX_DEFAULT):
-    """First two critical counts against the delay (Table II as a curve), as a Dataset."""
+    """First two critical counts against the delay (Table II as a curve), as a Dataset.
+
+    ``stable_capacity`` is the rated power below the first boundary; where no
+    boundary exists up to ``n_max`` it is that of ``n_max`` inverters and
+    ``at_search_limit`` is 1: at least that, never a capacity."""
     lower = np.full(len(Td), np.nan)
     upper = np.full(len(Td), np.nan)
     for i, t in enumerate(Td):
@@ -171,7 +175,14 @@ def hosting_data(inverter, grid, Td, n_max=N_MAX_DEFAULT):
         {"lower": (("Td",), lower, {"units": "1", "long_name": "first critical count"}),
          "upper": (("Td",), upper, {"units": "1", "long_name": "second critical count"}),
          "stable_capacity": (("Td",), np.floor(np.nan_to_num(lower, nan=n_max)) * rating,
-                             {"units": "W", "long_name": "largest stable plant below the first boundary"})},
+                             {"units": "W", "long_name": "largest stable plant below the first boundary",
+                              "comment": "where at_search_limit is 1, the plant of n_max inverters: "
+                                         "the capacity is at least that"}),
+         "at_search_limit": (("Td",), np.isnan(lower).astype(np.int8),
+                             {"units": "1", "long_name": "no boundary up to the search limit n_max "
+                              "(stable_capacity is a lower bound)",
+                              "flag_values": np.array([0, 1], dtype=np.int8),
+                              "flag_meanings": "below_search_limit at_least_search_limit"})},
         {"Td": ("Td", np.asarray(Td, dtype=float), {"units": "s", "long_name": "total digital delay"})},
         {"grid_L": grid.L, "grid_R": grid.R, "n_max": n_max, "method": "nyquist",
          "delay_model": "exact"})
@@ -311,7 +322,8 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
          "critical counts of one inverter class against its delay Td (left axis in inverters, "
          "right axis in MW); the plant is unstable in the shaded band between them, and the "
          "triangles are the paper's Table II bounds."
-         + (f" Below {first:g} µs no boundary exists up to 2000 inverters." if first else ""))
+         + (f" Below {first:g} µs no boundary exists up to the search limit of "
+            f"{hosting.attrs['n_max']:g} inverters (a capacity of at least that)." if first else ""))
     return lines
 
 

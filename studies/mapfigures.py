@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["axis_scale", "plot_hosting_heatmap", "plot_bands", "plot_probability"]
+__all__ = ["axis_scale", "plot_hosting_heatmap", "plot_bands", "plot_probability",
+           "search_limit_label"]
 
 # axis name -> (factor, label); values are shown as value * factor
 _SCALES = {"Td": (1e6, "Td [us]"), "Ssc": (1e-6, "Ssc [MVA]"), "L": (1e6, "grid L [uH]"),
@@ -53,12 +54,27 @@ def _edges(v):
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
+def search_limit_label(n_max: float, unit: str = "inverters") -> str:
+    """How a value at the search limit reads on a figure: ``"≥ 2000 inverters (search
+    limit)"``; never a plain 2000."""
+    return f"≥ {n_max:g} {unit} (search limit)"
+
+
+def _at_limit(ds, y, x):
+    """Cells whose hosting count is the search limit (``at_search_limit``)."""
+    if "at_search_limit" not in ds:
+        return np.zeros((ds.sizes[y], ds.sizes[x]), dtype=bool)
+    return ds["at_search_limit"].transpose(y, x).values.astype(bool)
+
+
 def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", paper=(),
                          title: str = "", path=None):
     """Heat map and contours of ``variable`` against axes ``x`` and ``y``.
 
     Cells where one added inverter is already unstable (hosting count 0) are
-    hatched; ``paper`` is a sequence of ``(x, y, label)`` points in SI units.
+    hatched; cells at the search limit (``at_search_limit``: no boundary up
+    to ``n_max``) are dotted and the colour bar's top reads "≥ n_max (search
+    limit)"; ``paper`` is a sequence of ``(x, y, label)`` points in SI units.
     """
     fig = _figure()
     ax = fig.add_axes([0.11, 0.11, 0.70, 0.80])
@@ -70,7 +86,15 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     mesh = ax.pcolormesh(_edges(xs), _edges(ys), z, cmap="viridis", shading="flat")
     unit = ds[variable].attrs.get("units", "1")
     what = "hosting capacity " + ("[inverters]" if unit == "1" else f"[{unit}]")
-    fig.colorbar(mesh, cax=cax, label=what)
+    limit = _at_limit(ds, y, x)
+    cbar = fig.colorbar(mesh, cax=cax, label=what)
+    if limit.any():
+        top = float(np.nanmax(z[limit]))                      # n_max in the variable's unit
+        unit_text = "inverters" if unit == "1" else unit
+        cbar.set_label(f"{what}; top: {search_limit_label(top, unit_text)}")
+        ticks = [t for t in cbar.get_ticks() if np.nanmin(z) <= t < 0.95 * top] + [top]
+        cbar.set_ticks(ticks)
+        cbar.set_ticklabels([f"{t:g}" for t in ticks[:-1]] + [f"≥ {top:g}"])
     if xs.size > 1 and ys.size > 1 and np.nanmax(z) > np.nanmin(z):
         cs = ax.contour(xs, ys, z, levels=8, colors="white", linewidths=0.7)
         ax.clabel(cs, fmt="%g", fontsize=7)
@@ -80,6 +104,12 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
                     hatches=["///"])
     if zero.any():
         ax.plot([], [], " ", label="hatched: unstable from one inverter on")
+    if limit.any() and not limit.all():
+        ax.contourf(xs, ys, limit.astype(float), levels=[0.5, 1.5], colors="none",
+                    hatches=[".."])
+    if limit.any():
+        ax.plot([], [], " ", label=f"dotted: no boundary up to the search limit, "
+                f"{search_limit_label(float(ds.attrs['n_max']))}")
     for px, py, lbl in paper:
         ax.plot(px * fx, py * fy, "o", mfc="none", mec="red", ms=7)
         ax.annotate(lbl, (px * fx, py * fy), textcoords="offset points", xytext=(4, 4),
@@ -89,7 +119,7 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     ax.set_xlabel(lx)
     ax.set_ylabel(ly)
     ax.set_title(title, fontsize=9)
-    if zero.any() or paper:
+    if zero.any() or limit.any() or paper:
         ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     if path is not None:
         fig.savefig(path)
@@ -118,7 +148,7 @@ def plot_bands(ds, x: str, sel: dict | None = None, title: str = "", path=None, 
     ax.set_xlim(xs.min(), xs.max() if xs.size > 1 else xs.min() + 1)
     ax.set_ylim(0, top)
     ax.set_xlabel(lx)
-    ax.set_ylabel("added inverters N [-]")
+    ax.set_ylabel(f"added inverters N [-], searched up to {top:g} (search limit)")
     return _finish(fig, ax, title, path, "upper left")
 
 
@@ -137,13 +167,17 @@ def plot_probability(ds, cells, title: str = "", path=None):
     return _finish(fig, ax, title, path, "lower right")
 
 
-def plot_kd_study(kd, worst, delays, best, title: str = "", path=None):
+def plot_kd_study(kd, worst, delays, best, title: str = "", path=None, n_max=None):
     """Worst-case hosting count over a span of grid strengths against ``kd``, one
-    line per delay (``worst``: delays x kd); the best ``kd`` of each marked."""
+    line per delay (``worst``: delays x kd); the best ``kd`` of each marked. With
+    ``n_max``, values at the search limit are labelled "≥ n_max (search limit)"."""
     fig, ax = _line_figure()
     for Td, w, b in zip(delays, worst, best):
         line, = ax.plot(np.asarray(kd) * 1e3, w, label=f"Td = {Td * 1e6:g} us")
         ax.plot(b * 1e3, np.max(w), "o", color=line.get_color())
     ax.set_xlabel("active-damping gain kd [1e-3 1/A]")
     ax.set_ylabel("smallest hosting capacity over the span [inverters]")
+    if n_max is not None and np.max(worst) >= np.floor(n_max + 1e-9):
+        ax.axhline(n_max, color="0.5", lw=0.8, ls=":",
+                   label=f"top: {search_limit_label(n_max)}")
     return _finish(fig, ax, title, path, "best")

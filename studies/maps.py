@@ -14,7 +14,7 @@ from decimal import Decimal
 
 import numpy as np
 
-__all__ = ["parse_axis", "parse_spread", "register", "paper_points"]
+__all__ = ["parse_axis", "parse_spread", "register", "paper_points", "capacity_summary"]
 
 EPILOG = """examples (default grid 'calibrated', L = 38 uH, R = 0, i.e. Ssc = 6.1 MVA at 270 V):
   pvhosting map --axis Td=50us:85us:71 --axis Ssc=2MVA:60MVA:100 --output map/
@@ -205,11 +205,23 @@ def _cmd_map(args, plant_loader):
     with staged_output(out, "map", args.overwrite) as tmp:
         write_archive(ds, tmp / "map.nc")
         written = ["map.nc"] + _figures(ds, names, inverter, grid, base, added, tmp, mapfigures)
-    mw = float(ds["hosting_mw"].max())
     print(f"wrote {out}/: {', '.join(written)}; {cells} problems in {elapsed:.2f} s; "
-          f"hosting capacity {int(ds['hosting_count'].min())}-{int(ds['hosting_count'].max())} "
-          f"inverters (up to {mw:g} MW)")
+          + capacity_summary(ds))
     return 0
+
+
+def capacity_summary(ds) -> str:
+    """``"hosting capacity 19-700 inverters (up to 350 MW)"``; where cells reach the
+    search limit, their value is stated as a lower bound, never as a capacity."""
+    from .specs import count_text
+    h = ds["hosting_count"]
+    lo, hi, mw = int(h.min()), int(h.max()), float(ds["hosting_mw"].max())
+    n_max = float(ds.attrs["n_max"])
+    at = int(ds["at_search_limit"].sum()) if "at_search_limit" in ds else 0
+    if not at:
+        return f"hosting capacity {lo}-{hi} inverters (up to {mw:g} MW)"
+    return (f"hosting capacity {lo} inverters to {count_text(hi, n_max)} ({at} of {h.size} "
+            f"cells have no boundary up to n_max = {n_max:g}: at least {mw:g} MW there)")
 
 
 def _figures(ds, names, inverter, grid, base, added, tmp, mf):
@@ -226,11 +238,13 @@ def _figures(ds, names, inverter, grid, base, added, tmp, mf):
     if len(names) == 2:
         x, y = names
         pts = paper_points(inverter, grid, x, y) if not base else []
+        limit = (f"; at least {ds.attrs['n_max']:g} where no boundary is found up to the "
+                 "search limit") if int(ds["at_search_limit"].sum()) else ""
         for var, label in (("hosting_count", "inverters"), ("hosting_mw", "MW")):
             name = f"hosting_{label.lower()}.png"
             save(mf.plot_hosting_heatmap(ds, x, y, var, paper=pts, title=(
-                f"Hosting capacity [{label}] ({who}): largest N with every count 1..N stable"),
-                path=tmp / name), name)
+                f"Hosting capacity [{label}] ({who}): largest N with every count 1..N "
+                f"stable{limit}"), path=tmp / name), name)
         mid = {y: float(ds[y].values[ds.sizes[y] // 2])}
         fy, ly = mf.axis_scale(y, ds[y].attrs)
         save(mf.plot_bands(ds, x, mid, title=f"Stable (green) and unstable (red) counts "
@@ -264,6 +278,7 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     from criteria import hosting_map
     from criteria.hosting import short_circuit_power
     from . import mapfigures as mf
+    from .specs import count_text
     t0 = time.perf_counter()
     tds = np.unique(np.concatenate([np.linspace(*Td[:2], Td[2]), delays]))
     ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": np.linspace(*Ssc[:2], Ssc[2])})
@@ -294,8 +309,10 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     for t in delays:
         cell = ds.sel(Td=t, method="nearest")
         h = cell["hosting_count"].values
-        rows.append(f"| {t * 1e6:g} | {int(h[0])} | "
-                    f"{int(cell['hosting_count'].sel(Ssc=s0, method='nearest'))} | {int(h[-1])} |")
+        n_max = ds.attrs["n_max"]
+        at_s0 = int(cell["hosting_count"].sel(Ssc=s0, method="nearest"))
+        rows.append(f"| {t * 1e6:g} | {count_text(int(h[0]), n_max)} | "
+                    f"{count_text(at_s0, n_max)} | {count_text(int(h[-1]), n_max)} |")
     lines += [f"| Td [us] | at {Ssc[0] / 1e6:g} MVA | at {s0 / 1e6:.1f} MVA (nearest) | "
               f"at {Ssc[1] / 1e6:g} MVA |", "|---|---|---|---|", *rows, ""]
     lines += [f"Active damping: for each of the paper's delays, the gain kd (every class, "
@@ -306,12 +323,14 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
               "| Td [us] | best kd range [1e-3 1/A] | smallest hosting capacity there | "
               "at the paper's kd |", "|---|---|---|---|"]
     j = int(np.argmin(np.abs(K - inverter.kd)))
+    top = kds.attrs["n_max"]
     for t, w, (a, b) in zip(delays, worst, runs):
-        lines.append(f"| {t * 1e6:g} | {a * 1e3:.2f}-{b * 1e3:.2f} | {int(w.max())} | "
-                     f"{int(w[j])} (kd = {K[j] * 1e3:.2f}) |")
-    lines += ["", f"A smallest capacity of {int(kds.attrs['n_max'])} means every count up to "
-              "n_max is stable over the whole span; outside the range the smallest capacity "
-              "falls (to 0 at kd = 0, to a few inverters at the top of the axis).", ""]
+        lines.append(f"| {t * 1e6:g} | {a * 1e3:.2f}-{b * 1e3:.2f} | {count_text(int(w.max()), top)} | "
+                     f"{count_text(int(w[j]), top)} (kd = {K[j] * 1e3:.2f}) |")
+    lines += ["", f"A smallest capacity of \"at least {top:g}, the search limit\" means every "
+              f"count up to n_max = {top:g} is stable over the whole span and no count above it "
+              "was searched: a lower bound, not a capacity. Outside the best range the smallest "
+              "capacity falls (to 0 at kd = 0, to a few inverters at the top of the axis).", ""]
     if figdir is not None:
         pts = paper_points(inverter, grid, "Td", "Ssc")
         plt.close(mf.plot_hosting_heatmap(ds, "Td", "Ssc", paper=pts, title=(
@@ -319,11 +338,13 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
             path=figdir / "design_td_ssc.png"))
         plt.close(mf.plot_kd_study(K, worst, delays, best, title=(
             f"Smallest hosting capacity over {kd_span[0] / 1e6:g}-{kd_span[1] / 1e6:g} MVA "
-            "against kd"), path=figdir / "design_kd.png"))
+            "against kd"), path=figdir / "design_kd.png", n_max=top))
         lines += ["![Hosting capacity against Td and Ssc](figures/design_td_ssc.png)", "",
                   "*Hosting capacity against the delay and the grid's short-circuit power; "
-                  "hatched: unstable from one inverter on; circles: Table II's cases on the "
-                  "calibrated grid.*", "",
+                  "hatched: unstable from one inverter on; "
+                  + (f"dotted: no boundary up to the search limit, at least "
+                     f"{ds.attrs['n_max']:g} inverters; " if int(ds["at_search_limit"].sum()) else "")
+                  + "circles: Table II's cases on the calibrated grid.*", "",
                   "![kd study](figures/design_kd.png)", "",
                   "*Smallest hosting capacity over the span of grid strengths against the "
                   "active-damping gain; dots: the centre of the best kd range per delay.*", ""]

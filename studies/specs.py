@@ -17,7 +17,7 @@ from impedance.parameters import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_
 
 __all__ = ["parse_delay", "parse_class", "parse_population", "format_population",
            "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS", "read_scan_file",
-           "parse_scan_class", "describe_class", "search_limit"]
+           "parse_scan_class", "describe_class", "search_limit", "count_text"]
 
 #: Accepted ranges of the command line's values: name -> (low, high, unit,
 #: low is inclusive). The library checks its own ranges as well.
@@ -114,6 +114,15 @@ def parse_population(text: str, inverter: Inverter):
 def format_population(population) -> str:
     """The inverse of :func:`parse_population` (delays in us)."""
     return ";".join(f"{inv.Td * 1e6:g}us:{n:g}" for inv, n in population)
+
+
+def count_text(count, n_max, unit: str = "") -> str:
+    """A hosting count as text: ``"19"``, or ``"at least 2000, the search limit"``
+    when it is the search limit ``n_max`` (no boundary was found up to it, so it is a
+    lower bound, never a capacity). ``unit`` follows the number (e.g. ``" MW"``)."""
+    if count >= math.floor(n_max + 1e-9):
+        return f"at least {count:g}{unit}, the search limit"
+    return f"{count:g}{unit}"
 
 
 def parse_feeders(specs) -> dict:

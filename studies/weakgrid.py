@@ -43,6 +43,8 @@ from impedance.dq_model import dq_population_poles
 from impedance.operating_point import operating_point
 from impedance.pll_simulation import simulate_pll
 
+from .specs import count_text
+
 __all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", "register",
            "report_section",
            "SSC", "BANDWIDTHS", "DELAYS"]
@@ -109,9 +111,11 @@ class WeakGridResult:
     channel : ndarray of str, shape (bandwidth, delay, ssc)
         ``"d"``, ``"q"`` or ``"symmetric"``: the unstable mode's channel.
     hosting : ndarray, shape (bandwidth, delay, ssc)
-        Hosting capacity [inverters].
+        Hosting capacity [inverters]; ``n_max`` where binding is ``"search
+        limit"`` (then at least ``n_max``).
     binding : ndarray of str, shape (bandwidth, delay, ssc)
-        ``"pll"``, ``"harmonic"`` or ``"power flow"``.
+        ``"pll"``, ``"harmonic"``, ``"power flow"`` or ``"search limit"`` (no
+        limit found up to ``n_max``).
     rating : float
         [W]
     seconds : float
@@ -140,7 +144,7 @@ class WeakGridResult:
     def to_dataset(self):
         """The result as a pvhosting Dataset (archived by the study)."""
         dims3 = ("bandwidth", "Td", "Ssc")
-        code = {"pll": 0, "harmonic": 1, "power flow": 2}
+        code = {"pll": 0, "harmonic": 1, "power flow": 2, "search limit": 3}
         return make_dataset(
             "weak_grid_hosting",
             {"power_flow_limit": (("Ssc",), self.power_flow.astype(float),
@@ -154,9 +158,19 @@ class WeakGridResult:
                                     {"units": "Hz", "long_name": "dq-frame frequency of the "
                                                                  "unstable mode at the PLL limit"}),
              "hosting_capacity": (dims3, self.hosting.astype(float),
-                                  {"units": "1", "long_name": "largest stable feasible count"}),
+                                  {"units": "1", "long_name": "largest stable feasible count",
+                                   "comment": "where at_search_limit is 1 the value is the search "
+                                              "limit n_max: at least that, not a capacity"}),
              "binding": (dims3, np.vectorize(code.get)(self.binding).astype(np.int8),
-                         {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power flow"})},
+                         {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power "
+                          "flow, 3 none up to the search limit n_max",
+                          "flag_values": np.arange(4, dtype=np.int8),
+                          "flag_meanings": "pll harmonic power_flow search_limit"}),
+             "at_search_limit": (dims3, (self.binding == "search limit").astype(np.int8),
+                                 {"units": "1", "long_name": "no limit found up to the search "
+                                  "limit n_max (hosting_capacity is a lower bound)",
+                                  "flag_values": np.array([0, 1], dtype=np.int8),
+                                  "flag_meanings": "below_search_limit at_least_search_limit"})},
             {"Ssc": ("Ssc", self.ssc, {"units": "VA", "long_name": "short-circuit power at the bus"}),
              "Td": ("Td", self.delays, {"units": "s", "long_name": "total digital delay"}),
              "bandwidth": ("bandwidth", self.bandwidths,
@@ -177,7 +191,8 @@ class WeakGridResult:
                         f"| {bw:g} | {td * 1e6:g} | {ssc / 1e6:.3g} | {self.power_flow[s]} | "
                         f"{'-' if np.isnan(h) else f'{h:.2f}'} | "
                         f"{'-' if np.isnan(p) else f'{p:.0f} ({self.channel[b, d, s]})'} | "
-                        f"{self.hosting[b, d, s]} | {self.binding[b, d, s]} |")
+                        f"{count_text(self.hosting[b, d, s], self.n_max)} | "
+                        f"{self.binding[b, d, s]} |")
         return lines
 
 
@@ -239,9 +254,13 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
                     pll[b, d, s], chan[b, d, s], fmode[b, d, s] = n, c, fm
     h_harm = np.where(np.isnan(harm), np.inf, np.floor(harm))[None]
     h_pll = np.where(np.isnan(pll), np.inf, pll - 1)
-    hosting = np.minimum(np.minimum(h_pll, h_harm), pf[None, None, :]).astype(int)
+    lowest = np.minimum(np.minimum(h_pll, h_harm), pf[None, None, :])
     binding = np.where(h_pll < np.minimum(h_harm, pf), "pll",
                        np.where(h_harm <= pf, "harmonic", "power flow")).astype(object)
+    # nothing binds below the search limit: at least n_max, never a capacity of n_max
+    at_limit = lowest >= math.floor(n_max + 1e-9)
+    hosting = np.where(at_limit, math.floor(n_max + 1e-9), lowest).astype(int)
+    binding[at_limit] = "search limit"
     res = WeakGridResult(ssc=ssc, bandwidths=bws, delays=tds, power_flow=pf, harmonic=harm,
                          pll=pll, channel=chan, hosting=hosting, binding=binding,
                          rating=inverter.rating, n_max=n_max, mode_frequency=fmode)
@@ -295,7 +314,8 @@ def report_section(res, inverter, grid) -> list[str]:
     from a (small) study ``res`` and the power-flow limit of ``inverter`` on ``grid``
     (the calibrated grid of the reproduction)."""
     from criteria.dq import feasible_count
-    binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
+    binds = {k: int(np.sum(res.binding == k))
+             for k in ("pll", "harmonic", "power flow", "search limit")}
     n_pf = feasible_count([], inverter.replace(pll=None), grid, 1e6)
     f = res.mode_frequency
     f = f[np.isfinite(f)] if f is not None else np.array([])
@@ -328,7 +348,8 @@ def report_section(res, inverter, grid) -> list[str]:
         for d, td in enumerate(res.delays):
             for s, ssc in enumerate(res.ssc):
                 lines.append(f"| {bw:g} | {td * 1e6:g} | {ssc / 1e6:.3g} | "
-                             f"{res.hosting[b, d, s]} | {res.binding[b, d, s]} |")
+                             f"{count_text(res.hosting[b, d, s], res.n_max)} | "
+                             f"{res.binding[b, d, s]} |")
     return lines + [""]
 
 
@@ -428,7 +449,8 @@ def _cmd_weakgrid(args, plant_loader):
                          examples=not args.no_examples)
     with staged_output(out, "weakgrid", args.overwrite) as tmp:
         names = write_study(res, Path(tmp))
-    binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
+    binds = {k: int(np.sum(res.binding == k))
+             for k in ("pll", "harmonic", "power flow", "search limit")}
     print(f"wrote {out}/: {', '.join(names)}; {res.binding.size} cases, binding limit: "
           + ", ".join(f"{k} {v}" for k, v in binds.items()) + f" ({res.seconds:.1f} s)")
     return 0

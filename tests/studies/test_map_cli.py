@@ -93,3 +93,46 @@ def test_n_max_help_states_the_library_default(command, capsys):
         main([command, "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert f"(default: {N_MAX_DEFAULT:g}, the search limit" in text
+
+
+def test_cells_at_the_search_limit_read_at_least(tmp_path, capsys):
+    """Issue 14: a cell with no boundary up to n_max hosts at least n_max; the archive
+    flags it, the summary and the colour bar say so, never a plain n_max."""
+    from studies import mapfigures
+    out = tmp_path / "lim"
+    assert main(["map", "--axis", "Td=50us:75us:2", "--axis", "Ssc=4MVA:20MVA:2",
+                 "--n-max", "300", "--output", str(out)]) == 0
+    text = capsys.readouterr().out
+    ds = xr.open_dataset(out / "map.nc")
+    inv = Inverter.paper()
+    want = np.zeros((2, 2), dtype=int)
+    for i, td in enumerate([50e-6, 75e-6]):
+        for j, ssc in enumerate([4e6, 20e6]):
+            L = 270.0 ** 2 / ssc / (2 * math.pi * 50)
+            b = critical_counts((), inv.with_delay(td), Grid(L=L), n_max=300)
+            want[i, j] = b.stable_at_start and not b.counts      # stable all the way up
+    assert want.any() and not want.all()
+    assert ds["at_search_limit"].transpose("Td", "Ssc").values.tolist() == want.tolist()
+    assert ds["at_search_limit"].attrs["flag_meanings"] == "below_search_limit at_least_search_limit"
+    assert np.all(ds["hosting_count"].values[ds["at_search_limit"].values == 1] == 300)
+    assert "to at least 300, the search limit" in text
+    fig = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc")
+    cbar = fig.axes[1]
+    assert cbar.get_ylabel().endswith("top: ≥ 300 inverters (search limit)")
+    assert cbar.get_yticklabels()[-1].get_text() == "≥ 300"
+    assert "300" not in [t.get_text() for t in cbar.get_yticklabels()]
+    fig_mw = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc", "hosting_mw")
+    assert fig_mw.axes[1].get_ylabel().endswith("top: ≥ 150 MW (search limit)")
+    ds.close()
+
+
+def test_count_text_and_band_axis_name_the_search_limit():
+    from studies import mapfigures
+    from studies.specs import count_text
+    assert count_text(19, 2000) == "19"
+    assert count_text(2000, 2000) == "at least 2000, the search limit"
+    assert count_text(1000, 1000.0) == "at least 1000, the search limit"
+    ds = xr.Dataset({"stable_low": (("Td", "band"), [[0.0]]), "stable_high": (("Td", "band"), [[40.0]])},
+                    coords={"Td": [75e-6]}, attrs={"n_max": 40.0})
+    fig = mapfigures.plot_bands(ds, "Td")
+    assert fig.axes[0].get_ylabel() == "added inverters N [-], searched up to 40 (search limit)"

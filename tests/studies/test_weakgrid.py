@@ -91,3 +91,29 @@ def test_cli_weakgrid_is_registered(capsys):
     parser = cli.build_parser()
     args = parser.parse_args(["weakgrid", "--output", "x"])
     assert args.command == "weakgrid"
+
+
+def test_search_limit_is_a_lower_bound_not_a_capacity(tmp_path):
+    """Issue 14: where neither the PLL nor the harmonic search finds a boundary up to
+    n_max and the power flow goes further, the hosting capacity is "at least n_max",
+    not n_max."""
+    plant = im.load_plant()
+    inv = plant["inverter"].replace(LT=plant["LT"]).with_delay(75e-6)
+    grid = grid_from_ssc(20e6)
+    # independently: 20 inverters have a power flow (Ssc / 2 / 500 kW), and neither
+    # model loses stability up to 5 inverters
+    assert power_flow_limit(inv, grid) == 20
+    assert len(critical_counts([], inv, grid, n_max=5)) == 0
+    assert len(critical_counts([], inv.with_pll(5.0), grid, n_max=5)) == 0
+    r = weakgrid_study(inv, ssc=[20e6], bandwidths=(5.0,), delays=(75e-6,), n_max=5,
+                       examples=False)
+    assert r.hosting[0, 0, 0] == 5 and r.binding[0, 0, 0] == "search limit"
+    assert "| 5 | 75 | 20 | 20 | - | - | at least 5, the search limit | search limit |" \
+        in r.describe()
+    names = write_study(r, tmp_path)
+    ds = im.open_archive(tmp_path / "weakgrid.nc")
+    assert int(ds["at_search_limit"].values[0, 0, 0]) == 1
+    assert ds["at_search_limit"].attrs["flag_meanings"] == "below_search_limit at_least_search_limit"
+    assert ds["binding"].attrs["flag_meanings"].split()[3] == "search_limit"
+    assert "weakgrid.md" in names
+    assert "at least 5, the search limit" in (tmp_path / "weakgrid.md").read_text()
