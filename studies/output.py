@@ -9,6 +9,14 @@ lists, and only with ``overwrite``; any other file in the directory makes it
 refuse. A symlinked output directory is followed (files go into its target).
 New directories get the user's umask.
 
+Concurrent runs. The commit is exclusive: it holds a claim, the file
+:data:`CLAIM` created with ``O_CREAT | O_EXCL`` (holding the run's process
+id) and removed when the commit ends; a claim whose process no longer exists
+is stale and taken over. A run that finds the claim held refuses ("another
+pvhosting run is writing there"), and so does a run without ``overwrite``
+whose directory received another run's output since it started (each
+manifest carries a unique run id): nothing of either is mixed or lost.
+
 Single files (``sweep``, ``simulate``): :func:`check_output_file` before the
 computing, :func:`atomic_file` to write (temporary file beside the target,
 then ``os.replace``; a symlink is followed, never replaced).
@@ -27,9 +35,11 @@ import signal
 import threading
 from pathlib import Path
 
-__all__ = ["MANIFEST", "prepare_output", "staged_output", "check_output_file", "atomic_file"]
+__all__ = ["MANIFEST", "CLAIM", "prepare_output", "staged_output", "check_output_file",
+           "atomic_file"]
 
 MANIFEST = ".pvhosting-manifest.json"
+CLAIM = ".pvhosting-claim"
 _STAGING = ".pvhosting-staging-"
 
 
@@ -79,7 +89,7 @@ def _foreign(out: Path, ours: set[str]) -> list[str]:
                 dirs.remove(name)
         for name in files:
             rel = (rel_root / name).as_posix()
-            if rel == MANIFEST and rel_root == Path("."):
+            if rel in (MANIFEST, CLAIM) and rel_root == Path("."):
                 continue
             full = Path(root) / name
             if rel not in ours or full.is_symlink():
@@ -112,7 +122,7 @@ def prepare_output(path, overwrite: bool = False) -> Path:
     if not out.is_dir():
         raise ValueError(f"output {_show(user)} exists and is not a directory")
     _writable_dir(out, "output", user)
-    if not any(e for e in out.iterdir() if not e.name.startswith(_STAGING)):
+    if not any(e for e in out.iterdir() if not e.name.startswith(_STAGING) and e.name != CLAIM):
         return user
     ours = _read_manifest(out)
     if ours is None:
@@ -161,11 +171,62 @@ def _commit(stage: Path, out: Path, user: Path, writer: str, old: list[str]) -> 
             for parent in (out / rel).relative_to(out).parents[:-1]:
                 with contextlib.suppress(OSError):
                     (out / parent).rmdir()      # only if empty
-        manifest = {"written_by": f"pvhosting {writer}", "files": new}
+        manifest = {"written_by": f"pvhosting {writer}", "run": secrets.token_hex(8),
+                    "files": new}
         tmp = out / f".{MANIFEST}.{secrets.token_hex(4)}.tmp"
         tmp.write_text(json.dumps(manifest, indent=1) + "\n")
         os.replace(tmp, out / MANIFEST)
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def _manifest_text(out: Path) -> str | None:
+    """The manifest as it is now (None if there is none): which run wrote last."""
+    try:
+        return (out / MANIFEST).read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _claim_owner(path: Path) -> int | None:
+    """Process id recorded in a claim, or None if it cannot be read (yet)."""
+    try:
+        return int(path.read_text().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def _claimed(out: Path, user: Path):
+    """Hold the output's claim (module docstring) for the block, or refuse."""
+    path = out / CLAIM
+    for attempt in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            owner = _claim_owner(path)
+            if attempt == 0 and owner is not None and not _alive(owner):
+                path.unlink(missing_ok=True)            # stale: its run no longer exists
+                continue
+            who = f" (process {owner})" if owner is not None else ""
+            raise ValueError(f"output {_show(user)}: another pvhosting run{who} is writing there; "
+                             "nothing was written, run again when it has finished") from None
+    try:
+        os.write(fd, f"{os.getpid()}\n".encode())
+        os.close(fd)
+        yield
+    finally:
+        path.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
@@ -187,12 +248,16 @@ def staged_output(out, writer: str, overwrite: bool = False):
     user = Path(out)
     prepare_output(user, overwrite)
     real = user.resolve()
+    before = _manifest_text(real)
     created = not real.exists()
     mask = _umask()
     try:
         if created:
-            real.mkdir()
-            real.chmod(0o777 & ~mask)
+            try:
+                real.mkdir()
+                real.chmod(0o777 & ~mask)
+            except FileExistsError:             # another run made it meanwhile
+                created = False
         stage = real / f"{_STAGING}{secrets.token_hex(6)}"
         stage.mkdir()
     except OSError as exc:
@@ -202,7 +267,12 @@ def staged_output(out, writer: str, overwrite: bool = False):
         raise ValueError(f"output {_show(user)} cannot be created ({exc.strerror})") from None
     try:
         yield stage
-        _commit(stage, real, user, writer, _read_manifest(real) or [])
+        with _claimed(real, user):
+            if not overwrite and _manifest_text(real) != before:
+                raise ValueError(f"output {_show(user)}: another pvhosting run has written there "
+                                 "since this one started; its files are kept and nothing was "
+                                 "written (pass --overwrite to replace them)")
+            _commit(stage, real, user, writer, _read_manifest(real) or [])
     except BaseException as exc:
         shutil.rmtree(stage, ignore_errors=True)
         if created:

@@ -136,3 +136,28 @@ def test_count_text_and_band_axis_name_the_search_limit():
                     coords={"Td": [75e-6]}, attrs={"n_max": 40.0})
     fig = mapfigures.plot_bands(ds, "Td")
     assert fig.axes[0].get_ylabel() == "added inverters N [-], searched up to 40 (search limit)"
+
+
+def test_two_map_runs_into_one_new_directory(tmp_path):
+    """Issue 14: two ``pvhosting map`` processes started together into one new output
+    directory: one writes it, the other exits 2 with one line naming the directory (it
+    refuses at its commit, or, if the first has finished already, before computing)."""
+    import subprocess
+    import sys
+    out = tmp_path / "m"
+    cmd = [sys.executable, "-c", "import sys; from studies.cli import main; "
+           "sys.exit(main(sys.argv[1:]))", "map", "--axis", "Td=60us:82.5us:3",
+           "--axis", "Ssc=4MVA:20MVA:3", "--output", str(out)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    res = [(p.wait(120), p.stdout.read(), p.stderr.read()) for p in procs]
+    for p in procs:
+        p.stdout.close()
+        p.stderr.close()
+    assert sorted(r[0] for r in res) == [0, 2], res
+    err = next(e for rc, _, e in res if rc == 2).strip()
+    assert len(err.splitlines()) == 1 and str(out) in err, err
+    assert "another pvhosting run" in err or "earlier pvhosting output" in err
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted([".pvhosting-manifest.json", "bands.png", "hosting_inverters.png",
+                            "hosting_mw.png", "map.nc"]), names

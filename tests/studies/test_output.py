@@ -159,3 +159,59 @@ def test_single_file_checks_and_atomic_write(tmp_path):
         check_output_file(tmp_path / "missing" / "x.png")
     with pytest.raises(ValueError, match="is a directory"):
         check_output_file(tmp_path)
+
+
+def _concurrent_run(out, name, barrier, results):
+    """One run of two: stage a file, wait until the other has staged too, then commit."""
+    try:
+        with staged_output(out, "test") as stage:
+            (stage / f"{name}.txt").write_text(name)
+            (stage / "shared.txt").write_text(name)
+            barrier.wait(timeout=30)
+        results.put((name, "ok"))
+    except ValueError as exc:
+        results.put((name, str(exc)))
+
+
+@pytest.mark.parametrize("stagger", [0.0, 0.3])
+def test_two_processes_into_one_new_directory(tmp_path, stagger):
+    """Issue 14: two runs into the same new output directory at once; both used to
+    succeed, the later replacing the earlier without --overwrite. Now one commits and
+    the other refuses in one line naming the directory; nothing is mixed or left over."""
+    import multiprocessing
+    import time
+    ctx = multiprocessing.get_context("fork")
+    out = tmp_path / "res"
+    barrier, results = ctx.Barrier(2), ctx.Queue()
+    procs = []
+    for name in ("a", "b"):
+        procs.append(ctx.Process(target=_concurrent_run, args=(out, name, barrier, results)))
+        procs[-1].start()
+        time.sleep(stagger)
+    for p in procs:
+        p.join(60)
+        assert p.exitcode == 0
+    got = dict(results.get(timeout=5) for _ in procs)
+    winners = [n for n, r in got.items() if r == "ok"]
+    assert len(winners) == 1, got
+    (loser,) = set(got) - set(winners)
+    msg = got[loser]
+    assert str(out) in msg and "another pvhosting run" in msg and "\n" not in msg
+    w = winners[0]
+    assert _entries(out) == [MANIFEST, f"{w}.txt", "shared.txt"]
+    assert (out / "shared.txt").read_text() == w
+    assert json.loads((out / MANIFEST).read_text())["files"] == [f"{w}.txt", "shared.txt"]
+
+
+def test_stale_claim_is_taken_over_and_a_live_one_refuses(tmp_path):
+    from studies.output import CLAIM
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / CLAIM).write_text("999999999\n")                 # no such process
+    _write(out, {"r.md": "x"})
+    assert _entries(out) == [MANIFEST, "r.md"]
+    (out / CLAIM).write_text(f"{os.getppid()}\n")           # a live process holds it
+    with pytest.raises(ValueError, match=r"another pvhosting run \(process \d+\) is writing there"):
+        _write(out, {"r.md": "y"}, overwrite=True)
+    assert (out / "r.md").read_text() == "x"
+    (out / CLAIM).unlink()
