@@ -47,13 +47,18 @@ from impedance.inverter import characteristic_parts, grid_impedance
 from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
 from .options import check_options
-from .population import check_count, check_feeders, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
            "stable_counts", "modulus_margins", "delay_limit", "METHODS"]
 
 TWO_PI = 2 * np.pi
+
+#: Why method 'sampled' refuses class feeders.
+SAMPLED_FEEDERS = ("method 'sampled' cannot represent class feeders: its sampled-data model has "
+                   "every class directly on the bus, and feeders with nonzero L or R were given; "
+                   "use method='nyquist' or method='poles' for feeders")
 
 #: Stability methods: name -> what it is.
 METHODS = {
@@ -231,9 +236,8 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
         raise ValueError(f"n_max must be positive, got {n_max!r}")
     check_delay_model(delay)
     feeders = check_feeders(feeders, len(base) + 1)
-    if feeders is not None and method != "nyquist":
-        raise ValueError(f"method {method!r} cannot represent class feeders (its model has the "
-                         "classes on one bus); use method='nyquist' for feeders")
+    if feeders is not None and method == "sampled":
+        raise ValueError(SAMPLED_FEEDERS)
     return base, n_max, feeders
 
 
@@ -324,7 +328,8 @@ def _candidates(method, base, added, grid, delay, n_max, options, feeders=None):
         return _q_crossings(base, added, grid, delay, n_max, feeders)
     if method == "poles":
         from .poles import pole_critical_counts
-        return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max))
+        return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max,
+                                         feeders=feeders))
     from .sampled import sampled_critical_counts
     return list(sampled_critical_counts(base, added, grid, n_max=n_max, **options))
 
@@ -407,11 +412,11 @@ def _verdicts(method, base, added, grid, delay, counts, options, feeders=None):
         return _nyquist_stability(invs, grid, delay, rows, fd)
     from .stability import is_stable
     return np.array([is_stable(list(zip(invs, row)), grid, method=method, delay=delay,
-                               **options).stable for row in rows])
+                               feeders=fd, **options).stable for row in rows])
 
 
 def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                    delay: str = "exact", n_max: float = 2000, feeders=None,
+                    delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                     **options) -> Boundaries:
     """Counts of ``added`` inverters at which the plant's stability changes.
 
@@ -442,12 +447,14 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         Delay model (``"poles"`` needs a Pade model; ``"sampled"`` needs
         ``"exact"``, it represents the delay itself).
     n_max : float, default 2000
-        Largest count considered, at most ``COUNT_MAX`` (1e6).
+        Largest count considered (the search limit,
+        :data:`criteria.population.N_MAX_DEFAULT`), at most ``COUNT_MAX`` (1e6).
     feeders : sequence of (Grid or None), optional
         One per class: the base classes in the order given, then the added
         class last (``len(base) + 1``). Each is a series ``R + s L`` between
-        that class and the bus, shared by its inverters. Only
-        ``method="nyquist"`` can represent them (ValueError otherwise).
+        that class and the bus, shared by its inverters. ``method="nyquist"``
+        and ``"poles"`` represent them; ``"sampled"`` refuses them
+        (ValueError).
     **options
         Passed to the method: ``Ts`` [s] and ``discretization`` for
         ``"sampled"``, ``u_grid_rms`` [V], ``f1`` [Hz] and ``tol`` for classes
@@ -617,7 +624,7 @@ def _last_integer_below(x: float) -> int:
 
 
 def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                  delay: str = "exact", n_max: float = 2000, feeders=None,
+                  delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                   margin: float | None = None, **options) -> StableRanges:
     """Integer ranges of ``added`` counts that keep the plant stable, as the paper
     prints them (Tables II-IV), from :func:`critical_counts` (same parameters;
