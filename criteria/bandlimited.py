@@ -92,6 +92,7 @@ _ARC_PHASE_TOL = np.pi / 3  # the phase either side of a pole within this of k p
 DECIMATED_SCALE = 3.0
 _SCALE = {1: 1.0, 2: DECIMATED_SCALE}
 _POLE_RTOL = 1e-9
+_OP_UNITS = {"P": "W", "Q": "var", "U": "V rms", "count": "inverters"}
 _MAX_ROUNDS = 10
 _MAX_POINTS = 400_000
 _EDGE_FRACTION = 0.1        # the band edge region (fraction of the log band) for settling
@@ -802,6 +803,12 @@ class BandLoop:
                 out.append(f"class {i} ({type(c).__name__}) " + (
                     "is taken as stable on its own: open_loop_rhp_poles not given, P = 0 assumed"
                     if P is None else f"has P = {P} open-loop RHP poles, as given"))
+        for i, (c, n) in enumerate(zip(self.classes, counts_row)):
+            op = getattr(c, "operating_point", None)
+            if n > 0 and op:
+                at = ", ".join(f"{k} = {v:g} {_OP_UNITS.get(k, '')}".rstrip() for k, v in op.items())
+                out.append(f"class {i} was scanned at one operating point ({at}): every one of "
+                           f"its {n:g} units is assumed at that point")
         if getattr(self.grid_port, "open_loop_rhp_poles", 0) is None:
             out.append("the grid scan is taken as having no RHP poles (P = 0 assumed)")
         lo, hi = self.band

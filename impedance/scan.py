@@ -86,7 +86,8 @@ class Scan:
         count: each pole ``p`` appears at ``p - j w1`` and ``p + j w1``);
         ``None``: unknown (criteria state their assumption, usually 0).
     operating_point : mapping, optional
-        Where the element was scanned (metadata; no criterion reads it): any
+        Where the element was scanned (metadata; band-limited verdicts state
+        that every unit of a class is assumed at that point): any
         of ``P`` [W], ``Q`` [var], ``U`` [V rms, phase-to-neutral] and
         ``count`` [-] (:data:`OPERATING_POINT_FIELDS`); kept read-only.
 

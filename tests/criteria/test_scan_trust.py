@@ -139,3 +139,12 @@ def test_decimated_model_scans_are_right_or_undecided(seed):
                 dense_undecided += step == 1 and v.stable is None
     assert wrong == []
     assert dense_undecided == 0
+
+
+def test_a_scan_at_one_operating_point_says_every_unit_is_assumed_there():
+    f = np.geomspace(1, 2e4, 3000)
+    sc = Scan(f, Scan.from_model(INV, f).values, "admittance", "siso",
+              operating_point={"P": 500e3, "Q": 0.0, "U": 270 / np.sqrt(3), "count": 1})
+    b = critical_counts([], sc, GRID)
+    said = [a for a in b.assumptions if "operating point" in a]
+    assert said and "P = 500000 W" in said[0] and "every one of its 1 units" in said[0]
