@@ -779,7 +779,7 @@ class BandLoop:
         out = list(self.static_reasons)
         f = r["frequency"]
         bad = r["unresolved"][row]
-        if bad.any():
+        if bad.any() and not self.static_reasons:
             lo, hi = _runs(f, bad)[0]
             i = int(np.argmin(np.where(bad, r["slack"][row], np.inf)))
             k = int(np.argmin(np.abs(1 + r["loci"][row, i]) - r["delta"][row, i]))

@@ -171,6 +171,7 @@ class BatchBoundaries:
     undecided_reasons: tuple = ()
     within_band: tuple = ()
     assumes_P0: tuple = ()
+    frames: tuple = ()
 
     def __len__(self):
         return self.counts.shape[0]
@@ -195,6 +196,8 @@ class BatchBoundaries:
             kw["undecided_reasons"] = tuple(self.undecided_reasons[i])
             kw["within_band"] = bool(self.within_band[i])
             kw["assumes_P0"] = bool(self.assumes_P0[i])
+        if self.frames and self.frames[i]:
+            kw["frame"] = self.frames[i]
         return Boundaries(**kw)
 
 
@@ -847,7 +850,7 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
         "by the band-limited crossing count, and the counts where the data do not decide "
         "found by the same verdict",)
     extra = dict(band=(lo, hi), assumptions=assumptions, undecided=(), reasons=(),
-                 within_band=False, assumes_P0=loop.assumes_P0(row))
+                 within_band=False, assumes_P0=loop.assumes_P0(row), frame=loop.frame)
     if top <= 0:
         return dict(counts=[], freqs=[], stable0=False, cands=[], recs=tuple(recs), above=above,
                     note="", **extra)
@@ -898,7 +901,8 @@ def _solve_band(probs, delay: str) -> BatchBoundaries:
                            undecided=tuple(o["undecided"] for o in out),
                            undecided_reasons=tuple(o["reasons"] for o in out),
                            within_band=tuple(o["within_band"] for o in out),
-                           assumes_P0=tuple(o["assumes_P0"] for o in out))
+                           assumes_P0=tuple(o["assumes_P0"] for o in out),
+                           frames=tuple(o["frame"] for o in out))
 
 
 def _merge(n: int, parts, delay: str) -> BatchBoundaries:
@@ -914,7 +918,7 @@ def _merge(n: int, parts, delay: str) -> BatchBoundaries:
         arrays[name] = a
     stable0, n_max, above = np.zeros(n, dtype=bool), np.zeros(n), np.full(n, np.inf)
     alone, notes, bands, assum = [()] * n, [""] * n, [None] * n, [()] * n
-    und, why, within, p0 = [()] * n, [()] * n, [False] * n, [False] * n
+    und, why, within, p0, frames = [()] * n, [()] * n, [False] * n, [False] * n, [""] * n
     for idx, r in parts:
         for k, i in enumerate(idx):
             stable0[i], n_max[i] = r.stable_at_start[k], r.n_max[k]
@@ -926,9 +930,11 @@ def _merge(n: int, parts, delay: str) -> BatchBoundaries:
             if r.undecided:
                 und[i], why[i] = r.undecided[k], r.undecided_reasons[k]
                 within[i], p0[i] = r.within_band[k], r.assumes_P0[k]
+            if r.frames:
+                frames[i] = r.frames[k]
     return BatchBoundaries(stable_at_start=stable0, unstable_alone=tuple(alone), n_max=n_max,
                            delay=delay, method="nyquist", notes=tuple(notes),
                            unstable_above=above, bands=tuple(bands), assumptions=tuple(assum),
                            undecided=tuple(und), undecided_reasons=tuple(why),
-                           within_band=tuple(within), assumes_P0=tuple(p0),
+                           within_band=tuple(within), assumes_P0=tuple(p0), frames=tuple(frames),
                            **arrays)

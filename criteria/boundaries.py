@@ -183,6 +183,9 @@ class Boundaries:
     assumes_P0 : bool
         A scanned class or grid of unknown open-loop RHP pole count was taken
         as stable on its own (``P = 0``).
+    frame : str
+        ``"dq"`` when the crossing ``frequencies`` are in the dq frame (dq
+        scans: a stationary-frame crossing at ``f`` appears at ``|f - f1|``).
     """
     counts: tuple
     frequencies: tuple
@@ -202,6 +205,7 @@ class Boundaries:
     undecided_reasons: tuple = ()
     within_band: bool = False
     assumes_P0: bool = False
+    frame: str = "siso"
 
     @property
     def decided(self) -> bool:
@@ -598,8 +602,9 @@ class StableRanges:
                 f"{c:.2f} @ {f:.1f} Hz dq, {ch}" for c, f, ch in
                 zip(b.counts, b.frequencies, b.channels)) + ")"
         elif b.counts:
+            dq = " dq" if b.frame == "dq" else ""
             text += " (boundaries " + ", ".join(
-                f"{c:.2f} @ {f:.1f} Hz" for c, f in zip(b.counts, b.frequencies)) + ")"
+                f"{c:.2f} @ {f:.1f} Hz{dq}" for c, f in zip(b.counts, b.frequencies)) + ")"
         return text
 
 
