@@ -413,4 +413,5 @@ def _cmd_atlas(args, plant_loader):
           + (f"; {figures.band_text(band)}, band-limited verdicts" if band else ""))
     if b.note:
         print(f"note: {b.note}")
-    return 0
+    from .specs import UNDECIDED_STATUS
+    return UNDECIDED_STATUS if b.note.startswith("undecided") else 0
