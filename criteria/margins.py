@@ -220,6 +220,12 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     """
     from .population import check_feeders
     pop = check_population(population, ports=True)
+    from .dq import has_pll
+    if has_pll(pop):
+        raise ValueError("margins of a class with a PLL, a dc-link loop or voltage feed-forward "
+                         "need its dq model at an operating point: pass "
+                         "impedance.dq_model.dq_port(inverter, operating_point) as the class "
+                         "(its siso admittance would silently drop the PLL)")
     fd = check_feeders(feeders, len(pop))
     keep = [k for k, (_, n) in enumerate(pop) if n > 0]
     classes = [pop[k][0] for k in keep]

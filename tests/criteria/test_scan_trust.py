@@ -148,3 +148,10 @@ def test_a_scan_at_one_operating_point_says_every_unit_is_assumed_there():
     b = critical_counts([], sc, GRID)
     said = [a for a in b.assumptions if "operating point" in a]
     assert said and "P = 500000 W" in said[0] and "every one of its 1 units" in said[0]
+
+
+def test_margins_refuse_to_drop_a_pll():
+    """margins() of a PLL class used to return the siso margins of the inverter
+    without its PLL; it now says how to give the dq model."""
+    with pytest.raises(ValueError, match="dq_port"):
+        margins([(INV.with_pll(20.0), 5)], GRID)
