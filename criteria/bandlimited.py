@@ -93,7 +93,8 @@ DECIMATED_SCALE = 3.0
 _SCALE = {1: 1.0, 2: DECIMATED_SCALE}
 _POLE_RTOL = 1e-9
 _OP_UNITS = {"P": "W", "Q": "var", "U": "V rms", "count": "inverters"}
-_MAX_ROUNDS = 10
+_MAX_ROUNDS = 6
+_SPLIT = 4                  # pieces each refined interval is split into per round
 _MAX_POINTS = 400_000
 _EDGE_FRACTION = 0.1        # the band edge region (fraction of the log band) for settling
 _SETTLED_PHASE = np.pi / 4
@@ -496,23 +497,31 @@ class BandLoop:
         who = flag[:, idx]                                            # (R, W) rows asking
         new = []
         total = 0
+        K = _SPLIT
         for _ in range(_MAX_ROUNDS):
             ok = fb - fa > 1e-12 * fb
             fa, fb, ea, eb, who = fa[ok], fb[ok], ea[:, ok], eb[:, ok], who[:, ok]
-            if not fa.size or total + fa.size > _MAX_POINTS:
+            W = fa.size
+            if not W or total + (K - 1) * W > _MAX_POINTS:
                 break
-            m = np.sqrt(fa * fb)
+            # K - 1 points splitting each interval geometrically into K pieces
+            m = (fa[:, None] * (fb / fa)[:, None] ** (np.arange(1, K) / K)[None, :]).ravel()
             resp = self._evaluate(m)
             em = _eigs(self._ratio(resp[0][0], resp[1][0], self._zf_like(resp), counts))
-            new.append((m, resp, who))
+            wm = np.repeat(who, K - 1, axis=1)
+            new.append((m, resp, wm))
             total += m.size
-            left = np.any(_step(ea, em) > REFINE_STEP, axis=2) & who
-            right = np.any(_step(em, eb) > REFINE_STEP, axis=2) & who
-            lk, rk = left.any(axis=0), right.any(axis=0)
-            fa, fb = np.concatenate([fa[lk], m[rk]]), np.concatenate([m[lk], fb[rk]])
-            ea = np.concatenate([ea[:, lk], em[:, rk]], axis=1)
-            eb = np.concatenate([em[:, lk], eb[:, rk]], axis=1)
-            who = np.concatenate([left[:, lk], right[:, rk]], axis=1)
+            em = em.reshape(R, W, K - 1, -1)
+            ends_a = np.concatenate([ea[:, :, None], em], axis=2)          # (R, W, K, n)
+            ends_b = np.concatenate([em, eb[:, :, None]], axis=2)
+            fm = m.reshape(W, K - 1)
+            fa_k = np.concatenate([fa[:, None], fm], axis=1)                 # (W, K)
+            fb_k = np.concatenate([fm, fb[:, None]], axis=1)
+            flag = np.any(_step(ends_a, ends_b) > REFINE_STEP, axis=3) & who[:, :, None]
+            keep = flag.any(axis=0)                                          # (W, K)
+            fa, fb = fa_k[keep], fb_k[keep]
+            ea, eb = ends_a[:, keep], ends_b[:, keep]
+            who = flag[:, keep]
         own = np.ones((R, f.size), dtype=bool)
         if not new:
             return f, Yr, Zgr, Zf, d, own
