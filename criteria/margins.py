@@ -279,8 +279,9 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
         notes.append("phase_margin: no locus crosses the unit circle in the band")
     pas = []
     names = [f"class {k}" for k in keep] + ["grid"]
-    fp = loop.frequency                   # the ports' own points (no refinement needed)
-    for name, V in zip(names, list(loop.Y) + [loop.Zg]):
+    fp = loop.samples                     # the data's own samples (no interpolated point)
+    at = np.searchsorted(loop.frequency, fp)
+    for name, V in zip(names, list(loop.Y[:, at]) + [loop.Zg[at]]):
         nu = _passivity_index(V)
         j = int(np.argmin(nu))
         pas.append(PortPassivity(name, fp, nu, _bands(fp, nu), float(nu[j]), float(fp[j])))

@@ -126,13 +126,15 @@ def test_nyquist_atlas_of_band_limited_verdicts(scanned, tmp_path, monkeypatch):
 def test_atlas_cli_with_scans(tmp_path, capsys):
     scan = write_scan(Scan.from_model(ADDED, np.geomspace(1.0, 2e4, 3000)), tmp_path / "add.csv")
     out = tmp_path / "atlas"
-    assert main(["atlas", "--base", "67.5us:8", "--add-scan", str(scan), "--output", str(out)]) == 0
+    # 3,000 samples leave N = 700 (0.3 from the upper boundary) undecided: exit status 3
+    assert main(["atlas", "--base", "67.5us:8", "--add-scan", str(scan), "--output", str(out)]) == 3
     text = capsys.readouterr().out
     assert sorted(p.name for p in out.glob("*.png")) == ["bode_atlas.png", "nyquist_atlas.png"]
     assert "scan band 1..20000 Hz, band-limited verdicts" in text and "no root locus" in text
     # the model path's boundaries (the help's example: 18.07 and 699.74) within 0.05
     counts = [float(x) for x in text.split("boundaries ")[1].split(";")[0].split(", ")]
     np.testing.assert_allclose(counts, [18.07, 699.74], atol=0.05)
+    assert "note: undecided for 699" in text
 
 
 def test_atlas_cli_scan_errors(tmp_path, capsys):
