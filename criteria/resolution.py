@@ -28,6 +28,8 @@ that was not declared in ``axis_poles``.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 __all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "suspected_axis_poles"]
@@ -96,16 +98,31 @@ def _decimated(scan):
                       scan.axis_poles, scan.open_loop_rhp_poles)
 
 
+_READINGS = weakref.WeakKeyDictionary()      # a scan is immutable: its readings once
+
+
 def readings(port) -> tuple:
     """``(stated, cartesian, decimated)`` views of ``port`` (module docstring).
 
     A model port is returned three times (it is exact); a scan with fewer than
     :data:`MIN_SAMPLES` samples has ``None`` as its decimated reading (its
-    resolution cannot be measured).
+    resolution cannot be measured). A scan's readings are built once.
     """
     if not is_data(port):
         return (port, port, port)
-    return (port, CartesianReading(port), _decimated(port))
+    try:
+        return _READINGS[port]
+    except (KeyError, TypeError):
+        pass
+    out = (port, CartesianReading(port), _decimated(port))
+    try:
+        _READINGS[port] = out
+    except TypeError:                           # not weak-referenceable: not cached
+        pass
+    return out
+
+
+_SUSPECTED = weakref.WeakKeyDictionary()
 
 
 def suspected_axis_poles(scan, declared=(), phase_step: float = 0.6 * np.pi,
@@ -124,6 +141,20 @@ def suspected_axis_poles(scan, declared=(), phase_step: float = 0.6 * np.pi,
     tuple of float
         Geometric centres [Hz] of the suspicious intervals (or the sample).
     """
+    key = (tuple(declared), phase_step, growth)
+    try:
+        return _SUSPECTED[scan][key]
+    except (KeyError, TypeError):
+        pass
+    out = _suspected(scan, declared, phase_step, growth)
+    try:
+        _SUSPECTED.setdefault(scan, {})[key] = out
+    except TypeError:
+        pass
+    return out
+
+
+def _suspected(scan, declared, phase_step, growth) -> tuple:
     f = scan.frequency
     n = f.size
     if n < 4:
