@@ -7,6 +7,11 @@ absolute counts (the printed integers are all rounded to about one
 inverter), and then use that single grid, unchanged, to predict Tables III
 and IV: an out-of-sample check. The Td = 0 row is excluded because no
 delay model gives any instability at Td = 0 (see the report).
+
+Cost: Table II has no base plant, and on a lossless grid its boundaries scale
+exactly as ``1/L`` (:func:`_scaled_costs`), so the inductance search needs one
+solve per stage (coarse scan, bracket) instead of one per trial; the
+resistance search solves the six boundaries of each trial as one batch.
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from criteria import critical_counts
+from criteria.batch import BoundaryProblem, solve_boundaries
+from criteria.dq import has_pll
+from criteria.population import COUNT_MAX, N_MAX_DEFAULT
 from impedance import Grid
 
 __all__ = ["Calibration", "calibrate_grid", "boundary_pair"]
@@ -52,17 +60,66 @@ class Calibration:
 def boundary_pair(problem, grid, method="nyquist", delay="exact", **options):
     """The first two critical counts of a problem (NaN where there are fewer)."""
     b = critical_counts(problem.base, problem.added, grid, method=method, delay=delay, **options)
-    c = list(b.counts) + [np.nan, np.nan]
-    return np.array(c[:2]), b
+    return _pair(b.counts), b
 
 
-def _residuals(problems, grid, method, delay, options):
+def _pair(counts, scale=1.0, n_max=N_MAX_DEFAULT):
+    """The first two of ``counts * scale`` up to ``n_max`` (NaN where there are fewer)."""
+    c = [x * scale for x in counts if x * scale <= n_max] + [np.nan, np.nan]
+    return np.array(c[:2])
+
+
+def _solve(problems, grids, method, delay, options, n_max=N_MAX_DEFAULT):
+    """Boundaries of every problem on every grid, ``[grid][problem]``: Nyquist as one
+    batch of all of them (:func:`criteria.batch.solve_boundaries`, which judges many
+    problems at once), other methods one :func:`criteria.critical_counts` each."""
+    P = len(problems)
+    if method == "nyquist" and not options and \
+            not has_pll([c for p in problems for c in ((p.added, 1.0),) + tuple(p.base)]):
+        batch = solve_boundaries([BoundaryProblem(p.base, p.added, g, None, n_max)
+                                  for g in grids for p in problems], delay=delay)
+        flat = [batch.boundaries(i) for i in range(len(batch))]
+    else:
+        flat = [critical_counts(p.base, p.added, g, method=method, delay=delay, n_max=n_max,
+                                **options) for g in grids for p in problems]
+    return [flat[k * P:(k + 1) * P] for k in range(len(grids))]
+
+
+def _residuals_of(problems, pairs):
     out = []
-    for p in problems:
-        pair, _ = boundary_pair(p, grid, method, delay, **options)
+    for p, pair in zip(problems, pairs):
         pair = np.where(np.isnan(pair), 1e4, pair)       # a missing boundary is a large miss
         out += [pair[0] - p.paper_lower, pair[1] - p.paper_upper]
     return np.array(out)
+
+
+def _residuals(problems, grid, method, delay, options):
+    b = _solve(problems, [grid], method, delay, options)[0]
+    return _residuals_of(problems, [_pair(x.counts) for x in b])
+
+
+def _scaled_costs(problems, L_ref, L_max, method, delay, options):
+    """``cost(log L)`` on lossless grids ``L <= L_max`` from one solve at ``L_ref``, or None.
+
+    With no base class and no PLL, the loop (continuous or sampled) depends on the
+    added count ``N`` and a lossless grid ``L`` only through ``N L``: the bus voltage
+    is ``N L/L2'`` times the capacitor voltage over ``1 + N L/L2'`` (``L2' = L2 + LT``),
+    and eq. 15 is ``q = -1/(Y_pv j w L)``. So the boundaries at ``L`` are those at
+    ``L_ref`` times ``L_ref/L``, the crossing frequencies unchanged. Not so for a
+    class unstable alone (its limit of one inverter does not scale): then None.
+    """
+    if any(p.base or has_pll([(p.added, 1.0)]) for p in problems):
+        return None
+    n_top = min(N_MAX_DEFAULT * L_max / L_ref, COUNT_MAX)
+    ref = _solve(problems, [Grid(L=L_ref)], method, delay, options, n_max=n_top)[0]
+    if any(b.unstable_alone or np.isfinite(b.unstable_above) for b in ref):
+        return None
+
+    def cost(logL):
+        scale = L_ref / float(np.exp(logL))
+        r = _residuals_of(problems, [_pair(b.counts, scale) for b in ref])
+        return float(np.sum(r**2))
+    return cost
 
 
 def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay: str = "exact",
@@ -99,11 +156,23 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
             and (start.method, start.delay) == (method, delay):
         x_L = float(np.log(start.grid.L))
     else:
-        # coarse scan first: the cost is not convex far from the optimum
+        # coarse scan first: the cost is not convex far from the optimum; all 41 grids at
+        # once (one solve, scaled, or one batch)
         grid_logs = np.linspace(lo, hi, 41)
-        first = grid_logs[int(np.argmin([cost_L(x) for x in grid_logs]))]
+        coarse = _scaled_costs(problems, L_range[1], L_range[1], method, delay, options)
+        if coarse is not None:
+            costs = [coarse(x) for x in grid_logs]
+        else:
+            sols = _solve(problems, [Grid(L=float(np.exp(x))) for x in grid_logs], method,
+                          delay, options)
+            costs = [float(np.sum(_residuals_of(problems, [_pair(b.counts) for b in s])**2))
+                     for s in sols]
+        first = grid_logs[int(np.argmin(costs))]
         step = grid_logs[1] - grid_logs[0]
-        x_L = minimize_scalar(cost_L, bounds=(first - step, first + step), method="bounded",
+        # the bracket from one solve near its middle where the boundaries scale
+        fine = _scaled_costs(problems, float(np.exp(first)), float(np.exp(first + step)),
+                             method, delay, options) or cost_L
+        x_L = minimize_scalar(fine, bounds=(first - step, first + step), method="bounded",
                               options={"xatol": 1e-7}).x
     grid = Grid(L=float(np.exp(x_L)))
     if fit_R:
