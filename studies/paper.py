@@ -256,8 +256,12 @@ def _run_reproduction(plant_path, variants, progress) -> Reproduction:
         t = time.perf_counter()
         _progress(progress, "time-domain validation: one inverter inside and outside each "
                             "sampled boundary")
+        # the Nyquist verdicts next to each boundary from the boundaries computed above
+        nyq_key = Variant("calibrated", "nyquist", "exact").key
+        nyq = boundaries.get(nyq_key) if _problems_for(problems, LT["calibrated"]) == problems \
+            else None
         validation, _ = validation_study(problems, boundaries[sampled_key], grids["calibrated"],
-                                         1 / f_s, duration=2.0)
+                                         1 / f_s, duration=2.0, nyquist_boundaries=nyq)
         timings["validation"] = time.perf_counter() - t
 
     t = time.perf_counter()

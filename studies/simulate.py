@@ -110,8 +110,18 @@ def boundary_neighbours(boundaries, n_max=2000, spread=0.08):
     return out
 
 
+def _stable_by_boundaries(b, n: float):
+    """The verdict at ``n`` added read from Boundaries ``b`` (stability alternates at each
+    boundary from ``b.stable_at_start``), or None where ``b`` does not decide it (a note,
+    undecided counts, ``n`` within 1e-6 of a boundary or outside the search)."""
+    top = min(b.n_max, b.unstable_above, b.feasible_up_to)
+    if b.note or b.undecided or not 0 < n <= top or any(abs(n - c) <= 1e-6 for c in b.counts):
+        return None
+    return bool(b.stable_at_start) != (sum(c < n for c in b.counts) % 2 == 1)
+
+
 def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progress=None,
-                     keep=()):
+                     keep=(), nyquist_boundaries=None):
     """Simulate each problem one inverter inside and outside each sampled boundary.
 
     The simulation is :func:`impedance.circuit_sim.circuit_run` (circuit ODEs
@@ -130,6 +140,10 @@ def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progr
         Simulated time per run [s].
     keep : collection of int
         Indices of problems whose runs are returned too.
+    nyquist_boundaries : list of criteria.Boundaries, optional
+        ``method="nyquist"``, exact-delay boundaries of the same problems on ``grid``:
+        the Nyquist verdicts are read from them instead of judged again (a count
+        they do not decide is judged).
 
     Returns
     -------
@@ -146,7 +160,10 @@ def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progr
         for name, c, n, offset in boundary_neighbours(b):
             pop = list(p.base) + [(p.added, float(n))]
             run = circuit_run(pop, grid, Ts, duration)
-            ny = is_stable(pop, grid).stable
+            ny = None if nyquist_boundaries is None else \
+                _stable_by_boundaries(nyquist_boundaries[i], float(n))
+            if ny is None:
+                ny = is_stable(pop, grid).stable
             sv = is_stable(pop, grid, method="sampled", Ts=Ts)
             rows.append(ValidationRow(
                 label=p.label, bound=name, count=n, boundary=c, offset=offset,

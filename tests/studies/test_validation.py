@@ -89,3 +89,15 @@ def test_full_reproduction_writes_figures_and_archives(tmp_path):
     assert "calibrated:sampled:exact" in list(ds.variant.values)
     h = open_archive(out / "archives" / "hosting.nc")
     assert h["Td"].attrs["units"] == "s"
+
+
+def test_nyquist_verdicts_read_from_boundaries_equal_judged_ones():
+    from criteria import is_stable
+    from studies.simulate import _stable_by_boundaries
+    grid = Grid(L=38e-6)
+    for p in paper_problems(Inverter.paper(), include_zero_delay=False)[::4]:
+        b = critical_counts(p.base, p.added, grid)
+        for n in sorted({1, 2, 5} | {int(c) + d for c in b.counts for d in (0, 1)}):
+            got = _stable_by_boundaries(b, float(n))
+            if got is not None:
+                assert got == is_stable(list(p.base) + [(p.added, float(n))], grid).stable, (p, n)
