@@ -336,11 +336,34 @@ def _population(base, added, n, feeders):
     return [full[k] for k in keep], fd
 
 
+_FEASIBLE = {}      #: feasible_count by what the power flow depends on (bounded below)
+
+
 def feasible_count(base, added: Inverter, grid: Grid, n_max: float, feeders=None,
                    u_grid_rms: float = U_GRID_RMS, f1: float = 50.0) -> float:
     """Largest count of ``added`` (beside ``base``) whose power flow exists, to 1e-6
     inverters relative (:func:`impedance.operating_point`); ``inf`` when every count
-    up to ``n_max`` is feasible, 0 when not even the base alone is."""
+    up to ``n_max`` is feasible, 0 when not even the base alone is.
+
+    The power flow depends on the classes only through their set-points ``P``, ``Q``
+    (not on the delay or the PLL), so the result is kept for the next search of the
+    same set-points, counts and grid (a study over delays and PLL bandwidths)."""
+    key = None
+    if all(isinstance(c, Inverter) for c, _ in list(base) + [(added, 1.0)]):
+        key = (tuple((c.active_power, c.Q, float(n)) for c, n in base),
+               (added.active_power, added.Q), grid, float(n_max),
+               None if feeders is None else tuple(feeders), float(u_grid_rms), float(f1))
+        if key in _FEASIBLE:
+            return _FEASIBLE[key]
+    out = _feasible_count(base, added, grid, n_max, feeders, u_grid_rms, f1)
+    if key is not None:
+        if len(_FEASIBLE) >= 256:
+            _FEASIBLE.clear()
+        _FEASIBLE[key] = out
+    return out
+
+
+def _feasible_count(base, added, grid, n_max, feeders, u_grid_rms, f1):
     def ok(n):
         pop, fd = _population(base, added, n, feeders)
         if not pop:

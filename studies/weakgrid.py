@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from criteria import critical_counts
-from criteria.dq import dq_verdict, first_unstable_count
+from criteria.batch import BoundaryProblem, solve_boundaries
+from criteria.dq import dq_verdict, first_unstable_count, has_pll
 from criteria.hosting import grid_from_ssc
 from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
@@ -232,13 +233,18 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     grids = [grid_from_ssc(float(x)) for x in ssc]
     pf = np.array([power_flow_limit(inverter, g) for g in grids])
     harm = np.full((tds.size, ssc.size), np.nan)
-    for d, td in enumerate(tds):
-        if progress:
-            progress(f"harmonic limits, Td = {td * 1e6:g} us")
-        for s, g in enumerate(grids):
-            b = critical_counts([], inverter.with_delay(float(td)), g, n_max=n_max)
-            if len(b):
-                harm[d, s] = b.counts[0]
+    if progress:
+        progress("harmonic limits, Td = " + ", ".join(f"{td * 1e6:g}" for td in tds) + " us")
+    models = [inverter.with_delay(float(td)) for td in tds]
+    if has_pll([(m, 1.0) for m in models]):           # a dc link or feed-forward: dq path
+        found = [critical_counts([], m, g, n_max=n_max) for m in models for g in grids]
+    else:                                             # every delay and grid as one batch
+        batch = solve_boundaries([BoundaryProblem((), m, g, None, n_max) for m in models
+                                  for g in grids])
+        found = [batch.boundaries(i) for i in range(len(batch))]
+    for k, b in enumerate(found):
+        if len(b):
+            harm[k // ssc.size, k % ssc.size] = b.counts[0]
     shape = (bws.size, tds.size, ssc.size)
     pll = np.full(shape, np.nan)
     chan = np.full(shape, "", dtype=object)
