@@ -9,9 +9,10 @@ and IV: an out-of-sample check. The Td = 0 row is excluded because no
 delay model gives any instability at Td = 0 (see the report).
 
 Cost: Table II has no base plant, and on a lossless grid its boundaries scale
-exactly as ``1/L`` (:func:`_scaled_costs`), so the inductance search needs one
-solve per stage (coarse scan, bracket) instead of one per trial; the
-resistance search solves the six boundaries of each trial as one batch.
+exactly as ``1/L`` (:func:`_scaled_costs`), so the coarse scan of the
+inductance (and the bracketed search of the sampled model) needs one solve
+instead of one per trial; the bracketed Nyquist search (about ten trials)
+and the resistance search solve each trial's problems as before, in one batch.
 """
 
 from __future__ import annotations
@@ -169,9 +170,16 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
                      for s in sols]
         first = grid_logs[int(np.argmin(costs))]
         step = grid_logs[1] - grid_logs[0]
-        # the bracket from one solve near its middle where the boundaries scale
-        fine = _scaled_costs(problems, float(np.exp(first)), float(np.exp(first + step)),
-                             method, delay, options) or cost_L
+        # the bracket: Nyquist trial by trial, one problem at a time (a few milliseconds
+        # each), so that the fitted grid every later stage uses is the same to the last
+        # bit; other methods from one solve near its middle where the boundaries scale
+        fine = None if method == "nyquist" else _scaled_costs(
+            problems, float(np.exp(first)), float(np.exp(first + step)), method, delay, options)
+        if fine is None:
+            def fine(logL):
+                g = Grid(L=float(np.exp(logL)))
+                pairs = [boundary_pair(p, g, method, delay, **options)[0] for p in problems]
+                return float(np.sum(_residuals_of(problems, pairs)**2))
         x_L = minimize_scalar(fine, bounds=(first - step, first + step), method="bounded",
                               options={"xatol": 1e-7}).x
     grid = Grid(L=float(np.exp(x_L)))
