@@ -36,7 +36,8 @@ EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers
       a 5 uH, 1 mOhm feeder shared by the 75 us inverters
   pvhosting scan --add 75us --output scan.csv && pvhosting boundaries --add-scan scan.csv
       the added class from a frequency scan (band-limited Nyquist; here a time-domain scan
-      of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62]
+      of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62];
+      its 3,000 samples leave N = 695 undecided (exit status 3; --points 20000 decides it)
   pvhosting scan --add 67.5us --output base.csv && pvhosting boundaries --base-scan base.csv:8 --add 75us --margin 0.2
       a scanned base class; only counts holding a modulus margin of 0.2 (--grid-scan FILE:
       the grid impedance from a scan as well)
