@@ -12,13 +12,9 @@ below the panels, clear of the data; units in every axis label.
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.ticker  # noqa: E402,F401
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import matplotlib.ticker
+import numpy as np
 
 __all__ = ["plot_weakgrid_limits", "plot_dq_bode", "plot_dq_nyquist", "plot_dq_waveforms",
            "close"]

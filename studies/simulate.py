@@ -230,8 +230,11 @@ def _cmd_simulate(args, plant_loader):
                   voltage=U)
     with (atomic_file(args.plot, args.overwrite, "plot") if args.plot else nullcontext()) as png:
         if png is not None:
-            from . import figures
             import matplotlib.pyplot as plt
+
+            from . import figures
+            from .render import use_agg
+            use_agg()
             plt.close(figures.plot_waveforms(ds, title=f"deviation of i_s, population "
                                              f"{args.population}", path=png,
                                              variable="i_s_deviation"))

@@ -368,6 +368,8 @@ def write_study(res, out: Path) -> list[str]:
     from impedance import write_archive
 
     from . import dqfigures
+    from .render import use_agg
+    use_agg()
     names = []
     dqfigures.close(dqfigures.plot_weakgrid_limits(res, out / "weakgrid_limits.png"))
     names.append(("weakgrid_limits.png",

@@ -1,0 +1,253 @@
+"""Rendering figures: error-bounded decimation of drawn curves, and a renderer that
+draws independent figures in parallel processes.
+
+- :func:`decimate` -- the fewest vertices of a polyline that keep it within a
+  tolerance of the original (Ramer-Douglas-Peucker), a pure function;
+- :func:`default_jobs` -- how many processes may draw at once here;
+- :class:`Renderer` -- ``submit(name, function, **data)`` draws one figure, in a
+  worker process when ``jobs > 1``, serially otherwise; errors name the figure.
+
+A figure function receives data that is already computed (picklable: arrays,
+Datasets, verdicts) and a ``path``; it draws and saves a PNG there and never
+computes. Workers are forked where the platform allows it (Linux): a forked
+child inherits the imported modules and the parent's one-thread BLAS setting,
+and the Agg backend has no event loop or thread that a fork could break;
+elsewhere they are spawned. The Agg backend is selected in each worker and by
+the serial renderer, never at import time.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import sys
+
+import numpy as np
+
+__all__ = ["decimate", "default_jobs", "Renderer", "FigureError", "use_agg"]
+
+#: Environment variables by which a user limits the threads (and so the cores) used.
+THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                 "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+class FigureError(RuntimeError):
+    """Drawing a figure failed; the message names the figure, the cause is chained."""
+
+
+def use_agg():
+    """Select matplotlib's non-interactive Agg backend (PNG files, no screen)."""
+    import matplotlib
+    matplotlib.use("Agg")
+
+
+# --------------------------------------------------------------------------- decimation
+def decimate(xy, tolerance: float) -> np.ndarray:
+    """Indices of the vertices of a polyline that keep it within ``tolerance``.
+
+    Ramer-Douglas-Peucker: the end points are kept; between two kept vertices
+    the vertex farthest from the chord joining them is kept when it lies
+    farther than ``tolerance``, and the halves are treated alike. Every vertex
+    of the original therefore lies within ``tolerance`` of the segment of the
+    decimated polyline that replaces it (distance to the segment, not to its
+    line), and a straight line keeps only its two end points.
+
+    Parameters
+    ----------
+    xy : array_like, shape (n, 2)
+        Vertices in the coordinates in which ``tolerance`` is measured (e.g.
+        display pixels); finite.
+    tolerance : float
+        Largest allowed distance [same unit as ``xy``], >= 0.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        Increasing indices into ``xy``, first and last included.
+    """
+    p = np.asarray(xy, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"xy must have shape (n, 2), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("xy must be finite (split a curve at its gaps first)")
+    tol = float(tolerance)
+    if not tol >= 0:
+        raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+    n = p.shape[0]
+    if n <= 2:
+        return np.arange(n)
+    keep = np.zeros(n, dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        q = p[a + 1:b]
+        d = _segment_distance(q, p[a], p[b])
+        k = int(np.argmax(d))
+        if d[k] > tol:
+            m = a + 1 + k
+            keep[m] = True
+            stack.append((a, m))
+            stack.append((m, b))
+    return np.nonzero(keep)[0]
+
+
+def _segment_distance(q, a, b):
+    """Distances of the points ``q`` (m, 2) to the segment from ``a`` to ``b``."""
+    ab = b - a
+    L2 = float(ab @ ab)
+    if L2 == 0.0:
+        return np.hypot(*(q - a).T)
+    t = np.clip(((q - a) @ ab) / L2, 0.0, 1.0)
+    return np.hypot(*(q - (a + t[:, None] * ab)).T)
+
+
+def decimate_lines(fig, tolerance_px: float = 0.5, dpi: float | None = None,
+                   min_points: int = 64):
+    """Replace the data of every plain line (no markers) of ``fig`` and its axes'
+    insets by the fewest vertices that keep it within ``tolerance_px`` pixels
+    of the original, measured in the display coordinates of its axes at the
+    final axis limits (call it after the limits are set). Gaps (NaN) are kept:
+    each finite run is decimated alone. ``dpi``: resolution of the saved image
+    (default the figure's)."""
+    scale = 1.0 if dpi is None else fig.dpi / float(dpi)      # saved pixels -> display units
+    tol = tolerance_px * scale
+    for top in fig.get_axes():
+        for ax in (top, *top.child_axes):
+            ax.get_xlim(), ax.get_ylim()                      # settle autoscaled limits first
+            for line in ax.get_lines():
+                if line.get_marker() not in (None, "None", "none", "", " "):
+                    continue
+                if line.get_transform() != ax.transData or line.get_drawstyle() != "default":
+                    continue
+                x = np.asarray(line.get_xdata(orig=True), dtype=float)
+                y = np.asarray(line.get_ydata(orig=True), dtype=float)
+                if x.ndim != 1 or x.shape != y.shape or x.size < min_points:
+                    continue
+                line.set_data(*_decimated(ax, x, y, tol))
+
+
+def _decimated(ax, x, y, tol):
+    """``(x, y)`` decimated in the display coordinates of ``ax``; finite runs are
+    decimated alone and joined by one NaN each (leading and trailing gaps dropped)."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    with np.errstate(all="ignore"):
+        d = ax.transData.transform(np.column_stack([np.where(ok, x, 0.0), np.where(ok, y, 0.0)]))
+    ok &= np.all(np.isfinite(d), axis=1)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    parts = []
+    for start, stop in zip(edges[::2], edges[1::2]):
+        if parts:
+            parts.append(np.array([-1]))                   # a gap
+        parts.append(start + decimate(d[start:stop], tol))
+    idx = np.concatenate(parts) if parts else np.zeros(0, dtype=int)
+    gap = idx < 0
+    return (np.where(gap, np.nan, x[np.maximum(idx, 0)]),
+            np.where(gap, np.nan, y[np.maximum(idx, 0)]))
+
+
+# --------------------------------------------------------------------------- processes
+def _positive_env(name):
+    try:
+        v = int(os.environ.get(name, ""))
+    except ValueError:
+        return None
+    return v if v >= 1 else None
+
+
+def default_jobs() -> int:
+    """The cores this process may use: its CPU affinity (``os.sched_getaffinity``),
+    at most the smallest thread limit the user set (``OMP_NUM_THREADS``,
+    ``OPENBLAS_NUM_THREADS``, ...), at least 1."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    limits = [v for v in (_positive_env(k) for k in THREAD_LIMITS) if v is not None]
+    return max(1, min([cores] + limits))
+
+
+def _context():
+    methods = multiprocessing.get_all_start_methods()
+    if sys.platform.startswith("linux") and "fork" in methods:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
+def _worker_init():
+    use_agg()
+
+
+def _draw(function, data):
+    """Draw one figure (in a worker or in this process) and release it."""
+    import matplotlib.pyplot as plt
+    fig = function(**data)
+    if fig is not None:
+        plt.close(fig)
+
+
+class Renderer:
+    """Draws figures, in ``jobs`` worker processes when ``jobs > 1``.
+
+    ``submit(name, function, **data)`` calls ``function(**data)`` (which saves
+    its PNG where ``data["path"]`` says and returns the Figure); in parallel
+    mode it returns at once, so the caller computes the next figure's data
+    while workers draw. :meth:`wait` (also on leaving a ``with`` block) waits
+    for every figure and raises :class:`FigureError` naming the first that
+    failed, with the worker's exception as its cause.
+    """
+
+    def __init__(self, jobs: int | None = None):
+        if jobs is None:
+            jobs = default_jobs()
+        if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+            raise ValueError(f"jobs must be a whole number >= 1, got {jobs!r}")
+        self.jobs = jobs
+        self._pool = None
+        self._pending = []
+        self.names = []
+        use_agg()
+
+    def submit(self, name: str, function, **data):
+        self.names.append(name)
+        if self.jobs == 1:
+            try:
+                _draw(function, data)
+            except Exception as exc:
+                raise FigureError(f"figure {name}: {type(exc).__name__}: {exc}") from exc
+            return
+        if self._pool is None:
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                max_workers=self.jobs, mp_context=_context(), initializer=_worker_init)
+        self._pending.append((name, self._pool.submit(_draw, function, data)))
+
+    def wait(self):
+        """Wait for every submitted figure; shut the workers down."""
+        pending, self._pending = self._pending, []
+        try:
+            for name, fut in pending:
+                try:
+                    fut.result()
+                except Exception as exc:
+                    raise FigureError(f"figure {name}: {type(exc).__name__}: {exc}") from exc
+        finally:
+            self.close()
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.wait()
+        else:
+            self._pending = []
+            self.close()
+        return False
