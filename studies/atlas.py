@@ -214,8 +214,17 @@ def figure_label(problem):
     return f"Table {problem.table} {problem.case}: base {base}, add {_us(problem.added.Td)}"
 
 
-def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
-    """Draw the reproduction's figures into ``out/figures``; return report lines."""
+def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None):
+    """Draw the reproduction's figures into ``out/figures``; return report lines.
+
+    The data of each figure is computed here, in order; each figure is drawn
+    by ``renderer`` (:class:`studies.render.Renderer`; default: serially, in
+    this process), in a worker process while the next figure's data is
+    computed when it has several. The caller waits for the renderer."""
+    from .render import Renderer
+    if renderer is None:
+        with Renderer(1) as serial:
+            return reproduction_figures(rep, sweep_ds, out, progress, serial)
     figdir = Path(out) / "figures"
     figdir.mkdir(exist_ok=True)
     inv = rep.plant["inverter"]
@@ -223,20 +232,23 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     ref = rep.variants()[0].key
     lines = ["## Figures", ""]
 
-    def emit(name, caption):
-        lines.extend([f"![{caption}](figures/{name})", "", f"*{caption}*", ""])
+    def draw(name, function, alt, caption, **data):
+        """One figure: drawn by the renderer, shown in the report with a short alt
+        text and its caption (said once)."""
+        renderer.submit(name, function, path=figdir / name, **data)
+        lines.extend([f"![{alt}](figures/{name})", "", f"*{caption}*", ""])
 
     if progress:
         progress("figures: delay locus (Fig. 4)")
     Td = np.linspace(0.0, 100e-6, 201)
     limit = rep.delay_limits.get("poles:pade2") or rep.delay_limits["nyquist:pade2"]
-    _close(figures.plot_delay_locus(Td, delay_locus_data(inv, Td), limit,
-                             title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)",
-                             path=figdir / "fig04_delay_locus.png"))
-    emit("fig04_delay_locus.png", f"Fig. 4 analogue: roots of one inverter alone on a stiff bus "
+    draw("fig04_delay_locus.png", figures.plot_delay_locus, "Fig. 4 analogue: delay locus",
+         f"Fig. 4 analogue: roots of one inverter alone on a stiff bus "
          f"(Pade-2 delay) as Td grows from 0 to 100 µs, coloured by Td; left the whole picture, "
          f"right the pair that crosses the imaginary axis. It crosses at Td = "
-         f"{limit.Td * 1e6:.2f} µs ({limit.frequency:.0f} Hz), the delay limit of eq. 11.")
+         f"{limit.Td * 1e6:.2f} µs ({limit.frequency:.0f} Hz), the delay limit of eq. 11.",
+         Td=Td, poles=delay_locus_data(inv, Td), limit=limit,
+         title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)")
 
     if progress:
         progress("figures: root loci (Figs. 5-10)")
@@ -248,12 +260,13 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
         b = rep.boundaries[ref][i]
         loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-        _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus, {figure_label(p)}",
-                                path=figdir / name))
-        emit(name, f"Root locus, {figure_label(p)}: closed-loop poles (Pade-2 delay) as the "
+        draw(name, figures.plot_root_locus, f"Root locus, {figure_label(p)}",
+             f"Root locus, {figure_label(p)}: closed-loop poles (Pade-2 delay) as the "
              f"added count N grows from 0.01 to 1000, coloured by N; right, the pair that crosses "
              f"the imaginary axis, with the critical counts of the reference method (Nyquist, "
-             f"exact delay) circled where it crosses.")
+             f"exact delay) circled where it crosses.",
+             counts=loc.counts, poles=loc.poles, boundaries=b,
+             title=f"Root locus, {figure_label(p)}")
 
     if progress:
         progress("figures: Bode and Nyquist atlases")
@@ -262,24 +275,28 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     for i, p in table2:
         lbl = f"{p.added.Td * 1e6:g}us"
         loads += boundary_loads(sweep_ds, f"Td = {_us(p.added.Td)}", {}, lbl, rep.boundaries[ref][i])
-    _close(figures.plot_bode_atlas(sweep_ds, loads, title="Bode atlas: Y_pv of each delay class; "
-                            "Z_grid against 1/(N Y_pv) at the Table II boundaries",
-                            path=figdir / "bode_atlas.png"))
-    emit("bode_atlas.png", "Bode atlas: top two panels, magnitude and phase of one inverter's "
+    draw("bode_atlas.png", figures.plot_bode_atlas, "Bode atlas of the delay classes",
+         "Bode atlas: top two panels, magnitude and phase of one inverter's "
          "Norton admittance Y_pv for each delay class; bottom two, the calibrated grid impedance "
          "|Z_grid| against the plant impedance |1/(N Y_pv)| at each Table II boundary count, and "
          "their phase difference. Where the magnitudes meet (dotted lines) the difference is "
-         "180°: a closed-loop pole pair sits on the imaginary axis there.")
+         "180°: a closed-loop pole pair sits on the imaginary axis there. Phases are kept in "
+         "a 360° window; a curve that leaves it at one edge comes back at the other.",
+         sweep_ds=sweep_ds, boundary_loads=loads,
+         title="Bode atlas: Y_pv of each delay class; Z_grid against 1/(N Y_pv) at the Table II "
+               "boundaries")
     for i, p in table2:
         entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
         name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
-        _close(figures.plot_nyquist_atlas(entries, title=f"Nyquist atlas, Table II, Td = "
-                                   f"{_us(p.added.Td)} (exact delay)", path=figdir / name))
-        emit(name, f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs: the minor-loop gain "
-             f"L = Z_g · N Y_pv (grid impedance times the plant's admittance) one inverter inside "
-             f"and outside each boundary, on symmetric-log axes (linear within ±1); the small "
-             f"panels magnify the neighbourhood of −1 on linear axes. Z = N + P is the number of "
-             f"closed-loop right-half-plane poles from N clockwise encirclements of −1.")
+        draw(name, figures.plot_nyquist_atlas,
+             f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs",
+             f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs: the minor-loop gain "
+             f"L = Z_g · N Y_pv (grid impedance times the plant's admittance, N inverters) one "
+             f"inverter inside and outside each boundary, on symmetric-log axes (linear within "
+             f"±1); the small panels magnify the neighbourhood of −1 on linear axes. Z = E + P "
+             f"is the number of closed-loop right-half-plane poles from E clockwise "
+             f"encirclements of −1 and P open-loop right-half-plane poles.",
+             entries=entries, title=f"Nyquist atlas, Table II, Td = {_us(p.added.Td)} (exact delay)")
 
     sampled_key = "calibrated:sampled:exact"
     if sampled_key in rep.boundaries:
@@ -296,14 +313,15 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
             counts = sorted({max(1, math.floor(lower / 2)), math.ceil(2 * lower)})
             ds = waveform_runs(p, counts, grid, Ts, duration=2.0)
             name = f"waveforms_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-            _close(figures.plot_waveforms(ds, title=f"Simulated grid-side current deviation, {figure_label(p)}: N = "
-                                   + " and ".join(str(c) for c in counts), path=figdir / name,
-                                   variable="i_s_deviation"))
-            emit(name, f"Sampled-data simulation (Figs. 11-16 analogue), {figure_label(p)}: "
+            draw(name, figures.plot_waveforms, f"Simulated waveforms, {figure_label(p)}",
+                 f"Sampled-data simulation (Figs. 11-16 analogue), {figure_label(p)}: "
                  f"deviation of one added inverter's grid-side current [A] from its periodic "
                  f"steady state over 2 s, for N = {counts[0]} (inside the stable range: it decays) "
                  f"and N = {counts[1]} (inside the unstable band: it grows; sampled boundary "
-                 f"{lower:.2f}).")
+                 f"{lower:.2f}).",
+                 ds=ds, variable="i_s_deviation",
+                 title=f"Simulated grid-side current deviation, {figure_label(p)}: N = "
+                       + " and ".join(str(c) for c in counts))
 
     if progress:
         progress("figures: hosting capacity against Td")
@@ -311,19 +329,18 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     hosting = hosting_data(inv, grid, Tds)
     rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
     paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]
-    _close(figures.plot_hosting_chart(hosting.Td.values, hosting.lower.values, hosting.upper.values,
-                               rating=inv.rating, paper=paper,
-                               title=f"Stable counts against Td (calibrated grid, "
-                                     f"L = {grid.L * 1e6:.1f} µH)",
-                               path=figdir / "hosting_chart.png"))
     found = hosting.Td.values[np.isfinite(hosting.lower.values)]
     first = float(found.min()) * 1e6 if found.size and found.min() > Tds[0] else None
-    emit("hosting_chart.png", "Hosting capacity on the calibrated grid: first and second "
+    draw("hosting_chart.png", figures.plot_hosting_chart, "Hosting capacity against Td",
+         "Hosting capacity on the calibrated grid: first and second "
          "critical counts of one inverter class against its delay Td (left axis in inverters, "
          "right axis in MW); the plant is unstable in the shaded band between them, and the "
          "triangles are the paper's Table II bounds."
          + (f" Below {first:g} µs no boundary exists up to the search limit of "
-            f"{hosting.attrs['n_max']:g} inverters (a capacity of at least that)." if first else ""))
+            f"{hosting.attrs['n_max']:g} inverters (a capacity of at least that)." if first else ""),
+         Td=hosting.Td.values, lower=hosting.lower.values, upper=hosting.upper.values,
+         rating=inv.rating, paper=paper,
+         title=f"Stable counts against Td (calibrated grid, L = {grid.L * 1e6:.1f} µH)")
     return lines
 
 
@@ -386,6 +403,8 @@ def _cmd_atlas(args, plant_loader):
                                              if args.grid_scan else ""))
     band_note = f" ({figures.band_text(band)})" if band else ""
     written = ["bode_atlas.png"]
+    from .render import use_agg
+    use_agg()
     with staged_output(out, "atlas", args.overwrite) as tmp:
         sw, _ = atlas_responses(classes, grid)
         loads = boundary_loads(sw, f"add {_name(added, names)}",

@@ -16,9 +16,12 @@ follow the paper's:
 
 Each function takes an optional ``ax`` (one panel) or ``fig`` (several
 panels) to draw into, returns the :class:`matplotlib.figure.Figure`, and
-saves a PNG at :data:`DPI` (110) dpi when ``path`` is given. The Agg backend is selected so
-that figures render without a screen. Every delay class gets the same colour
-in every figure (:func:`delay_color`).
+saves a PNG at :data:`DPI` (110) dpi when ``path`` is given. Curves are drawn with the
+fewest points that keep them within half a pixel of the data
+(:func:`studies.render.decimate`). Importing this module selects no backend:
+the command line and the renderer's workers select Agg
+(:func:`studies.render.use_agg`). Every delay class gets the same colour in
+every figure (:func:`delay_color`).
 """
 
 from __future__ import annotations
@@ -28,15 +31,13 @@ import math
 import re
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib import colors as mcolors
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib import colors as mcolors  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from .render import decimate_lines
 
 __all__ = ["delay_color", "plot_delay_locus", "plot_root_locus", "plot_bode_atlas",
            "plot_nyquist_atlas", "plot_hosting_chart", "plot_waveforms", "DPI"]
@@ -135,9 +136,16 @@ def _margins(fig, left, right, bottom, top, wspace=0.0, hspace=0.0):
                         wspace=wspace, hspace=hspace)
 
 
-def _finish(fig, path, own: bool = False):
-    """Plain tick labels, then save (one draw: no layout engine, no tight bbox)."""
+#: Largest distance of a drawn curve from its data [pixels of the saved PNG].
+TOLERANCE_PX = 0.5
+
+
+def _finish(fig, path, own: bool = False, decimate: bool = True):
+    """Plain tick labels, curves decimated to within :data:`TOLERANCE_PX` of their
+    data, then save (one draw: no layout engine, no tight bbox)."""
     _plain_log_ticks(fig)
+    if decimate:
+        decimate_lines(fig, TOLERANCE_PX, dpi=DPI)
     if path is not None:
         path = Path(path)
         if path.suffix.lower() != ".png":
@@ -413,9 +421,32 @@ def _td_values(ds, dim):
     return out
 
 
+#: Window of the phase difference [deg]: 180 deg (the point -1) in its middle, and the
+#: differences just below 0 of a non-passive plant against an inductive grid kept below
+#: 0 instead of wrapping to 360.
+PHASE_WINDOW = (-90.0, 270.0)
+
+
+def _in_window(deg):
+    lo, hi = PHASE_WINDOW
+    return np.mod(np.asarray(deg, dtype=float) - lo, hi - lo) + lo
+
+
 def _phase_diff(Zg, Zl):
-    """``arg Z_grid - arg Z_load`` in [0, 360) [deg]: 180 deg is the point -1 of ``Z_grid/Z_load``."""
-    return np.mod(np.degrees(np.angle(Zg) - np.angle(Zl)), 360.0)
+    """``arg Z_grid - arg Z_load`` in :data:`PHASE_WINDOW` [deg]: 180 deg is the point -1
+    of ``Z_grid/Z_load``."""
+    return _in_window(np.degrees(np.angle(Zg) - np.angle(Zl)))
+
+
+def _break_wraps(f, deg):
+    """``(f, deg)`` with a NaN between samples where a phase kept in a 360 deg window
+    wraps (a jump of more than 180 deg), so that no vertical line joins the two edges
+    of the window: the curve leaves at one edge and comes back at the other."""
+    f = np.asarray(f, dtype=float)
+    deg = np.asarray(deg, dtype=float)
+    with np.errstate(invalid="ignore"):
+        jump = np.nonzero(np.abs(np.diff(deg)) > 180.0)[0] + 1
+    return np.insert(f, jump, np.nan), np.insert(deg, jump, np.nan)
 
 
 def _crossings(f, a, b):
@@ -435,9 +466,11 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
     Panels: ``|Y_pv|`` [dB S] and its phase [deg] for each inverter class;
     then, when ``boundary_loads`` is given, ``|Z_grid|`` against the
     aggregated plant impedance ``|Z_load| = |1 / sum N_k Y_pv,k|`` [dB Ohm]
-    and their phase difference ``arg Z_grid - arg Z_load`` (mod 360, so that
-    180 deg is the critical point). Where the magnitudes meet, a vertical line
-    and the phase difference there are marked.
+    and their phase difference ``arg Z_grid - arg Z_load`` in the 360 deg window
+    :data:`PHASE_WINDOW` (-90..270 deg, 180 deg is the critical point). A phase
+    that wraps at a window's edge is broken there, never joined by a vertical
+    line. Where the magnitudes meet, a vertical line and the phase difference
+    there are marked.
 
     Scanned classes are drawn like model classes where they are known (NaN
     outside a scan's band leaves a gap); with ``band`` the frequencies outside
@@ -491,7 +524,7 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
         color = delay_color(Td) if Td is not None else f"C{i}"
         name = f"Td = {_us(Td)}" if Td is not None else lbl
         axes[0].semilogx(f, 20 * np.log10(np.abs(Y[i])), color=color, label=name)
-        axes[1].semilogx(f, np.degrees(np.angle(Y[i])), color=color, label=name)
+        axes[1].semilogx(*_break_wraps(f, np.degrees(np.angle(Y[i]))), color=color, label=name)
     axes[0].set_ylabel("|Y_pv| [dB S]")
     axes[0].set_title("Norton admittance of one inverter, Y_pv (eq. 7)")
     axes[0].legend(**outside)
@@ -519,22 +552,23 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
             for fx in marks:
                 at = float(np.interp(np.log(fx), np.log(f[known]),
                                      np.unwrap(np.radians(dphi[known]))))
-                at = np.mod(np.degrees(at), 360.0)
+                at = float(_in_window(np.degrees(at)))
                 at_marks.append(f"{_fmt_freq(fx)}: Δφ = {at:.2f}°")
                 for ax in (ax_m, ax_p):
                     ax.axvline(fx, color=color, ls=":", lw=1.3)
                 ax_p.plot(fx, at, "o", color=color, ms=6, mec="k")
             # the phase difference where the magnitudes meet goes into the legend, beside the
             # axes: annotations of nearby crossings overlapped each other and the curves
-            ax_p.semilogx(f, dphi, color=color, label="\n".join([label] + at_marks))
+            ax_p.semilogx(*_break_wraps(f, dphi), color=color,
+                          label="\n".join([label] + at_marks))
         ax_m.set_ylabel("magnitude [dB Ω]")
         ax_m.set_title("impedance ratio: grid Z_grid against the plant Z_load = 1 / Σ N_k Y_pv,k")
         ax_m.legend(**outside)
         ax_p.axhline(180.0, color="k", ls="--", lw=1.0)
         ax_p.text(0.01, 0.03, "180°: Z_grid/Z_load at −1", transform=ax_p.transAxes,
                   fontsize=8.5, color="0.3")
-        ax_p.set_ylim(0, 360)
-        ax_p.set_yticks([0, 90, 180, 270, 360])
+        ax_p.set_ylim(*PHASE_WINDOW)
+        ax_p.set_yticks(np.arange(PHASE_WINDOW[0], PHASE_WINDOW[1] + 1, 90.0))
         ax_p.set_ylabel("arg Z_grid − arg Z_load [deg]")
         ax_p.legend(**outside, title="at |Z_grid| = |Z_load|", fontsize=8)
     axes[-1].set_xlabel("frequency [Hz]")
@@ -637,11 +671,21 @@ def _nyquist_detail(ax, branches, colors, scale, closest, z_close, at):
     ins.set_ylim(-hy, hy)
     ins.tick_params(labelsize=7)
     ins.xaxis.set_major_locator(MaxNLocator(3))
+    ins.xaxis.set_major_formatter(FuncFormatter(_near_minus_one))   # no offset text
     ins.set_title("detail near −1\n(linear, axes not to scale)", fontsize=7.5)
     ins.set_facecolor("white")
     for k in ("xaxis", "yaxis"):
         getattr(ins, k).get_offset_text().set_fontsize(7)
     return ins
+
+
+def _near_minus_one(x, _pos=None) -> str:
+    """A tick of the detail near −1 as an offset from it: ``−1``, ``−1+2e-04``, ``−1−0.003``
+    (matplotlib's own offset text read "1e-4-1")."""
+    d = x + 1.0
+    if abs(d) < 1e-12 * max(1.0, abs(x)):
+        return "−1"
+    return f"−1{'+' if d > 0 else '−'}{abs(d):.2g}"
 
 
 def _verdict_color(verdict):
@@ -669,7 +713,7 @@ def _verdict_words(v):
     if v.encirclements is None:
         count = "crossings left of −1 ambiguous: scan more densely"
     else:
-        count = (f"{v.encirclements} clockwise encirclement(s) of −1"
+        count = (f"E = {v.encirclements} clockwise encirclement(s) of −1"
                  + (" (band, mirrored)" if band is not None else "")
                  + f", Z = {v.closed_loop_rhp_poles}")
     return word, count, color
@@ -694,11 +738,12 @@ def _tick_text(v):
 #: Definition printed under the Nyquist atlas's title.
 NYQUIST_DEFINITION = ("L = Z_g · Σ N_k Y_pv,k: grid impedance times the summed Norton admittances "
                       "of the inverters (1 + L: denominator of eq. 10 times Z_g).\n"
-                      "Z = N + P: closed-loop poles in the right half-plane (N clockwise "
-                      "encirclements of −1, P open-loop right-half-plane poles).")
+                      "Z = E + P: closed-loop poles in the right half-plane (E clockwise "
+                      "encirclements of −1, P open-loop right-half-plane poles; N is the "
+                      "inverter count).")
 
 #: The third line under the title when a verdict is band-limited (from scans).
-BAND_DEFINITION = ("Band-limited (scans): the loci over the scan band only, not closed; N counts "
+BAND_DEFINITION = ("Band-limited (scans): the loci over the scan band only, not closed; E counts "
                    "their crossings of the real axis left of −1, mirrored to ω < 0.")
 
 
@@ -715,7 +760,9 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
     to -1. Where the loci pass close to -1 an inset shows that neighbourhood
     on linear axes. A legend below the panels names the line styles; each
     panel's title gives its verdict, the clockwise encirclements of -1, the
-    closed-loop right-half-plane poles ``Z = N + P`` and the closest approach.
+    closed-loop right-half-plane poles ``Z = E + P`` (``E`` encirclements, ``P``
+    open-loop right-half-plane poles; ``N`` is always an inverter count) and the
+    closest approach.
 
     A band-limited verdict (:class:`criteria.bandlimited.BandVerdict`, from
     scans) is drawn over its band only, never closed: its loci's end points
@@ -1002,4 +1049,4 @@ def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variabl
     if isinstance(verdict, str) and verdict:
         head += f" — {verdict}"
     fig.suptitle(head)
-    return _finish(fig, path, own)
+    return _finish(fig, path, own, decimate=False)   # dense oscillations: Agg simplifies them

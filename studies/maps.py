@@ -246,9 +246,8 @@ def _figures(ds, names, inverter, grid, base, added, tmp, mf):
                 f"Hosting capacity [{label}] ({who}): largest N with every count 1..N "
                 f"stable{limit}"), path=tmp / name), name)
         mid = {y: float(ds[y].values[ds.sizes[y] // 2])}
-        fy, ly = mf.axis_scale(y, ds[y].attrs)
         save(mf.plot_bands(ds, x, mid, title=f"Stable (green) and unstable (red) counts "
-                           f"against {x} at {ly.split(' [')[0]} = {mid[y] * fy:.4g}",
+                           f"against {x} at {mf.axis_value_text(y, mid[y], ds[y].attrs)}",
                            path=tmp / "bands.png"), "bands.png")
     else:
         (x,) = names
@@ -260,8 +259,7 @@ def _figures(ds, names, inverter, grid, base, added, tmp, mf):
         cells = []
         for i in sorted({0, ds.sizes[x] // 2, ds.sizes[x] - 1}):
             v = float(ds[x].values[i])
-            f, lbl = mf.axis_scale(x, ds[x].attrs)
-            cells.append((dict(sel, **{x: v}), f"{lbl.split(' [')[0]} = {v * f:.4g}"))
+            cells.append((dict(sel, **{x: v}), mf.axis_value_text(x, v, ds[x].attrs)))
         save(mf.plot_probability(ds, cells, title=f"Probability of instability against the "
                                  f"count ({ds.attrs['samples']} draws)",
                                  path=tmp / "probability.png"), "probability.png")
@@ -270,11 +268,12 @@ def _figures(ds, names, inverter, grid, base, added, tmp, mf):
 
 def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 40e6, 40),
                  delays=(67.5e-6, 75e-6, 82.5e-6), kd=(0.0, 3.0e-3, 31),
-                 kd_span=(3e6, 30e6, 10)):
+                 kd_span=(3e6, 30e6, 10), renderer=None):
     """The report's design study beyond the paper: hosting capacity against Td and
     Ssc, and the ``kd`` that maximizes the smallest hosting capacity over a span of
-    grid strengths for the paper's delays. Returns ``(lines, archives)``."""
-    import matplotlib.pyplot as plt
+    grid strengths for the paper's delays. Returns ``(lines, archives)``. The two
+    figures (with ``figdir``) are drawn by ``renderer`` (:class:`studies.render.Renderer`;
+    default serially); the caller waits for it."""
     from criteria import hosting_map
     from criteria.hosting import short_circuit_power
     from . import mapfigures as mf
@@ -319,7 +318,7 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
               f"{kd[0] * 1e3:g}-{kd[1] * 1e3:g} x 1e-3 1/A) that maximizes the smallest hosting "
               f"capacity over {kd_span[0] / 1e6:g}-{kd_span[1] / 1e6:g} MVA "
               f"({kd[2] * kd_span[2] * len(delays)} problems, {t_kd:.2f} s); the paper uses "
-              f"kd = {inverter.kd * 1e3:g} x 1e-3.", "",
+              f"kd = {inverter.kd * 1e3:g} x 1e-3 1/A.", "",
               "| Td [us] | best kd range [1e-3 1/A] | smallest hosting capacity there | "
               "at the paper's kd |", "|---|---|---|---|"]
     j = int(np.argmin(np.abs(K - inverter.kd)))
@@ -332,16 +331,23 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
               "was searched: a lower bound, not a capacity. Outside the best range the smallest "
               "capacity falls (to 0 at kd = 0, to a few inverters at the top of the axis).", ""]
     if figdir is not None:
+        from .render import Renderer
+        own = renderer is None
+        renderer = Renderer(1) if own else renderer
         pts = paper_points(inverter, grid, "Td", "Ssc")
-        plt.close(mf.plot_hosting_heatmap(ds, "Td", "Ssc", paper=pts, title=(
-            "Design study: hosting capacity [inverters] against Td and Ssc"),
-            path=figdir / "design_td_ssc.png"))
-        plt.close(mf.plot_kd_study(K, worst, delays, best, title=(
-            f"Smallest hosting capacity over {kd_span[0] / 1e6:g}-{kd_span[1] / 1e6:g} MVA "
-            "against kd"), path=figdir / "design_kd.png", n_max=top))
+        renderer.submit("design_td_ssc.png", mf.plot_hosting_heatmap, ds=ds, x="Td", y="Ssc",
+                        paper=pts, title="Design study: hosting capacity [inverters] against "
+                        "Td and Ssc", path=figdir / "design_td_ssc.png")
+        renderer.submit("design_kd.png", mf.plot_kd_study, kd=K, worst=worst, delays=delays,
+                        best=best, title=(f"Smallest hosting capacity over {kd_span[0] / 1e6:g}-"
+                                          f"{kd_span[1] / 1e6:g} MVA against kd"),
+                        path=figdir / "design_kd.png", n_max=top)
+        if own:
+            renderer.wait()
+        zero = ds["hosting_count"].values == 0
         lines += ["![Hosting capacity against Td and Ssc](figures/design_td_ssc.png)", "",
                   "*Hosting capacity against the delay and the grid's short-circuit power; "
-                  "hatched: unstable from one inverter on; "
+                  + ("hatched: unstable from one inverter on; " if zero.any() else "")
                   + (f"dotted: no boundary up to the search limit, at least "
                      f"{ds.attrs['n_max']:g} inverters; " if int(ds["at_search_limit"].sum()) else "")
                   + "circles: Table II's cases on the calibrated grid.*", "",

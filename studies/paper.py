@@ -315,7 +315,21 @@ def register(sub, add_plant_options, plant_loader):
                    "'pvhosting plant --write FILE' writes a copy to start from)")
     p.add_argument("--quick", action="store_true",
                    help="Nyquist only, no figures (a fast check)")
+    p.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                   help="processes drawing the figures (default: the cores available, within "
+                        "OMP_NUM_THREADS and the like; 1: one after the other, in this process)")
     p.set_defaults(func=_cmd_reproduce)
+
+
+def _jobs(text):
+    import argparse
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number >= 1, got {text!r}")
+    return n
 
 
 def _cmd_reproduce(args):
@@ -330,6 +344,6 @@ def _cmd_reproduce(args):
     variants = [v for v in VARIANTS if v.method == "nyquist"] if args.quick else VARIANTS
     rep = run_reproduction(args.plant, variants=variants, progress=progress)
     path = write_reproduction(rep, out, figures=not args.quick, progress=progress,
-                              overwrite=args.overwrite)
+                              overwrite=args.overwrite, jobs=args.jobs)
     print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")
     return 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+import time
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -18,6 +19,11 @@ from impedance.dataset import make_dataset, toolkit_version
 from impedance.sweep import frequency_grid
 
 from .output import prepare_output, staged_output
+
+try:
+    import resource
+except ImportError:                                   # not on Windows
+    resource = None
 
 __all__ = ["write_reproduction", "boundaries_dataset"]
 
@@ -245,6 +251,15 @@ def _sampled_lines(rep):
     return lines + [""]
 
 
+def _cpu_seconds():
+    """CPU time of this process and of its finished (waited-for) children [s]."""
+    if resource is None:
+        return time.process_time()
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 VALIDATION_FIELDS = ("label", "bound", "offset", "count", "boundary", "sampled_stable",
                      "nyquist_stable", "rate_predicted", "rate_map", "rate_simulated",
                      "frequency", "frequency_map", "duration")
@@ -284,18 +299,23 @@ def _validation_lines(rep):
         ok = sum(r.rate_error <= 0.05 for r in sel)
         sign = sum(r.simulated_stable == r.sampled_stable for r in sel)
         rates = np.array([abs(r.rate_predicted) for r in sel])
-        lines.append(f"- {bound} boundaries, {offset}: rate fitted to the simulated envelope "
-                     f"(second half of the run) within 5 % of ln|z|/Ts in {ok} of {len(sel)} runs; "
+        fit = (f"rate fitted to the simulated envelope (second half of the run) within 5 % of "
+               f"ln|z|/Ts in {ok} of {len(sel)} runs")
+        if bound == "upper" and offset == "±1":
+            # why the fit cannot test these runs comes before its count
+            fit = (f"one inverter changes the dominant rate by only about 1e-3 1/s here "
+                   f"(an e-folding time of the order of 10^3 s, beyond any practical "
+                   f"simulation) and a second slow mode dominates a {v[0].duration:g} s fit, so "
+                   f"the ±8 % runs below carry the fitted time-domain evidence and the eigenvalue "
+                   f"check above the exact one; for the record, the fit is within 5 % in {ok} "
+                   f"of {len(sel)} runs")
+        lines.append(f"- {bound} boundaries, {offset}: {fit}; "
                      f"growth/decay as predicted in {sign} of {len(sel)}; "
                      f"|rate| from {rates.min():.2g} to {rates.max():.2g} 1/s.")
     ny = sum(r.nyquist_stable == r.sampled_stable for r in v if r.offset == "±1")
     n1 = sum(r.offset == "±1" for r in v)
     lines += [
-        "", "At the upper boundaries one inverter changes the dominant rate by only about "
-        "1e-3 1/s (an e-folding time of the order of 10^3 s, beyond any practical simulation); "
-        f"there a second slow mode dominates a {v[0].duration:g} s fit, so the ±8 % runs carry "
-        "the fitted time-domain evidence (the eigenvalue check above holds for every run).",
-        f"The continuous Nyquist verdict (exact delay) agrees with the sampled one in {ny} of {n1} "
+        "", f"The continuous Nyquist verdict (exact delay) agrees with the sampled one in {ny} of {n1} "
         "of the ±1 populations: next to a boundary the two models differ (see above).", "",
         "Every run is listed in `validation.csv` (see Files).", ""]
     return lines
@@ -311,8 +331,14 @@ _ARCHIVE_TEXT = {
 }
 
 
-def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite: bool = False) -> Path:
+def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite: bool = False,
+                       jobs: int | None = None) -> Path:
     """Write report, tables, archives (and figures) of ``rep`` into ``out``.
+
+    ``jobs``: processes drawing the figures (default :func:`studies.render.default_jobs`,
+    the cores available; 1 draws them serially in this process). The figure stage's
+    wall time and CPU time (this process and its workers) go into ``rep.timings``
+    as ``figures`` and ``figures_cpu`` [s].
 
     Returns
     -------
@@ -341,9 +367,18 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         fig_lines = []
         if figures:
             from .atlas import reproduction_figures
-            fig_lines = reproduction_figures(rep, sw, tmp, progress=progress)
             from .maps import design_study            # the study beyond the paper
-            design, archives = design_study(inv, rep.grids["calibrated"], tmp / "figures")
+            from .render import Renderer
+            t0, c0 = time.perf_counter(), _cpu_seconds()
+            with Renderer(jobs) as renderer:
+                fig_lines = reproduction_figures(rep, sw, tmp, progress=progress,
+                                                 renderer=renderer)
+                design, archives = design_study(inv, rep.grids["calibrated"], tmp / "figures",
+                                                renderer=renderer)
+                if progress and renderer.jobs > 1:
+                    progress(f"figures: waiting for {renderer.jobs} drawing processes")
+            rep.timings["figures"] = time.perf_counter() - t0
+            rep.timings["figures_cpu"] = _cpu_seconds() - c0
             fig_lines += design
             rep.extras.setdefault("archives", {}).update(archives)
             for name, ds in rep.extras.get("archives", {}).items():
@@ -373,15 +408,15 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
             *_grid_lines(rep),
             "",
         ]
+        lines += ["## Tables II-IV", "",
+                  "Counts of the added class where stability changes (the paper prints "
+                  "'N < lower, N > upper'); 'diff (ref)' is the reference minus the paper. "
+                  "A dash (—) means no value: that method found no such boundary up to 2000 "
+                  "inverters, or cannot judge the row (the sampled model cannot represent a "
+                  "delay below half a sampling period, e.g. Td = 0), or the base plant is "
+                  "empty (column 'base'). This holds for the three tables below.", ""]
         for table in ("II", "III", "IV"):
-            lines += [f"## Table {table}", "",
-                      "Counts of the added class where stability changes (the paper prints "
-                      "'N < lower, N > upper'); 'diff (ref)' is the reference minus the paper. "
-                      "A dash (—) means no value: that method found no such boundary up to 2000 "
-                      "inverters, or cannot judge the row (the sampled model cannot represent a "
-                      "delay below half a sampling period, e.g. Td = 0), or the base plant is "
-                      "empty (column 'base').", "",
-                      *_table_lines(rep, table), ""]
+            lines += [f"### Table {table}", "", *_table_lines(rep, table), ""]
         lines += ["## Table II at Td = 0", "", *_zero_lines(rep), ""]
         lines += _sampled_lines(rep)
         lines += _validation_lines(rep)

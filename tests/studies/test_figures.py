@@ -117,6 +117,18 @@ def _legends_clear_of_data(fig):
                 f"legend {[t.get_text() for t in lg.get_texts()][:2]} overlaps an axes"
 
 
+def _drawn_from(line, x, y):
+    """The line draws a subset of the points (x, y), in order, with both ends (curves are
+    decimated to within half a pixel: studies.render.decimate)."""
+    xd, yd = (np.asarray(a, dtype=float) for a in line.get_data())
+    ok = np.isfinite(xd) & np.isfinite(yd)
+    z, zd = np.asarray(x) + 1j * np.asarray(y), xd[ok] + 1j * yd[ok]
+    assert zd.size >= 2 and np.all(np.isin(zd, z)), "a drawn point is not a data point"
+    finite = z[np.isfinite(z)]
+    assert zd[0] == finite[0] and zd[-1] == finite[-1]
+    return zd
+
+
 def _suptitle(fig):
     return fig._suptitle.get_text() if fig._suptitle is not None else ""
 
@@ -226,8 +238,8 @@ def test_bode_atlas_admittances_only():
     curves = [ln for ln in mag.get_lines() if ln.get_label().startswith("Td = ")]
     assert [ln.get_label() for ln in curves] == ["Td = 67.5 µs", "Td = 75 µs"]
     # the drawn data are 20 log10 |Y_pv| of the Dataset, coloured by delay class
-    np.testing.assert_allclose(curves[1].get_ydata(),
-                               20 * np.log10(np.abs(ds["Y_pv"].sel(inverter="75us").values)))
+    _drawn_from(curves[1], ds["frequency"].values,
+                20 * np.log10(np.abs(ds["Y_pv"].sel(inverter="75us").values)))
     assert matplotlib.colors.same_color(curves[1].get_color(), figures.delay_color(75e-6))
 
 
@@ -290,8 +302,9 @@ def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
         assert ax.xaxis.get_transform().linthresh == 1.0
         assert f"{v.closest_approach:.3g}" in title
         lines = {ln.get_label(): ln for ln in ax.get_lines()}
-        np.testing.assert_allclose(lines["ω > 0"].get_ydata(), v.L.imag)
-        np.testing.assert_allclose(lines["ω < 0 (mirror)"].get_ydata(), -v.L.imag)
+        _drawn_from(lines["ω > 0"], v.L.real, v.L.imag)
+        _drawn_from(lines["ω < 0 (mirror)"], v.L.real, -v.L.imag)
+        assert len(lines["ω > 0"].get_xdata()) < v.L.size          # decimated
         assert lines["ω < 0 (mirror)"].get_linestyle() == "--"
         np.testing.assert_allclose(np.hypot(*lines["|L| = 1"].get_data()), 1.0)
         assert lines["critical point −1"].get_xdata()[0] == -1
@@ -303,7 +316,7 @@ def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
     ix0, ix1 = inset.get_xlim()
     assert ix0 < -0.9875 < ix1 and ix1 - ix0 < 0.2
     # Z and L are defined under the title; the legend is outside every panel
-    assert any("L = Z_g · Σ N_k Y_pv,k" in t.get_text() and "Z = N + P" in t.get_text()
+    assert any("L = Z_g · Σ N_k Y_pv,k" in t.get_text() and "Z = E + P" in t.get_text()
                for t in fig.texts)
     _legends_clear_of_data(fig)
     # the inset sits beside its panel, not over the loci
@@ -443,4 +456,95 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
     for fig in figs:
         fig.canvas.draw()                      # rendering must not recompute either
     # the atlas draws the frequencies it was given (and nothing it computed itself)
-    assert any(np.array_equal(ln.get_xdata(), f) for ax in figs[2].axes for ln in ax.get_lines())
+    drawn = [np.asarray(ln.get_xdata(), dtype=float) for ax in figs[2].axes for ln in ax.get_lines()
+             if len(ln.get_xdata()) > 2]
+    assert drawn and all(np.all(np.isin(x[np.isfinite(x)], f)) for x in drawn)
+
+
+# ----------------------------------------------------------------- what a reader found
+def test_bode_phases_never_jump_across_their_window():
+    """A phase kept in a 360 deg window is broken where it wraps: no drawn segment
+    joins the two edges (spikes to 360 deg near 3-4 kHz)."""
+    ds = _sweep()
+    Y75 = ds["Y_pv"].sel(inverter="75us").values
+    loads = [{"label": "N = 19.91", "Z_load": 1 / (19.91 * Y75), "frequency_cross": 235.0},
+             {"label": "wraps", "Z_load": np.exp(1j * np.linspace(0, 6 * np.pi, Y75.size)),
+              "frequency_cross": None}]
+    fig = figures.plot_bode_atlas(ds, loads)
+    for ax in (fig.axes[1], fig.axes[3]):
+        lo, hi = ax.get_ylim()
+        for ln in ax.get_lines():
+            y = np.asarray(ln.get_ydata(), dtype=float)
+            if y.size > 2:
+                assert np.all(np.abs(np.diff(y)[np.isfinite(np.diff(y))]) <= 180.0)
+                assert np.nanmin(y) >= lo and np.nanmax(y) <= hi
+    assert fig.axes[3].get_ylim() == figures.PHASE_WINDOW
+    wraps = [ln for ln in fig.axes[3].get_lines() if ln.get_label().startswith("wraps")]
+    assert np.isnan(np.asarray(wraps[0].get_ydata(), dtype=float)).sum() >= 2     # broken
+
+
+def test_the_detail_near_minus_one_reads_as_offsets_from_it():
+    assert figures._near_minus_one(-1.0) == "−1"
+    assert figures._near_minus_one(-1.0 + 2e-4) == "−1+0.0002"
+    assert figures._near_minus_one(-1.0 - 3e-6) == "−1−3e-06"
+    fig = figures.plot_nyquist_atlas([("k = 7.9", _third_order_verdict(7.9, True, 0))])
+    fig.canvas.draw()
+    (inset,) = fig.axes[0].child_axes
+    assert inset.xaxis.get_offset_text().get_text() == ""           # no "1e-4-1"
+    labels = [t.get_text() for t in inset.get_xticklabels() if t.get_text()]
+    assert labels and all(t.startswith("−1") for t in labels)
+
+
+def test_encirclements_are_not_named_like_the_inverter_count():
+    fig = figures.plot_nyquist_atlas([("N = 12", _third_order_verdict(12.0, False, 2))])
+    title = fig.axes[0].get_title()
+    assert "E = 2 clockwise encirclement" in title and "Z = 2" in title
+    assert "N clockwise" not in figures.NYQUIST_DEFINITION
+
+
+def test_kd_has_one_unit_everywhere():
+    """kd turns a capacitor current [A] into a modulation index [-] (eqs. 8-9:
+    kpwm kd s^2 sits beside kpwm wr^2 Gc, and Gc = kp + ... is in 1/A): [1/A]."""
+    from pathlib import Path
+
+    from studies import mapfigures
+    text = (Path(__file__).resolve().parents[2] / "data" / "paper.toml").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("kd ="))
+    assert "[1/A]" in line and "[-]" not in line
+    for name in ("kp", "kr"):
+        assert "[1/A]" in next(ln for ln in text.splitlines() if ln.startswith(f"{name} ="))
+    assert "1/A" in mapfigures.axis_scale("kd")[1]
+    with pytest.raises(ValueError, match=r"kd.*1/A"):
+        Inverter.paper().replace(kd=-1.0)
+
+
+def test_map_titles_give_values_with_units():
+    from studies import mapfigures
+    assert mapfigures.axis_value_text("Ssc", 14.67e6) == "Ssc = 14.67 MVA"
+    assert mapfigures.axis_value_text("Td", 75e-6) == "Td = 75 us"
+    assert mapfigures.axis_value_text("XR", 3.0) == "X/R = 3"
+
+
+def test_heatmap_legend_is_off_the_map_and_contours_do_not_crowd():
+    import xarray as xr
+
+    from studies import mapfigures
+    Td = np.linspace(50e-6, 85e-6, 36)
+    Ssc = np.linspace(2e6, 40e6, 20)
+    T, S = np.meshgrid(Td, Ssc, indexing="ij")
+    h = np.floor(S / 1e6 * 30e-6 / (T - 49e-6))
+    h[T < 51e-6] = 2000
+    limit = (h >= 2000).astype(np.int8)
+    ds = xr.Dataset({"hosting_count": (("Td", "Ssc"), h, {"units": "1"}),
+                     "at_search_limit": (("Td", "Ssc"), limit)},
+                    coords={"Td": ("Td", Td, {"units": "s"}), "Ssc": ("Ssc", Ssc, {"units": "VA"})},
+                    attrs={"n_max": 2000.0})
+    fig = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc", paper=[(75e-6, 6e6, "75 us")])
+    _legends_clear_of_data(fig)
+    assert "≥ 2000" in fig.axes[1].get_ylabel() or "search limit" in fig.axes[1].get_ylabel()
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    _labelled(ax)
+    boxes = [t.get_window_extent() for t in ax.texts if t.get_text().replace(".", "").isdigit()]
+    assert boxes
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
