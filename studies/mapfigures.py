@@ -7,13 +7,21 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["axis_scale", "plot_hosting_heatmap", "plot_bands", "plot_probability",
+__all__ = ["axis_scale", "axis_value_text", "plot_hosting_heatmap", "plot_bands", "plot_probability",
            "search_limit_label"]
 
 # axis name -> (factor, label); values are shown as value * factor
 _SCALES = {"Td": (1e6, "Td [us]"), "Ssc": (1e-6, "Ssc [MVA]"), "L": (1e6, "grid L [uH]"),
            "R": (1e3, "grid R [mOhm]"), "XR": (1.0, "X/R [-]"), "SCR": (1.0, "SCR [-]"),
            "kd": (1e3, "kd [1e-3 1/A]")}
+
+
+def axis_value_text(name: str, value: float, attrs=None) -> str:
+    """``"Ssc = 14.67 MVA"``: a value [SI] of axis ``name`` in the unit of its axis label."""
+    f, label = axis_scale(name, attrs)
+    words, _, unit = label.partition(" [")
+    unit = unit.rstrip("]")
+    return f"{words} = {value * f:.4g}" + (f" {unit}" if unit and unit != "-" else "")
 
 
 def axis_scale(name: str, attrs=None):
@@ -76,9 +84,9 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     to ``n_max``) are dotted and the colour bar's top reads "≥ n_max (search
     limit)"; ``paper`` is a sequence of ``(x, y, label)`` points in SI units.
     """
-    fig = _figure()
-    ax = fig.add_axes([0.11, 0.11, 0.70, 0.80])
-    cax = fig.add_axes([0.84, 0.11, 0.03, 0.80])
+    fig = _figure((7.0, 5.6))
+    ax = fig.add_axes([0.11, 0.22, 0.70, 0.71])         # the legend goes below, off the map
+    cax = fig.add_axes([0.84, 0.22, 0.03, 0.71])
     fx, lx = axis_scale(x, ds[x].attrs)
     fy, ly = axis_scale(y, ds[y].attrs)
     z = ds[variable].transpose(y, x).values.astype(float)
@@ -95,9 +103,15 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
         ticks = [t for t in cbar.get_ticks() if np.nanmin(z) <= t < 0.95 * top] + [top]
         cbar.set_ticks(ticks)
         cbar.set_ticklabels([f"{t:g}" for t in ticks[:-1]] + [f"≥ {top:g}"])
-    if xs.size > 1 and ys.size > 1 and np.nanmax(z) > np.nanmin(z):
-        cs = ax.contour(xs, ys, z, levels=8, colors="white", linewidths=0.7)
-        ax.clabel(cs, fmt="%g", fontsize=7)
+    below = np.where(limit, np.nan, z)                    # no contours piled on the search limit
+    if xs.size > 1 and ys.size > 1 and np.isfinite(below).any() \
+            and np.nanmax(below) > np.nanmin(below):
+        from matplotlib.ticker import MaxNLocator
+        levels = MaxNLocator(7).tick_values(np.nanmin(below), np.nanmax(below))
+        levels = levels[(levels > np.nanmin(below)) & (levels < np.nanmax(below))]
+        if levels.size:
+            cs = ax.contour(xs, ys, below, levels=levels, colors="white", linewidths=0.7)
+            _declutter(fig, ax.clabel(cs, fmt="%g", fontsize=7, inline_spacing=3))
     zero = ds["hosting_count"].transpose(y, x).values == 0
     if zero.any() and not zero.all():
         ax.contourf(xs, ys, zero.astype(float), levels=[0.5, 1.5], colors="none",
@@ -120,10 +134,24 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     ax.set_ylabel(ly)
     ax.set_title(title, fontsize=9)
     if zero.any() or limit.any() or paper:
-        ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.1), fontsize=7, frameon=False,
+                  borderaxespad=0.0)
     if path is not None:
         fig.savefig(path)
     return fig
+
+
+def _declutter(fig, labels, pad=2.0):
+    """Remove contour labels that overlap an earlier one (a steep edge packs contours
+    closer than their labels are wide)."""
+    renderer = fig.canvas.get_renderer()
+    kept = []
+    for t in labels:
+        box = t.get_window_extent(renderer).expanded(1.0, 1.0).padded(pad)
+        if any(box.overlaps(k) for k in kept):
+            t.remove()
+        else:
+            kept.append(box)
 
 
 def plot_bands(ds, x: str, sel: dict | None = None, title: str = "", path=None, n_max=None):
