@@ -77,7 +77,7 @@ def test_boundary_neighbours():
 
 def test_full_reproduction_writes_figures_and_archives(tmp_path):
     out = tmp_path / "results"
-    assert main(["reproduce", "--output", str(out)]) == 0
+    assert main(["reproduce", "--output", str(out), "--jobs", "2"]) == 0   # drawn in workers
     figs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert "fig04_delay_locus.png" in figs and "hosting_chart.png" in figs
     assert sum(f.startswith("locus_") for f in figs) >= 8
@@ -85,6 +85,22 @@ def test_full_reproduction_writes_figures_and_archives(tmp_path):
     report = (out / "report.md").read_text()
     for f in figs:
         assert f"figures/{f}" in report
+    # each figure's text is said once: a short alt text, then the caption
+    import re
+    for alt, name in re.findall(r"!\[([^\]]*)\]\(figures/([^)]+)\)", report):
+        i = report.index(f"](figures/{name})")
+        caption = report[i:].split("\n\n")[1]
+        assert caption.startswith("*") and caption.strip("*") != alt
+        assert report.count(caption.strip("*")) == 1, name
+    # the note on dashes once, before the three tables
+    assert report.count("A dash (—) means no value") == 1
+    # the upper-boundary fit: the reason before the count
+    upper = next(ln for ln in report.splitlines() if ln.startswith("- upper boundaries, ±1:"))
+    assert upper.index("second slow mode") < upper.index("within 5 %")
+    timings = next(ln for ln in report.splitlines() if ln.startswith("Timings [s]:"))
+    assert "figures " in timings and "figures_cpu " in timings
+    # the design map has no cell unstable from one inverter on: its caption speaks of no hatching
+    assert "hatched" not in report.split("design_td_ssc.png)")[1].split("\n\n")[1]
     ds = open_archive(out / "archives" / "boundaries.nc")
     assert "calibrated:sampled:exact" in list(ds.variant.values)
     h = open_archive(out / "archives" / "hosting.nc")
