@@ -115,7 +115,10 @@ def test_nyquist_atlas_of_band_limited_verdicts(scanned, tmp_path, monkeypatch):
             assert f"Z = {v.closed_loop_rhp_poles}" in title
         lines = {ln.get_label(): ln for ln in ax.get_lines()}
         # the locus over the band only, its ends marked
-        np.testing.assert_array_equal(lines["ω > 0"].get_xdata(), v.eigenloci[:, 0].real)
+        # (decimated to within half a pixel: a subset of the data, both ends kept)
+        x = np.asarray(lines["ω > 0"].get_xdata(), dtype=float)
+        assert np.all(np.isin(x, v.eigenloci[:, 0].real))
+        assert x[0] == v.eigenloci[0, 0].real and x[-1] == v.eigenloci[-1, 0].real
         start, end = lines["locus at 2 Hz (band start)"], lines["locus at 5.00 kHz (band end)"]
         assert start.get_xdata()[0] == v.eigenloci[0, 0].real
         assert end.get_ydata()[0] == v.eigenloci[-1, 0].imag
