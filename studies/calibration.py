@@ -12,7 +12,7 @@ Cost: Table II has no base plant, and on a lossless grid its boundaries scale
 exactly as ``1/L`` (:func:`_scaled_costs`), so the coarse scan of the
 inductance (and the bracketed search of the sampled model) needs one solve
 instead of one per trial; the bracketed Nyquist search (about ten trials)
-and the resistance search solve each trial's problems as before, in one batch.
+and the resistance search solve the problems of each trial in one batch.
 """
 
 from __future__ import annotations
