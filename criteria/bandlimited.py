@@ -363,9 +363,10 @@ class BandLoop:
             gap |= (f[:-1] < fp) & (f[1:] > fp)
         return gap
 
-    def _evaluate(self, f):
-        """Responses at ``f`` [Hz]: ``Y`` (3, K, S, m, m), ``Zg`` (3, S, m, m), ``Zf``
-        (K, S, m, m) or None; one entry per reading (models evaluated once)."""
+    def _evaluate(self, f, which=(0, 1, 2)):
+        """Responses at ``f`` [Hz]: ``Y`` (R, K, S, m, m), ``Zg`` (R, S, m, m), ``Zf``
+        (K, S, m, m) or None; one entry per reading in ``which`` (models evaluated
+        once)."""
         s = 1j * TWO_PI * np.asarray(f, dtype=float)
         m = 1 if self.frame == "siso" else 2
         shape = (s.size, m, m)
@@ -380,8 +381,8 @@ class BandLoop:
             return cache[key]
 
         rs = self._readings
-        Y = np.stack([np.stack([ev(r[k]) for r in rs[:-1]]) for k in range(3)])
-        Zg = np.stack([ev(rs[-1][k]) for k in range(3)])
+        Y = np.stack([np.stack([ev(r[k]) for r in rs[:-1]]) for k in which])
+        Zg = np.stack([ev(rs[-1][k]) for k in which])
         Zf = None if self.feeder_ports is None else np.stack(
             [np.asarray(p.response(s)).reshape(shape) for p in self.feeder_ports])
         return Y, Zg, Zf
@@ -506,7 +507,7 @@ class BandLoop:
                 break
             # K - 1 points splitting each interval geometrically into K pieces
             m = (fa[:, None] * (fb / fa)[:, None] ** (np.arange(1, K) / K)[None, :]).ravel()
-            resp = self._evaluate(m)
+            resp = self._evaluate(m, which=(0,))            # the other readings at the end
             em = _eigs(self._ratio(resp[0][0], resp[1][0], self._zf_like(resp), counts))
             wm = np.repeat(who, K - 1, axis=1)
             new.append((m, resp, wm))
@@ -526,14 +527,17 @@ class BandLoop:
         if not new:
             return f, Yr, Zgr, Zf, d, own
         fm = np.concatenate([m for m, _, _ in new])
+        rest = self._evaluate(fm, which=(1, 2))
+        Ym = np.concatenate([np.concatenate([r[0] for _, r, _ in new], axis=2), rest[0]])
+        Zgm = np.concatenate([np.concatenate([r[1] for _, r, _ in new], axis=1), rest[1]])
         order = np.argsort(np.concatenate([f, fm]), kind="stable")
         f = np.concatenate([f, fm])[order]
         own = np.concatenate([own] + [w for _, _, w in new], axis=1)[:, order]
-        Yr = np.concatenate([Yr] + [r[0] for _, r, _ in new], axis=2)[:, :, order]
-        Zgr = np.concatenate([Zgr] + [r[1] for _, r, _ in new], axis=1)[:, order]
+        Yr = np.concatenate([Yr, Ym], axis=2)[:, :, order]
+        Zgr = np.concatenate([Zgr, Zgm], axis=1)[:, order]
         if Zf is not None:
             Zf = np.concatenate([Zf] + [self._zf_like(r) for _, r, _ in new], axis=1)[:, order]
-        d = np.concatenate([d] + [self._spread(r[0], r[1]) for _, r, _ in new], axis=1)[:, order]
+        d = np.concatenate([d, self._spread(Ym, Zgm)], axis=1)[:, order]
         return f, Yr, Zgr, Zf, d, own
 
     def _own_loci(self, e, f, own):
