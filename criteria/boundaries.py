@@ -675,7 +675,8 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         raise ValueError("margin= is not available for classes with a PLL (dq models); "
                          "use criteria.dq.dq_verdict's closest_approach per count")
     if margin is not None:
-        margin = float(margin)
+        from impedance.parameters import check_real
+        margin = check_real("margin", margin, "-")
         if not np.isfinite(margin) or margin <= 0:
             raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
         ranges = _margin_ranges(ranges, base, added, grid, delay, feeders, margin)

@@ -155,3 +155,8 @@ def test_margins_refuse_to_drop_a_pll():
     without its PLL; it now says how to give the dq model."""
     with pytest.raises(ValueError, match="dq_port"):
         margins([(INV.with_pll(20.0), 5)], GRID)
+
+
+def test_strings_where_numbers_belong_are_type_errors():
+    with pytest.raises(TypeError, match="margin"):
+        stable_counts([], INV, GRID, margin="0.1")
