@@ -43,6 +43,7 @@ from scipy.optimize import brentq
 from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.inverter import characteristic_parts, grid_impedance
+from impedance.parameters import check_real
 
 from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population
@@ -675,7 +676,6 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         raise ValueError("margin= is not available for classes with a PLL (dq models); "
                          "use criteria.dq.dq_verdict's closest_approach per count")
     if margin is not None:
-        from impedance.parameters import check_real
         margin = check_real("margin", margin, "-")
         if not np.isfinite(margin) or margin <= 0:
             raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
