@@ -238,7 +238,7 @@ class Scan:
         with np.errstate(invalid="ignore"):           # log 0 = -inf: replaced below
             lm = self._logmag[i] + t * (self._logmag[i + 1] - self._logmag[i])
             ph = self._phase[i] + t * (self._phase[i + 1] - self._phase[i])
-            out = np.exp(lm) * np.exp(1j * ph)
+            out = np.exp(lm + 1j * ph)
         flat = self.values.reshape(f.size, -1)
         zero = (flat[i] == 0) | (flat[i + 1] == 0)
         if np.any(zero):
