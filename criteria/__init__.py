@@ -14,7 +14,7 @@ from .maps import stability_map
 from .margins import margins
 from .stability import is_stable
 
-# loaded so that the submodules are attributes of the package, as before (issue 9)
+# loaded so that the submodules are attributes of the package
 from . import batch, nyquist, poles, population, sampled, winding  # noqa: F401
 
 __all__ = ["is_stable", "critical_counts", "stable_counts", "delay_limit", "generalized_nyquist",

@@ -38,7 +38,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
@@ -829,6 +828,7 @@ def _delay_phase(delay: str):
 
 
 def _nyquist_delay_candidates(inv: Inverter, delay: str):
+    from scipy.optimize import brentq  # scipy where it is used: ``import criteria`` stays quick
     w = TWO_PI * np.geomspace(1.0, 1e7, 20000)
     P0, P1 = characteristic_parts(inv, 1j * w)
     g = np.log(np.abs(P0)) - np.log(np.abs(P1))

@@ -30,9 +30,9 @@ band, the assumptions and, per population, whether the data decide it.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from impedance.dataset import make_dataset, validate_dataset
 from impedance.delay import check_delay_model
@@ -42,6 +42,9 @@ from impedance.sweep import inverters_from_sweep
 from .nyquist import _Loop, class_features, class_port, stability_rule
 from .winding import phase_change
 from .population import check_count, check_feeders, check_grid
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["stability_map"]
 
@@ -96,6 +99,7 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
         a crossing ambiguous; ``stable`` is 0 there), attributes ``band_min``,
         ``band_max`` [Hz], ``frame`` and ``assumptions``.
     """
+    import xarray as xr  # here, not at the top: ``import criteria`` stays quick
     if isinstance(sweep_ds, xr.Dataset):
         if grid is not None:
             raise ValueError("grid= is for a mapping of classes; a sweep Dataset names its grid")

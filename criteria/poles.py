@@ -36,8 +36,6 @@ from dataclasses import dataclass
 from math import isfinite, pi
 
 import numpy as np
-import scipy.optimize
-from scipy.optimize import linear_sum_assignment
 
 from impedance import Grid, Inverter, norton
 from impedance.inverter import characteristic, grid_impedance
@@ -332,6 +330,7 @@ def _family(base, added_inverter, grid, delay):
 
 
 def _match(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
+    from scipy.optimize import linear_sum_assignment  # where used: a quick import
     cost = np.abs(prev[:, None] - new[None, :])
     _, cols = linear_sum_assignment(cost)
     return new[cols]
@@ -383,6 +382,7 @@ def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9) -> list[float]:
     extremum of the sampled values (bounded scalar search over the two
     neighbouring intervals); every sign change is then polished by brentq.
     """
+    import scipy.optimize
     x = list(np.unique(grid))
     y = [fun(v) for v in x]
     extra = []

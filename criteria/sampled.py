@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from impedance import Grid, Inverter
 from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
@@ -251,6 +250,7 @@ def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: floa
     base_rho = max((float(np.max(np.abs(e))) for e in base_diff), default=0.0)
     added_alone = _alone_cached(added_inverter, Ts, discretization)
     added_rho = float(np.max(np.abs(added_alone)))
+    from scipy.optimize import brentq, minimize_scalar  # where used: a quick import
 
     def g(n):
         n = np.atleast_1d(np.asarray(n, dtype=float))
@@ -334,6 +334,7 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
     if not (math.isfinite(Td_max) and Ts / 2 < Td_max <= TD_MAX_PERIODS * Ts):
         raise ValueError(f"Td_max must be in (Ts/2, {TD_MAX_PERIODS:g} Ts] = ({Ts / 2!r}, "
                          f"{TD_MAX_PERIODS * Ts!r}] s, got {Td_max!r}")
+    from scipy.optimize import brentq
 
     def g(Td):
         return float(np.max(np.abs(alone_eigenvalues(inverter.with_delay(Td), Ts,

@@ -18,7 +18,7 @@ from .scan import Scan, to_frd
 from .scanfile import read_scan, write_scan
 from .sweep import sweep
 
-# loaded so that the submodules are attributes of the package, as before (issue 9)
+# loaded so that the submodules are attributes of the package
 from . import dq_model, operating_point, sampled, simulation, statespace  # noqa: F401
 
 __version__ = toolkit_version()

@@ -12,9 +12,12 @@ from __future__ import annotations
 import os
 import secrets
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 from .dataset import validate_dataset
 
@@ -25,6 +28,7 @@ COMPLEX_ENCODING = ("complex variable X stored as float64 variables X_real and X
 
 
 def _split_complex(ds: xr.Dataset) -> xr.Dataset:
+    import xarray as xr  # xarray (and netCDF4) only where archives are written or read
     out = ds.copy()
     for name in list(ds.variables):
         var = ds[name].variable
@@ -44,6 +48,7 @@ def _split_complex(ds: xr.Dataset) -> xr.Dataset:
 
 
 def _join_complex(ds: xr.Dataset) -> xr.Dataset:
+    import xarray as xr
     out = ds
     for name in list(ds.variables):
         var = ds.variables[name]
@@ -179,6 +184,7 @@ def open_archive(path, validate: bool = True) -> xr.Dataset:
     if head[:4] != b"\x89HDF" and head[:3] != b"CDF":
         raise ValueError(f"archive {name} is not a netCDF file (it does not start with a "
                          "netCDF or HDF5 signature)")
+    import xarray as xr
     try:
         # No CF time decoding: values come back as they were written, bit for bit.
         with xr.open_dataset(path, engine="netcdf4", decode_times=False,

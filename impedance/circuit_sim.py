@@ -42,7 +42,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 from .parameters import Grid, Inverter, check_grid
 
@@ -134,6 +133,7 @@ class CircuitMap:
         """Pieces of one period between the switching instants ``mu_j Ts``:
         ``(x, v) -> expm([[A, B], [0, 0]] h) (x, v)`` per piece, plus which
         groups switch to the new command at the start of each piece."""
+        from scipy.linalg import expm  # scipy where it is used: ``import impedance`` stays quick
         A, B = self._continuous()
         nx, nv = A.shape[0], B.shape[1]
         aug = np.zeros((nx + nv, nx + nv))

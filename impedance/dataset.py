@@ -10,9 +10,12 @@ carries ``units`` and ``long_name``.
 from __future__ import annotations
 
 from importlib import metadata
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "make_dataset", "validate_dataset"]
 
@@ -44,6 +47,7 @@ def make_dataset(kind: str, data_vars: dict, coords: dict, attrs: dict | None = 
     attrs : dict, optional
         Further global attributes (numbers or strings).
     """
+    import xarray as xr  # here, not at the top: ``import impedance`` stays quick
     ds = xr.Dataset(data_vars=data_vars, coords=coords)
     ds.attrs.update({"toolkit": TOOLKIT, "toolkit_version": toolkit_version(),
                      "pvhosting_kind": kind, "conventions": CONVENTIONS})
@@ -61,6 +65,7 @@ def validate_dataset(ds) -> xr.Dataset:
     in Hz, positive and strictly increasing; attributes are strings or
     numbers (what netCDF can store).
     """
+    import xarray as xr
     if not isinstance(ds, xr.Dataset):
         raise ValueError(f"expected an xarray.Dataset made by pvhosting, got {type(ds).__name__}")
     if ds.attrs.get("toolkit") != TOOLKIT or "pvhosting_kind" not in ds.attrs:

@@ -120,7 +120,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .delay import _delay, check_delay_model
 from .inverter import Norton, norton, pr_controller
@@ -399,6 +398,7 @@ class DQStateSpace:
 
     def eigenvalues(self) -> np.ndarray:
         """Poles of the class alone on a stiff bus [rad/s]."""
+        import scipy.linalg  # scipy where it is used: ``import impedance`` stays quick
         return self.omega_ref * scipy.linalg.eigvals(self.A)
 
 
@@ -538,6 +538,7 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     Vb = max(inv.kpwm for inv, _ in classes)
     blocks = [pll_statespace(inv, operating_point, delay, w, Vb, k)
               for k, (inv, _) in enumerate(classes)]
+    import scipy.linalg
     A_open = scipy.linalg.block_diag(*[b.A for b in blocks])
     B_all = np.vstack([b.B for b in blocks])
     w1 = TWO_PI * operating_point.f1

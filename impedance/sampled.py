@@ -69,7 +69,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import expm
 
 from .parameters import Grid, Inverter, check_grid, check_positive, load_plant
 
@@ -744,6 +743,7 @@ def sampled_admittance(inv: Inverter, frequency, Ts: float | None = None,
     ndarray of complex
         Admittance [S], comparable to ``norton(inv, s).Y_pv``.
     """
+    from scipy.linalg import expm  # scipy where it is used: ``import impedance`` stays quick
     model = alone_model(inv, Ts, discretization)
     Ts = model.Ts
     f = np.atleast_1d(np.asarray(frequency, dtype=float))

@@ -63,7 +63,6 @@ from functools import lru_cache
 from math import isfinite, sqrt
 
 import numpy as np
-import scipy.linalg
 
 from .delay import DELAY_MODELS, check_delay_model, pade_coefficients, pade_order
 from .parameters import Grid, Inverter, check_grid, check_positive
@@ -101,6 +100,7 @@ def rational_delay_order(delay: str) -> int:
 
 @lru_cache(maxsize=None)
 def _pade_realization(order: int):
+    import scipy.linalg  # scipy where it is used: ``import impedance`` stays quick
     num, den = pade_coefficients(order)
     m = order
     # substitute x = c y so that the monic denominator in y has coefficients of order one
@@ -245,6 +245,7 @@ class StateSpace:
 
     def eigenvalues(self, counts=None) -> np.ndarray:
         """Eigenvalues of the system (the closed-loop poles) [rad/s]."""
+        import scipy.linalg
         return self.omega_ref * scipy.linalg.eigvals(self.matrix(counts))
 
     def transfer(self, s) -> np.ndarray:
@@ -317,6 +318,7 @@ class CountFamily:
 
     def eigenvalues(self, count: float) -> np.ndarray:
         """Closed-loop poles for the varying count ``count`` [rad/s]."""
+        import scipy.linalg
         return self.omega_ref * scipy.linalg.eigvals(self.matrix(count), check_finite=False)
 
 
@@ -482,6 +484,7 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
     sizes = [b["A"].shape[0] for b in blocks]
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     n, h = int(offsets[-1]), len(blocks)
+    import scipy.linalg
     A_open = scipy.linalg.block_diag(*[b["A"] for b in blocks])
     b_bus = np.concatenate([b["b_bus"] for b in blocks])
     B_ref = np.zeros((n, h))
