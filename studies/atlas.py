@@ -314,34 +314,12 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None):
     return lines
 
 
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting atlas`` sub-command."""
-    from .cli import add_output_dir_options, add_scan_options
-    import argparse
-    p = sub.add_parser(
-        "atlas", help="Bode, Nyquist and root-locus atlases for a population",
-        description="Draw the Bode atlas (Y_pv of each class, Z_grid against the aggregated "
-        "plant impedance at the boundaries), the Nyquist atlas (one inverter inside and outside "
-        "each boundary) and the root locus of the added class, for a base plant plus an added "
-        "class. Classes and the grid may be frequency scans (--add-scan, --base-scan, "
-        "--grid-scan): they are drawn like models inside the scan band, which the figures mark; "
-        "their verdicts are band-limited, and a root locus needs models only.",
-        epilog="examples (default grid 'calibrated', L = 38 uH, R = 0):\n"
-               "  pvhosting atlas --base 67.5us:8 --add 75us --output atlas/\n"
-               "      Table III, case I: boundaries 18.07 and 699.74, three PNG figures\n"
-               "  pvhosting scan --add 75us --output scan.csv && "
-               "pvhosting atlas --base 67.5us:8 --add-scan scan.csv --output atlas/\n"
-               "      the added class from a frequency scan: Bode and Nyquist atlases over "
-               "the scan band\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
-    p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
-    add_scan_options(p)
-    add_output_dir_options(p, "atlas", "atlas")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
-    add_plant_options(p)
-    p.set_defaults(func=lambda args: _cmd_atlas(args, plant_loader))
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting atlas`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "atlas")
 
 
 def _name(c, names) -> str:

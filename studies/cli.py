@@ -50,6 +50,29 @@ EPILOG_PLANT = """examples:
   pvhosting plant --write myplant.toml   # a copy of the paper's plant file to edit
   pvhosting boundaries --plant myplant.toml --add 75us
 """
+EPILOG_MAP = """examples (default grid 'calibrated', L = 38 uH, R = 0, i.e. Ssc = 6.1 MVA at 270 V):
+  pvhosting map --axis Td=50us:85us:71 --axis Ssc=2MVA:60MVA:100 --output map/
+      hosting capacity of a plant of one delay class against Td and grid strength
+  pvhosting map --axis kd=1.2e-3:2.4e-3:25 --axis SCR=1:20:40 --rating 100MW --output kd/
+      the active-damping gain against the short-circuit ratio of a 100 MW plant
+  pvhosting map --base 67.5us:8 --axis Td=70us:84us:15 --samples 200 --spread kd=10% --output mc/
+      Monte-Carlo: kd within +-10 % per class, probability of instability against N
+
+Axes: an inverter field of the added class (Td, kd, kp, kr, L1, L2, Cf, LT, ...; with
+'all_' in front, e.g. all_kd, of every class), the grid's L [H] and R [Ohm], Ssc [VA]
+(short-circuit power at 270 V, 50 Hz), XR, SCR (needs --rating) and N_base0, N_base1...
+(counts of the base classes). NAME=START:STOP:COUNT or NAME=VALUE; units: s/ms/us,
+H/mH/uH, Ohm/mOhm, VA/kVA/MVA/GVA, W/kW/MW; none for dimensionless fields.
+Spreads: FIELD=10% (uniform relative), FIELD=2us (uniform half-width, in the field's unit).
+"""
+EPILOG_SCAN = """examples:
+  pvhosting scan --add 75us --output scan.csv
+      time-domain scan of the 75 us inverter, 1 Hz .. 9.99 kHz (below f_s/2), 3000 points
+  pvhosting scan --add 75us --source model --frame dq --f-max 20e3 --output dq.nc
+      the continuous model of eqs. 7-9 sampled in the dq frame (no simulation)
+  pvhosting boundaries --add-scan scan.csv
+      critical counts of the scanned class on the default grid
+"""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -306,6 +329,210 @@ def _cmd_plant(args):
     return 0
 
 
+def _later(module, function, *extra):
+    """The ``func`` of a sub-command that ``module.function(args, *extra)`` runs: the module
+    is imported only then, so that ``--help`` and bad arguments import nothing heavy."""
+    def run(args):
+        from importlib import import_module
+        return getattr(import_module(module), function)(args, *extra)
+    return run
+
+
+def _add_reproduce(sub):
+    """The ``pvhosting reproduce`` sub-command."""
+    p = sub.add_parser(
+        "reproduce", help="reproduce the paper: eq. 11, Tables II-IV, figures, report, archives",
+        description="Reproduce Liu, Zhou, Molinas: the delay limit (eq. 11) and Tables II-IV by "
+        "Nyquist (exact delay), poles (Pade-2) and the exact sampled-data model, on the grid of "
+        "Table V and on one grid inductance calibrated on Table II; writes a Markdown report, "
+        "CSV tables, PNG figures and netCDF archives.",
+        epilog="example:\n  pvhosting reproduce --output results/\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_output_dir_options(p, "results", "output")
+    p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's; "
+                   "'pvhosting plant --write FILE' writes a copy to start from)")
+    p.add_argument("--quick", action="store_true",
+                   help="Nyquist only, no figures (a fast check)")
+    p.set_defaults(func=_later("studies.paper", "_cmd_reproduce"))
+
+
+def _add_atlas(sub):
+    """The ``pvhosting atlas`` sub-command."""
+    p = sub.add_parser(
+        "atlas", help="Bode, Nyquist and root-locus atlases for a population",
+        description="Draw the Bode atlas (Y_pv of each class, Z_grid against the aggregated "
+        "plant impedance at the boundaries), the Nyquist atlas (one inverter inside and outside "
+        "each boundary) and the root locus of the added class, for a base plant plus an added "
+        "class. Classes and the grid may be frequency scans (--add-scan, --base-scan, "
+        "--grid-scan): they are drawn like models inside the scan band, which the figures mark; "
+        "their verdicts are band-limited, and a root locus needs models only.",
+        epilog="examples (default grid 'calibrated', L = 38 uH, R = 0):\n"
+               "  pvhosting atlas --base 67.5us:8 --add 75us --output atlas/\n"
+               "      Table III, case I: boundaries 18.07 and 699.74, three PNG figures\n"
+               "  pvhosting scan --add 75us --output scan.csv && "
+               "pvhosting atlas --base 67.5us:8 --add-scan scan.csv --output atlas/\n"
+               "      the added class from a frequency scan: Bode and Nyquist atlases over "
+               "the scan band\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
+    p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
+    add_scan_options(p)
+    add_output_dir_options(p, "atlas", "atlas")
+    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
+                   help="largest count, up to 1e5 (default: %(default)s)")
+    _add_plant_options(p)
+    p.set_defaults(func=_later("studies.atlas", "_cmd_atlas", _plant))
+
+
+def _add_simulate(sub):
+    """The ``pvhosting simulate`` sub-command."""
+    p = sub.add_parser(
+        "simulate", help="time-domain simulation of a population (exact sampled-data model)",
+        description="Simulate a population on the common bus as the digital controllers run it "
+        "(ZOH, delay lambda*Ts, exact integration between samples), from the 50 Hz steady state "
+        "plus a small disturbance; report the growth or decay rate against the dominant "
+        "eigenvalue and write the waveforms to a netCDF archive. The grid voltage and the "
+        "current references follow the plant's rated voltage (u_pv_rms) and rating.",
+        epilog="examples (default grid 'calibrated', L = 38 uH, R = 0):\n"
+               "  pvhosting simulate --population 75us:100 --duration 1 --output sim.nc\n"
+               "      Table II: 100 inverters at 75 us lie between the boundaries 19.91 and "
+               "708.76, unstable: the deviation grows\n"
+               "  pvhosting simulate --population \"67.5us:8;75us:10\" --plot sim.png "
+               "--output sim.nc\n"
+               "      Table III, case I with 10 < 18.07 added inverters: stable, it decays\n"
+               "Ranges: --duration up to 10 s, --disturbance up to 1e4 A, --fs up to 1 MHz.\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--population", required=True, help='"DELAY:COUNT;...", e.g. 75us:100')
+    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s], up to 10")
+    p.add_argument("--disturbance", type=float, default=1.0,
+                   help="initial deviation of one inverter's current [A], > 0")
+    p.add_argument("--bound", type=float, default=None,
+                   help="stop when |i_s| exceeds it [A] (default 10x the steady state)")
+    p.add_argument("--fs", type=float, default=None,
+                   help="sampling frequency [Hz], up to 1e6 (default: the plant's)")
+    p.add_argument("--output", default="simulation.nc", help="archive (default: %(default)s)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing archive or plot")
+    p.add_argument("--plot", metavar="PNG", help="also draw the waveforms")
+    _add_plant_options(p)
+    p.set_defaults(func=_later("studies.simulate", "_cmd_simulate", _plant))
+
+
+def _add_map(sub):
+    """The ``pvhosting map`` sub-command."""
+    p = sub.add_parser(
+        "map", help="hosting-capacity maps against two parameters (archive and figures)",
+        description="Critical counts and hosting capacity (inverters and MW) of an added "
+        "class over a grid of one or two parameters, optionally Monte-Carlo over parameter "
+        "tolerances and on a dask cluster; writes map.nc and PNG figures.",
+        epilog=EPILOG_MAP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--axis", action="append", required=True, metavar="NAME=START:STOP:COUNT",
+                   help="a map axis (one or two)")
+    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
+    p.add_argument("--add", default=None,
+                   help="delay of the added class, e.g. 75us (default: the plant's)")
+    p.add_argument("--samples", type=int, default=None, help="Monte-Carlo draws (1-100000)")
+    p.add_argument("--spread", action="append", default=[], metavar="FIELD=TOL",
+                   help="tolerance of an inverter field per class, e.g. kd=10%% or Td=2us")
+    p.add_argument("--seed", type=int, default=0, help="Monte-Carlo seed (default: %(default)s)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS|processes",
+                   help="dask scheduler: 'processes' or tcp://host:8786 (default: in-process)")
+    p.add_argument("--rating", default=None, metavar="W",
+                   help="plant rating for the SCR axis, e.g. 100MW")
+    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
+                   help="largest count, up to 1e5 (default: %(default)s)")
+    add_output_dir_options(p, None, "map")
+    _add_plant_options(p)
+    p.set_defaults(func=_later("studies.maps", "_cmd_map", _plant))
+
+
+def _add_margins(sub):
+    """The ``pvhosting margins`` sub-command."""
+    p = sub.add_parser(
+        "margins", help="modulus, gain and phase margins and passivity of a population",
+        description="Margins of a population on the grid: modulus margin min sigma_min(I + L), "
+        "gain and phase margins of the impedance ratio (its eigenloci in dq), and the passivity "
+        "index of each port with the bands where it is not passive. Classes are model inverters "
+        "(--base, --add) or scanned admittances (--scan FILE:COUNT); the grid may be a scan "
+        "(--grid-scan FILE).",
+        epilog="examples:\n"
+               "  pvhosting margins --base 67.5us:8 --add 75us:10 --json\n"
+               "  pvhosting margins --scan inverter.csv:20 --grid-scan grid.nc\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--base", default="", help='model classes, "DELAY:COUNT;..." (default none)')
+    p.add_argument("--add", default="", help="one more model class, DELAY:COUNT, e.g. 75us:10")
+    p.add_argument("--scan", action="append", default=[], metavar="FILE:COUNT",
+                   help="a scanned class (CSV or netCDF, see impedance.read_scan) and its count; "
+                        "repeatable; a file without a kind is read as an admittance")
+    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE",
+                   help="the grid as a scan (a file without a kind is read as an impedance)")
+    p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
+    _add_plant_options(p)
+    p.set_defaults(func=_later("studies.margins", "_cmd_margins", _plant))
+
+
+def _add_scan(sub):
+    """The ``pvhosting scan`` sub-command."""
+    p = sub.add_parser(
+        "scan", help="frequency scan of an inverter into a CSV or netCDF file",
+        description="Scan the admittance of one inverter class as a scan tool would: by default "
+        "on the time-domain sampled-data circuit simulator (a bus-voltage perturbation at each "
+        "frequency, steady state, Fourier coefficient of the current; frequencies below f_s/2), "
+        "or (--source model) from the continuous model of eqs. 7-9. The file is read back by "
+        "impedance.read_scan and by --add-scan / --base-scan / --scan of the other commands.",
+        epilog=EPILOG_SCAN, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--add", required=True, help="delay of the scanned class, e.g. 75us")
+    p.add_argument("--source", default="simulation", choices=("simulation", "model"),
+                   help="simulation (time domain, the default) or model")
+    p.add_argument("--frame", default="siso", choices=("siso", "dq"),
+                   help="frame of a model scan (a simulation scan is siso)")
+    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
+                   help="first frequency [Hz] (default: %(default)s)")
+    p.add_argument("--f-max", dest="f_max", type=float, default=None,
+                   help="last frequency [Hz] (default: 0.999 f_s/2 for a simulation, 20 kHz "
+                        "for a model)")
+    p.add_argument("--points", type=int, default=3000,
+                   help="number of log-spaced frequencies, 2 to 100,000 (default: %(default)s)")
+    p.add_argument("--output", required=True, help="file to write: .csv or .nc")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    _add_plant_options(p)
+    p.set_defaults(func=_later("studies.scan", "_cmd_scan", _plant))
+
+
+def _add_weakgrid(sub):
+    """The ``pvhosting weakgrid`` sub-command."""
+    p = sub.add_parser(
+        "weakgrid", help="hosting capacity against short-circuit power, with a PLL",
+        description="Hosting capacity of one inverter class against the short-circuit power at "
+        "the bus (2-60 MVA) for PLL bandwidths 5, 20, 50 Hz and the delays 67.5, 75, 82.5 us: "
+        "the power-flow limit, the paper's harmonic boundary and the PLL (dq) limit, with dq "
+        "Bode, Nyquist and waveform figures of a PLL-driven instability.",
+        epilog="example:\n  pvhosting weakgrid --output weakgrid/\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_output_dir_options(p, "weakgrid", "weakgrid")
+    p.add_argument("--ssc", default=None, metavar="MVA,...",
+                   help="short-circuit powers [MVA], comma-separated (default 10 from 2 to 60)")
+    p.add_argument("--bandwidths", default=None, metavar="HZ,...",
+                   help="PLL natural frequencies [Hz], comma-separated (default 5,20,50)")
+    p.add_argument("--delays", default=None, metavar="US,...",
+                   help="total delays [us], comma-separated (default 67.5,75,82.5)")
+    p.add_argument("--no-examples", action="store_true",
+                   help="skip the example case (dq Bode, Nyquist and waveform figures)")
+    _add_plant_options(p)
+    p.set_defaults(func=_later("studies.weakgrid", "_cmd_weakgrid", _plant))
+
+
+#: The sub-commands defined by the study modules, in the order of ``pvhosting --help``; their
+#: arguments are defined here and their work is imported when they run.
+COMMANDS = {"reproduce": _add_reproduce, "atlas": _add_atlas, "simulate": _add_simulate,
+            "map": _add_map, "margins": _add_margins, "scan": _add_scan, "weakgrid": _add_weakgrid}
+
+
+def add_command(sub, name) -> None:
+    """Add the study sub-command ``name`` (a key of :data:`COMMANDS`) to the sub-parsers
+    ``sub`` of :func:`build_parser`."""
+    COMMANDS[name](sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pvhosting", description=(
         "How many digitally controlled PV inverters can a grid connection host before the "
@@ -368,25 +595,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
     p.set_defaults(func=_cmd_plant)
 
-    for register in _extra_commands():
-        register(sub, _add_plant_options, _plant)
+    for name in COMMANDS:
+        add_command(sub, name)
     return parser
-
-
-def _extra_commands():
-    """Sub-commands defined in other study modules (reproduce, atlas, simulate, map,
-    margins, scan, weakgrid)."""
-    found = []
-    for name in ("studies.paper", "studies.atlas", "studies.simulate", "studies.maps",
-                 "studies.margins", "studies.scan", "studies.weakgrid"):
-        try:
-            module = __import__(name, fromlist=["register"])
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
-        found.append(module.register)
-    return found
 
 
 def main(argv=None) -> int:

@@ -16,22 +16,6 @@ import numpy as np
 
 __all__ = ["parse_axis", "parse_spread", "register", "paper_points"]
 
-EPILOG = """examples (default grid 'calibrated', L = 38 uH, R = 0, i.e. Ssc = 6.1 MVA at 270 V):
-  pvhosting map --axis Td=50us:85us:71 --axis Ssc=2MVA:60MVA:100 --output map/
-      hosting capacity of a plant of one delay class against Td and grid strength
-  pvhosting map --axis kd=1.2e-3:2.4e-3:25 --axis SCR=1:20:40 --rating 100MW --output kd/
-      the active-damping gain against the short-circuit ratio of a 100 MW plant
-  pvhosting map --base 67.5us:8 --axis Td=70us:84us:15 --samples 200 --spread kd=10% --output mc/
-      Monte-Carlo: kd within +-10 % per class, probability of instability against N
-
-Axes: an inverter field of the added class (Td, kd, kp, kr, L1, L2, Cf, LT, ...; with
-'all_' in front, e.g. all_kd, of every class), the grid's L [H] and R [Ohm], Ssc [VA]
-(short-circuit power at 270 V, 50 Hz), XR, SCR (needs --rating) and N_base0, N_base1...
-(counts of the base classes). NAME=START:STOP:COUNT or NAME=VALUE; units: s/ms/us,
-H/mH/uH, Ohm/mOhm, VA/kVA/MVA/GVA, W/kW/MW; none for dimensionless fields.
-Spreads: FIELD=10% (uniform relative), FIELD=2us (uniform half-width, in the field's unit).
-"""
-
 _PREFIX = {"G": 9, "M": 6, "k": 3, "": 0, "m": -3, "u": -6, "n": -9}
 _NUM = r"[-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
 _VALUE = re.compile(rf"^\s*({_NUM})\s*([GMkmun]?)(s|H|Ohm|VA|W|F|V)?\s*$")
@@ -117,34 +101,12 @@ def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
     return out
 
 
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting map`` sub-command."""
-    import argparse
-    from .cli import add_output_dir_options
-    p = sub.add_parser(
-        "map", help="hosting-capacity maps against two parameters (archive and figures)",
-        description="Critical counts and hosting capacity (inverters and MW) of an added "
-        "class over a grid of one or two parameters, optionally Monte-Carlo over parameter "
-        "tolerances and on a dask cluster; writes map.nc and PNG figures.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--axis", action="append", required=True, metavar="NAME=START:STOP:COUNT",
-                   help="a map axis (one or two)")
-    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." (default empty)')
-    p.add_argument("--add", default=None,
-                   help="delay of the added class, e.g. 75us (default: the plant's)")
-    p.add_argument("--samples", type=int, default=None, help="Monte-Carlo draws (1-100000)")
-    p.add_argument("--spread", action="append", default=[], metavar="FIELD=TOL",
-                   help="tolerance of an inverter field per class, e.g. kd=10%% or Td=2us")
-    p.add_argument("--seed", type=int, default=0, help="Monte-Carlo seed (default: %(default)s)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS|processes",
-                   help="dask scheduler: 'processes' or tcp://host:8786 (default: in-process)")
-    p.add_argument("--rating", default=None, metavar="W",
-                   help="plant rating for the SCR axis, e.g. 100MW")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
-    add_output_dir_options(p, None, "map")
-    add_plant_options(p)
-    p.set_defaults(func=lambda args: _cmd_map(args, plant_loader))
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting map`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "map")
 
 
 def _progress(total):

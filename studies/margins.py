@@ -11,30 +11,12 @@ from .specs import UNDECIDED_STATUS
 __all__ = ["register"]
 
 
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting margins`` sub-command."""
-    import argparse
-    p = sub.add_parser(
-        "margins", help="modulus, gain and phase margins and passivity of a population",
-        description="Margins of a population on the grid: modulus margin min sigma_min(I + L), "
-        "gain and phase margins of the impedance ratio (its eigenloci in dq), and the passivity "
-        "index of each port with the bands where it is not passive. Classes are model inverters "
-        "(--base, --add) or scanned admittances (--scan FILE:COUNT); the grid may be a scan "
-        "(--grid-scan FILE).",
-        epilog="examples:\n"
-               "  pvhosting margins --base 67.5us:8 --add 75us:10 --json\n"
-               "  pvhosting margins --scan inverter.csv:20 --grid-scan grid.nc\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--base", default="", help='model classes, "DELAY:COUNT;..." (default none)')
-    p.add_argument("--add", default="", help="one more model class, DELAY:COUNT, e.g. 75us:10")
-    p.add_argument("--scan", action="append", default=[], metavar="FILE:COUNT",
-                   help="a scanned class (CSV or netCDF, see impedance.read_scan) and its count; "
-                        "repeatable; a file without a kind is read as an admittance")
-    p.add_argument("--grid-scan", dest="grid_scan", metavar="FILE",
-                   help="the grid as a scan (a file without a kind is read as an impedance)")
-    p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
-    add_plant_options(p)
-    p.set_defaults(func=lambda args: _cmd_margins(args, plant_loader))
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting margins`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "margins")
 
 
 def _cmd_margins(args, plant_loader):

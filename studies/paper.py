@@ -298,24 +298,12 @@ def comparison_rows(rep: Reproduction):
     return rows
 
 
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting reproduce`` sub-command."""
-    import argparse
-    from .cli import add_output_dir_options
-    p = sub.add_parser(
-        "reproduce", help="reproduce the paper: eq. 11, Tables II-IV, figures, report, archives",
-        description="Reproduce Liu, Zhou, Molinas: the delay limit (eq. 11) and Tables II-IV by "
-        "Nyquist (exact delay), poles (Pade-2) and the exact sampled-data model, on the grid of "
-        "Table V and on one grid inductance calibrated on Table II; writes a Markdown report, "
-        "CSV tables, PNG figures and netCDF archives.",
-        epilog="example:\n  pvhosting reproduce --output results/\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_output_dir_options(p, "results", "output")
-    p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's; "
-                   "'pvhosting plant --write FILE' writes a copy to start from)")
-    p.add_argument("--quick", action="store_true",
-                   help="Nyquist only, no figures (a fast check)")
-    p.set_defaults(func=_cmd_reproduce)
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting reproduce`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "reproduce")
 
 
 def _cmd_reproduce(args):

@@ -192,43 +192,12 @@ def _current_response(cm: CircuitMap, inverter: Inverter, f: np.ndarray, Ts: flo
     return acc / Ts
 
 
-EPILOG = """examples:
-  pvhosting scan --add 75us --output scan.csv
-      time-domain scan of the 75 us inverter, 1 Hz .. 9.99 kHz (below f_s/2), 3000 points
-  pvhosting scan --add 75us --source model --frame dq --f-max 20e3 --output dq.nc
-      the continuous model of eqs. 7-9 sampled in the dq frame (no simulation)
-  pvhosting boundaries --add-scan scan.csv
-      critical counts of the scanned class on the default grid
-"""
-
-
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting scan`` sub-command."""
-    import argparse
-    p = sub.add_parser(
-        "scan", help="frequency scan of an inverter into a CSV or netCDF file",
-        description="Scan the admittance of one inverter class as a scan tool would: by default "
-        "on the time-domain sampled-data circuit simulator (a bus-voltage perturbation at each "
-        "frequency, steady state, Fourier coefficient of the current; frequencies below f_s/2), "
-        "or (--source model) from the continuous model of eqs. 7-9. The file is read back by "
-        "impedance.read_scan and by --add-scan / --base-scan / --scan of the other commands.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--add", required=True, help="delay of the scanned class, e.g. 75us")
-    p.add_argument("--source", default="simulation", choices=("simulation", "model"),
-                   help="simulation (time domain, the default) or model")
-    p.add_argument("--frame", default="siso", choices=("siso", "dq"),
-                   help="frame of a model scan (a simulation scan is siso)")
-    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
-                   help="first frequency [Hz] (default: %(default)s)")
-    p.add_argument("--f-max", dest="f_max", type=float, default=None,
-                   help="last frequency [Hz] (default: 0.999 f_s/2 for a simulation, 20 kHz "
-                        "for a model)")
-    p.add_argument("--points", type=int, default=3000,
-                   help="number of log-spaced frequencies, 2 to 100,000 (default: %(default)s)")
-    p.add_argument("--output", required=True, help="file to write: .csv or .nc")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    add_plant_options(p)
-    p.set_defaults(func=lambda args: _cmd_scan(args, plant_loader))
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting scan`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "scan")
 
 
 def _cmd_scan(args, plant_loader):

@@ -167,38 +167,12 @@ def _parse_pop(text, inverter):
     return pop
 
 
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting simulate`` sub-command."""
-    import argparse
-    p = sub.add_parser(
-        "simulate", help="time-domain simulation of a population (exact sampled-data model)",
-        description="Simulate a population on the common bus as the digital controllers run it "
-        "(ZOH, delay lambda*Ts, exact integration between samples), from the 50 Hz steady state "
-        "plus a small disturbance; report the growth or decay rate against the dominant "
-        "eigenvalue and write the waveforms to a netCDF archive. The grid voltage and the "
-        "current references follow the plant's rated voltage (u_pv_rms) and rating.",
-        epilog="examples (default grid 'calibrated', L = 38 uH, R = 0):\n"
-               "  pvhosting simulate --population 75us:100 --duration 1 --output sim.nc\n"
-               "      Table II: 100 inverters at 75 us lie between the boundaries 19.91 and "
-               "708.76, unstable: the deviation grows\n"
-               "  pvhosting simulate --population \"67.5us:8;75us:10\" --plot sim.png "
-               "--output sim.nc\n"
-               "      Table III, case I with 10 < 18.07 added inverters: stable, it decays\n"
-               "Ranges: --duration up to 10 s, --disturbance up to 1e4 A, --fs up to 1 MHz.\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--population", required=True, help='"DELAY:COUNT;...", e.g. 75us:100')
-    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s], up to 10")
-    p.add_argument("--disturbance", type=float, default=1.0,
-                   help="initial deviation of one inverter's current [A], > 0")
-    p.add_argument("--bound", type=float, default=None,
-                   help="stop when |i_s| exceeds it [A] (default 10x the steady state)")
-    p.add_argument("--fs", type=float, default=None,
-                   help="sampling frequency [Hz], up to 1e6 (default: the plant's)")
-    p.add_argument("--output", default="simulation.nc", help="archive (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing archive or plot")
-    p.add_argument("--plot", metavar="PNG", help="also draw the waveforms")
-    add_plant_options(p)
-    p.set_defaults(func=lambda args: _cmd_simulate(args, plant_loader))
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting simulate`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "simulate")
 
 
 def _rate(r: float) -> str:

@@ -376,29 +376,12 @@ def write_study(res, out: Path) -> list[str]:
     return [n for n, _ in names] + ["weakgrid.nc", "weakgrid.md"]
 
 
-def register(sub, add_plant_options, plant_loader):
-    """The ``pvhosting weakgrid`` sub-command."""
-    import argparse
-    from .cli import add_output_dir_options
-    p = sub.add_parser(
-        "weakgrid", help="hosting capacity against short-circuit power, with a PLL",
-        description="Hosting capacity of one inverter class against the short-circuit power at "
-        "the bus (2-60 MVA) for PLL bandwidths 5, 20, 50 Hz and the delays 67.5, 75, 82.5 us: "
-        "the power-flow limit, the paper's harmonic boundary and the PLL (dq) limit, with dq "
-        "Bode, Nyquist and waveform figures of a PLL-driven instability.",
-        epilog="example:\n  pvhosting weakgrid --output weakgrid/\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_output_dir_options(p, "weakgrid", "weakgrid")
-    p.add_argument("--ssc", default=None, metavar="MVA,...",
-                   help="short-circuit powers [MVA], comma-separated (default 10 from 2 to 60)")
-    p.add_argument("--bandwidths", default=None, metavar="HZ,...",
-                   help="PLL natural frequencies [Hz], comma-separated (default 5,20,50)")
-    p.add_argument("--delays", default=None, metavar="US,...",
-                   help="total delays [us], comma-separated (default 67.5,75,82.5)")
-    p.add_argument("--no-examples", action="store_true",
-                   help="skip the example case (dq Bode, Nyquist and waveform figures)")
-    add_plant_options(p)
-    p.set_defaults(func=lambda args: _cmd_weakgrid(args, plant_loader))
+def register(sub, add_plant_options=None, plant_loader=None):
+    """Add the ``pvhosting weakgrid`` sub-command to the sub-parsers ``sub`` (its arguments are
+    defined in :mod:`studies.cli`, which imports this module only when the command runs;
+    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
+    from .cli import add_command
+    add_command(sub, "weakgrid")
 
 
 def _numbers(text, option, scale, default):

@@ -1,0 +1,68 @@
+"""What an import or a quick command loads: ``import impedance`` and ``import criteria``
+load no xarray, netCDF4, matplotlib or scipy (they are imported where archives are written,
+Datasets built, figures drawn, scipy's routines called), and ``pvhosting --help``,
+``pvhosting COMMAND --help`` and bad arguments load none of the scientific stack at all.
+Each case runs in a fresh interpreter, so what the test session imported does not count."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("numpy", "scipy", "xarray", "pandas", "matplotlib", "netCDF4", "dask", "control")
+
+
+def _loaded(code: str) -> set[str]:
+    """Top-level names of the modules loaded after running ``code`` in a fresh interpreter."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    probe = code + "\nimport json as _j, sys as _s\nprint(_j.dumps(sorted(_s.modules)))\n"
+    run = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    return {name.split(".")[0] for name in json.loads(run.stdout.splitlines()[-1])}
+
+
+@pytest.mark.parametrize("package", ["impedance", "criteria"])
+def test_package_import_loads_numpy_only(package):
+    loaded = _loaded(f"import {package}")
+    assert package in loaded and "numpy" in loaded          # the probe does see what is loaded
+    assert loaded.isdisjoint({"scipy", "xarray", "pandas", "matplotlib", "netCDF4"}), \
+        sorted(loaded & set(HEAVY))
+
+
+def test_lazy_imports_still_load_what_the_work_needs():
+    loaded = _loaded("import numpy as np\n"
+                     "from impedance import Inverter, Grid, sweep\n"
+                     "sweep({'a': Inverter.paper()}, Grid(L=38e-6), np.geomspace(1, 1e4, 20))")
+    assert "xarray" in loaded
+
+
+CLI_RUNS = """
+import contextlib, io
+from studies import cli
+parser = cli.build_parser()
+commands = sorted(next(a for a in parser._actions if a.dest == "command").choices)
+assert {"sweep", "boundaries", "plant", "reproduce", "map", "weakgrid"} <= set(commands), commands
+runs = [["--help"], ["no-such-command"], ["boundaries", "--n-max", "many"], ["map"],
+        ["reproduce", "--no-such-option"]] + [[c, "--help"] for c in commands]
+for argv in runs:
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            code = cli.main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    said = "usage: pvhosting" if "--help" in argv else "error:"
+    assert code == (0 if "--help" in argv else 2) and said in out.getvalue(), (argv, code, out.getvalue())
+"""
+
+
+def test_cli_help_and_argument_errors_load_no_scientific_stack():
+    loaded = _loaded(CLI_RUNS)
+    assert "studies" in loaded and "argparse" in loaded
+    assert loaded.isdisjoint(HEAVY + ("impedance", "criteria")), \
+        sorted(loaded & set(HEAVY + ("impedance", "criteria")))
