@@ -12,9 +12,10 @@ problems are then solved by :func:`criteria.poles.pole_critical_counts`
 (continuous counts, eigenvalues of the circuit state space) and both are
 timed.
 
-Run from the worktree root::
+Run from the repository root (needs the 'bench' extra; times in seconds and machine
+units, ``harness.py``)::
 
-    /work/venv/bin/python benchmarks/bench_control_baseline.py [--n-max 1000] [--problems 0 3 5]
+    python benchmarks/bench_control_baseline.py [--n-max 1000] [--problems 0 3 5]
 """
 
 from __future__ import annotations
@@ -22,15 +23,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import numpy as np
 
-import numpy as np  # noqa: E402
+from harness import Bench  # puts the repository root on sys.path
 
-from criteria.poles import pole_critical_counts  # noqa: E402
-from impedance import Grid, Inverter  # noqa: E402
+from criteria.poles import pole_critical_counts
+from impedance import Grid, Inverter
 
 GRID = Grid(L=38e-6, R=0.0)
 
@@ -115,6 +114,7 @@ def main(argv=None) -> int:
     ap.add_argument("--n-max", type=int, default=1000, help="largest added count (default 1000)")
     ap.add_argument("--problems", type=int, nargs="*", help="indices of a subset (default all 23)")
     args = ap.parse_args(argv)
+    bench = Bench("python-control baseline benchmark")
     problems = paper_problems()
     chosen = range(len(problems)) if not args.problems else args.problems
     print(f"{'#':>2} {'problem':<42} {'python-control changes':<24} {'t [s]':>6}   "
@@ -123,22 +123,21 @@ def main(argv=None) -> int:
     all_agree = True
     for i in chosen:
         p = problems[i]
-        t0 = time.perf_counter()
-        b = baseline(p, args.n_max)
-        t1 = time.perf_counter()
-        o = ours(p, args.n_max)
-        t2 = time.perf_counter()
-        t_base += t1 - t0
-        t_ours += t2 - t1
+        tb = bench.time(lambda: baseline(p, args.n_max), 1)
+        to = bench.time(lambda: ours(p, args.n_max), 1)
+        b, o = tb.result, to.result
+        t_base += tb.wall
+        t_ours += to.wall
         agree = [math.floor(n) + 1 for n, _ in o] == b    # first integer past each crossing
         all_agree &= agree
         o_txt = ", ".join(f"{n:.3f}@{f:.1f}" for n, f in o)
-        print(f"{i:>2} {_label(p):<42} {str(b):<24} {t1 - t0:>6.2f}   {o_txt:<40} {t2 - t1:>6.2f}"
+        print(f"{i:>2} {_label(p):<42} {str(b):<24} {tb.wall:>6.2f}   {o_txt:<40} {to.wall:>6.2f}"
               f"  {'yes' if agree else 'NO'}")
     n = len(list(chosen))
-    print(f"\n{n} problems, counts 0..{args.n_max}: python-control {t_base:.1f} s "
-          f"({t_base / n:.2f} s per problem, {t_base / n / (args.n_max + 1) * 1e3:.2f} ms per count); "
-          f"pole_critical_counts {t_ours:.1f} s ({t_ours / n:.2f} s per problem)")
+    print(f"\n{n} problems, counts 0..{args.n_max}: python-control {bench.fmt(t_base)} "
+          f"({bench.fmt(t_base / n)} per problem, {bench.fmt(t_base / n / (args.n_max + 1))} "
+          f"per count); pole_critical_counts {bench.fmt(t_ours)} ({bench.fmt(t_ours / n)} per "
+          "problem)")
     print("integer boundaries agree" if all_agree else "integer boundaries DIFFER")
     return 0
 

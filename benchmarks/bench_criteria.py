@@ -3,7 +3,8 @@
 pvhosting's Nyquist method (exact delay) against the way a python-control user
 would do it (Pade-2 transfer functions, ``control.feedback`` for every integer
 count 0..1000, poles), see ``bench_control_baseline.py``. Targets (issue 3):
-pvhosting under 0.3 s on one core, at least 100x faster, same boundaries.
+pvhosting under 0.3 s on one core, at least 100x faster, same boundaries. Times in
+seconds and machine units (``harness.py``).
 
     python benchmarks/bench_criteria.py            # needs the 'bench' extra: pip install -e .[bench]
     python benchmarks/bench_criteria.py --no-baseline
@@ -20,12 +21,8 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
+from harness import Bench  # noqa: E402  (puts the repository root on sys.path)
 from criteria import critical_counts  # noqa: E402
 from impedance import Grid, Inverter  # noqa: E402
 from studies.problems import paper_problems  # noqa: E402
@@ -45,39 +42,37 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    bench = Bench("pvhosting criteria benchmark")
     problems = paper_problems(Inverter.paper(), include_zero_delay=False)
     run_ours(problems)                                   # warm-up
-    times = []
     from criteria.nyquist import alone_verdict
-    for _ in range(args.repeats):
+
+    def cold():
         alone_verdict.cache_clear()                      # no help from an earlier repeat
-        t = time.perf_counter()
-        res = run_ours(problems)
-        times.append(time.perf_counter() - t)
-    best = min(times)
+        return run_ours(problems)
+    t = bench.time(cold, args.repeats)
+    best, res = t.wall, t.result
     n_b = sum(len(r) for r in res)
-    print(f"pvhosting nyquist/exact: {len(problems)} problems, {n_b} boundaries in {best:.3f} s "
-          f"(best of {args.repeats}; median {sorted(times)[len(times) // 2]:.3f} s) "
-          f"target < 0.3 s: {'PASS' if best < 0.3 else 'FAIL'}")
-    t = time.perf_counter()
-    poles = run_ours(problems, "poles", "pade2")
-    t_poles = time.perf_counter() - t
-    print(f"pvhosting poles/pade2:   {len(problems)} problems in {t_poles:.3f} s")
+    print(bench.line(f"pvhosting nyquist/exact: {len(problems)} problems, {n_b} boundaries", t,
+                     target=0.3))
+    t = bench.time(lambda: run_ours(problems, "poles", "pade2"), 1)
+    poles = t.result
+    print(bench.line(f"pvhosting poles/pade2:   {len(problems)} problems", t))
     if args.no_baseline:
         return 0 if best < 0.3 else 1
     try:
+        import control  # noqa: F401
         from bench_control_baseline import baseline
     except ImportError as exc:
         print(f"baseline skipped: {exc} (pip install -e .[bench])")
         return 0 if best < 0.3 else 1
-    t = time.perf_counter()
-    base = []
-    for p in problems:
-        base.append(baseline({"base": [(inv.Td * 1e6, n) for inv, n in p.base],
-                              "added": p.added.Td * 1e6}, n_max=1000))
-    t_base = time.perf_counter() - t
+    t = bench.time(lambda: [baseline({"base": [(inv.Td * 1e6, n) for inv, n in p.base],
+                                      "added": p.added.Td * 1e6}, n_max=1000)
+                            for p in problems], 1)
+    t_base, base = t.wall, t.result
     same = all([math.ceil(c) for c in r.counts] == b for r, b in zip(res, base))
-    print(f"python-control baseline: {len(problems)} problems x 1001 counts in {t_base:.1f} s")
+    print(f"python-control baseline: {len(problems)} problems x 1001 counts in "
+          f"{bench.fmt(t_base)}")
     print(f"speed-up: {t_base / best:.0f}x (target >= 100x: {'PASS' if t_base / best >= 100 else 'FAIL'}); "
           f"same integer boundaries: {same}")
     for p, r, q, b in zip(problems, res, poles, base):

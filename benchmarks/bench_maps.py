@@ -8,19 +8,17 @@ search (tests/criteria/per_problem_reference.py) and against ``critical_counts``
 ``stability_map`` populations per second for 3 classes (target >= 50,000); and,
 if dask is installed, the overhead of a 2-worker LocalCluster on the 200 x 200 map.
 
-Run: ``python benchmarks/bench_maps.py [--no-dask]``.
+Run: ``python benchmarks/bench_maps.py [--no-dask]``. Times in seconds and machine units
+(``harness.py``).
 """
 
 from __future__ import annotations
 
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
+from harness import Bench  # puts the repository root on sys.path
 from criteria import critical_counts, stability_map  # noqa: E402
 from criteria.batch import solve_boundaries  # noqa: E402
 from criteria.hosting import hosting_map  # noqa: E402
@@ -29,18 +27,15 @@ from studies.problems import paper_problems  # noqa: E402
 from tests.criteria.per_problem_reference import reference_critical_counts  # noqa: E402
 
 
-def best(fn, repeat=5):
-    """(best wall [s], its CPU [s], result)."""
-    out, runs = None, []
-    for _ in range(repeat):
-        t, c = time.perf_counter(), time.process_time()
-        out = fn()
-        runs.append((time.perf_counter() - t, time.process_time() - c))
-    w, c = min(runs)
-    return w, c, out
-
-
 def main(argv):
+    bench = Bench("pvhosting maps benchmark")
+    fmt = bench.fmt
+
+    def best(fn, repeat=5):
+        """(best wall [s], best CPU [s], result)."""
+        t = bench.time(fn, repeat)
+        return t.wall, t.cpu, t.result
+
     inv = Inverter.paper()
     grid = Grid(L=38e-6, R=0)
     probs = paper_problems(inv)
@@ -53,9 +48,9 @@ def main(argv):
     n = int(np.sum(~np.isnan(res.counts)))
     worst = max(float(np.max(np.abs(res.counts[i][:len(r.counts)] - r.counts), initial=0))
                 for i, r in enumerate(ref))
-    print(f"Tables II-IV, {n} boundaries: batched {t_b * 1e3:.1f} ms (CPU {c_b * 1e3:.1f}); "
-          f"old per-problem search {t_r * 1e3:.0f} ms (CPU {c_r * 1e3:.0f}), ratio "
-          f"{t_r / t_b:.0f}x; critical_counts one by one (batches of one) {t_1 * 1e3:.0f} ms; "
+    print(f"Tables II-IV, {n} boundaries: batched {fmt(t_b)} (CPU {fmt(c_b)}); "
+          f"old per-problem search {fmt(t_r)} (CPU {fmt(c_r)}), ratio "
+          f"{t_r / t_b:.0f}x; critical_counts one by one (batches of one) {fmt(t_1)}; "
           f"target <= 10 ms; largest difference {worst:.1e} inverters")
 
     def td_ssc(k, **kw):
@@ -64,11 +59,11 @@ def main(argv):
 
     td_ssc(10)
     t100, c100, _ = best(lambda: td_ssc(100), 2)
-    print(f"100 x 100 Td x Ssc map (exact delay): {t100:.2f} s (CPU {c100:.2f} s; "
+    print(f"100 x 100 Td x Ssc map (exact delay): {fmt(t100)} (CPU {fmt(c100)}; "
           "target <= 2 s on one core)")
     t200, c200, _ = best(lambda: td_ssc(200), 1)
-    print(f"200 x 200 map: {t200:.2f} s (CPU {c200:.2f} s); 1000 x 1000 extrapolated (x25): "
-          f"{25 * t200 / 60:.1f} min (CPU {25 * c200 / 60:.1f} min)")
+    print(f"200 x 200 map: {fmt(t200)} (CPU {fmt(c200)}); 1000 x 1000 extrapolated (x25): "
+          f"{fmt(25 * t200)} (CPU {fmt(25 * c200)})")
 
     classes = {f"{t:g}us": inv.with_delay(t * 1e-6) for t in (60, 75, 82.5)}
     import xarray as xr
@@ -82,7 +77,7 @@ def main(argv):
         t, c, m = best(lambda: stability_map(sw, da), 2)
         print(f"stability_map, 3 classes, 50,000 random populations (counts 0-800), grid "
               f"L = {g.L * 1e6:g} uH, R = {g.R * 1e3:g} mOhm: {len(rows) / t:,.0f} populations/s "
-              f"(CPU {len(rows) / c:,.0f}/s; target >= 50,000); "
+              f"(CPU {len(rows) / c:,.0f}/s; target >= 50,000; {fmt(t)} for all); "
               f"{float(m['stable'].mean()):.0%} stable")
     if "--no-dask" in argv:
         return
@@ -95,11 +90,9 @@ def main(argv):
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         td_ssc(10, scheduler=client)
-        t, c = time.perf_counter(), time.process_time()
-        td_ssc(200, scheduler=client, chunk_size=5000)
-        t_dask, c_dask = time.perf_counter() - t, time.process_time() - c
-    print(f"200 x 200 map on a 2-worker LocalCluster: {t_dask:.2f} s vs in-process {t200:.2f} s "
-          f"(overhead {t_dask - t200:+.2f} s; client CPU {c_dask:.2f} s; this machine has 2 "
+        t_dask, c_dask, _ = best(lambda: td_ssc(200, scheduler=client, chunk_size=5000), 1)
+    print(f"200 x 200 map on a 2-worker LocalCluster: {fmt(t_dask)} vs in-process {fmt(t200)} "
+          f"(overhead {t_dask - t200:+.2f} s; client CPU {fmt(c_dask)}; this machine has 2 "
           "cores shared with other sessions)")
 
 

@@ -1,42 +1,50 @@
-"""Time ``pvhosting reproduce`` (full and --quick) and its stages.
+"""Time ``pvhosting reproduce`` (full and --quick), its stages, and ``pvhosting --help``.
 
-Run: ``python benchmarks/bench_reproduce.py``. Prints wall and CPU time of
-the full and the quick reproduction against the targets (full < 20 s,
-quick < 5 s on a 2-core machine) and the seconds of each stage of the full
-run. On a shared machine judge by CPU time: wall time includes waiting for
-the cores.
+Run: ``python benchmarks/bench_reproduce.py [--repeats 1]``. Prints wall and CPU time,
+in seconds and machine units (``harness.py``), of the full and the quick reproduction
+against the targets (full < 20 s, quick < 5 s CPU on a 2-core machine), the seconds of
+each stage of the full run, and the start-up of ``pvhosting --help`` (best of 5; target
+< 0.3 machine units). On a shared machine judge by CPU time: wall time includes waiting
+for the cores.
 """
 
+import argparse
 import os
-import subprocess
 import sys
 import tempfile
-import time
+
+from harness import ROOT, Bench
 
 TARGETS = {"full": 20.0, "quick": 5.0}
+HELP_TARGET_UNITS = 0.3
 
 
-def _run(quick: bool):
+def _run(bench, quick: bool, repeat: int):
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "studies.cli", "reproduce", "--output",
+        cmd = [sys.executable, "-m", "studies.cli", "reproduce", "--overwrite", "--output",
                os.path.join(tmp, "out")] + (["--quick"] if quick else [])
-        t0, c0 = time.perf_counter(), os.times()
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        wall, c1 = time.perf_counter() - t0, os.times()
-        if proc.returncode != 0:
-            sys.exit(f"reproduce failed: {proc.stderr.strip().splitlines()[-1:]}")
-        cpu = (c1.children_user - c0.children_user) + (c1.children_system - c0.children_system)
+        try:
+            t = bench.time_command(cmd, repeat, cwd=ROOT)
+        except RuntimeError as exc:
+            sys.exit(f"reproduce failed: {exc}")
         report = open(os.path.join(tmp, "out", "report.md")).read()
     stages = next((ln for ln in report.splitlines() if ln.startswith("Timings [s]:")), "")
-    return wall, cpu, stages, proc.stderr
+    return t, stages, t.result.stderr
 
 
-def main():
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=1, help="runs of each reproduction (best of)")
+    args = ap.parse_args(argv)
+    bench = Bench("pvhosting reproduce benchmark")
+    t = bench.time_command([sys.executable, "-m", "studies.cli", "--help"], 5, cwd=ROOT)
+    u = bench.units(t.wall)
+    verdict = "" if u is None else \
+        f"; target < {HELP_TARGET_UNITS:g} u: {'PASS' if u < HELP_TARGET_UNITS else 'FAIL'}"
+    print(bench.line("pvhosting --help", t) + verdict)
     for name, quick in (("full", False), ("quick", True)):
-        wall, cpu, stages, log = _run(quick)
-        ok = "met" if cpu < TARGETS[name] else "MISSED"
-        print(f"{name:5s}: wall {wall:6.1f} s, CPU {cpu:6.1f} s  (target < {TARGETS[name]:g} s: "
-              f"{ok} by CPU time)")
+        t, stages, log = _run(bench, quick, args.repeats)
+        print(bench.line(f"{name:5s}", t, target=TARGETS[name], by="cpu") + " (judged by CPU)")
         if stages:
             print("       " + stages)
         if name == "full":

@@ -4,18 +4,14 @@
 2. ``sampled_critical_counts`` for every problem of Tables II-IV of the paper
    (23 problems, Grid(L = 38 uH, R = 0), LT = 0; target < 5 s in total).
 
-Run from the repository root::
+Run from the repository root (times in seconds and machine units, ``harness.py``)::
 
-    /work/venv/bin/python benchmarks/bench_sampled.py
+    python benchmarks/bench_sampled.py
 """
 
 from __future__ import annotations
 
-import sys
-import time
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from harness import Bench  # puts the repository root on sys.path
 
 from criteria.sampled import sampled_critical_counts, sampled_delay_limit  # noqa: E402
 from impedance import Grid, Inverter  # noqa: E402
@@ -43,36 +39,38 @@ def problems():
 
 
 def main() -> None:
+    bench = Bench("pvhosting sampled-data benchmark")
     inv = Inverter.paper()
     pop = [(inv.with_delay(67.5 * US), 2), (inv.with_delay(75 * US), 6),
            (inv.with_delay(82.5 * US), 3)]
     simulate(pop, GRID, 0.01)                                      # warm-up
-    t0 = time.perf_counter()
-    ds = simulate(pop, GRID, 0.5)
-    t_sim = time.perf_counter() - t0
-    print(f"simulate: 0.5 s at 20 kHz ({ds.attrs['steps']} steps), three classes "
-          f"{[(round(i.Td / US, 1), n) for i, n in pop]}: {t_sim:.3f} s (target < 2 s)")
+    t = bench.time(lambda: simulate(pop, GRID, 0.5), 1)
+    ds = t.result
+    print(bench.line(f"simulate: 0.5 s at 20 kHz ({ds.attrs['steps']} steps), three classes "
+                     f"{[(round(i.Td / US, 1), n) for i, n in pop]}", t, target=2.0))
     print(f"  {ds.attrs['status']}; growth rate estimate {ds.attrs['growth_rate_estimate']:.3f} "
           f"1/s, predicted {ds.attrs['growth_rate_predicted']:.3f} 1/s")
 
-    t0 = time.perf_counter()
-    rows = []
-    for table, base, td in problems():
-        b = [(inv.with_delay(t * US), n) for t, n in base]
-        found = sampled_critical_counts(b, inv.with_delay(td * US), GRID)
-        rows.append((table, base, td, found))
-    t_cc = time.perf_counter() - t0
-    print(f"sampled critical counts, {len(rows)} problems of Tables II-IV: {t_cc:.3f} s "
-          f"(target < 5 s)")
+    def all_problems():
+        rows = []
+        for table, base, td in problems():
+            b = [(inv.with_delay(t * US), n) for t, n in base]
+            found = sampled_critical_counts(b, inv.with_delay(td * US), GRID)
+            rows.append((table, base, td, found))
+        return rows
+    t = bench.time(all_problems, 1)
+    rows = t.result
+    print(bench.line(f"sampled critical counts, {len(rows)} problems of Tables II-IV", t,
+                     target=5.0))
     for table, base, td, found in rows:
         b = ", ".join(f"{t} us x {n}" for t, n in base) or "empty"
         counts = "; ".join(f"{c:.4f} @ {f:.1f} Hz" for c, f in found) or "none"
         print(f"  Table {table:12s} base [{b:26s}] added {td:5.1f} us: {counts}")
 
-    t0 = time.perf_counter()
-    Td, f = sampled_delay_limit(inv)
+    t = bench.time(lambda: sampled_delay_limit(inv), 1)
+    Td, f = t.result
     print(f"sampled delay limit of the paper inverter alone: Td = {Td / US:.3f} us at "
-          f"{f:.1f} Hz ({time.perf_counter() - t0:.3f} s)")
+          f"{f:.1f} Hz ({bench.fmt(t.wall)})")
 
 
 if __name__ == "__main__":

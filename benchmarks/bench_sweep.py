@@ -2,12 +2,13 @@
 
 Run from the repository root::
 
-    /work/venv/bin/python benchmarks/bench_sweep.py [--repeats 15] [--delay exact]
+    python benchmarks/bench_sweep.py [--repeats 15] [--delay exact]
 
 Target: ``impedance.sweep`` of 8 inverters (Table I, Td = 60 ... 85 us) over
 100,000 log-spaced points (1 Hz - 20 kHz) in < 0.1 s on one core (best of
 the repeats). Also reported: writing that sweep to a netCDF-4 archive and
-reading it back. Exit status 0 on PASS, 1 on FAIL.
+reading it back. Times in seconds and machine units (``harness.py``). Exit status
+0 on PASS, 1 on FAIL.
 
 Importing this module runs nothing; :func:`main` sets the thread counts of
 the numerical libraries to 1 before it imports numpy.
@@ -17,11 +18,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from harness import Bench
 
 TARGET = 0.1              # [s]
 N_INVERTERS = 8
@@ -44,15 +45,6 @@ def _one_core() -> str:
     return "not pinned (no sched_setaffinity)"
 
 
-def _times(fn, repeats: int) -> list[float]:
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return out
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=15, help="timed repeats (default 15)")
@@ -62,7 +54,7 @@ def main(argv=None) -> int:
         parser.error("--repeats must be at least 1")
 
     pinning = _one_core()
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run from a source tree
+    bench = Bench("pvhosting sweep benchmark")
     import numpy as np
 
     import impedance
@@ -79,24 +71,23 @@ def main(argv=None) -> int:
         return impedance.sweep(inverters, grid, frequency, args.delay)
 
     ds = run()                                                       # warm-up
-    t_sweep = _times(run, args.repeats)
-    best = min(t_sweep)
+    t_sweep = bench.time(run, args.repeats)
+    best = t_sweep.wall
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "sweep.nc"
-        t_write = _times(lambda: impedance.write_archive(ds, path, overwrite=True),
-                         max(3, args.repeats // 3))
+        t_write = bench.time(lambda: impedance.write_archive(ds, path, overwrite=True),
+                             max(3, args.repeats // 3))
         size = path.stat().st_size
-        t_read = _times(lambda: impedance.open_archive(path), max(3, args.repeats // 3))
+        t_read = bench.time(lambda: impedance.open_archive(path), max(3, args.repeats // 3))
 
     print(f"pvhosting sweep benchmark (numpy {np.__version__}, "
           f"{', '.join(f'{v}=1' for v in THREAD_VARS[:2])}, {pinning})")
     print(f"  {N_INVERTERS} inverters (Td {DELAYS_US[0]:g}-{DELAYS_US[1]:g} us) x "
           f"{N_POINTS:,} frequencies, delay model {args.delay!r}, best of {args.repeats}")
-    print(f"  sweep:         best {best * 1e3:8.1f} ms   median "
-          f"{statistics.median(t_sweep) * 1e3:8.1f} ms   target < {TARGET * 1e3:.0f} ms")
-    print(f"  archive write: best {min(t_write) * 1e3:8.1f} ms   ({size / 1e6:.1f} MB netCDF-4)")
-    print(f"  archive read:  best {min(t_read) * 1e3:8.1f} ms")
+    print("  " + bench.line("sweep", t_sweep, target=TARGET))
+    print("  " + bench.line(f"archive write ({size / 1e6:.1f} MB netCDF-4)", t_write))
+    print("  " + bench.line("archive read", t_read))
     verdict = "PASS" if best < TARGET else "FAIL"
     print(f"{verdict}: sweep {best:.4f} s {'<' if best < TARGET else '>='} {TARGET} s")
     return 0 if best < TARGET else 1
