@@ -70,6 +70,7 @@ def _random_plant(rng):
     return base, inv(), grid
 
 
+@pytest.mark.slow
 def test_randomized_plants_agree():
     # 200 plants, fixed seed: some unstable alone, some near a boundary
     rng = np.random.default_rng(20261212)

@@ -100,6 +100,7 @@ def test_stability_map_bad_input(scans):
         stability_map([scans[0]], counts, grid=GRID)
 
 
+@pytest.mark.slow
 def test_hosting_map_of_scans_equals_the_model_map(scans):
     """Base count and grid inductance axes: scanned classes give the model's critical
     counts (within 0.01 inverters) and the same hosting counts and stable bands."""

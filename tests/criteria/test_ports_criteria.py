@@ -75,8 +75,10 @@ def _near(counts):
                    if n >= 1})
 
 
-@pytest.mark.parametrize("frame", ["siso", "dq"])
-@pytest.mark.parametrize("problem", PROBLEMS, ids=lambda p: f"{p.table}-{p.case}-{p.added.Td * 1e6:g}us")
+@pytest.mark.parametrize("problem, frame", [
+    pytest.param(p, frame, id=f"{p.table}-{p.case}-{p.added.Td * 1e6:g}us-{frame}",
+                 marks=[pytest.mark.slow] if frame == "dq" and p.table != "II" else [])
+    for p in PROBLEMS for frame in ("siso", "dq")])   # dq beyond Table II: ~4 s each, slow
 def test_scanned_classes_give_the_model_verdicts_near_each_boundary(problem, frame):
     """Scan.from_model of every class: at each integer count within one of a boundary
     (boundaries of the model, criteria.critical_counts) the scan's verdict is the

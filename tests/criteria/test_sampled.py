@@ -188,8 +188,9 @@ def _nyquist_counts(base, added, grid):
     return sorted(out)
 
 
-@pytest.mark.parametrize("base, added", [([], 75), ([], 67.5), ([], 82.5), ([(82.5, 8)], 75),
-                                         ([(67.5, 2), (75, 6)], 79.5)])
+@pytest.mark.parametrize("base, added", [
+    pytest.param([], 75, marks=pytest.mark.slow), ([], 67.5), ([], 82.5), ([(82.5, 8)], 75),
+    pytest.param([(67.5, 2), (75, 6)], 79.5, marks=pytest.mark.slow)])   # the slow two: ~3 s each
 def test_critical_counts_match_the_sampled_nyquist_condition(inv, base, added):
     b = [(inv.with_delay(td * US), n) for td, n in base]
     a = inv.with_delay(added * US)

@@ -14,9 +14,11 @@ from studies.problems import paper_problems
 
 GRID = Grid(L=38e-6)
 PROBLEMS = paper_problems(Inverter.paper(), include_zero_delay=False)
+# Table II by default; Tables III-IV (about 1 s each) with the slow cases
+CASES = [p if p.table == "II" else pytest.param(p, marks=pytest.mark.slow) for p in PROBLEMS]
 
 
-@pytest.mark.parametrize("problem", PROBLEMS, ids=lambda p: p.label)
+@pytest.mark.parametrize("problem", CASES, ids=lambda p: p.label)
 def test_disagreement_only_between_the_two_boundaries(problem):
     counts = np.arange(1, 1001, dtype=float)
     sampled = np.array([sampled_verdict(list(problem.base) + [(problem.added, n)], GRID).stable

@@ -37,6 +37,7 @@ def _scanned(p, scans):
     return [(scans[c], n) for c, n in p.base], scans[p.added]
 
 
+@pytest.mark.slow
 def test_scanned_paper_tables_equal_model_counts(problems, scans):
     """Tables II-IV: a dense model scan gives the model's critical counts within 0.01."""
     worst = 0.0
@@ -70,6 +71,7 @@ def _refined_verdict(pop, rounds=4):
     return v
 
 
+@pytest.mark.slow
 def test_scanned_verdicts_at_integers_near_each_boundary(problems, scans):
     """Same verdicts as the model at the integers either side of every boundary
     (Table III), or undecided; undecided exactly where critical_counts of the same
@@ -90,6 +92,7 @@ def test_scanned_verdicts_at_integers_near_each_boundary(problems, scans):
     assert undecided <= 2                     # of 16 verdicts: a count 4e-7 from its boundary
 
 
+@pytest.mark.slow
 def test_dq_scans_give_the_siso_counts(problems, scans):
     """The dq path is the siso path in another frame: dq scans (as an EMT tool gives
     them, 1 Hz .. 20 kHz in the dq frame) give the siso scans' counts; each crossing

@@ -78,6 +78,7 @@ def test_constant_current_array_needs_enough_gain(inv):
         assert v.stable == p.stable == stable
 
 
+@pytest.mark.slow
 def test_dclink_simulation_matches_analytic(inv):
     model = inv.with_pll(20.0).replace(dc_link=im.DCLink(**DC))
     op = operating_point([(model, 10)], im.Grid(L=10e-6))

@@ -25,6 +25,7 @@ def test_steady_reference_equals_the_norton_one(inv):
     assert X[2] == pytest.approx(op[0].current, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_frequency_scan_matches_analytic_dq_admittance(inv):
     """Agreement per band. What limits it: the step (h = 7.5 us, the inputs linear between
     steps: O((w h)^2), 4e-4 at 1 kHz, 1e-4 at 300 Hz, halving h quarters it), the

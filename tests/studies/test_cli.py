@@ -46,6 +46,7 @@ def test_sweep_writes_archive(tmp_path, capsys):
     assert "exists" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_reproduce_quick_end_to_end(tmp_path):
     out = tmp_path / "res"
     assert main(["reproduce", "--quick", "--output", str(out)]) == 0

@@ -30,6 +30,7 @@ def test_published_table_is_complete():
     assert len(paper_problems(Inverter.paper(), include_zero_delay=False)) == 23
 
 
+@pytest.mark.slow                     # the module's reproduction takes ~9 s
 def test_every_cell_within_one_inverter_except_listed(rep):
     for row in comparison_rows(rep):
         key = (row["table"], row["case"])
@@ -39,6 +40,7 @@ def test_every_cell_within_one_inverter_except_listed(rep):
         assert abs(row[REF.key] - row["paper"]) <= 1.0, row
 
 
+@pytest.mark.slow                     # the module's reproduction takes ~9 s
 def test_calibration_uses_table_ii_only_and_is_physical(rep):
     cal = rep.calibration
     assert all("Table II" in label for label in cal.problems)
@@ -48,6 +50,7 @@ def test_calibration_uses_table_ii_only_and_is_physical(rep):
     assert rep.calibration_R.grid.R < 1e-3 * 2 * np.pi * 50 * rep.calibration_R.grid.L
 
 
+@pytest.mark.slow                     # the module's reproduction takes ~9 s
 def test_delay_limit_near_eq11(rep):
     exact = rep.delay_limits["nyquist:exact"]
     # eq. 11 prints 85.5 us; the reference circuit gives 85.916 us at 3304.2 Hz
@@ -56,12 +59,14 @@ def test_delay_limit_near_eq11(rep):
     assert exact.frequency == pytest.approx(3304.2, abs=1.0)
 
 
+@pytest.mark.slow                     # the module's reproduction takes ~9 s
 def test_zero_delay_row_has_no_instability(rep):
     z = rep.zero_delay
     assert np.all(z["boundaries_found"] == 0)
     assert np.all(z["mid_band_stable"])
 
 
+@pytest.mark.slow                     # the module's reproduction takes ~9 s
 def test_pade2_and_exact_agree_on_the_tables(rep):
     for row in comparison_rows(rep):
         if not math.isnan(row[REF.key]):

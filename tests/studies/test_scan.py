@@ -44,6 +44,7 @@ def test_time_domain_scan_agrees_with_sampled_admittance_per_band(inv75):
     assert np.max(dev) < 0.37
 
 
+@pytest.mark.slow
 def test_counts_from_the_time_domain_scan_agree_with_method_sampled(inv75):
     """Table II, 75 us: the scan's counts differ from method='sampled' by less than half
     an inverter (measured 0.04 and 0.27): the sampled closed loop also couples the

@@ -75,6 +75,7 @@ def test_boundary_neighbours():
                    ("upper", 701, "±1"), ("upper", 644, "±8%"), ("upper", 756, "±8%")]
 
 
+@pytest.mark.slow
 def test_full_reproduction_writes_figures_and_archives(tmp_path):
     out = tmp_path / "results"
     assert main(["reproduce", "--output", str(out)]) == 0

@@ -23,6 +23,7 @@ def test_power_flow_limit_hand_arithmetic():
         assert power_flow_limit(inv, grid_from_ssc(ssc)) == int(ssc / 2 / 500e3)
 
 
+@pytest.mark.slow
 def test_small_study_end_to_end(small, tmp_path):
     r = small
     assert r.pll.shape == r.hosting.shape == (2, 1, 2)
@@ -44,6 +45,7 @@ def test_small_study_end_to_end(small, tmp_path):
     assert "| 50 | 75 | 20 | 20 |" in (out / "weakgrid.md").read_text()
 
 
+@pytest.mark.slow
 def test_raising_pll_bandwidth_lowers_the_pll_limit_on_a_weak_grid(small):
     slow, fast = small.pll[0, 0], small.pll[1, 0]
     assert np.all(np.isnan(slow))                         # 5 Hz: none before the power flow
@@ -51,6 +53,7 @@ def test_raising_pll_bandwidth_lowers_the_pll_limit_on_a_weak_grid(small):
     assert list(small.binding[1, 0]) == ["pll", "pll"] and set(small.channel[1, 0]) == {"q"}
 
 
+@pytest.mark.slow
 def test_pll_limit_is_critical_counts_first_loss_of_stability(small):
     # one dq boundary search: the study's PLL limit, channel and mode frequency are those of
     # criteria.critical_counts on the class with its PLL (20 MVA, 75 us)
