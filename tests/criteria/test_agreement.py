@@ -27,7 +27,8 @@ def _nyquist_every_count(problem, delay, counts):
     return stability_map(ds, da)["stable"].values.astype(bool)
 
 
-@pytest.mark.parametrize("problem", PROBLEMS, ids=lambda p: p.label)
+@pytest.mark.parametrize("problem", [p if p.table != "IV" else pytest.param(p, marks=pytest.mark.slow)
+                                     for p in PROBLEMS], ids=lambda p: p.label)   # Table IV: slow
 def test_integer_verdicts_agree_over_0_to_1000(problem):
     # issue 3: at every integer count the three verdicts agree
     counts = np.arange(0 if problem.base else 1, 1001, dtype=float)

@@ -21,6 +21,10 @@ L_LINE = 38e-6
 DELAYS = (67.5e-6, 75e-6)
 LEVELS = (0.05, 0.2, 0.4, 0.7)
 CASES = [(Td, k, 0.0) for Td in DELAYS for k in LEVELS] + [(67.5e-6, 0.4, 1e-4), (75e-6, 0.05, 1e-4)]
+# by default the weakest and strongest compensation of each delay and one R > 0 case; the
+# other levels (about 1 s each in two tests) with the slow cases
+FAST_CASES = {(67.5e-6, 0.05, 0.0), (75e-6, 0.7, 0.0), (67.5e-6, 0.4, 1e-4)}
+MARKED_CASES = [c if c in FAST_CASES else pytest.param(c, marks=pytest.mark.slow) for c in CASES]
 F_TOP = 2e4
 F_SISO = np.geomspace(0.01, F_TOP, 3000)      # the band that decides in siso (see below)
 _F = np.geomspace(1, F_TOP, 3000)
@@ -72,7 +76,7 @@ def test_reference_reproduces_table_ii_and_aggregates_exactly():
         assert ref.alone_poles(ref.params(Inverter.paper().with_delay(Td))).real.max() < 0
 
 
-@pytest.mark.parametrize("case", CASES, ids=_case_id)
+@pytest.mark.parametrize("case", MARKED_CASES, ids=_case_id)
 def test_verdicts_equal_the_closed_loop_poles(case):
     inv, net, p, C, th, counts = _plant(*case)
     R = case[2]
@@ -113,7 +117,7 @@ def test_coarse_bands_are_undecided_near_the_poles_never_wrong(case):
     assert decided >= len(counts)                  # the large counts decide
 
 
-@pytest.mark.parametrize("case", CASES, ids=_case_id)
+@pytest.mark.parametrize("case", MARKED_CASES, ids=_case_id)
 def test_critical_counts_equal_the_reference_thresholds(case):
     inv, net, p, C, th, counts = _plant(*case)
     for grid in (Scan.from_model(net, F_SISO, frame="siso"), net):

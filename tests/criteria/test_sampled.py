@@ -189,8 +189,9 @@ def _nyquist_counts(base, added, grid):
 
 
 @pytest.mark.parametrize("base, added", [
-    pytest.param([], 75, marks=pytest.mark.slow), ([], 67.5), ([], 82.5), ([(82.5, 8)], 75),
-    pytest.param([(67.5, 2), (75, 6)], 79.5, marks=pytest.mark.slow)])   # the slow two: ~3 s each
+    pytest.param([], 75, marks=pytest.mark.slow), ([], 67.5), ([], 82.5),
+    pytest.param([(82.5, 8)], 75, marks=pytest.mark.slow),
+    pytest.param([(67.5, 2), (75, 6)], 79.5, marks=pytest.mark.slow)])   # 75 us and up: ~3 s each
 def test_critical_counts_match_the_sampled_nyquist_condition(inv, base, added):
     b = [(inv.with_delay(td * US), n) for td, n in base]
     a = inv.with_delay(added * US)

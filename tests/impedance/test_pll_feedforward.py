@@ -108,7 +108,8 @@ def test_dq_admittance_matches_statespace(inv, cutoff):
         assert np.abs(Ys - Ya).max() <= 1e-9 * np.abs(Ya).max()
 
 
-@pytest.mark.parametrize("cutoff", [None, pytest.param(500.0, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("cutoff", [None, 500.0])
 def test_simulation_scan_matches_analytic(inv, cutoff):
     """The nonlinear simulation's dq scan against the analytic exact-delay model, with the
     tolerances of tests/impedance/test_pll_simulation.py (step h = 7.5 us; 1 % amplitude;

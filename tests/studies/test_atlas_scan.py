@@ -123,6 +123,7 @@ def test_nyquist_atlas_of_band_limited_verdicts(scanned, tmp_path, monkeypatch):
     _legends_clear(fig)
 
 
+@pytest.mark.slow
 def test_atlas_cli_with_scans(tmp_path, capsys):
     scan = write_scan(Scan.from_model(ADDED, np.geomspace(1.0, 2e4, 3000)), tmp_path / "add.csv")
     out = tmp_path / "atlas"

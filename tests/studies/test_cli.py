@@ -142,6 +142,7 @@ def test_simulate_bad_input(argv, message, capsys):
     assert message in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_atlas_end_to_end(tmp_path, capsys):
     out = tmp_path / "atlas"
     assert main(["atlas", "--base", "67.5us:8", "--add", "75us", "--output", str(out)]) == 0

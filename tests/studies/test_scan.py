@@ -63,6 +63,7 @@ def test_time_domain_scan_refuses_frequencies_above_half_the_sampling_rate(inv75
         time_domain_scan(inv75, [100.0, 12e3], TS)
 
 
+@pytest.mark.slow
 def test_cli_scan_then_boundaries_from_the_file(tmp_path, capsys):
     out = tmp_path / "scan.csv"
     assert main(["scan", "--add", "75us", "--points", "400", "--output", str(out)]) == 0
