@@ -92,7 +92,9 @@ _ARC_PHASE_TOL = np.pi / 3  # the phase either side of a pole within this of k p
 DECIMATED_SCALE = 3.0
 _SCALE = {1: 1.0, 2: DECIMATED_SCALE}
 _POLE_RTOL = 1e-9
-_MAX_ROUNDS = 10
+_OP_UNITS = {"P": "W", "Q": "var", "U": "V rms", "count": "inverters"}
+_MAX_ROUNDS = 6
+_SPLIT = 4                  # pieces each refined interval is split into per round
 _MAX_POINTS = 400_000
 _EDGE_FRACTION = 0.1        # the band edge region (fraction of the log band) for settling
 _SETTLED_PHASE = np.pi / 4
@@ -495,23 +497,31 @@ class BandLoop:
         who = flag[:, idx]                                            # (R, W) rows asking
         new = []
         total = 0
+        K = _SPLIT
         for _ in range(_MAX_ROUNDS):
             ok = fb - fa > 1e-12 * fb
             fa, fb, ea, eb, who = fa[ok], fb[ok], ea[:, ok], eb[:, ok], who[:, ok]
-            if not fa.size or total + fa.size > _MAX_POINTS:
+            W = fa.size
+            if not W or total + (K - 1) * W > _MAX_POINTS:
                 break
-            m = np.sqrt(fa * fb)
+            # K - 1 points splitting each interval geometrically into K pieces
+            m = (fa[:, None] * (fb / fa)[:, None] ** (np.arange(1, K) / K)[None, :]).ravel()
             resp = self._evaluate(m)
             em = _eigs(self._ratio(resp[0][0], resp[1][0], self._zf_like(resp), counts))
-            new.append((m, resp, who))
+            wm = np.repeat(who, K - 1, axis=1)
+            new.append((m, resp, wm))
             total += m.size
-            left = np.any(_step(ea, em) > REFINE_STEP, axis=2) & who
-            right = np.any(_step(em, eb) > REFINE_STEP, axis=2) & who
-            lk, rk = left.any(axis=0), right.any(axis=0)
-            fa, fb = np.concatenate([fa[lk], m[rk]]), np.concatenate([m[lk], fb[rk]])
-            ea = np.concatenate([ea[:, lk], em[:, rk]], axis=1)
-            eb = np.concatenate([em[:, lk], eb[:, rk]], axis=1)
-            who = np.concatenate([left[:, lk], right[:, rk]], axis=1)
+            em = em.reshape(R, W, K - 1, -1)
+            ends_a = np.concatenate([ea[:, :, None], em], axis=2)          # (R, W, K, n)
+            ends_b = np.concatenate([em, eb[:, :, None]], axis=2)
+            fm = m.reshape(W, K - 1)
+            fa_k = np.concatenate([fa[:, None], fm], axis=1)                 # (W, K)
+            fb_k = np.concatenate([fm, fb[:, None]], axis=1)
+            flag = np.any(_step(ends_a, ends_b) > REFINE_STEP, axis=3) & who[:, :, None]
+            keep = flag.any(axis=0)                                          # (W, K)
+            fa, fb = fa_k[keep], fb_k[keep]
+            ea, eb = ends_a[:, keep], ends_b[:, keep]
+            who = flag[:, keep]
         own = np.ones((R, f.size), dtype=bool)
         if not new:
             return f, Yr, Zgr, Zf, d, own
@@ -557,16 +567,13 @@ class BandLoop:
         own neighbours' (that of the chord it lies on)."""
         if own.all():
             return delta
-        out = delta.copy()
         S = own.shape[1]
-        for r in np.flatnonzero(~own.all(axis=1)):
-            idx = np.flatnonzero(own[r])
-            pos = np.searchsorted(idx, np.arange(S))
-            left = idx[np.clip(pos - 1, 0, idx.size - 1)]
-            right = idx[np.clip(pos, 0, idx.size - 1)]
-            foreign = ~own[r]
-            out[r, foreign] = np.maximum(delta[r, left[foreign]], delta[r, right[foreign]])
-        return out
+        ar = np.arange(S)
+        left = np.maximum.accumulate(np.where(own, ar, 0), axis=1)
+        right = np.minimum.accumulate(np.where(own, ar, S - 1)[:, ::-1], axis=1)[:, ::-1]
+        rows = np.arange(own.shape[0])[:, None]
+        spread = np.maximum(delta[rows, left], delta[rows, right])
+        return np.where(own[..., None] if delta.ndim == 3 else own, delta, spread)
 
     # -- the verdict ---------------------------------------------------------------
     def judge(self, counts):
@@ -781,7 +788,7 @@ class BandLoop:
         out = list(self.static_reasons)
         f = r["frequency"]
         bad = r["unresolved"][row]
-        if bad.any():
+        if bad.any() and not self.static_reasons:
             lo, hi = _runs(f, bad)[0]
             i = int(np.argmin(np.where(bad, r["slack"][row], np.inf)))
             k = int(np.argmin(np.abs(1 + r["loci"][row, i]) - r["delta"][row, i]))
@@ -805,6 +812,12 @@ class BandLoop:
                 out.append(f"class {i} ({type(c).__name__}) " + (
                     "is taken as stable on its own: open_loop_rhp_poles not given, P = 0 assumed"
                     if P is None else f"has P = {P} open-loop RHP poles, as given"))
+        for i, (c, n) in enumerate(zip(self.classes, counts_row)):
+            op = getattr(c, "operating_point", None)
+            if n > 0 and op:
+                at = ", ".join(f"{k} = {v:g} {_OP_UNITS.get(k, '')}".rstrip() for k, v in op.items())
+                out.append(f"class {i} was scanned at one operating point ({at}): every one of "
+                           f"its {n:g} units is assumed at that point")
         if getattr(self.grid_port, "open_loop_rhp_poles", 0) is None:
             out.append("the grid scan is taken as having no RHP poles (P = 0 assumed)")
         lo, hi = self.band

@@ -59,7 +59,7 @@ from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .nyquist import class_port
-from .population import check_count, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
 
@@ -347,9 +347,14 @@ def _bands(counts, stable0, n_max):
     return low, high
 
 
+#: What a hosting count equal to the search limit means (attribute of the map).
+SEARCH_LIMIT_COMMENT = ("where at_search_limit is 1 the value is the search limit n_max: the "
+                        "capacity is at least that, not equal to it")
+
+
 def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                 method: str = "nyquist", delay: str = "exact", margin: float | None = None,
-                n_max: float = 1000, rating: float | None = None, scheduler=None,
+                n_max: float = N_MAX_DEFAULT, rating: float | None = None, scheduler=None,
                 samples: int | None = None, spread: dict | None = None, seed=None,
                 progress=None, voltage: float = 270.0, f_grid: float = 50.0,
                 confidence: float = 0.95, chunk_size: int = 10000):
@@ -373,8 +378,12 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         Required modulus margin ``min_w |1 + L(jw)|`` [-] (one port): adds
         ``margin_count`` (the count where it is first lost, on the solver's
         refined grid) and ``hosting_count_margin``.
-    n_max : float, default 1000
-        Largest count considered.
+    n_max : float, default 2000
+        Largest count considered, the search limit (the default is
+        :data:`criteria.population.N_MAX_DEFAULT`, as for
+        :func:`criteria.critical_counts`). A cell with no boundary up to it
+        has ``hosting_count = n_max`` and ``at_search_limit = 1``: at least
+        ``n_max``, not a capacity.
     rating : float, optional
         Plant rating [W] for the ``SCR`` axis.
     scheduler : None, "processes", str or distributed.Client
@@ -401,6 +410,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         ``stable_at_start``, ``hosting_count`` (the largest ``N`` with every
         count ``1..N`` stable; 0 if one inverter is not), ``hosting_mw`` [MW]
         (rated power of the added inverters at the hosting count),
+        ``at_search_limit`` (1 where the hosting count is the search limit
+        ``n_max``: at least ``n_max``, flag_values/flag_meanings),
         ``unstable_alone``, ``unstable_above``, ``alone_frequency`` [Hz] (axes); ``stable_low``, ``stable_high``
         (axes, band). With ``samples``: ``probability_unstable`` (axes,
         count), ``hosting_count_confidence`` (axes), ``sample_hosting_count``
@@ -502,7 +513,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                             dict(one, long_name="stable just above zero added inverters (1/0)")),
         "hosting_count": (dims, at(hosting),
                           dict(one, long_name="largest count below the first loss of stability "
-                                              "or the first count the data do not decide")),
+                                              "or the first count the data do not decide",
+                               comment=SEARCH_LIMIT_COMMENT)),
         "undecided": (dims, at(undecided).astype(np.int8), dict(
             one, long_name="the data do not decide the count just above hosting_count (1/0)",
             flag_values=np.array([0, 1], dtype=np.int8),
@@ -511,7 +523,13 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
             "lowest count the data do not decide (inf: every count decided)"))),
         "hosting_mw": (dims, at(hosting[:M] * rated / 1e6),
                        {"units": "MW", "long_name": "rated power of the added inverters at "
-                                                    "the hosting count"}),
+                                                    "the hosting count",
+                        "comment": SEARCH_LIMIT_COMMENT}),
+        "at_search_limit": (dims, at(hosting >= np.floor(n_max + 1e-9)).astype(np.int8),
+                            dict(one, long_name="hosting count at the search limit n_max: no "
+                                 "loss of stability found up to n_max, the capacity is at least "
+                                 "n_max", flag_values=np.array([0, 1], dtype=np.int8),
+                                 flag_meanings="below_search_limit at_least_search_limit")),
         "stable_low": (dims + ("band",), at(low), dict(one, long_name="lowest stable count of band")),
         "stable_high": (dims + ("band",), at(high),
                         dict(one, long_name="highest stable count of band")),

@@ -220,6 +220,12 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     """
     from .population import check_feeders
     pop = check_population(population, ports=True)
+    from .dq import has_pll
+    if has_pll(pop):
+        raise ValueError("margins of a class with a PLL, a dc-link loop or voltage feed-forward "
+                         "need its dq model at an operating point: pass "
+                         "impedance.dq_model.dq_port(inverter, operating_point) as the class "
+                         "(its siso admittance would silently drop the PLL)")
     fd = check_feeders(feeders, len(pop))
     keep = [k for k, (_, n) in enumerate(pop) if n > 0]
     classes = [pop[k][0] for k in keep]
@@ -273,8 +279,9 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
         notes.append("phase_margin: no locus crosses the unit circle in the band")
     pas = []
     names = [f"class {k}" for k in keep] + ["grid"]
-    fp = loop.frequency                   # the ports' own points (no refinement needed)
-    for name, V in zip(names, list(loop.Y) + [loop.Zg]):
+    fp = loop.samples                     # the data's own samples (no interpolated point)
+    at = np.searchsorted(loop.frequency, fp)
+    for name, V in zip(names, list(loop.Y[:, at]) + [loop.Zg[at]]):
         nu = _passivity_index(V)
         j = int(np.argmin(nu))
         pas.append(PortPassivity(name, fp, nu, _bands(fp, nu), float(nu[j]), float(fp[j])))

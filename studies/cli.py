@@ -33,10 +33,11 @@ EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers
   pvhosting boundaries --add 75us --grid table_v
       Table V's grid (L = 4.0 uH): one boundary, 307.27, far from the paper's
   pvhosting boundaries --base 67.5us:8 --add 75us --feeder 75us=5uH,1mOhm
-      a 5 uH, 1 mOhm feeder in front of each 75 us inverter
+      a 5 uH, 1 mOhm feeder shared by the 75 us inverters
   pvhosting scan --add 75us --output scan.csv && pvhosting boundaries --add-scan scan.csv
       the added class from a frequency scan (band-limited Nyquist; here a time-domain scan
-      of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62]
+      of the digital loop, 1 Hz-9.99 kHz): 22.80, 695.35  [method sampled: 22.77, 695.62];
+      its 3,000 samples leave N = 695 undecided (exit status 3; --points 20000 decides it)
   pvhosting scan --add 67.5us --output base.csv && pvhosting boundaries --base-scan base.csv:8 --add 75us --margin 0.2
       a scanned base class; only counts holding a modulus margin of 0.2 (--grid-scan FILE:
       the grid impedance from a scan as well)
@@ -204,9 +205,9 @@ def _unstable_alone(b):
 
 def _cmd_boundaries(args):
     from criteria import stable_counts
-    from .specs import describe_class, feeders_for, format_population, in_range, \
-        parse_feeders, strict_json
-    in_range("--n-max", args.n_max, "n_max")
+    from .specs import describe_class, feeders_for, format_population, parse_feeders, \
+        search_limit, strict_json
+    args.n_max = search_limit(args.n_max)
     if (args.add is None) == (args.add_scan is None):
         raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
     if args.margin is not None and not (math.isfinite(args.margin) and args.margin > 0):
@@ -353,7 +354,20 @@ def _add_reproduce(sub):
                    "'pvhosting plant --write FILE' writes a copy to start from)")
     p.add_argument("--quick", action="store_true",
                    help="Nyquist only, no figures (a fast check)")
+    p.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                   help="processes drawing the figures (default: the cores available, within "
+                        "OMP_NUM_THREADS and the like; 1: one after the other, in this process)")
     p.set_defaults(func=_later("studies.paper", "_cmd_reproduce"))
+
+
+def _jobs(text):
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number >= 1, got {text!r}")
+    return n
 
 
 def _add_atlas(sub):
@@ -378,8 +392,8 @@ def _add_atlas(sub):
     p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
     add_scan_options(p)
     add_output_dir_options(p, "atlas", "atlas")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit)")
     _add_plant_options(p)
     p.set_defaults(func=_later("studies.atlas", "_cmd_atlas", _plant))
 
@@ -438,8 +452,10 @@ def _add_map(sub):
                    help="dask scheduler: 'processes' or tcp://host:8786 (default: in-process)")
     p.add_argument("--rating", default=None, metavar="W",
                    help="plant rating for the SCR axis, e.g. 100MW")
-    p.add_argument("--n-max", dest="n_max", type=float, default=1000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit "
+                        "of every command); a cell without a boundary up to it hosts at least "
+                        "n_max")
     add_output_dir_options(p, None, "map")
     _add_plant_options(p)
     p.set_defaults(func=_later("studies.maps", "_cmd_map", _plant))
@@ -576,11 +592,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "(scans: nyquist only)")
     p.add_argument("--delay", default=None,
                    help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
-    p.add_argument("--n-max", dest="n_max", type=float, default=2000,
-                   help="largest count, up to 1e5 (default: %(default)s)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit)")
     p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",
-                   help="feeder impedance in front of each inverter of the class with that delay, "
-                        "e.g. 75us=5uH or 75us=5uH,1mOhm (repeatable)")
+                   help="feeder impedance between the bus and the class with that delay, shared "
+                        "by its inverters (methods nyquist and poles), e.g. 75us=5uH or "
+                        "75us=5uH,1mOhm (repeatable)")
     p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
     _add_plant_options(p)
     p.set_defaults(func=_cmd_boundaries)

@@ -34,13 +34,17 @@ from pathlib import Path
 import numpy as np
 
 from criteria import critical_counts
-from criteria.dq import dq_verdict, first_unstable_count
+from criteria.batch import BoundaryProblem, solve_boundaries
+from criteria.dq import dq_verdict, first_unstable_count, has_pll
 from criteria.hosting import grid_from_ssc
+from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
 from impedance.dataset import make_dataset
 from impedance.dq_model import dq_population_poles
 from impedance.operating_point import operating_point
 from impedance.pll_simulation import simulate_pll
+
+from .specs import count_text
 
 __all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", "register",
            "report_section",
@@ -74,7 +78,7 @@ def power_flow_limit(inv, grid, n_max: int = 100_000) -> int:
     return lo
 
 
-def pll_limit(inv, grid, n_max: float = 2000.0) -> tuple:
+def pll_limit(inv, grid, n_max: float = N_MAX_DEFAULT) -> tuple:
     """First unstable whole count of ``inv`` (with its PLL) up to its power-flow limit
     (and ``n_max``), the channel of its mode and its frequency in the dq frame [Hz]
     (module docstring: :func:`criteria.critical_counts`), or ``(None, "", nan)``."""
@@ -108,9 +112,11 @@ class WeakGridResult:
     channel : ndarray of str, shape (bandwidth, delay, ssc)
         ``"d"``, ``"q"`` or ``"symmetric"``: the unstable mode's channel.
     hosting : ndarray, shape (bandwidth, delay, ssc)
-        Hosting capacity [inverters].
+        Hosting capacity [inverters]; ``n_max`` where binding is ``"search
+        limit"`` (then at least ``n_max``).
     binding : ndarray of str, shape (bandwidth, delay, ssc)
-        ``"pll"``, ``"harmonic"`` or ``"power flow"``.
+        ``"pll"``, ``"harmonic"``, ``"power flow"`` or ``"search limit"`` (no
+        limit found up to ``n_max``).
     rating : float
         [W]
     seconds : float
@@ -139,7 +145,7 @@ class WeakGridResult:
     def to_dataset(self):
         """The result as a pvhosting Dataset (archived by the study)."""
         dims3 = ("bandwidth", "Td", "Ssc")
-        code = {"pll": 0, "harmonic": 1, "power flow": 2}
+        code = {"pll": 0, "harmonic": 1, "power flow": 2, "search limit": 3}
         return make_dataset(
             "weak_grid_hosting",
             {"power_flow_limit": (("Ssc",), self.power_flow.astype(float),
@@ -153,9 +159,19 @@ class WeakGridResult:
                                     {"units": "Hz", "long_name": "dq-frame frequency of the "
                                                                  "unstable mode at the PLL limit"}),
              "hosting_capacity": (dims3, self.hosting.astype(float),
-                                  {"units": "1", "long_name": "largest stable feasible count"}),
+                                  {"units": "1", "long_name": "largest stable feasible count",
+                                   "comment": "where at_search_limit is 1 the value is the search "
+                                              "limit n_max: at least that, not a capacity"}),
              "binding": (dims3, np.vectorize(code.get)(self.binding).astype(np.int8),
-                         {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power flow"})},
+                         {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power "
+                          "flow, 3 none up to the search limit n_max",
+                          "flag_values": np.arange(4, dtype=np.int8),
+                          "flag_meanings": "pll harmonic power_flow search_limit"}),
+             "at_search_limit": (dims3, (self.binding == "search limit").astype(np.int8),
+                                 {"units": "1", "long_name": "no limit found up to the search "
+                                  "limit n_max (hosting_capacity is a lower bound)",
+                                  "flag_values": np.array([0, 1], dtype=np.int8),
+                                  "flag_meanings": "below_search_limit at_least_search_limit"})},
             {"Ssc": ("Ssc", self.ssc, {"units": "VA", "long_name": "short-circuit power at the bus"}),
              "Td": ("Td", self.delays, {"units": "s", "long_name": "total digital delay"}),
              "bandwidth": ("bandwidth", self.bandwidths,
@@ -176,12 +192,13 @@ class WeakGridResult:
                         f"| {bw:g} | {td * 1e6:g} | {ssc / 1e6:.3g} | {self.power_flow[s]} | "
                         f"{'-' if np.isnan(h) else f'{h:.2f}'} | "
                         f"{'-' if np.isnan(p) else f'{p:.0f} ({self.channel[b, d, s]})'} | "
-                        f"{self.hosting[b, d, s]} | {self.binding[b, d, s]} |")
+                        f"{count_text(self.hosting[b, d, s], self.n_max)} | "
+                        f"{self.binding[b, d, s]} |")
         return lines
 
 
 def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
-                   n_max: float = 2000.0, examples: bool = True, progress=None) -> WeakGridResult:
+                   n_max: float = N_MAX_DEFAULT, examples: bool = True, progress=None) -> WeakGridResult:
     """Compute the weak-grid hosting limits (module docstring).
 
     Parameters
@@ -216,13 +233,18 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     grids = [grid_from_ssc(float(x)) for x in ssc]
     pf = np.array([power_flow_limit(inverter, g) for g in grids])
     harm = np.full((tds.size, ssc.size), np.nan)
-    for d, td in enumerate(tds):
-        if progress:
-            progress(f"harmonic limits, Td = {td * 1e6:g} us")
-        for s, g in enumerate(grids):
-            b = critical_counts([], inverter.with_delay(float(td)), g, n_max=n_max)
-            if len(b):
-                harm[d, s] = b.counts[0]
+    if progress:
+        progress("harmonic limits, Td = " + ", ".join(f"{td * 1e6:g}" for td in tds) + " us")
+    models = [inverter.with_delay(float(td)) for td in tds]
+    if has_pll([(m, 1.0) for m in models]):           # a dc link or feed-forward: dq path
+        found = [critical_counts([], m, g, n_max=n_max) for m in models for g in grids]
+    else:                                             # every delay and grid as one batch
+        batch = solve_boundaries([BoundaryProblem((), m, g, None, n_max) for m in models
+                                  for g in grids])
+        found = [batch.boundaries(i) for i in range(len(batch))]
+    for k, b in enumerate(found):
+        if len(b):
+            harm[k // ssc.size, k % ssc.size] = b.counts[0]
     shape = (bws.size, tds.size, ssc.size)
     pll = np.full(shape, np.nan)
     chan = np.full(shape, "", dtype=object)
@@ -238,9 +260,13 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
                     pll[b, d, s], chan[b, d, s], fmode[b, d, s] = n, c, fm
     h_harm = np.where(np.isnan(harm), np.inf, np.floor(harm))[None]
     h_pll = np.where(np.isnan(pll), np.inf, pll - 1)
-    hosting = np.minimum(np.minimum(h_pll, h_harm), pf[None, None, :]).astype(int)
+    lowest = np.minimum(np.minimum(h_pll, h_harm), pf[None, None, :])
     binding = np.where(h_pll < np.minimum(h_harm, pf), "pll",
                        np.where(h_harm <= pf, "harmonic", "power flow")).astype(object)
+    # nothing binds below the search limit: at least n_max, never a capacity of n_max
+    at_limit = lowest >= math.floor(n_max + 1e-9)
+    hosting = np.where(at_limit, math.floor(n_max + 1e-9), lowest).astype(int)
+    binding[at_limit] = "search limit"
     res = WeakGridResult(ssc=ssc, bandwidths=bws, delays=tds, power_flow=pf, harmonic=harm,
                          pll=pll, channel=chan, hosting=hosting, binding=binding,
                          rating=inverter.rating, n_max=n_max, mode_frequency=fmode)
@@ -294,7 +320,8 @@ def report_section(res, inverter, grid) -> list[str]:
     from a (small) study ``res`` and the power-flow limit of ``inverter`` on ``grid``
     (the calibrated grid of the reproduction)."""
     from criteria.dq import feasible_count
-    binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
+    binds = {k: int(np.sum(res.binding == k))
+             for k in ("pll", "harmonic", "power flow", "search limit")}
     n_pf = feasible_count([], inverter.replace(pll=None), grid, 1e6)
     f = res.mode_frequency
     f = f[np.isfinite(f)] if f is not None else np.array([])
@@ -327,7 +354,8 @@ def report_section(res, inverter, grid) -> list[str]:
         for d, td in enumerate(res.delays):
             for s, ssc in enumerate(res.ssc):
                 lines.append(f"| {bw:g} | {td * 1e6:g} | {ssc / 1e6:.3g} | "
-                             f"{res.hosting[b, d, s]} | {res.binding[b, d, s]} |")
+                             f"{count_text(res.hosting[b, d, s], res.n_max)} | "
+                             f"{res.binding[b, d, s]} |")
     return lines + [""]
 
 
@@ -346,6 +374,8 @@ def write_study(res, out: Path) -> list[str]:
     from impedance import write_archive
 
     from . import dqfigures
+    from .render import use_agg
+    use_agg()
     names = []
     dqfigures.close(dqfigures.plot_weakgrid_limits(res, out / "weakgrid_limits.png"))
     names.append(("weakgrid_limits.png",
@@ -410,7 +440,8 @@ def _cmd_weakgrid(args, plant_loader):
                          examples=not args.no_examples)
     with staged_output(out, "weakgrid", args.overwrite) as tmp:
         names = write_study(res, Path(tmp))
-    binds = {k: int(np.sum(res.binding == k)) for k in ("pll", "harmonic", "power flow")}
+    binds = {k: int(np.sum(res.binding == k))
+             for k in ("pll", "harmonic", "power flow", "search limit")}
     print(f"wrote {out}/: {', '.join(names)}; {res.binding.size} cases, binding limit: "
           + ", ".join(f"{k} {v}" for k, v in binds.items()) + f" ({res.seconds:.1f} s)")
     return 0
