@@ -115,6 +115,7 @@ def _random_plant(rng, max_count=40):
     return pop, fd, Grid(L=float(rng.uniform(10e-6, 80e-6)))
 
 
+@pytest.mark.slow
 def test_pole_verdicts_with_feeders_equal_the_nyquist_verdicts_on_random_plants():
     rng = np.random.default_rng(14)
     judged = stable = ignoring = 0

@@ -138,6 +138,7 @@ def test_count_text_and_band_axis_name_the_search_limit():
     assert fig.axes[0].get_ylabel() == "added inverters N [-], searched up to 40 (search limit)"
 
 
+@pytest.mark.slow
 def test_two_map_runs_into_one_new_directory(tmp_path):
     """Issue 14: two ``pvhosting map`` processes started together into one new output
     directory: one writes it, the other exits 2 with one line naming the directory (it
