@@ -24,10 +24,11 @@ def classes():
     return inv.with_delay(67.5e-6), inv, Scan.from_model(inv, F)
 
 
-@pytest.mark.parametrize("feeders", [                # about 4 s each: two with the slow cases
-    pytest.param([None, Grid(L=1e-6, R=0.2e-3)], marks=pytest.mark.slow),   # on the added class
+@pytest.mark.slow                                     # about 4 s each
+@pytest.mark.parametrize("feeders", [
+    [None, Grid(L=1e-6, R=0.2e-3)],                   # on the added class
     [Grid(L=0.5e-6), None],                           # on the base class
-    pytest.param([Grid(L=0.5e-6), Grid(L=1e-6)], marks=pytest.mark.slow),   # on both
+    [Grid(L=0.5e-6), Grid(L=1e-6)],                   # on both
 ], ids=["added", "base", "both"])
 def test_scanned_added_class_with_feeders_equals_the_model(classes, feeders):
     b67, inv, scan = classes
