@@ -41,6 +41,7 @@ def test_scanned_added_class_with_feeders_equals_the_model(classes, feeders):
     np.testing.assert_allclose(got.frequencies, ref.frequencies, rtol=1e-3)
 
 
+@pytest.mark.slow                                     # about 4 s
 def test_scanned_base_class_with_feeders_equals_the_model(classes):
     b67, inv, _ = classes
     scan67 = Scan.from_model(b67, F)
