@@ -24,6 +24,7 @@ def classes():
     return inv.with_delay(67.5e-6), inv, Scan.from_model(inv, F)
 
 
+@pytest.mark.slow                                     # about 4 s each
 @pytest.mark.parametrize("feeders", [
     [None, Grid(L=1e-6, R=0.2e-3)],                   # on the added class
     [Grid(L=0.5e-6), None],                           # on the base class
@@ -40,6 +41,7 @@ def test_scanned_added_class_with_feeders_equals_the_model(classes, feeders):
     np.testing.assert_allclose(got.frequencies, ref.frequencies, rtol=1e-3)
 
 
+@pytest.mark.slow                                     # about 4 s
 def test_scanned_base_class_with_feeders_equals_the_model(classes):
     b67, inv, _ = classes
     scan67 = Scan.from_model(b67, F)

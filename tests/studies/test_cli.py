@@ -46,6 +46,7 @@ def test_sweep_writes_archive(tmp_path, capsys):
     assert "exists" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_reproduce_quick_end_to_end(tmp_path):
     out = tmp_path / "res"
     assert main(["reproduce", "--quick", "--output", str(out)]) == 0
@@ -141,6 +142,7 @@ def test_simulate_bad_input(argv, message, capsys):
     assert message in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_atlas_end_to_end(tmp_path, capsys):
     out = tmp_path / "atlas"
     assert main(["atlas", "--base", "67.5us:8", "--add", "75us", "--output", str(out)]) == 0

@@ -44,6 +44,7 @@ def test_time_domain_scan_agrees_with_sampled_admittance_per_band(inv75):
     assert np.max(dev) < 0.37
 
 
+@pytest.mark.slow
 def test_counts_from_the_time_domain_scan_agree_with_method_sampled(inv75):
     """Table II, 75 us: the scan's counts differ from method='sampled' by less than half
     an inverter (measured 0.04 and 0.27): the sampled closed loop also couples the
@@ -62,6 +63,7 @@ def test_time_domain_scan_refuses_frequencies_above_half_the_sampling_rate(inv75
         time_domain_scan(inv75, [100.0, 12e3], TS)
 
 
+@pytest.mark.slow
 def test_cli_scan_then_boundaries_from_the_file(tmp_path, capsys):
     out = tmp_path / "scan.csv"
     assert main(["scan", "--add", "75us", "--points", "400", "--output", str(out)]) == 0
