@@ -77,7 +77,7 @@ class BoundaryProblem:
     added : Inverter
     grid : Grid
     feeders : tuple of Grid or None, optional
-        One per base class then the added class (issue 8, interface 2).
+        One per base class then the added class.
     n_max : float
     """
     base: tuple

@@ -1,4 +1,4 @@
-"""Generalized Nyquist criterion for classes with a PLL: 2 x 2 dq models (issue 11).
+"""Generalized Nyquist criterion for classes with a PLL: 2 x 2 dq models.
 
 A class with a PLL has no frame-symmetric admittance: its dq matrix
 (:func:`impedance.dq_admittance`) depends on the operating point, so every
@@ -315,7 +315,7 @@ def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
     return DQPoleVerdict(stable=a < 0, poles=poles, abscissa=a, operating_point=op, delay=delay)
 
 
-# --- boundaries of a population with PLLs (issue 11) -------------------------------------
+# --- boundaries of a population with PLLs -------------------------------------
 #
 # The linear-in-N closed form of :mod:`criteria.boundaries` (``n = q(w)``) needs an
 # admittance that does not depend on the count. With a PLL it does: the operating point

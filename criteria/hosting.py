@@ -1,5 +1,5 @@
 """Hosting-capacity maps: critical counts over a grid of parameters, with margins,
-Monte-Carlo tolerances and optional dask scheduling (issue 10).
+Monte-Carlo tolerances and optional dask scheduling.
 
 Axes (names of ``axes=``):
 
@@ -18,7 +18,7 @@ Axes (names of ``axes=``):
 - ``pll_bandwidth`` [Hz]: the natural frequency of the added class's PLL
   (:meth:`impedance.Inverter.with_pll`, keeping its damping, 0.707 if it had none).
 
-Classes with a PLL (issue 11). When a class of a cell has a PLL (or a dc link)
+Classes with a PLL. When a class of a cell has a PLL (or a dc link)
 the admittances depend on the count through the operating point, so the
 batched closed form does not apply: each such cell is solved by the dq
 boundary search, :func:`criteria.critical_counts` ->
@@ -30,7 +30,7 @@ cell; the hosting count never exceeds it) and their ``crossing_frequency`` is in
 the dq frame (``attrs["frequency_frame"] = "dq"``). ``margin=`` is not
 available for them (ValueError).
 
-Scanned classes (issue 9). ``added`` and base classes may be
+Scanned classes. ``added`` and base classes may be
 :class:`impedance.scan.Scan` admittances (or other admittance ports), and the
 grid, when no grid axis is given, a :class:`impedance.Network` or an impedance
 scan; those problems go through the band-limited path of the batched solver

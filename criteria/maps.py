@@ -19,7 +19,7 @@ settled at the top of the grid, is judged again by the per-population
 refined Nyquist path (:class:`criteria.nyquist._Loop`). With feeders (a
 determinant not linear in the counts) every population takes that path.
 
-Scanned classes (issue 9): given ``{label: class}`` and a grid instead of a
+Scanned classes: given ``{label: class}`` and a grid instead of a
 sweep, model inverters on a :class:`impedance.Grid` take the path above; a
 population with a scan (or a network grid) is judged by the band-limited
 crossing count (:mod:`criteria.bandlimited`): the ports are evaluated once on

@@ -69,7 +69,7 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
                      ports: bool = False) -> tuple[tuple[Inverter, float], ...]:
     """Validate a population and return it as a tuple of ``(class, float)`` pairs.
 
-    The one population validator of the criteria (issue 9). Classes with
+    The one population validator of the criteria. Classes with
     count 0 are kept (they change nothing); counts are checked by
     :func:`check_count`.
 

@@ -53,7 +53,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     check_delay_model(delay)
     pop = check_population(population, ports=True)
     from .dq import dq_pole_verdict, dq_verdict, has_pll
-    if has_pll(pop):                            # issue 11: dq classes, operating point first
+    if has_pll(pop):                            # dq classes, operating point first
         fd = check_feeders(feeders, len(pop))
         if method == "nyquist":
             return dq_verdict(pop, grid, delay=delay, feeders=fd, **options)

@@ -1,4 +1,4 @@
-"""The inverter with its PLL as a 2 x 2 dq admittance (issue 11).
+"""The inverter with its PLL as a 2 x 2 dq admittance.
 
 Frame and signs: real-frame dq vectors ``[d, q]`` of a frame rotating at
 ``w1 = 2 pi f1`` (:mod:`impedance.ports`); a class's own frame has its d-axis

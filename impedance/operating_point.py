@@ -1,4 +1,4 @@
-"""Steady-state power flow of a population on its grid (issue 11).
+"""Steady-state power flow of a population on its grid.
 
 Phasors are amplitude-invariant space vectors of the fundamental
 (``x = (2/3)(x_a + a x_b + a^2 x_c)``, ``|x|`` the phase peak value), so the

@@ -227,13 +227,13 @@ class Inverter:
     pll : PLL, optional
         Synchronization (:class:`impedance.PLL`); default ``None``: the
         paper's inverter, whose current reference does not depend on its
-        terminal voltage (issue 11).
+        terminal voltage.
     dc_link : DCLink, optional
         DC-link voltage loop (:class:`impedance.pll.DCLink`); default ``None``.
     P : float, optional
         Active-power set-point per inverter [W], in [-rating, rating]
         (positive: injected into the grid); default ``None``, the rated power
-        ``rating``. Used only by the operating point (issue 11).
+        ``rating``. Used only by the operating point.
     Q : float, default 0
         Reactive-power set-point per inverter [var] (positive: injected,
         capacitive), ``|Q| <= rating``; default 0, unity power factor.
@@ -399,7 +399,7 @@ class Grid:
 
 
 def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = ""):
-    """The one grid check (issue 9): the grid argument of a model or a criterion.
+    """The one grid check: the grid argument of a model or a criterion.
 
     Parameters
     ----------
@@ -659,7 +659,7 @@ def _parse_plant(raw: dict, source: str) -> dict:
         _number(source, f"[published] {key}", value)
     u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
     pll = feedforward = None
-    if "pll" in raw:                            # issue 11: not part of the paper's inverter
+    if "pll" in raw:                            # beyond the paper's inverter
         from .pll import PLL
         pll_raw = raw["pll"]
         for key in _KNOWN_KEYS["pll"]:

@@ -1,4 +1,4 @@
-"""Synchronization and outer-loop parameters of a grid-following inverter (issue 11).
+"""Synchronization and outer-loop parameters of a grid-following inverter.
 
 :class:`PLL`: a synchronous-reference-frame PLL (SRF-PLL) with a PI loop
 filter. :class:`DCLink`: the dc-link voltage controller with its capacitor and
@@ -146,7 +146,7 @@ class DCLink:
 
 @dataclass(frozen=True)
 class FeedForward:
-    """PCC-voltage feed-forward of the current controller (issue 11).
+    """PCC-voltage feed-forward of the current controller.
 
     The measured port (PCC) voltage ``v``, optionally low-pass filtered, is
     added to the modulator command in the stationary frame, as the rest of the

@@ -1,5 +1,5 @@
 """Time-domain simulation of the NONLINEAR inverter with its PLL (and dc link), the
-third derivation of the dq model (issue 11).
+third derivation of the dq model.
 
 Model (stationary frame, complex space vectors ``x = x_alpha + j x_beta``,
 amplitude-invariant: the balanced three-wire abc circuit without zero

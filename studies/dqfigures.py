@@ -1,4 +1,4 @@
-"""Figures of the weak-grid study (issue 11): drawings of results computed by
+"""Figures of the weak-grid study: drawings of results computed by
 :mod:`studies.weakgrid`; nothing here calls :mod:`impedance` or :mod:`criteria`.
 
 Axes sit at fixed positions (``fig.add_axes``; no ``tight_layout``), legends

@@ -1,4 +1,4 @@
-"""``pvhosting map``: hosting-capacity maps against two parameters (issue 10).
+"""``pvhosting map``: hosting-capacity maps against two parameters.
 
 Computes with :func:`criteria.hosting_map`, draws with :mod:`studies.mapfigures`,
 writes through :func:`studies.output.staged_output` (nothing half-written).

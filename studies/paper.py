@@ -271,7 +271,7 @@ def _run_reproduction(plant_path, variants, progress) -> Reproduction:
     timings["zero_delay"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    _progress(progress, "weak grid: a small PLL and power-flow study (issue 11)")
+    _progress(progress, "weak grid: a small PLL and power-flow study")
     from .weakgrid import DELAYS, weakgrid_study
     extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]),
                                         ssc=np.geomspace(2e6, 60e6, 6), bandwidths=(5.0, 50.0),

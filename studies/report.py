@@ -420,7 +420,7 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         lines += ["## Table II at Td = 0", "", *_zero_lines(rep), ""]
         lines += _sampled_lines(rep)
         lines += _validation_lines(rep)
-        if "weakgrid" in rep.extras:                      # issue 11, beyond the paper
+        if "weakgrid" in rep.extras:                      # beyond the paper
             from .weakgrid import report_section
             lines += report_section(rep.extras["weakgrid"], rep.plant["inverter"],
                                     rep.grids["calibrated"])

@@ -1,4 +1,4 @@
-"""Weak-grid study (issue 11): hosting capacity against the short-circuit power at
+"""Weak-grid study: hosting capacity against the short-circuit power at
 the bus, with and without the PLL, and which limit binds.
 
 For each short-circuit power ``Ssc`` (:func:`criteria.hosting.grid_from_ssc`,
@@ -325,7 +325,7 @@ def report_section(res, inverter, grid) -> list[str]:
     n_pf = feasible_count([], inverter.replace(pll=None), grid, 1e6)
     f = res.mode_frequency
     f = f[np.isfinite(f)] if f is not None else np.array([])
-    lines = ["## Weak grid: PLL and power-flow limits (issue 11)", "",
+    lines = ["## Weak grid: PLL and power-flow limits", "",
              f"Beyond the paper: the same inverter with an SRF-PLL (damping 0.707) at rated "
              f"power ({res.rating / 1e3:g} kW, unity power factor), on purely inductive grids of "
              f"{res.ssc.min() / 1e6:.3g}-{res.ssc.max() / 1e6:.3g} MVA at 270 V, PLL "
@@ -360,7 +360,7 @@ def report_section(res, inverter, grid) -> list[str]:
 
 
 def _report(res, figures) -> str:
-    lines = ["# Weak-grid study: hosting capacity against short-circuit power (issue 11)", "",
+    lines = ["# Weak-grid study: hosting capacity against short-circuit power", "",
              f"Rated power {res.rating / 1e3:g} kW per inverter, unity power factor; grids from "
              f"Ssc at 270 V, purely inductive; PLL damping 0.707. Computed in {res.seconds:.1f} s.",
              "", "Limits in inverters (first unstable count; harmonic: the paper's boundary):", ""]
