@@ -627,14 +627,6 @@ def _band_frequency(classes, grid, delay):
     return base_omega(feats, 1e5)[1:] / TWO_PI
 
 
-def _eig2(Q):
-    """Eigenvalues of 2 x 2 matrices ``Q`` (..., 2, 2), closed form, shape (..., 2)."""
-    tr = Q[..., 0, 0] + Q[..., 1, 1]
-    det = Q[..., 0, 0] * Q[..., 1, 1] - Q[..., 0, 1] * Q[..., 1, 0]
-    disc = np.sqrt(tr * tr / 4 - det)
-    return np.stack([tr / 2 + disc, tr / 2 - disc], axis=-1)
-
-
 def _track2(lam):
     """Order the two eigenvalue branches (S, 2) by continuity along the samples."""
     p, c = lam[:-1], lam[1:]
