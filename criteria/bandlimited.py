@@ -14,8 +14,10 @@ One evaluation for every question. The loci are those of the ports' stated
 responses (a scan's own interpolation, :class:`impedance.Scan`), evaluated
 on the scans' samples, the geometric midpoint of every interval, and more
 points wherever ``1 + lambda`` turns by more than :data:`REFINE_STEP`
-between neighbours (bisection of the interpolant, so a crossing's side of
--1 is that of the interpolant, not of a chord between samples).
+between neighbours (each such interval split in four, recursively, by the
+interpolant, so a crossing's side of -1 is that of the interpolant, not of
+a chord between samples). Each count refines for itself: its verdict does
+not depend on the counts judged with it.
 :func:`criteria.critical_counts`, :func:`criteria.stability_map`,
 :func:`criteria.hosting_map` and :func:`criteria.margins` use this same
 loop, so their answers cannot contradict each other.
@@ -80,7 +82,7 @@ __all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "REFINE_STEP", "ARC
            "DECIMATED_SCALE"]
 
 TWO_PI = 2 * np.pi
-#: Turn of ``1 + lambda`` between neighbouring points above which the interval is bisected [rad].
+#: Turn of ``1 + lambda`` between neighbouring points above which the interval is split [rad].
 REFINE_STEP = np.pi / 8
 #: Smallest ``|lambda|`` on both sides of an axis-pole gap for its arc to count as large [-].
 ARC_MIN = 10.0
