@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance.scan import negative_bands, passivity_index
+
 from .bandlimited import BandLoop
 from .nyquist import class_port, is_band_limited
 from .population import check_grid, check_population
@@ -143,34 +145,8 @@ class Margins:
             "points": int(self.frequency.size), "notes": list(self.notes)}
 
 
-def _passivity_index(V):
-    """``lambda_min(Hermitian part) / sigma_max`` of (S, m, m) responses."""
-    H = 0.5 * (V + np.conj(np.swapaxes(V, -1, -2)))
-    lam = np.linalg.eigvalsh(H)[..., 0]
-    smax = np.linalg.norm(V, ord=2, axis=(-2, -1))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(smax > 0, lam / smax, 0.0)
-
-
 _NU_TOL = 1e-9          # |nu| below this is round-off of a lossless port (R = 0)
 
-
-def _bands(f, nu):
-    neg = nu < -_NU_TOL
-    out = []
-    i = 0
-    while i < f.size:
-        if not neg[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < f.size and neg[j + 1]:
-            j += 1
-        a = f[i] if i == 0 else f[i - 1] + nu[i - 1] / (nu[i - 1] - nu[i]) * (f[i] - f[i - 1])
-        b = f[j] if j == f.size - 1 else f[j] + nu[j] / (nu[j] - nu[j + 1]) * (f[j + 1] - f[j])
-        out.append((float(a), float(b)))
-        i = j + 1
-    return tuple(out)
 
 
 def _crossovers(f, lam):
@@ -282,9 +258,10 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     fp = loop.samples                     # the data's own samples (no interpolated point)
     at = np.searchsorted(loop.frequency, fp)
     for name, V in zip(names, list(loop.Y[:, at]) + [loop.Zg[at]]):
-        nu = _passivity_index(V)
+        nu = passivity_index(V)
         j = int(np.argmin(nu))
-        pas.append(PortPassivity(name, fp, nu, _bands(fp, nu), float(nu[j]), float(fp[j])))
+        bands = negative_bands(fp, nu, nu < -_NU_TOL, log_f=False)
+        pas.append(PortPassivity(name, fp, nu, bands, float(nu[j]), float(fp[j])))
     if limited:
         notes.append(f"band-limited: margins hold on {loop.band[0]:.6g}..{loop.band[1]:.6g} Hz only")
     notes += ["undecided: " + x for x in reasons]

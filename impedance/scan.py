@@ -367,22 +367,50 @@ class Scan:
                     operating_point=self.operating_point)
 
 
-def passivity_margin(scan: Scan) -> np.ndarray:
-    """Per sample, the smallest eigenvalue of the Hermitian part ``(Y + Y^H) / 2``
-    relative to the size ``|Y|`` (largest singular value) of the response [-]:
-    ``Re Y / |Y|`` for siso. Negative where the element delivers power at that
-    frequency (not passive); the same for an impedance and its admittance."""
-    if not isinstance(scan, Scan):
-        raise ParameterTypeError(f"scan must be a Scan, got {type(scan).__name__}")
-    V = scan.values
-    if scan.frame == "siso":
-        size = np.abs(V)
-        low = V.real
+def passivity_index(values) -> np.ndarray:
+    """Per frequency, the smallest eigenvalue of the Hermitian part ``(V + V^H) / 2``
+    relative to the largest singular value of ``values`` [-] (``Re V / |V|`` for
+    siso): shape (S,) for ``values`` of shape (S,) or (S, m, m); 0 where ``V = 0``.
+    Negative where the element delivers power (not passive); the same for an
+    impedance and its admittance."""
+    V = np.asarray(values)
+    if V.ndim == 1:
+        size, low = np.abs(V), V.real
     else:
-        low = np.linalg.eigvalsh(0.5 * (V + np.conj(np.swapaxes(V, -1, -2))))[:, 0]   # lambda MIN
+        low = np.linalg.eigvalsh(0.5 * (V + np.conj(np.swapaxes(V, -1, -2))))[..., 0]  # lambda MIN
         size = np.linalg.norm(V, ord=2, axis=(-2, -1))
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(size > 0, low / np.where(size > 0, size, 1.0), 0.0)
+
+
+def passivity_margin(scan: Scan) -> np.ndarray:
+    """:func:`passivity_index` of the samples of ``scan`` [-]."""
+    if not isinstance(scan, Scan):
+        raise ParameterTypeError(f"scan must be a Scan, got {type(scan).__name__}")
+    return passivity_index(scan.values)
+
+
+def negative_bands(f, value, below, log_f: bool = True) -> tuple:
+    """``(f_low, f_high)`` [Hz] of each run of samples where ``below`` holds, its
+    edges where ``value`` crosses zero between samples (interpolated linearly in
+    ``log f``, or in ``f``), or the ends of ``f``."""
+    f, value, below = np.asarray(f, dtype=float), np.asarray(value), np.asarray(below, bool)
+    x = np.log(f) if log_f else f
+
+    def cross(a, b):
+        t = value[a] / (value[a] - value[b])
+        v = x[a] + t * (x[b] - x[a])
+        return float(np.exp(v) if log_f else v)
+
+    idx = np.flatnonzero(below)
+    if idx.size == 0:
+        return ()
+    cut = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate([[idx[0]], idx[cut + 1]])
+    stops = np.concatenate([idx[cut], [idx[-1]]])
+    return tuple((float(f[0]) if k == 0 else cross(k - 1, k),
+                  float(f[-1]) if j == f.size - 1 else cross(j, j + 1))
+                 for k, j in zip(starts, stops))
 
 
 def non_passive_bands(scan: Scan, rtol: float = 1e-9) -> tuple:
@@ -412,29 +440,7 @@ def non_passive_bands(scan: Scan, rtol: float = 1e-9) -> tuple:
     """
     rtol = check_positive("rtol", rtol, "-")
     m = passivity_margin(scan) + rtol              # < 0: not passive
-    f = scan.frequency
-    bad = m < 0
-    bands = []
-    k = 0
-    while k < f.size:
-        if not bad[k]:
-            k += 1
-            continue
-        j = k
-        while j + 1 < f.size and bad[j + 1]:
-            j += 1
-        lo = f[0] if k == 0 else _crossing(f[k - 1], f[k], m[k - 1], m[k])
-        hi = f[-1] if j == f.size - 1 else _crossing(f[j], f[j + 1], m[j], m[j + 1])
-        bands.append((float(lo), float(hi)))
-        k = j + 1
-    return tuple(bands)
-
-
-def _crossing(fa, fb, ma, mb):
-    """Where the margin, linear in ``log f`` between ``(fa, ma)`` and ``(fb, mb)``,
-    is zero [Hz]."""
-    t = ma / (ma - mb)
-    return float(np.exp(np.log(fa) + t * (np.log(fb) - np.log(fa))))
+    return negative_bands(scan.frequency, m, m < 0)
 
 
 def _check_operating_point(op):
