@@ -393,13 +393,10 @@ class BandLoop:
         Y, Zg, Zf = resp
         self._Yr, self._Zgr = Y, Zg
         self.Y, self.Zg, self.Zf = Y[0], Zg[0], Zf
-        if self.Zf is None and self._expand_default() and len(self.ports) > 1:
+        if self.Zf is None and self._expand and len(self.ports) > 1:
             self.Zf = np.zeros_like(self.Y)
         self.gap = self._gap(f)
         self._d = self._spread(Y, Zg)                                    # (K, S)
-
-    def _expand_default(self):
-        return getattr(self, "_expand", False)
 
     def alone(self, c):
         key = id(c)
@@ -432,21 +429,11 @@ class BandLoop:
         counts = np.atleast_2d(np.asarray(counts, dtype=float))
         return self._ratio(self.Y, self.Zg, self.Zf, counts)
 
-    @staticmethod
-    def _loci_of(L):
-        n = L.shape[-1]
-        if n == 1:
-            return L[..., 0]
-        if n == 2:
-            return _track_rows(_eig2(L))
-        from .generalized import _track
-        return np.stack([_track(np.linalg.eigvals(row)) for row in L])
-
     def loci(self, counts) -> np.ndarray:
         """Characteristic loci ``(R, S, n)``, continuous in frequency."""
-        return self._loci_of(self.return_ratio(counts))
+        return self._track(_eigs(self.return_ratio(counts)))
 
-    def _uncertainty(self, Yr, Zgr, Zf, d, counts, lam, own):
+    def _uncertainty(self, Yr, Zgr, Zf, d, counts, lam, own, gap):
         """``delta`` (R, S, n): how far each locus moves between readings, dilated by
         one point on each side (never across an axis-pole gap). One port without
         feeders: ``sum_k N_k max_r |Z_g,r Y_k,r - Z_g,0 Y_k,0|`` (the locus is linear in
@@ -461,7 +448,7 @@ class BandLoop:
                     dr = _paired_distance(lam, er) / _SCALE[r]
                 delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
         delta = self._own_spread(delta, own)
-        gap = self._gap_at[None, :, None]
+        gap = gap[None, :, None]
         left = np.concatenate([delta[:, :1], np.where(gap, 0.0, delta[:, :-1])], axis=1)
         right = np.concatenate([np.where(gap, 0.0, delta[:, 1:]), delta[:, -1:]], axis=1)
         return self._own_spread(np.maximum(delta, np.maximum(left, right)), own)
@@ -602,12 +589,11 @@ class BandLoop:
         counts = np.atleast_2d(np.asarray(counts, dtype=float))
         f, Yr, Zgr, Zf, d, own = self._refined(counts)
         gap = self._gap(f)
-        self._gap_at, self._Yr_at, self._Zgr_at = gap, Yr, Zgr
         L0 = self._ratio(Yr[0], Zgr[0], Zf, counts)
         lam = self._own_loci(_eigs(L0), f, own)
         R = counts.shape[0]
         dist = np.abs(1 + lam)                                           # (R, S, n)
-        delta = self._uncertainty(Yr, Zgr, Zf, d, counts, lam, own)
+        delta = self._uncertainty(Yr, Zgr, Zf, d, counts, lam, own, gap)
         # -1 within a locus's uncertainty anywhere on its chords (the refined polyline)
         u, v = 1 + lam[:, :-1], 1 + lam[:, 1:]
         w = v - u
@@ -629,7 +615,6 @@ class BandLoop:
             t = np.where(up_a != up_b, a.imag / (a.imag - b.imag), 0.0)
         re = a.real + t * (b.real - a.real)
         sign = np.where((up_a != up_b) & (re < -1) & ~gap[None, :, None], np.where(up_b, 1, -1), 0)
-        N = 2 * sign.sum(axis=(1, 2))
         arcs, arc_bad = [], []
         arc_total = np.zeros(counts.shape[0], dtype=int)
         base = np.searchsorted(f, self.frequency)            # the loop's own points in f
