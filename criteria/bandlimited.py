@@ -77,6 +77,7 @@ from impedance.ports import DQPort, GridPort, InverterPort
 from .nyquist import alone_notes, class_port, mm2, port_alone_verdict, stability_rule, weighted
 from .population import check_grid, check_population
 from .resolution import MIN_SAMPLES, is_data, readings, suspected_axis_poles
+from impedance.errors import PVHostingError
 
 __all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN",
            "DECIMATED_SCALE"]
@@ -183,7 +184,7 @@ def _in_frame(port, frame, f1):
     if port.frame == frame:
         return port
     if frame == "siso":
-        raise ValueError("a dq port cannot join a siso criterion here")
+        raise PVHostingError("a dq port cannot join a siso criterion here")
     if hasattr(port, "to_frame"):
         return port.to_frame("dq")
     if hasattr(port, "in_frame"):
@@ -286,25 +287,25 @@ class BandLoop:
         self.frame = "dq" if any(p.frame == "dq" for p in allp) else "siso"
         f1s = {round(float(p.f1), 9) for p in allp if p.frame == "dq" and hasattr(p, "f1")}
         if len(f1s) > 1:
-            raise ValueError(f"dq ports rotate at different frame frequencies f1: {sorted(f1s)} Hz")
+            raise PVHostingError(f"dq ports rotate at different frame frequencies f1: {sorted(f1s)} Hz")
         self.f1 = f1s.pop() if f1s else 50.0
         self.ports = [_in_frame(p, self.frame, self.f1) for p in ports]
         self.grid_port = _in_frame(gp, self.frame, self.f1)
         fd = [None] * len(ports) if feeders is None else list(feeders)
         if len(fd) != len(ports):
-            raise ValueError(f"feeders must give one impedance per class ({len(ports)}), got {len(fd)}")
+            raise PVHostingError(f"feeders must give one impedance per class ({len(ports)}), got {len(fd)}")
         self.feeder_ports = None if all(f is None or not (f.L or f.R) for f in fd) else [
             _in_frame(GridPort(Grid(L=0.0) if f is None else f), self.frame, self.f1) for f in fd]
         scans = [p for p in self.ports + [self.grid_port] if hasattr(p, "band")]
         if not scans and frequency is None:
-            raise ValueError("the band-limited criterion needs at least one scan (a port with a "
+            raise PVHostingError("the band-limited criterion needs at least one scan (a port with a "
                              "band) or a frequency grid [Hz]")
         if scans:
             lo, hi = max(p.band[0] for p in scans), min(p.band[1] for p in scans)
         else:
             lo, hi = float(np.min(frequency)), float(np.max(frequency))
         if lo >= hi:
-            raise ValueError("the scans do not overlap: bands "
+            raise PVHostingError("the scans do not overlap: bands "
                              + ", ".join(f"{p.band[0]:.6g}..{p.band[1]:.6g} Hz" for p in scans)
                              + "; a verdict needs one common band")
         self.band = (float(lo), float(hi))
@@ -319,15 +320,15 @@ class BandLoop:
         else:
             f = np.asarray(frequency, dtype=float)
             if f.ndim != 1 or f.size < 2 or np.any(~np.isfinite(f)) or np.any(np.diff(f) <= 0):
-                raise ValueError("frequency must be a strictly increasing 1-D array of finite "
+                raise PVHostingError("frequency must be a strictly increasing 1-D array of finite "
                                  "values [Hz] with at least 2 points")
             if f[0] < lo * (1 - 1e-12) or f[-1] > hi * (1 + 1e-12):
-                raise ValueError(f"frequency {f[0]:.6g}..{f[-1]:.6g} Hz is not covered by the scans' "
+                raise PVHostingError(f"frequency {f[0]:.6g}..{f[-1]:.6g} Hz is not covered by the scans' "
                                  f"common band {lo:.6g}..{hi:.6g} Hz")
         for fp in self.axis_poles:
             f = f[np.abs(f - fp) > _POLE_RTOL * fp]
         if f.size < 2:
-            raise ValueError(f"the common band {lo:.6g}..{hi:.6g} Hz holds fewer than 2 samples")
+            raise PVHostingError(f"the common band {lo:.6g}..{hi:.6g} Hz holds fewer than 2 samples")
         self.samples = f
         gap = self._gap(f)
         f = np.unique(np.concatenate([f, np.sqrt(f[:-1] * f[1:])[~gap]]))

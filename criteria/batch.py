@@ -43,6 +43,7 @@ from impedance.inverter import _norton_arrays
 from .nyquist import alone_verdict, class_features, class_port, mm2, weighted
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import phase_change
+from impedance.errors import PVHostingError
 
 __all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
 
@@ -104,16 +105,16 @@ def _problem(item) -> BoundaryProblem:
         check_grid(p.grid, ports=True)
     n_max = check_count("n_max", p.n_max)
     if n_max <= 0:
-        raise ValueError(f"n_max must be positive, got {p.n_max!r}")
+        raise PVHostingError(f"n_max must be positive, got {p.n_max!r}")
     fd = p.feeders
     if fd is not None:
         fd = tuple(fd)
         if len(fd) != len(base) + 1:
-            raise ValueError(f"feeders must give one Grid or None per base class and the added "
+            raise PVHostingError(f"feeders must give one Grid or None per base class and the added "
                              f"class ({len(base) + 1}), got {len(fd)}")
         for i, f in enumerate(fd):
             if f is not None and not isinstance(f, Grid):
-                raise ValueError(f"feeders[{i}] must be a Grid or None, got {type(f).__name__}")
+                raise PVHostingError(f"feeders[{i}] must be a Grid or None, got {type(f).__name__}")
         fd = tuple(Grid(L=0.0) if f is None else f for f in fd)
     return BoundaryProblem(base=base, added=p.added, grid=p.grid, feeders=fd, n_max=n_max)
 
@@ -339,21 +340,21 @@ def solve_boundaries(problems, delay: str = "exact", method: str = "nyquist", ma
     BatchBoundaries
     """
     if method != "nyquist":
-        raise ValueError(f"hosting maps use method='nyquist' (the batched solver is Nyquist "
+        raise PVHostingError(f"hosting maps use method='nyquist' (the batched solver is Nyquist "
                          f"only); got method={method!r}")
     check_delay_model(delay)
     probs = [_problem(x) for x in problems]
     if margin is not None:
         margin = float(margin)
         if not np.isfinite(margin) or margin <= 0:
-            raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
+            raise PVHostingError(f"margin must be a positive modulus margin [-], got {margin!r}")
         if any(p.feeders is not None and any(f.L or f.R for f in p.feeders) for p in probs):
-            raise ValueError("margin= is defined for one port (no feeders)")
+            raise PVHostingError("margin= is defined for one port (no feeders)")
     model = [i for i, p in enumerate(probs) if is_model_problem(p.base, p.added, p.grid)]
     if len(model) == len(probs):
         return _solve_models(probs, delay, margin, chunk_elements)
     if margin is not None:
-        raise ValueError("margin= here is for model problems; for scans use "
+        raise PVHostingError("margin= here is for model problems; for scans use "
                          "criteria.stable_counts(..., margin=...)")
     band = [i for i in range(len(probs)) if i not in set(model)]
     parts = [(band, _solve_band([probs[i] for i in band], delay))]
@@ -673,7 +674,7 @@ def _band_q(Y, Zg, Zf, counts, j):
                 A = y[j] * (zg + F0 * zf[j])
             return (-F0 / A)[:, None]
         if Zf is not None:
-            raise ValueError("critical counts of dq ports with class feeders are not "
+            raise PVHostingError("critical counts of dq ports with class feeders are not "
                              "implemented; give the feeders in the siso frame")
         M = np.eye(2) + mm2(Zg, weighted(counts[None], Y)[0])
         return _pencil2(M, mm2(Zg, Y[j]))

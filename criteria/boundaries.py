@@ -49,6 +49,7 @@ from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_pop
 from .options import check_options
 from .population import N_MAX_DEFAULT, check_count, check_feeders, check_grid, check_population
 from .winding import base_omega, phase_change
+from impedance.errors import PVHostingError
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
            "stable_counts", "modulus_margins", "delay_limit", "METHODS"]
@@ -70,7 +71,7 @@ METHODS = {
 
 def check_method(method: str) -> str:
     if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        raise PVHostingError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
     return method
 
 
@@ -231,17 +232,17 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
             what = [f"{type(c).__name__} class" for c, _ in base if not isinstance(c, Inverter)]
             what += [] if isinstance(added, Inverter) else [f"added {type(added).__name__}"]
             what += [] if isinstance(grid, Grid) else [f"grid {type(grid).__name__}"]
-            raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
+            raise PVHostingError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
                              f"got {', '.join(what)}: use method='nyquist' for scans and networks")
         class_port(added, delay, name="added")
         check_grid(grid, ports=True)
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
-        raise ValueError(f"n_max must be positive, got {n_max!r}")
+        raise PVHostingError(f"n_max must be positive, got {n_max!r}")
     check_delay_model(delay)
     feeders = check_feeders(feeders, len(base) + 1)
     if feeders is not None and method == "sampled":
-        raise ValueError(SAMPLED_FEEDERS)
+        raise PVHostingError(SAMPLED_FEEDERS)
     return base, n_max, feeders
 
 
@@ -480,7 +481,7 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         from impedance.statespace import rational_delay_order
         rational_delay_order(delay)
     if method == "sampled" and delay != "exact":
-        raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
+        raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be "
                          f"'exact', got {delay!r}")
     if method == "nyquist":                              # one code path: a batch of one
         from .batch import BoundaryProblem, solve_boundaries
@@ -672,12 +673,12 @@ def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
             ranges = ([(0, ranges[0][1])] + ranges[1:] if ranges and ranges[0][0] == 1
                       else [(0, 0)] + ranges)
     if margin is not None and b.method.endswith("(dq)"):
-        raise ValueError("margin= is not available for classes with a PLL (dq models); "
+        raise PVHostingError("margin= is not available for classes with a PLL (dq models); "
                          "use criteria.dq.dq_verdict's closest_approach per count")
     if margin is not None:
         margin = check_real("margin", margin, "-")
         if not np.isfinite(margin) or margin <= 0:
-            raise ValueError(f"margin must be a positive modulus margin [-], got {margin!r}")
+            raise PVHostingError(f"margin must be a positive modulus margin [-], got {margin!r}")
         ranges = _margin_ranges(ranges, base, added, grid, delay, feeders, margin)
     ranges = _without(ranges, undecided)
     return StableRanges(ranges=tuple(ranges), boundaries=b, margin=margin,
@@ -882,7 +883,7 @@ def delay_limit(inverter: Inverter, method: str = "nyquist", delay: str = "exact
     """
     check_method(method)
     if not isinstance(inverter, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+        raise PVHostingError(f"inverter must be an Inverter, got {type(inverter).__name__}")
     check_delay_model(delay)
     if method == "poles":
         from .poles import pole_delay_limit
@@ -890,16 +891,16 @@ def delay_limit(inverter: Inverter, method: str = "nyquist", delay: str = "exact
         return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
     if method == "sampled":
         if delay != "exact":
-            raise ValueError(f"method 'sampled' represents the delay exactly; delay must be "
+            raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be "
                              f"'exact', got {delay!r}")
         from .sampled import sampled_delay_limit
         Td, f = sampled_delay_limit(inverter, **options)
         return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
     if not alone_verdict(inverter.with_delay(0.0), delay).stable:
-        raise ValueError("the inverter is unstable alone already at Td = 0; no delay limit")
+        raise PVHostingError("the inverter is unstable alone already at Td = 0; no delay limit")
     for Td, f in _nyquist_delay_candidates(inverter, delay):
         before = alone_verdict(inverter.with_delay(Td * (1 - 1e-6)), delay).stable
         after = alone_verdict(inverter.with_delay(Td * (1 + 1e-6)), delay).stable
         if before and not after:
             return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
-    raise ValueError("no delay limit found below the searched range (the inverter stays stable)")
+    raise PVHostingError("no delay limit found below the searched range (the inverter stays stable)")

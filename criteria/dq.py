@@ -45,6 +45,7 @@ from impedance.ports import siso_to_dq
 from .nyquist import _settled_top, alone_verdict, stability_rule
 from .population import N_MAX_DEFAULT, check_grid
 from .winding import base_omega, nyquist_turns
+from impedance.errors import PVHostingError
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
            "first_unstable_count",
@@ -145,13 +146,13 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     full = [(c, float(n)) for c, n in population]
     for i, (c, n) in enumerate(full):
         if not isinstance(c, Inverter):
-            raise ValueError(f"population[{i}][0] must be an Inverter for the dq criterion, "
+            raise PVHostingError(f"population[{i}][0] must be an Inverter for the dq criterion, "
                              f"got {type(c).__name__}")
         if not np.isfinite(n) or n < 0:
-            raise ValueError(f"population[{i}] count must be finite and >= 0, got {n!r}")
+            raise PVHostingError(f"population[{i}] count must be finite and >= 0, got {n!r}")
     keep = [k for k, (_, n) in enumerate(full) if n > 0]
     if not keep:
-        raise ValueError("population is empty: at least one class needs a positive count")
+        raise PVHostingError("population is empty: at least one class needs a positive count")
     pop = [full[k] for k in keep]
     fd = None if feeders is None else [feeders[k] for k in keep]
     check_grid(grid, purpose=" (R + sL) for the dq criterion")
@@ -303,11 +304,11 @@ def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
                     u_grid_rms: float = U_GRID_RMS, f1: float = 50.0) -> DQPoleVerdict:
     """Verdict from the closed-loop poles of the dq state space (Pade delay)."""
     if feeders is not None and any(f is not None for f in feeders):
-        raise ValueError("method 'poles' cannot represent class feeders for dq classes; "
+        raise PVHostingError("method 'poles' cannot represent class feeders for dq classes; "
                          "use method='nyquist'")
     pop = [(c, float(n)) for c, n in population if float(n) > 0]
     if not pop:
-        raise ValueError("population is empty: at least one class needs a positive count")
+        raise PVHostingError("population is empty: at least one class needs a positive count")
     op = operating_point(pop, grid, None, u_grid_rms, f1)
     from impedance.dq_model import dq_population_poles
     poles = dq_population_poles(pop, grid, op, delay)
@@ -507,17 +508,17 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     """
     from .boundaries import Boundaries, _alone_instability
     if method not in ("nyquist", "poles"):
-        raise ValueError(f"method {method!r} has no model of the PLL; classes with a PLL need "
+        raise PVHostingError(f"method {method!r} has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
     if method == "poles":
         from impedance.statespace import rational_delay_order
         rational_delay_order(delay)
         if feeders is not None and any(f is not None for f in feeders):
-            raise ValueError("method 'poles' cannot represent class feeders for dq classes; "
+            raise PVHostingError("method 'poles' cannot represent class feeders for dq classes; "
                              "use method='nyquist'")
     tol = float(tol)
     if not (np.isfinite(tol) and 0 < tol <= 0.1):
-        raise ValueError(f"tol must be in (0, 0.1] inverters, got {tol!r}")
+        raise PVHostingError(f"tol must be in (0, 0.1] inverters, got {tol!r}")
     base = [(c, float(n)) for c, n in base]
     n_max = float(n_max)
     common = dict(method=f"{method} (dq)", delay=delay, n_max=n_max)

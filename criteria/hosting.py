@@ -60,6 +60,7 @@ from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .nyquist import class_port
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
+from impedance.errors import PVHostingError
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
 
@@ -76,7 +77,7 @@ def short_circuit_power(grid: Grid, voltage: float = 270.0, f_grid: float = 50.0
     """``Ssc = U^2 / |R + j 2 pi f_grid L|`` [VA] (three-phase, ``U`` line-to-line [V])."""
     z = math.hypot(grid.R, 2 * math.pi * f_grid * grid.L)
     if z == 0:
-        raise ValueError("the grid impedance is zero: the short-circuit power is infinite")
+        raise PVHostingError("the grid impedance is zero: the short-circuit power is infinite")
     return voltage ** 2 / z
 
 
@@ -85,9 +86,9 @@ def grid_from_ssc(Ssc: float, XR: float = math.inf, voltage: float = 270.0,
     """The grid with short-circuit power ``Ssc`` [VA] and ratio ``XR`` [-] (inverse of
     :func:`short_circuit_power`)."""
     if not (math.isfinite(Ssc) and Ssc > 0):
-        raise ValueError(f"Ssc must be a positive short-circuit power [VA], got {Ssc!r}")
+        raise PVHostingError(f"Ssc must be a positive short-circuit power [VA], got {Ssc!r}")
     if not XR > 0:
-        raise ValueError(f"XR must be positive (inf for a purely inductive grid), got {XR!r}")
+        raise PVHostingError(f"XR must be positive (inf for a purely inductive grid), got {XR!r}")
     z = voltage ** 2 / Ssc
     R = 0.0 if math.isinf(XR) else z / math.sqrt(1 + XR ** 2)
     X = z if math.isinf(XR) else R * XR
@@ -96,28 +97,28 @@ def grid_from_ssc(Ssc: float, XR: float = math.inf, voltage: float = 270.0,
 
 def _check_axes(axes, n_base, rating):
     if not isinstance(axes, dict) or not axes:
-        raise ValueError("axes must be a non-empty dict of name -> 1-D array")
+        raise PVHostingError("axes must be a non-empty dict of name -> 1-D array")
     fields = [f for f in _INVERTER_FIELDS]
     known = fields + [f"all_{f}" for f in fields] + list(GRID_AXES) \
         + [f"N_base{k}" for k in range(n_base)] + list(PLL_AXES)
     out = {}
     for name, values in axes.items():
         if name not in known:
-            raise ValueError(f"unknown axis {name!r}; known: {', '.join(known)}")
+            raise PVHostingError(f"unknown axis {name!r}; known: {', '.join(known)}")
         v = np.asarray(values, dtype=float)
         if v.ndim != 1 or v.size == 0 or not np.all(np.isfinite(v)):
-            raise ValueError(f"axis {name!r} must be a non-empty 1-D array of finite numbers, "
+            raise PVHostingError(f"axis {name!r} must be a non-empty 1-D array of finite numbers, "
                              f"got {values!r}")
         if name in ("Ssc", "SCR", "XR", "pll_bandwidth") and np.any(v <= 0):
-            raise ValueError(f"axis {name!r} must be positive, got {v[v <= 0][0]!r}")
+            raise PVHostingError(f"axis {name!r} must be positive, got {v[v <= 0][0]!r}")
         if name.startswith("N_base") or name in ("L", "R"):
             if np.any(v < 0):
-                raise ValueError(f"axis {name!r} must be non-negative, got {v[v < 0][0]!r}")
+                raise PVHostingError(f"axis {name!r} must be non-negative, got {v[v < 0][0]!r}")
         out[name] = v
     if sum(a in out for a in ("L", "Ssc", "SCR")) > 1 or sum(a in out for a in ("R", "XR")) > 1:
-        raise ValueError("grid axes conflict: give at most one of L, Ssc, SCR and one of R, XR")
+        raise PVHostingError("grid axes conflict: give at most one of L, Ssc, SCR and one of R, XR")
     if "SCR" in out and (rating is None or not rating > 0):
-        raise ValueError(f"axis 'SCR' needs the plant rating: rating=... [W] > 0, got {rating!r}")
+        raise PVHostingError(f"axis 'SCR' needs the plant rating: rating=... [W] > 0, got {rating!r}")
     return out
 
 
@@ -129,20 +130,20 @@ def _check_scan_axes(ax, classes, grid, spread):
     who = lambda k: "the added class" if k == n_base else f"base class {k}"    # noqa: E731
     for name in ax:
         if name in _INVERTER_FIELDS and n_base in scanned:
-            raise ValueError(f"axis {name!r} changes the added class, which is a "
+            raise PVHostingError(f"axis {name!r} changes the added class, which is a "
                              f"{type(classes[-1]).__name__} (a scan has no {name}); axes that "
                              "apply to scans: N_base<k> and the grid axes "
                              + ", ".join(GRID_AXES))
         if name.startswith("all_") and scanned:
-            raise ValueError(f"axis {name!r} changes every class, but {who(scanned[0])} is a "
+            raise PVHostingError(f"axis {name!r} changes every class, but {who(scanned[0])} is a "
                              f"{type(classes[scanned[0]]).__name__} (a scan has no "
                              f"{name[4:]}); axes that apply to scans: N_base<k> and the grid "
                              "axes " + ", ".join(GRID_AXES))
         if name in GRID_AXES and not isinstance(grid, Grid):
-            raise ValueError(f"axis {name!r} changes the grid's R-L branch, but the grid is a "
+            raise PVHostingError(f"axis {name!r} changes the grid's R-L branch, but the grid is a "
                              f"{type(grid).__name__}; grid axes need grid= a Grid")
     if spread and scanned:
-        raise ValueError(f"spread= perturbs inverter fields, but {who(scanned[0])} is a "
+        raise PVHostingError(f"spread= perturbs inverter fields, but {who(scanned[0])} is a "
                          f"{type(classes[scanned[0]]).__name__}: give scanned classes no spread")
 
 
@@ -163,7 +164,7 @@ def _grid(grid, vals, voltage, f_grid, rating):
         z = voltage ** 2 / Ssc
         if "R" in vals:
             if vals["R"] > z:
-                raise ValueError(f"R = {vals['R']} Ohm exceeds |Z_g| = {z:.4g} Ohm of Ssc = {Ssc} VA")
+                raise PVHostingError(f"R = {vals['R']} Ohm exceeds |Z_g| = {z:.4g} Ohm of Ssc = {Ssc} VA")
             return Grid(L=math.sqrt(z * z - vals["R"] ** 2) / w, R=vals["R"])
         XR = vals.get("XR", math.inf if grid.R == 0 else w * grid.L / grid.R)
         return grid_from_ssc(Ssc, XR, voltage, f_grid)
@@ -176,21 +177,21 @@ def _check_spread(spread, samples):
     if spread is None:
         return {}
     if samples is None:
-        raise ValueError("spread= needs samples=N (Monte-Carlo draws)")
+        raise PVHostingError("spread= needs samples=N (Monte-Carlo draws)")
     out = {}
     for name, spec in dict(spread).items():
         if name not in _INVERTER_FIELDS or name == "rating":
-            raise ValueError(f"spread names an unknown inverter field {name!r}; known: "
+            raise PVHostingError(f"spread names an unknown inverter field {name!r}; known: "
                              f"{', '.join(f for f in _INVERTER_FIELDS if f != 'rating')}")
         if isinstance(spec, (int, float)) and not isinstance(spec, bool):
             spec = ("relative", float(spec))
         if not (isinstance(spec, tuple) and len(spec) == 2
                 and spec[0] in ("relative", "uniform", "normal")):
-            raise ValueError(f"spread[{name!r}] must be a relative tolerance or ('uniform', "
+            raise PVHostingError(f"spread[{name!r}] must be a relative tolerance or ('uniform', "
                              f"half_width) / ('normal', sigma) in the field's unit, got {spec!r}")
         width = float(spec[1])
         if not (math.isfinite(width) and width >= 0) or (spec[0] == "relative" and width >= 1):
-            raise ValueError(f"spread[{name!r}] = {spec!r}: the width must be finite, >= 0 "
+            raise PVHostingError(f"spread[{name!r}] = {spec!r}: the width must be finite, >= 0 "
                              f"(and < 1 for a relative tolerance)")
         out[name] = (spec[0], width)
     return out
@@ -220,7 +221,7 @@ def _perturb(inv, draws, spread, s, k):
     try:
         return inv.replace(**ch)
     except ValueError as e:
-        raise ValueError(f"spread {spread} makes a parameter non-physical in draw {s}: {e}") from None
+        raise PVHostingError(f"spread {spread} makes a parameter non-physical in draw {s}: {e}") from None
 
 
 def _is_dq(problem) -> bool:
@@ -273,7 +274,7 @@ def _run(chunks, delay, margin, scheduler, progress):
     try:
         import dask
     except ImportError:
-        raise ValueError("scheduler= needs the optional dask extra (pip install -e .[dask])") from None
+        raise PVHostingError("scheduler= needs the optional dask extra (pip install -e .[dask])") from None
     if isinstance(scheduler, str) and scheduler == "processes":
         from contextlib import nullcontext
         from dask.diagnostics import ProgressBar          # dask's own bar, on stdout
@@ -286,18 +287,18 @@ def _run(chunks, delay, margin, scheduler, progress):
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise ValueError("a dask cluster needs the optional extra 'distributed' "
+        raise PVHostingError("a dask cluster needs the optional extra 'distributed' "
                          "(pip install -e .[dask])") from None
     own = isinstance(scheduler, str)
     if own:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as e:
-            raise ValueError(f"scheduler {scheduler!r} cannot be reached: {e}") from None
+            raise PVHostingError(f"scheduler {scheduler!r} cannot be reached: {e}") from None
     elif isinstance(scheduler, Client):
         client = scheduler
     else:
-        raise ValueError(f"scheduler must be None, 'processes', an address or a "
+        raise PVHostingError(f"scheduler must be None, 'processes', an address or a "
                          f"distributed.Client, got {scheduler!r}")
     try:
         # the futures also show on the cluster's own dashboard (client.dashboard_link)
@@ -418,7 +419,7 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         (axes, sample) and the draws ``draw_<field>`` (sample, class).
     """
     if method != "nyquist":
-        raise ValueError(f"hosting maps use method='nyquist' (poles and sampled are not batched); "
+        raise PVHostingError(f"hosting maps use method='nyquist' (poles and sampled are not batched); "
                          f"got {method!r}")
     check_delay_model(delay)
     if not isinstance(inverter, Inverter):
@@ -431,22 +432,22 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
     base = check_population(base, allow_empty=True, name="base", ports=bool(scanned_base))
     n_max = check_count("n_max", n_max)
     if n_max <= 0 or n_max > 1e6:
-        raise ValueError(f"n_max must be in (0, 1e6] inverters, got {n_max!r}")
+        raise PVHostingError(f"n_max must be in (0, 1e6] inverters, got {n_max!r}")
     for name, v in (("voltage", voltage), ("f_grid", f_grid)):
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+            raise PVHostingError(f"{name} must be positive and finite, got {v!r}")
     if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+        raise PVHostingError(f"confidence must be in (0, 1), got {confidence!r}")
     if samples is not None and (isinstance(samples, bool) or int(samples) != samples
                                 or not 1 <= samples <= 100_000):
-        raise ValueError(f"samples must be an integer from 1 to 100000, got {samples!r}")
+        raise PVHostingError(f"samples must be an integer from 1 to 100000, got {samples!r}")
     ax = _check_axes(axes, len(base), rating)
     spread = _check_spread(spread, samples)
     S = int(samples) if samples is not None else 0
     classes = [inv for inv, _ in base] + [added]
     _check_scan_axes(ax, classes, grid, spread)
     if "pll_bandwidth" in ax and not isinstance(added, Inverter):
-        raise ValueError(f"axis 'pll_bandwidth' needs a model added class (Inverter), got "
+        raise PVHostingError(f"axis 'pll_bandwidth' needs a model added class (Inverter), got "
                          f"{type(added).__name__}")
     draws = _draws(spread, S, len(classes), seed) if S else {}
     names = list(ax)
@@ -479,7 +480,7 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
             problems.append(BoundaryProblem(b, cl[-1], grids[gk], None, n_max))
     dq = any(_is_dq(p) for p in problems)
     if dq and margin is not None:
-        raise ValueError("margin= is not available for classes with a PLL (dq models)")
+        raise PVHostingError("margin= is not available for classes with a PLL (dq models)")
     step = min(chunk_size, DQ_CHUNK) if dq else chunk_size
     chunks = [problems[i:i + step] for i in range(0, len(problems), step)]
     res = _run(chunks, delay, margin, scheduler, progress)

@@ -42,6 +42,7 @@ from impedance.sweep import inverters_from_sweep
 from .nyquist import _Loop, class_features, class_port, stability_rule
 from .winding import phase_change
 from .population import check_count, check_feeders, check_grid
+from impedance.errors import PVHostingError
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -102,43 +103,43 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
     import xarray as xr  # here, not at the top: ``import criteria`` stays quick
     if isinstance(sweep_ds, xr.Dataset):
         if grid is not None:
-            raise ValueError("grid= is for a mapping of classes; a sweep Dataset names its grid")
+            raise PVHostingError("grid= is for a mapping of classes; a sweep Dataset names its grid")
         validate_dataset(sweep_ds)
         if sweep_ds.attrs.get("pvhosting_kind") != "admittance_sweep":
-            raise ValueError("sweep_ds must be an admittance sweep made by impedance.sweep")
+            raise PVHostingError("sweep_ds must be an admittance sweep made by impedance.sweep")
         invs = inverters_from_sweep(sweep_ds)
         grid = Grid(L=float(sweep_ds["grid_L"]), R=float(sweep_ds["grid_R"]))
         delay = sweep_ds.attrs["delay_model"]
     elif isinstance(sweep_ds, Mapping):
         invs = _check_classes(sweep_ds)
         if grid is None:
-            raise ValueError("grid= is required with a mapping of classes (a Grid, a Network or "
+            raise PVHostingError("grid= is required with a mapping of classes (a Grid, a Network or "
                              "an impedance Scan)")
         check_grid(grid, ports=True)
         check_delay_model(delay)
     else:
-        raise ValueError("sweep_ds must be an admittance sweep Dataset or a mapping "
+        raise PVHostingError("sweep_ds must be an admittance sweep Dataset or a mapping "
                          f"{{label: Inverter or Scan}}, got {type(sweep_ds).__name__}")
     if not isinstance(counts, xr.DataArray) or "inverter" not in counts.dims:
-        raise ValueError("counts must be an xarray.DataArray with an 'inverter' dimension")
+        raise PVHostingError("counts must be an xarray.DataArray with an 'inverter' dimension")
     values = np.asarray(counts.values, dtype=float)
     if not np.all(np.isfinite(values)) or np.any(values < 0):
-        raise ValueError("counts must be finite and non-negative")
+        raise PVHostingError("counts must be finite and non-negative")
     if values.size:
         check_count("counts (largest)", float(values.max()))
     labels = [str(x) for x in counts["inverter"].values] if "inverter" in counts.coords \
         else list(invs)
     if len(labels) != counts.sizes["inverter"]:
-        raise ValueError(f"counts has {counts.sizes['inverter']} inverter entries but "
+        raise PVHostingError(f"counts has {counts.sizes['inverter']} inverter entries but "
                          f"{len(labels)} classes; label the 'inverter' dimension")
     unknown = [lbl for lbl in labels if lbl not in invs]
     if unknown:
-        raise ValueError(f"counts name inverters not in the {'sweep' if isinstance(sweep_ds, xr.Dataset) else 'classes'}: {unknown}")
+        raise PVHostingError(f"counts name inverters not in the {'sweep' if isinstance(sweep_ds, xr.Dataset) else 'classes'}: {unknown}")
     other = [d for d in counts.dims if d != "inverter"]
     c = counts.transpose(*other, "inverter")
     rows = np.asarray(c.values, dtype=float).reshape(-1, len(labels))
     if np.any(rows.sum(axis=1) == 0):
-        raise ValueError("every population needs at least one inverter (a row of counts is all zero)")
+        raise PVHostingError("every population needs at least one inverter (a row of counts is all zero)")
     fd = check_feeders(feeders, len(labels))
     classes = [invs[lbl] for lbl in labels]
     extra, attrs = {}, {"delay_model": delay, "method": "nyquist"}
@@ -193,7 +194,7 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
 def _check_classes(classes) -> dict:
     """``{label: class}`` with string labels and admittance classes (Inverter or Port)."""
     if not classes:
-        raise ValueError("the mapping of classes is empty; give {label: Inverter or Scan}")
+        raise PVHostingError("the mapping of classes is empty; give {label: Inverter or Scan}")
     out = {}
     for label, obj in classes.items():
         class_port(obj, name=f"class {label!r}")

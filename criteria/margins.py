@@ -45,6 +45,7 @@ from .bandlimited import BandLoop
 from .nyquist import class_port, is_band_limited
 from .population import check_grid, check_population
 from .winding import base_omega
+from impedance.errors import PVHostingError
 
 __all__ = ["Margins", "PortPassivity", "margins"]
 
@@ -198,7 +199,7 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     pop = check_population(population, ports=True)
     from .dq import has_pll
     if has_pll(pop):
-        raise ValueError("margins of a class with a PLL, a dc-link loop or voltage feed-forward "
+        raise PVHostingError("margins of a class with a PLL, a dc-link loop or voltage feed-forward "
                          "need its dq model at an operating point: pass "
                          "impedance.dq_model.dq_port(inverter, operating_point) as the class "
                          "(its siso admittance would silently drop the PLL)")

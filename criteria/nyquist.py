@@ -46,6 +46,7 @@ from impedance.ports import GridPort, InverterPort, Port, as_kind, as_port, prod
 
 from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns, phase_change
+from impedance.errors import PVHostingError
 
 __all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict", "stability_rule",
            "minor_loop_gain", "merge_population", "class_features", "alone_notes"]
@@ -106,7 +107,7 @@ def class_port(obj, delay: str = "exact", name: str = "class"):
     if isinstance(obj, InverterPort):
         return obj
     if not isinstance(obj, Port):
-        raise ValueError(f"{name} must be an Inverter or a Port (e.g. an impedance.Scan), "
+        raise PVHostingError(f"{name} must be an Inverter or a Port (e.g. an impedance.Scan), "
                          f"got {type(obj).__name__}")
     return as_kind(obj, "admittance", name, "a class")
 
@@ -166,7 +167,7 @@ def _settled_top(func, limit, f_top, tol):
         if np.all(dev < tol):
             return f_top
         if f_top >= 1e9:
-            raise ValueError(f"locus not settled below 1 GHz (deviation {dev.max():.3g}); "
+            raise PVHostingError(f"locus not settled below 1 GHz (deviation {dev.max():.3g}); "
                              "the model is not proper")
         f_top *= 10
 
@@ -371,7 +372,7 @@ class _Loop:
         if self.feeders is None:
             return 1.0 + (Lg * (counts @ h) if g is None else counts @ g)
         if g is not None:
-            raise ValueError("feeders need classes that decay like 1/s and a grid that grows at "
+            raise PVHostingError("feeders need classes that decay like 1/s and a grid that grows at "
                              "most like s at infinity")
         Lf = np.array([_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in self.feeders])
         return _feeder_det(counts, h, Lf, Lg)
@@ -389,7 +390,7 @@ class _Loop:
             end = func(omega[-max(len(omega) // 20, 1):])
             dev = np.abs(end - F_inf[:, None]) / np.abs(F_inf[:, None])
             if np.any(dev >= 0.5):
-                raise ValueError(
+                raise PVHostingError(
                     f"frequency range too narrow to decide: at f_max = {omega[-1] / TWO_PI:.4g} Hz "
                     f"the locus 1 + L is still {dev.max():.2g} (relative) away from its limit "
                     f"at infinity; extend the grid to higher frequencies")
@@ -425,9 +426,9 @@ class _Loop:
 def _coefficient(asymptote, power, what):
     """Coefficient of ``s**power`` in an asymptote that grows at most like it (0 if slower)."""
     if asymptote is None:
-        raise ValueError(f"the {what} has no known behaviour at infinity (a band-limited scan?)")
+        raise PVHostingError(f"the {what} has no known behaviour at infinity (a band-limited scan?)")
     if asymptote.power > power:
-        raise ValueError(f"the {what} grows like s**{asymptote.power} at infinity; "
+        raise PVHostingError(f"the {what} grows like s**{asymptote.power} at infinity; "
                          f"expected at most s**{power}")
     if asymptote.power < power:
         return 0.0

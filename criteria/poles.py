@@ -52,6 +52,7 @@ from impedance.statespace import (count_family, inverter_statespace, population_
                                   rational_delay_order)
 
 from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
+from impedance.errors import PVHostingError
 
 __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
            "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]
@@ -59,7 +60,7 @@ __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole
 
 def _check_inverter(inv, name: str) -> Inverter:
     if not isinstance(inv, Inverter):
-        raise ValueError(f"{name} must be an Inverter, got {type(inv).__name__}")
+        raise PVHostingError(f"{name} must be an Inverter, got {type(inv).__name__}")
     return inv
 
 
@@ -210,7 +211,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
     p = np.asarray(poles, dtype=complex).reshape(-1)
     modes = np.full(p.size, "aggregated") if modes is None else np.asarray(modes)
     if modes.shape != p.shape:
-        raise ValueError(f"modes must have one entry per pole ({p.size}), got {modes.size}")
+        raise PVHostingError(f"modes must have one entry per pole ({p.size}), got {modes.size}")
     out = np.empty(p.size)
     agg = modes == "aggregated"
     out[agg] = _newton_residual(_aggregated_function(classes, grid, delay, fd), p[agg])
@@ -219,7 +220,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
         out[sel] = _newton_residual(lambda s, inv=inv: characteristic(inv, s, delay), p[sel])
     unknown = ~agg & ~np.isin(modes, [f"differential[{k}]" for k in range(len(classes))])
     if np.any(unknown):
-        raise ValueError(f"modes must be 'aggregated' or 'differential[k]', got {modes[unknown][0]!r}")
+        raise PVHostingError(f"modes must be 'aggregated' or 'differential[k]', got {modes[unknown][0]!r}")
     return out
 
 
@@ -295,7 +296,7 @@ def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int 
     """
     if isinstance(n_rightmost, bool) or not isinstance(n_rightmost, (int, np.integer)) \
             or n_rightmost < 1:
-        raise ValueError(f"n_rightmost must be a positive integer, got {n_rightmost!r}")
+        raise PVHostingError(f"n_rightmost must be a positive integer, got {n_rightmost!r}")
     classes, fd, p, labels = _modes(population, grid, delay, feeders)
     order = np.lexsort((-p.imag, -p.real))
     p, labels = p[order], labels[order]
@@ -391,9 +392,9 @@ def root_locus(base, added_inverter: Inverter, grid: Grid, counts, delay: str = 
     fam = _family(base, added_inverter, grid, delay)
     c = np.asarray(counts, dtype=float)
     if c.ndim != 1 or c.size == 0:
-        raise ValueError(f"counts must be a non-empty 1-D array, got shape {c.shape}")
+        raise PVHostingError(f"counts must be a non-empty 1-D array, got shape {c.shape}")
     if not np.all(np.isfinite(c)) or np.any(c < 0):
-        raise ValueError("counts must be finite and non-negative numbers of inverters")
+        raise PVHostingError("counts must be finite and non-negative numbers of inverters")
     P = np.empty((c.size, fam.A_fixed.shape[0]), dtype=complex)
     P[0] = _sorted(fam.eigenvalues(c[0]))
     for i in range(1, c.size):
@@ -521,11 +522,11 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     try:
         n_max = float(n_max)
     except (TypeError, ValueError):
-        raise ValueError(f"n_max must be a positive number of inverters, got {n_max!r}") from None
+        raise PVHostingError(f"n_max must be a positive number of inverters, got {n_max!r}") from None
     if not isfinite(n_max) or n_max <= 0:
-        raise ValueError(f"n_max must be a positive finite number of inverters, got {n_max!r}")
+        raise PVHostingError(f"n_max must be a positive finite number of inverters, got {n_max!r}")
     if scan not in ("hinted", "dense"):
-        raise ValueError(f"scan must be 'hinted' or 'dense', got {scan!r}")
+        raise PVHostingError(f"scan must be 'hinted' or 'dense', got {scan!r}")
     fam = _family(base, added_inverter, grid, delay, feeders)
 
     def abscissa(N):
@@ -578,15 +579,15 @@ def pole_delay_limit(inverter: Inverter, delay: str = "pade2", Td_max: float = 1
     try:
         Td_max = float(Td_max)
     except (TypeError, ValueError):
-        raise ValueError(f"Td_max must be a positive delay [s], got {Td_max!r}") from None
+        raise PVHostingError(f"Td_max must be a positive delay [s], got {Td_max!r}") from None
     if not isfinite(Td_max) or Td_max <= 0:
-        raise ValueError(f"Td_max must be a positive finite delay [s], got {Td_max!r}")
+        raise PVHostingError(f"Td_max must be a positive finite delay [s], got {Td_max!r}")
 
     def abscissa(Td):
         return float(alone_poles(inverter.with_delay(Td), delay)[0].real)
 
     if abscissa(0.0) >= 0:
-        raise ValueError("inverter is unstable already at Td = 0 (spectral abscissa "
+        raise PVHostingError("inverter is unstable already at Td = 0 (spectral abscissa "
                          f"{abscissa(0.0):.6g} rad/s >= 0); it has no delay limit")
     roots = _crossings(abscissa, np.linspace(0.0, Td_max, 2001))
     if not roots:

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, check_grid
 from impedance.ports import InverterPort, Port
+from impedance.errors import PVHostingError
 
 __all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",
            "N_MAX_DEFAULT"]
@@ -30,11 +31,11 @@ def check_count(name: str, value) -> float:
     """Return ``value`` as float, or raise ``ValueError`` unless it is a real number
     (int, float or a numpy number; not bool, not str) in ``[0, COUNT_MAX]``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a real number of inverters in [0, {COUNT_MAX:g}], "
+        raise PVHostingError(f"{name} must be a real number of inverters in [0, {COUNT_MAX:g}], "
                          f"got {value!r}")
     v = float(value)
     if not (math.isfinite(v) and 0 <= v <= COUNT_MAX):
-        raise ValueError(f"{name} must be a non-negative finite number of inverters, at most "
+        raise PVHostingError(f"{name} must be a non-negative finite number of inverters, at most "
                          f"{COUNT_MAX:g} (accepted range [0, {COUNT_MAX:g}]), got {value!r}")
     return v
 
@@ -50,16 +51,16 @@ def check_feeders(feeders, n: int, name: str = "feeders"):
     if feeders is None:
         return None
     if isinstance(feeders, (str, bytes, Grid)) or not isinstance(feeders, Sequence):
-        raise ValueError(f"{name} must be a sequence of Grid or None, one per class, "
+        raise PVHostingError(f"{name} must be a sequence of Grid or None, one per class, "
                          f"got {type(feeders).__name__}")
     if len(feeders) != n:
-        raise ValueError(f"{name} must give one impedance per class ({n}), got {len(feeders)}")
+        raise PVHostingError(f"{name} must give one impedance per class ({n}), got {len(feeders)}")
     out = []
     for i, f in enumerate(feeders):
         if f is None:
             f = Grid(L=0.0)
         if not isinstance(f, Grid):
-            raise ValueError(f"{name}[{i}] must be a Grid (R + sL) impedance or None, "
+            raise PVHostingError(f"{name}[{i}] must be a Grid (R + sL) impedance or None, "
                              f"got {type(f).__name__}")
         out.append(f)
     return tuple(out) if any(f.L or f.R for f in out) else None
@@ -88,20 +89,20 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
     """
     what = "(class, count)" if ports else "(Inverter, count)"
     if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
-        raise ValueError(f"{name} must be a sequence of {what} pairs, "
+        raise PVHostingError(f"{name} must be a sequence of {what} pairs, "
                          f"got {type(population).__name__}")
     out = []
     for i, item in enumerate(population):
         if not (isinstance(item, Sequence) and len(item) == 2):
             article = "a" if ports else "an"
-            raise ValueError(f"{name}[{i}] must be {article} {what} pair, got {item!r}")
+            raise PVHostingError(f"{name}[{i}] must be {article} {what} pair, got {item!r}")
         obj, count = item
         if ports and not isinstance(obj, (Inverter, InverterPort, Port)):
-            raise ValueError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
+            raise PVHostingError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
                              f"got {type(obj).__name__}")
         if not ports and not isinstance(obj, Inverter):
-            raise ValueError(f"{name}[{i}][0] must be an Inverter, got {type(obj).__name__}")
+            raise PVHostingError(f"{name}[{i}][0] must be an Inverter, got {type(obj).__name__}")
         out.append((obj, check_count(f"{name}[{i}] count", count)))
     if not allow_empty and sum(c for _, c in out) == 0:
-        raise ValueError(f"{name} is empty: at least one class needs a positive count")
+        raise PVHostingError(f"{name} is empty: at least one class needs a positive count")
     return tuple(out)

@@ -28,6 +28,7 @@ from impedance.sampled import (alone_model, check_discretization, delay_split, s
                                sampling_period, transition_family)
 
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
+from impedance.errors import PVHostingError
 
 __all__ = ["SampledVerdict", "sampled_verdict", "sampled_critical_counts",
            "sampled_delay_limit", "alone_eigenvalues"]
@@ -95,11 +96,11 @@ def _period(Ts, population=()):
     within ``TD_MAX_PERIODS`` periods (a delay of d samples costs d states)."""
     Ts = sampling_period(Ts)
     if Ts < 1.0 / F_S_MAX:
-        raise ValueError(f"Ts must be at least 1/f_s,max = {1.0 / F_S_MAX:g} s (f_s in "
+        raise PVHostingError(f"Ts must be at least 1/f_s,max = {1.0 / F_S_MAX:g} s (f_s in "
                          f"(0, {F_S_MAX:g}] Hz), got {Ts!r}")
     for inv, _ in population:
         if inv.Td > TD_MAX_PERIODS * Ts:
-            raise ValueError(f"Td must be at most {TD_MAX_PERIODS:g} sampling periods "
+            raise PVHostingError(f"Td must be at most {TD_MAX_PERIODS:g} sampling periods "
                              f"({TD_MAX_PERIODS * Ts:g} s at Ts = {Ts:g} s) for the sampled "
                              f"model, got {inv.Td!r}")
     return Ts
@@ -122,7 +123,7 @@ def alone_eigenvalues(inverter: Inverter, Ts: float | None = None,
     """Eigenvalues of the one-period map of ``inverter`` alone on a stiff bus
     (with ``LT``); cached [-]."""
     if not isinstance(inverter, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+        raise PVHostingError(f"inverter must be an Inverter, got {type(inverter).__name__}")
     return _alone_cached(inverter, _period(Ts, [(inverter, 1)]),
                          check_discretization(discretization))
 
@@ -237,11 +238,11 @@ def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: floa
     """
     base = check_population(base, allow_empty=True, name="base")
     if not isinstance(added_inverter, Inverter):
-        raise ValueError(f"added_inverter must be an Inverter, got {type(added_inverter).__name__}")
+        raise PVHostingError(f"added_inverter must be an Inverter, got {type(added_inverter).__name__}")
     check_grid(grid)
     n_max = check_count("n_max", n_max)
     if n_max <= 0:
-        raise ValueError(f"n_max must be positive, got {n_max!r}")
+        raise PVHostingError(f"n_max must be positive, got {n_max!r}")
     Ts = _period(Ts, list(base) + [(added_inverter, 1)])
     check_discretization(discretization)
     classes = tuple((inv, n) for inv, n in base if n > 0) + ((added_inverter, 0.0),)
@@ -327,12 +328,12 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
         up to ``Td_max``.
     """
     if not isinstance(inverter, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+        raise PVHostingError(f"inverter must be an Inverter, got {type(inverter).__name__}")
     Ts = _period(Ts)
     check_discretization(discretization)
     Td_max = TD_MAX_PERIODS * Ts if Td_max is None else float(Td_max)
     if not (math.isfinite(Td_max) and Ts / 2 < Td_max <= TD_MAX_PERIODS * Ts):
-        raise ValueError(f"Td_max must be in (Ts/2, {TD_MAX_PERIODS:g} Ts] = ({Ts / 2!r}, "
+        raise PVHostingError(f"Td_max must be in (Ts/2, {TD_MAX_PERIODS:g} Ts] = ({Ts / 2!r}, "
                          f"{TD_MAX_PERIODS * Ts!r}] s, got {Td_max!r}")
     from scipy.optimize import brentq
 
@@ -343,7 +344,7 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
     Td0 = Ts / 2
     delay_split(Td0, Ts)
     if g(Td0) >= 0:
-        raise ValueError(f"the inverter alone is unstable already at Td = Ts/2 = {Td0!r} s, the "
+        raise PVHostingError(f"the inverter alone is unstable already at Td = Ts/2 = {Td0!r} s, the "
                          "smallest delay of the sampled model; no delay limit")
     grid = np.arange(Td0, Td_max + 1e-15, Ts / 50)
     prev = Td0
@@ -353,5 +354,5 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
             ev = alone_eigenvalues(inverter.with_delay(root * (1 + 1e-9)), Ts, discretization)
             return float(root), _mode(ev[np.argmax(np.abs(ev))], Ts)[2]
         prev = Td
-    raise ValueError(f"the inverter alone stays stable up to Td_max = {Td_max!r} s; no delay limit "
+    raise PVHostingError(f"the inverter alone stays stable up to Td_max = {Td_max!r} s; no delay limit "
                      "found")

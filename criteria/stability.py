@@ -9,6 +9,7 @@ from .boundaries import SAMPLED_FEEDERS, check_method
 from .nyquist import nyquist_verdict
 from .options import check_options
 from .population import check_feeders, check_grid, check_population
+from impedance.errors import PVHostingError
 
 __all__ = ["is_stable"]
 
@@ -59,7 +60,7 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
             return dq_verdict(pop, grid, delay=delay, feeders=fd, **options)
         if method == "poles":
             return dq_pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
-        raise ValueError("method 'sampled' has no model of the PLL; classes with a PLL need "
+        raise PVHostingError("method 'sampled' has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
     check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
@@ -70,16 +71,16 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         what = (f"classes {', '.join(models)}" if models else "") + \
             (" and " if models and not isinstance(grid, Grid) else "") + \
             ("" if isinstance(grid, Grid) else f"grid {type(grid).__name__}")
-        raise ValueError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
+        raise PVHostingError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
                          f"got {what}: use method='nyquist' for scans and networks")
     pop = check_population(pop)
     if method == "poles":
         from .poles import pole_verdict
         return pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
     if fd is not None:
-        raise ValueError(SAMPLED_FEEDERS)
+        raise PVHostingError(SAMPLED_FEEDERS)
     if delay != "exact":
-        raise ValueError(f"method 'sampled' represents the delay exactly; delay must be 'exact', "
+        raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be 'exact', "
                          f"got {delay!r}")
     from .sampled import sampled_verdict
     return sampled_verdict(pop, grid, **options)

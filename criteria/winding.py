@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from impedance.errors import PVHostingError
 
 __all__ = ["PhaseChange", "phase_change", "base_omega", "ContourTurns", "nyquist_turns"]
 
@@ -106,7 +107,7 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
         if omega.size + idx.size > max_points:
             break
         if (values.size // omega.size) * (omega.size + idx.size) > MAX_VALUES:
-            raise ValueError(f"refining the frequency grid would hold more than {MAX_VALUES:g} "
+            raise PVHostingError(f"refining the frequency grid would hold more than {MAX_VALUES:g} "
                              f"samples ({values.size // omega.size} populations x "
                              f"{omega.size + idx.size} points); judge fewer populations at once")
         new = 0.5 * (omega[idx] + omega[idx + 1])

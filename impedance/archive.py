@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     import xarray as xr
 
 from .dataset import validate_dataset
+from .errors import PVHostingError
 
 __all__ = ["write_archive", "open_archive"]
 
@@ -57,7 +58,7 @@ def _join_complex(ds: xr.Dataset) -> xr.Dataset:
         base = var.attrs["complex_variable"]
         imag = ds.variables[f"{base}_imag"]
         if var.attrs.get("units") != imag.attrs.get("units"):
-            raise ValueError(f"{name} has units {var.attrs.get('units')!r} but {base}_imag has "
+            raise PVHostingError(f"{name} has units {var.attrs.get('units')!r} but {base}_imag has "
                              f"{imag.attrs.get('units')!r}; the parts of one complex variable "
                              "share their units")
         attrs = {k: v for k, v in var.attrs.items() if k not in ("complex_variable", "complex_part")}
@@ -98,21 +99,21 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
     try:
         validate_dataset(ds)
     except ValueError as exc:
-        raise ValueError(f"ds: {exc}") from None
+        raise PVHostingError(f"ds: {exc}") from None
     user = path = Path(path)
     if path.is_symlink():                      # write the link's target, never replace the link
         path = path.resolve()
     if path.is_dir():
-        raise ValueError(f"path {str(user)!r} is a directory; name a file")
+        raise PVHostingError(f"path {str(user)!r} is a directory; name a file")
     if path.exists() and not overwrite:
-        raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+        raise PVHostingError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
     if not path.parent.is_dir():
-        raise ValueError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
+        raise PVHostingError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
     encoded = _split_complex(ds)
     try:
         tmp = _create_temporary(path)
     except OSError as exc:
-        raise ValueError(f"path {str(user)!r} cannot be written ({exc.strerror})") from None
+        raise PVHostingError(f"path {str(user)!r} cannot be written ({exc.strerror})") from None
     try:
         encoded.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
         if overwrite:
@@ -121,7 +122,7 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
             _rename_no_clobber(tmp, path)
     except OSError as exc:                     # never name the temporary file
         reason = (exc.strerror or str(exc) or type(exc).__name__).replace(str(tmp), str(user))
-        raise ValueError(f"path {str(user)!r}: writing failed ({reason})") from None
+        raise PVHostingError(f"path {str(user)!r}: writing failed ({reason})") from None
     finally:
         tmp.unlink(missing_ok=True)
     return user
@@ -145,10 +146,10 @@ def _rename_no_clobber(tmp: Path, path: Path) -> None:
     try:
         os.link(tmp, path)                     # atomic, fails if path exists
     except FileExistsError:
-        raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
+        raise PVHostingError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
     except OSError:                            # file system without hard links
         if path.exists():
-            raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
+            raise PVHostingError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
         os.replace(tmp, path)
 
 
@@ -171,18 +172,18 @@ def open_archive(path, validate: bool = True) -> xr.Dataset:
     path = Path(path)
     name = repr(str(path))
     if path.is_dir():
-        raise ValueError(f"archive {name} is a directory, not a netCDF file")
+        raise PVHostingError(f"archive {name} is a directory, not a netCDF file")
     if not path.exists():
-        raise ValueError(f"archive {name} does not exist")
+        raise PVHostingError(f"archive {name} does not exist")
     try:
         with open(path, "rb") as fh:
             head = fh.read(8)
     except OSError as exc:
-        raise ValueError(f"archive {name} cannot be read ({exc.strerror})") from None
+        raise PVHostingError(f"archive {name} cannot be read ({exc.strerror})") from None
     if not head:
-        raise ValueError(f"archive {name} is empty (0 bytes)")
+        raise PVHostingError(f"archive {name} is empty (0 bytes)")
     if head[:4] != b"\x89HDF" and head[:3] != b"CDF":
-        raise ValueError(f"archive {name} is not a netCDF file (it does not start with a "
+        raise PVHostingError(f"archive {name} is not a netCDF file (it does not start with a "
                          "netCDF or HDF5 signature)")
     import xarray as xr
     try:
@@ -192,12 +193,12 @@ def open_archive(path, validate: bool = True) -> xr.Dataset:
             loaded = ds.load()
     except (OSError, RuntimeError, ValueError, KeyError, IndexError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ValueError(f"archive {name} is truncated or corrupt: netCDF cannot read it "
+        raise PVHostingError(f"archive {name} is truncated or corrupt: netCDF cannot read it "
                          f"({reason})") from None
     try:
         joined = _join_complex(loaded)
         return validate_dataset(joined) if validate else joined
     except KeyError as exc:
-        raise ValueError(f"archive {name}: complex variable lacks its part {exc}") from None
+        raise PVHostingError(f"archive {name}: complex variable lacks its part {exc}") from None
     except ValueError as exc:
-        raise ValueError(f"archive {name}: {exc}") from None
+        raise PVHostingError(f"archive {name}: {exc}") from None

@@ -44,6 +44,7 @@ import math
 import numpy as np
 
 from .parameters import Grid, Inverter, check_grid
+from .errors import PVHostingError
 
 __all__ = ["CircuitMap", "circuit_map", "circuit_run", "propagate"]
 
@@ -53,7 +54,7 @@ def _pr_coefficients(inv: Inverter, Ts: float):
     under the pre-warped bilinear map (``b1 = 0``, ``b2 = -b0``)."""
     w0, wi, kr = inv.omega_0, inv.omega_i, inv.kr
     if not w0 * Ts < math.pi:
-        raise ValueError(f"pre-warping needs omega_0 * Ts < pi, got {w0 * Ts!r}")
+        raise PVHostingError(f"pre-warping needs omega_0 * Ts < pi, got {w0 * Ts!r}")
     K = w0 / math.tan(w0 * Ts / 2)
     a0 = K * K + 2 * wi * K + w0 * w0
     b0 = 2 * kr * wi * K / a0
@@ -90,7 +91,7 @@ class CircuitMap:
             if abs(lam - round(lam)) < 1e-9:
                 lam = float(round(lam))
             if lam < 0:
-                raise ValueError(f"Td = {inv.Td!r} s is below Ts/2 = {Ts / 2!r} s: the command "
+                raise PVHostingError(f"Td = {inv.Td!r} s is below Ts/2 = {Ts / 2!r} s: the command "
                                  "would act before its sample")
             d = int(math.floor(lam))
             self.delays.append((d, lam - d))
@@ -196,19 +197,19 @@ def circuit_map(population, grid: Grid, Ts: float) -> CircuitMap:
     """
     check_grid(grid)
     if not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
-        raise ValueError(f"Ts must be a positive sampling period [s], got {Ts!r}")
+        raise PVHostingError(f"Ts must be a positive sampling period [s], got {Ts!r}")
     groups, tagged = [], []
     for i, item in enumerate(population):
         inv, n = item
         if not isinstance(inv, Inverter):
-            raise ValueError(f"population[{i}] must be an (Inverter, count) pair, got {item!r}")
+            raise PVHostingError(f"population[{i}] must be an (Inverter, count) pair, got {item!r}")
         n = float(n)
         if not math.isfinite(n) or n < 0:
-            raise ValueError(f"population[{i}] count must be a finite number >= 0, got {n!r}")
+            raise PVHostingError(f"population[{i}] count must be a finite number >= 0, got {n!r}")
         tagged.append(len(groups))
         groups += [(inv, 1.0), (inv, n - 1.0)] if n > 1 else [(inv, n)]
     if not groups:
-        raise ValueError("population is empty")
+        raise PVHostingError("population is empty")
     cm = CircuitMap(groups, grid, float(Ts))
     cm.tagged = np.array(tagged)
     return cm
@@ -300,9 +301,9 @@ def circuit_run(population, grid: Grid, Ts: float, duration: float, disturbance:
         ``frequency_map`` [Hz] of that eigenvalue.
     """
     if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be positive [s], got {duration!r}")
+        raise PVHostingError(f"duration must be positive [s], got {duration!r}")
     if not (math.isfinite(disturbance) and disturbance != 0):
-        raise ValueError(f"disturbance must be a non-zero current [A], got {disturbance!r}")
+        raise PVHostingError(f"disturbance must be a non-zero current [A], got {disturbance!r}")
     cm = circuit_map(population, grid, Ts)
     steps = int(math.ceil(duration / Ts - 1e-9))
     z0 = np.zeros(cm.n)

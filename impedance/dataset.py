@@ -13,6 +13,7 @@ from importlib import metadata
 from typing import TYPE_CHECKING
 
 import numpy as np
+from .errors import PVHostingError
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -67,26 +68,26 @@ def validate_dataset(ds) -> xr.Dataset:
     """
     import xarray as xr
     if not isinstance(ds, xr.Dataset):
-        raise ValueError(f"expected an xarray.Dataset made by pvhosting, got {type(ds).__name__}")
+        raise PVHostingError(f"expected an xarray.Dataset made by pvhosting, got {type(ds).__name__}")
     if ds.attrs.get("toolkit") != TOOLKIT or "pvhosting_kind" not in ds.attrs:
-        raise ValueError("Dataset is not a pvhosting Dataset (attrs 'toolkit' and "
+        raise PVHostingError("Dataset is not a pvhosting Dataset (attrs 'toolkit' and "
                          "'pvhosting_kind' missing); build it with impedance.dataset.make_dataset")
     for name, var in ds.variables.items():
         for key in ("units", "long_name"):
             if key not in var.attrs:
-                raise ValueError(f"variable {name!r} lacks the attribute {key!r}")
+                raise PVHostingError(f"variable {name!r} lacks the attribute {key!r}")
     if "frequency" in ds.coords:
         f = ds["frequency"]
         if f.attrs.get("units") != "Hz":
-            raise ValueError(f"frequency must be in Hz, got units {f.attrs.get('units')!r}")
+            raise PVHostingError(f"frequency must be in Hz, got units {f.attrs.get('units')!r}")
         fv = np.asarray(f.values, dtype=float)
         if fv.ndim != 1 or fv.size == 0 or np.any(fv <= 0) or np.any(np.diff(fv) <= 0):
-            raise ValueError("frequency must be a non-empty, positive, strictly increasing "
+            raise PVHostingError("frequency must be a non-empty, positive, strictly increasing "
                              "1-D coordinate [Hz]")
     for where, attrs in [("global", ds.attrs)] + [(n, v.attrs) for n, v in ds.variables.items()]:
         for key, value in attrs.items():
             if isinstance(value, bool) or not isinstance(value, (str, int, float, np.number,
                                                                   np.ndarray, list, tuple)):
-                raise ValueError(f"attribute {key!r} of {where} must be a string or a number, "
+                raise PVHostingError(f"attribute {key!r} of {where} must be a string or a number, "
                                  f"got {type(value).__name__}")
     return ds

@@ -14,6 +14,7 @@ from math import factorial
 import numpy as np
 
 from .parameters import check_nonnegative
+from .errors import PVHostingError
 
 __all__ = ["DELAY_MODELS", "check_delay_model", "pade_order", "pade_coefficients",
            "delay_response"]
@@ -27,7 +28,7 @@ DELAY_MODELS.update({f"pade{m}": f"Pade approximant of order ({m},{m}) of exp(-s
 def check_delay_model(delay: str) -> str:
     """Return ``delay`` if it names a known model, else raise ``ValueError``."""
     if not isinstance(delay, str) or delay not in DELAY_MODELS:
-        raise ValueError(f"delay must be one of {', '.join(DELAY_MODELS)}; got {delay!r}")
+        raise PVHostingError(f"delay must be one of {', '.join(DELAY_MODELS)}; got {delay!r}")
     return delay
 
 
@@ -55,7 +56,7 @@ def pade_coefficients(order: int) -> tuple[np.ndarray, np.ndarray]:
         ``(x**2 - 6x + 12) / (x**2 + 6x + 12)``, eq. 5 with ``x = 1.5 s Ts``.
     """
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 6:
-        raise ValueError(f"order must be an integer from 1 to 6, got {order!r}")
+        raise PVHostingError(f"order must be an integer from 1 to 6, got {order!r}")
     m = int(order)
     den = np.array([factorial(2 * m - k) * factorial(m)
                     / (factorial(2 * m) * factorial(k) * factorial(m - k))

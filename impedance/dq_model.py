@@ -128,6 +128,7 @@ from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote, dq_from_parts
 from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
     rational_delay_order
+from .errors import PVHostingError
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
            "DQStateSpace", "dq_population_poles", "rotation", "bridge_current_gain",
@@ -150,7 +151,7 @@ def _point(inv: Inverter, point, index: int = 0) -> ClassPoint:
         return point[index]
     if isinstance(point, ClassPoint):
         return point
-    raise ValueError(f"operating_point must be an OperatingPoint, a ClassPoint or None, "
+    raise PVHostingError(f"operating_point must be an OperatingPoint, a ClassPoint or None, "
                      f"got {type(point).__name__}")
 
 
@@ -225,10 +226,10 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     check_delay_model(delay)
     pts = list(points)
     if not pts or any(not isinstance(p, ClassPoint) for p in pts):
-        raise ValueError("points must be a non-empty sequence of ClassPoint")
+        raise PVHostingError("points must be a non-empty sequence of ClassPoint")
     f1 = pts[0].f1
     if any(p.f1 != f1 for p in pts):
-        raise ValueError("points must share one fundamental frequency f1")
+        raise PVHostingError("points must share one fundamental frequency f1")
     s = np.asarray(s, dtype=complex)
     w1 = TWO_PI * f1
     both = feedforward_norton(inv, np.stack([s + 1j * w1, s - 1j * w1]), delay)
@@ -298,7 +299,7 @@ def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "
     """
     f = np.atleast_1d(np.asarray(frequency, dtype=float))
     if f.ndim != 1 or not np.all(np.isfinite(f)):
-        raise ValueError("frequency must be a 1-D array of finite values [Hz]")
+        raise PVHostingError("frequency must be a 1-D array of finite values [Hz]")
     return dq_response(inv, 1j * TWO_PI * f, operating_point, delay, index)
 
 
@@ -323,7 +324,7 @@ class PLLPort:
         _check_inverter(self.inverter)
         check_delay_model(self.delay)
         if not isinstance(self.point, ClassPoint):
-            raise ValueError(f"point must be a ClassPoint, got {type(self.point).__name__}")
+            raise PVHostingError(f"point must be a ClassPoint, got {type(self.point).__name__}")
 
     @property
     def f1(self) -> float:

@@ -13,6 +13,7 @@ import numpy as np
 
 from .delay import _delay, check_delay_model, delay_response
 from .parameters import Grid, Inverter, check_array
+from .errors import PVHostingError
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
            "norton_admittance", "norton_gain", "grid_impedance", "characteristic",
@@ -30,7 +31,7 @@ class Norton(NamedTuple):
 def _s(s) -> np.ndarray:
     s = check_array("s", s, "rad/s", "complex")
     if not np.all(np.isfinite(s)):
-        raise ValueError("s must be finite complex frequencies [rad/s]")
+        raise PVHostingError("s must be finite complex frequencies [rad/s]")
     return s
 
 
@@ -210,7 +211,7 @@ def rhp_poles_alone(inv: Inverter, delay: str = "exact", max_points: int = 2_000
         number).
     """
     if not isinstance(inv, Inverter):
-        raise ValueError(f"inv must be an Inverter, got {type(inv).__name__}")
+        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
     check_delay_model(delay)
 
     def Q(w):

@@ -25,6 +25,7 @@ from numpy.polynomial import polynomial as P
 
 from .parameters import Grid, check_nonnegative, check_positive
 from .ports import TWO_PI, Asymptote, DQPort
+from .errors import PVHostingError
 
 __all__ = ["Network"]
 
@@ -82,11 +83,11 @@ class Network:
         net = self.series(R, L)
         k = check_nonnegative("compensation", compensation, "-")
         if k > 1:
-            raise ValueError(f"compensation must be in [0, 1] [-], got {compensation!r}")
+            raise PVHostingError(f"compensation must be in [0, 1] [-], got {compensation!r}")
         if k == 0:
             return net
         if net.elements[-1][2] == 0:
-            raise ValueError("compensation needs a line inductance L > 0 [H]")
+            raise PVHostingError("compensation needs a line inductance L > 0 [H]")
         w1 = TWO_PI * self.f1
         return net.series_capacitor(1.0 / (k * w1**2 * net.elements[-1][2]))
 
@@ -210,7 +211,7 @@ class Network:
             return self
         if frame == "dq":
             return DQPort(self, self.f1)
-        raise ValueError(f"frame must be siso or dq; got {frame!r}")
+        raise PVHostingError(f"frame must be siso or dq; got {frame!r}")
 
 
 def _trim(c: np.ndarray) -> np.ndarray:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .parameters import COUNT_MAX, Grid, Inverter, check_grid, check_range
+from .errors import PVHostingError
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
 
@@ -132,10 +133,10 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
     for i, item in enumerate(population):
         inv, n = item
         if not isinstance(inv, Inverter):
-            raise ValueError(f"population[{i}][0] must be an Inverter, got {type(inv).__name__}")
+            raise PVHostingError(f"population[{i}][0] must be an Inverter, got {type(inv).__name__}")
         classes.append((inv, check_range(f"population[{i}] count", n, "1", COUNT_MAX)))
     if not classes:
-        raise ValueError("population must hold at least one (Inverter, count) class")
+        raise PVHostingError("population must hold at least one (Inverter, count) class")
     check_grid(grid, purpose=" for the power flow")
     E = math.sqrt(2) * check_range("u_grid_rms", u_grid_rms, "V", 1e6, low_open=True)
     f1 = check_range("f1", f1, "Hz", 1e4, low_open=True)
@@ -145,10 +146,10 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
     Zg = complex(grid.R, w1 * grid.L)
     fd = [None] * len(classes) if feeders is None else list(feeders)
     if len(fd) != len(classes):
-        raise ValueError(f"feeders must give one entry per class ({len(classes)}), got {len(fd)}")
+        raise PVHostingError(f"feeders must give one entry per class ({len(classes)}), got {len(fd)}")
     for k, f in enumerate(fd):
         if f is not None and not isinstance(f, Grid):
-            raise ValueError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
+            raise PVHostingError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
     Zf = np.array([0j if f is None else complex(f.R, w1 * f.L) for f in fd])
 
     def lumped(t):
@@ -212,7 +213,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
                 lo = mid
         P = float(np.sum(N * S_k.real))
         Q = float(np.sum(N * S_k.imag))
-        raise ValueError(
+        raise PVHostingError(
             f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
             f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
             f"E = {u_grid_rms:g} V rms): no real power-flow solution; at this power factor "

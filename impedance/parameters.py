@@ -54,6 +54,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from .errors import ParameterTypeError, PVHostingError
 
 __all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
            "check_range", "check_grid", "check_real", "check_finite", "check_array", "transformer_inductance", "PARAMETER_RANGES",
@@ -72,14 +73,6 @@ F_S_MAX = 1e6                       #: largest sampling frequency [Hz]
 COUNT_MAX = 1e6                     #: largest inverter count [-]
 FREQUENCY_POINTS_MAX = 10_000_000   #: most points of one frequency grid [-]
 FREQUENCY_MAX = 1e8                 #: highest frequency of a grid [Hz]
-
-
-class ParameterTypeError(TypeError, ValueError):
-    """A parameter of the wrong type (a string where a number belongs, ...).
-
-    A ``TypeError``, as Python raises for a wrong type; also a ``ValueError``,
-    so that callers that catch bad input as ``ValueError`` (the command line
-    among them) keep catching it."""
 
 
 def check_real(name: str, value, unit: str) -> float:
@@ -134,7 +127,7 @@ def check_finite(name: str, value: float, unit: str) -> float:
     """Return ``value`` as float: a real number (:func:`check_real`) and finite."""
     v = check_real(name, value, unit)
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite [{unit}], got {value!r}")
+        raise PVHostingError(f"{name} must be finite [{unit}], got {value!r}")
     return v
 
 
@@ -142,7 +135,7 @@ def check_positive(name: str, value: float, unit: str) -> float:
     """Return ``value`` as float, or raise ``ValueError`` unless finite and > 0."""
     v = check_finite(name, value, unit)
     if v <= 0:
-        raise ValueError(f"{name} must be positive [{unit}], got {value!r}")
+        raise PVHostingError(f"{name} must be positive [{unit}], got {value!r}")
     return v
 
 
@@ -150,7 +143,7 @@ def check_nonnegative(name: str, value: float, unit: str) -> float:
     """Return ``value`` as float, or raise ``ValueError`` unless finite and >= 0."""
     v = check_finite(name, value, unit)
     if v < 0:
-        raise ValueError(f"{name} must be non-negative [{unit}], got {value!r}")
+        raise PVHostingError(f"{name} must be non-negative [{unit}], got {value!r}")
     return v
 
 
@@ -162,9 +155,9 @@ def check_range(name: str, value: float, unit: str, high: float, low: float = 0.
     span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
     if v < low or (low_open and v == low):
         kind = ("positive" if low_open else "non-negative") if low == 0 else f"above {low:g}"
-        raise ValueError(f"{name} must be {kind} [{unit}], accepted range {span}, got {value!r}")
+        raise PVHostingError(f"{name} must be {kind} [{unit}], accepted range {span}, got {value!r}")
     if v > high:
-        raise ValueError(f"{name} must be at most {high:g} [{unit}], accepted range {span}, "
+        raise PVHostingError(f"{name} must be at most {high:g} [{unit}], accepted range {span}, "
                          f"got {value!r}")
     return v
 
@@ -268,16 +261,16 @@ class Inverter:
                                                        low_open=strict))
         from .pll import PLL, DCLink, FeedForward   # pll.py imports this module
         if self.pll is not None and not isinstance(self.pll, PLL):
-            raise ValueError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
+            raise PVHostingError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
         if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
-            raise ValueError(f"dc_link must be an impedance.pll.DCLink or None, "
+            raise PVHostingError(f"dc_link must be an impedance.pll.DCLink or None, "
                              f"got {type(self.dc_link).__name__}")
         if self.feedforward is not None:
             if not isinstance(self.feedforward, FeedForward):
-                raise ValueError(f"feedforward must be an impedance.pll.FeedForward or None, "
+                raise PVHostingError(f"feedforward must be an impedance.pll.FeedForward or None, "
                                  f"got {type(self.feedforward).__name__}")
             if self.pll is None:
-                raise ValueError("feedforward needs a pll: only the dq model represents the "
+                raise PVHostingError("feedforward needs a pll: only the dq model represents the "
                                  "feed-forward (the siso models of eqs. 6-9 do not)")
         if self.P is not None:
             object.__setattr__(self, "P", check_range("P", self.P, "W", self.rating,
@@ -418,13 +411,13 @@ def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = "")
     """
     if not ports:
         if not isinstance(grid, Grid):
-            raise ValueError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
+            raise PVHostingError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
         return grid
     from .ports import GridPort, Port, as_kind     # impedance.ports imports this module
     if isinstance(grid, Grid):
         return GridPort(grid)
     if not isinstance(grid, Port):
-        raise ValueError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
+        raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
                          f"of kind impedance), got {type(grid).__name__}")
     return as_kind(grid, "impedance", name, "the grid")
 
@@ -480,7 +473,7 @@ _KNOWN_KEYS = {
 NETWORK_GRID = "table_v"
 
 
-class _PlantError(ValueError):
+class _PlantError(PVHostingError):
     pass
 
 
@@ -501,16 +494,16 @@ def _read_text(path) -> tuple[str, str]:
             "paper.toml (packaged)"
     p = Path(path)
     if p.is_dir():
-        raise ValueError(f"plant file {str(p)!r} is a directory, not a TOML file")
+        raise PVHostingError(f"plant file {str(p)!r} is a directory, not a TOML file")
     if not p.exists():
-        raise ValueError(f"plant file {str(p)!r} does not exist")
+        raise PVHostingError(f"plant file {str(p)!r} does not exist")
     try:
         return p.read_text(encoding="utf-8"), str(p)
     except UnicodeDecodeError:
-        raise ValueError(f"plant file {str(p)!r} is not a text file (binary content); "
+        raise PVHostingError(f"plant file {str(p)!r} is not a text file (binary content); "
                          "expected TOML") from None
     except OSError as exc:
-        raise ValueError(f"plant file {str(p)!r} cannot be read ({exc.strerror})") from None
+        raise PVHostingError(f"plant file {str(p)!r} cannot be read ({exc.strerror})") from None
 
 
 def _grids(raw: dict, source: str, network_grid: Grid) -> tuple[dict, str]:
@@ -600,13 +593,13 @@ def load_plant(path: str | Path | None = None) -> dict:
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"plant file {source}: not valid TOML ({exc})") from None
+        raise PVHostingError(f"plant file {source}: not valid TOML ({exc})") from None
     try:
         return _parse_plant(raw, source)
     except _PlantError:
         raise
     except ValueError as exc:                   # a dataclass check: add the file
-        raise ValueError(f"plant file {source}: {exc}") from None
+        raise PVHostingError(f"plant file {source}: {exc}") from None
 
 
 def _parse_plant(raw: dict, source: str) -> dict:

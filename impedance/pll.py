@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass
 
 from .parameters import CAPACITANCE_MAX, VDC_MAX, check_range
+from .errors import PVHostingError
 
 __all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX",
            "DC_SOURCES", "FEEDFORWARD_GAIN_MAX", "FEEDFORWARD_CUTOFF_MAX"]
@@ -137,7 +138,7 @@ class DCLink:
         object.__setattr__(self, "kp", check_range("DC-link kp", self.kp, "A/V", 1e6))
         object.__setattr__(self, "ki", check_range("DC-link ki", self.ki, "A/(V s)", 1e9))
         if self.source not in DC_SOURCES:
-            raise ValueError(f"DC-link source must be one of {', '.join(DC_SOURCES)}, "
+            raise PVHostingError(f"DC-link source must be one of {', '.join(DC_SOURCES)}, "
                              f"got {self.source!r}")
         if self.Vdc_ref is not None:
             object.__setattr__(self, "Vdc_ref", check_range("DC-link Vdc_ref", self.Vdc_ref, "V",

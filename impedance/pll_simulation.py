@@ -53,6 +53,7 @@ import scipy.linalg
 
 from .operating_point import ClassPoint, OperatingPoint
 from .parameters import COUNT_MAX, Grid, Inverter, check_range
+from .errors import PVHostingError
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]
 
@@ -187,20 +188,20 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
         Keep every ``decimate``-th point.
     """
     if not isinstance(inv, Inverter):
-        raise ValueError(f"inv must be an Inverter, got {type(inv).__name__}")
+        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
     if inv.Td <= 0:
-        raise ValueError(f"Td must be positive for the delay buffer [s], got {inv.Td!r}")
+        raise PVHostingError(f"Td must be positive for the delay buffer [s], got {inv.Td!r}")
     duration = check_range("duration", duration, "s", 10.0, low_open=True)
     step = check_range("step", step, "s", H_MAX, low_open=True)
     count = check_range("count", count, "1", COUNT_MAX, low_open=True)
     if isinstance(point, OperatingPoint):
         if len(point) != 1:
-            raise ValueError(f"point must hold one class (no feeders), got {len(point)}")
+            raise PVHostingError(f"point must hold one class (no feeders), got {len(point)}")
         pt, E0 = point[0], point.source
     elif isinstance(point, ClassPoint):
         pt, E0 = point, None
     else:
-        raise ValueError(f"point must be an OperatingPoint or ClassPoint, got {type(point).__name__}")
+        raise PVHostingError(f"point must be an OperatingPoint or ClassPoint, got {type(point).__name__}")
     grid = Grid(L=0.0) if grid is None else grid
     if E0 is None or (grid.L == 0 and grid.R == 0):
         E0 = complex(pt.U)
@@ -325,7 +326,7 @@ def dq_frequency_scan(inv: Inverter, point, frequency, amplitude: float = 0.01,
     """
     f = np.atleast_1d(np.asarray(frequency, dtype=float))
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise ValueError("frequency must be a 1-D array of positive finite values [Hz]")
+        raise PVHostingError("frequency must be a 1-D array of positive finite values [Hz]")
     amplitude = check_range("amplitude", amplitude, "-", 0.5, low_open=True)
     pt = point[0] if isinstance(point, OperatingPoint) else point
     cp = ClassPoint(U=pt.U, current=pt.current, angle=0.0, f1=pt.f1)
@@ -338,7 +339,7 @@ def dq_frequency_scan(inv: Inverter, point, frequency, amplitude: float = 0.01,
     window = periods / f.min()
     cycles = f * window
     if np.any(np.abs(cycles - np.rint(cycles)) > 1e-9):
-        raise ValueError(f"frequency must be whole multiples of min(frequency) / periods "
+        raise PVHostingError(f"frequency must be whole multiples of min(frequency) / periods "
                          f"= {1 / window:g} Hz (whole periods in one Fourier window), got {f!r}")
     pert = lambda t: delta * dirs * np.cos(ww * t)                  # noqa: E731
     sim = simulate_pll(inv, cp, settle + window, perturbation=pert, step=step)

@@ -43,6 +43,7 @@ from .delay import check_delay_model
 from .inverter import grid_impedance, norton
 from .parameters import Grid, Inverter, check_positive
 from .statespace import _resonance
+from .errors import PVHostingError
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
            "dq_from_parts", "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind",
@@ -120,7 +121,7 @@ def product_limit(*asymptotes: Asymptote):
     given. ``ValueError`` when the product grows without bound.
     """
     if any(a is None for a in asymptotes):
-        raise ValueError("limit at infinity unknown: a factor has no asymptote (e.g. a scan)")
+        raise PVHostingError("limit at infinity unknown: a factor has no asymptote (e.g. a scan)")
     coef = asymptotes[0].coefficient
     power = asymptotes[0].power
     for a in asymptotes[1:]:
@@ -136,13 +137,13 @@ def as_kind(port, kind: str, name: str, role: str):
     other, = (k for k in KINDS if k != kind)
     if port.kind == other:
         if not hasattr(port, "to_kind"):
-            raise ValueError(f"{name} is an {other} port; {role} must be an {kind}")
+            raise PVHostingError(f"{name} is an {other} port; {role} must be an {kind}")
         port = port.to_kind(kind)
     return port
 
 
 def _improper(power):
-    raise ValueError(f"the product grows like s**{power} at infinity; the loop is not proper")
+    raise PVHostingError(f"the product grows like s**{power} at infinity; the loop is not proper")
 
 
 def siso_to_dq(response, s, w1: float) -> np.ndarray:
@@ -215,7 +216,7 @@ class InverterPort:
 
     def __post_init__(self):
         if not isinstance(self.inverter, Inverter):
-            raise ValueError(f"inverter must be an Inverter, got {type(self.inverter).__name__}")
+            raise PVHostingError(f"inverter must be an Inverter, got {type(self.inverter).__name__}")
         check_delay_model(self.delay)
 
     def response(self, s) -> np.ndarray:
@@ -259,7 +260,7 @@ class GridPort:
 
     def __post_init__(self):
         if not isinstance(self.grid, Grid):
-            raise ValueError(f"grid must be a Grid, got {type(self.grid).__name__}")
+            raise PVHostingError(f"grid must be a Grid, got {type(self.grid).__name__}")
 
     def response(self, s) -> np.ndarray:
         """``R + s L`` [Ohm] at ``s`` [rad/s]."""
@@ -301,7 +302,7 @@ class DQPort:
 
     def __post_init__(self):
         if getattr(self.siso, "frame", None) != "siso":
-            raise ValueError(f"DQPort needs a siso port, got frame {getattr(self.siso, 'frame', None)!r}")
+            raise PVHostingError(f"DQPort needs a siso port, got frame {getattr(self.siso, 'frame', None)!r}")
         object.__setattr__(self, "f1", check_positive("f1", self.f1, "Hz"))
 
     @property
@@ -363,7 +364,7 @@ def as_port(obj, delay: str = "exact", frame: str = "siso", f1: float = 50.0,
         Known RHP poles of an inverter (see :class:`InverterPort`).
     """
     if frame not in FRAMES:
-        raise ValueError(f"frame must be one of {', '.join(FRAMES)}; got {frame!r}")
+        raise PVHostingError(f"frame must be one of {', '.join(FRAMES)}; got {frame!r}")
     if isinstance(obj, Inverter):
         port = InverterPort(obj, delay, open_loop_rhp_poles)
     elif isinstance(obj, Grid):
@@ -371,10 +372,10 @@ def as_port(obj, delay: str = "exact", frame: str = "siso", f1: float = 50.0,
     elif isinstance(obj, Port):
         port = obj
     else:
-        raise ValueError(f"expected an Inverter, a Grid or a Port, got {type(obj).__name__}")
+        raise PVHostingError(f"expected an Inverter, a Grid or a Port, got {type(obj).__name__}")
     if port.frame == frame:
         return port
     if port.frame == "siso" and frame == "dq":
         return DQPort(port, f1)
-    raise ValueError(f"cannot view a {port.frame} port in the {frame} frame here; "
+    raise PVHostingError(f"cannot view a {port.frame} port in the {frame} frame here; "
                      "use Scan.to_frame for scans")

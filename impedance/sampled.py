@@ -71,6 +71,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .parameters import Grid, Inverter, check_grid, check_positive, load_plant
+from .errors import PVHostingError
 
 __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledModel",
            "check_discretization", "sampling_period", "delay_split", "pr_discrete",
@@ -103,7 +104,7 @@ MAX_CLASSES = 64
 def check_discretization(method: str) -> str:
     """Return ``method`` if it names a PR discretization, else raise ``ValueError``."""
     if not isinstance(method, str) or method not in DISCRETIZATIONS:
-        raise ValueError(f"discretization must be one of {', '.join(DISCRETIZATIONS)}; "
+        raise PVHostingError(f"discretization must be one of {', '.join(DISCRETIZATIONS)}; "
                          f"got {method!r}")
     return method
 
@@ -141,17 +142,17 @@ def rated_voltage(path=None) -> float:
         return _packaged_rated_voltage()
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"plant file {str(p)!r} does not exist")
+        raise PVHostingError(f"plant file {str(p)!r} does not exist")
     try:
         raw = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"plant file {str(p)}: not valid TOML ({exc})") from None
+        raise PVHostingError(f"plant file {str(p)}: not valid TOML ({exc})") from None
     inv = raw.get("inverter", {})
     if not isinstance(inv, dict) or "u_pv_rms" not in inv:
         return _packaged_rated_voltage()
     value = inv["u_pv_rms"]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"plant file {str(p)}: [inverter] u_pv_rms must be a number [V], "
+        raise PVHostingError(f"plant file {str(p)}: [inverter] u_pv_rms must be a number [V], "
                          f"got {value!r}")
     return check_positive("u_pv_rms", value, "V")
 
@@ -189,14 +190,14 @@ def delay_split(Td: float, Ts: float) -> DelaySplit:
     try:
         Td = float(Td)
     except (TypeError, ValueError):
-        raise ValueError(f"Td must be a real number [s], got {Td!r}") from None
+        raise PVHostingError(f"Td must be a real number [s], got {Td!r}") from None
     if not math.isfinite(Td):
-        raise ValueError(f"Td must be finite [s], got {Td!r}")
+        raise PVHostingError(f"Td must be finite [s], got {Td!r}")
     lam = Td / Ts - 0.5
     if abs(lam - round(lam)) < 1e-9:
         lam = float(round(lam))
     if lam < 0:
-        raise ValueError(f"Td = {Td!r} s with Ts = {Ts!r} s gives lambda = Td/Ts - 0.5 = {lam:.6g} "
+        raise PVHostingError(f"Td = {Td!r} s with Ts = {Ts!r} s gives lambda = Td/Ts - 0.5 = {lam:.6g} "
                          f"< 0; the sampled model needs Td >= Ts/2 = {Ts / 2!r} s")
     d = int(math.floor(lam))
     return DelaySplit(lam=lam, d=d, mu=lam - d)
@@ -235,7 +236,7 @@ def pr_discrete(inv: Inverter, Ts: float, method: str = "tustin_prewarp") -> Dis
     check_discretization(method)
     Ts = check_positive("Ts", Ts, "s")
     if not isinstance(inv, Inverter):
-        raise ValueError(f"inv must be an Inverter, got {type(inv).__name__}")
+        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
     return _pr_discrete(inv.kp, inv.kr, inv.omega_i, inv.omega_0, Ts, method)
 
 
@@ -243,7 +244,7 @@ def pr_discrete(inv: Inverter, Ts: float, method: str = "tustin_prewarp") -> Dis
 def _pr_discrete(kp, kr, wi, w0, Ts, method) -> DiscretePR:
     if method == "tustin_prewarp":
         if not w0 * Ts < math.pi:
-            raise ValueError(f"pre-warping needs omega_0 * Ts < pi, got omega_0 = {w0!r} rad/s, "
+            raise PVHostingError(f"pre-warping needs omega_0 * Ts < pi, got omega_0 = {w0!r} rad/s, "
                              f"Ts = {Ts!r} s")
         K = w0 / math.tan(w0 * Ts / 2)
     else:
@@ -326,9 +327,9 @@ def held_input_map(A, B, Ts: float, lam) -> HeldMap:
     nu = B.shape[-1]
     lam = np.atleast_1d(np.asarray(lam, dtype=float))
     if lam.shape != (nu,):
-        raise ValueError(f"lam must have one entry per input ({nu}), got shape {lam.shape}")
+        raise PVHostingError(f"lam must have one entry per input ({nu}), got shape {lam.shape}")
     if np.any(lam < 0) or not np.all(np.isfinite(lam)):
-        raise ValueError(f"lam must be finite and >= 0 [-], got {lam.tolist()}")
+        raise PVHostingError(f"lam must be finite and >= 0 [-], got {lam.tolist()}")
     d = np.floor(lam).astype(int)
     mu = lam - d
     cuts = np.unique(np.concatenate([[0.0, 1.0], mu[mu > 0]]))
@@ -355,23 +356,23 @@ def check_classes(population, name: str = "population") -> tuple[tuple[Inverter,
     """Minimal check of a population (``criteria.population.check_population`` does it fully):
     a non-empty sequence of ``(Inverter, count)`` with finite counts >= 0."""
     if isinstance(population, (str, bytes)) or not isinstance(population, Sequence):
-        raise ValueError(f"{name} must be a sequence of (Inverter, count) pairs, "
+        raise PVHostingError(f"{name} must be a sequence of (Inverter, count) pairs, "
                          f"got {type(population).__name__}")
     if len(population) == 0:
-        raise ValueError(f"{name} is empty: at least one (Inverter, count) class is needed")
+        raise PVHostingError(f"{name} is empty: at least one (Inverter, count) class is needed")
     if len(population) > MAX_CLASSES:
-        raise ValueError(f"{name} has {len(population)} classes, at most {MAX_CLASSES} supported")
+        raise PVHostingError(f"{name} has {len(population)} classes, at most {MAX_CLASSES} supported")
     out = []
     for i, item in enumerate(population):
         if not (isinstance(item, Sequence) and len(item) == 2 and isinstance(item[0], Inverter)):
-            raise ValueError(f"{name}[{i}] must be an (Inverter, count) pair, got {item!r}")
+            raise PVHostingError(f"{name}[{i}] must be an (Inverter, count) pair, got {item!r}")
         try:
             count = float(item[1])
         except (TypeError, ValueError):
-            raise ValueError(f"{name}[{i}] count must be a number of inverters, "
+            raise PVHostingError(f"{name}[{i}] count must be a number of inverters, "
                              f"got {item[1]!r}") from None
         if not math.isfinite(count) or count < 0:
-            raise ValueError(f"{name}[{i}] count must be finite and >= 0, got {item[1]!r}")
+            raise PVHostingError(f"{name}[{i}] count must be finite and >= 0, got {item[1]!r}")
         out.append((item[0], count))
     return tuple(out)
 
@@ -522,7 +523,7 @@ def closed_loop_matrix(held: HeldMap, Ac, Bx, Cx, Cxi) -> np.ndarray:
     Ac = Ac.reshape(0, 0) if Ac.size == 0 else np.atleast_2d(Ac)
     nxi = Ac.shape[0]
     if Ac.shape != (nxi, nxi):
-        raise ValueError(f"Ac must be square, got shape {Ac.shape}")
+        raise PVHostingError(f"Ac must be square, got shape {Ac.shape}")
     Cx = np.atleast_2d(np.asarray(Cx, dtype=float))
     nu = Cx.shape[0]
     Bx = np.asarray(Bx, dtype=float).reshape(nxi, nx)
@@ -530,7 +531,7 @@ def closed_loop_matrix(held: HeldMap, Ac, Bx, Cx, Cxi) -> np.ndarray:
     batch = F.shape[:-2]
     lags = held.lags
     if len(lags) != nu:
-        raise ValueError(f"the held map has {len(lags)} inputs, the controller {nu} commands")
+        raise PVHostingError(f"the held map has {len(lags)} inputs, the controller {nu} commands")
     qoff = np.concatenate([[0], np.cumsum(lags)]).astype(int)
     nz = nx + nxi + int(qoff[-1])
     Phi = np.zeros(batch + (nz, nz))
@@ -654,7 +655,7 @@ def alone_model(inv: Inverter, Ts: float | None = None,
     identical inverters on any grid.
     """
     if not isinstance(inv, Inverter):
-        raise ValueError(f"inv must be an Inverter, got {type(inv).__name__}")
+        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
     return sampled_model(((inv, 0.0),), Grid(L=0.0), Ts, discretization)
 
 
@@ -683,10 +684,10 @@ def transition_family(population, grid: Grid, index: int, counts, Ts: float | No
     check_grid(grid)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) \
             or not 0 <= index < len(classes):
-        raise ValueError(f"index must be an integer from 0 to {len(classes) - 1}, got {index!r}")
+        raise PVHostingError(f"index must be an integer from 0 to {len(classes) - 1}, got {index!r}")
     n = np.atleast_1d(np.asarray(counts, dtype=float))
     if n.ndim != 1 or not np.all(np.isfinite(n)) or np.any(n < 0):
-        raise ValueError("counts must be a 1-D array of finite counts >= 0")
+        raise PVHostingError("counts must be a 1-D array of finite counts >= 0")
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     C = np.tile(np.array([c for _, c in classes]), (n.size, 1))
@@ -748,7 +749,7 @@ def sampled_admittance(inv: Inverter, frequency, Ts: float | None = None,
     Ts = model.Ts
     f = np.atleast_1d(np.asarray(frequency, dtype=float))
     if f.ndim != 1 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(f >= 0.5 / Ts):
-        raise ValueError(f"frequency must be a 1-D array of frequencies in (0, f_s/2 = "
+        raise PVHostingError(f"frequency must be a 1-D array of frequencies in (0, f_s/2 = "
                          f"{0.5 / Ts:g}) [Hz]")
     p = _parts(model.classes, Grid(L=0.0), Ts, discretization, None)
     A = p.A0                                   # stiff bus: u_bus is the input

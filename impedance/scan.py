@@ -29,6 +29,7 @@ import numpy as np
 from .inverter import rhp_poles_alone
 from .parameters import Inverter, ParameterTypeError, check_array, check_finite, check_positive
 from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
+from .errors import PVHostingError
 
 __all__ = ["Scan", "to_frd", "non_passive_bands", "passivity_margin", "OPERATING_POINT_FIELDS", "RESPONSE_UNITS",
            "FREQUENCY_UNITS"]
@@ -126,37 +127,37 @@ class Scan:
 
     def __post_init__(self):
         if self.kind not in KINDS:
-            raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {self.kind!r}")
+            raise PVHostingError(f"kind must be one of {', '.join(KINDS)}; got {self.kind!r}")
         if self.frame not in FRAMES:
-            raise ValueError(f"frame must be one of {', '.join(FRAMES)}; got {self.frame!r}")
+            raise PVHostingError(f"frame must be one of {', '.join(FRAMES)}; got {self.frame!r}")
         f = check_array("frequency", self.frequency, "Hz")
         v = check_array("values", self.values, "S or Ohm", "complex")
         if f.ndim != 1 or f.size < 2:
-            raise ValueError(f"frequency must be a 1-D array of at least 2 points [Hz], got shape {f.shape}")
+            raise PVHostingError(f"frequency must be a 1-D array of at least 2 points [Hz], got shape {f.shape}")
         if not np.all(np.isfinite(f)) or np.any(f <= 0):
             bad = int(np.flatnonzero(~np.isfinite(f) | (f <= 0))[0])
-            raise ValueError(f"frequency must be finite and > 0 [Hz]; frequency[{bad}] = {float(f[bad])!r}")
+            raise PVHostingError(f"frequency must be finite and > 0 [Hz]; frequency[{bad}] = {float(f[bad])!r}")
         if np.any(np.diff(f) <= 0):
             bad = int(np.flatnonzero(np.diff(f) <= 0)[0]) + 1
-            raise ValueError(f"frequency must be strictly increasing [Hz]; frequency[{bad}] = "
+            raise PVHostingError(f"frequency must be strictly increasing [Hz]; frequency[{bad}] = "
                              f"{float(f[bad])!r} follows {float(f[bad - 1])!r}")
         want = (f.size,) if self.frame == "siso" else (f.size, 2, 2)
         if v.shape != want:
-            raise ValueError(f"values for frame {self.frame!r} must have shape {want}, got {v.shape}")
+            raise PVHostingError(f"values for frame {self.frame!r} must have shape {want}, got {v.shape}")
         if not np.all(np.isfinite(v)):
             bad = np.argwhere(~np.isfinite(v))[0]
-            raise ValueError(f"values must be finite; values[{', '.join(map(str, bad))}] = "
+            raise PVHostingError(f"values must be finite; values[{', '.join(map(str, bad))}] = "
                              f"{complex(v[tuple(bad)])!r} at {float(f[bad[0]])!r} Hz")
         f1 = check_positive("f1", self.f1, "Hz")
         poles = tuple(float(p) for p in np.atleast_1d(check_array("axis_poles", self.axis_poles, "Hz")))
         if any(not np.isfinite(p) or p < 0 for p in poles):
-            raise ValueError(f"axis_poles must be finite frequencies >= 0 [Hz], got {self.axis_poles!r}")
+            raise PVHostingError(f"axis_poles must be finite frequencies >= 0 [Hz], got {self.axis_poles!r}")
         P = self.open_loop_rhp_poles
         if P is not None and (isinstance(P, bool) or not isinstance(P, (int, np.integer))):
             raise ParameterTypeError(f"open_loop_rhp_poles must be a whole number >= 0 or None, "
                                      f"got {P!r} ({type(P).__name__})")
         if P is not None and P < 0:
-            raise ValueError(f"open_loop_rhp_poles must be a whole number >= 0 or None, got {P!r}")
+            raise PVHostingError(f"open_loop_rhp_poles must be a whole number >= 0 or None, got {P!r}")
         op = _check_operating_point(self.operating_point)
         flat = v.reshape(f.size, -1)
         with np.errstate(divide="ignore"):
@@ -192,7 +193,7 @@ class Scan:
         outside = (fa < lo * (1 - _RTOL_BAND)) | (fa > hi * (1 + _RTOL_BAND)) | ~np.isfinite(fa)
         if np.any(outside):
             bad = f.ravel()[outside]
-            raise ValueError(f"scan covers {lo:.6g}..{hi:.6g} Hz, asked for {bad[0]:.6g} Hz"
+            raise PVHostingError(f"scan covers {lo:.6g}..{hi:.6g} Hz, asked for {bad[0]:.6g} Hz"
                              + (f" (and {bad.size - 1} more)" if bad.size > 1 else ""))
         out = self._interp(np.clip(fa, lo, hi))
         neg = f.ravel() < 0
@@ -206,7 +207,7 @@ class Scan:
         """
         s = np.asarray(s, dtype=complex)
         if np.any(s.real != 0):
-            raise ValueError("a scan is known only on the imaginary axis; got s with a nonzero "
+            raise PVHostingError("a scan is known only on the imaginary axis; got s with a nonzero "
                              f"real part ({s.ravel()[np.flatnonzero(s.real)[0]]!r} rad/s)")
         return self.at(s.imag / TWO_PI)
 
@@ -305,7 +306,7 @@ class Scan:
             Symmetry tolerance for dq -> siso.
         """
         if frame not in FRAMES:
-            raise ValueError(f"frame must be one of {', '.join(FRAMES)}; got {frame!r}")
+            raise PVHostingError(f"frame must be one of {', '.join(FRAMES)}; got {frame!r}")
         if frame == self.frame:
             return self
         f1, (lo, hi) = self.f1, self.band
@@ -314,7 +315,7 @@ class Scan:
                 fs = self.frequency
                 frequency = fs[(fs + f1 <= hi) & (np.abs(fs - f1) >= lo)]
                 if frequency.size < 2:
-                    raise ValueError(f"scan covers {lo:.6g}..{hi:.6g} Hz: too narrow for a dq scan "
+                    raise PVHostingError(f"scan covers {lo:.6g}..{hi:.6g} Hz: too narrow for a dq scan "
                                      f"with f1 = {f1:.6g} Hz (needs f +- f1 inside the band)")
             f = np.asarray(frequency, dtype=float)
             values = siso_to_dq(lambda s: self.at(s.imag / TWO_PI), 1j * TWO_PI * f, TWO_PI * f1)
@@ -326,7 +327,7 @@ class Scan:
         asym = np.maximum(np.abs(V[:, 0, 0] - V[:, 1, 1]), np.abs(V[:, 0, 1] + V[:, 1, 0]))
         if np.any(asym > rtol * scale):
             k = int(np.argmax(asym / np.where(scale > 0, scale, 1)))
-            raise ValueError(f"dq scan is not frame-symmetric at {self.frequency[k]:.6g} Hz "
+            raise PVHostingError(f"dq scan is not frame-symmetric at {self.frequency[k]:.6g} Hz "
                              f"(|Ydd - Yqq|, |Ydq + Yqd| up to {asym[k] / scale[k]:.3g} of the largest "
                              f"entry > rtol = {rtol:g}); it has no siso equivalent")
         if frequency is None:
@@ -337,7 +338,7 @@ class Scan:
         values = dq_to_siso_parts(Ym)[0]
         P = self.open_loop_rhp_poles
         if P is not None and P % 2:
-            raise ValueError(f"a frame-symmetric dq scan has an even number of RHP poles "
+            raise PVHostingError(f"a frame-symmetric dq scan has an even number of RHP poles "
                              f"(twice the siso count); open_loop_rhp_poles = {P}")
         return Scan(f, values, self.kind, "siso", f1, frame_shifted(self.axis_poles, f1),
                     None if P is None else P // 2, self.operating_point)
@@ -354,14 +355,14 @@ class Scan:
         (they are the zeros of this response): ``()`` and ``None``.
         """
         if kind not in KINDS:
-            raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {kind!r}")
+            raise PVHostingError(f"kind must be one of {', '.join(KINDS)}; got {kind!r}")
         if kind == self.kind:
             return self
         V = self.values
         det = V if self.frame == "siso" else V[:, 0, 0] * V[:, 1, 1] - V[:, 0, 1] * V[:, 1, 0]
         if np.any(det == 0):
             k = int(np.flatnonzero(det == 0)[0])
-            raise ValueError(f"{self.kind} is singular at {self.frequency[k]:.6g} Hz; cannot invert")
+            raise PVHostingError(f"{self.kind} is singular at {self.frequency[k]:.6g} Hz; cannot invert")
         inv = 1.0 / V if self.frame == "siso" else np.linalg.inv(V)
         return Scan(self.frequency, inv, kind, self.frame, self.f1,
                     operating_point=self.operating_point)
@@ -453,14 +454,14 @@ def _check_operating_point(op):
     out = {}
     for key, value in op.items():
         if key not in OPERATING_POINT_FIELDS:
-            raise ValueError(f"operating_point has an unknown key {key!r}; known: "
+            raise PVHostingError(f"operating_point has an unknown key {key!r}; known: "
                              + ", ".join(f"{k} [{u}]" for k, (u, _) in OPERATING_POINT_FIELDS.items()))
         unit = OPERATING_POINT_FIELDS[key][0]
         x = check_finite(f"operating_point[{key!r}]", value, unit)
         if key == "U" and x <= 0:
-            raise ValueError(f"operating_point['U'] must be positive [V], got {value!r}")
+            raise PVHostingError(f"operating_point['U'] must be positive [V], got {value!r}")
         if key == "count" and (x < 0 or x != int(x)):
-            raise ValueError(f"operating_point['count'] must be a whole number >= 0, got {value!r}")
+            raise PVHostingError(f"operating_point['count'] must be a whole number >= 0, got {value!r}")
         out[key] = x
     return MappingProxyType(out)
 
@@ -484,14 +485,14 @@ def to_frd(obj, frequency=None, delay: str = "exact"):
     try:
         import control
     except ImportError:
-        raise ValueError("to_frd needs python-control: pip install 'pvhosting[bench]' "
+        raise PVHostingError("to_frd needs python-control: pip install 'pvhosting[bench]' "
                          "(or pip install control)") from None
     if isinstance(obj, Scan):
         f = obj.frequency if frequency is None else np.asarray(frequency, dtype=float)
         values = obj.at(f)
     else:
         if frequency is None:
-            raise ValueError("frequency [Hz] is required for a model")
+            raise PVHostingError("frequency [Hz] is required for a model")
         port = as_port(obj, delay=delay)
         f = np.asarray(frequency, dtype=float)
         values = port.response(1j * TWO_PI * f)

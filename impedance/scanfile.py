@@ -68,6 +68,7 @@ from .dataset import make_dataset
 from .parameters import check_real
 from .ports import FRAMES, KINDS
 from .scan import FREQUENCY_UNITS, OPERATING_POINT_FIELDS, RESPONSE_UNITS, Scan
+from .errors import PVHostingError
 
 __all__ = ["read_scan", "write_scan"]
 
@@ -148,13 +149,13 @@ def _parse_meta(raw: dict, where: str, style: str) -> dict:
         except (TypeError, ValueError):
             field = _NAMES[style][key]
             label = f"header field {field}" if style == "csv" else f"attribute {field}"
-            raise ValueError(f"{where}: {label} = {value!r} is not {expected}") from None
+            raise PVHostingError(f"{where}: {label} = {value!r} is not {expected}") from None
     return out
 
 
 def _unit_factor(unit: str, table: dict, variable: str, where: str):
     if unit not in table:
-        raise ValueError(f"{where}: {variable} has units {unit!r}; known: {', '.join(table)}")
+        raise PVHostingError(f"{where}: {variable} has units {unit!r}; known: {', '.join(table)}")
     return table[unit]
 
 
@@ -170,7 +171,7 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
         Replace an existing file; otherwise an existing file is an error.
     """
     if not isinstance(scan, Scan):
-        raise ValueError(f"scan must be a Scan, got {type(scan).__name__}")
+        raise PVHostingError(f"scan must be a Scan, got {type(scan).__name__}")
     path = Path(path)
     suffix = path.suffix.lower()
     poles = ";".join(repr(p) for p in scan.axis_poles)
@@ -189,11 +190,11 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
              "open_loop_rhp_poles": "unknown" if P is None else int(P), **op})
         return write_archive(ds, path, overwrite=overwrite)
     if suffix != ".csv":
-        raise ValueError(f"path {str(path)!r}: unknown scan format {suffix!r}; use .csv or .nc")
+        raise PVHostingError(f"path {str(path)!r}: unknown scan format {suffix!r}; use .csv or .nc")
     if path.exists() and not overwrite:
-        raise ValueError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+        raise PVHostingError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
     if not path.parent.is_dir():
-        raise ValueError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
+        raise PVHostingError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
     unit = _UNITS[scan.kind]
     letter = "Y" if scan.kind == "admittance" else "Z"
     names = [letter] if scan.frame == "siso" else [letter + n for n in _DQ_NAMES]
@@ -224,10 +225,10 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
 def _pick(name, given, found, where, convert=str):
     if given is None:
         if found is None:
-            raise ValueError(f"{where}: {name} not given and not in the file; pass {name}=...")
+            raise PVHostingError(f"{where}: {name} not given and not in the file; pass {name}=...")
         return convert(found)
     if found is not None and convert(found) != given:
-        raise ValueError(f"{where}: {name}={given!r} contradicts the file's {name} = {found!r}")
+        raise PVHostingError(f"{where}: {name}={given!r} contradicts the file's {name} = {found!r}")
     return given
 
 
@@ -255,18 +256,18 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
     """
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"scan file {str(path)!r} does not exist")
+        raise PVHostingError(f"scan file {str(path)!r} does not exist")
     suffix = path.suffix.lower()
     where = str(path)
     if suffix == ".nc":
         ds = open_archive(path, validate=False)
         if ds.attrs.get("pvhosting_kind") != "scan" or "response" not in ds:
-            raise ValueError(f"{path}: not a pvhosting scan archive (pvhosting_kind "
+            raise PVHostingError(f"{path}: not a pvhosting scan archive (pvhosting_kind "
                              f"{ds.attrs.get('pvhosting_kind')!r})")
         a = ds.attrs
         meta = _parse_meta({key: a.get(name) for key, name in _NAMES["nc"].items()}, where, "nc")
         if "units" not in ds["frequency"].attrs:
-            raise ValueError(f"{where}: variable 'frequency' has no units; expected one of "
+            raise PVHostingError(f"{where}: variable 'frequency' has no units; expected one of "
                              f"{', '.join(FREQUENCY_UNITS)}")
         f = ds["frequency"].values * _unit_factor(ds["frequency"].attrs["units"], FREQUENCY_UNITS,
                                                   "variable 'frequency'", where)
@@ -276,20 +277,20 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
             unit_kind, factor = _unit_factor(unit, RESPONSE_UNITS, "variable 'response_real' / "
                                              "'response_imag'", where)
             if meta["kind"] is not None and meta["kind"] != unit_kind:
-                raise ValueError(f"{where}: response units {unit!r} contradict kind = {meta['kind']}")
+                raise PVHostingError(f"{where}: response units {unit!r} contradict kind = {meta['kind']}")
             meta["kind"] = unit_kind
             values = values * factor
     elif suffix == ".csv":
         f, values, meta = _read_csv(path)
     else:
-        raise ValueError(f"{path}: unknown scan format {suffix!r}; use .csv or .nc")
+        raise PVHostingError(f"{path}: unknown scan format {suffix!r}; use .csv or .nc")
     where = str(path)
     kind = _pick("kind", kind, meta["kind"], where)
     entries = values.shape[1] if values.ndim == 2 else values[0].size
     if frame is None and meta["frame"] is None:
         frame = {1: "siso", 4: "dq"}.get(entries)
         if frame is None:
-            raise ValueError(f"{where}: frame not given and not in the file, and {entries} matrix "
+            raise PVHostingError(f"{where}: frame not given and not in the file, and {entries} matrix "
                              "entries fit neither siso (1) nor dq (4); pass frame=...")
     else:
         frame = _pick("frame", frame, meta["frame"], where)
@@ -306,13 +307,13 @@ def read_scan(path, kind: str | None = None, frame: str | None = None, f1: float
     if values.ndim == 2:                                      # CSV: (n, entries)
         want = 1 if frame == "siso" else 4
         if values.shape[1] != want:
-            raise ValueError(f"{where}: frame {frame!r} needs {want} matrix entries, the file "
+            raise PVHostingError(f"{where}: frame {frame!r} needs {want} matrix entries, the file "
                              f"has {values.shape[1]}")
         values = values[:, 0] if frame == "siso" else values.reshape(n, 2, 2)
     try:
         return Scan(f, values, kind, frame, f1, axis_poles, open_loop_rhp_poles, op or None)
     except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
+        raise PVHostingError(f"{where}: {exc}") from None
 
 
 def _read_csv(path: Path):
@@ -330,7 +331,7 @@ def _read_csv(path: Path):
             rows.append((lineno, line))
     meta = _parse_meta(meta, str(path), "csv")
     if not rows:
-        raise ValueError(f"{path}: no header row")
+        raise PVHostingError(f"{path}: no header row")
     (head_line, head), data = rows[0], rows[1:]
     header = next(csv.reader([head]))
     parsed = [_HEADER.match(h).groups() for h in header]
@@ -340,7 +341,7 @@ def _read_csv(path: Path):
     if fname.startswith("frequency_") and funit is None:
         fname, funit = "frequency", fname[len("frequency_"):]
     if fname != "frequency" or funit is None:
-        raise ValueError(f"{path}: line {head_line}: first column must be 'frequency_Hz' or "
+        raise PVHostingError(f"{path}: line {head_line}: first column must be 'frequency_Hz' or "
                          f"'frequency [Hz]' (or kHz, MHz), got {header[0]!r}")
     f_factor = _unit_factor(funit, FREQUENCY_UNITS, f"column {header[0]!r}", str(path))
     # group columns into entries: <name>_real,<name>_imag pairs or one complex column
@@ -349,39 +350,39 @@ def _read_csv(path: Path):
         if names[j].endswith("_real"):
             base = names[j][:-5]
             if j + 1 >= len(names) or names[j + 1] != base + "_imag":
-                raise ValueError(f"{path}: column {header[j]!r} needs a following '{base}_imag' column")
+                raise PVHostingError(f"{path}: column {header[j]!r} needs a following '{base}_imag' column")
             entries.append((j, j + 1))
             j += 2
         elif names[j].endswith("_imag"):
-            raise ValueError(f"{path}: column {header[j]!r} has no preceding '_real' column")
+            raise PVHostingError(f"{path}: column {header[j]!r} has no preceding '_real' column")
         else:
             entries.append((j,))
             j += 1
     if not entries:
-        raise ValueError(f"{path}: line {head_line}: no response columns after {header[0]!r}")
+        raise PVHostingError(f"{path}: line {head_line}: no response columns after {header[0]!r}")
     given_units = {u for u in units[1:] if u is not None}
     if len(given_units) > 1:
-        raise ValueError(f"{path}: response columns have different units {sorted(given_units)}")
+        raise PVHostingError(f"{path}: response columns have different units {sorted(given_units)}")
     factor = 1.0
     if given_units:
         u = given_units.pop()
         if u not in RESPONSE_UNITS:
             known = {k: ", ".join(u for u, (kind, _) in RESPONSE_UNITS.items() if kind == k)
                      for k in KINDS}
-            raise ValueError(f"{path}: unit [{u}] is neither an admittance unit ({known['admittance']}) "
+            raise PVHostingError(f"{path}: unit [{u}] is neither an admittance unit ({known['admittance']}) "
                              f"nor an impedance unit ({known['impedance']})")
         unit_kind, factor = RESPONSE_UNITS[u]
         if meta["kind"] is not None and unit_kind != meta["kind"]:
-            raise ValueError(f"{path}: unit [{u}] contradicts kind = {meta['kind']}")
+            raise PVHostingError(f"{path}: unit [{u}] contradicts kind = {meta['kind']}")
         meta["kind"] = unit_kind
     if not data:
-        raise ValueError(f"{path}: no data rows after the header")
+        raise PVHostingError(f"{path}: no data rows after the header")
     f = np.empty(len(data))
     values = np.empty((len(data), len(entries)), dtype=complex)
     for r, (lineno, line) in enumerate(data):
         cells = next(csv.reader([line]))
         if len(cells) != len(header):
-            raise ValueError(f"{path}: line {lineno}: {len(cells)} cells, the header has {len(header)}")
+            raise PVHostingError(f"{path}: line {lineno}: {len(cells)} cells, the header has {len(header)}")
         f[r] = _number(cells[0], float, path, lineno, header[0])
         for e, cols in enumerate(entries):
             if len(cols) == 2:
@@ -392,7 +393,7 @@ def _read_csv(path: Path):
     bad = np.flatnonzero(np.diff(f) <= 0)
     if bad.size:
         r = int(bad[0]) + 1
-        raise ValueError(f"{path}: line {data[r][0]}: frequency {float(f[r])!r} {funit} does not exceed "
+        raise PVHostingError(f"{path}: line {data[r][0]}: frequency {float(f[r])!r} {funit} does not exceed "
                          f"the previous {float(f[r - 1])!r} {funit} (frequencies must be strictly "
                          "increasing)")
     if f_factor != 1.0:
@@ -406,8 +407,8 @@ def _number(cell: str, convert, path, lineno, column):
     try:
         x = convert(cell.strip().replace(" ", ""))
     except ValueError:
-        raise ValueError(f"{path}: line {lineno}, column {column!r}: cannot read {cell!r} "
+        raise PVHostingError(f"{path}: line {lineno}, column {column!r}: cannot read {cell!r} "
                          "as a number") from None
     if not np.isfinite(x):
-        raise ValueError(f"{path}: line {lineno}, column {column!r}: {cell!r} is not finite")
+        raise PVHostingError(f"{path}: line {lineno}, column {column!r}: {cell!r} is not finite")
     return x

@@ -30,6 +30,7 @@ from .dataset import make_dataset
 from .parameters import Grid, check_grid, check_positive
 from .sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
                       sampling_period)
+from .errors import PVHostingError
 
 __all__ = ["simulate", "growth_rate", "rated_current", "MAX_STEPS"]
 
@@ -83,7 +84,7 @@ def growth_rate(time, deviation, floor: float | None = None) -> float:
     t = np.asarray(time, dtype=float)
     dev = np.atleast_2d(np.asarray(deviation, dtype=float))
     if t.ndim != 1 or dev.shape[-1] != t.size:
-        raise ValueError(f"time (shape {t.shape}) and deviation (shape {dev.shape}) must share "
+        raise PVHostingError(f"time (shape {t.shape}) and deviation (shape {dev.shape}) must share "
                          "their last dimension")
     e = np.max(np.abs(dev), axis=0)
     if e.size == 0 or not np.all(np.isfinite(e)) or e.max() == 0:
@@ -137,19 +138,19 @@ def _per_class(name, value, K, default, unit):
     if value is None:
         return np.asarray(default, dtype=float)
     if isinstance(value, (str, bytes)):
-        raise ValueError(f"{name} must be a number or one number per class [{unit}], got {value!r}")
+        raise PVHostingError(f"{name} must be a number or one number per class [{unit}], got {value!r}")
     if isinstance(value, Sequence) or isinstance(value, np.ndarray):
         arr = np.asarray(value, dtype=float)
         if arr.shape != (K,):
-            raise ValueError(f"{name} must be a number or {K} numbers (one per class) [{unit}], "
+            raise PVHostingError(f"{name} must be a number or {K} numbers (one per class) [{unit}], "
                              f"got shape {arr.shape}")
     else:
         try:
             arr = np.full(K, float(value))
         except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a number [{unit}], got {value!r}") from None
+            raise PVHostingError(f"{name} must be a number [{unit}], got {value!r}") from None
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite [{unit}], got {value!r}")
+        raise PVHostingError(f"{name} must be finite [{unit}], got {value!r}")
     return arr
 
 
@@ -220,19 +221,19 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     """
     classes = check_classes(population)
     if sum(n for _, n in classes) == 0:
-        raise ValueError("population is empty: at least one class needs a positive count")
+        raise PVHostingError("population is empty: at least one class needs a positive count")
     check_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     duration = check_positive("duration", duration, "s")
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        raise PVHostingError(f"max_steps must be a positive integer, got {max_steps!r}")
     steps = int(math.ceil(duration / Ts - 1e-9))
     if steps < 1:
-        raise ValueError(f"duration / Ts must be at least 1, got duration = {duration!r} s, "
+        raise PVHostingError(f"duration / Ts must be at least 1, got duration = {duration!r} s, "
                          f"Ts = {Ts!r} s")
     if steps > max_steps:
-        raise ValueError(f"duration / Ts = {steps} sampling periods exceeds max_steps = "
+        raise PVHostingError(f"duration / Ts = {steps} sampling periods exceeds max_steps = "
                          f"{max_steps}; shorten duration or raise max_steps")
     for inv, _ in classes:
         delay_split(inv.Td, Ts)

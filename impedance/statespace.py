@@ -84,6 +84,7 @@ import numpy as np
 
 from .delay import DELAY_MODELS, check_delay_model, pade_coefficients, pade_order
 from .parameters import Grid, Inverter, check_grid, check_positive
+from .errors import PVHostingError
 
 __all__ = ["StateSpace", "CountFamily", "pade_realization", "rational_delay_order",
            "inverter_statespace", "population_statespace", "count_family"]
@@ -110,7 +111,7 @@ def rational_delay_order(delay: str) -> int:
     """
     check_delay_model(delay)
     if delay == "exact":
-        raise ValueError("delay 'exact' has no finite state-space realization: the pole "
+        raise PVHostingError("delay 'exact' has no finite state-space realization: the pole "
                          "method needs a rational delay model, one of "
                          + ", ".join(_PADE_NAMES))
     return pade_order(delay)
@@ -255,9 +256,9 @@ class StateSpace:
             return np.asarray(self.counts, dtype=float)
         N = np.asarray(counts, dtype=float).reshape(-1)
         if N.shape != (len(self.counts),):
-            raise ValueError(f"counts must have {len(self.counts)} entries, got {N.shape[0]}")
+            raise PVHostingError(f"counts must have {len(self.counts)} entries, got {N.shape[0]}")
         if not np.all(np.isfinite(N)) or np.any(N < 0):
-            raise ValueError(f"counts must be finite and non-negative, got {N.tolist()}")
+            raise PVHostingError(f"counts must be finite and non-negative, got {N.tolist()}")
         return N
 
     def matrix(self, counts=None) -> np.ndarray:
@@ -388,7 +389,7 @@ class CountFamily:
         """Scaled system matrix for the varying count ``count``."""
         N = float(count)
         if not isfinite(N) or N < 0:
-            raise ValueError(f"count must be finite and non-negative, got {count!r}")
+            raise PVHostingError(f"count must be finite and non-negative, got {count!r}")
         A, b, h1, d1 = _with_feeders(self.A_fixed, self.b, self.h1[None, :], [self.d1], [self.row],
                                      [N], [self.feeder_ratio], [self.feeder_resistance])
         return A + np.outer(b, self.h0 + N * h1[0]) / (self.d0 + N * d1[0])
@@ -401,7 +402,7 @@ class CountFamily:
 
 def _check_inverter(inv, name="inverter") -> Inverter:
     if not isinstance(inv, Inverter):
-        raise ValueError(f"{name} must be an Inverter, got {type(inv).__name__}")
+        raise PVHostingError(f"{name} must be an Inverter, got {type(inv).__name__}")
     return inv
 
 
@@ -501,22 +502,22 @@ def _check_classes(population) -> tuple:
     try:
         items = tuple(population)
     except TypeError:
-        raise ValueError("population must be a sequence of (Inverter, count) pairs") from None
+        raise PVHostingError("population must be a sequence of (Inverter, count) pairs") from None
     if not items:
-        raise ValueError("population must hold at least one (Inverter, count) class")
+        raise PVHostingError("population must hold at least one (Inverter, count) class")
     out = []
     for i, item in enumerate(items):
         try:
             inv, count = item
         except (TypeError, ValueError):
-            raise ValueError(f"population[{i}] must be an (Inverter, count) pair, got {item!r}") from None
+            raise PVHostingError(f"population[{i}] must be an (Inverter, count) pair, got {item!r}") from None
         _check_inverter(inv, f"population[{i}][0]")
         try:
             N = float(count)
         except (TypeError, ValueError):
-            raise ValueError(f"population[{i}] count must be a number, got {count!r}") from None
+            raise PVHostingError(f"population[{i}] count must be a number, got {count!r}") from None
         if not isfinite(N) or N < 0:
-            raise ValueError(f"population[{i}] count must be finite and non-negative, got {count!r}")
+            raise PVHostingError(f"population[{i}] count must be finite and non-negative, got {count!r}")
         out.append((inv, N))
     return tuple(out)
 
@@ -526,15 +527,15 @@ def _check_feeders(feeders, h: int) -> list:
     if feeders is None:
         return [None] * h
     if isinstance(feeders, (str, bytes, Grid)):
-        raise ValueError(f"feeders must be a sequence of Grid or None, one per class, "
+        raise PVHostingError(f"feeders must be a sequence of Grid or None, one per class, "
                          f"got {type(feeders).__name__}")
     try:
         fd = list(feeders)
     except TypeError:
-        raise ValueError(f"feeders must be a sequence of Grid or None, one per class, "
+        raise PVHostingError(f"feeders must be a sequence of Grid or None, one per class, "
                          f"got {type(feeders).__name__}") from None
     if len(fd) != h:
-        raise ValueError(f"feeders must give one Grid or None per class ({h}), got {len(fd)}")
+        raise PVHostingError(f"feeders must give one Grid or None per class ({h}), got {len(fd)}")
     for i, f in enumerate(fd):
         if f is not None:
             check_grid(f, name=f"feeders[{i}]")
@@ -653,7 +654,7 @@ def count_family(population, grid: Grid, delay: str = "pade2", index: int = -1,
     ss = population_statespace(population, grid, delay, omega_ref, feeders)
     h = len(ss.counts)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not -h <= index < h:
-        raise ValueError(f"index must be an integer in [{-h}, {h - 1}], got {index!r}")
+        raise PVHostingError(f"index must be an integer in [{-h}, {h - 1}], got {index!r}")
     k = int(index) % h
     N = np.array(ss.counts)
     N[k] = 0.0

@@ -13,6 +13,7 @@ from .inverter import _FIELDS as _NORTON_FIELDS
 from .inverter import Norton, _norton_arrays, grid_impedance
 from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, Grid, Inverter, _INVERTER_FIELDS,
                          check_grid, check_range)
+from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
 
@@ -36,10 +37,10 @@ def frequency_grid(f_min: float, f_max: float, points: int) -> np.ndarray:
     f_min = check_range("f_min", f_min, "Hz", FREQUENCY_MAX, low_open=True)
     f_max = check_range("f_max", f_max, "Hz", FREQUENCY_MAX, low_open=True)
     if not f_max > f_min:
-        raise ValueError(f"f_max must exceed f_min [Hz], got f_min={f_min!r}, f_max={f_max!r}")
+        raise PVHostingError(f"f_max must exceed f_min [Hz], got f_min={f_min!r}, f_max={f_max!r}")
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)) \
             or not 2 <= points <= FREQUENCY_POINTS_MAX:
-        raise ValueError(f"points must be an integer in [2, {FREQUENCY_POINTS_MAX}], got {points!r}")
+        raise PVHostingError(f"points must be an integer in [2, {FREQUENCY_POINTS_MAX}], got {points!r}")
     return np.geomspace(f_min, f_max, int(points))
 
 
@@ -49,17 +50,17 @@ def check_frequency(frequency) -> np.ndarray:
     (1e7) points in ``(0, FREQUENCY_MAX]`` (1e8 Hz) [Hz]."""
     n = np.size(frequency) if isinstance(frequency, np.ndarray) else None
     if n is not None and n > FREQUENCY_POINTS_MAX:        # refuse before copying
-        raise ValueError(f"frequency must have at most {FREQUENCY_POINTS_MAX} points, got {n}")
+        raise PVHostingError(f"frequency must have at most {FREQUENCY_POINTS_MAX} points, got {n}")
     f = np.asarray(frequency, dtype=float)
     if f.ndim != 1 or f.size == 0:
-        raise ValueError(f"frequency must be a non-empty 1-D array [Hz], got shape {f.shape}")
+        raise PVHostingError(f"frequency must be a non-empty 1-D array [Hz], got shape {f.shape}")
     if f.size > FREQUENCY_POINTS_MAX:
-        raise ValueError(f"frequency must have at most {FREQUENCY_POINTS_MAX} points, got {f.size}")
+        raise PVHostingError(f"frequency must have at most {FREQUENCY_POINTS_MAX} points, got {f.size}")
     if not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(f > FREQUENCY_MAX):
-        raise ValueError(f"frequency must be finite, in (0, {FREQUENCY_MAX:g}] [Hz]; got values "
+        raise PVHostingError(f"frequency must be finite, in (0, {FREQUENCY_MAX:g}] [Hz]; got values "
                          f"from {np.nanmin(f):g} to {np.nanmax(f):g}")
     if np.any(np.diff(f) <= 0):
-        raise ValueError("frequency must be strictly increasing [Hz]")
+        raise PVHostingError("frequency must be strictly increasing [Hz]")
     return f
 
 
@@ -115,14 +116,14 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     check_delay_model(delay)
     f = check_frequency(frequency)
     if not isinstance(inverters, Mapping) or len(inverters) == 0:
-        raise ValueError("inverters must be a non-empty mapping of labels to Inverter")
+        raise PVHostingError("inverters must be a non-empty mapping of labels to Inverter")
     for label, inv in inverters.items():
         if not isinstance(inv, Inverter):
-            raise ValueError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
+            raise PVHostingError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
     check_grid(grid)
     labels = [str(k) for k in inverters]
     if len(set(labels)) != len(labels):
-        raise ValueError("inverter labels must be unique")
+        raise PVHostingError("inverter labels must be unique")
     s = 2j * np.pi * f
     stack = _norton_stack(list(inverters.values()), s, delay)._asdict()
     dims = ("inverter", "frequency")

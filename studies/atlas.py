@@ -18,6 +18,7 @@ from impedance.dataset import make_dataset
 from impedance.sweep import frequency_grid
 
 from . import figures
+from impedance.errors import PVHostingError
 
 __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_loads",
            "atlas_responses", "hosting_data", "reproduction_figures", "register"]
@@ -74,7 +75,7 @@ def common_band(classes, grid):
         return None
     lo, hi = max(b[0] for b in bands), min(b[1] for b in bands)
     if lo >= hi:
-        raise ValueError("the scans do not overlap: bands " + ", ".join(
+        raise PVHostingError("the scans do not overlap: bands " + ", ".join(
             f"{a:.6g}..{b:.6g} Hz" for a, b in bands) + "; an atlas needs one common band")
     return float(lo), float(hi)
 
@@ -110,11 +111,11 @@ def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 400
         if port.frame == "siso":
             return port
         if not hasattr(port, "to_frame"):
-            raise ValueError(f"{what} is a dq model: the atlas draws siso responses")
+            raise PVHostingError(f"{what} is a dq model: the atlas draws siso responses")
         try:
             return port.to_frame("siso")
         except ValueError as exc:
-            raise ValueError(f"{what}: the atlas draws siso responses; {exc}") from None
+            raise PVHostingError(f"{what}: the atlas draws siso responses; {exc}") from None
 
     def response(port):
         out = np.full(f.size, np.nan + 0j)

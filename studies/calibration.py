@@ -27,6 +27,7 @@ from criteria.batch import BoundaryProblem, solve_boundaries
 from criteria.dq import has_pll
 from criteria.population import COUNT_MAX, N_MAX_DEFAULT
 from impedance import Grid
+from impedance.errors import PVHostingError
 
 __all__ = ["Calibration", "calibrate_grid", "boundary_pair"]
 
@@ -145,7 +146,7 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
         Passed to :func:`criteria.critical_counts` (``Ts`` for ``"sampled"``).
     """
     if not problems:
-        raise ValueError("calibrate_grid needs at least one problem")
+        raise PVHostingError("calibrate_grid needs at least one problem")
     labels = tuple(p.label for p in problems)
     lo, hi = np.log(L_range[0]), np.log(L_range[1])
 

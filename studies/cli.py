@@ -617,6 +617,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _own_error(exc) -> bool:
+    """True for the toolkit's own input errors (imported only once one is raised,
+    so that ``--help`` stays light)."""
+    from impedance.errors import PVHostingError
+    return isinstance(exc, PVHostingError)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -624,7 +631,9 @@ def main(argv=None) -> int:
         args.delay = "pade2" if getattr(args, "method", "") == "poles" else "exact"
     try:
         return args.func(args) or 0
-    except (ValueError, UsageError, OSError) as exc:
+    except (UsageError, OSError, ValueError) as exc:
+        if isinstance(exc, ValueError) and not _own_error(exc):
+            raise                      # a bug, not bad input: keep its traceback
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"pvhosting {args.command}: error: {msg}", file=sys.stderr)
         return 2

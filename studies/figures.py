@@ -38,6 +38,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from .render import decimate_lines
+from impedance.errors import PVHostingError
 
 __all__ = ["delay_color", "plot_delay_locus", "plot_root_locus", "plot_bode_atlas",
            "plot_nyquist_atlas", "plot_hosting_chart", "plot_waveforms", "DPI"]
@@ -75,7 +76,7 @@ def delay_color(Td: float):
     """
     us = float(Td) * 1e6
     if not math.isfinite(us):
-        raise ValueError(f"Td must be a finite delay [s], got {Td!r}")
+        raise PVHostingError(f"Td must be a finite delay [s], got {Td!r}")
     for key, color in _DELAY_COLORS.items():
         if abs(us - key) < 1e-6:
             return color
@@ -103,7 +104,7 @@ def _figure(fig, figsize):
     if fig is None:
         return plt.figure(figsize=figsize), True
     if not isinstance(fig, Figure):
-        raise ValueError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
+        raise PVHostingError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
     return fig, False
 
 
@@ -149,7 +150,7 @@ def _finish(fig, path, own: bool = False, decimate: bool = True):
     if path is not None:
         path = Path(path)
         if path.suffix.lower() != ".png":
-            raise ValueError(f"path must name a .png file, got {str(path)!r}")
+            raise PVHostingError(f"path must name a .png file, got {str(path)!r}")
         fig.savefig(path, dpi=DPI)
     return fig
 
@@ -177,7 +178,7 @@ def _complex_2d(name, values, n):
     if a.ndim == 1:
         a = a[:, None]
     if a.ndim != 2 or a.shape[0] != n:
-        raise ValueError(f"{name} must be a complex array of shape ({n}, m) [rad/s], "
+        raise PVHostingError(f"{name} must be a complex array of shape ({n}, m) [rad/s], "
                          f"got shape {np.shape(values)}")
     return a
 
@@ -185,7 +186,7 @@ def _complex_2d(name, values, n):
 def _real_1d(name, values, unit):
     a = np.asarray(values, dtype=float)
     if a.ndim != 1 or a.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D array [{unit}], got shape {a.shape}")
+        raise PVHostingError(f"{name} must be a non-empty 1-D array [{unit}], got shape {a.shape}")
     return a
 
 
@@ -502,15 +503,15 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
     if band is not None:
         band = tuple(float(x) for x in band)
         if len(band) != 2 or not (0 < band[0] < band[1]) or not math.isfinite(band[1]):
-            raise ValueError(f"band must be (f_min, f_max) [Hz] with 0 < f_min < f_max, got {band!r}")
+            raise PVHostingError(f"band must be (f_min, f_max) [Hz] with 0 < f_min < f_max, got {band!r}")
     for name in ("Y_pv", "Z_grid"):
         if name not in sweep_ds:
-            raise ValueError(f"sweep_ds must hold {name!r} (an impedance.sweep Dataset)")
+            raise PVHostingError(f"sweep_ds must hold {name!r} (an impedance.sweep Dataset)")
     f = np.asarray(sweep_ds["frequency"].values, dtype=float)
     loads = list(boundary_loads or [])
     for k, load in enumerate(loads):
         if "Z_load" not in load or np.shape(load["Z_load"]) != f.shape:
-            raise ValueError(f"boundary_loads[{k}]['Z_load'] must be a complex array of shape "
+            raise PVHostingError(f"boundary_loads[{k}]['Z_load'] must be a complex array of shape "
                              f"{f.shape} (on sweep_ds.frequency) [Ohm]")
     fig, own = _figure(fig, (11.5, 10.5 if loads else 6.5))
     axes = fig.subplots(4 if loads else 2, 1, sharex=True,
@@ -791,9 +792,9 @@ def plot_nyquist_atlas(entries, title: str = "Minor-loop gain L = Z_g · Σ N_k 
     """
     entries = list(entries)
     if not entries:
-        raise ValueError("entries must hold at least one (label, verdict) pair")
+        raise PVHostingError("entries must hold at least one (label, verdict) pair")
     if isinstance(ncols, bool) or not isinstance(ncols, int) or ncols < 1:
-        raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
+        raise PVHostingError(f"ncols must be a positive integer, got {ncols!r}")
     ncols = min(ncols, len(entries))
     nrows = math.ceil(len(entries) / ncols)
     side, gap_x, left, right = 4.3, 3.75, 0.85, 0.3     # gap_x holds the detail inset
@@ -925,10 +926,10 @@ def plot_hosting_chart(Td, lower, upper, rating: float = 500e3, paper=None,
     lo = _real_1d("lower", lower, "-")
     hi = _real_1d("upper", upper, "-")
     if lo.shape != Td.shape or hi.shape != Td.shape:
-        raise ValueError(f"lower and upper must have the shape of Td {Td.shape}, "
+        raise PVHostingError(f"lower and upper must have the shape of Td {Td.shape}, "
                          f"got {lo.shape} and {hi.shape}")
     if not (isinstance(rating, (int, float)) and math.isfinite(rating) and rating > 0):
-        raise ValueError(f"rating must be positive [W], got {rating!r}")
+        raise PVHostingError(f"rating must be positive [W], got {rating!r}")
     fig, ax, own = _axes(ax, (8, 6.6))
     if own:
         _margins(fig, left=0.85, right=0.9, bottom=1.3, top=0.45)
@@ -1005,13 +1006,13 @@ def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variabl
     matplotlib.figure.Figure
     """
     if variable not in ds or "time" not in ds.coords:
-        raise ValueError(f"ds must hold {variable!r} over the coordinate 'time' [s]")
+        raise PVHostingError(f"ds must hold {variable!r} over the coordinate 'time' [s]")
     da = ds[variable]
     if da.ndim == 1:
         da = da.expand_dims("class")
     dim = [d for d in da.dims if d != "time"]
     if len(dim) != 1:
-        raise ValueError(f"{variable} must have dims (class, time), got {da.dims}")
+        raise PVHostingError(f"{variable} must have dims (class, time), got {da.dims}")
     dim = dim[0]
     da = da.transpose(dim, "time")
     t_ms = np.asarray(ds["time"].values, dtype=float) * 1e3

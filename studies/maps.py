@@ -13,6 +13,7 @@ import time
 from decimal import Decimal
 
 import numpy as np
+from impedance.errors import PVHostingError
 
 __all__ = ["parse_axis", "parse_spread", "register", "paper_points", "capacity_summary"]
 
@@ -28,14 +29,14 @@ PROGRESS_AFTER = 5_000
 def _value(text: str, unit: str | None, what: str) -> float:
     m = _VALUE.match(text)
     if not m or (m.group(2) and not m.group(3)):
-        raise ValueError(f"{what}: {text!r} is not a number"
+        raise PVHostingError(f"{what}: {text!r} is not a number"
                          + (f" with a unit of {unit}" if unit else ""))
     if m.group(3) and m.group(3) != unit:
-        raise ValueError(f"{what}: {text!r} has unit {m.group(3)}, expected "
+        raise PVHostingError(f"{what}: {text!r} has unit {m.group(3)}, expected "
                          + (unit or "no unit"))
     v = float(Decimal(m.group(1)).scaleb(_PREFIX[m.group(2)]))
     if not math.isfinite(v):
-        raise ValueError(f"{what}: {text!r} is not finite")
+        raise PVHostingError(f"{what}: {text!r} is not finite")
     return v
 
 
@@ -48,23 +49,23 @@ def parse_axis(spec: str):
     name, eq, rest = spec.partition("=")
     name = name.strip()
     if not eq or not name:
-        raise ValueError(f"--axis {spec!r}: write NAME=START:STOP:COUNT, e.g. Td=50us:85us:71")
+        raise PVHostingError(f"--axis {spec!r}: write NAME=START:STOP:COUNT, e.g. Td=50us:85us:71")
     parts = rest.split(":")
     unit = _unit(name)
     what = f"--axis {name}"
     if len(parts) == 1:
         return name, np.array([_value(parts[0], unit, what)])
     if len(parts) != 3:
-        raise ValueError(f"--axis {spec!r}: write NAME=START:STOP:COUNT or NAME=VALUE")
+        raise PVHostingError(f"--axis {spec!r}: write NAME=START:STOP:COUNT or NAME=VALUE")
     lo, hi = _value(parts[0], unit, what), _value(parts[1], unit, what)
     try:
         n = int(parts[2])
     except ValueError:
-        raise ValueError(f"{what}: COUNT {parts[2]!r} must be a whole number") from None
+        raise PVHostingError(f"{what}: COUNT {parts[2]!r} must be a whole number") from None
     if not 1 <= n <= 100_000:
-        raise ValueError(f"{what}: COUNT must be in [1, 100000], got {n}")
+        raise PVHostingError(f"{what}: COUNT must be in [1, 100000], got {n}")
     if n > 1 and not hi > lo:
-        raise ValueError(f"{what}: STOP must exceed START, got {parts[0]} : {parts[1]}")
+        raise PVHostingError(f"{what}: STOP must exceed START, got {parts[0]} : {parts[1]}")
     return name, np.linspace(lo, hi, n)
 
 
@@ -73,15 +74,15 @@ def parse_spread(spec: str):
     name, eq, rest = spec.partition("=")
     name, rest = name.strip(), rest.strip()
     if not eq or not name or not rest:
-        raise ValueError(f"--spread {spec!r}: write FIELD=10% or FIELD=2us")
+        raise PVHostingError(f"--spread {spec!r}: write FIELD=10% or FIELD=2us")
     if rest.endswith("%"):
         v = _value(rest[:-1], None, f"--spread {name}") / 100
         if not 0 <= v < 1:
-            raise ValueError(f"--spread {name}: a relative spread must be in [0, 100) %, got {rest}")
+            raise PVHostingError(f"--spread {name}: a relative spread must be in [0, 100) %, got {rest}")
         return name, v
     v = _value(rest, _unit(name), f"--spread {name}")
     if v < 0:
-        raise ValueError(f"--spread {name}: the half-width must be >= 0, got {rest}")
+        raise PVHostingError(f"--spread {name}: the half-width must be >= 0, got {rest}")
     return name, ("uniform", v)
 
 
@@ -132,24 +133,24 @@ def _cmd_map(args, plant_loader):
     for spec in args.axis:
         name, values = parse_axis(spec)
         if name in axes:
-            raise ValueError(f"--axis {name} given twice")
+            raise PVHostingError(f"--axis {name} given twice")
         axes[name] = values
     if len(axes) > 2:
-        raise ValueError(f"at most two --axis (a map has two dimensions), got {len(axes)}")
+        raise PVHostingError(f"at most two --axis (a map has two dimensions), got {len(axes)}")
     spread = dict(parse_spread(s) for s in args.spread)
     if spread and args.samples is None:
-        raise ValueError("--spread needs --samples N")
+        raise PVHostingError("--spread needs --samples N")
     rating = None if args.rating is None else _value(args.rating, "W", "--rating")
     if rating is not None and not rating > 0:
-        raise ValueError(f"--rating must be positive, got {args.rating!r}")
+        raise PVHostingError(f"--rating must be positive, got {args.rating!r}")
     args.n_max = search_limit(args.n_max)
     if args.scheduler is not None and args.scheduler != "processes" \
             and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", args.scheduler):
-        raise ValueError(f"--scheduler must be 'processes' or an address like "
+        raise PVHostingError(f"--scheduler must be 'processes' or an address like "
                          f"tcp://host:8786, got {args.scheduler!r}")
     cells = int(np.prod([v.size for v in axes.values()])) * (1 + (args.samples or 0))
     if cells > MAX_CELLS:
-        raise ValueError(f"the map has {cells} problems (axes x (samples + 1)); at most "
+        raise PVHostingError(f"the map has {cells} problems (axes x (samples + 1)); at most "
                          f"{MAX_CELLS} in one run")
     out = prepare_output(args.output, args.overwrite)
     _, inverter, grid = plant_loader(args)

@@ -7,6 +7,7 @@ import json
 from criteria.margins import margins
 
 from .specs import UNDECIDED_STATUS
+from impedance.errors import PVHostingError
 
 __all__ = ["register"]
 
@@ -28,7 +29,7 @@ def _cmd_margins(args, plant_loader):
         population.append(parse_class(args.add, inverter))
     population += [parse_scan_class(t, "--scan") for t in args.scan]
     if not population:
-        raise ValueError("no class given: use --base, --add or --scan")
+        raise PVHostingError("no class given: use --base, --add or --scan")
     if args.grid_scan:
         grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
     m = margins(population, grid)

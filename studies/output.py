@@ -34,6 +34,7 @@ import shutil
 import signal
 import threading
 from pathlib import Path
+from impedance.errors import PVHostingError
 
 __all__ = ["MANIFEST", "CLAIM", "prepare_output", "staged_output", "check_output_file",
            "atomic_file"]
@@ -55,9 +56,9 @@ def _show(path) -> str:
 
 def _writable_dir(d: Path, what: str, user: Path) -> None:
     if not d.is_dir():
-        raise ValueError(f"{what} {_show(user)}: directory {_show(d)} does not exist")
+        raise PVHostingError(f"{what} {_show(user)}: directory {_show(d)} does not exist")
     if not os.access(d, os.W_OK | os.X_OK):
-        raise ValueError(f"{what} {_show(user)}: directory {_show(d)} is not writable")
+        raise PVHostingError(f"{what} {_show(user)}: directory {_show(d)} is not writable")
 
 
 def _read_manifest(out: Path) -> list[str] | None:
@@ -99,7 +100,7 @@ def _foreign(out: Path, ours: set[str]) -> list[str]:
 
 def _refuse_foreign(user: Path, foreign: list[str]) -> None:
     shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
-    raise ValueError(f"output {_show(user)} holds files pvhosting did not write ({shown}); "
+    raise PVHostingError(f"output {_show(user)} holds files pvhosting did not write ({shown}); "
                      "move them or choose another --output")
 
 
@@ -115,24 +116,24 @@ def prepare_output(path, overwrite: bool = False) -> Path:
     user = Path(path)
     out = user.resolve() if user.is_symlink() else user
     if user.is_symlink() and not out.exists():
-        raise ValueError(f"output {_show(user)} is a symlink to {_show(out)}, which does not exist")
+        raise PVHostingError(f"output {_show(user)} is a symlink to {_show(out)}, which does not exist")
     if not out.exists():
         _writable_dir(out.absolute().parent, "output", user)
         return user
     if not out.is_dir():
-        raise ValueError(f"output {_show(user)} exists and is not a directory")
+        raise PVHostingError(f"output {_show(user)} exists and is not a directory")
     _writable_dir(out, "output", user)
     if not any(e for e in out.iterdir() if not e.name.startswith(_STAGING) and e.name != CLAIM):
         return user
     ours = _read_manifest(out)
     if ours is None:
-        raise ValueError(f"output {_show(user)} is a non-empty directory not written by "
+        raise PVHostingError(f"output {_show(user)} is a non-empty directory not written by "
                          "pvhosting (no manifest); choose another --output")
     foreign = _foreign(out, set(ours))
     if foreign:
         _refuse_foreign(user, foreign)
     if not overwrite:
-        raise ValueError(f"output {_show(user)} holds an earlier pvhosting output; pass "
+        raise PVHostingError(f"output {_show(user)} holds an earlier pvhosting output; pass "
                          "--overwrite to replace it")
     return user
 
@@ -219,7 +220,7 @@ def _claimed(out: Path, user: Path):
                 path.unlink(missing_ok=True)            # stale: its run no longer exists
                 continue
             who = f" (process {owner})" if owner is not None else ""
-            raise ValueError(f"output {_show(user)}: another pvhosting run{who} is writing there; "
+            raise PVHostingError(f"output {_show(user)}: another pvhosting run{who} is writing there; "
                              "nothing was written, run again when it has finished") from None
     try:
         os.write(fd, f"{os.getpid()}\n".encode())
@@ -264,12 +265,12 @@ def staged_output(out, writer: str, overwrite: bool = False):
         if created:
             with contextlib.suppress(OSError):
                 real.rmdir()
-        raise ValueError(f"output {_show(user)} cannot be created ({exc.strerror})") from None
+        raise PVHostingError(f"output {_show(user)} cannot be created ({exc.strerror})") from None
     try:
         yield stage
         with _claimed(real, user):
             if not overwrite and _manifest_text(real) != before:
-                raise ValueError(f"output {_show(user)}: another pvhosting run has written there "
+                raise PVHostingError(f"output {_show(user)}: another pvhosting run has written there "
                                  "since this one started; its files are kept and nothing was "
                                  "written (pass --overwrite to replace them)")
             _commit(stage, real, user, writer, _read_manifest(real) or [])
@@ -279,7 +280,7 @@ def staged_output(out, writer: str, overwrite: bool = False):
             with contextlib.suppress(OSError):
                 real.rmdir()                    # only if still empty
         if isinstance(exc, OSError):
-            raise ValueError(f"output {_show(user)}: writing failed "
+            raise PVHostingError(f"output {_show(user)}: writing failed "
                              f"({exc.strerror or type(exc).__name__})") from None
         raise
 
@@ -292,11 +293,11 @@ def check_output_file(path, overwrite: bool = False, what: str = "output") -> Pa
     user = Path(path)
     target = user.resolve() if user.is_symlink() else user
     if target.is_dir():
-        raise ValueError(f"{what} {_show(user)} is a directory; name a file")
+        raise PVHostingError(f"{what} {_show(user)} is a directory; name a file")
     if target.exists() and not overwrite:
-        raise ValueError(f"{what} {_show(user)} exists; pass --overwrite to replace it")
+        raise PVHostingError(f"{what} {_show(user)} exists; pass --overwrite to replace it")
     if target.exists() and not os.access(target, os.W_OK):
-        raise ValueError(f"{what} {_show(user)} is not writable")
+        raise PVHostingError(f"{what} {_show(user)} is not writable")
     _writable_dir(target.absolute().parent, what, user)
     return target
 
@@ -311,14 +312,14 @@ def atomic_file(path, overwrite: bool = False, what: str = "output"):
     try:
         yield tmp
         if not tmp.exists():
-            raise ValueError(f"{what} {_show(user)}: nothing was written")
+            raise PVHostingError(f"{what} {_show(user)}: nothing was written")
         tmp.chmod(0o666 & ~_umask())
         if not overwrite and target.exists():
-            raise ValueError(f"{what} {_show(user)} appeared meanwhile; pass --overwrite "
+            raise PVHostingError(f"{what} {_show(user)} appeared meanwhile; pass --overwrite "
                              "to replace it")
         os.replace(tmp, target)
     except OSError as exc:
-        raise ValueError(f"{what} {_show(user)}: writing failed "
+        raise PVHostingError(f"{what} {_show(user)}: writing failed "
                          f"({exc.strerror or type(exc).__name__})") from None
     finally:
         tmp.unlink(missing_ok=True)

@@ -24,6 +24,7 @@ import os
 import sys
 
 import numpy as np
+from impedance.errors import PVHostingError
 
 __all__ = ["decimate", "default_jobs", "Renderer", "FigureError", "use_agg"]
 
@@ -68,12 +69,12 @@ def decimate(xy, tolerance: float) -> np.ndarray:
     """
     p = np.asarray(xy, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2:
-        raise ValueError(f"xy must have shape (n, 2), got {p.shape}")
+        raise PVHostingError(f"xy must have shape (n, 2), got {p.shape}")
     if not np.all(np.isfinite(p)):
-        raise ValueError("xy must be finite (split a curve at its gaps first)")
+        raise PVHostingError("xy must be finite (split a curve at its gaps first)")
     tol = float(tolerance)
     if not tol >= 0:
-        raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+        raise PVHostingError(f"tolerance must be >= 0, got {tolerance!r}")
     n = p.shape[0]
     if n <= 2:
         return np.arange(n)
@@ -204,7 +205,7 @@ class Renderer:
         if jobs is None:
             jobs = default_jobs()
         if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-            raise ValueError(f"jobs must be a whole number >= 1, got {jobs!r}")
+            raise PVHostingError(f"jobs must be a whole number >= 1, got {jobs!r}")
         self.jobs = jobs
         self._pool = None
         self._pending = []

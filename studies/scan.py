@@ -37,6 +37,7 @@ from scipy.linalg import expm
 from criteria.nyquist import alone_verdict
 from impedance import Grid, Inverter, Scan
 from impedance.circuit_sim import CircuitMap
+from impedance.errors import PVHostingError
 
 __all__ = ["time_domain_scan", "register"]
 
@@ -100,23 +101,23 @@ def time_domain_scan(inverter: Inverter, frequency, Ts: float | None = None,
     """
     from impedance.sampled import sampling_period
     if not isinstance(inverter, Inverter):
-        raise ValueError(f"inverter must be an Inverter, got {type(inverter).__name__}")
+        raise PVHostingError(f"inverter must be an Inverter, got {type(inverter).__name__}")
     Ts = sampling_period(Ts)
     f = np.asarray(frequency, dtype=float)
     if f.ndim != 1 or f.size < 2 or not np.all(np.isfinite(f)) or np.any(f <= 0) \
             or np.any(f >= 0.5 / Ts) or np.any(np.diff(f) <= 0):
-        raise ValueError(f"frequency must be an increasing 1-D array of at least 2 frequencies "
+        raise PVHostingError(f"frequency must be an increasing 1-D array of at least 2 frequencies "
                          f"in (0, f_s/2 = {0.5 / Ts:g}) [Hz]")
     if not (isinstance(periods_log2, int) and 1 <= periods_log2 <= 24):
-        raise ValueError(f"periods_log2 must be a whole number in [1, 24], got {periods_log2!r}")
+        raise PVHostingError(f"periods_log2 must be a whole number in [1, 24], got {periods_log2!r}")
     if not (isinstance(substeps, int) and substeps >= 2 and substeps % 2 == 0):
-        raise ValueError(f"substeps must be an even whole number >= 2, got {substeps!r}")
+        raise PVHostingError(f"substeps must be an even whole number >= 2, got {substeps!r}")
     cm = CircuitMap([(inverter, 1.0)], Grid(L=0.0), Ts)     # stiff bus: u_bus = 0 in A
     growing = _growing_modes(cm, inverter, Ts)
     if growing.size:
         fastest = growing[np.argmax(np.abs(growing))]
         f_mode = abs(np.angle(fastest)) / (TWO_PI * Ts)
-        raise ValueError(f"the {inverter.Td * 1e6:g} us inverter is unstable alone on a stiff bus "
+        raise PVHostingError(f"the {inverter.Td * 1e6:g} us inverter is unstable alone on a stiff bus "
                          f"(its sampled loop has {growing.size} growing modes, the fastest near "
                          f"{f_mode:.4g} Hz, growing at {np.log(abs(fastest)) / Ts:.3g} 1/s): a "
                          "time-domain scan never reaches a steady state; scan its model instead, "
@@ -206,10 +207,10 @@ def _cmd_scan(args, plant_loader):
     from .output import check_output_file
     from .specs import in_range, parse_class
     if not str(args.output).endswith((".csv", ".nc")):
-        raise ValueError(f"--output {args.output!r} must end in .csv or .nc")
+        raise PVHostingError(f"--output {args.output!r} must end in .csv or .nc")
     in_range("--points", args.points, "points")
     if args.points > 100_000:
-        raise ValueError(f"--points must be at most 100000 for a scan, got {args.points}")
+        raise PVHostingError(f"--points must be at most 100000 for a scan, got {args.points}")
     plant, inverter, _ = plant_loader(args)
     Ts = 1.0 / plant["f_s"]
     f_max = args.f_max
@@ -218,12 +219,12 @@ def _cmd_scan(args, plant_loader):
     in_range("--f-min", args.f_min, "frequency")
     in_range("--f-max", f_max, "frequency")
     if not args.f_min < f_max:
-        raise ValueError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({f_max:g} Hz)")
+        raise PVHostingError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({f_max:g} Hz)")
     if args.source == "simulation":
         if args.frame != "siso":
-            raise ValueError("--frame dq needs --source model (the simulator scans the siso frame)")
+            raise PVHostingError("--frame dq needs --source model (the simulator scans the siso frame)")
         if f_max >= 0.5 / Ts:
-            raise ValueError(f"--f-max must be below f_s/2 = {0.5 / Ts:g} Hz for a simulation "
+            raise PVHostingError(f"--f-max must be below f_s/2 = {0.5 / Ts:g} Hz for a simulation "
                              f"scan, got {f_max:g}")
     check_output_file(args.output, args.overwrite)
     inv = parse_class(args.add, inverter, count_required=False)

@@ -11,6 +11,7 @@ from criteria import is_stable
 from impedance import write_archive
 from impedance.simulation import growth_rate, simulate
 from impedance.circuit_sim import circuit_run
+from impedance.errors import PVHostingError
 
 __all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "MAP_TOLERANCE",
            "register"]
@@ -180,7 +181,7 @@ def _parse_pop(text, inverter):
     from .specs import parse_population
     pop = parse_population(text, inverter)
     if not pop:
-        raise ValueError("--population is empty; write DELAY:COUNT;..., e.g. 75us:100")
+        raise PVHostingError("--population is empty; write DELAY:COUNT;..., e.g. 75us:100")
     return pop
 
 
@@ -212,7 +213,7 @@ def _cmd_simulate(args, plant_loader):
     if args.plot:
         check_output_file(args.plot, args.overwrite, "plot")
         if args.plot.rsplit(".", 1)[-1].lower() not in ("png", "pdf", "svg"):
-            raise ValueError(f"plot {args.plot!r}: name a .png, .pdf or .svg file")
+            raise PVHostingError(f"plot {args.plot!r}: name a .png, .pdf or .svg file")
     plant, inverter, grid = plant_loader(args)
     Ts = 1.0 / (args.fs or plant["f_s"])
     pop = _parse_pop(args.population, inverter)

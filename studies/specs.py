@@ -15,6 +15,7 @@ from decimal import Decimal
 
 from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_MAX, TD_MAX
+from impedance.errors import PVHostingError
 
 __all__ = ["parse_delay", "parse_class", "parse_population", "format_population",
            "parse_feeders", "feeders_for", "in_range", "strict_json", "LIMITS", "read_scan_file",
@@ -63,7 +64,7 @@ def in_range(name: str, value, kind: str, label: str | None = None):
         and (value >= lo if closed else value > lo) and value <= hi
     if not ok:
         left = "[" if closed else "("
-        raise ValueError(f"{label} must be in {left}{lo:g}, {hi:g}] {unit}, got {value!r}")
+        raise PVHostingError(f"{label} must be in {left}{lo:g}, {hi:g}] {unit}, got {value!r}")
     return value
 
 
@@ -80,7 +81,7 @@ def parse_delay(text: str) -> float:
     """``"75us"`` -> 7.5e-05 [s]. Units: us, ms, s (required); at most 10 ms."""
     m = _DELAY.match(text)
     if not m:
-        raise ValueError(f"delay {text!r} not understood; write it with a unit, e.g. 75us")
+        raise PVHostingError(f"delay {text!r} not understood; write it with a unit, e.g. 75us")
     return in_range("delay", _scaled(m.group(1), _UNITS[m.group(2)]), "delay",
                     f"delay {text.strip()!r}")
 
@@ -89,13 +90,13 @@ def _count(text: str, spec: str) -> float:
     try:
         n = float(text)
     except ValueError:
-        raise ValueError(f"count in {spec!r} is not a number; write DELAY:COUNT, "
+        raise PVHostingError(f"count in {spec!r} is not a number; write DELAY:COUNT, "
                          "e.g. 67.5us:8") from None
     if not n >= 0 or math.isinf(n):
-        raise ValueError(f"count in {spec!r} must be a non-negative number")
+        raise PVHostingError(f"count in {spec!r} must be a non-negative number")
     in_range("count", n, "count", f"count in {spec!r}")
     if n != int(n):
-        raise ValueError(f"count in {spec!r} must be a whole number of inverters")
+        raise PVHostingError(f"count in {spec!r} must be a whole number of inverters")
     return n
 
 
@@ -106,7 +107,7 @@ def parse_class(text: str, inverter: Inverter, count_required: bool = True):
         n = _count(count, text)
         return inverter.with_delay(parse_delay(delay)), n
     if count_required:
-        raise ValueError(f"class {text!r} lacks a count; write DELAY:COUNT, e.g. 67.5us:8")
+        raise PVHostingError(f"class {text!r} lacks a count; write DELAY:COUNT, e.g. 67.5us:8")
     return inverter.with_delay(parse_delay(text))
 
 
@@ -137,11 +138,11 @@ def parse_feeders(specs) -> dict:
         delay, eq, rest = spec.partition("=")
         parts = rest.split(",")
         if not eq or not 1 <= len(parts) <= 2:
-            raise ValueError(f"feeder {spec!r} not understood; write DELAY=L[,R], e.g. 75us=5uH "
+            raise PVHostingError(f"feeder {spec!r} not understood; write DELAY=L[,R], e.g. 75us=5uH "
                              "or 75us=5uH,1mOhm")
         m = _L.match(parts[0])
         if not m:
-            raise ValueError(f"feeder {spec!r}: inductance {parts[0]!r} needs a unit H, mH, uH "
+            raise PVHostingError(f"feeder {spec!r}: inductance {parts[0]!r} needs a unit H, mH, uH "
                              "or nH, e.g. 5uH")
         L = in_range("L", _scaled(m.group(1), _L_UNITS[m.group(2)]), "inductance",
                      f"feeder {spec!r} inductance [H]")
@@ -149,14 +150,14 @@ def parse_feeders(specs) -> dict:
         if len(parts) == 2:
             m = _R.match(parts[1])
             if not m:
-                raise ValueError(f"feeder {spec!r}: resistance {parts[1]!r} needs a unit Ohm, "
+                raise PVHostingError(f"feeder {spec!r}: resistance {parts[1]!r} needs a unit Ohm, "
                                  "mOhm or uOhm, e.g. 1mOhm")
             unit = {u.lower(): u for u in _R_UNITS}[m.group(2).lower()]
             R = in_range("R", _scaled(m.group(1), _R_UNITS[unit]), "resistance",
                          f"feeder {spec!r} resistance [Ohm]")
         Td = parse_delay(delay)
         if Td in out:
-            raise ValueError(f"feeder for {delay.strip()} given twice")
+            raise PVHostingError(f"feeder for {delay.strip()} given twice")
         out[Td] = Grid(L=L, R=R)
     return out
 
@@ -169,7 +170,7 @@ def feeders_for(feeders: dict, classes) -> list | None:
     known = {inv.Td for inv in classes}
     unknown = [Td for Td in feeders if Td not in known]
     if unknown:
-        raise ValueError(f"--feeder {unknown[0] * 1e6:g}us names no class; the classes are "
+        raise PVHostingError(f"--feeder {unknown[0] * 1e6:g}us names no class; the classes are "
                          + ", ".join(f"{Td * 1e6:g}us" for Td in sorted(known)))
     return [feeders.get(inv.Td) for inv in classes]
 
@@ -206,7 +207,7 @@ def read_scan_file(path: str, kind: str, option: str):
             scan = read_scan(path, kind=kind)
     except (ValueError, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ValueError(f"{option} {path}: {msg}") from None
+        raise PVHostingError(f"{option} {path}: {msg}") from None
     if kind == "impedance":
         bands = scan.non_passive_bands()
         notes = []
@@ -226,7 +227,7 @@ def parse_scan_class(text: str, option: str = "--base-scan"):
     """``"FILE:COUNT"`` -> ``(Scan, count)`` (an admittance unless the file says otherwise)."""
     path, sep, count = text.rpartition(":")
     if not sep or not path:
-        raise ValueError(f"{option} {text!r} lacks a count; write FILE:COUNT, e.g. inverter.csv:20")
+        raise PVHostingError(f"{option} {text!r} lacks a count; write FILE:COUNT, e.g. inverter.csv:20")
     n = _count(count, text)
     return read_scan_file(path, "admittance", option), n
 

@@ -45,6 +45,7 @@ from impedance.operating_point import operating_point
 from impedance.pll_simulation import simulate_pll
 
 from .specs import count_text
+from impedance.errors import PVHostingError
 
 __all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", "register",
            "report_section",
@@ -227,9 +228,9 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     bws = np.asarray(bandwidths, dtype=float)
     tds = np.asarray(delays, dtype=float)
     if ssc.ndim != 1 or ssc.size == 0 or np.any(~np.isfinite(ssc)) or np.any(ssc <= 0):
-        raise ValueError(f"ssc must be a non-empty 1-D array of positive powers [VA], got {ssc!r}")
+        raise PVHostingError(f"ssc must be a non-empty 1-D array of positive powers [VA], got {ssc!r}")
     if bws.ndim != 1 or bws.size == 0 or tds.ndim != 1 or tds.size == 0:
-        raise ValueError("bandwidths and delays must be non-empty sequences [Hz, s]")
+        raise PVHostingError("bandwidths and delays must be non-empty sequences [Hz, s]")
     grids = [grid_from_ssc(float(x)) for x in ssc]
     pf = np.array([power_flow_limit(inverter, g) for g in grids])
     harm = np.full((tds.size, ssc.size), np.nan)
@@ -421,9 +422,9 @@ def _numbers(text, option, scale, default):
     try:
         v = np.array([float(x) for x in text.split(",")]) * scale
     except ValueError:
-        raise ValueError(f"{option} must be comma-separated numbers, got {text!r}") from None
+        raise PVHostingError(f"{option} must be comma-separated numbers, got {text!r}") from None
     if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"{option} must be positive finite numbers, got {text!r}")
+        raise PVHostingError(f"{option} must be positive finite numbers, got {text!r}")
     return v
 
 

@@ -405,3 +405,33 @@ def test_wheel_carries_the_license():
     assert meta["license"] == "BSD-3-Clause" and meta["license-files"] == ["LICENSE"]
     text = (ROOT / "LICENSE").read_text()
     assert "pvhosting developers" in text and "2026" in text and "Redistribution" in text
+
+
+def test_only_the_toolkits_own_errors_become_one_line(monkeypatch, capsys):
+    """Bad input (PVHostingError) is one line and status 2; any other ValueError
+    is a bug and keeps its traceback."""
+    import studies.cli as cli
+    from impedance.errors import ParameterTypeError, PVHostingError
+
+    assert issubclass(PVHostingError, ValueError)
+    assert issubclass(ParameterTypeError, TypeError) and issubclass(ParameterTypeError, PVHostingError)
+
+    def bad_input(args):
+        raise PVHostingError("Td must be >= 0 [s], got -1")
+
+    def bug(args):
+        raise ValueError("operands could not be broadcast together")
+
+    parser = cli.build_parser
+    monkeypatch.setattr(cli, "build_parser", lambda: _with_func(parser(), bad_input))
+    assert cli.main(["plant"]) == 2
+    assert "Td must be >= 0" in capsys.readouterr().err
+    monkeypatch.setattr(cli, "build_parser", lambda: _with_func(parser(), bug))
+    with pytest.raises(ValueError, match="broadcast"):
+        cli.main(["plant"])
+
+
+def _with_func(parser, func):
+    for action in parser._subparsers._group_actions:
+        action.choices["plant"].set_defaults(func=func)
+    return parser
