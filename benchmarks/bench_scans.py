@@ -35,8 +35,15 @@ def main():
     loop = BandLoop([sa, sb], sg)
     counts = np.column_stack([np.full(100, 8.0), np.arange(100.0)])
     t_batch = best(lambda: loop.judge(counts), repeat=10)
+    fresh = [[Scan(s.frequency, s.values, s.kind, s.frame) for s in (sa, sb, sg)]
+             for _ in range(12)]
+
+    def cold():             # new scan objects: nothing of an earlier verdict is reused
+        c = fresh.pop()
+        return is_stable([(c[0], 8), (c[1], 10)], c[2])
+    t_cold = best(cold, repeat=10)
     print(f"2-port dq population, scans of {f.size} points: {fmt(t_scan)} per verdict "
-          f"(target < 5 ms)")
+          f"(the same scans again), {fmt(t_cold)} on new scan objects (target < 5 ms)")
     print(f"same population, model path (exact delay, adaptive grid): {fmt(t_model)}")
     print(f"BandLoop.judge, 100 count vectors at once: {fmt(t_batch)} "
           f"({fmt(t_batch / 100)} per verdict)")

@@ -76,10 +76,10 @@ from impedance.ports import DQPort, GridPort, InverterPort
 
 from .nyquist import alone_notes, class_port, mm2, port_alone_verdict, stability_rule, weighted
 from .population import check_grid, check_population
-from .resolution import MIN_SAMPLES, is_data, readings, suspected_axis_poles
+from .resolution import MIN_SAMPLES, is_data, readings, readings_at, suspected_axis_poles
 from impedance.errors import PVHostingError
 
-__all__ = ["BandVerdict", "BandLoop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN",
+__all__ = ["BandVerdict", "BandLoop", "shared_loop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN",
            "DECIMATED_SCALE"]
 
 TWO_PI = 2 * np.pi
@@ -218,20 +218,32 @@ def _eigs(L):
     return np.linalg.eigvals(L)
 
 
-def _step(ea, eb):
-    """Turn [rad] of ``1 + lambda`` seen between two points' eigenvalue sets (R, W, n),
-    each eigenvalue paired with its nearest on the other side (both orders for two)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if ea.shape[-1] == 1:
-            return np.abs(np.angle((1 + eb) / (1 + ea)))
-        if ea.shape[-1] == 2:
-            s1 = np.abs(np.angle((1 + eb) / (1 + ea)))
-            s2 = np.abs(np.angle((1 + eb[..., ::-1]) / (1 + ea)))
-            d1 = np.abs(eb - ea).sum(axis=-1)
-            d2 = np.abs(eb[..., ::-1] - ea).sum(axis=-1)
-            return np.where((d1 <= d2)[..., None], s1, s2)
-        j = np.argmin(np.abs(ea[..., :, None] - eb[..., None, :]), axis=-1)
-        return np.abs(np.angle((1 + np.take_along_axis(eb, j, axis=-1)) / (1 + ea)))
+_COS2_STEP = np.cos(REFINE_STEP) ** 2
+
+
+def _big_turn(za, zb):
+    """True where the angle from ``za`` to ``zb`` exceeds :data:`REFINE_STEP` (< pi/2),
+    without an arctangent: ``Re(zb conj(za)) < cos(step) |zb conj(za)|``; False where
+    either is 0 or NaN (as ``np.angle`` of 0 or NaN is not above the step)."""
+    z = zb * np.conj(za)
+    re2 = z.real * z.real
+    return (z.real < 0) | (re2 * (1 - _COS2_STEP) < _COS2_STEP * (z.imag * z.imag))
+
+
+def _turns(ea, eb):
+    """(R, W) True where ``1 + lambda`` of some locus turns by more than
+    :data:`REFINE_STEP` between two points' eigenvalue sets (R, W, n), each
+    eigenvalue paired with its nearest on the other side (both orders for two)."""
+    if ea.shape[-1] == 1:
+        return _big_turn(1 + ea[..., 0], 1 + eb[..., 0])
+    if ea.shape[-1] == 2:
+        s1 = _big_turn(1 + ea, 1 + eb).any(axis=-1)
+        s2 = _big_turn(1 + ea, 1 + eb[..., ::-1]).any(axis=-1)
+        d1 = np.abs(eb - ea).sum(axis=-1)
+        d2 = np.abs(eb[..., ::-1] - ea).sum(axis=-1)
+        return np.where(d1 <= d2, s1, s2)
+    j = np.argmin(np.abs(ea[..., :, None] - eb[..., None, :]), axis=-1)
+    return _big_turn(1 + ea, 1 + np.take_along_axis(eb, j, axis=-1)).any(axis=-1)
 
 
 def _paired_distance(lam, er):
@@ -334,10 +346,8 @@ class BandLoop:
         f = np.unique(np.concatenate([f, np.sqrt(f[:-1] * f[1:])[~gap]]))
         # what the data cannot say whatever the counts
         self.static_reasons = []
-        self._readings = []
         for name, p in self._named_ports():
             r = readings(p)
-            self._readings.append(r)
             if is_data(p):
                 n_in = int(np.count_nonzero((p.frequency >= lo) & (p.frequency <= hi)))
                 if r[2] is None or n_in < MIN_SAMPLES:
@@ -351,7 +361,7 @@ class BandLoop:
                         "axis_poles=(...) or rescan densely there")
         self.frequency = f
         self._expand = expand
-        self._set_responses(f, self._evaluate(f))
+        self._set_responses(f, self._evaluate(f, keep=True))
         self._alone = {}
 
     # -- evaluation ------------------------------------------------------------
@@ -366,28 +376,23 @@ class BandLoop:
             gap |= (f[:-1] < fp) & (f[1:] > fp)
         return gap
 
-    def _evaluate(self, f, which=(0, 1, 2)):
+    def _evaluate(self, f, which=(0, 1, 2), keep: bool = False):
         """Responses at ``f`` [Hz]: ``Y`` (R, K, S, m, m), ``Zg`` (R, S, m, m), ``Zf``
         (K, S, m, m) or None; one entry per reading in ``which`` (models evaluated
-        once)."""
-        s = 1j * TWO_PI * np.asarray(f, dtype=float)
+        once; :func:`criteria.resolution.readings_at`, which keeps a scan's readings
+        on the loop's own grid when ``keep``)."""
+        f = np.asarray(f, dtype=float)
         m = 1 if self.frame == "siso" else 2
-        shape = (s.size, m, m)
-        cache = {}
+        shape = (f.size, m, m)
 
         def ev(p):
-            if p is None:
-                return np.full(shape, np.nan + 0j)
-            key = id(p)
-            if key not in cache:
-                cache[key] = np.asarray(p.response(s)).reshape(shape)
-            return cache[key]
+            return [np.asarray(v).reshape(shape) for v in readings_at(p, f, which, keep)]
 
-        rs = self._readings
-        Y = np.stack([np.stack([ev(r[k]) for r in rs[:-1]]) for k in which])
-        Zg = np.stack([ev(rs[-1][k]) for k in which])
+        per = [ev(p) for p in self.ports]
+        Y = np.stack([np.stack([v[k] for v in per]) for k in range(len(which))])
+        Zg = np.stack(ev(self.grid_port))
         Zf = None if self.feeder_ports is None else np.stack(
-            [np.asarray(p.response(s)).reshape(shape) for p in self.feeder_ports])
+            [np.asarray(p.response(1j * TWO_PI * f)).reshape(shape) for p in self.feeder_ports])
         return Y, Zg, Zf
 
     def _set_responses(self, f, resp):
@@ -397,7 +402,17 @@ class BandLoop:
         if self.Zf is None and self._expand and len(self.ports) > 1:
             self.Zf = np.zeros_like(self.Y)
         self.gap = self._gap(f)
-        self._d = self._spread(Y, Zg)                                    # (K, S)
+        # the bus loop without feeders is sum_k N_k (Z_g Y_k): its per-class products
+        # once per reading, so that a count vector costs a weighted sum
+        self._P = None if self.Zf is not None else np.stack(
+            [_mm(Zg[r][None], Y[r]) for r in range(Y.shape[0])])          # (3, K, S, m, m)
+        self._d = self._spread(Y, Zg, self._P)                           # (K, S)
+
+    def _base_ratio(self, r: int, counts):
+        """Return ratio of reading ``r`` on the loop's own points for rows of counts."""
+        if self._P is not None:
+            return weighted(counts, self._P[r])
+        return self._ratio(self._Yr[r], self._Zgr[r], self.Zf, counts)
 
     def alone(self, c):
         key = id(c)
@@ -434,17 +449,17 @@ class BandLoop:
         """Characteristic loci ``(R, S, n)``, continuous in frequency."""
         return self._track(_eigs(self.return_ratio(counts)))
 
-    def _uncertainty(self, Yr, Zgr, Zf, d, counts, lam, own, gap):
+    def _uncertainty(self, ref, counts, lam, gap):
         """``delta`` (R, S, n): how far each locus moves between readings, dilated by
         one point on each side (never across an axis-pole gap). One port without
         feeders: ``sum_k N_k max_r |Z_g,r Y_k,r - Z_g,0 Y_k,0|`` (the locus is linear in
         the counts); otherwise each reading's eigenvalues paired with the stated ones."""
-        if Zf is None and lam.shape[-1] == 1:
-            delta = (counts @ d)[..., None]
+        own = ref["own"]
+        if ref["readings"] is None:
+            delta = (counts @ ref["d"])[..., None]
         else:
             delta = np.zeros(lam.shape)
-            for r in (1, 2):
-                er = _eigs(self._ratio(Yr[r], Zgr[r], Zf, counts))
+            for r, er in zip((1, 2), ref["readings"]):
                 with np.errstate(invalid="ignore"):
                     dr = _paired_distance(lam, er) / _SCALE[r]
                 delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
@@ -462,27 +477,39 @@ class BandLoop:
         return Zf
 
     @staticmethod
-    def _spread(Y, Zg):
+    def _spread(Y, Zg, products=None):
         """Per class and point, the largest ``|Z_g,r Y_k,r - Z_g,0 Y_k,0|`` over readings
-        (the decimated reading's divided by :data:`DECIMATED_SCALE`)."""
+        (Frobenius; the decimated reading's divided by :data:`DECIMATED_SCALE`);
+        ``products`` the ``Z_g,r Y_k,r`` when already formed."""
+        K, S = Y.shape[1], Y.shape[2]
+        P = products if products is not None else [_mm(Zg[r][None], Y[r]) for r in range(3)]
+        out = np.zeros((K, S))
         with np.errstate(invalid="ignore"):
-            dn = np.stack([np.sqrt(np.sum(np.abs(_mm(Zg[r][None], Y[r]) - _mm(Zg[0][None], Y[0]))
-                                          ** 2, axis=(-2, -1))) / _SCALE[r] for r in (1, 2)])
-        return np.where(np.isnan(dn), np.inf, dn).max(axis=0)
+            for r in (1, 2):
+                dz = (P[r] - P[0]).reshape(K, S, -1)
+                dn = np.sqrt((dz.real * dz.real + dz.imag * dz.imag).sum(axis=-1)) / _SCALE[r]
+                out = np.maximum(out, np.where(np.isnan(dn), np.inf, dn))
+        return out
 
-    def _refined(self, counts):
-        """The loop's points plus the geometric midpoints that bisect every interval
-        where ``1 + lambda`` turns by more than :data:`REFINE_STEP` (recursively, up
-        to ``_MAX_ROUNDS``), with all readings evaluated there.
+    def _refined(self, counts, ratio: bool = False) -> dict:
+        """The loop's points plus the points that split every interval where
+        ``1 + lambda`` turns by more than :data:`REFINE_STEP` (in :data:`_SPLIT`
+        pieces, recursively, up to ``_MAX_ROUNDS``), with all readings evaluated there.
 
-        Each row refines for itself: a midpoint belongs to the rows that asked for it
+        Each row refines for itself: a point belongs to the rows that asked for it
         (``own``, (R, S)), and a sub-interval is judged again only for them, so a
         row's points are those it would have alone, whatever else is judged with it.
+
+        Returns a dict: ``frequency`` (S,) [Hz], ``own`` (R, S), ``eig`` (R, S, n) the
+        stated reading's eigenvalues, ``readings`` the other two readings'
+        eigenvalues (each (R, S, n); None for one port without feeders, whose
+        uncertainty is ``counts @ d``), ``d`` (K, S) the per-class spread, and with
+        ``ratio`` the stated return ratio ``L`` (R, S, n, n).
         """
         f, Yr, Zgr, Zf, d = self.frequency, self._Yr, self._Zgr, self.Zf, self._d
         R = counts.shape[0]
-        e = _eigs(self._ratio(Yr[0], Zgr[0], Zf, counts))
-        flag = np.any(_step(e[:, :-1], e[:, 1:]) > REFINE_STEP, axis=2) & ~self.gap[None]
+        e = _eigs(self._base_ratio(0, counts))
+        flag = _turns(e[:, :-1], e[:, 1:]) & ~self.gap[None]
         idx = np.flatnonzero(flag.any(axis=0))
         fa, fb, ea, eb = f[idx], f[idx + 1], e[:, idx], e[:, idx + 1]
         who = flag[:, idx]                                            # (R, W) rows asking
@@ -499,8 +526,7 @@ class BandLoop:
             m = (fa[:, None] * (fb / fa)[:, None] ** (np.arange(1, K) / K)[None, :]).ravel()
             resp = self._evaluate(m, which=(0,))            # the other readings at the end
             em = _eigs(self._ratio(resp[0][0], resp[1][0], self._zf_like(resp), counts))
-            wm = np.repeat(who, K - 1, axis=1)
-            new.append((m, resp, wm))
+            new.append((m, resp, np.repeat(who, K - 1, axis=1), em))
             total += m.size
             em = em.reshape(R, W, K - 1, -1)
             ends_a = np.concatenate([ea[:, :, None], em], axis=2)          # (R, W, K, n)
@@ -508,27 +534,40 @@ class BandLoop:
             fm = m.reshape(W, K - 1)
             fa_k = np.concatenate([fa[:, None], fm], axis=1)                 # (W, K)
             fb_k = np.concatenate([fm, fb[:, None]], axis=1)
-            flag = np.any(_step(ends_a, ends_b) > REFINE_STEP, axis=3) & who[:, :, None]
+            flag = _turns(ends_a, ends_b) & who[:, :, None]
             keep = flag.any(axis=0)                                          # (W, K)
             fa, fb = fa_k[keep], fb_k[keep]
             ea, eb = ends_a[:, keep], ends_b[:, keep]
             who = flag[:, keep]
-        own = np.ones((R, f.size), dtype=bool)
+        one_locus = Zf is None and e.shape[-1] == 1
+        er = None if one_locus else [_eigs(self._base_ratio(r, counts)) for r in (1, 2)]
+        L = self._base_ratio(0, counts) if ratio else None
+        out = dict(frequency=f, own=np.ones((R, f.size), dtype=bool), eig=e, readings=er, d=d,
+                   ratio=L)
         if not new:
-            return f, Yr, Zgr, Zf, d, own
-        fm = np.concatenate([m for m, _, _ in new])
+            return out
+        fm = np.concatenate([m for m, _, _, _ in new])
         rest = self._evaluate(fm, which=(1, 2))
-        Ym = np.concatenate([np.concatenate([r[0] for _, r, _ in new], axis=2), rest[0]])
-        Zgm = np.concatenate([np.concatenate([r[1] for _, r, _ in new], axis=1), rest[1]])
+        Y0 = np.concatenate([r[0][0] for _, r, _, _ in new], axis=1)
+        Zg0 = np.concatenate([r[1][0] for _, r, _, _ in new], axis=0)
+        Ym = np.concatenate([Y0[None], rest[0]])
+        Zgm = np.concatenate([Zg0[None], rest[1]])
+        Zfm = self._zf_like(rest)
         order = np.argsort(np.concatenate([f, fm]), kind="stable")
-        f = np.concatenate([f, fm])[order]
-        own = np.concatenate([own] + [w for _, _, w in new], axis=1)[:, order]
-        Yr = np.concatenate([Yr, Ym], axis=2)[:, :, order]
-        Zgr = np.concatenate([Zgr, Zgm], axis=1)[:, order]
-        if Zf is not None:
-            Zf = np.concatenate([Zf] + [self._zf_like(r) for _, r, _ in new], axis=1)[:, order]
-        d = np.concatenate([d, self._spread(Ym, Zgm)], axis=1)[:, order]
-        return f, Yr, Zgr, Zf, d, own
+
+        def merged(base, more, axis=1):
+            return np.concatenate([base, more], axis=axis).take(order, axis=axis)
+
+        out["frequency"] = np.concatenate([f, fm])[order]
+        out["own"] = merged(out["own"], np.concatenate([w for _, _, w, _ in new], axis=1))
+        out["eig"] = merged(e, np.concatenate([x for _, _, _, x in new], axis=1))
+        out["d"] = merged(d, self._spread(Ym, Zgm))
+        if er is not None:
+            out["readings"] = [merged(er[k], _eigs(self._ratio(rest[0][k], rest[1][k], Zfm, counts)))
+                               for k in (0, 1)]
+        if ratio:
+            out["ratio"] = merged(L, self._ratio(Y0, Zg0, Zfm, counts))
+        return out
 
     def _own_loci(self, e, f, own):
         """Tracked loci (R, S, n) from eigenvalues ``e``; at a point another row asked
@@ -536,6 +575,16 @@ class BandLoop:
         crossings and distances are those of its own points."""
         if own.all():
             return self._track(e)
+        if e.shape[2] == 1:                      # one locus: no tracking, chords only
+            cols, left, right = _own_neighbours(own)
+            x = np.log(f)
+            rows = np.arange(own.shape[0])[:, None]
+            xl, xr = x[left], x[right]
+            t = np.where(xr > xl, (x[cols][None, :] - xl) / np.where(xr > xl, xr - xl, 1.0), 0.0)
+            chord = e[rows, left, 0] + t * (e[rows, right, 0] - e[rows, left, 0])
+            out = e.copy()
+            out[:, cols, 0] = np.where(own[:, cols], e[:, cols, 0], chord)
+            return out
         x = np.log(f)
         out = np.empty_like(e)
         for r in range(e.shape[0]):
@@ -561,17 +610,18 @@ class BandLoop:
         own neighbours' (that of the chord it lies on)."""
         if own.all():
             return delta
-        S = own.shape[1]
-        ar = np.arange(S)
-        left = np.maximum.accumulate(np.where(own, ar, 0), axis=1)
-        right = np.minimum.accumulate(np.where(own, ar, S - 1)[:, ::-1], axis=1)[:, ::-1]
+        cols, left, right = _own_neighbours(own)
         rows = np.arange(own.shape[0])[:, None]
         spread = np.maximum(delta[rows, left], delta[rows, right])
-        return np.where(own[..., None] if delta.ndim == 3 else own, delta, spread)
+        mine = own[:, cols]
+        out = delta.copy()
+        out[:, cols] = np.where(mine[..., None] if delta.ndim == 3 else mine, delta[:, cols], spread)
+        return out
 
     # -- the verdict ---------------------------------------------------------------
-    def judge(self, counts):
-        """Crossings, uncertainty and decision for rows of counts.
+    def judge(self, counts, ratio: bool = False):
+        """Crossings, uncertainty and decision for rows of counts (with the return
+        ratio at the points when ``ratio``).
 
         Returns
         -------
@@ -583,18 +633,19 @@ class BandLoop:
             smallest ``|1 + lambda_i|``, ``delta`` (R, S, n) each locus's
             uncertainty, ``slack`` (R, S) the least distance from -1 of a chord
             at the point less its uncertainty,
-            ``unresolved`` (R, S) bool (``slack <= 0``), ``return_ratio`` (R, S, n, n),
+            ``unresolved`` (R, S) bool (``slack <= 0``), ``return_ratio`` (R, S, n, n)
+            (None unless ``ratio``),
             ``cross_sign`` and ``cross_re`` (R, S-1, n), ``arcs`` (list of
             ``(row, locus, f_p, count)``), ``arc_bad`` (list of ``(row, f_p, why)``).
         """
         counts = np.atleast_2d(np.asarray(counts, dtype=float))
-        f, Yr, Zgr, Zf, d, own = self._refined(counts)
+        ref = self._refined(counts, ratio)
+        f, own = ref["frequency"], ref["own"]
         gap = self._gap(f)
-        L0 = self._ratio(Yr[0], Zgr[0], Zf, counts)
-        lam = self._own_loci(_eigs(L0), f, own)
+        lam = self._own_loci(ref["eig"], f, own)
         R = counts.shape[0]
         dist = np.abs(1 + lam)                                           # (R, S, n)
-        delta = self._uncertainty(Yr, Zgr, Zf, d, counts, lam, own, gap)
+        delta = self._uncertainty(ref, counts, lam, gap)
         # -1 within a locus's uncertainty anywhere on its chords (the refined polyline)
         u, v = 1 + lam[:, :-1], 1 + lam[:, 1:]
         w = v - u
@@ -646,7 +697,7 @@ class BandLoop:
         return dict(N=N, P=P, ambiguous=ambiguous, stable=stable, stable_reading=reading,
                     within_band=within, loci=lam,
                     frequency=f, sigma=sigma, delta=delta, slack=slack, unresolved=unresolved,
-                    return_ratio=L0,
+                    return_ratio=ref["ratio"],
                     cross_sign=sign, cross_re=re, arcs=arcs, arc_bad=arc_bad)
 
     @staticmethod
@@ -826,6 +877,53 @@ class BandLoop:
         return getattr(self.grid_port, "open_loop_rhp_poles", 0) is None
 
 
+_RECENT = {}                # key -> (what the loop was built from, the loop)
+_RECENT_MAX = 4
+
+
+def shared_loop(classes, grid, delay: str = "exact", feeders=None, frequency=None,
+                expand: bool = False) -> BandLoop:
+    """A :class:`BandLoop`, the same one for the same objects as one of the last few
+    built: :func:`criteria.is_stable`, :func:`criteria.critical_counts`,
+    :func:`criteria.stability_map` and :func:`criteria.margins` asked again of the
+    same scans reuse its responses (ports are immutable; a hit is checked by
+    identity, and the entry holds its objects so that their ids stay theirs)."""
+    classes = tuple(classes)
+    fd = None if feeders is None else tuple(feeders)
+    fk = None if frequency is None else np.asarray(frequency, dtype=float).tobytes()
+    key = (tuple(map(id, classes)), id(grid), delay, None if fd is None else tuple(map(id, fd)),
+           fk, expand)
+    hit = _RECENT.get(key)
+    if hit is not None:
+        objs, loop = hit
+        if all(a is b for a, b in zip(objs, classes + (grid,) + (fd or ()))):
+            return loop
+    loop = BandLoop(classes, grid, delay, None if fd is None else list(fd), frequency, expand)
+    if len(_RECENT) >= _RECENT_MAX:
+        _RECENT.pop(next(iter(_RECENT)))
+    _RECENT[key] = (classes + (grid,) + (fd or ()), loop)
+    return loop
+
+
+def _own_neighbours(own):
+    """For the points not every row owns (``cols``), each row's nearest own point on
+    the left and on the right, (R, C) indices. Points every row owns bracket them,
+    so the search runs over those columns and their brackets only."""
+    every = own.all(axis=0)
+    cols = np.flatnonzero(~every)
+    S = own.shape[1]
+    ar = np.arange(S)
+    lb = np.maximum.accumulate(np.where(every, ar, 0))
+    rb = np.minimum.accumulate(np.where(every, ar, S - 1)[::-1])[::-1]
+    U = np.unique(np.concatenate([cols, lb[cols], rb[cols]]))
+    sub = own[:, U]
+    au = np.arange(U.size)
+    left = np.maximum.accumulate(np.where(sub, au, 0), axis=1)
+    right = np.minimum.accumulate(np.where(sub, au, U.size - 1)[:, ::-1], axis=1)[:, ::-1]
+    at = np.searchsorted(U, cols)
+    return cols, U[left[:, at]], U[right[:, at]]
+
+
 def _runs(f, mask):
     """Contiguous runs of ``mask`` as ``(f_first, f_last)`` [Hz]."""
     idx = np.flatnonzero(mask)
@@ -857,7 +955,7 @@ def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, fr
     keep = [k for k, (_, n) in enumerate(pop) if n > 0]
     merged = tuple(pop[k] for k in keep)
     fd = None if feeders is None else [feeders[k] for k in keep]
-    loop = BandLoop([c for c, _ in merged], grid, delay, fd, frequency, expand=generalized)
+    loop = shared_loop([c for c, _ in merged], grid, delay, fd, frequency, expand=generalized)
     counts = np.array([[n for _, n in merged]])
     r = loop.judge(counts)
     lam = r["loci"][0]

@@ -818,7 +818,7 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
 
 
 def _solve_one_band(p: BoundaryProblem, delay: str):
-    from .bandlimited import BandLoop
+    from .bandlimited import shared_loop
     classes, b_counts, j, fd = _band_classes(p)
     recs = [r for r in (_port_alone(c, delay, "base", float(n))
                         for c, n in zip(classes, b_counts) if n > 0) if r is not None]
@@ -831,7 +831,7 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
             recs.append(rec)
             above = max(0.0, 1.0 - b_counts[j])
     top = min(p.n_max, above)
-    loop = BandLoop(classes, p.grid, delay, fd, frequency=_band_frequency(classes, p.grid, delay))
+    loop = shared_loop(classes, p.grid, delay, fd, frequency=_band_frequency(classes, p.grid, delay))
     f = loop.frequency
     lo, hi = loop.band
     row = b_counts.copy()

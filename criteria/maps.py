@@ -205,9 +205,9 @@ def _check_classes(classes) -> dict:
 def _band_verdicts(classes, grid, delay, feeders, rows):
     """Band-limited verdicts of every row of counts on one :class:`BandLoop`:
     ``(N, P, stable, closest, decided, loop)``."""
-    from .bandlimited import BandLoop
+    from .bandlimited import shared_loop
     from .batch import _band_frequency
-    loop = BandLoop(classes, grid, delay, feeders, frequency=_band_frequency(classes, grid, delay))
+    loop = shared_loop(classes, grid, delay, feeders, frequency=_band_frequency(classes, grid, delay))
     parts = []
     for i in range(0, rows.shape[0], CHUNK):
         r = loop.judge(rows[i:i + CHUNK])

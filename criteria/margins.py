@@ -41,7 +41,7 @@ import numpy as np
 
 from impedance.scan import negative_bands, passivity_index
 
-from .bandlimited import BandLoop
+from .bandlimited import BandLoop, shared_loop
 from .nyquist import class_port, is_band_limited
 from .population import check_grid, check_population
 from .winding import base_omega
@@ -215,13 +215,13 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     if frequency is None and not limited:
         feats = [ft for p in ports + [gp] for ft in p.features()]
         frequency = base_omega(feats, 1e5)[1:] / TWO_PI
-    loop = BandLoop(classes, grid, delay, fdk, frequency)
+    loop = shared_loop(classes, grid, delay, fdk, frequency)
     f = loop.frequency
     L = loop.return_ratio(counts)[0]
     lam = loop.loci(counts)[0]
     spread, reasons = np.zeros(f.size), []
     if limited:                  # the verdict's own points, uncertainty and reasons
-        r = loop.judge(counts)
+        r = loop.judge(counts, ratio=True)
         f, L, lam = r["frequency"], r["return_ratio"][0], r["loci"][0]
         spread = r["delta"][0].max(axis=-1)
         reasons = list(loop.static_reasons) + [

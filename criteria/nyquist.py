@@ -42,7 +42,7 @@ import numpy as np
 from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model
 from impedance.inverter import characteristic, grid_impedance
-from impedance.ports import GridPort, InverterPort, Port, as_kind, as_port, product_limit
+from impedance.ports import GridPort, InverterPort, as_kind, as_port, is_port, product_limit
 
 from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns, phase_change
@@ -106,7 +106,7 @@ def class_port(obj, delay: str = "exact", name: str = "class"):
         return InverterPort(obj, delay)
     if isinstance(obj, InverterPort):
         return obj
-    if not isinstance(obj, Port):
+    if not is_port(obj):
         raise PVHostingError(f"{name} must be an Inverter or a Port (e.g. an impedance.Scan), "
                          f"got {type(obj).__name__}")
     return as_kind(obj, "admittance", name, "a class")

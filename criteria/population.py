@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, check_grid
-from impedance.ports import InverterPort, Port
+from impedance.ports import InverterPort, is_port
 from impedance.errors import PVHostingError
 
 __all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",
@@ -97,7 +97,7 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
             article = "a" if ports else "an"
             raise PVHostingError(f"{name}[{i}] must be {article} {what} pair, got {item!r}")
         obj, count = item
-        if ports and not isinstance(obj, (Inverter, InverterPort, Port)):
+        if ports and not (isinstance(obj, (Inverter, InverterPort)) or is_port(obj)):
             raise PVHostingError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
                              f"got {type(obj).__name__}")
         if not ports and not isinstance(obj, Inverter):

@@ -32,7 +32,8 @@ import weakref
 
 import numpy as np
 
-__all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "suspected_axis_poles"]
+__all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "readings_at",
+           "suspected_axis_poles"]
 
 TWO_PI = 2 * np.pi
 #: The three readings of a scan.
@@ -66,15 +67,8 @@ class CartesianReading:
     def at(self, f) -> np.ndarray:
         """Response at signed frequencies ``f`` [Hz] inside the band."""
         f = np.asarray(f, dtype=float)
-        fa = np.abs(f).ravel()
-        fs = self.frequency
         lo, hi = self.band
-        fa = np.clip(fa, lo, hi)
-        x, xq = np.log(fs), np.log(fa)
-        i = np.clip(np.searchsorted(fs, fa, side="right") - 1, 0, fs.size - 2)
-        t = ((xq - x[i]) / (x[i + 1] - x[i]))[:, None]
-        flat = self.values.reshape(fs.size, -1)
-        out = flat[i] + t * (flat[i + 1] - flat[i])
+        out = self.scan.interpolants(np.clip(np.abs(f).ravel(), lo, hi), cartesian=True)[1]
         neg = f.ravel() < 0
         out[neg] = np.conj(out[neg])
         return out.reshape(f.shape + self.values.shape[1:])
@@ -120,6 +114,57 @@ def readings(port) -> tuple:
     except TypeError:                           # not weak-referenceable: not cached
         pass
     return out
+
+
+_ON_GRID = weakref.WeakKeyDictionary()       # a scan's three readings on its last full grid
+
+
+def readings_at(port, f, which=(0, 1, 2), keep: bool = False) -> list:
+    """The readings ``which`` of ``port`` (0 stated, 1 cartesian, 2 decimated) at
+    frequencies ``f`` [Hz] >= 0 inside its band, each shaped ``f.shape + (m, m)``-like
+    as :meth:`impedance.Scan.at` (NaN for a decimated reading that does not exist).
+
+    A model port is evaluated once for all readings. For a scan the stated and
+    cartesian readings share one index search; with ``keep`` the three readings on
+    this grid are kept with the scan (a scan is immutable), so that the next loop on
+    the same grid reuses them.
+    """
+    f = np.asarray(f, dtype=float)
+    if not is_data(port):
+        y = np.asarray(port.response(1j * TWO_PI * f))
+        return [y] * len(which)
+    if keep:
+        hit = _ON_GRID.get(port) if _weakable(port) else None
+        if hit is not None and hit[0].shape == f.shape and np.array_equal(hit[0], f):
+            return [hit[1][k] for k in which]
+    lo, hi = port.band
+    fa = np.clip(f.ravel(), lo, hi)
+    want = (0, 1, 2) if keep else tuple(which)
+    out = [None, None, None]
+    if 1 in want:
+        out[0], out[1] = port.interpolants(fa, cartesian=True)
+    elif 0 in want:
+        out[0] = port.interpolants(fa)
+    if 2 in want:
+        dec = readings(port)[2]
+        if dec is None:
+            out[2] = np.full((fa.size, port.values[0].size), np.nan + 0j)
+        else:
+            dlo, dhi = dec.band
+            out[2] = dec.interpolants(np.clip(fa, dlo, dhi))
+    tail = port.values.shape[1:]
+    out = [None if v is None else v.reshape(f.shape + tail) for v in out]
+    if keep and _weakable(port):
+        _ON_GRID[port] = (f.copy(), out)
+    return [out[k] for k in which]
+
+
+def _weakable(obj) -> bool:
+    try:
+        weakref.ref(obj)
+        return True
+    except TypeError:
+        return False
 
 
 _SUSPECTED = weakref.WeakKeyDictionary()

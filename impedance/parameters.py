@@ -413,10 +413,10 @@ def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = "")
         if not isinstance(grid, Grid):
             raise PVHostingError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
         return grid
-    from .ports import GridPort, Port, as_kind     # impedance.ports imports this module
+    from .ports import GridPort, as_kind, is_port     # impedance.ports imports this module
     if isinstance(grid, Grid):
         return GridPort(grid)
-    if not isinstance(grid, Port):
+    if not is_port(grid):
         raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
                          f"of kind impedance), got {type(grid).__name__}")
     return as_kind(grid, "impedance", name, "the grid")

@@ -90,6 +90,16 @@ class Port(Protocol):
         """A state-space model, or ``None``."""
 
 
+_PORT_MEMBERS = ("ports", "frame", "kind", "open_loop_rhp_poles", "response", "features",
+                 "limit_at_infinity", "statespace")
+
+
+def is_port(obj) -> bool:
+    """True when ``obj`` has every member of :class:`Port` (what
+    ``isinstance(obj, Port)`` checks, without the protocol machinery's cost)."""
+    return all(hasattr(obj, name) for name in _PORT_MEMBERS)
+
+
 @dataclass(frozen=True)
 class Asymptote:
     """``response(s) ~ coefficient * s**power`` as ``|s| -> inf``.
@@ -369,7 +379,7 @@ def as_port(obj, delay: str = "exact", frame: str = "siso", f1: float = 50.0,
         port = InverterPort(obj, delay, open_loop_rhp_poles)
     elif isinstance(obj, Grid):
         port = GridPort(obj)
-    elif isinstance(obj, Port):
+    elif is_port(obj):
         port = obj
     else:
         raise PVHostingError(f"expected an Inverter, a Grid or a Port, got {type(obj).__name__}")

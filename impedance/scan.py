@@ -124,6 +124,8 @@ class Scan:
     operating_point: Mapping | None = None
     _logmag: np.ndarray = field(init=False, repr=False)
     _phase: np.ndarray = field(init=False, repr=False)
+    _logf: np.ndarray = field(init=False, repr=False)
+    _has_zero: bool = field(init=False, repr=False)
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -166,7 +168,8 @@ class Scan:
                             ("axis_poles", poles), ("open_loop_rhp_poles", None if P is None else int(P)),
                             ("operating_point", op),
                             ("_logmag", _readonly(logmag)),
-                            ("_phase", _readonly(np.unwrap(np.angle(flat), axis=0)))):
+                            ("_phase", _readonly(np.unwrap(np.angle(flat), axis=0))),
+                            ("_logf", _readonly(np.log(f))), ("_has_zero", bool(np.any(flat == 0)))):
             object.__setattr__(self, name, value)
 
     # -- the Port protocol -------------------------------------------------
@@ -195,7 +198,7 @@ class Scan:
             bad = f.ravel()[outside]
             raise PVHostingError(f"scan covers {lo:.6g}..{hi:.6g} Hz, asked for {bad[0]:.6g} Hz"
                              + (f" (and {bad.size - 1} more)" if bad.size > 1 else ""))
-        out = self._interp(np.clip(fa, lo, hi))
+        out = self.interpolants(np.clip(fa, lo, hi))
         neg = f.ravel() < 0
         out[neg] = np.conj(out[neg])
         return out.reshape(f.shape + self.values.shape[1:])
@@ -231,25 +234,48 @@ class Scan:
         """``None``."""
         return None
 
-    def _interp(self, fa: np.ndarray) -> np.ndarray:
-        f = self.frequency
-        x, xq = np.log(f), np.log(fa)
-        i = np.clip(np.searchsorted(f, fa, side="right") - 1, 0, f.size - 2)
-        t = ((xq - x[i]) / (x[i + 1] - x[i]))[:, None]
-        with np.errstate(invalid="ignore"):           # log 0 = -inf: replaced below
-            lm = self._logmag[i] + t * (self._logmag[i + 1] - self._logmag[i])
-            ph = self._phase[i] + t * (self._phase[i + 1] - self._phase[i])
-            out = np.exp(lm + 1j * ph)
+    def interpolants(self, fa, cartesian: bool = False):
+        """The scan's stated interpolation at frequencies ``fa`` [Hz] (inside the band,
+        not checked): log-magnitude and unwrapped phase linear in log frequency
+        (linear in real and imaginary parts where a sample is 0); a sample itself
+        where ``fa`` is one. With ``cartesian``, also the linear interpolation of the
+        real and imaginary parts in log frequency from the same index search.
+
+        Returns
+        -------
+        ndarray, or (ndarray, ndarray) with ``cartesian``
+            Shape ``(fa.size, entries)`` with ``entries`` 1 (siso) or 4 (dq).
+        """
+        fa = np.asarray(fa, dtype=float)
+        f, x = self.frequency, self._logf
+        i = np.searchsorted(f, fa, side="right") - 1
+        np.clip(i, 0, f.size - 2, out=i)
+        j = i + 1
+        t = ((np.log(fa) - x[i]) / (x[j] - x[i]))[:, None]
         flat = self.values.reshape(f.size, -1)
-        zero = (flat[i] == 0) | (flat[i + 1] == 0)
-        if np.any(zero):
-            lin = flat[i] + t * (flat[i + 1] - flat[i])
-            out[zero] = lin[zero]
-        exact = fa == f[i]
-        out[exact] = flat[i[exact]]
-        exact = fa == f[i + 1]
-        out[exact] = flat[i[exact] + 1]
-        return out
+        lm, ph = self._logmag, self._phase
+        if self._has_zero:
+            fi, fj = flat[i], flat[j]
+            with np.errstate(invalid="ignore"):           # log 0 = -inf: replaced below
+                out = np.exp(lm[i] + t * (lm[j] - lm[i]) + 1j * (ph[i] + t * (ph[j] - ph[i])))
+            zero = (fi == 0) | (fj == 0)
+            out[zero] = (fi + t * (fj - fi))[zero]
+        else:
+            out = np.exp(lm[i] + t * (lm[j] - lm[i]) + 1j * (ph[i] + t * (ph[j] - ph[i])))
+        if cartesian:
+            fi, fj = flat[i], flat[j]
+            lin = fi + t * (fj - fi)
+        exact = t[:, 0] == 0.0
+        if exact.any():
+            out[exact] = flat[i[exact]]
+            if cartesian:
+                lin[exact] = flat[i[exact]]
+        exact = t[:, 0] == 1.0
+        if exact.any():
+            out[exact] = flat[j[exact]]
+            if cartesian:
+                lin[exact] = flat[j[exact]]
+        return (out, lin) if cartesian else out
 
     # -- conversions -------------------------------------------------------
     @classmethod
