@@ -40,7 +40,9 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
+from .methods import alone_instability, unstable_alone
 from .nyquist import alone_verdict, class_features, class_port, mm2, weighted
+from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import phase_change
 from impedance.errors import PVHostingError
@@ -55,11 +57,10 @@ _FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td"
 def _alone_records(p: BoundaryProblem, delay: str):
     """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``:
     the records and ``unstable_above`` as :func:`criteria.critical_counts` has them
-    (:func:`criteria.boundaries._unstable_alone`), and the RHP poles of the classes
+    (:func:`criteria.methods.unstable_alone`), and the RHP poles of the classes
     present (the added class's too, unless it joins an identical base class or the
     base already makes every count unstable)."""
-    from .boundaries import _unstable_alone
-    recs, above, present = _unstable_alone("nyquist", p.base, p.added, delay, {}, p.feeders)
+    recs, above, present = unstable_alone("nyquist", p.base, p.added, delay, {}, p.feeders)
     P0 = sum(alone_verdict(inv, delay).rhp_zeros for inv, _ in present)
     fatal = any(r.role == "base" and r.count > 1 for r in recs)
     same = 0.0 if p.feeders is not None else dict(present).get(p.added, 0.0)
@@ -179,7 +180,6 @@ class BatchBoundaries:
 
     def boundaries(self, i: int):
         """Problem ``i`` as a :class:`criteria.boundaries.Boundaries`."""
-        from .boundaries import Boundaries
         c, f = self.counts[i], self.frequencies[i]
         ok = ~np.isnan(c)
         kw = dict(counts=tuple(float(x) for x in c[ok]), frequencies=tuple(float(x) for x in f[ok]),
@@ -603,9 +603,8 @@ def _band_classes(p: BoundaryProblem):
 def _port_alone(c, delay, role, count=None):
     """An :class:`AloneInstability` for a class unstable alone: a model by its own
     Nyquist count, a scan only when its ``open_loop_rhp_poles`` says so."""
-    from .boundaries import AloneInstability, _alone_instability
     if isinstance(c, Inverter):
-        return _alone_instability("nyquist", c, delay, {}, role, count)
+        return alone_instability("nyquist", c, delay, {}, role, count)
     P = getattr(c, "open_loop_rhp_poles", None)
     if not P:
         return None

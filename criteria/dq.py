@@ -42,8 +42,10 @@ from impedance.dq_model import dq_port
 from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
+from .methods import alone_instability
 from .nyquist import _settled_top, alone_verdict, stability_rule
-from .population import N_MAX_DEFAULT, check_grid
+from .results import Boundaries
+from .population import N_MAX_DEFAULT, check_grid, has_pll
 from .winding import base_omega, nyquist_turns
 from impedance.errors import PVHostingError
 
@@ -52,15 +54,6 @@ __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_un
            "DQPoleVerdict", "dq_pole_verdict", "dq_critical_counts", "feasible_count"]
 
 TWO_PI = 2 * np.pi
-
-
-def has_pll(population) -> bool:
-    """True when any class of ``(class, count)`` pairs is an Inverter that needs the dq
-    model: one with a PLL, a dc-link loop or a PCC-voltage feed-forward (their
-    admittance depends on the operating point or is not frame-symmetric)."""
-    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
-                                            or getattr(c, "feedforward", None) is not None)
-               for c, _ in population)
 
 
 @dataclass(frozen=True)
@@ -506,7 +499,6 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
         With ``frequencies`` in the dq frame [Hz], ``channels``, ``feasible_up_to``
         and a ``note`` that says how they were found.
     """
-    from .boundaries import Boundaries, _alone_instability
     if method not in ("nyquist", "poles"):
         raise PVHostingError(f"method {method!r} has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
@@ -526,7 +518,7 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     alone = []
     for inv, n in base:
         if n > 0 and inv.dc_link is None:
-            a = _alone_instability(method, inv.replace(pll=None), delay, {}, "base", n)
+            a = alone_instability(method, inv.replace(pll=None), delay, {}, "base", n)
             if a is not None:
                 alone.append(a)
     if any(a.count > 1 for a in alone):
@@ -535,7 +527,7 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
                           note="a base class is unstable alone: every count is unstable")
     unstable_above = float("inf")
     if added.dc_link is None:
-        a = _alone_instability(method, added.replace(pll=None), delay, {}, "added")
+        a = alone_instability(method, added.replace(pll=None), delay, {}, "added")
         if a is not None:
             alone.append(a)
             same = sum(n for inv, n in base if inv == added) if feeders is None else 0.0

@@ -225,8 +225,8 @@ def _perturb(inv, draws, spread, s, k):
 
 
 def _is_dq(problem) -> bool:
-    """A class of the problem needs the dq model (:func:`criteria.dq.has_pll`)."""
-    from .dq import has_pll
+    """A class of the problem needs the dq model (:func:`criteria.population.has_pll`)."""
+    from .population import has_pll
     return has_pll(list(problem.base) + [(problem.added, 1)])
 
 

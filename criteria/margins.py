@@ -197,7 +197,7 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     """
     from .population import check_feeders
     pop = check_population(population, ports=True)
-    from .dq import has_pll
+    from .population import has_pll
     if has_pll(pop):
         raise PVHostingError("margins of a class with a PLL, a dc-link loop or voltage feed-forward "
                          "need its dq model at an operating point: pass "

@@ -18,7 +18,7 @@ a class with a PLL (dq)     u_grid_rms [V], f1 [Hz]    u_grid_rms [V], f1 [Hz], 
 
 from __future__ import annotations
 
-from .dq import has_pll
+from .population import has_pll
 
 __all__ = ["VERDICT_OPTIONS", "COUNT_OPTIONS", "check_options"]
 
@@ -55,7 +55,7 @@ def check_options(function: str, method: str, options: dict, classes, added=None
         Its ``**options``.
     classes : sequence of (class, count)
         The population (or the base), to tell whether a class needs the dq
-        model (:func:`criteria.dq.has_pll`); a malformed one is left to the
+        model (:func:`criteria.population.has_pll`); a malformed one is left to the
         population check.
     added : class, optional
         The added class of ``critical_counts`` and ``stable_counts``.

@@ -462,18 +462,9 @@ def _coarse_grid(n_max: float, hints) -> np.ndarray:
     return np.unique(np.concatenate(pts))
 
 
-def _nyquist_hints(base, added_inverter, grid, delay, n_max, feeders=None):
-    """Counts where the frequency-domain model sees a pole on the axis (same delay
-    model); used only to place scan points, never as a verdict."""
-    from .boundaries import _q_crossings
-    base = check_population(base, allow_empty=True, name="base")
-    return [c for c, _ in _q_crossings(base, added_inverter, grid, delay, n_max,
-                                       check_feeders(feeders, len(base) + 1))]
-
-
 def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str = "pade2",
-                         n_max: float = N_MAX_DEFAULT, scan: str = "hinted", feeders=None
-                         ) -> list[tuple[float, float]]:
+                         n_max: float = N_MAX_DEFAULT, scan: str = "hinted", feeders=None,
+                         hints=()) -> list[tuple[float, float]]:
     """Counts of an added class where the aggregated loop changes stability.
 
     The spectral abscissa of the aggregated closed loop (eigenvalues only) is
@@ -483,11 +474,12 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     the eigenvalues' real parts alone.
 
     With ``scan="hinted"`` (default) the scan is coarse (about 55 counts) plus a
-    narrow bracket around each count where the frequency-domain model (the
-    impedance ratio of eq. 13 with the same Pade delay) has a pole on the
-    axis: those counts only place scan points, so a crossing the frequency
-    model missed is still found wherever the coarse scan or the refinement of
-    its extrema sees it; a hint the eigenvalues do not confirm gives nothing.
+    narrow bracket around each of ``hints``: :func:`criteria.critical_counts`
+    passes the counts where the frequency-domain model (the impedance ratio of
+    eq. 13 with the same Pade delay, :func:`criteria.batch.solve_boundaries`)
+    has a pole on the axis. Hints only place scan points, so a crossing they
+    miss is still found wherever the coarse scan or the refinement of its
+    extrema sees it; a hint the eigenvalues do not confirm gives nothing.
     ``scan="dense"`` scans geometrically below 10 and then every half
     inverter (about ``2 n_max`` eigenvalue problems, no hints).
 
@@ -508,6 +500,8 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
         One per class: the base classes in the order given, then the added
         class last; each a series ``R + s L`` between the class and the bus,
         shared by its inverters (module docstring).
+    hints : sequence of float, default ()
+        Counts [-] near which to place scan points (``scan="hinted"``).
 
     Returns
     -------
@@ -535,8 +529,7 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     if scan == "dense":
         points = _count_grid(n_max)
     else:
-        points = _coarse_grid(n_max, _nyquist_hints(base, added_inverter, grid, delay, n_max,
-                                                     feeders))
+        points = _coarse_grid(n_max, [float(c) for c in hints])
     out = []
     for N in _crossings(abscissa, points):
         p = fam.eigenvalues(N)

@@ -106,3 +106,12 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
     if not allow_empty and sum(c for _, c in out) == 0:
         raise PVHostingError(f"{name} is empty: at least one class needs a positive count")
     return tuple(out)
+
+
+def has_pll(population) -> bool:
+    """True when any class of ``(class, count)`` pairs is an Inverter that needs the dq
+    model: one with a PLL, a dc-link loop or a PCC-voltage feed-forward (their
+    admittance depends on the operating point or is not frame-symmetric)."""
+    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
+                                            or getattr(c, "feedforward", None) is not None)
+               for c, _ in population)

@@ -5,10 +5,13 @@ from __future__ import annotations
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 
-from .boundaries import SAMPLED_FEEDERS, check_method
+from .methods import SAMPLED_FEEDERS, check_method
 from .nyquist import nyquist_verdict
 from .options import check_options
-from .population import check_feeders, check_grid, check_population
+from .poles import pole_verdict
+from .sampled import sampled_verdict
+from .dq import dq_pole_verdict, dq_verdict
+from .population import check_feeders, check_grid, check_population, has_pll
 from impedance.errors import PVHostingError
 
 __all__ = ["is_stable"]
@@ -53,7 +56,6 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
     check_options("is_stable", method, options, population)
     check_delay_model(delay)
     pop = check_population(population, ports=True)
-    from .dq import dq_pole_verdict, dq_verdict, has_pll
     if has_pll(pop):                            # dq classes, operating point first
         fd = check_feeders(feeders, len(pop))
         if method == "nyquist":
@@ -75,12 +77,10 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
                          f"got {what}: use method='nyquist' for scans and networks")
     pop = check_population(pop)
     if method == "poles":
-        from .poles import pole_verdict
         return pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
     if fd is not None:
         raise PVHostingError(SAMPLED_FEEDERS)
     if delay != "exact":
         raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be 'exact', "
                          f"got {delay!r}")
-    from .sampled import sampled_verdict
     return sampled_verdict(pop, grid, **options)
