@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     bench = Bench("pvhosting criteria benchmark")
     problems = paper_problems(Inverter.paper(), include_zero_delay=False)
     run_ours(problems)                                   # warm-up
-    from criteria.nyquist import alone_verdict
+    from criteria.alone import alone_verdict
 
     def cold():
         alone_verdict.cache_clear()                      # no help from an earlier repeat

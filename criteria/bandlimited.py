@@ -74,7 +74,8 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.ports import DQPort, GridPort, InverterPort
 
-from .nyquist import alone_notes, class_port, mm2, port_alone_verdict, stability_rule, weighted
+from .alone import alone_notes, port_alone_verdict
+from .loci import class_port, mm2, stability_rule, track, weighted
 from .population import check_grid, check_population
 from .resolution import MIN_SAMPLES, is_data, readings, readings_at, suspected_axis_poles
 from impedance.errors import PVHostingError
@@ -601,8 +602,7 @@ class BandLoop:
             return e
         if e.shape[-1] == 2:
             return _track_rows(e)
-        from .generalized import _track
-        return np.stack([_track(row) for row in e])
+        return np.stack([track(row) for row in e])
 
     @staticmethod
     def _own_spread(delta, own):

@@ -41,7 +41,8 @@ from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
 from .methods import alone_instability, unstable_alone
-from .nyquist import alone_verdict, class_features, class_port, mm2, weighted
+from .alone import alone_verdict
+from .loci import class_features, class_port, mm2, weighted
 from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import phase_change

@@ -35,21 +35,21 @@ the phase of ``D`` fixes ``Td``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 
-from impedance import Grid, Inverter, norton
+from impedance import Grid, Inverter
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
-from impedance.inverter import characteristic_parts, grid_impedance
+from impedance.inverter import characteristic_parts
 from impedance.statespace import rational_delay_order
 from impedance.parameters import check_real
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
-from .methods import (METHODS, SAMPLED_FEEDERS, alone_instability, check_method, sampled_period,
-                      unstable_alone)
-from .results import AloneInstability, Boundaries, DelayLimit, StableRanges, reason_for
-from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population, is_band_limited
+from .methods import (METHODS, SAMPLED_FEEDERS, check_method, unstable_alone)
+from .results import AloneInstability, Boundaries, DelayLimit, StableRanges
+from .alone import alone_verdict
+from .loci import class_port, is_band_limited, merge_population
+from .nyquist import ModelLoop
 from .options import check_options
 from .bandlimited import BandLoop
 from .dq import dq_critical_counts
@@ -58,7 +58,7 @@ from .poles import pole_critical_counts, pole_delay_limit
 from .sampled import sampled_critical_counts, sampled_delay_limit
 from .stability import is_stable
 from .population import N_MAX_DEFAULT, check_count, check_feeders, check_grid, check_population, has_pll
-from .winding import base_omega, phase_change
+from .winding import base_omega
 from impedance.errors import PVHostingError
 
 __all__ = ["Boundaries", "StableRanges", "DelayLimit", "AloneInstability", "critical_counts",
@@ -93,7 +93,7 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
 
 def _nyquist_stability(loop_invs, grid, delay, count_rows, feeders=None):
     """Nyquist verdicts (bool array) for many count vectors over ``loop_invs``."""
-    return _Loop(loop_invs, grid, delay, feeders).verdicts(count_rows)[-1]
+    return ModelLoop(loop_invs, grid, delay, feeders).verdicts(count_rows)[-1]
 
 
 def _candidates(method, base, added, grid, delay, n_max, options, feeders=None):
@@ -321,7 +321,7 @@ def _without(ranges, holes) -> list:
     return out
 
 
-def modulusmargins(base, added, grid, counts, delay: str = "exact", feeders=None) -> np.ndarray:
+def modulus_margins(base, added, grid, counts, delay: str = "exact", feeders=None) -> np.ndarray:
     """Modulus margin ``min_f sigma_min(I + L)`` [-] of ``base`` plus each of ``counts``
     (> 0) added inverters, as :func:`criteria.margins.margins` computes it for each
     population, for all counts at once (model grid and local refinement of the
@@ -371,7 +371,7 @@ def _margin_ranges(ranges, base, added, grid, delay, feeders, margin) -> list:
     ok = np.zeros(n.size, dtype=bool)
     pos = n > 0
     if pos.any():
-        ok[pos] = modulusmargins(base, added, grid, n[pos], delay, feeders) >= margin
+        ok[pos] = modulus_margins(base, added, grid, n[pos], delay, feeders) >= margin
     if (~pos).any():                              # N = 0: the base alone
         base_pop = check_population(base, allow_empty=True, name="base", ports=True)
         if any(c > 0 for _, c in base_pop):

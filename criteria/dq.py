@@ -43,7 +43,8 @@ from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_poin
 from impedance.ports import siso_to_dq
 
 from .methods import alone_instability
-from .nyquist import _settled_top, alone_verdict, stability_rule
+from .alone import alone_verdict, settled_top
+from .loci import stability_rule
 from .results import Boundaries
 from .population import N_MAX_DEFAULT, check_grid, has_pll
 from .winding import base_omega, nyquist_turns
@@ -155,7 +156,7 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     N = np.array([n for _, n in pop])
     det_inf = _det_limit(pop, grid, fd)
     loop = _det_function(ports, N, grid, fd, op.f1)
-    f_top = _settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
+    f_top = settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
     feats = [ft for p in ports for ft in p.features()]
     omega = base_omega(feats, f_top)
     turns = nyquist_turns(lambda s: loop(s) - 1.0, omega, limit=det_inf - 1.0)
@@ -438,7 +439,7 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     feats = []
     for j in sorted({0, M - 1}):
         rows = slice(j, j + 1)
-        f_top = max(f_top, _settled_top(lambda w: det(w, rows)[0],
+        f_top = max(f_top, settled_top(lambda w: det(w, rows)[0],
                                         lambda w: np.full(np.size(w), lim[j]), 1e5, 0.5))
         feats += [ft for p in (dq_port(inv, ops[j], delay, k) for k, inv in enumerate(classes))
                   for ft in p.features()]

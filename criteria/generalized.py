@@ -32,8 +32,10 @@ from impedance.delay import check_delay_model
 from impedance.inverter import grid_impedance
 from impedance.ports import GridPort
 
-from .nyquist import (_coefficient, _settled_top, alone_notes, class_features, class_port,
-                      is_band_limited, port_alone_verdict, stability_rule)
+from .alone import alone_notes, port_alone_verdict, settled_top
+from .bandlimited import bandlimited_verdict
+from .loci import (asymptote_coefficient, class_features, class_port, is_band_limited,
+                   stability_rule, track)
 from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns
 
@@ -115,23 +117,6 @@ class GeneralizedVerdict:
     notes: tuple = ()
 
 
-def _track(eigs):
-    """Order eigenvalues so each column is continuous across frequency."""
-    out = eigs.copy()
-    K = eigs.shape[1]
-    for i in range(1, eigs.shape[0]):
-        prev, cur = out[i - 1], eigs[i]
-        d = np.abs(prev[:, None] - cur[None, :])
-        order = np.empty(K, dtype=int)
-        free = list(range(K))
-        for k in np.argsort(d.min(axis=1)):
-            j = min(free, key=lambda c: d[k, c])
-            order[k] = j
-            free.remove(j)
-        out[i] = cur[order]
-    return out
-
-
 def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exact"
                         ) -> GeneralizedVerdict:
     """Judge a multi-port population by the generalized Nyquist criterion.
@@ -156,7 +141,6 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     check_delay_model(delay)
     gp = check_grid(grid, ports=True)
     if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in full):
-        from .bandlimited import bandlimited_verdict
         return bandlimited_verdict(full, grid, delay=delay, feeders=check_feeders(feeders, len(full)),
                                    generalized=True)
     pop = tuple((inv, n) for inv, n in full if n > 0)
@@ -167,23 +151,23 @@ def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exac
     ports = [class_port(c, delay) for c in invs]
     N = np.array([n for _, n in pop])
     # limit at infinity from the asymptotes: Y_k ~ h_k / s, Z ~ L s
-    h = np.array([_coefficient(p.asymptote(), -1, "class") for p in ports])
-    Lg = _coefficient(gp.asymptote(), 1, "grid")
-    Lf = [_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in fd]
+    h = np.array([asymptote_coefficient(p.asymptote(), -1, "class") for p in ports])
+    Lg = asymptote_coefficient(gp.asymptote(), 1, "grid")
+    Lf = [asymptote_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in fd]
     L_inf = h[:, None] * (Lg * N[None, :] + np.diag([lf * n for lf, n in zip(Lf, N)]))
     det_inf = np.linalg.det(np.eye(K) + L_inf)
 
     def det_minus_one(s):
         return np.linalg.det(np.eye(K) + return_ratio(pop, grid, s, fd, delay)) - 1.0
 
-    f_top = _settled_top(lambda w: det_minus_one(1j * w) + 1.0,
+    f_top = settled_top(lambda w: det_minus_one(1j * w) + 1.0,
                          lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
     omega = base_omega(class_features(ports) + list(gp.features()), f_top)
     turns = nyquist_turns(det_minus_one, omega, limit=det_inf - 1.0,
                           axis_poles=tuple(TWO_PI * p for p in getattr(gp, "axis_poles", ())))
     n_ccw = int(np.rint(turns.turns))
     w = turns.axis.omega
-    loci = _track(np.linalg.eigvals(return_ratio(pop, grid, 1j * w, fd, delay)))
+    loci = track(np.linalg.eigvals(return_ratio(pop, grid, 1j * w, fd, delay)))
     lam_inf = np.linalg.eigvals(L_inf)
     per_locus = []
     for k in range(K):

@@ -58,7 +58,7 @@ from impedance.delay import check_delay_model
 from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
-from .nyquist import class_port
+from .loci import class_port
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from impedance.errors import PVHostingError
 

@@ -16,7 +16,7 @@ by pi/32) of it; where a population's polygon may come closer to the origin
 than that, the shared grid is split there (four rounds at most, the union over
 such populations), and what is still undecided, or has a locus that has not
 settled at the top of the grid, is judged again by the per-population
-refined Nyquist path (:class:`criteria.nyquist._Loop`). With feeders (a
+refined Nyquist path (:class:`criteria.nyquist.ModelLoop`). With feeders (a
 determinant not linear in the counts) every population takes that path.
 
 Scanned classes: given ``{label: class}`` and a grid instead of a
@@ -39,7 +39,8 @@ from impedance.delay import check_delay_model
 from impedance.parameters import Grid, Inverter
 from impedance.sweep import inverters_from_sweep
 
-from .nyquist import _Loop, class_features, class_port, stability_rule
+from .loci import class_features, class_port, stability_rule
+from .nyquist import ModelLoop
 from .winding import phase_change
 from .population import check_count, check_feeders, check_grid
 from impedance.errors import PVHostingError
@@ -144,7 +145,7 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
     classes = [invs[lbl] for lbl in labels]
     extra, attrs = {}, {"delay_model": delay, "method": "nyquist"}
     if isinstance(grid, Grid) and all(isinstance(k, Inverter) for k in classes):
-        loop = _Loop(classes, grid, delay, fd)
+        loop = ModelLoop(classes, grid, delay, fd)
         if loop.feeders is None:
             N, P, stable, closest = _shared_grid_verdicts(loop, rows)
         else:

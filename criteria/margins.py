@@ -42,7 +42,7 @@ import numpy as np
 from impedance.scan import negative_bands, passivity_index
 
 from .bandlimited import BandLoop, shared_loop
-from .nyquist import class_port, is_band_limited
+from .loci import class_port, is_band_limited
 from .population import check_grid, check_population
 from .winding import base_omega
 from impedance.errors import PVHostingError

@@ -13,7 +13,8 @@ import numpy as np
 from impedance.errors import PVHostingError
 from impedance.sampled import sampling_period
 
-from .nyquist import alone_verdict, merge_population
+from .alone import alone_verdict
+from .loci import merge_population
 from .poles import alone_poles
 from .results import AloneInstability
 from .sampled import alone_eigenvalues

@@ -34,87 +34,26 @@ still see a stiff terminal: the class alone is judged without its feeder.
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance import Grid, Inverter, norton
+from impedance import Grid, norton
 from impedance.delay import check_delay_model
-from impedance.inverter import characteristic, grid_impedance
-from impedance.ports import GridPort, InverterPort, as_kind, as_port, is_port, product_limit
+from impedance.inverter import grid_impedance
+from impedance.ports import GridPort, product_limit
 
+from .alone import alone_notes, port_alone_verdict, settled_top
+from .bandlimited import bandlimited_verdict
+from .loci import (asymptote_coefficient, class_features, class_port, is_band_limited,
+                   merge_population, stability_rule, weighted)
 from .population import check_feeders, check_grid, check_population
-from .winding import base_omega, nyquist_turns, phase_change
+from .winding import base_omega, nyquist_turns
 from impedance.errors import PVHostingError
 
-__all__ = ["NyquistVerdict", "AloneVerdict", "nyquist_verdict", "alone_verdict", "stability_rule",
-           "minor_loop_gain", "merge_population", "class_features", "alone_notes"]
+__all__ = ["NyquistVerdict", "ModelLoop", "nyquist_verdict", "minor_loop_gain"]
 
 TWO_PI = 2 * np.pi
-
-
-def weighted(counts, Y) -> np.ndarray:
-    """``sum_k counts[r, k] Y[k]``, shape ``(R,) + Y.shape[1:]``, for a few classes K:
-    a loop over K, many times faster than numpy's matrix product of a float by a
-    complex array (which takes a generic loop)."""
-    counts = np.asarray(counts, dtype=float)
-    shape = (-1,) + (1,) * (Y.ndim - 1)
-    out = counts[:, 0].reshape(shape) * Y[0][None]
-    for k in range(1, Y.shape[0]):
-        out = out + counts[:, k].reshape(shape) * Y[k][None]
-    return out
-
-
-def mm2(A, B) -> np.ndarray:
-    """Products of stacks of 2 x 2 matrices, written out (much faster than ``@`` on
-    millions of tiny matrices)."""
-    out = np.empty(np.broadcast_shapes(A.shape, B.shape), dtype=complex)
-    a00, a01, a10, a11 = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
-    b00, b01, b10, b11 = B[..., 0, 0], B[..., 0, 1], B[..., 1, 0], B[..., 1, 1]
-    out[..., 0, 0] = a00 * b00 + a01 * b10
-    out[..., 0, 1] = a00 * b01 + a01 * b11
-    out[..., 1, 0] = a10 * b00 + a11 * b10
-    out[..., 1, 1] = a10 * b01 + a11 * b11
-    return out
-
-
-def merge_population(population) -> tuple[tuple[Inverter, float], ...]:
-    """Drop zero counts and merge identical inverters (their poles are shared)."""
-    merged: dict[Inverter, float] = {}
-    for inv, n in population:
-        if n > 0:
-            merged[inv] = merged.get(inv, 0.0) + n
-    return tuple(merged.items())
-
-
-def class_features(classes) -> list[tuple[float, float]]:
-    """Frequencies [Hz] where the loci turn fast, as ``(centre, half_width)`` pairs
-    for :func:`criteria.winding.base_omega`: each port's ``features()`` (for an
-    :class:`Inverter`, the PR and LCL resonances of :class:`InverterPort`)."""
-    feats = []
-    for c in classes:
-        feats.extend(as_port(c).features())
-    return feats
-
-
-def class_port(obj, delay: str = "exact", name: str = "class"):
-    """A population class as an admittance port: an :class:`Inverter` (with its
-    delay model), an :class:`InverterPort`, or any :class:`impedance.ports.Port`
-    (a Scan of kind impedance is inverted)."""
-    if isinstance(obj, Inverter):
-        return InverterPort(obj, delay)
-    if isinstance(obj, InverterPort):
-        return obj
-    if not is_port(obj):
-        raise PVHostingError(f"{name} must be an Inverter or a Port (e.g. an impedance.Scan), "
-                         f"got {type(obj).__name__}")
-    return as_kind(obj, "admittance", name, "a class")
-
-
-def is_band_limited(port) -> bool:
-    """A port known only on part of the imaginary axis (a Scan): no asymptote, or dq."""
-    return port.frame != "siso" or getattr(port, "asymptote", lambda: None)() is None
 
 
 def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarray:
@@ -124,109 +63,6 @@ def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarr
     s = np.asarray(s, dtype=complex)
     total = sum(n * norton(inv, s, delay).Y_pv for inv, n in pop)
     return grid_impedance(grid, s) * total
-
-
-@dataclass(frozen=True)
-class AloneVerdict:
-    """Stability of one inverter alone on a stiff bus, by the argument principle.
-
-    Attributes
-    ----------
-    stable : bool
-    rhp_zeros : int
-        Right-half-plane zeros of :func:`impedance.inverter.characteristic`, i.e. RHP
-        poles of ``Y_pv``.
-    count_residual : float
-        Distance of the raw count from a whole number (evidence of a clean count).
-    frequency : ndarray
-        Grid used [Hz].
-    unstable_mode : complex
-        When unstable, the rightmost RHP zero of the characteristic function
-        [rad/s] (a Pade-6 pole polished by Newton's method on the exact
-        quasi-polynomial, or the Pade model's own pole); ``nan`` otherwise or
-        when it could not be located.
-    """
-    stable: bool
-    rhp_zeros: int
-    count_residual: float
-    frequency: np.ndarray = field(repr=False)
-    unstable_mode: complex = complex("nan")
-    assumed: bool = False          # rhp_zeros not counted but assumed (a scan without P)
-
-    @property
-    def mode_frequency(self) -> float:
-        """``|Im|/(2 pi)`` of :attr:`unstable_mode` [Hz] (``nan`` if none)."""
-        return float(abs(self.unstable_mode.imag) / TWO_PI)
-
-
-def _settled_top(func, limit, f_top, tol):
-    """Raise ``f_top`` by decades until ``|func - limit| < tol |limit|`` on the last decade."""
-    while True:
-        w = TWO_PI * np.geomspace(f_top / 10, f_top, 40)
-        dev = np.abs(func(w) - limit(w)) / np.abs(limit(w))
-        if np.all(dev < tol):
-            return f_top
-        if f_top >= 1e9:
-            raise PVHostingError(f"locus not settled below 1 GHz (deviation {dev.max():.3g}); "
-                             "the model is not proper")
-        f_top *= 10
-
-
-@functools.lru_cache(maxsize=256)
-def alone_verdict(inv: Inverter, delay: str = "exact") -> AloneVerdict:
-    """Stability of ``inv`` alone on a stiff bus (its transformer leakage included).
-
-    Counts the RHP zeros of the monic degree-5 characteristic function ``Q``
-    (a retarded quasi-polynomial for the exact delay): with no zeros on the
-    axis, ``arg Q(j w)`` grows by ``(5 - 2 Z) pi / 2`` as ``w`` goes from 0 to
-    infinity (Mikhailov); the last bit to infinity is read from
-    ``Q(j w) / (j w)^5 -> 1``. Results are cached (``Inverter`` is frozen).
-    """
-    check_delay_model(delay)
-    func = lambda w: characteristic(inv, 1j * w, delay)          # noqa: E731
-    lead = lambda w: (1j * w) ** 5                               # noqa: E731
-    f_top = _settled_top(func, lead, 1e5, 0.5)
-    pc = phase_change(func, base_omega(class_features([inv]), f_top))
-    w_end = pc.omega[-1]
-    tail = np.angle(lead(w_end) / pc.values[-1])      # remaining turn to the asymptote
-    raw = (5 - 2 * (pc.delta + tail) / np.pi) / 2
-    z = int(np.rint(raw))
-    q0 = pc.values[0]
-    stable = bool(pc.converged and z == 0 and q0.real > 0)
-    mode = complex("nan") if stable else _rightmost_zero(inv, delay)
-    return AloneVerdict(stable=stable, rhp_zeros=z, count_residual=float(abs(raw - z)),
-                        frequency=pc.omega / TWO_PI, unstable_mode=mode)
-
-
-def _rightmost_zero(inv: Inverter, delay: str) -> complex:
-    """Rightmost zero of :func:`impedance.inverter.characteristic` with Re >= 0 [rad/s], or nan.
-
-    Pade models: the eigenvalues of the state space. Exact delay: the Pade-6
-    poles in the right half plane, each polished by Newton's method on the
-    quasi-polynomial (the approximant is accurate to about 1e-9 for
-    ``|s Td| < 2``, where the unstable modes of eq. 11 are).
-    """
-    from impedance.statespace import inverter_statespace
-    p = inverter_statespace(inv, "pade6" if delay == "exact" else delay).eigenvalues()
-    p = p[p.real > -1e-6 * np.abs(p)]
-    if delay != "exact":
-        return complex(p[np.argmax(p.real)]) if p.size else complex("nan")
-    found = []
-    for s in p:
-        for _ in range(30):
-            f = characteristic(inv, np.array([s]), delay)[0]
-            h = 1e-7 * max(abs(s), 1.0)
-            df = (characteristic(inv, np.array([s + h]), delay)[0]
-                  - characteristic(inv, np.array([s - h]), delay)[0]) / (2 * h)
-            if df == 0 or not np.isfinite(df):
-                break
-            step = f / df
-            s = s - step
-            if abs(step) <= 1e-12 * max(abs(s), 1.0):
-                break
-        if s.real >= 0 and abs(step) <= 1e-8 * max(abs(s), 1.0):
-            found.append(complex(s.real, abs(s.imag)))
-    return max(found, key=lambda z: z.real) if found else complex("nan")
 
 
 @dataclass(frozen=True)
@@ -298,29 +134,7 @@ def _negative_crossings(f, L):
     return tuple(out)
 
 
-def stability_rule(Z, alone_stable, counts, residual, converged):
-    """The verdict of every Nyquist criterion here, for rows of counts.
-
-    Stable when the aggregated loop has no RHP pole (``Z == 0``), the count of
-    encirclements is a clean whole number, the locus was resolved, and no
-    class with more than one inverter is unstable alone (its differential
-    modes see a stiff bus).
-
-    Parameters
-    ----------
-    Z : array_like of int, shape (n,)
-    alone_stable : sequence of bool, one per class
-    counts : array_like, shape (n, n_class)
-    residual : array_like, shape (n,)
-    converged : bool
-    """
-    counts = np.atleast_2d(counts)
-    unstable_alone = ~np.asarray(alone_stable, dtype=bool)
-    diff = np.any(unstable_alone[None, :] & (counts > 1), axis=1)
-    return (np.asarray(Z) == 0) & ~diff & (np.asarray(residual) <= 0.1) & bool(converged)
-
-
-class _Loop:
+class ModelLoop:
     """The classes of a population, evaluated together for many count vectors.
 
     ``classes`` are Inverters or model ports (with an ``asymptote``), ``grid`` a
@@ -361,10 +175,10 @@ class _Loop:
     def F_inf(self, counts):
         """``det(I + L)`` at infinity from the ports' asymptotes: with classes
         ``Y_k ~ h_k / s`` and a grid ``Z_g ~ L_g s`` it is ``1 + L_g sum N_k h_k``."""
-        h = np.array([_coefficient(p.asymptote(), -1, "class") for p in self.ports])
+        h = np.array([asymptote_coefficient(p.asymptote(), -1, "class") for p in self.ports])
         ga = self.grid_port.asymptote()
         if ga.power <= 1 and all(p.asymptote().power <= -1 for p in self.ports):
-            Lg = _coefficient(ga, 1, "grid")
+            Lg = asymptote_coefficient(ga, 1, "grid")
             g = None
         else:       # other shapes: the product of the asymptotes, class by class
             g = np.array([complex(product_limit(ga, p.asymptote())) for p in self.ports])
@@ -374,7 +188,7 @@ class _Loop:
         if g is not None:
             raise PVHostingError("feeders need classes that decay like 1/s and a grid that grows at "
                              "most like s at infinity")
-        Lf = np.array([_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in self.feeders])
+        Lf = np.array([asymptote_coefficient(GridPort(f).asymptote(), 1, "feeder") for f in self.feeders])
         return _feeder_det(counts, h, Lf, Lg)
 
     def judge(self, counts, omega=None):
@@ -384,7 +198,7 @@ class _Loop:
         func = lambda w: self.F(counts, w)                      # noqa: E731
         if omega is None:
             lim = lambda w: np.broadcast_to(F_inf[:, None], (counts.shape[0], np.size(w)))  # noqa: E731
-            f_top = _settled_top(func, lim, 1e5, 0.5)
+            f_top = settled_top(func, lim, 1e5, 0.5)
             omega = base_omega(self.features(), f_top)
         else:
             end = func(omega[-max(len(omega) // 20, 1):])
@@ -421,37 +235,6 @@ class _Loop:
             return Zg * weighted(counts, Y)
         Zf = np.stack([grid_impedance(f, s) for f in self.feeders])
         return _feeder_det(counts, Y, Zf, Zg) - 1.0
-
-
-def _coefficient(asymptote, power, what):
-    """Coefficient of ``s**power`` in an asymptote that grows at most like it (0 if slower)."""
-    if asymptote is None:
-        raise PVHostingError(f"the {what} has no known behaviour at infinity (a band-limited scan?)")
-    if asymptote.power > power:
-        raise PVHostingError(f"the {what} grows like s**{asymptote.power} at infinity; "
-                         f"expected at most s**{power}")
-    if asymptote.power < power:
-        return 0.0
-    c = complex(asymptote.coefficient)
-    return c.real if c.imag == 0 else c
-
-
-def port_alone_verdict(obj, delay: str = "exact"):
-    """:func:`alone_verdict` for a model inverter; for another port, an
-    :class:`AloneVerdict` from its ``open_loop_rhp_poles`` (``None`` taken as 0)."""
-    if isinstance(obj, Inverter):
-        return alone_verdict(obj, delay)
-    if isinstance(obj, InverterPort):
-        return alone_verdict(obj.inverter, obj.delay)
-    siso = getattr(obj, "siso", None)                  # a dq view of a siso port (DQPort)
-    if siso is not None and getattr(obj, "frame", "") == "dq" and \
-            isinstance(siso, (Inverter, InverterPort)):
-        v = port_alone_verdict(siso)
-        return replace(v, rhp_zeros=2 * v.rhp_zeros)   # each pole p at p -+ j w1
-    P = getattr(obj, "open_loop_rhp_poles", None)
-    P = 0 if P is None else int(P)
-    return AloneVerdict(stable=P == 0, rhp_zeros=P, count_residual=0.0, frequency=np.zeros(0),
-                        assumed=getattr(obj, "open_loop_rhp_poles", None) is None)
 
 
 def _feeder_det(counts, Y, Zf, Zg):
@@ -507,7 +290,6 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
     gp = check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
     if is_band_limited(gp) or any(is_band_limited(class_port(c, delay)) for c, _ in pop):
-        from .bandlimited import bandlimited_verdict
         return bandlimited_verdict(pop, grid, delay=delay, feeders=fd, frequency=frequency)
     omega = None
     if frequency is not None:
@@ -515,32 +297,14 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         omega = TWO_PI * check_frequency(frequency)
     if fd is None:
         merged = merge_population(pop)
-        loop = _Loop([inv for inv, _ in merged], grid, delay)
+        loop = ModelLoop([inv for inv, _ in merged], grid, delay)
     else:
         keep = [k for k, (_, n) in enumerate(pop) if n > 0]
         merged = tuple(pop[k] for k in keep)
-        loop = _Loop([inv for inv, _ in merged], grid, delay, [fd[k] for k in keep])
+        loop = ModelLoop([inv for inv, _ in merged], grid, delay, [fd[k] for k in keep])
     counts = np.array([[n for _, n in merged]])
     pc, N, P, residual, stable = loop.verdicts(counts, omega)
     return _verdict(loop, merged, pc, N[0], P[0], residual[0], bool(stable[0]), pc.values[0])
-
-
-def alone_notes(population, alone, delay: str) -> list[str]:
-    """Plain-language notes on the classes unstable alone and what they imply."""
-    notes = []
-    for (inv, n), a in zip(population, alone):
-        if a.stable:
-            continue
-        mode = (f", mode at {a.mode_frequency:.0f} Hz" if np.isfinite(a.mode_frequency) else "")
-        text = (f"inverter with Td = {inv.Td * 1e6:.4g} us is unstable alone on a stiff bus "
-                f"({a.rhp_zeros} RHP poles{mode}, nyquist ({delay} delay); eq. 11)")
-        if n > 1:
-            text += (f": with N = {n:g} > 1 its differential modes, which see a stiff bus, "
-                     "are unstable, so the plant is unstable")
-        else:
-            text += f": with N = {n:g} <= 1 it has no differential modes; the common loop decides"
-        notes.append(text)
-    return notes
 
 
 def _verdict(loop, merged, pc, N, P, residual, stable, F):

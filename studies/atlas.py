@@ -97,7 +97,7 @@ def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 400
     """
     import xarray as xr
 
-    from criteria.nyquist import class_port
+    from criteria.loci import class_port
     from criteria.population import check_grid
     band = common_band(classes.values(), grid)
     if band is None and all(_is_model(c) for c in list(classes.values()) + [grid]):

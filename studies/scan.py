@@ -34,7 +34,7 @@ import sys
 import numpy as np
 from scipy.linalg import expm
 
-from criteria.nyquist import alone_verdict
+from criteria.alone import alone_verdict
 from impedance import Grid, Inverter, Scan
 from impedance.circuit_sim import CircuitMap
 from impedance.errors import PVHostingError

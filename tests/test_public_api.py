@@ -40,9 +40,9 @@ def test_version_is_kept():
     "impedance.statespace.inverter_statespace", "impedance.sampled.sampled_admittance",
     "impedance.sweep.frequency_grid", "impedance.dq_model.dq_admittance",
     "impedance.operating_point.operating_point", "impedance.pll.DCLink", "impedance.ports.Port",
-    "criteria.nyquist.nyquist_verdict", "criteria.nyquist.alone_verdict", "criteria.poles.root_locus",
+    "criteria.nyquist.nyquist_verdict", "criteria.alone.alone_verdict", "criteria.poles.root_locus",
     "criteria.sampled.sampled_verdict", "criteria.generalized.GeneralizedVerdict",
-    "criteria.boundaries.DelayLimit", "criteria.population.check_population",
+    "criteria.results.DelayLimit", "criteria.population.check_population",
     "criteria.hosting.short_circuit_power", "criteria.batch.solve_boundaries"])
 def test_removed_names_stay_in_their_submodules(qualified):
     module, name = qualified.rsplit(".", 1)

@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from criteria.boundaries import AloneInstability, Boundaries
-from criteria.nyquist import _Loop, alone_verdict, class_features, merge_population
+from criteria.alone import alone_verdict
+from criteria.loci import class_features, merge_population
+from criteria.nyquist import ModelLoop
 from criteria.population import check_feeders, check_population
 from criteria.winding import base_omega, phase_change
 from impedance import Grid, norton
@@ -112,7 +114,7 @@ def _verdicts(base, added, grid, delay, counts, feeders):
         j, fd = len(invs) - 1, list(feeders)
     rows = np.repeat(vec[None, :], len(counts), axis=0)
     rows[:, j] += counts
-    return _Loop(invs, grid, delay, fd).verdicts(rows)[-1]
+    return ModelLoop(invs, grid, delay, fd).verdicts(rows)[-1]
 
 
 def reference_critical_counts(base, added, grid, delay="exact", n_max=2000.0, feeders=None):

@@ -198,7 +198,7 @@ def test_stability_map_shared_grid_equals_per_population_refinement(inv):
 
     from criteria import stability_map
     from criteria.maps import _refined_verdicts
-    from criteria.nyquist import _Loop
+    from criteria.nyquist import ModelLoop
     from impedance import sweep
     rng = np.random.default_rng(11)
     classes = {"a": inv.with_delay(60e-6), "b": inv.with_delay(82.5e-6),
@@ -210,7 +210,7 @@ def test_stability_map_shared_grid_equals_per_population_refinement(inv):
         ds = sweep(classes, grid, np.geomspace(1, 1e5, 50))
         m = stability_map(ds, xr.DataArray(rows, dims=("n", "inverter"),
                                            coords={"inverter": list(classes)}))
-        N, P, stable, _ = _refined_verdicts(_Loop(list(classes.values()), grid, "exact"), rows)
+        N, P, stable, _ = _refined_verdicts(ModelLoop(list(classes.values()), grid, "exact"), rows)
         np.testing.assert_array_equal(m["stable"].values.astype(bool), stable)
         np.testing.assert_array_equal(m["encirclements"].values, N)
         np.testing.assert_array_equal(m["open_loop_rhp_poles"].values, P)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from criteria import is_stable
-from criteria.nyquist import port_alone_verdict
+from criteria.alone import port_alone_verdict
 from impedance import Grid, Inverter, Scan
 from impedance.ports import as_port
 

@@ -6,7 +6,8 @@ import pytest
 
 from criteria.winding import phase_change
 from criteria import is_stable
-from criteria.nyquist import alone_verdict, nyquist_verdict
+from criteria.alone import alone_verdict
+from criteria.nyquist import nyquist_verdict
 from impedance import Grid, Inverter
 
 

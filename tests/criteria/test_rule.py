@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from criteria import is_stable
-from criteria.nyquist import stability_rule
+from criteria.loci import stability_rule
 from impedance import Grid, Inverter
 
 _REF_DIR = str(Path(__file__).resolve().parents[1] / "impedance")

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from criteria.nyquist import _Loop, class_features
+from criteria.loci import class_features
+from criteria.nyquist import ModelLoop
 from impedance import Grid, Inverter, Network, Scan, as_port, norton
 from impedance.ports import (Asymptote, DQPort, GridPort, InverterPort, Port, dq_to_siso_parts,
                              product_limit, siso_to_dq)
@@ -53,7 +54,7 @@ def test_loop_limit_reproduces_nyquist(inv):
     other = Inverter.paper().replace(Td=120e-6)
     grid = Grid(L=38e-6, R=0.02)
     counts = np.array([[3.0, 5.0], [0.0, 7.5]])
-    loop = _Loop([inv, other], grid, "exact")
+    loop = ModelLoop([inv, other], grid, "exact")
     mine = [sum(n * product_limit(as_port(grid).asymptote(), as_port(i).asymptote())
                 for i, n in zip((inv, other), row)) for row in counts]
     np.testing.assert_allclose(np.array(mine), loop.F_inf(counts) - 1.0, rtol=1e-15)

@@ -432,7 +432,6 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
     targets = [(impedance, "norton"), (mod["impedance.inverter"], "norton"),
                (mod["impedance.inverter"], "_norton_arrays"), (mod["impedance.sweep"], "_norton_arrays"),
                (mod["criteria.nyquist"], "norton"),
-               (mod["criteria.boundaries"], "norton"),
                (mod["impedance.inverter"], "grid_impedance"), (mod["impedance.inverter"], "characteristic"),
                (impedance, "sweep"), (mod["criteria.nyquist"], "nyquist_verdict"),
                (criteria, "critical_counts"), (mod["criteria.boundaries"], "critical_counts"),
