@@ -235,6 +235,10 @@ class Inverter:
         ``None``: none, the paper's controller. Needs ``pll``: only the dq
         model (:mod:`impedance.dq_model`) represents it, and the criteria pick
         that model by the PLL.
+    gfm : GridForming, optional
+        Grid-forming control of the same hardware
+        (:class:`impedance.gfm.GridForming`); default ``None``: grid-following.
+        Excludes ``pll``, ``dc_link`` and ``feedforward``.
     """
 
     L1: float
@@ -254,6 +258,7 @@ class Inverter:
     P: float | None = None
     Q: float = 0.0
     feedforward: object = None
+    gfm: object = None
 
     def __post_init__(self):
         for name, (unit, high, strict) in _INVERTER_FIELDS.items():
@@ -272,6 +277,15 @@ class Inverter:
             if self.pll is None:
                 raise PVHostingError("feedforward needs a pll: only the dq model represents the "
                                  "feed-forward (the siso models of eqs. 6-9 do not)")
+        if self.gfm is not None:
+            from .gfm import GridForming        # gfm.py imports this module
+            if not isinstance(self.gfm, GridForming):
+                raise PVHostingError(f"gfm must be an impedance.gfm.GridForming or None, "
+                                     f"got {type(self.gfm).__name__}")
+            used = [n for n in ("pll", "dc_link", "feedforward") if getattr(self, n) is not None]
+            if used:
+                raise PVHostingError(f"a grid-forming inverter (gfm) has no {', '.join(used)}; "
+                                     "got both")
         if self.P is not None:
             object.__setattr__(self, "P", check_range("P", self.P, "W", self.rating,
                                                       low=-self.rating))
@@ -288,6 +302,13 @@ class Inverter:
         damping ratio ``damping`` [-] (:class:`impedance.PLL`)."""
         from .pll import PLL
         return dataclasses.replace(self, pll=PLL(bandwidth, damping))
+
+    def with_gfm(self, control: str = "vsm", **params) -> "Inverter":
+        """A copy of the same hardware with grid-forming control
+        (:class:`impedance.gfm.GridForming`), without PLL, dc link or feed-forward."""
+        from .gfm import GridForming
+        return dataclasses.replace(self, gfm=GridForming(control, **params), pll=None,
+                                   dc_link=None, feedforward=None)
 
     @property
     def kpwm(self) -> float:
