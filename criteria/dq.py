@@ -59,7 +59,8 @@ def has_pll(population) -> bool:
     model: one with a PLL, a dc-link loop or a PCC-voltage feed-forward (their
     admittance depends on the operating point or is not frame-symmetric)."""
     return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
-                                            or getattr(c, "feedforward", None) is not None)
+                                            or getattr(c, "feedforward", None) is not None
+                                            or getattr(c, "gfm", None) is not None)
                for c, _ in population)
 
 
@@ -233,6 +234,8 @@ def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
     array needs ``1.5 U kp > P / V0``): the count is taken from the eigenvalues of
     :func:`impedance.pll_statespace` (Pade-6 for the exact delay).
     """
+    if inv.gfm is not None:             # grid-forming: from its own state space
+        return dq_port(inv, op, delay, k).open_loop_rhp_poles
     if inv.dc_link is None:
         return 2 * alone_verdict(inv, delay).rhp_zeros
     from impedance.dq_model import pll_statespace
@@ -351,8 +354,8 @@ def feasible_count(base, added: Inverter, grid: Grid, n_max: float, feeders=None
     same set-points, counts and grid (a study over delays and PLL bandwidths)."""
     key = None
     if all(isinstance(c, Inverter) for c, _ in list(base) + [(added, 1.0)]):
-        key = (tuple((c.active_power, c.Q, float(n)) for c, n in base),
-               (added.active_power, added.Q), grid, float(n_max),
+        key = (tuple((c.active_power, c.Q, c.gfm, float(n)) for c, n in base),
+               (added.active_power, added.Q, added.gfm), grid, float(n_max),
                None if feeders is None else tuple(feeders), float(u_grid_rms), float(f1))
         if key in _FEASIBLE:
             return _FEASIBLE[key]
@@ -525,7 +528,7 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     # classes unstable alone (without a dc link the siso criterion's count, twice)
     alone = []
     for inv, n in base:
-        if n > 0 and inv.dc_link is None:
+        if n > 0 and inv.dc_link is None and inv.gfm is None:
             a = _alone_instability(method, inv.replace(pll=None), delay, {}, "base", n)
             if a is not None:
                 alone.append(a)
@@ -534,7 +537,7 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
                           unstable_alone=tuple(alone), unstable_above=0.0, **common,
                           note="a base class is unstable alone: every count is unstable")
     unstable_above = float("inf")
-    if added.dc_link is None:
+    if added.dc_link is None and added.gfm is None:
         a = _alone_instability(method, added.replace(pll=None), delay, {}, "added")
         if a is not None:
             alone.append(a)

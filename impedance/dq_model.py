@@ -122,6 +122,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .delay import _delay, check_delay_model
+from .gfm_model import gfm_port, gfm_responses, gfm_statespace
 from .inverter import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
@@ -230,6 +231,8 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     f1 = pts[0].f1
     if any(p.f1 != f1 for p in pts):
         raise PVHostingError("points must share one fundamental frequency f1")
+    if inv.gfm is not None:                                         # grid-forming control
+        return gfm_responses(inv, s, pts, delay)
     s = np.asarray(s, dtype=complex)
     w1 = TWO_PI * f1
     both = feedforward_norton(inv, np.stack([s + 1j * w1, s - 1j * w1]), delay)
@@ -365,8 +368,11 @@ class PLLPort:
 
 
 def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:
-    """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`)."""
+    """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`);
+    for a grid-forming ``inv`` its :class:`impedance.gfm_model.GFMPort`."""
     _check_inverter(inv)
+    if inv.gfm is not None:
+        return gfm_port(inv, operating_point, delay, index)
     return PLLPort(inv, _point(inv, operating_point, index), delay)
 
 
@@ -537,8 +543,8 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     classes = [(inv, float(n)) for inv, n in population]
     w = max(_resonance(inv) for inv, _ in classes)
     Vb = max(inv.kpwm for inv, _ in classes)
-    blocks = [pll_statespace(inv, operating_point, delay, w, Vb, k)
-              for k, (inv, _) in enumerate(classes)]
+    blocks = [(pll_statespace if inv.gfm is None else gfm_statespace)(
+        inv, operating_point, delay, w, Vb, k) for k, (inv, _) in enumerate(classes)]
     import scipy.linalg
     A_open = scipy.linalg.block_diag(*[b.A for b in blocks])
     B_all = np.vstack([b.B for b in blocks])
