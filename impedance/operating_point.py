@@ -24,6 +24,24 @@ transferable power is ``t_max S`` with
 ``P_max = 1.5 |E|^2 / (2 X) = 3 E_rms^2 / (2 X)``. With feeders the
 equations are solved by Newton's method from that point, and the maximum
 by bisection on ``t``.
+
+Every voltage here is the amplitude (phase peak value) of an
+amplitude-invariant space vector: ``OperatingPoint.bus``, ``source`` and
+``ClassPoint.U`` are peak values (the paper's 156 V rms phase voltage is
+``sqrt(2) 156 = 220.6 V``); only ``u_grid_rms`` (and a grid-forming unit's
+``V_ref``) is an rms value.
+
+Grid-forming classes (``Inverter.gfm``, :mod:`impedance.gfm`) set their own
+voltage. Their active power at the grid frequency ``f1`` is the droop's
+``P = P* + Kd (w0 - w1)`` (``P*``: the inverter's ``active_power``; ``P = P*``
+at the nominal frequency); their reactive power is not a set-point but what
+their Q-V droop gives at the voltage the network leaves them:
+``|vc + Rv(0) i| = E0 + nq (Q* - q_c)``, ``vc = v + j w1 (L2 + LT) i`` the
+capacitor voltage, ``q_c = 1.5 Im(vc conj(i))`` the reactive power measured
+there (``Q*``: the inverter's ``Q``; with ``nq = 0`` the unit holds ``|vc + Rv(0)
+i| = E0``, a voltage-controlled bus). These reactive powers are found by
+Newton's method around the power flow above; ``OperatingPoint.sharing``
+says, per class, which rule fixed its powers.
 """
 
 from __future__ import annotations
@@ -48,7 +66,7 @@ class ClassPoint:
     Attributes
     ----------
     U : float
-        Amplitude of the port voltage [V] (phase peak).
+        Amplitude of the port voltage [V, phase peak, not rms].
     current : complex
         Current of one inverter, ``i_d + j i_q`` [A], in the frame whose d-axis
         is the port voltage.
@@ -75,20 +93,27 @@ class OperatingPoint:
     Attributes
     ----------
     bus : complex
-        Bus voltage [V], real (the frame's d-axis).
+        Bus voltage [V, phase peak, not rms], real (the frame's d-axis):
+        ``216.6`` for the paper's plant is ``153.2 V`` rms.
     source : complex
-        Grid source voltage ``E`` in that frame [V].
+        Grid source voltage ``E`` in that frame [V, phase peak].
     classes : tuple of ClassPoint
         One per class, in population order.
     counts : tuple of float
     f1 : float
         [Hz]
+    sharing : tuple of str
+        Per class, how its power is set: ``"set-point"`` (grid-following:
+        ``P``, ``Q`` at its port), ``"droop"`` (grid-forming: ``P`` by the P-f
+        droop at ``f1``, ``Q`` by the Q-V droop) or ``"voltage"`` (grid-forming
+        without Q-V droop: ``Q`` is what holds its voltage at ``V_ref``).
     """
     bus: complex
     source: complex
     classes: tuple
     counts: tuple
     f1: float
+    sharing: tuple = ()
 
     def __getitem__(self, k) -> ClassPoint:
         return self.classes[k]
@@ -97,8 +122,31 @@ class OperatingPoint:
         return len(self.classes)
 
 
-def _setpoints(classes):
-    return np.array([inv.active_power + 1j * inv.Q for inv, _ in classes])
+def _setpoints(classes, w1: float):
+    """Port powers ``P + j Q`` per inverter: the set-points; a grid-forming class's
+    ``P`` from its P-f droop at ``w1`` (its ``Q`` is a first guess)."""
+    out = []
+    for inv, _ in classes:
+        P = inv.active_power
+        if inv.gfm is not None:
+            P += inv.gfm.gains(inv).Kd * (inv.omega_0 - w1)
+        out.append(P + 1j * inv.Q)
+    return np.array(out)
+
+
+def _sharing(inv) -> str:
+    if inv.gfm is None:
+        return "set-point"
+    return "droop" if inv.gfm.nq > 0 else "voltage"
+
+
+def _droop_residual(inv, i: complex, v: complex, w1: float) -> float:
+    """Q-V droop of a grid-forming class (module docstring) [V]: 0 when satisfied."""
+    g = inv.gfm.gains(inv)
+    vc = v + 1j * w1 * (inv.L2 + inv.LT) * i
+    qc = 1.5 * (vc * np.conj(i)).imag
+    Rv0 = inv.gfm.Rv if inv.gfm.Rv_cutoff is None else 0.0
+    return float(abs(vc + Rv0 * i) - (g.E0 + g.nq * (inv.Q - qc)))
 
 
 def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_GRID_RMS,
@@ -142,7 +190,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
     f1 = check_range("f1", f1, "Hz", 1e4, low_open=True)
     w1 = 2 * math.pi * f1
     N = np.array([n for _, n in classes])
-    S_k = _setpoints(classes)
+    S_k = _setpoints(classes, w1)
     Zg = complex(grid.R, w1 * grid.L)
     fd = [None] * len(classes) if feeders is None else list(feeders)
     if len(fd) != len(classes):
@@ -152,7 +200,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
             raise PVHostingError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
     Zf = np.array([0j if f is None else complex(f.R, w1 * f.L) for f in fd])
 
-    def lumped(t):
+    def lumped(t, S_k=S_k):
         """Bus voltage amplitude without feeders at power scale t, or None."""
         S = t * np.sum(N * S_k)
         ab = Zg * np.conj(S) / 1.5
@@ -163,9 +211,9 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         x = (2 * a + E * E + math.sqrt(disc)) / 2
         return math.sqrt(x) if x > 0 else None
 
-    def solve(t, U0=None):
+    def solve(t, U0=None, S_k=S_k):
         """(bus U, class currents, class voltages) at power scale t, or None."""
-        U = lumped(t) if U0 is None else U0
+        U = lumped(t, S_k) if U0 is None else U0
         if U is None:
             return None
         if not np.any(Zf):
@@ -202,7 +250,11 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         U, i = z[0], z[1::2] + 1j * z[2::2]
         return U, i, U + Zf * N * i
 
+    forming = [k for k, (inv, _) in enumerate(classes) if inv.gfm is not None and N[k] > 0]
+    why = "no real power-flow solution"
     sol = solve(1.0)
+    if forming:
+        S_k, sol, why = _droop_flow(classes, forming, S_k, solve, w1)
     if sol is None:
         lo, hi = 0.0, 1.0
         for _ in range(50):
@@ -216,11 +268,73 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         raise PVHostingError(
             f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
             f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
-            f"E = {u_grid_rms:g} V rms): no real power-flow solution; at this power factor "
+            f"E = {u_grid_rms:g} V rms): {why}; at this power factor "
             f"at most {lo * P / 1e6:.6g} MW ({lo:.4g} of the set-points)")
     U, i, v = sol
     src = U - Zg * np.sum(N * i)
     points = tuple(ClassPoint(U=float(abs(vk)), current=complex(ik * np.exp(-1j * np.angle(vk))),
                               angle=float(np.angle(vk)), f1=f1) for ik, vk in zip(i, v))
     return OperatingPoint(bus=complex(U), source=complex(src), classes=points,
-                          counts=tuple(float(n) for n in N), f1=f1)
+                          counts=tuple(float(n) for n in N), f1=f1,
+                          sharing=tuple(_sharing(inv) for inv, _ in classes))
+
+
+def _droop_flow(classes, forming, S_k, solve, w1):
+    """The reactive powers of the grid-forming classes ``forming`` that satisfy their
+    Q-V droops (module docstring), by Newton's method on the power flow ``solve``.
+
+    Returns ``(S_k, solution, why)``; ``solution`` is None when there is none (``why``
+    names the limit: the power flow, or a unit's rating)."""
+    S_k = S_k.copy()
+
+    def resid(Qg):
+        S = S_k.copy()
+        S[forming] = S[forming].real + 1j * Qg
+        sol = solve(1.0, S_k=S)
+        if sol is None:
+            return None, None, S
+        _, i, v = sol
+        return np.array([_droop_residual(classes[k][0], i[k], v[k], w1) for k in forming]), sol, S
+
+    Qg = S_k[forming].imag.astype(float)
+    scale = max(max(inv.rating for inv, _ in classes), 1.0)
+    r, sol, S = resid(Qg)
+    for guess in (0.25, 0.5, 1.0, 1.5):       # a feasible start: the units' reactive power
+        if r is not None:
+            break
+        Qg = S_k[forming].imag + guess * np.array([classes[k][0].rating for k in forming])
+        r, sol, S = resid(Qg)
+    if r is None:
+        return S, None, "no real power-flow solution with the grid-forming units' reactive power"
+    tol = 1e-9 * max(classes[k][0].gfm.V_ref for k in forming)
+    for _ in range(50):
+        if np.max(np.abs(r)) < tol:
+            break
+        Jm = np.empty((len(forming), len(forming)))
+        for j in range(len(forming)):
+            dq = np.zeros(len(forming))
+            dq[j] = 1e-6 * scale
+            r2, _, _ = resid(Qg + dq)
+            if r2 is None:
+                dq[j] = -dq[j]
+                r2, _, _ = resid(Qg + dq)
+                if r2 is None:
+                    return S, None, "no real power-flow solution near the droop's reactive power"
+            Jm[:, j] = (r2 - r) / dq[j]
+        step = -np.linalg.lstsq(Jm, r, rcond=None)[0]
+        for _ in range(20):                     # damped: stay where the flow exists
+            r_new, sol_new, S_new = resid(Qg + step)
+            if r_new is not None and np.max(np.abs(r_new)) < max(np.max(np.abs(r)), tol) * 1.5:
+                break
+            step = step / 2
+        else:
+            return S, None, "the Q-V droops of the grid-forming units have no solution"
+        Qg, r, sol, S = Qg + step, r_new, sol_new, S_new
+    else:
+        return S, None, "the Q-V droops of the grid-forming units have no solution"
+    for k in forming:
+        inv = classes[k][0]
+        if abs(S[k]) > 1.5 * inv.rating:
+            return S, None, (f"a grid-forming class (index {k}) would carry {abs(S[k]) / 1e3:.4g} "
+                             f"kVA, above 1.5 times its rating ({inv.rating / 1e3:.4g} kVA)")
+    return S, sol, ""
