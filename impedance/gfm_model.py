@@ -185,6 +185,8 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     pts = list(points)
     if not pts or any(not isinstance(p, ClassPoint) for p in pts):
         raise PVHostingError("points must be a non-empty sequence of ClassPoint")
+    if any(p.f1 != pts[0].f1 for p in pts):
+        raise PVHostingError("points must share one fundamental frequency f1")
     s = np.asarray(s, dtype=complex)
     g = inv.gfm.gains(inv)
     L2p = inv.L2 + inv.LT
@@ -193,45 +195,54 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     Gd0 = delay_response(s, inv.Td, delay)
     pi_s = g.kpv * s + g.kiv                               # s Gv
     Rv = inv.gfm.Rv * (np.ones_like(s) if g.wr is None else s / (s + g.wr))   # Rv(s)
+    w1 = TWO_PI * pts[0].f1
+    phid = (inv.omega_0 - w1) * inv.Td
+    parts = []
+    for sign in (1, -1):                                   # step 2, + j w1 and - j w1
+        x = s + sign * 1j * w1
+        zL1, yC, zL2 = inv.L1 * x, inv.Cf * x, L2p * x
+        Gd = Gd0 * np.exp(sign * 1j * phid)
+        a = s * (zL1 * yC + 1 + Gd * (g.kpc * yC - 1)) + Gd * g.kpc * pi_s
+        b = s * zL1 + Gd * g.kpc * Rv * pi_s
+        den = a * zL2 + b
+        parts.append((a / den, Gd / den))
+    Y0 = dq_from_parts(parts[0][0], parts[1][0], s.shape)
+    Hs = dq_from_parts(parts[0][1], parts[1][1], s.shape)
+    ZL2 = L2p * (s[..., None, None] * eye + w1 * J)
+    Kinv = np.zeros(s.shape + (2, 2), dtype=complex)
+    Kinv[..., 0, 0] = s * (g.M * s + g.Kd)
+    Kinv[..., 1, 1] = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else 1.0
+    sc = s[..., None]
     for k, pt in enumerate(pts):
         ss = gfm_steady_state(inv, pt)
-        w1 = ss.w1
-        parts = []
-        for sign in (1, -1):                               # step 2, + j w1 and - j w1
-            x = s + sign * 1j * w1
-            zL1, yC, zL2 = inv.L1 * x, inv.Cf * x, L2p * x
-            Gd = Gd0 * np.exp(sign * 1j * ss.phid)
-            a = s * (zL1 * yC + 1 + Gd * (g.kpc * yC - 1)) + Gd * g.kpc * pi_s
-            b = s * zL1 + Gd * g.kpc * Rv * pi_s
-            den = a * zL2 + b
-            parts.append((a / den, Gd / den))
-        Y0 = dq_from_parts(parts[0][0], parts[1][0], s.shape)
-        Hs = dq_from_parts(parts[0][1], parts[1][1], s.shape)
-        ZL2 = L2p * (s[..., None, None] * eye + w1 * J)
         Jvb, Jvc, Ji1, Ji2 = (J @ _vec(z) for z in (ss.vb_cmd, ss.vc, ss.i1, ss.i2))
-        sc = s[..., None]                                   # step 3, Ws = s W
         w_delta = sc * (Jvb - g.kpc * Ji2 + g.kpc * Ji1 - Jvc) \
-            + g.kpc * pi_s[..., None] * (Rv[..., None] * Ji2 + Jvc)
-        w_E = g.kpc * pi_s[..., None] * np.array([math.cos(ss.delta), math.sin(ss.delta)])
+            + g.kpc * pi_s[..., None] * (Rv[..., None] * Ji2 + Jvc)        # step 3, s W
+        if g.nq > 0:
+            w_E = g.kpc * pi_s[..., None] * np.array([math.cos(ss.delta), math.sin(ss.delta)])
+        else:                                              # no Q-V droop: E is fixed
+            w_E = np.zeros_like(w_delta)
         vc0, i0 = _vec(ss.vc), _vec(ss.i2)
         R_i = 1.5 * np.array([vc0, vc0 @ J])                # step 4
         R_v = 1.5 * np.array([i0, -i0 @ J])
-        Kinv = np.zeros(s.shape + (2, 2), dtype=complex)
-        Kinv[..., 0, 0] = s * (g.M * s + g.Kd)
-        if g.nq > 0:
-            Kinv[..., 1, 1] = (s + g.wf) / (g.nq * g.wf)
-        else:                                              # no Q-V droop: E is fixed
-            w_E = np.zeros_like(w_E)
-            Kinv[..., 1, 1] = 1.0
-        Ws = np.stack([w_delta, w_E], axis=-1)
-        HW = Hs @ Ws
+        HW = Hs @ np.stack([w_delta, w_E], axis=-1)
         R = R_i + R_v @ ZL2
-        Y = Y0 + HW @ np.linalg.solve(Kinv + R @ HW, R_v - R @ Y0)
+        Y = Y0 + HW @ _solve2(Kinv + R @ HW, R_v - R @ Y0)
         if pt.angle != 0:
             T = _turn(pt.angle)
             Y = T @ Y @ T.T
         out[k] = Y
     return out
+
+
+def _solve2(M, B):
+    """``M^-1 B`` for stacks of 2 x 2 matrices (closed form)."""
+    a, b, c, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1]
+    inv = np.empty_like(M)
+    det = a * d - b * c
+    inv[..., 0, 0], inv[..., 0, 1], inv[..., 1, 0], inv[..., 1, 1] = d / det, -b / det, \
+        -c / det, a / det
+    return inv @ B
 
 
 # --- the second derivation: nonlinear equations, linearized ------------------------------
@@ -245,7 +256,8 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
     ``i1`` (d, q), ``vc``, ``i2``, the voltage PI's integrals ``z`` (unit frame),
     the delay's ``m`` states per axis (d, then q; none for ``Td = 0``), then
     ``pf, qf, delta`` (droop) or ``x, qf, delta`` (VSM, ``x = w - w0``).
-    Every operation is analytic, so complex-step differentiation is exact.
+    Every operation is analytic, so complex-step differentiation is exact; ``f`` also
+    takes columns of states ``(n, k)`` and inputs ``(2, k)`` at once.
     """
     check_grid_forming(inv)
     gf = inv.gfm
@@ -293,8 +305,8 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
         dx = [None] * nx
         if md:
             pd, pq = x[ipd:ipd + md], x[ipq:ipq + md]
-            dpd = (Ap @ pd + Bp * cmd[0]) / inv.Td
-            dpq = (Ap @ pq + Bp * cmd[1]) / inv.Td
+            dpd = (Ap @ pd + np.multiply.outer(Bp, cmd[0])) / inv.Td
+            dpq = (Ap @ pq + np.multiply.outer(Bp, cmd[1])) / inv.Td
             vb = rot(ss.phid, np.array([Cp @ pd + Dp * cmd[0], Cp @ pq + Dp * cmd[1]]))
         else:
             vb = rot(ss.phid, cmd)
@@ -340,18 +352,15 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
 
 
 def _jacobian(f, x0, v0):
+    """``A = df/dx``, ``B = df/dv`` at ``(x0, v0)`` by complex steps, all columns at once."""
     h = 1e-30
     n = x0.size
-    A = np.empty((n, n))
-    B = np.empty((n, 2))
-    for k in range(n):
-        dx = np.zeros(n, dtype=complex)
-        dx[k] = 1j * h * max(abs(x0[k]), 1.0)
-        A[:, k] = f(x0 + dx, v0.astype(complex)).imag / (h * max(abs(x0[k]), 1.0))
-    for k in range(2):
-        dv = np.zeros(2, dtype=complex)
-        dv[k] = 1j * h * abs(v0[0])
-        B[:, k] = f(x0.astype(complex), v0 + dv).imag / (h * abs(v0[0]))
+    sx = np.maximum(np.abs(x0), 1.0)
+    X = x0[:, None] + 1j * h * np.diag(sx)
+    A = f(X, v0[:, None].astype(complex)).imag / (h * sx[None, :])
+    sv = abs(v0[0])
+    V = v0[:, None] + 1j * h * sv * np.eye(2)
+    B = f(np.repeat(x0[:, None], 2, axis=1).astype(complex), V).imag / (h * sv)
     return A, B
 
 
