@@ -108,6 +108,23 @@ Derivation, step by step
    ``y_ff = v`` or the filter's state ``y' = wc (v - y) -+ w1 y`` (rotating
    frame); the simulation adds ``g y_ff`` (stationary frame) likewise.
 
+9. Where the PLL measures (:class:`impedance.PLL` ``measure``). Steps 3-5
+   take the port (bus) voltage ``v``. A PLL at the inverter's own terminal,
+   between ``L2`` and ``LT``, sees ``v_t = v + Z_LT i`` (``Z_LT = LT (s I + w1 J)``;
+   ``V_t = U + j w1 LT I0`` in steady state, angle ``phi_t``), so
+   ``dtheta = G_pll c^T v_t`` with ``c = [-sin phi_t, cos phi_t] / |V_t|`` and
+   ``i = -Y0 v + h dtheta`` (``h = H0 r``) becomes ``(I - h w^T) i = -(Y0 - h c^T) v``,
+   ``w^T = G_pll c^T Z_LT``:
+
+       Y = (I - h w^T)^-1 (Y0 - h G_pll c^T),   (I - h w^T)^-1 = I + h w^T / (1 - w^T h),
+
+   and the dc-link loop's ``h_d`` (step 7) goes through the same inverse. In the
+   state space ``v_t = (L2 v + LT uc) / (L2 + LT)`` per axis (the inductive
+   divider, ``uc`` the capacitor voltage). ``"bus"`` is the default here, the
+   model of earlier results; ``"terminal"`` is what a real inverter measures and
+   is the less stable for fast PLLs (8 MVA grid, ``Td = 75 us``, ``LT = 20.9 uH``,
+   PLL 100 Hz: critical counts 1.891 on the bus side, 1.438 at the terminal).
+
 The state-space model (:func:`pll_statespace`) is the second derivation: the
 circuit's states of :func:`impedance.inverter_statespace` in the rotating
 frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
@@ -127,7 +144,7 @@ from .inverter import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote, dq_from_parts
-from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
+from .statespace import _I1, _I2, _UC, _check_inverter, _class_block, _resonance, pade_realization, \
     rational_delay_order
 from .errors import PVHostingError
 
@@ -247,13 +264,17 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     out = np.empty((len(pts),) + Y0.shape, dtype=complex)
     for k, pt in enumerate(pts):
         Y = Y0.copy()
+        hd = None
         if inv.pll is not None:
             Istar = _reference(nt1, pt)
             rd, rq = -Istar.imag, Istar.real
-            g = G / pt.U
-            Y[..., :, 1] -= np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1) * g[..., None]
+            h = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1)     # H0 r
+            if inv.pll.measure == "terminal" and inv.LT > 0:
+                Y, hd = _terminal_pll(inv, pt, s, Y, h, G, Ha, Hb)
+            else:
+                Y[..., :, 1] -= h * (G / pt.U)[..., None]
         if inv.dc_link is not None:
-            Y = _dc_link_term(inv, pt, s, Y, Ha, Hb)
+            Y = _dc_link_term(inv, pt, s, Y, Ha, Hb, hd)
         if pt.angle != 0:
             T = rotation(pt.angle)                                  # step 6 (Y0 commutes)
             Y = T @ Y @ T.T
@@ -261,9 +282,28 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     return out
 
 
-def _dc_link_term(inv, pt, s, Y, Ha, Hb):
+def _terminal_pll(inv, pt, s, Y0, h, G, Ha, Hb):
+    """The PLL measuring the terminal ``v_t = v + Z_LT i`` (module docstring, step 9):
+    ``Y = (I - h w)^-1 (Y0 - h c)`` by Sherman-Morrison, and the dc-link's ``h_d`` through
+    the same inverse."""
+    w1 = TWO_PI * pt.f1
+    Vt = pt.U + 1j * w1 * inv.LT * pt.current
+    ph = np.angle(Vt)
+    c = G[..., None] * (np.array([-math.sin(ph), math.cos(ph)]) / abs(Vt))    # (..., 2) row
+    # w = c Z_LT, Z_LT = LT [[s, -w1], [w1, s]]
+    w = inv.LT * np.stack([c[..., 0] * s + c[..., 1] * w1, -c[..., 0] * w1 + c[..., 1] * s], -1)
+    k = 1.0 / (1.0 - np.sum(w * h, axis=-1))                         # Sherman-Morrison
+    Y = Y0 - h[..., :, None] * c[..., None, :]
+    Y = Y + (h * k[..., None])[..., :, None] * np.einsum("...j,...jk->...k", w, Y)[..., None, :]
+    hd = np.stack([Ha, -Hb], axis=-1)
+    hd = hd + h * (k * np.sum(w * hd, axis=-1))[..., None]
+    return Y, hd
+
+
+def _dc_link_term(inv, pt, s, Y, Ha, Hb, hd=None):
     """Close the dc-link loop on the class-frame admittance ``Y`` (step 7 of the
-    module docstring): ``Y + h_d (I0^T - U Y[0, :]) / (q + U H0_dd)``."""
+    module docstring): ``Y + h_d (I0^T - U Y[0, :]) / (q + U H0_dd)``; ``hd``: the
+    dc loop's current per unit reference, default ``H0 e_d``."""
     dc = inv.dc_link
     if dc.kp == 0 and dc.ki == 0:
         return Y                                   # no controller: the reference ignores Vdc
@@ -273,8 +313,9 @@ def _dc_link_term(inv, pt, s, Y, Ha, Hb):
         q = s * D / (1.5 * (dc.kp * s + dc.ki))
     I0 = pt.current
     row = np.stack([I0.real - pt.U * Y[..., 0, 0], I0.imag - pt.U * Y[..., 0, 1]], axis=-1)
-    hd = np.stack([Ha, -Hb], axis=-1)               # H0 e_d
-    den = (q + pt.U * Ha)[..., None, None]
+    if hd is None:
+        hd = np.stack([Ha, -Hb], axis=-1)           # H0 e_d
+    den = (q + pt.U * hd[..., 0])[..., None, None]
     return Y + hd[..., :, None] * row[..., None, :] / den
 
 
@@ -290,7 +331,10 @@ def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "
         Frequencies in the dq frame [Hz], finite.
     operating_point : OperatingPoint, ClassPoint or None
         The class's steady state (:func:`impedance.operating_point`); ``None``:
-        no current at the rated voltage (the PLL then has no effect).
+        no current at the rated voltage. The PLL still acts then: its term
+        turns the reference ``I* = Y_pv(j w1) U / H_pv(j w1)`` that holds the
+        zero current against the voltage (module docstring, steps 2 and 5),
+        which is not zero.
     delay : str, default "exact"
     index : int, default 0
         The class in an :class:`OperatingPoint`.
@@ -473,11 +517,20 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         A[:n, th] = br * (-Istar.imag)
         A[n:2 * n, th] = br * Istar.real
         wn, z = inv.pll.omega_n / w, inv.pll.damping
-        # e = (Vb / U) v_q - dtheta
+        # e = (Vb / U) v_q - dtheta (bus); terminal (step 9): e = (Vb / |Vt|) [-sin, cos] v_t
+        # - dtheta with v_t = (L2 v + LT uc) / (L2 + LT) per axis
+        e_v, e_x = np.array([0.0, Vb / pt.U]), np.zeros(A.shape[0])
+        if inv.pll.measure == "terminal" and inv.LT > 0:
+            Vt = pt.U + 1j * TWO_PI * pt.f1 * inv.LT * pt.current
+            row = np.array([-math.sin(np.angle(Vt)), math.cos(np.angle(Vt))]) * Vb / abs(Vt)
+            e_v = row * inv.L2 / (inv.L2 + inv.LT)
+            e_x[_UC], e_x[n + _UC] = row * inv.LT / (inv.L2 + inv.LT)
         A[th, th], A[th, xi] = -2 * z * wn, 1.0
-        B[th, 1] = 2 * z * wn * Vb / pt.U
+        A[th] += 2 * z * wn * e_x
+        B[th] = 2 * z * wn * e_v
         A[xi, th] = -wn**2
-        B[xi, 1] = wn**2 * Vb / pt.U
+        A[xi] += wn**2 * e_x
+        B[xi] = wn**2 * e_v
     else:
         A[th, th] = A[xi, xi] = -1.0        # decoupled, stable: no PLL
     if inv.feedforward is not None and inv.feedforward.gain != 0:

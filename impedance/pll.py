@@ -37,11 +37,12 @@ from .parameters import CAPACITANCE_MAX, VDC_MAX, check_range
 from .errors import PVHostingError
 
 __all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX",
-           "DC_SOURCES", "FEEDFORWARD_GAIN_MAX", "FEEDFORWARD_CUTOFF_MAX"]
+           "DC_SOURCES", "PLL_MEASURES", "FEEDFORWARD_GAIN_MAX", "FEEDFORWARD_CUTOFF_MAX"]
 
 PLL_BANDWIDTH_MAX = 1e4     #: largest PLL natural frequency [Hz]
 PLL_DAMPING_MAX = 100.0     #: largest PLL damping ratio [-]
 DC_SOURCES = ("power", "current")
+PLL_MEASURES = ("bus", "terminal")
 FEEDFORWARD_GAIN_MAX = 10.0     #: largest feed-forward gain [-]
 FEEDFORWARD_CUTOFF_MAX = 1e6    #: largest feed-forward low-pass cut-off [Hz]
 
@@ -57,12 +58,21 @@ class PLL:
         [Hz], in (0, 1e4].
     damping : float, default 0.707
         Damping ratio ``zeta`` [-], in (0, 100].
+    measure : {"bus", "terminal"}, default "bus"
+        Where the PLL measures the voltage: ``"bus"``, the port (the bus side of
+        the transformer leakage ``LT``); ``"terminal"``, the inverter's own
+        terminal (between ``L2`` and ``LT``), ``v + LT di/dt``, as a real
+        inverter does (:mod:`impedance.dq_model`). The same when ``LT = 0``.
     """
 
     bandwidth: float
     damping: float = 0.707
+    measure: str = "bus"
 
     def __post_init__(self):
+        if self.measure not in PLL_MEASURES:
+            raise PVHostingError(f"PLL measure must be one of {', '.join(PLL_MEASURES)}, "
+                                 f"got {self.measure!r}")
         object.__setattr__(self, "bandwidth", check_range(
             "PLL bandwidth", self.bandwidth, "Hz", PLL_BANDWIDTH_MAX, low_open=True))
         object.__setattr__(self, "damping", check_range(

@@ -18,6 +18,8 @@ sequence). One representative inverter of a class of ``N`` feeds the source
   ``exp(-s Td)`` model by the sampler's aliasing and ZOH shape; the exact
   sampled-data model is :mod:`impedance.sampled`.)
 * SRF-PLL, nonlinear: ``theta = w1 t + phi``, ``e_pll = Im(v e^{-j theta}) / |v|``
+  (``PLL.measure == "terminal"``: ``v`` replaced by the terminal voltage
+  ``(L2 v + LT uc) / (L2 + LT)``, the reference turned by its steady angle)
   (``sin`` of the angle error, amplitude-normalised, :mod:`impedance.pll`),
   ``phi' = 2 zeta wn e_pll + xi``, ``xi' = wn^2 e_pll``;
 * the current reference, formed in the PLL frame and rotated by the PLL
@@ -221,7 +223,14 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     for j in range(K + 1):                         # steady past: w(t) = W e^{j w1 t}
         buf[(-j) % (K + 1)] = W * np.exp(-1j * w1 * j * h)
     pll, dc = inv.pll, inv.dc_link
-    phi = np.full(M, float(kick))
+    L2p = inv.L2 + inv.LT
+    terminal = pll is not None and pll.measure == "terminal" and inv.LT > 0
+    # the PLL's steady angle: on the measured voltage (the port, or the terminal
+    # (L2 v + LT uc) / (L2 + LT) of this model's own steady state)
+    phi_t = float(np.angle((inv.L2 * (vx @ X + ve * E0) + inv.LT * X[1]) / L2p)) \
+        if terminal else 0.0
+    Istar_pll = Istar * np.exp(-1j * phi_t)
+    phi = np.full(M, float(kick) + phi_t)
     xi = np.zeros(M)
     if pll is not None:
         a1, a2 = 2 * pll.damping * pll.omega_n, pll.omega_n**2
@@ -245,7 +254,8 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
         v = vx @ xk + ve * Ek                       # stationary bus voltage
         out = []
         if pll is not None:
-            u = v * np.conj(rotk) * np.exp(-1j * phik)     # in the PLL frame
+            vm = (inv.L2 * v + inv.LT * xk[1]) / L2p if terminal else v
+            u = vm * np.conj(rotk) * np.exp(-1j * phik)    # in the PLL frame
             e = u.imag / np.abs(u)
             out += [a1 * e + xik, a2 * e]
         if dc is not None:
@@ -256,7 +266,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
 
     def reference(phik, rotk, vdck, zetak):
         delta = 0.0 if dc is None else dc.kp * (vdck - Vref) + zetak
-        return rotk * np.exp(1j * phik) * (Istar + delta)
+        return rotk * np.exp(1j * phik) * (Istar_pll + delta)
 
     vdc_k = vdc if dc is not None else None
     zeta_k = zeta if dc is not None else None

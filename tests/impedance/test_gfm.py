@@ -197,3 +197,49 @@ def test_voltages_are_peak_values(inv):
     op = operating_point([(inv, 10)], im.Grid(L=10e-6))
     assert abs(op.source) == pytest.approx(math.sqrt(2) * 156.0, rel=1e-12)
     assert "peak" in type(op).__doc__ and "peak" in ClassPoint.__doc__
+
+
+# ---- where the PLL measures (grid-following classes) -------------------------------------
+
+def test_pll_measure_validated():
+    with pytest.raises(PVHostingError, match="measure"):
+        im.PLL(20.0, measure="pcc")
+
+
+@pytest.mark.parametrize("dc", [False, True])
+def test_terminal_pll_analytic_equals_statespace(inv, dc):
+    from impedance.dq_model import dq_response, pll_statespace
+    from impedance.pll import DCLink
+    model = inv.replace(pll=im.PLL(60.0, measure="terminal"), Q=80e3,
+                        dc_link=DCLink(C=10e-3, kp=2.0, ki=50.0) if dc else None)
+    op = operating_point([(model, 5)], im.Grid(L=20e-6))
+    s = 2j * np.pi * np.array([1.0, 10.0, 60.0, 300.0, 2000.0])
+    Ya = dq_response(model, s, op, "pade4")
+    assert _rel(Ya, pll_statespace(model, op, "pade4").admittance(s)).max() < 1e-9
+    bus = dq_response(model.replace(pll=im.PLL(60.0)), s, op, "pade4")
+    assert _rel(Ya, bus).min() > 0.01                       # the measurement point matters
+
+
+def test_terminal_pll_critical_count_of_the_independent_derivation(inv):
+    """An independent derivation found, for an 8 MVA grid, Td = 75 us, LT = 20.9 uH and a
+    100 Hz PLL, 1.891 inverters (bus side) against 1.438 (terminal): both reproduced."""
+    import criteria
+    from criteria.hosting import grid_from_ssc
+    grid = grid_from_ssc(8e6)
+    for measure, expected in (("bus", 1.891), ("terminal", 1.438)):
+        b = criteria.critical_counts([], inv.replace(pll=im.PLL(100.0, measure=measure)), grid,
+                                     n_max=50)
+        assert b.counts[0] == pytest.approx(expected, abs=2e-3)
+
+
+@pytest.mark.slow
+def test_terminal_pll_frequency_scan_matches_analytic(inv):
+    """The nonlinear simulation with the PLL on (L2 v + LT uc) / (L2 + LT): 2-3e-4 from the
+    terminal model, 3-4e-2 from the bus-side one (measured)."""
+    from impedance.pll_simulation import dq_frequency_scan
+    model = inv.replace(pll=im.PLL(20.0, measure="terminal"), Q=100e3)
+    op = operating_point([(model, 10)], im.Grid(L=10e-6))
+    f = np.array([20.0, 100.0, 300.0])
+    Ys = dq_frequency_scan(model, op, f, amplitude=0.01, settle=0.2)
+    assert _rel(Ys, im.dq_admittance(model, f, op)).max() < 1e-3
+    assert _rel(Ys, im.dq_admittance(model.replace(pll=im.PLL(20.0)), f, op)).min() > 1e-2
