@@ -110,8 +110,10 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
 
 def has_pll(population) -> bool:
     """True when any class of ``(class, count)`` pairs is an Inverter that needs the dq
-    model: one with a PLL, a dc-link loop or a PCC-voltage feed-forward (their
+    model: one with a PLL, a dc-link loop, a PCC-voltage feed-forward or a
+    grid-forming control (their
     admittance depends on the operating point or is not frame-symmetric)."""
     return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
-                                            or getattr(c, "feedforward", None) is not None)
+                                            or getattr(c, "feedforward", None) is not None
+                                            or getattr(c, "gfm", None) is not None)
                for c, _ in population)
