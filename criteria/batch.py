@@ -40,12 +40,15 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import _norton_arrays
 
+from .bandlimited import shared_loop
+from .generalized import generalized_nyquist
 from .methods import alone_instability, unstable_alone
+from .nyquist import nyquist_verdict
 from .alone import alone_verdict
 from .loci import class_features, class_port, mm2, weighted
 from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
-from .winding import phase_change
+from .winding import base_omega, phase_change
 from impedance.errors import PVHostingError
 
 __all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
@@ -312,9 +315,7 @@ def _fallback_verdict(p: BoundaryProblem, count: float, delay: str) -> bool:
     """Full Nyquist verdict of ``p`` at ``count`` added (only when the fast path disagrees)."""
     pop = list(p.base) + [(p.added, count)]
     if p.feeders is not None and any(f.L or f.R for f in p.feeders):
-        from .generalized import generalized_nyquist
         return generalized_nyquist(pop, p.grid, feeders=p.feeders, delay=delay).stable
-    from .nyquist import nyquist_verdict
     return nyquist_verdict(pop, p.grid, delay=delay).stable
 
 
@@ -617,10 +618,9 @@ def _port_alone(c, delay, role, count=None):
                             role=role, count=count, label=label)
 
 
-def _band_frequency(classes, grid, delay):
+def band_frequency(classes, grid, delay):
     """None when a port has a band (the scans' samples are used); otherwise the
     model grid of :func:`criteria.margins.margins` (resonances, 1e-2 Hz .. 100 kHz)."""
-    from .winding import base_omega
     ports = [class_port(c) for c in classes] + [check_grid(grid, ports=True)]
     if any(hasattr(pt, "band") for pt in ports):
         return None
@@ -818,7 +818,6 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
 
 
 def _solve_one_band(p: BoundaryProblem, delay: str):
-    from .bandlimited import shared_loop
     classes, b_counts, j, fd = _band_classes(p)
     recs = [r for r in (_port_alone(c, delay, "base", float(n))
                         for c, n in zip(classes, b_counts) if n > 0) if r is not None]
@@ -831,7 +830,7 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
             recs.append(rec)
             above = max(0.0, 1.0 - b_counts[j])
     top = min(p.n_max, above)
-    loop = shared_loop(classes, p.grid, delay, fd, frequency=_band_frequency(classes, p.grid, delay))
+    loop = shared_loop(classes, p.grid, delay, fd, frequency=band_frequency(classes, p.grid, delay))
     f = loop.frequency
     lo, hi = loop.band
     row = b_counts.copy()

@@ -38,7 +38,8 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.inverter import grid_impedance
-from impedance.dq_model import dq_port
+from impedance.dq_model import dq_population_poles, dq_port, dq_responses, pll_statespace
+from impedance.statespace import rational_delay_order
 from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
@@ -47,7 +48,7 @@ from .alone import alone_verdict, settled_top
 from .loci import stability_rule
 from .results import Boundaries
 from .population import N_MAX_DEFAULT, check_grid, has_pll
-from .winding import base_omega, nyquist_turns
+from .winding import base_omega, nyquist_turns, phase_change
 from impedance.errors import PVHostingError
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
@@ -231,7 +232,6 @@ def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
         return dq_port(inv, op, delay, k).open_loop_rhp_poles
     if inv.dc_link is None:
         return 2 * alone_verdict(inv, delay).rhp_zeros
-    from impedance.dq_model import pll_statespace
     model = "pade6" if delay == "exact" else delay
     return int(np.count_nonzero(pll_statespace(inv, op, model, index=k).eigenvalues().real > 0))
 
@@ -306,7 +306,6 @@ def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
     if not pop:
         raise PVHostingError("population is empty: at least one class needs a positive count")
     op = operating_point(pop, grid, None, u_grid_rms, f1)
-    from impedance.dq_model import dq_population_poles
     poles = dq_population_poles(pop, grid, op, delay)
     a = float(np.max(poles.real))
     return DQPoleVerdict(stable=a < 0, poles=poles, abscissa=a, operating_point=op, delay=delay)
@@ -406,10 +405,6 @@ CHUNK = 64      #: counts judged together on one refined grid (:func:`_shared_ve
 
 
 def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
-    from impedance.dq_model import dq_responses
-    from impedance.inverter import grid_impedance
-    from impedance.ports import siso_to_dq
-    from .winding import phase_change
     M = counts.size
     pops, ops, fds = [], [], []
     for n in counts:
@@ -506,7 +501,6 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
         raise PVHostingError(f"method {method!r} has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
     if method == "poles":
-        from impedance.statespace import rational_delay_order
         rational_delay_order(delay)
         if feeders is not None and any(f is not None for f in feeders):
             raise PVHostingError("method 'poles' cannot represent class feeders for dq classes; "

@@ -58,8 +58,9 @@ from impedance.delay import check_delay_model
 from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
+from .boundaries import critical_counts
 from .loci import class_port
-from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population, has_pll
 from impedance.errors import PVHostingError
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
@@ -226,7 +227,6 @@ def _perturb(inv, draws, spread, s, k):
 
 def _is_dq(problem) -> bool:
     """A class of the problem needs the dq model (:func:`criteria.population.has_pll`)."""
-    from .population import has_pll
     return has_pll(list(problem.base) + [(problem.added, 1)])
 
 
@@ -245,7 +245,6 @@ def _solve_chunk(problems, delay, margin):
 
 def _solve_dq_chunk(problems, delay):
     """Cells with PLL classes, one dq boundary search each (module docstring)."""
-    from .boundaries import critical_counts
     bs = [critical_counts(p.base, p.added, p.grid, delay=delay, n_max=p.n_max, feeders=p.feeders)
           for p in problems]
     B = max([len(b) for b in bs] + [1])

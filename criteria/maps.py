@@ -40,6 +40,8 @@ from impedance.parameters import Grid, Inverter
 from impedance.sweep import inverters_from_sweep
 
 from .loci import class_features, class_port, stability_rule
+from .bandlimited import shared_loop
+from .batch import band_frequency
 from .nyquist import ModelLoop
 from .winding import phase_change
 from .population import check_count, check_feeders, check_grid
@@ -206,9 +208,7 @@ def _check_classes(classes) -> dict:
 def _band_verdicts(classes, grid, delay, feeders, rows):
     """Band-limited verdicts of every row of counts on one :class:`BandLoop`:
     ``(N, P, stable, closest, decided, loop)``."""
-    from .bandlimited import shared_loop
-    from .batch import _band_frequency
-    loop = shared_loop(classes, grid, delay, feeders, frequency=_band_frequency(classes, grid, delay))
+    loop = shared_loop(classes, grid, delay, feeders, frequency=band_frequency(classes, grid, delay))
     parts = []
     for i in range(0, rows.shape[0], CHUNK):
         r = loop.judge(rows[i:i + CHUNK])

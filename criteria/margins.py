@@ -43,7 +43,7 @@ from impedance.scan import negative_bands, passivity_index
 
 from .bandlimited import BandLoop, shared_loop
 from .loci import class_port, is_band_limited
-from .population import check_grid, check_population
+from .population import check_feeders, check_grid, check_population, has_pll
 from .winding import base_omega
 from impedance.errors import PVHostingError
 
@@ -195,9 +195,7 @@ def margins(population, grid, delay: str = "exact", feeders=None, frequency=None
     -------
     Margins
     """
-    from .population import check_feeders
     pop = check_population(population, ports=True)
-    from .population import has_pll
     if has_pll(pop):
         raise PVHostingError("margins of a class with a PLL, a dc-link loop or voltage feed-forward "
                          "need its dq model at an operating point: pass "

@@ -41,6 +41,7 @@ import numpy as np
 from impedance import Grid, norton
 from impedance.delay import check_delay_model
 from impedance.inverter import grid_impedance
+from impedance.sweep import check_frequency
 from impedance.ports import GridPort, product_limit
 
 from .alone import alone_notes, port_alone_verdict, settled_top
@@ -293,7 +294,6 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         return bandlimited_verdict(pop, grid, delay=delay, feeders=fd, frequency=frequency)
     omega = None
     if frequency is not None:
-        from impedance.sweep import check_frequency
         omega = TWO_PI * check_frequency(frequency)
     if fd is None:
         merged = merge_population(pop)

@@ -358,7 +358,8 @@ def _family(base, added_inverter, grid, delay, feeders=None):
                         index=-1, feeders=None if fd is None else [fd[k] for k in keep] + [fd[-1]])
 
 
-def _match(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
+def match_poles(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """``new`` reordered so that each pole continues the nearest of ``prev`` (one to one)."""
     from scipy.optimize import linear_sum_assignment  # where used: a quick import
     cost = np.abs(prev[:, None] - new[None, :])
     _, cols = linear_sum_assignment(cost)
@@ -398,7 +399,7 @@ def root_locus(base, added_inverter: Inverter, grid: Grid, counts, delay: str = 
     P = np.empty((c.size, fam.A_fixed.shape[0]), dtype=complex)
     P[0] = _sorted(fam.eigenvalues(c[0]))
     for i in range(1, c.size):
-        P[i] = _match(P[i - 1], fam.eigenvalues(c[i]))
+        P[i] = match_poles(P[i - 1], fam.eigenvalues(c[i]))
     P.setflags(write=False)
     c.setflags(write=False)
     return RootLocus(counts=c, poles=P, delay=delay)

@@ -32,7 +32,7 @@ def _close(fig):
 
 def delay_locus_data(inverter, Td, delay="pade2"):
     """Poles of the inverter alone for each delay in ``Td`` [s] (Fig. 4), tracked."""
-    from criteria.poles import _match
+    from criteria.poles import match_poles
     rows = [np.sort_complex(alone_poles(inverter.with_delay(float(t)), delay)) for t in Td]
     width = max(r.size for r in rows)
     out = np.full((len(rows), width), np.nan + 0j)
@@ -40,7 +40,7 @@ def delay_locus_data(inverter, Td, delay="pade2"):
     for i in range(1, len(rows)):
         r = rows[i]
         if r.size == width and np.all(np.isfinite(out[i - 1])):
-            out[i] = _match(out[i - 1], r)
+            out[i] = match_poles(out[i - 1], r)
         else:
             out[i, :r.size] = r
     return out
