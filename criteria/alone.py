@@ -19,11 +19,12 @@ from impedance.inverter import characteristic
 from impedance.ports import InverterPort
 from impedance.statespace import inverter_statespace
 
-from .loci import class_features
+from .loci import class_features, merge_population
+from .results import AloneInstability
 from .winding import base_omega, phase_change
 
 __all__ = ["AloneVerdict", "alone_verdict", "port_alone_verdict", "alone_notes", "settled_top",
-           "rightmost_zero"]
+           "rightmost_zero", "nyquist_alone", "unstable_alone"]
 
 TWO_PI = 2 * np.pi
 
@@ -164,3 +165,34 @@ def alone_notes(population, alone, delay: str) -> list[str]:
             text += f": with N = {n:g} <= 1 it has no differential modes; the common loop decides"
         notes.append(text)
     return notes
+
+
+def nyquist_alone(inv: Inverter, delay: str, options: dict, role: str, count=None):
+    """:class:`criteria.results.AloneInstability` of ``inv`` alone on a stiff bus by the
+    argument principle (:func:`alone_verdict`), or None if it is stable."""
+    v = alone_verdict(inv, delay)
+    if v.stable:
+        return None
+    return AloneInstability(Td=inv.Td, frequency=v.mode_frequency,
+                            criterion=f"nyquist ({delay} delay)", role=role, count=count)
+
+
+def unstable_alone(check, base, added, delay, options, feeders):
+    """``(records, unstable_above, present classes)`` of the classes unstable alone
+    by ``check`` (a method's alone check, e.g. :func:`nyquist_alone`):
+    a base class of count above one makes every count unstable (``unstable_above =
+    0``, the added class is not judged); an added class makes every count above one
+    unstable (``1 -`` the count of an identical base class, no feeders)."""
+    present = merge_population(base) if feeders is None else \
+        tuple((inv, n) for inv, n in base if n > 0)
+    recs = [r for r in (check(inv, delay, options, "base", n)
+                        for inv, n in present) if r is not None]
+    if any(r.count > 1 for r in recs):                   # differential modes in the base
+        return tuple(recs), 0.0, present
+    above = float("inf")
+    rec = check(added, delay, options, "added")
+    if rec is not None:
+        recs.append(rec)
+        same = dict(present).get(added, 0.0) if feeders is None else 0.0
+        above = max(0.0, 1.0 - same)                     # the added inverters' own class
+    return tuple(recs), above, present

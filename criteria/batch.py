@@ -42,9 +42,8 @@ from impedance.inverter import _norton_arrays
 
 from .bandlimited import shared_loop
 from .generalized import generalized_nyquist
-from .methods import alone_instability, unstable_alone
 from .nyquist import nyquist_verdict
-from .alone import alone_verdict
+from .alone import alone_verdict, nyquist_alone, unstable_alone
 from .loci import class_features, class_port, mm2, weighted
 from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
@@ -61,10 +60,10 @@ _FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td"
 def _alone_records(p: BoundaryProblem, delay: str):
     """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``:
     the records and ``unstable_above`` as :func:`criteria.critical_counts` has them
-    (:func:`criteria.methods.unstable_alone`), and the RHP poles of the classes
+    (:func:`criteria.alone.unstable_alone`), and the RHP poles of the classes
     present (the added class's too, unless it joins an identical base class or the
     base already makes every count unstable)."""
-    recs, above, present = unstable_alone("nyquist", p.base, p.added, delay, {}, p.feeders)
+    recs, above, present = unstable_alone(nyquist_alone, p.base, p.added, delay, {}, p.feeders)
     P0 = sum(alone_verdict(inv, delay).rhp_zeros for inv, _ in present)
     fatal = any(r.role == "base" and r.count > 1 for r in recs)
     same = 0.0 if p.feeders is not None else dict(present).get(p.added, 0.0)
@@ -606,7 +605,7 @@ def _port_alone(c, delay, role, count=None):
     """An :class:`AloneInstability` for a class unstable alone: a model by its own
     Nyquist count, a scan only when its ``open_loop_rhp_poles`` says so."""
     if isinstance(c, Inverter):
-        return alone_instability("nyquist", c, delay, {}, role, count)
+        return nyquist_alone(c, delay, {}, role, count)
     P = getattr(c, "open_loop_rhp_poles", None)
     if not P:
         return None

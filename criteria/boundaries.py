@@ -41,11 +41,11 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.inverter import characteristic_parts
-from impedance.statespace import rational_delay_order
 from impedance.parameters import check_real
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
-from .methods import (METHODS, SAMPLED_FEEDERS, check_method, unstable_alone)
+from .methods import METHODS, method_entry
+from .alone import unstable_alone
 from .results import AloneInstability, Boundaries, DelayLimit, StableRanges
 from .alone import alone_verdict
 from .loci import class_port, is_band_limited, merge_population
@@ -54,8 +54,6 @@ from .options import check_options
 from .bandlimited import BandLoop
 from .dq import dq_critical_counts
 from .margins import margins
-from .poles import pole_critical_counts, pole_delay_limit
-from .sampled import sampled_critical_counts, sampled_delay_limit
 from .stability import is_stable
 from .population import N_MAX_DEFAULT, check_count, check_feeders, check_grid, check_population, has_pll
 from .winding import base_omega
@@ -73,7 +71,7 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
     if is_model_problem(base, added, grid):
         base = check_population(base, allow_empty=True, name="base")
     else:
-        if method != "nyquist":
+        if method_entry(method).models_only:
             what = [f"{type(c).__name__} class" for c, _ in base if not isinstance(c, Inverter)]
             what += [] if isinstance(added, Inverter) else [f"added {type(added).__name__}"]
             what += [] if isinstance(grid, Grid) else [f"grid {type(grid).__name__}"]
@@ -86,25 +84,13 @@ def _check_common(base, added, grid, n_max, delay, feeders=None, method="nyquist
         raise PVHostingError(f"n_max must be positive, got {n_max!r}")
     check_delay_model(delay)
     feeders = check_feeders(feeders, len(base) + 1)
-    if feeders is not None and method == "sampled":
-        raise PVHostingError(SAMPLED_FEEDERS)
+    method_entry(method).check_feeders(feeders)
     return base, n_max, feeders
 
 
 def _nyquist_stability(loop_invs, grid, delay, count_rows, feeders=None):
     """Nyquist verdicts (bool array) for many count vectors over ``loop_invs``."""
     return ModelLoop(loop_invs, grid, delay, feeders).verdicts(count_rows)[-1]
-
-
-def _candidates(method, base, added, grid, delay, n_max, options, feeders=None):
-    """(count, frequency [Hz]) where the method ("poles" or "sampled") sees a pole
-    pair on the axis."""
-    if method == "poles":                    # the solver's counts place the pole scan's points
-        hints = solve_boundaries([BoundaryProblem(base, added, grid, feeders, n_max)],
-                                 delay=delay).candidates[0]
-        return list(pole_critical_counts(base, added, grid, delay=delay, n_max=n_max,
-                                         feeders=feeders, hints=hints[np.isfinite(hints)]))
-    return list(sampled_critical_counts(base, added, grid, n_max=n_max, **options))
 
 
 def _classes(base, added, feeders):
@@ -128,7 +114,7 @@ def _verdicts(method, base, added, grid, delay, counts, options, feeders=None):
     invs, base_vec, j, fd = _classes(base, added, feeders)
     rows = np.repeat(base_vec[None, :], len(counts), axis=0)
     rows[:, j] += counts
-    if method == "nyquist":
+    if method_entry(method).batched:
         return _nyquist_stability(invs, grid, delay, rows, fd)
     return np.array([is_stable(list(zip(invs, row)), grid, method=method, delay=delay,
                                feeders=fd, **options).stable for row in rows])
@@ -185,26 +171,22 @@ def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
         Sorted critical counts (accurate to better than 0.01) and the
         crossing frequency of each.
     """
-    check_method(method)
+    entry = method_entry(method)
     check_options("critical_counts", method, options, base, added)
     base, n_max, feeders = _check_common(base, added, grid, n_max, delay, feeders, method)
     if has_pll(list(base) + [(added, 1)]):
         return dq_critical_counts(base, added, grid, method, delay, n_max, feeders, **options)
-    if method == "poles":
-        rational_delay_order(delay)
-    if method == "sampled" and delay != "exact":
-        raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be "
-                         f"'exact', got {delay!r}")
-    if method == "nyquist":                              # one code path: a batch of one
+    entry.check_delay(delay)
+    if entry.batched:                                    # one code path: a batch of one
         return solve_boundaries([BoundaryProblem(base, added, grid, feeders, n_max)],
                                 delay=delay).boundaries(0)
-    alone, unstable_above, _ = unstable_alone(method, base, added, delay, options, feeders)
+    alone, unstable_above, _ = unstable_alone(entry.alone, base, added, delay, options, feeders)
     common = dict(method=method, delay=delay, n_max=float(n_max))
     top = min(n_max, unstable_above)
     if top <= 0:                    # differential modes in the base, or two added from the first
         return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
                           unstable_alone=tuple(alone), unstable_above=unstable_above, **common)
-    cands = sorted(_candidates(method, base, added, grid, delay, top, options, feeders))
+    cands = sorted(entry.candidates(base, added, grid, delay, top, options, feeders))
     values = [c for c, _ in cands]
     edges = [0.0] + values + [top]
     probes = [min(1e-3, edges[1] / 2)]
@@ -459,18 +441,14 @@ def delay_limit(inverter: Inverter, method: str = "nyquist", delay: str = "exact
     -------
     DelayLimit
     """
-    check_method(method)
+    entry = method_entry(method)
     if not isinstance(inverter, Inverter):
         raise PVHostingError(f"inverter must be an Inverter, got {type(inverter).__name__}")
     check_delay_model(delay)
-    if method == "poles":
-        Td, f = pole_delay_limit(inverter, delay=delay)
-        return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
-    if method == "sampled":
-        if delay != "exact":
-            raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be "
-                             f"'exact', got {delay!r}")
-        Td, f = sampled_delay_limit(inverter, **options)
+    if entry.delay_limit is not None:
+        entry.check_delay(delay)
+        kw = options if entry.delays == "exact" else dict(delay=delay, **options)
+        Td, f = entry.delay_limit(inverter, **kw)
         return DelayLimit(Td=float(Td), frequency=float(f), method=method, delay=delay)
     if not alone_verdict(inverter.with_delay(0.0), delay).stable:
         raise PVHostingError("the inverter is unstable alone already at Td = 0; no delay limit")

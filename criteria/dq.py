@@ -43,8 +43,8 @@ from impedance.statespace import rational_delay_order
 from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
-from .methods import alone_instability
-from .alone import alone_verdict, settled_top
+from .alone import alone_verdict, nyquist_alone, settled_top
+from .poles import pole_alone
 from .loci import stability_rule
 from .results import Boundaries
 from .population import N_MAX_DEFAULT, check_grid, has_pll
@@ -512,10 +512,11 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     n_max = float(n_max)
     common = dict(method=f"{method} (dq)", delay=delay, n_max=n_max)
     # classes unstable alone (without a dc link the siso criterion's count, twice)
+    alone_check = nyquist_alone if method == "nyquist" else pole_alone
     alone = []
     for inv, n in base:
         if n > 0 and inv.dc_link is None and inv.gfm is None:
-            a = alone_instability(method, inv.replace(pll=None), delay, {}, "base", n)
+            a = alone_check(inv.replace(pll=None), delay, {}, "base", n)
             if a is not None:
                 alone.append(a)
     if any(a.count > 1 for a in alone):
@@ -524,7 +525,7 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
                           note="a base class is unstable alone: every count is unstable")
     unstable_above = float("inf")
     if added.dc_link is None and added.gfm is None:
-        a = alone_instability(method, added.replace(pll=None), delay, {}, "added")
+        a = alone_check(added.replace(pll=None), delay, {}, "added")
         if a is not None:
             alone.append(a)
             same = sum(n for inv, n in base if inv == added) if feeders is None else 0.0

@@ -59,6 +59,7 @@ from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .boundaries import critical_counts
+from .methods import method_entry
 from .loci import class_port
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population, has_pll
 from impedance.errors import PVHostingError
@@ -417,7 +418,7 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         count), ``hosting_count_confidence`` (axes), ``sample_hosting_count``
         (axes, sample) and the draws ``draw_<field>`` (sample, class).
     """
-    if method != "nyquist":
+    if not method_entry(method).batched:
         raise PVHostingError(f"hosting maps use method='nyquist' (poles and sampled are not batched); "
                          f"got {method!r}")
     check_delay_model(delay)

@@ -51,6 +51,7 @@ from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
+from .results import AloneInstability
 from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
 from impedance.errors import PVHostingError
 
@@ -589,3 +590,13 @@ def pole_delay_limit(inverter: Inverter, delay: str = "pade2", Td_max: float = 1
     Td = roots[0]
     p = alone_poles(inverter.with_delay(Td), delay)[0]
     return float(Td), float(abs(p.imag) / (2 * pi))
+
+
+def pole_alone(inv: Inverter, delay: str, options: dict, role: str, count=None):
+    """:class:`criteria.results.AloneInstability` of ``inv`` alone on a stiff bus by its
+    rightmost state-space pole (:func:`alone_poles`), or None if it is stable."""
+    p = alone_poles(inv, delay)[0]
+    if p.real < 0:
+        return None
+    return AloneInstability(Td=inv.Td, frequency=float(abs(p.imag) / (2 * pi)),
+                            criterion=f"poles ({delay})", role=role, count=count)

@@ -27,6 +27,7 @@ from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 
+from .results import AloneInstability
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from impedance.errors import PVHostingError
 
@@ -356,3 +357,17 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
         prev = Td
     raise PVHostingError(f"the inverter alone stays stable up to Td_max = {Td_max!r} s; no delay limit "
                      "found")
+
+
+def sampled_alone(inv: Inverter, delay: str, options: dict, role: str, count=None):
+    """:class:`criteria.results.AloneInstability` of ``inv`` alone on a stiff bus by the
+    spectral radius of its one-period transition matrix (:func:`alone_eigenvalues`;
+    ``options`` may give ``Ts`` [s] and ``discretization``), or None if it is stable."""
+    Ts = sampling_period(options.get("Ts"))
+    ev = alone_eigenvalues(inv, Ts, options.get("discretization", "tustin_prewarp"))
+    z = ev[np.argmax(np.abs(ev))]
+    if abs(z) < 1:
+        return None
+    return AloneInstability(Td=inv.Td, frequency=float(abs(np.angle(z)) / (2 * np.pi * Ts)),
+                            criterion=f"sampled (exact, Ts={Ts * 1e6:g} us)", role=role,
+                            count=count)

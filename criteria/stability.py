@@ -5,12 +5,8 @@ from __future__ import annotations
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 
-from .methods import SAMPLED_FEEDERS, check_method
-from .nyquist import nyquist_verdict
+from .methods import method_entry
 from .options import check_options
-from .poles import pole_verdict
-from .sampled import sampled_verdict
-from .dq import dq_pole_verdict, dq_verdict
 from .population import check_feeders, check_grid, check_population, has_pll
 from impedance.errors import PVHostingError
 
@@ -52,35 +48,27 @@ def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exa
         ``NyquistVerdict``, ``PoleVerdict`` or ``SampledVerdict``; each has
         ``.stable`` and the evidence behind it.
     """
-    check_method(method)
+    entry = method_entry(method)
     check_options("is_stable", method, options, population)
     check_delay_model(delay)
     pop = check_population(population, ports=True)
     if has_pll(pop):                            # dq classes, operating point first
         fd = check_feeders(feeders, len(pop))
-        if method == "nyquist":
-            return dq_verdict(pop, grid, delay=delay, feeders=fd, **options)
-        if method == "poles":
-            return dq_pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
-        raise PVHostingError("method 'sampled' has no model of the PLL; classes with a PLL need "
-                         "method='nyquist' or 'poles'")
+        return entry.check_dq()(pop, grid, delay=delay, feeders=fd, **options)
     check_grid(grid, ports=True)
     fd = check_feeders(feeders, len(pop))
-    if method == "nyquist":
-        return nyquist_verdict(pop, grid, delay=delay, feeders=fd, **options)
-    models = [type(c).__name__ for c, _ in pop if not isinstance(c, Inverter)]
-    if models or not isinstance(grid, Grid):
-        what = (f"classes {', '.join(models)}" if models else "") + \
-            (" and " if models and not isinstance(grid, Grid) else "") + \
-            ("" if isinstance(grid, Grid) else f"grid {type(grid).__name__}")
-        raise PVHostingError(f"method {method!r} needs model inverters (Inverter) on a Grid (R + sL); "
-                         f"got {what}: use method='nyquist' for scans and networks")
-    pop = check_population(pop)
-    if method == "poles":
-        return pole_verdict(pop, grid, delay=delay, feeders=fd, **options)
-    if fd is not None:
-        raise PVHostingError(SAMPLED_FEEDERS)
-    if delay != "exact":
-        raise PVHostingError(f"method 'sampled' represents the delay exactly; delay must be 'exact', "
-                         f"got {delay!r}")
-    return sampled_verdict(pop, grid, **options)
+    if entry.models_only:
+        models = [type(c).__name__ for c, _ in pop if not isinstance(c, Inverter)]
+        if models or not isinstance(grid, Grid):
+            what = (f"classes {', '.join(models)}" if models else "") + \
+                (" and " if models and not isinstance(grid, Grid) else "") + \
+                ("" if isinstance(grid, Grid) else f"grid {type(grid).__name__}")
+            raise PVHostingError(f"method {method!r} needs model inverters (Inverter) on a Grid "
+                                 f"(R + sL); got {what}: use method='nyquist' for scans and "
+                                 "networks")
+        pop = check_population(pop)
+        entry.check_feeders(fd)
+        if entry.delays == "exact":
+            entry.check_delay(delay)
+            return entry.verdict(pop, grid, **options)
+    return entry.verdict(pop, grid, delay=delay, feeders=fd, **options)

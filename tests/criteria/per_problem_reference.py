@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from criteria.boundaries import AloneInstability, Boundaries
+from criteria.results import AloneInstability, Boundaries
 from criteria.alone import alone_verdict
 from criteria.loci import class_features, merge_population
 from criteria.nyquist import ModelLoop

@@ -3,7 +3,8 @@ of a scanned class unstable alone."""
 
 import numpy as np
 
-from criteria.boundaries import AloneInstability, stable_counts
+from criteria.boundaries import stable_counts
+from criteria.results import AloneInstability
 from impedance.parameters import Grid, Inverter
 from impedance.scan import Scan
 

@@ -9,7 +9,7 @@ import pytest
 
 import feeder_reference as ref
 from criteria import critical_counts, is_stable, stable_counts
-from criteria.boundaries import AloneInstability
+from criteria.results import AloneInstability
 from impedance import Grid, Inverter
 
 GRID = Grid(L=38e-6)

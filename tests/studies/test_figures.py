@@ -16,7 +16,7 @@ import pytest  # noqa: E402
 from matplotlib.collections import PathCollection, PolyCollection  # noqa: E402
 
 from criteria import Boundaries  # noqa: E402
-from criteria.boundaries import DelayLimit  # noqa: E402
+from criteria.results import DelayLimit  # noqa: E402
 from criteria.nyquist import NyquistVerdict  # noqa: E402
 from impedance import Grid, Inverter, sweep  # noqa: E402
 from impedance.dataset import make_dataset  # noqa: E402
