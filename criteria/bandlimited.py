@@ -76,6 +76,7 @@ from impedance.ports import DQPort, GridPort, InverterPort
 
 from .alone import alone_notes, port_alone_verdict
 from .loci import class_port, mm2, stability_rule, track, weighted
+from .results import Verdict
 from .population import check_grid, check_population
 from .resolution import MIN_SAMPLES, is_data, readings, readings_at, suspected_axis_poles
 from impedance.errors import PVHostingError
@@ -106,7 +107,7 @@ _SHRINKING_PHASE = 4 * np.pi / 9
 
 
 @dataclass(frozen=True)
-class BandVerdict:
+class BandVerdict(Verdict):
     """Verdict of the band-limited criterion, with its evidence and assumptions.
 
     Attributes

@@ -46,7 +46,7 @@ from impedance.ports import siso_to_dq
 from .alone import alone_verdict, nyquist_alone, settled_top
 from .poles import pole_alone
 from .loci import stability_rule
-from .results import Boundaries
+from .results import Boundaries, Verdict
 from .population import N_MAX_DEFAULT, check_grid, has_pll
 from .winding import base_omega, nyquist_turns, phase_change
 from impedance.errors import PVHostingError
@@ -59,7 +59,7 @@ TWO_PI = 2 * np.pi
 
 
 @dataclass(frozen=True)
-class DQVerdict:
+class DQVerdict(Verdict):
     """Verdict of the dq generalized Nyquist criterion, with its evidence.
 
     Attributes
@@ -97,6 +97,7 @@ class DQVerdict:
     det: np.ndarray = field(repr=False, default=None)
     notes: tuple = ()
     method: str = "nyquist (dq, exact delay)"
+    decided: bool = True
 
 
 def dq_return_ratio(ports, counts, grid: Grid, s, feeders=None, f1: float = 50.0) -> np.ndarray:
@@ -276,7 +277,7 @@ def dq_first_unstable(added: Inverter, grid: Grid, n_max: float = N_MAX_DEFAULT,
 
 
 @dataclass(frozen=True)
-class DQPoleVerdict:
+class DQPoleVerdict(Verdict):
     """Closed-loop poles of a population with PLLs (:func:`impedance.dq_population_poles`).
 
     Attributes
@@ -294,6 +295,8 @@ class DQPoleVerdict:
     operating_point: OperatingPoint = field(repr=False)
     delay: str = "pade4"
     method: str = "poles (dq)"
+    notes: tuple = ()
+    decided: bool = True
 
 
 def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,

@@ -36,6 +36,7 @@ from .alone import alone_notes, port_alone_verdict, settled_top
 from .bandlimited import bandlimited_verdict
 from .loci import (asymptote_coefficient, class_features, class_port, is_band_limited,
                    stability_rule, track)
+from .results import Verdict
 from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns
 
@@ -76,7 +77,7 @@ def return_ratio(population, grid: Grid, s, feeders=None, delay: str = "exact") 
 
 
 @dataclass(frozen=True)
-class GeneralizedVerdict:
+class GeneralizedVerdict(Verdict):
     """Verdict of the generalized Nyquist criterion, with its evidence.
 
     Attributes
@@ -115,6 +116,7 @@ class GeneralizedVerdict:
     method: str = "generalized"
     alone: tuple = ()
     notes: tuple = ()
+    decided: bool = True
 
 
 def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exact"

@@ -48,6 +48,7 @@ from .alone import alone_notes, port_alone_verdict, settled_top
 from .bandlimited import bandlimited_verdict
 from .loci import (asymptote_coefficient, class_features, class_port, is_band_limited,
                    merge_population, stability_rule, weighted)
+from .results import Verdict
 from .population import check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns
 from impedance.errors import PVHostingError
@@ -67,7 +68,7 @@ def minor_loop_gain(population, grid: Grid, s, delay: str = "exact") -> np.ndarr
 
 
 @dataclass(frozen=True)
-class NyquistVerdict:
+class NyquistVerdict(Verdict):
     """Verdict of the impedance-ratio Nyquist criterion, with its evidence.
 
     Attributes
@@ -121,6 +122,7 @@ class NyquistVerdict:
     L: np.ndarray = field(repr=False)
     notes: tuple = ()
     method: str = "nyquist"
+    decided: bool = True
 
 
 def _negative_crossings(f, L):

@@ -51,7 +51,7 @@ from impedance.inverter import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
-from .results import AloneInstability
+from .results import AloneInstability, Verdict
 from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
 from impedance.errors import PVHostingError
 
@@ -226,7 +226,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
 
 
 @dataclass(frozen=True, eq=False)
-class PoleVerdict:
+class PoleVerdict(Verdict):
     """Stability of a population judged by its closed-loop poles.
 
     Attributes
@@ -270,6 +270,8 @@ class PoleVerdict:
     modes: np.ndarray
     delay: str
     notes: tuple = ()
+    method: str = "poles"
+    decided: bool = True
 
 
 def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int = 4,

@@ -13,7 +13,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["AloneInstability", "Boundaries", "StableRanges", "DelayLimit", "reason_for"]
+__all__ = ["Verdict", "AloneInstability", "Boundaries", "StableRanges", "DelayLimit", "reason_for"]
+
+
+class Verdict:
+    """The base of every verdict (``criteria.is_stable`` and the per-method functions).
+
+    Every verdict has ``stable`` (bool; ``None`` when the data do not decide),
+    ``decided`` (False only for a verdict from data that does not decide),
+    ``method`` (how it was judged, e.g. ``"nyquist"``, ``"poles (dq)"``) and
+    ``notes`` (plain-language remarks), beside the evidence of its method.
+    """
+
+    __slots__ = ()
+
+    def headline(self) -> str:
+        """``"stable"``, ``"unstable"`` or ``"undecided"``, with the method, e.g.
+        ``"unstable (nyquist)"``."""
+        word = "undecided" if not self.decided else ("stable" if self.stable else "unstable")
+        return f"{word} ({self.method})"
 
 
 @dataclass(frozen=True)

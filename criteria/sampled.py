@@ -27,7 +27,7 @@ from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 
-from .results import AloneInstability
+from .results import AloneInstability, Verdict
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from impedance.errors import PVHostingError
 
@@ -36,7 +36,7 @@ __all__ = ["SampledVerdict", "sampled_verdict", "sampled_critical_counts",
 
 
 @dataclass(frozen=True, eq=False)
-class SampledVerdict:
+class SampledVerdict(Verdict):
     """Stability of a population by the exact sampled-data model, with evidence.
 
     Attributes
@@ -90,6 +90,7 @@ class SampledVerdict:
     discretization: str
     method: str = "sampled"
     notes: tuple = ()
+    decided: bool = True
 
 
 def _period(Ts, population=()):
