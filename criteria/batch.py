@@ -262,23 +262,6 @@ class _Model:
         return F, F * np.prod(D, axis=-1 if Y is None else 1)
 
 
-def _start_grid(classes) -> np.ndarray:
-    """0, a log grid 0.01 Hz .. F_TOP and dense intervals around the classes'
-    resonances (as :func:`criteria.winding.base_omega`, overlapping ones merged) [rad/s]."""
-    feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(classes)})
-    parts = [np.zeros(1), np.geomspace(1e-2, F_TOP, 600)]
-    iv = sorted((max(fc - hw, 1e-3), fc + hw, 2 * hw / 120) for fc, hw in feats if fc > 0 < hw)
-    merged = []
-    for lo, hi, d in iv:
-        if merged and lo <= merged[-1][1]:
-            merged[-1] = [merged[-1][0], max(hi, merged[-1][1]), min(d, merged[-1][2])]
-        else:
-            merged.append([lo, hi, d])
-    for lo, hi, d in merged:
-        parts.append(np.linspace(lo, hi, int(min(4000, np.ceil((hi - lo) / d))) + 1))
-    return TWO_PI * np.unique(np.concatenate(parts))
-
-
 def _illinois(g, a, b, rtol=1e-14, iters=80):
     """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
     changes of ``g(idx, w)``; only unconverged brackets are evaluated."""
@@ -401,7 +384,7 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
             F, D = model.base(loops, s, Y)
             return np.concatenate([Y, F, D])
 
-        pc = phase_change(rows, _start_grid(cls_ix.items))
+        pc = phase_change(rows, base_omega(class_features(cls_ix.items), F_TOP, merge=True))
         omega, W = pc.omega, pc.omega.size
         s = 1j * omega
         Y, FB, DB = pc.values[:C], pc.values[C:C + NB], pc.values[C + NB:]

@@ -43,7 +43,7 @@ from .loci import class_features, class_port, stability_rule
 from .bandlimited import shared_loop
 from .batch import band_frequency
 from .nyquist import ModelLoop
-from .winding import phase_change
+from .winding import base_omega, phase_change
 from .population import check_count, check_feeders, check_grid
 from impedance.errors import PVHostingError
 
@@ -243,9 +243,8 @@ def _shared_grid_verdicts(loop, rows, rounds: int = 4):
         return loop.grid_port.response(s) * np.stack([p.response(s) for p in loop.ports])
 
     feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(invs)})
-    start = np.unique(np.concatenate([np.geomspace(1e-2, 1e6, 200)] + [
-        np.linspace(max(fc - hw, 1e-2), fc + hw, 41) for fc, hw in feats if fc > 0 < hw]))
-    pc = phase_change(Lk, TWO_PI * start, max_step=np.pi / 32, max_ratio=1.05)
+    start = base_omega(feats, 1e6, points=200, per_feature=41, floor=1e-2)[1:]
+    pc = phase_change(Lk, start, max_step=np.pi / 32, max_ratio=1.05)
     omega, Lw = pc.omega, pc.values
     alone = [loop.alone(inv) for inv in invs]
     rhp = np.array([a.rhp_zeros for a in alone])

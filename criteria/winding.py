@@ -45,18 +45,36 @@ class PhaseChange:
     converged: bool
 
 
-def base_omega(features_hz=(), f_top: float = 1e5, points: int = 600) -> np.ndarray:
-    """Starting grid [rad/s]: 0, a log grid from 0.01 Hz to ``f_top`` and
-    clusters of points around each feature frequency (PR and LCL resonances).
+def base_omega(features_hz=(), f_top: float = 1e5, points: int = 600, per_feature: int = 121,
+               floor: float = 1e-3, merge: bool = False) -> np.ndarray:
+    """Starting grid [rad/s] of every frequency search here (the one grid policy):
+    0, a log grid of ``points`` from 0.01 Hz to ``f_top`` [Hz] and clusters of
+    points around each feature frequency (PR and LCL resonances).
 
-    ``features_hz`` is a sequence of ``(f_center, half_width)`` pairs [Hz].
+    ``features_hz`` is a sequence of ``(f_center, half_width)`` pairs [Hz]; each
+    cluster spans ``max(f_center - half_width, floor) .. f_center + half_width``
+    with ``per_feature`` points. With ``merge`` (many classes at once: the batched
+    solver), duplicate features count once and overlapping clusters merge into one
+    at the finer spacing (at most 4000 points each).
     """
     parts = [np.zeros(1), np.geomspace(1e-2, f_top, points)]
-    for fc, hw in features_hz:
-        if fc > 0 and hw > 0:
-            parts.append(np.linspace(max(fc - hw, 1e-3), fc + hw, 121))
-    f = np.unique(np.concatenate(parts))
-    return 2 * np.pi * f
+    if not merge:
+        for fc, hw in features_hz:
+            if fc > 0 and hw > 0:
+                parts.append(np.linspace(max(fc - hw, floor), fc + hw, per_feature))
+        return 2 * np.pi * np.unique(np.concatenate(parts))
+    feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in features_hz})
+    iv = sorted((max(fc - hw, floor), fc + hw, 2 * hw / (per_feature - 1))
+                for fc, hw in feats if fc > 0 < hw)
+    merged = []
+    for lo, hi, d in iv:
+        if merged and lo <= merged[-1][1]:
+            merged[-1] = [merged[-1][0], max(hi, merged[-1][1]), min(d, merged[-1][2])]
+        else:
+            merged.append([lo, hi, d])
+    for lo, hi, d in merged:
+        parts.append(np.linspace(lo, hi, int(min(4000, np.ceil((hi - lo) / d))) + 1))
+    return 2 * np.pi * np.unique(np.concatenate(parts))
 
 
 def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.0,
