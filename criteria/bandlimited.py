@@ -227,9 +227,10 @@ def _big_turn(za, zb):
     """True where the angle from ``za`` to ``zb`` exceeds :data:`REFINE_STEP` (< pi/2),
     without an arctangent: ``Re(zb conj(za)) < cos(step) |zb conj(za)|``; False where
     either is 0 or NaN (as ``np.angle`` of 0 or NaN is not above the step)."""
-    z = zb * np.conj(za)
-    re2 = z.real * z.real
-    return (z.real < 0) | (re2 * (1 - _COS2_STEP) < _COS2_STEP * (z.imag * z.imag))
+    ar, ai, br, bi = za.real, za.imag, zb.real, zb.imag
+    dot = ar * br + ai * bi                       # Re(zb conj(za))
+    cross = ar * bi - ai * br                     # Im(zb conj(za))
+    return (dot < 0) | (dot * dot * (1 - _COS2_STEP) < _COS2_STEP * (cross * cross))
 
 
 def _turns(ea, eb):
@@ -466,10 +467,14 @@ class BandLoop:
                     dr = _paired_distance(lam, er) / _SCALE[r]
                 delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
         delta = self._own_spread(delta, own)
-        gap = gap[None, :, None]
-        left = np.concatenate([delta[:, :1], np.where(gap, 0.0, delta[:, :-1])], axis=1)
-        right = np.concatenate([np.where(gap, 0.0, delta[:, 1:]), delta[:, -1:]], axis=1)
-        return self._own_spread(np.maximum(delta, np.maximum(left, right)), own)
+        left, right = delta[:, :-1], delta[:, 1:]             # each point's neighbours
+        if gap.any():
+            g = gap[None, :, None]
+            left, right = np.where(g, 0.0, left), np.where(g, 0.0, right)
+        out = delta.copy()
+        np.maximum(out[:, 1:], left, out=out[:, 1:])
+        np.maximum(out[:, :-1], right, out=out[:, :-1])
+        return self._own_spread(out, own)
 
     def _zf_like(self, resp):
         """Feeder responses of an evaluation, zeros when the loop is only expanded."""
@@ -511,7 +516,12 @@ class BandLoop:
         f, Yr, Zgr, Zf, d = self.frequency, self._Yr, self._Zgr, self.Zf, self._d
         R = counts.shape[0]
         e = _eigs(self._base_ratio(0, counts))
-        flag = _turns(e[:, :-1], e[:, 1:]) & ~self.gap[None]
+        if e.shape[-1] == 1:                                 # one locus: neighbours of 1 + lambda
+            u = 1 + e[..., 0]
+            flag = _big_turn(u[:, :-1], u[:, 1:])
+        else:
+            flag = _turns(e[:, :-1], e[:, 1:])
+        flag &= ~self.gap[None]
         idx = np.flatnonzero(flag.any(axis=0))
         fa, fb, ea, eb = f[idx], f[idx + 1], e[:, idx], e[:, idx + 1]
         who = flag[:, idx]                                            # (R, W) rows asking
@@ -648,12 +658,8 @@ class BandLoop:
         dist = np.abs(1 + lam)                                           # (R, S, n)
         delta = self._uncertainty(ref, counts, lam, gap)
         # -1 within a locus's uncertainty anywhere on its chords (the refined polyline)
-        u, v = 1 + lam[:, :-1], 1 + lam[:, 1:]
-        w = v - u
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.clip(-np.real(np.conj(u) * w) / np.abs(w) ** 2, 0.0, 1.0)
-        seg = np.abs(u + np.nan_to_num(t) * w)                          # (R, S-1, n)
         d_int = np.maximum(delta[:, :-1], delta[:, 1:])
+        seg = _chord_distance(lam, dist, d_int)                           # (R, S-1, n)
         reach = self._pole_reach(lam, gap)
         skip = gap[None, :] | (reach[:, :-1] & reach[:, 1:])
         slack_int = np.where(skip, np.inf, (seg - d_int).min(axis=-1))   # (R, S-1)
@@ -814,12 +820,16 @@ class BandLoop:
                 region = np.zeros(f.size, dtype=bool)
                 region[[i, i - 1 if i == -1 else 1, i - 2 if i == -1 else 2]] = True
             outside = np.abs(lam[:, i]) >= 1                                  # (R, n)
-            ph = np.abs(np.angle(lam[:, region]))
+            rows = np.flatnonzero(outside.any(axis=1) & ~out)
+            if not rows.size:
+                continue
+            z = lam[rows][:, region]                                        # (r, W, n)
+            ph = np.abs(np.angle(z))
             settled = np.all(ph <= _SETTLED_PHASE, axis=1)
-            mag = np.abs(lam[:, region])
+            mag = np.abs(z)
             toward = np.diff(mag, axis=1) > 0 if i == 0 else np.diff(mag, axis=1) < 0
             shrinking = np.all(toward, axis=1) & np.all(ph <= _SHRINKING_PHASE, axis=1)
-            out |= np.any(outside & ~settled & ~shrinking, axis=1)
+            out[rows] |= np.any(outside[rows] & ~settled & ~shrinking, axis=1)
         return out
 
     def _grid_P(self):
@@ -904,6 +914,26 @@ def shared_loop(classes, grid, delay: str = "exact", feeders=None, frequency=Non
         _RECENT.pop(next(iter(_RECENT)))
     _RECENT[key] = (classes + (grid,) + (fd or ()), loop)
     return loop
+
+
+def _chord_distance(lam, dist, d_int):
+    """Distance (R, S-1, n) from -1 of each chord of the loci ``lam`` (R, S, n), given
+    ``dist = |1 + lam|``. Exact wherever it can come within ``d_int + |chord|`` of
+    the chord's uncertainty ``d_int``; elsewhere the lower bound ``min(|1 + a|,
+    |1 + b|) - |b - a| / 2`` (every point of a chord lies within half its length of
+    an end), which already exceeds the uncertainty there."""
+    u = 1 + lam[:, :-1]
+    w = lam[:, 1:] - lam[:, :-1]
+    absw = np.abs(w)
+    with np.errstate(invalid="ignore"):
+        out = np.minimum(dist[:, :-1], dist[:, 1:]) - 0.5 * absw
+        near = ~(out > d_int + absw)                                     # NaN: exact too
+    if near.any():
+        un, wn = u[near], w[near]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.clip(-np.real(np.conj(un) * wn) / absw[near] ** 2, 0.0, 1.0)
+        out[near] = np.abs(un + np.nan_to_num(t) * wn)
+    return out
 
 
 def _own_neighbours(own):
