@@ -472,7 +472,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                 if "pll_bandwidth" in v:
                     pll = cl[-1].pll
                     cl[-1] = cl[-1].with_pll(v["pll_bandwidth"],
-                                             0.707 if pll is None else pll.damping)
+                                             0.707 if pll is None else pll.damping,
+                                             "terminal" if pll is None else pll.measure)
                 invs[ik] = [c if s < 0 else _perturb(c, draws, spread, s, k)
                             for k, c in enumerate(cl)]
             cl = invs[ik]

@@ -120,9 +120,9 @@ Derivation, step by step
 
    and the dc-link loop's ``h_d`` (step 7) goes through the same inverse. In the
    state space ``v_t = (L2 v + LT uc) / (L2 + LT)`` per axis (the inductive
-   divider, ``uc`` the capacitor voltage). ``"bus"`` is the default here, the
-   model of earlier results; ``"terminal"`` is what a real inverter measures and
-   is the less stable for fast PLLs (8 MVA grid, ``Td = 75 us``, ``LT = 20.9 uH``,
+   divider, ``uc`` the capacitor voltage). ``"terminal"`` is the default,
+   what a real inverter measures; ``"bus"``, the model of earlier results, is
+   optimistic for fast PLLs (8 MVA grid, ``Td = 75 us``, ``LT = 20.9 uH``,
    PLL 100 Hz: critical counts 1.891 on the bus side, 1.438 at the terminal).
 
 The state-space model (:func:`pll_statespace`) is the second derivation: the

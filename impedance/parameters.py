@@ -297,11 +297,13 @@ class Inverter:
         """Active-power set-point [W]: ``P``, or ``rating`` when ``P`` is None."""
         return self.rating if self.P is None else self.P
 
-    def with_pll(self, bandwidth: float, damping: float = 0.707) -> "Inverter":
-        """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz] and
-        damping ratio ``damping`` [-] (:class:`impedance.PLL`)."""
+    def with_pll(self, bandwidth: float, damping: float = 0.707,
+                 measure: str = "terminal") -> "Inverter":
+        """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz], damping
+        ratio ``damping`` [-] and measurement point ``measure`` (``"terminal"``, the
+        default, or ``"bus"``; :class:`impedance.PLL`)."""
         from .pll import PLL
-        return dataclasses.replace(self, pll=PLL(bandwidth, damping))
+        return dataclasses.replace(self, pll=PLL(bandwidth, damping, measure))
 
     def with_gfm(self, control: str = "vsm", **params) -> "Inverter":
         """A copy of the same hardware with grid-forming control
@@ -487,7 +489,7 @@ _KNOWN_KEYS = {
     "delays": ("values",),
     "published": ("delay_limit",),
     "grid": ("default",),
-    "pll": ("bandwidth", "damping", "feedforward_gain", "feedforward_cutoff"),
+    "pll": ("bandwidth", "damping", "measure", "feedforward_gain", "feedforward_cutoff"),
     "dc_link": ("C", "kp", "ki", "source", "Vdc_ref"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
@@ -603,7 +605,8 @@ def load_plant(path: str | Path | None = None) -> dict:
         ``source``: the file read; ``published``: the paper's published
         results in the file, if any; ``pll``: the :class:`impedance.PLL` of
         the file's ``[pll]`` table (``bandwidth`` [Hz], ``damping`` [-],
-        default 0.707), or ``None``. The inverter itself never gets it
+        default 0.707, ``measure``, ``"terminal"`` (default) or ``"bus"``), or
+        ``None``. The inverter itself never gets it
         (``plant["inverter"].pll is None``: the paper's inverter); use
         ``inverter.replace(pll=plant["pll"])``; ``feedforward``: the
         :class:`impedance.pll.FeedForward` of ``[pll]`` ``feedforward_gain``
@@ -677,12 +680,13 @@ def _parse_plant(raw: dict, source: str) -> dict:
         from .pll import PLL
         pll_raw = raw["pll"]
         for key in _KNOWN_KEYS["pll"]:
-            if key in pll_raw:
+            if key in pll_raw and key != "measure":
                 _number(source, f"[pll] {key}", pll_raw[key])
         if "bandwidth" not in pll_raw:
             raise _PlantError(f"plant file {source}: [pll] lacks bandwidth [Hz]")
         try:
-            pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707))
+            pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707),
+                      pll_raw.get("measure", "terminal"))
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [pll] {exc}") from None
         if "feedforward_gain" in pll_raw:       # optional; absent: no feed-forward

@@ -42,7 +42,7 @@ __all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX
 PLL_BANDWIDTH_MAX = 1e4     #: largest PLL natural frequency [Hz]
 PLL_DAMPING_MAX = 100.0     #: largest PLL damping ratio [-]
 DC_SOURCES = ("power", "current")
-PLL_MEASURES = ("bus", "terminal")
+PLL_MEASURES = ("terminal", "bus")
 FEEDFORWARD_GAIN_MAX = 10.0     #: largest feed-forward gain [-]
 FEEDFORWARD_CUTOFF_MAX = 1e6    #: largest feed-forward low-pass cut-off [Hz]
 
@@ -58,16 +58,17 @@ class PLL:
         [Hz], in (0, 1e4].
     damping : float, default 0.707
         Damping ratio ``zeta`` [-], in (0, 100].
-    measure : {"bus", "terminal"}, default "bus"
-        Where the PLL measures the voltage: ``"bus"``, the port (the bus side of
-        the transformer leakage ``LT``); ``"terminal"``, the inverter's own
+    measure : {"terminal", "bus"}, default "terminal"
+        Where the PLL measures the voltage: ``"terminal"``, the inverter's own
         terminal (between ``L2`` and ``LT``), ``v + LT di/dt``, as a real
-        inverter does (:mod:`impedance.dq_model`). The same when ``LT = 0``.
+        inverter does (:mod:`impedance.dq_model`); ``"bus"``, the port (the bus
+        side of the transformer leakage ``LT``), the model of earlier results,
+        optimistic for fast PLLs. The same when ``LT = 0``.
     """
 
     bandwidth: float
     damping: float = 0.707
-    measure: str = "bus"
+    measure: str = "terminal"
 
     def __post_init__(self):
         if self.measure not in PLL_MEASURES:

@@ -1,7 +1,10 @@
 """Weak-grid study: hosting capacity against the short-circuit power at
 the bus, with and without the PLL, and which limit binds.
 
-For each short-circuit power ``Ssc`` (:func:`criteria.hosting.grid_from_ssc`,
+The PLL measures the voltage at the inverter's own terminal (between ``L2`` and
+the transformer leakage ``LT``, :class:`impedance.PLL` ``measure="terminal"``,
+as a real inverter does) unless ``measure="bus"`` is asked for. For each
+short-circuit power ``Ssc`` (:func:`criteria.hosting.grid_from_ssc`,
 purely inductive, referred to the 270 V side), PLL bandwidth and delay:
 
 * **power flow**: the largest whole count whose operating point exists at
@@ -127,6 +130,8 @@ class WeakGridResult:
         (NaN where there is none).
     cases : dict
         Stable and unstable example cases for the atlases.
+    measure : str
+        Where the PLL measures the voltage: ``"terminal"`` or ``"bus"``.
     """
     ssc: np.ndarray
     bandwidths: np.ndarray
@@ -142,6 +147,7 @@ class WeakGridResult:
     seconds: float = 0.0
     mode_frequency: np.ndarray = None
     cases: dict = field(default_factory=dict, repr=False)
+    measure: str = "terminal"
 
     def to_dataset(self):
         """The result as a pvhosting Dataset (archived by the study)."""
@@ -178,7 +184,8 @@ class WeakGridResult:
              "bandwidth": ("bandwidth", self.bandwidths,
                            {"units": "Hz", "long_name": "PLL natural frequency"})},
             {"rating": self.rating, "n_max": self.n_max, "set_point": "rated power, unity power factor",
-             "grid": "purely inductive, from Ssc at 270 V", "method": "critical_counts: nyquist (dq, exact delay)"})
+             "grid": "purely inductive, from Ssc at 270 V", "pll_measure": self.measure,
+             "method": "critical_counts: nyquist (dq, exact delay)"})
 
     def describe(self) -> list[str]:
         """Report lines: the limits per case and which binds."""
@@ -199,7 +206,8 @@ class WeakGridResult:
 
 
 def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
-                   n_max: float = N_MAX_DEFAULT, examples: bool = True, progress=None) -> WeakGridResult:
+                   n_max: float = N_MAX_DEFAULT, examples: bool = True, progress=None,
+                   measure: str = "terminal") -> WeakGridResult:
     """Compute the weak-grid hosting limits (module docstring).
 
     Parameters
@@ -218,6 +226,8 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     examples : bool
         Also pick the stable and unstable example cases (and their data) for
         the atlases.
+    measure : {"terminal", "bus"}, default "terminal"
+        Where the PLL measures the voltage (:class:`impedance.PLL`).
     """
     t0 = time.perf_counter()
     if inverter is None:
@@ -254,7 +264,7 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
         if progress:
             progress(f"PLL limits, {bw:g} Hz")
         for d, td in enumerate(tds):
-            model = inverter.with_delay(float(td)).with_pll(float(bw))
+            model = inverter.with_delay(float(td)).with_pll(float(bw), measure=measure)
             for s, g in enumerate(grids):
                 n, c, fm = pll_limit(model, g, n_max)
                 if n is not None:
@@ -270,7 +280,8 @@ def weakgrid_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, delays=DELAYS,
     binding[at_limit] = "search limit"
     res = WeakGridResult(ssc=ssc, bandwidths=bws, delays=tds, power_flow=pf, harmonic=harm,
                          pll=pll, channel=chan, hosting=hosting, binding=binding,
-                         rating=inverter.rating, n_max=n_max, mode_frequency=fmode)
+                         rating=inverter.rating, n_max=n_max, mode_frequency=fmode,
+                         measure=measure)
     if examples:
         res.cases = _example_cases(res, inverter, grids)
     res.seconds = time.perf_counter() - t0
@@ -289,7 +300,8 @@ def _example_cases(res, inverter, grids):
     s = min(where, key=lambda k: abs(math.log(res.ssc[k] / 20e6)))
     n_bad = int(res.pll[b, d, s])
     grid = grids[s]
-    model = inverter.with_delay(float(res.delays[d])).with_pll(float(res.bandwidths[b]))
+    model = inverter.with_delay(float(res.delays[d])).with_pll(float(res.bandwidths[b]),
+                                                               measure=res.measure)
     f = np.geomspace(1.0, 5e3, 600)
     cases = {"ssc": float(res.ssc[s]), "grid": grid, "bandwidth": float(res.bandwidths[b]),
              "Td": float(res.delays[d]), "frequency": f, "runs": []}
@@ -327,7 +339,8 @@ def report_section(res, inverter, grid) -> list[str]:
     f = res.mode_frequency
     f = f[np.isfinite(f)] if f is not None else np.array([])
     lines = ["## Weak grid: PLL and power-flow limits", "",
-             f"Beyond the paper: the same inverter with an SRF-PLL (damping 0.707) at rated "
+             f"Beyond the paper: the same inverter with an SRF-PLL (damping 0.707, measuring "
+             f"{_measured(res.measure)}) at rated "
              f"power ({res.rating / 1e3:g} kW, unity power factor), on purely inductive grids of "
              f"{res.ssc.min() / 1e6:.3g}-{res.ssc.max() / 1e6:.3g} MVA at 270 V, PLL "
              + ", ".join(f"{b:g}" for b in res.bandwidths) + " Hz, delays "
@@ -360,10 +373,18 @@ def report_section(res, inverter, grid) -> list[str]:
     return lines + [""]
 
 
+def _measured(measure: str) -> str:
+    """Where the PLL measures, in words."""
+    return ("the inverter's own terminal voltage (between L2 and the transformer leakage LT)"
+            if measure == "terminal" else "the bus voltage (the bus side of the transformer "
+            "leakage LT)")
+
+
 def _report(res, figures) -> str:
     lines = ["# Weak-grid study: hosting capacity against short-circuit power", "",
              f"Rated power {res.rating / 1e3:g} kW per inverter, unity power factor; grids from "
-             f"Ssc at 270 V, purely inductive; PLL damping 0.707. Computed in {res.seconds:.1f} s.",
+             f"Ssc at 270 V, purely inductive; PLL damping 0.707, measuring {_measured(res.measure)}. "
+             f"Computed in {res.seconds:.1f} s.",
              "", "Limits in inverters (first unstable count; harmonic: the paper's boundary):", ""]
     lines += res.describe()
     lines += [""] + [f"![{cap}]({name})\n\n*{cap}*\n" for name, cap in figures]

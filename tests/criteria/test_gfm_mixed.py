@@ -49,12 +49,18 @@ def test_is_stable_and_critical_counts_take_mixed_plants(inv):
     grid = im.Grid(L=20e-6)
     v = criteria.is_stable([(gfm, 2), (gfl, 6)], grid)
     assert not v.stable and v.open_loop_rhp_poles == 0
-    # grid-forming units rescue the fast-PLL plant: a boundary in their count
-    b = criteria.critical_counts([(gfl, 5)], gfm, grid, n_max=20)
-    assert not b.stable_at_start and len(b.counts) == 1 and 2 < b.counts[0] < 6
-    n = int(np.ceil(b.counts[0]))
-    assert criteria.is_stable([(gfl, 5), (gfm, n)], grid).stable
-    assert criteria.is_stable([(gfl, 5), (gfm, n)], grid, method="poles", delay="pade6").stable
+    # grid-forming units rescue the fast-PLL plant: a boundary in their count. Issue 16: with
+    # the PLL at the inverter terminal (the default) it takes 8 units (boundary 7.06), with
+    # the bus-side PLL of earlier results 4 (3.58); the closed-loop poles (Pade-6 state
+    # space of each model) agree: unstable one unit below, stable at it
+    for measure, lo, hi in (("terminal", 6, 8), ("bus", 2, 6)):
+        gfl = inv.with_pll(100.0, measure=measure)
+        b = criteria.critical_counts([(gfl, 5)], gfm, grid, n_max=20)
+        assert not b.stable_at_start and len(b.counts) == 1 and lo < b.counts[0] < hi
+        n = int(np.ceil(b.counts[0]))
+        assert criteria.is_stable([(gfl, 5), (gfm, n)], grid).stable
+        assert [criteria.is_stable([(gfl, 5), (gfm, k)], grid, method="poles",
+                                   delay="pade6").stable for k in (n - 1, n)] == [False, True]
 
 
 # ---- qualitative results, with the poles -------------------------------------------------

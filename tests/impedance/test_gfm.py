@@ -3,6 +3,7 @@ analytic dq admittance against the linearized nonlinear state space and against 
 sampled time-domain simulation, the operating point of mixed plants."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -206,6 +207,15 @@ def test_pll_measure_validated():
         im.PLL(20.0, measure="pcc")
 
 
+def test_pll_measures_at_the_terminal_by_default(inv):
+    """Issue 16: a real inverter's PLL measures its own terminal; that is the default, the
+    bus side an option (also through with_pll and a plant file's [pll] measure)."""
+    assert im.PLL(20.0).measure == "terminal"
+    assert inv.with_pll(20.0).pll.measure == "terminal"
+    assert inv.with_pll(20.0, measure="bus").pll == im.PLL(20.0, measure="bus")
+    assert im.load_plant()["pll"].measure == "terminal"
+
+
 @pytest.mark.parametrize("dc", [False, True])
 def test_terminal_pll_analytic_equals_statespace(inv, dc):
     from impedance.dq_model import dq_response, pll_statespace
@@ -216,7 +226,7 @@ def test_terminal_pll_analytic_equals_statespace(inv, dc):
     s = 2j * np.pi * np.array([1.0, 10.0, 60.0, 300.0, 2000.0])
     Ya = dq_response(model, s, op, "pade4")
     assert _rel(Ya, pll_statespace(model, op, "pade4").admittance(s)).max() < 1e-9
-    bus = dq_response(model.replace(pll=im.PLL(60.0)), s, op, "pade4")
+    bus = dq_response(model.replace(pll=im.PLL(60.0, measure="bus")), s, op, "pade4")
     assert _rel(Ya, bus).min() > 0.01                       # the measurement point matters
 
 
@@ -242,4 +252,15 @@ def test_terminal_pll_frequency_scan_matches_analytic(inv):
     f = np.array([20.0, 100.0, 300.0])
     Ys = dq_frequency_scan(model, op, f, amplitude=0.01, settle=0.2)
     assert _rel(Ys, im.dq_admittance(model, f, op)).max() < 1e-3
-    assert _rel(Ys, im.dq_admittance(model.replace(pll=im.PLL(20.0)), f, op)).min() > 1e-2
+    assert _rel(Ys, im.dq_admittance(model.replace(pll=im.PLL(20.0, measure="bus")), f,
+                                     op)).min() > 1e-2
+
+
+def test_plant_file_pll_measure(tmp_path):
+    src = (Path(im.__file__).parent / "paper.toml").read_text()
+    path = tmp_path / "bus.toml"
+    path.write_text(src.replace('measure = "terminal"', 'measure = "bus"'))
+    assert im.load_plant(path)["pll"] == im.PLL(20.0, measure="bus")
+    path.write_text(src.replace('measure = "terminal"', 'measure = "pcc"'))
+    with pytest.raises(PVHostingError, match=r"\[pll\].*measure must be one of terminal, bus"):
+        im.load_plant(path)

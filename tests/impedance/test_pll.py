@@ -8,7 +8,7 @@ import pytest
 
 import criteria
 import impedance as im
-from criteria.dq import dq_first_unstable, dq_verdict
+from criteria.dq import dq_first_unstable, dq_pole_verdict, dq_verdict
 from impedance.dq_model import (dq_admittance, dq_population_poles, dq_response, pll_statespace,
                                 reference_current)
 from impedance.operating_point import operating_point
@@ -207,6 +207,22 @@ def test_higher_pll_bandwidth_lowers_subsynchronous_limit(inv):
     v = dq_verdict([(inv.with_pll(100.0), limits[-1])], grid)
     assert not v.stable and v.channel == "q"
     assert dq_verdict([(inv, limits[-1])], grid).stable
+
+
+def test_pll_limits_on_10_uH_bus_side_and_terminal(inv):
+    """Issue 16: the published weak-grid figures, 22, 12 and 6 inverters at 20, 50 and 100 Hz
+    on 10 uH, are those of the bus-side PLL, kept as an option; the default PLL at the
+    inverter terminal gives 23, 11 and 5. Independent evidence for the terminal values: the
+    closed-loop poles of the terminal model's state space (Pade-6, the PLL on the inductive
+    divider (L2 v + LT uc) / (L2 + LT)) are stable one inverter below and unstable at it."""
+    grid = im.Grid(L=10e-6)
+    for measure, expected in (("bus", (22, 12, 6)), ("terminal", (23, 11, 5))):
+        for bw, n in zip((20.0, 50.0, 100.0), expected):
+            model = inv.with_pll(bw, measure=measure)
+            assert dq_first_unstable(model, grid, 60) == n
+            if measure == "terminal":
+                assert [dq_pole_verdict([(model, k)], grid, "pade6").stable
+                        for k in (n - 1, n)] == [True, False]
 
 
 def test_stiff_grid_no_subsynchronous_instability(inv):

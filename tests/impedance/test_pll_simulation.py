@@ -45,28 +45,39 @@ def test_frequency_scan_matches_analytic_dq_admittance(inv):
     assert Ys[0, 1, 1].real < 0 < Ys[0, 0, 0].real
 
 
-def test_growth_rate_matches_dominant_closed_loop_pole(inv):
-    # weak grid (23 MVA), fast PLL (50 Hz): a PLL-driven mode near 270 Hz in dq
+@pytest.mark.parametrize("measure, kick, duration", [("terminal", 1e-8, 0.06),
+                                                     ("bus", 1e-7, 0.1)])
+def test_growth_rate_matches_dominant_closed_loop_pole(inv, measure, kick, duration):
+    # weak grid (23 MVA), fast PLL (50 Hz): a PLL-driven mode near 250-270 Hz in dq. Issue 16:
+    # the PLL at the inverter terminal (the default) grows faster (pole 117.8 + 1546.8j 1/s,
+    # the simulation 115.9) than on the bus side (93.3 + 1674.7j, simulated 95.3), so its run
+    # is shorter and its kick smaller to stay small-signal
     grid, n = im.Grid(L=10e-6), 15
-    model = inv.with_pll(50.0)
+    model = inv.with_pll(50.0, measure=measure)
     op = operating_point([(model, n)], grid)
     poles = dq_population_poles([(model, n)], grid, op, "pade6")
     p = poles[np.argmax(poles.real)]
     assert p.real > 50
-    sim = simulate_pll(model, op, 0.1, count=n, grid=grid, kick=1e-7, decimate=2)
+    sim = simulate_pll(model, op, duration, count=n, grid=grid, kick=kick, decimate=2)
     dev = sim.current[0] - sim.I0
     assert np.abs(dev).max() < 0.01 * abs(sim.I0)         # still small signal at the end
     rate = growth_rate(sim.time, np.vstack([dev.real, dev.imag]))
     assert rate == pytest.approx(p.real, rel=0.05)
 
 
-def test_unperturbed_run_stays_at_the_operating_point(inv):
-    model = inv.with_pll(20.0).replace(dc_link=None)
+@pytest.mark.parametrize("measure", ["terminal", "bus"])
+def test_unperturbed_run_stays_at_the_operating_point(inv, measure):
+    model = inv.with_pll(20.0, measure=measure).replace(dc_link=None)
     op = operating_point([(model, 5)], im.Grid(L=10e-6))
     sim = simulate_pll(model, op, 0.02, count=5, grid=im.Grid(L=10e-6))
     assert np.abs(sim.current[0] - sim.I0).max() < 1e-3 * abs(sim.I0)
     assert np.abs(sim.voltage[0] - op.bus).max() < 1e-3 * abs(op.bus)
-    assert np.abs(sim.angle).max() < 1e-5
+    # the PLL holds the angle of the voltage it measures (issue 16): the bus's, 0, or the
+    # terminal's, angle(U + j w1 LT I0) = 0.0454 rad from the operating point
+    c = op[0]
+    steady = 0.0 if measure == "bus" else np.angle(c.U + 1j * 2 * np.pi * c.f1 * inv.LT * c.current)
+    assert measure == "bus" or steady > 0.04
+    assert np.abs(sim.angle - steady).max() < 1e-5
 
 
 @pytest.mark.parametrize("kwargs, match", [({"duration": -1.0}, "duration"),

@@ -5,10 +5,10 @@ import pytest
 
 import impedance as im
 from criteria import critical_counts
-from criteria.dq import dq_verdict
+from criteria.dq import dq_pole_verdict, dq_verdict
 from criteria.hosting import grid_from_ssc
 from studies import cli
-from studies.weakgrid import power_flow_limit, weakgrid_study, write_study
+from studies.weakgrid import pll_limit, power_flow_limit, weakgrid_study, write_study
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +77,7 @@ def test_stiff_grid_no_pll_driven_instability_before_the_harmonic_one():
     # A 20 MW plant (40 inverters) on 1 GVA (SCR 50): with any PLL bandwidth the dq verdict
     # equals the paper model's (without PLL) at 75 and 85 us. With R = 0 every limit scales
     # with Ssc (N L is what counts), so "stiff" is relative to the plant: the PLL-driven
-    # limits of the study all lie at SCR = Ssc / (N rating) below 10.
+    # limits of the study all lie at SCR = Ssc / (N rating) below 12 (below 10 on the bus side).
     grid = grid_from_ssc(1e9)
     inv = im.Inverter.paper()
     for td in (75e-6, 85e-6):
@@ -87,7 +87,19 @@ def test_stiff_grid_no_pll_driven_instability_before_the_harmonic_one():
     r = weakgrid_study(ssc=[10e6, 40e6], bandwidths=(20.0, 100.0), delays=(75e-6, 82.5e-6),
                        examples=False)
     scr = r.ssc[None, None, :] / (r.pll * r.rating)
-    assert np.all(scr[np.isfinite(scr)] < 10)
+    # Issue 16: with the PLL at the inverter terminal (the default) the fast PLL on 40 MVA
+    # loses stability at 8 (75 us) and 7 (82.5 us) inverters, SCR 10 and 11.4; the bus-side
+    # PLL of earlier results at 10 and 9 (SCR 8 and 8.9), below 10. Independently, the
+    # closed-loop poles of the terminal model's state space (Pade-6) agree: stable one below
+    assert r.measure == "terminal"
+    assert np.all(scr[np.isfinite(scr)] < 12)
+    assert list(r.pll[1, :, 1]) == [8, 7]
+    g40 = grid_from_ssc(40e6)
+    for td, n in ((75e-6, 8), (82.5e-6, 7)):
+        model = inv.with_delay(td).replace(LT=im.load_plant()["LT"]).with_pll(100.0)
+        assert [dq_pole_verdict([(model, k)], g40, "pade6").stable for k in (n - 1, n)] \
+            == [True, False]
+        assert pll_limit(model.with_pll(100.0, measure="bus"), g40)[0] == n + 2
 
 
 def test_cli_weakgrid_is_registered(capsys):
