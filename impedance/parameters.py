@@ -305,12 +305,19 @@ class Inverter:
         from .pll import PLL
         return dataclasses.replace(self, pll=PLL(bandwidth, damping, measure))
 
-    def with_gfm(self, control: str = "vsm", **params) -> "Inverter":
+    def with_gfm(self, control="vsm", **params) -> "Inverter":
         """A copy of the same hardware with grid-forming control
-        (:class:`impedance.gfm.GridForming`), without PLL, dc link or feed-forward."""
+        (:class:`impedance.gfm.GridForming`), without PLL, dc link or feed-forward.
+
+        ``control``: ``"droop"`` or ``"vsm"`` with the parameters ``params`` (the rest
+        at their defaults), or a :class:`impedance.gfm.GridForming` (e.g. a plant
+        file's, ``load_plant()["gfm"]``) with ``params`` changed in it."""
         from .gfm import GridForming
-        return dataclasses.replace(self, gfm=GridForming(control, **params), pll=None,
-                                   dc_link=None, feedforward=None)
+        if isinstance(control, GridForming):
+            gfm = dataclasses.replace(control, **params) if params else control
+        else:
+            gfm = GridForming(control, **params)
+        return dataclasses.replace(self, gfm=gfm, pll=None, dc_link=None, feedforward=None)
 
     @property
     def kpwm(self) -> float:
@@ -491,6 +498,8 @@ _KNOWN_KEYS = {
     "grid": ("default",),
     "pll": ("bandwidth", "damping", "measure", "feedforward_gain", "feedforward_cutoff"),
     "dc_link": ("C", "kp", "ki", "source", "Vdc_ref"),
+    "gfm": ("control", "mp", "H", "D", "nq", "filter_cutoff", "current_bandwidth",
+            "voltage_bandwidth", "Rv", "Rv_cutoff", "V_ref"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
@@ -611,7 +620,22 @@ def load_plant(path: str | Path | None = None) -> dict:
         ``inverter.replace(pll=plant["pll"])``; ``feedforward``: the
         :class:`impedance.pll.FeedForward` of ``[pll]`` ``feedforward_gain``
         [-] and ``feedforward_cutoff`` [Hz] (optional; no key: no filter), or
-        ``None`` when the file has no ``feedforward_gain`` (the default: off).
+        ``None`` when the file has no ``feedforward_gain`` (the default: off);
+        ``gfm``: the :class:`impedance.gfm.GridForming` of the file's ``[gfm]``
+        table, or ``None`` without one (below).
+
+    Grid-forming control (``[gfm]``): the control that the plant's grid-forming
+    units use, held apart from the inverter as ``[pll]`` is (``plant["inverter"].gfm
+    is None``); ``inverter.with_gfm(plant["gfm"])`` gives the same hardware with it,
+    and keyword arguments change single parameters
+    (``inverter.with_gfm(plant["gfm"], H=4.0)``). Keys: ``control``, ``"droop"``
+    (default) or ``"vsm"``, and the parameters of :class:`impedance.gfm.GridForming` by
+    name and in its units: ``mp`` [p.u.] (droop only), ``H`` [s] and ``D`` [p.u.] (vsm
+    only), ``nq`` [p.u.], ``filter_cutoff``, ``current_bandwidth``,
+    ``voltage_bandwidth`` [Hz], ``Rv`` [Ohm], ``Rv_cutoff`` [Hz] (``false``: a steady
+    virtual resistance), ``V_ref`` [V rms]; an absent key keeps the dataclass
+    default. An unknown key, a parameter of the other control or a value out of
+    range is an error naming the file and the key.
     """
     text, source = _read_text(path)
     try:
@@ -714,9 +738,36 @@ def _parse_plant(raw: dict, source: str) -> dict:
                              dc_raw.get("source", "power"), dc_raw.get("Vdc_ref"))
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [dc_link] {exc}") from None
-    return {"pll": pll, "feedforward": feedforward, "dc_link": dc_link, "inverter": inverter,
+    gfm = _gfm_table(raw, source)
+    return {"pll": pll, "feedforward": feedforward, "dc_link": dc_link, "gfm": gfm,
+            "inverter": inverter,
             "network": net,
             "grids": grids, "grid": grids[default],
             "grid_name": default, "network_grid": network_grid, "LT": LT,
             "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,
             "published": published}
+
+
+def _gfm_table(raw: dict, source: str):
+    """The :class:`impedance.gfm.GridForming` of the plant file's ``[gfm]`` table, or
+    ``None`` without one (:func:`load_plant`)."""
+    if "gfm" not in raw:
+        return None
+    from .gfm import GFM_CONTROLS, GridForming
+    table = raw["gfm"]
+    control = table.get("control", "droop")
+    if not isinstance(control, str):
+        raise _PlantError(f"plant file {source}: [gfm] control must be one of "
+                          f"{', '.join(GFM_CONTROLS)} (a string), got {control!r}")
+    params = {}
+    for key, value in table.items():
+        if key == "control":
+            continue
+        if key == "Rv_cutoff" and value is False:   # a steady virtual resistance
+            params[key] = None
+            continue
+        params[key] = _number(source, f"[gfm] {key}", value)
+    try:
+        return GridForming(control, **params)
+    except ValueError as exc:
+        raise _PlantError(f"plant file {source}: [gfm] {exc}") from None

@@ -256,6 +256,48 @@ def test_terminal_pll_frequency_scan_matches_analytic(inv):
                                      op)).min() > 1e-2
 
 
+# ---- the plant file's [gfm] table ------------------------------------------------------
+
+def _plant_with(tmp_path, table: str, name="gfm.toml"):
+    src = (Path(im.__file__).parent / "paper.toml").read_text()
+    path = tmp_path / name
+    path.write_text(src + "\n" + table + "\n")
+    return path
+
+
+def test_plant_file_gfm_table(tmp_path, inv):
+    """Issue 16: [gfm] gives plant["gfm"], the plant's grid-forming control, kept apart from
+    the inverter as [pll] is; inverter.with_gfm(plant["gfm"]) applies it."""
+    from impedance.gfm import GridForming
+    assert im.load_plant()["gfm"] is None
+    plant = im.load_plant(_plant_with(tmp_path, '[gfm]\ncontrol = "vsm"\nH = 4.0\nD = 30\n'
+                                                'Rv = 0.05\nRv_cutoff = false'))
+    assert plant["gfm"] == GridForming("vsm", H=4.0, D=30.0, Rv=0.05, Rv_cutoff=None)
+    assert plant["inverter"].gfm is None
+    model = plant["inverter"].with_gfm(plant["gfm"])
+    assert model.gfm is plant["gfm"] and model.pll is None
+    assert model.with_gfm(plant["gfm"], H=1.0).gfm == GridForming("vsm", H=1.0, D=30.0, Rv=0.05,
+                                                                  Rv_cutoff=None)
+    droop = im.load_plant(_plant_with(tmp_path, "[gfm]\nmp = 0.05", "d.toml"))["gfm"]
+    assert droop == GridForming("droop", mp=0.05)            # control defaults to droop
+
+
+@pytest.mark.parametrize("table, match", [
+    ("[gfm]\ncontrol = \"vsm\"\ninertia = 2.0", r"\[gfm\] has unknown key\(s\) inertia"),
+    ("[gfm]\ncontrol = \"psc\"", r"\[gfm\].*control must be one of droop, vsm.*'psc'"),
+    ("[gfm]\ncontrol = 3", r"\[gfm\] control must be one of droop, vsm"),
+    ("[gfm]\ncontrol = \"vsm\"\nmp = 0.02", r"\[gfm\].*mp belongs to control 'droop'"),
+    ("[gfm]\nH = 2.0", r"\[gfm\].*H belongs to control 'vsm'"),
+    ("[gfm]\ncontrol = \"vsm\"\nH = -1.0", r"\[gfm\] H must be finite and non-negative"),
+    ("[gfm]\nmp = \"2 %\"", r"\[gfm\] mp must be a number"),
+    ("[gfm]\nvoltage_bandwidth = 2000.0", r"\[gfm\].*voltage_bandwidth must be below"),
+])
+def test_plant_file_gfm_table_errors(tmp_path, table, match):
+    with pytest.raises(PVHostingError, match=match) as err:
+        im.load_plant(_plant_with(tmp_path, table, "bad.toml"))
+    assert "bad.toml" in str(err.value)
+
+
 def test_plant_file_pll_measure(tmp_path):
     src = (Path(im.__file__).parent / "paper.toml").read_text()
     path = tmp_path / "bus.toml"
