@@ -12,10 +12,12 @@ from .generalized import generalized_nyquist
 from .hosting import hosting_map
 from .maps import stability_map
 from .margins import margins
+from .minimum import minimum_count
 from .stability import is_stable
 
 # loaded so that the submodules are attributes of the package
 from . import batch, nyquist, poles, population, sampled, winding  # noqa: F401
 
 __all__ = ["is_stable", "critical_counts", "stable_counts", "delay_limit", "generalized_nyquist",
-           "stability_map", "hosting_map", "margins", "Boundaries", "StableRanges", "METHODS"]
+           "stability_map", "hosting_map", "margins", "minimum_count", "Boundaries", "StableRanges",
+           "METHODS"]

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["AloneInstability", "Boundaries", "StableRanges", "DelayLimit", "reason_for"]
+__all__ = ["AloneInstability", "Boundaries", "StableRanges", "DelayLimit", "MinimumCount",
+           "reason_for"]
 
 
 @dataclass(frozen=True)
@@ -290,3 +291,52 @@ class DelayLimit:
     frequency: float
     method: str
     delay: str
+
+
+@dataclass(frozen=True)
+class MinimumCount:
+    """The smallest count of a candidate class that makes a base population stable
+    (:func:`criteria.minimum_count`), with its evidence.
+
+    Attributes
+    ----------
+    count : int or None
+        Smallest whole count of the candidate class with a stable plant (0: the base
+        is stable without it); ``None`` when no count up to the search top is
+        stable, or none is decided (``reason`` says which).
+    reason : str
+        Why this count, or why none, in words.
+    boundary : float
+        The critical count crossed just below ``count`` [inverters] (``nan`` when
+        ``count`` is 0 or ``None``).
+    frequency : float
+        Frequency of the critical mode at ``boundary`` [Hz] (in the dq frame for
+        classes with a PLL or a grid-forming control, ``channel`` then set).
+    channel : str
+        ``"d"``, ``"q"`` or ``"symmetric"`` for dq classes, else ``""``.
+    stable_below, stable_at : bool or None
+        Independent verdicts (:func:`criteria.is_stable`, the same method) at
+        ``count - 1`` (the base alone when ``count`` is 1) and at ``count``;
+        ``None`` where there is no such count.
+    decided : bool
+        False when counts below ``count`` are undecided (a scan that does not
+        resolve them): ``count`` is then the smallest count *shown* stable, and a
+        smaller one may be stable too (``undecided`` lists them).
+    undecided : tuple of (int, int)
+        Inclusive integer ranges of undecided counts.
+    top : float
+        The search top: ``min(n_max, feasible_up_to, unstable_above)`` [inverters].
+    boundaries : Boundaries
+        The search the answer comes from (:func:`criteria.critical_counts`).
+    """
+    count: int | None
+    reason: str
+    boundary: float = float("nan")
+    frequency: float = float("nan")
+    channel: str = ""
+    stable_below: bool | None = None
+    stable_at: bool | None = None
+    decided: bool = True
+    undecided: tuple = ()
+    top: float = float("inf")
+    boundaries: Boundaries | None = None

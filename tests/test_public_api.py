@@ -16,7 +16,8 @@ IMPEDANCE_ALL = ["Inverter", "Grid", "Network", "Scan", "PLL", "DCLink", "load_p
                  "sweep", "dq_admittance", "read_scan", "write_scan", "write_archive",
                  "open_archive", "as_port", "to_frd"]
 CRITERIA_ALL = ["is_stable", "critical_counts", "stable_counts", "delay_limit", "generalized_nyquist",
-                "stability_map", "hosting_map", "margins", "Boundaries", "StableRanges", "METHODS"]
+                "stability_map", "hosting_map", "margins", "minimum_count", "Boundaries",
+                "StableRanges", "METHODS"]
 
 
 @pytest.mark.parametrize("package, names", [(impedance, IMPEDANCE_ALL), (criteria, CRITERIA_ALL)])
