@@ -42,7 +42,7 @@ from impedance.inverter import _norton_arrays
 
 from .methods import alone_instability, unstable_alone
 from .alone import alone_verdict
-from .loci import class_features, class_port, mm2, weighted
+from .loci import class_features, class_port, mm2, pencil2, track2, weighted
 from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import phase_change
@@ -628,33 +628,6 @@ def _band_frequency(classes, grid, delay):
     return base_omega(feats, 1e5)[1:] / TWO_PI
 
 
-def _track2(lam):
-    """Order the two eigenvalue branches (S, 2) by continuity along the samples."""
-    p, c = lam[:-1], lam[1:]
-    swap = (np.abs(p[:, 0] - c[:, 1]) + np.abs(p[:, 1] - c[:, 0])
-            < np.abs(p[:, 0] - c[:, 0]) + np.abs(p[:, 1] - c[:, 1]))
-    parity = np.concatenate([[False], np.cumsum(swap) % 2 == 1])
-    return np.where(parity[:, None], lam[:, ::-1], lam)
-
-
-def _pencil2(M, A):
-    """Roots ``q`` (S, 2) of ``det(M + q A) = 0`` for 2 x 2 matrices (S, 2, 2),
-    closed form: ``det(A) q**2 + c q + det(M)`` with ``c = M00 A11 + M11 A00 -
-    M01 A10 - M10 A01``. A singular ``A`` (e.g. an R-L grid's dq impedance at
-    ``f = f1``) gives a root at infinity, not an error."""
-    a = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-    c = M[:, 0, 0] * A[:, 1, 1] + M[:, 1, 1] * A[:, 0, 0] - M[:, 0, 1] * A[:, 1, 0] \
-        - M[:, 1, 0] * A[:, 0, 1]
-    d = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        disc = np.sqrt(c * c - 4 * a * d)
-        big = np.where(np.abs(-c + disc) >= np.abs(-c - disc), -c + disc, -c - disc)
-        q1 = big / (2 * a)                         # the root of larger modulus
-        q2 = 2 * d / big                           # and the other, without cancellation
-    q1 = np.where(a == 0, complex(np.inf), q1)
-    return np.stack([q1, q2], axis=-1)
-
-
 def _band_q(Y, Zg, Zf, counts, j):
     """Candidate counts ``q`` (S, m) of the characteristic ``(I + L_B) + N A``.
 
@@ -677,7 +650,7 @@ def _band_q(Y, Zg, Zf, counts, j):
             raise PVHostingError("critical counts of dq ports with class feeders are not "
                              "implemented; give the feeders in the siso frame")
         M = np.eye(2) + mm2(Zg, weighted(counts[None], Y)[0])
-        return _pencil2(M, mm2(Zg, Y[j]))
+        return pencil2(M, mm2(Zg, Y[j]))
 
 
 def _loop_responses(loop, w):
@@ -700,7 +673,7 @@ def _band_candidates(loop, b_counts, j, top):
     f = loop.frequency
     q = _band_q(loop.Y, loop.Zg, loop.Zf, b_counts, j)            # (S, m)
     if q.shape[1] == 2:
-        q = _track2(q)
+        q = track2(q)
     qa, qb = q[:-1], q[1:]
     ok = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & ~loop.gap[:, None]
           & (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * top)

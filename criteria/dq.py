@@ -44,7 +44,7 @@ from impedance.ports import siso_to_dq
 
 from .methods import alone_instability
 from .alone import alone_verdict, settled_top
-from .loci import stability_rule
+from .loci import pencil2, stability_rule, track2
 from .results import Boundaries
 from .population import N_MAX_DEFAULT, check_grid, has_pll
 from .winding import base_omega, nyquist_turns
@@ -468,6 +468,60 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     return out
 
 
+def _pencil_guess(base, added, grid, lo, hi, delay, feeders, u_grid_rms, f1, tol=1e-4,
+                  evaluations=5):
+    """A boundary of ``added``'s count inside ``(lo, hi)`` from the closed-loop pencil, or
+    ``None``. With the admittances frozen at the operating point of a count ``n``,
+    ``det(I + Z_g (sum_base N_k Y_k + N Y)) = det(M + N A)`` is a 2 x 2 pencil in ``N`` at
+    each dq frequency (:func:`criteria.loci.pencil2`); a real root ``g(n)`` where its
+    imaginary part changes sign along the axis is where a closed-loop pole crosses it.
+    The operating point moves with ``N``, so the boundary is the fixed point
+    ``g(n) = n``, found by the secant method (to ``tol`` inverters, at most
+    ``evaluations`` pencils). Only a guess: :func:`dq_critical_counts` confirms it by the
+    verdicts either side, and bisects when they disagree."""
+    if feeders is not None and any(f is not None for f in feeders):
+        return None
+    w = TWO_PI * np.geomspace(0.1, 2e4, 1500)
+    s = 1j * w
+
+    def g(n):
+        pop, _ = _population(base, added, n, None)
+        try:
+            op = operating_point(pop, grid, None, u_grid_rms, f1)
+        except ValueError:
+            return None
+        ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]
+        Zg = siso_to_dq(lambda x: grid_impedance(grid, x), s, TWO_PI * op.f1)
+        Yb = sum((c * p.response(s) for (_, c), p in zip(pop[:-1], ports[:-1])),
+                 np.zeros((s.size, 2, 2), dtype=complex))
+        q = track2(pencil2(np.eye(2) + Zg @ Yb, Zg @ ports[-1].response(s)))
+        qa, qb = q[:-1], q[1:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cross = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & np.isfinite(qa)
+                     & np.isfinite(qb))
+            t = qa.imag / (qa.imag - qb.imag)
+            roots = (qa.real + t * (qb.real - qa.real))[cross]
+        roots = roots[(roots > lo) & (roots < hi)]
+        return float(roots[np.argmin(np.abs(roots - n))]) if roots.size else None
+
+    n0 = 0.5 * (lo + hi)
+    n1 = g(n0)
+    if n1 is None:
+        return None
+    f0 = n1 - n0
+    for _ in range(evaluations - 1):
+        g1 = g(n1)
+        if g1 is None:
+            return None
+        f1_ = g1 - n1
+        if abs(f1_) < tol or f1_ == f0:
+            return g1
+        n0, n1, f0 = n1, n1 - f1_ * (n1 - n0) / (f1_ - f0), f1_
+        if not lo < n1 < hi:
+            return None
+    return n1
+
+
 def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
                        delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                        u_grid_rms: float = U_GRID_RMS, f1: float = 50.0, tol: float = 1e-3):
@@ -486,8 +540,11 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
        ``min(n_max, feasible_up_to)``: ``"nyquist"``, the dq generalized Nyquist
        criterion with all counts on one shared frequency grid (:func:`_shared_verdicts`);
        ``"poles"``, :func:`dq_pole_verdict` (Pade delay);
-    3. each change of verdict between neighbours bisected in continuous ``N`` to
+    3. each change of verdict between neighbours refined in continuous ``N`` to
        ``tol`` inverters (with the same method); the boundary is the bracket's middle.
+       ``"nyquist"`` first tries the closed-loop pencil's root (:func:`_pencil_guess`)
+       and confirms it by the two verdicts ``tol`` apart around it; where they do not
+       confirm it, the bracket they leave is bisected.
 
     Two boundaries within one inverter of each other (a stable or unstable window
     narrower than one count) are not resolved. The evidence of each boundary, from the
@@ -564,6 +621,17 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     for i in np.nonzero(ok[:-1] != ok[1:])[0]:
         lo, hi = float(grid_n[i]), float(grid_n[i + 1])
         s_lo = bool(ok[i])
+        guess = (_pencil_guess(base, added, grid, lo, hi, delay, feeders, u_grid_rms, f1)
+                 if method == "nyquist" else None)
+        if guess is not None and lo + tol < guess < hi - tol:
+            a, c = guess - 0.49 * tol, guess + 0.49 * tol    # a bracket of one tolerance
+            va, vc = (bool(x) for x in verdicts([a, c]))
+            if va == s_lo and vc != s_lo:
+                lo, hi = a, c                               # confirmed either side
+            elif va == s_lo:
+                lo = c                                      # beyond the guess
+            else:
+                hi = a                                      # before it
         while hi - lo > tol:
             mid = 0.5 * (lo + hi)
             if bool(verdicts([mid])[0]) == s_lo:

@@ -12,7 +12,8 @@ from impedance.errors import PVHostingError
 from impedance.ports import InverterPort, as_kind, as_port, is_port
 
 __all__ = ["weighted", "mm2", "merge_population", "class_features", "class_port",
-           "is_band_limited", "stability_rule", "track", "asymptote_coefficient"]
+           "is_band_limited", "stability_rule", "track", "track2", "pencil2",
+           "asymptote_coefficient"]
 
 
 def weighted(counts, Y) -> np.ndarray:
@@ -128,3 +129,30 @@ def asymptote_coefficient(asymptote, power, what):
         return 0.0
     c = complex(asymptote.coefficient)
     return c.real if c.imag == 0 else c
+
+
+def pencil2(M, A):
+    """Roots ``q`` (S, 2) of ``det(M + q A) = 0`` for 2 x 2 matrices (S, 2, 2),
+    closed form: ``det(A) q**2 + c q + det(M)`` with ``c = M00 A11 + M11 A00 -
+    M01 A10 - M10 A01``. A singular ``A`` (e.g. an R-L grid's dq impedance at
+    ``f = f1``) gives a root at infinity, not an error."""
+    a = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+    c = M[:, 0, 0] * A[:, 1, 1] + M[:, 1, 1] * A[:, 0, 0] - M[:, 0, 1] * A[:, 1, 0] \
+        - M[:, 1, 0] * A[:, 0, 1]
+    d = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        disc = np.sqrt(c * c - 4 * a * d)
+        big = np.where(np.abs(-c + disc) >= np.abs(-c - disc), -c + disc, -c - disc)
+        q1 = big / (2 * a)                         # the root of larger modulus
+        q2 = 2 * d / big                           # and the other, without cancellation
+    q1 = np.where(a == 0, complex(np.inf), q1)
+    return np.stack([q1, q2], axis=-1)
+
+
+def track2(lam):
+    """Order the two eigenvalue branches (S, 2) by continuity along the samples."""
+    p, c = lam[:-1], lam[1:]
+    swap = (np.abs(p[:, 0] - c[:, 1]) + np.abs(p[:, 1] - c[:, 0])
+            < np.abs(p[:, 0] - c[:, 0]) + np.abs(p[:, 1] - c[:, 1]))
+    parity = np.concatenate([[False], np.cumsum(swap) % 2 == 1])
+    return np.where(parity[:, None], lam[:, ::-1], lam)
