@@ -297,18 +297,27 @@ class Inverter:
         """Active-power set-point [W]: ``P``, or ``rating`` when ``P`` is None."""
         return self.rating if self.P is None else self.P
 
-    def with_pll(self, bandwidth: float, damping: float = 0.707) -> "Inverter":
-        """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz] and
-        damping ratio ``damping`` [-] (:class:`impedance.PLL`)."""
+    def with_pll(self, bandwidth: float, damping: float = 0.707,
+                 measure: str = "terminal") -> "Inverter":
+        """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz], damping
+        ratio ``damping`` [-] and measurement point ``measure`` (``"terminal"``, the
+        default, or ``"bus"``; :class:`impedance.PLL`)."""
         from .pll import PLL
-        return dataclasses.replace(self, pll=PLL(bandwidth, damping))
+        return dataclasses.replace(self, pll=PLL(bandwidth, damping, measure))
 
-    def with_gfm(self, control: str = "vsm", **params) -> "Inverter":
+    def with_gfm(self, control="vsm", **params) -> "Inverter":
         """A copy of the same hardware with grid-forming control
-        (:class:`impedance.gfm.GridForming`), without PLL, dc link or feed-forward."""
+        (:class:`impedance.gfm.GridForming`), without PLL, dc link or feed-forward.
+
+        ``control``: ``"droop"`` or ``"vsm"`` with the parameters ``params`` (the rest
+        at their defaults), or a :class:`impedance.gfm.GridForming` (e.g. a plant
+        file's, ``load_plant()["gfm"]``) with ``params`` changed in it."""
         from .gfm import GridForming
-        return dataclasses.replace(self, gfm=GridForming(control, **params), pll=None,
-                                   dc_link=None, feedforward=None)
+        if isinstance(control, GridForming):
+            gfm = dataclasses.replace(control, **params) if params else control
+        else:
+            gfm = GridForming(control, **params)
+        return dataclasses.replace(self, gfm=gfm, pll=None, dc_link=None, feedforward=None)
 
     @property
     def kpwm(self) -> float:
@@ -487,8 +496,10 @@ _KNOWN_KEYS = {
     "delays": ("values",),
     "published": ("delay_limit",),
     "grid": ("default",),
-    "pll": ("bandwidth", "damping", "feedforward_gain", "feedforward_cutoff"),
+    "pll": ("bandwidth", "damping", "measure", "feedforward_gain", "feedforward_cutoff"),
     "dc_link": ("C", "kp", "ki", "source", "Vdc_ref"),
+    "gfm": ("control", "mp", "H", "D", "nq", "filter_cutoff", "current_bandwidth",
+            "voltage_bandwidth", "Rv", "Rv_cutoff", "V_ref"),
 }
 #: Grids of a plant file without ``[grid.NAME]`` tables: Table V's network only.
 NETWORK_GRID = "table_v"
@@ -603,12 +614,28 @@ def load_plant(path: str | Path | None = None) -> dict:
         ``source``: the file read; ``published``: the paper's published
         results in the file, if any; ``pll``: the :class:`impedance.PLL` of
         the file's ``[pll]`` table (``bandwidth`` [Hz], ``damping`` [-],
-        default 0.707), or ``None``. The inverter itself never gets it
+        default 0.707, ``measure``, ``"terminal"`` (default) or ``"bus"``), or
+        ``None``. The inverter itself never gets it
         (``plant["inverter"].pll is None``: the paper's inverter); use
         ``inverter.replace(pll=plant["pll"])``; ``feedforward``: the
         :class:`impedance.pll.FeedForward` of ``[pll]`` ``feedforward_gain``
         [-] and ``feedforward_cutoff`` [Hz] (optional; no key: no filter), or
-        ``None`` when the file has no ``feedforward_gain`` (the default: off).
+        ``None`` when the file has no ``feedforward_gain`` (the default: off);
+        ``gfm``: the :class:`impedance.gfm.GridForming` of the file's ``[gfm]``
+        table, or ``None`` without one (below).
+
+    Grid-forming control (``[gfm]``): the control that the plant's grid-forming
+    units use, held apart from the inverter as ``[pll]`` is (``plant["inverter"].gfm
+    is None``); ``inverter.with_gfm(plant["gfm"])`` gives the same hardware with it,
+    and keyword arguments change single parameters
+    (``inverter.with_gfm(plant["gfm"], H=4.0)``). Keys: ``control``, ``"droop"``
+    (default) or ``"vsm"``, and the parameters of :class:`impedance.gfm.GridForming` by
+    name and in its units: ``mp`` [p.u.] (droop only), ``H`` [s] and ``D`` [p.u.] (vsm
+    only), ``nq`` [p.u.], ``filter_cutoff``, ``current_bandwidth``,
+    ``voltage_bandwidth`` [Hz], ``Rv`` [Ohm], ``Rv_cutoff`` [Hz] (``false``: a steady
+    virtual resistance), ``V_ref`` [V rms]; an absent key keeps the dataclass
+    default. An unknown key, a parameter of the other control or a value out of
+    range is an error naming the file and the key.
     """
     text, source = _read_text(path)
     try:
@@ -677,12 +704,13 @@ def _parse_plant(raw: dict, source: str) -> dict:
         from .pll import PLL
         pll_raw = raw["pll"]
         for key in _KNOWN_KEYS["pll"]:
-            if key in pll_raw:
+            if key in pll_raw and key != "measure":
                 _number(source, f"[pll] {key}", pll_raw[key])
         if "bandwidth" not in pll_raw:
             raise _PlantError(f"plant file {source}: [pll] lacks bandwidth [Hz]")
         try:
-            pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707))
+            pll = PLL(pll_raw["bandwidth"], pll_raw.get("damping", 0.707),
+                      pll_raw.get("measure", "terminal"))
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [pll] {exc}") from None
         if "feedforward_gain" in pll_raw:       # optional; absent: no feed-forward
@@ -710,9 +738,36 @@ def _parse_plant(raw: dict, source: str) -> dict:
                              dc_raw.get("source", "power"), dc_raw.get("Vdc_ref"))
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [dc_link] {exc}") from None
-    return {"pll": pll, "feedforward": feedforward, "dc_link": dc_link, "inverter": inverter,
+    gfm = _gfm_table(raw, source)
+    return {"pll": pll, "feedforward": feedforward, "dc_link": dc_link, "gfm": gfm,
+            "inverter": inverter,
             "network": net,
             "grids": grids, "grid": grids[default],
             "grid_name": default, "network_grid": network_grid, "LT": LT,
             "delays": delays, "f_s": f_s, "u_pv_rms": u_pv, "source": source,
             "published": published}
+
+
+def _gfm_table(raw: dict, source: str):
+    """The :class:`impedance.gfm.GridForming` of the plant file's ``[gfm]`` table, or
+    ``None`` without one (:func:`load_plant`)."""
+    if "gfm" not in raw:
+        return None
+    from .gfm import GFM_CONTROLS, GridForming
+    table = raw["gfm"]
+    control = table.get("control", "droop")
+    if not isinstance(control, str):
+        raise _PlantError(f"plant file {source}: [gfm] control must be one of "
+                          f"{', '.join(GFM_CONTROLS)} (a string), got {control!r}")
+    params = {}
+    for key, value in table.items():
+        if key == "control":
+            continue
+        if key == "Rv_cutoff" and value is False:   # a steady virtual resistance
+            params[key] = None
+            continue
+        params[key] = _number(source, f"[gfm] {key}", value)
+    try:
+        return GridForming(control, **params)
+    except ValueError as exc:
+        raise _PlantError(f"plant file {source}: [gfm] {exc}") from None

@@ -3,6 +3,7 @@ analytic dq admittance against the linearized nonlinear state space and against 
 sampled time-domain simulation, the operating point of mixed plants."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -206,6 +207,15 @@ def test_pll_measure_validated():
         im.PLL(20.0, measure="pcc")
 
 
+def test_pll_measures_at_the_terminal_by_default(inv):
+    """Issue 16: a real inverter's PLL measures its own terminal; that is the default, the
+    bus side an option (also through with_pll and a plant file's [pll] measure)."""
+    assert im.PLL(20.0).measure == "terminal"
+    assert inv.with_pll(20.0).pll.measure == "terminal"
+    assert inv.with_pll(20.0, measure="bus").pll == im.PLL(20.0, measure="bus")
+    assert im.load_plant()["pll"].measure == "terminal"
+
+
 @pytest.mark.parametrize("dc", [False, True])
 def test_terminal_pll_analytic_equals_statespace(inv, dc):
     from impedance.dq_model import dq_response, pll_statespace
@@ -216,7 +226,7 @@ def test_terminal_pll_analytic_equals_statespace(inv, dc):
     s = 2j * np.pi * np.array([1.0, 10.0, 60.0, 300.0, 2000.0])
     Ya = dq_response(model, s, op, "pade4")
     assert _rel(Ya, pll_statespace(model, op, "pade4").admittance(s)).max() < 1e-9
-    bus = dq_response(model.replace(pll=im.PLL(60.0)), s, op, "pade4")
+    bus = dq_response(model.replace(pll=im.PLL(60.0, measure="bus")), s, op, "pade4")
     assert _rel(Ya, bus).min() > 0.01                       # the measurement point matters
 
 
@@ -242,4 +252,57 @@ def test_terminal_pll_frequency_scan_matches_analytic(inv):
     f = np.array([20.0, 100.0, 300.0])
     Ys = dq_frequency_scan(model, op, f, amplitude=0.01, settle=0.2)
     assert _rel(Ys, im.dq_admittance(model, f, op)).max() < 1e-3
-    assert _rel(Ys, im.dq_admittance(model.replace(pll=im.PLL(20.0)), f, op)).min() > 1e-2
+    assert _rel(Ys, im.dq_admittance(model.replace(pll=im.PLL(20.0, measure="bus")), f,
+                                     op)).min() > 1e-2
+
+
+# ---- the plant file's [gfm] table ------------------------------------------------------
+
+def _plant_with(tmp_path, table: str, name="gfm.toml"):
+    src = (Path(im.__file__).parent / "paper.toml").read_text()
+    path = tmp_path / name
+    path.write_text(src + "\n" + table + "\n")
+    return path
+
+
+def test_plant_file_gfm_table(tmp_path, inv):
+    """Issue 16: [gfm] gives plant["gfm"], the plant's grid-forming control, kept apart from
+    the inverter as [pll] is; inverter.with_gfm(plant["gfm"]) applies it."""
+    from impedance.gfm import GridForming
+    assert im.load_plant()["gfm"] is None
+    plant = im.load_plant(_plant_with(tmp_path, '[gfm]\ncontrol = "vsm"\nH = 4.0\nD = 30\n'
+                                                'Rv = 0.05\nRv_cutoff = false'))
+    assert plant["gfm"] == GridForming("vsm", H=4.0, D=30.0, Rv=0.05, Rv_cutoff=None)
+    assert plant["inverter"].gfm is None
+    model = plant["inverter"].with_gfm(plant["gfm"])
+    assert model.gfm is plant["gfm"] and model.pll is None
+    assert model.with_gfm(plant["gfm"], H=1.0).gfm == GridForming("vsm", H=1.0, D=30.0, Rv=0.05,
+                                                                  Rv_cutoff=None)
+    droop = im.load_plant(_plant_with(tmp_path, "[gfm]\nmp = 0.05", "d.toml"))["gfm"]
+    assert droop == GridForming("droop", mp=0.05)            # control defaults to droop
+
+
+@pytest.mark.parametrize("table, match", [
+    ("[gfm]\ncontrol = \"vsm\"\ninertia = 2.0", r"\[gfm\] has unknown key\(s\) inertia"),
+    ("[gfm]\ncontrol = \"psc\"", r"\[gfm\].*control must be one of droop, vsm.*'psc'"),
+    ("[gfm]\ncontrol = 3", r"\[gfm\] control must be one of droop, vsm"),
+    ("[gfm]\ncontrol = \"vsm\"\nmp = 0.02", r"\[gfm\].*mp belongs to control 'droop'"),
+    ("[gfm]\nH = 2.0", r"\[gfm\].*H belongs to control 'vsm'"),
+    ("[gfm]\ncontrol = \"vsm\"\nH = -1.0", r"\[gfm\] H must be finite and non-negative"),
+    ("[gfm]\nmp = \"2 %\"", r"\[gfm\] mp must be a number"),
+    ("[gfm]\nvoltage_bandwidth = 2000.0", r"\[gfm\].*voltage_bandwidth must be below"),
+])
+def test_plant_file_gfm_table_errors(tmp_path, table, match):
+    with pytest.raises(PVHostingError, match=match) as err:
+        im.load_plant(_plant_with(tmp_path, table, "bad.toml"))
+    assert "bad.toml" in str(err.value)
+
+
+def test_plant_file_pll_measure(tmp_path):
+    src = (Path(im.__file__).parent / "paper.toml").read_text()
+    path = tmp_path / "bus.toml"
+    path.write_text(src.replace('measure = "terminal"', 'measure = "bus"'))
+    assert im.load_plant(path)["pll"] == im.PLL(20.0, measure="bus")
+    path.write_text(src.replace('measure = "terminal"', 'measure = "pcc"'))
+    with pytest.raises(PVHostingError, match=r"\[pll\].*measure must be one of terminal, bus"):
+        im.load_plant(path)
