@@ -261,41 +261,46 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     if inv.pll is not None:
         nt1 = feedforward_norton(inv, np.array([1j * w1]), delay)  # step 2, shared
         G = inv.pll.response(s)
-    out = np.empty((len(pts),) + Y0.shape, dtype=complex)
-    for k, pt in enumerate(pts):
-        Y = Y0.copy()
-        hd = None
-        if inv.pll is not None:
-            Istar = _reference(nt1, pt)
-            rd, rq = -Istar.imag, Istar.real
-            h = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1)     # H0 r
-            if inv.pll.measure == "terminal" and inv.LT > 0:
-                Y, hd = _terminal_pll(inv, pt, s, Y, h, G, Ha, Hb)
-            else:
-                Y[..., :, 1] -= h * (G / pt.U)[..., None]
-        if inv.dc_link is not None:
-            Y = _dc_link_term(inv, pt, s, Y, Ha, Hb, hd)
-        if pt.angle != 0:
-            T = rotation(pt.angle)                                  # step 6 (Y0 commutes)
-            Y = T @ Y @ T.T
-        out[k] = Y
-    return out
+    K = len(pts)
+    Y = np.broadcast_to(Y0, (K,) + Y0.shape).copy()                 # (K, ..., 2, 2)
+    hd = None
+    if inv.pll is not None:                                         # every point at once
+        Istar = np.array([_reference(nt1, pt) for pt in pts])
+        ex = (slice(None),) + (None,) * s.ndim
+        rd, rq = -Istar.imag[ex], Istar.real[ex]
+        h = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1)   # H0 r, (K, ..., 2)
+        U = np.array([pt.U for pt in pts])[ex]
+        if inv.pll.measure == "terminal" and inv.LT > 0:
+            Y, hd = _terminal_pll(inv, pts, s, Y, h, G, Ha, Hb)
+        else:
+            Y[..., :, 1] -= h * (G[None] / U)[..., None]
+    if inv.dc_link is not None:
+        for k, pt in enumerate(pts):
+            Y[k] = _dc_link_term(inv, pt, s, Y[k], Ha, Hb, None if hd is None else hd[k])
+    angles = np.array([pt.angle for pt in pts])
+    if np.any(angles != 0):                                         # step 6 (Y0 commutes)
+        T = np.stack([rotation(a) for a in angles])                 # (K, 2, 2)
+        T = T.reshape((K,) + (1,) * s.ndim + (2, 2))
+        Y = T @ Y @ np.swapaxes(T, -1, -2)
+    return Y
 
 
-def _terminal_pll(inv, pt, s, Y0, h, G, Ha, Hb):
-    """The PLL measuring the terminal ``v_t = v + Z_LT i`` (module docstring, step 9):
-    ``Y = (I - h w)^-1 (Y0 - h c)`` by Sherman-Morrison, and the dc-link's ``h_d`` through
-    the same inverse."""
-    w1 = TWO_PI * pt.f1
-    Vt = pt.U + 1j * w1 * inv.LT * pt.current
+def _terminal_pll(inv, pts, s, Y0, h, G, Ha, Hb):
+    """The PLL measuring the terminal ``v_t = v + Z_LT i`` (module docstring, step 9),
+    at every operating point of ``pts`` at once (leading axis): ``Y = (I - h w)^-1
+    (Y0 - h c)`` by Sherman-Morrison, and the dc-link's ``h_d`` through the same
+    inverse."""
+    w1 = TWO_PI * pts[0].f1
+    Vt = np.array([pt.U + 1j * w1 * inv.LT * pt.current for pt in pts])
     ph = np.angle(Vt)
-    c = G[..., None] * (np.array([-math.sin(ph), math.cos(ph)]) / abs(Vt))    # (..., 2) row
+    unit = np.stack([-np.sin(ph), np.cos(ph)], axis=-1) / np.abs(Vt)[:, None]   # (K, 2)
+    c = G[None, ..., None] * unit.reshape((len(pts),) + (1,) * s.ndim + (2,))   # (K, ..., 2) row
     # w = c Z_LT, Z_LT = LT [[s, -w1], [w1, s]]
     w = inv.LT * np.stack([c[..., 0] * s + c[..., 1] * w1, -c[..., 0] * w1 + c[..., 1] * s], -1)
     k = 1.0 / (1.0 - np.sum(w * h, axis=-1))                         # Sherman-Morrison
     Y = Y0 - h[..., :, None] * c[..., None, :]
     Y = Y + (h * k[..., None])[..., :, None] * np.einsum("...j,...jk->...k", w, Y)[..., None, :]
-    hd = np.stack([Ha, -Hb], axis=-1)
+    hd = np.broadcast_to(np.stack([Ha, -Hb], axis=-1), h.shape)
     hd = hd + h * (k * np.sum(w * hd, axis=-1))[..., None]
     return Y, hd
 
