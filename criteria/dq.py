@@ -45,7 +45,7 @@ from impedance.ports import siso_to_dq
 
 from .alone import alone_verdict, nyquist_alone, settled_top
 from .poles import pole_alone
-from .loci import pencil2, stability_rule, track2
+from .loci import mm2, pencil2, stability_rule, track2
 from .results import Boundaries, Verdict
 from .population import N_MAX_DEFAULT, check_grid, has_pll
 from .winding import base_omega, nyquist_turns, phase_change
@@ -433,7 +433,8 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
         for k, inv in enumerate(classes):
             Y = dq_responses(inv, s, [ops[j][k] for j in idx], delay)
             total = total + N[idx, k][:, None, None, None] * Y
-        return np.linalg.det(np.eye(2) + Zg[None] @ total)
+        L = mm2(Zg[None], total)
+        return (1 + L[..., 0, 0]) * (1 + L[..., 1, 1]) - L[..., 0, 1] * L[..., 1, 0]
 
     f_top = 1e5
     feats = []
