@@ -241,8 +241,21 @@ class _Model:
 
     def Y(self, cls, s):
         """``Y_pv`` of classes ``cls`` (int array) at ``s`` (broadcastable) [S]."""
+        cls = np.asarray(cls)
+        s = np.asarray(s, dtype=complex)
+        if cls.size and np.all(cls == cls.flat[0]):     # one class (a single query): scalars
+            p = self._one(int(cls.flat[0]))
+            Y = _norton_arrays(p, s, self.delay).Y_pv
+            return np.broadcast_to(Y, np.broadcast_shapes(cls.shape, s.shape))
         p = SimpleNamespace(**{f: v[cls] for f, v in self.par.items()})
-        return _norton_arrays(p, np.asarray(s, dtype=complex), self.delay).Y_pv
+        return _norton_arrays(p, s, self.delay).Y_pv
+
+    def _one(self, c: int):
+        """The parameters of class ``c`` as floats (kept)."""
+        cache = self.__dict__.setdefault("_ones", {})
+        if c not in cache:
+            cache[c] = SimpleNamespace(**{f: float(v[c]) for f, v in self.par.items()})
+        return cache[c]
 
     def Z(self, g, s):
         return self.R[g] + s * self.L[g]
@@ -262,12 +275,14 @@ class _Model:
         return F, F * np.prod(D, axis=-1 if Y is None else 1)
 
 
-def _illinois(g, a, b, rtol=1e-14, iters=80):
+def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None):
     """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
-    changes of ``g(idx, w)``; only unconverged brackets are evaluated."""
+    changes of ``g(idx, w)``; only unconverged brackets are evaluated (``ga``, ``gb``:
+    the values at the ends when already known)."""
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     idx = np.arange(a.size)
-    ga, gb = g(idx, a), g(idx, b)
+    ga = g(idx, a) if ga is None else np.array(ga, dtype=float)
+    gb = g(idx, b) if gb is None else np.array(gb, dtype=float)
     side = np.zeros(a.size, dtype=int)
     act = idx.copy()
     for _ in range(iters):
@@ -402,7 +417,7 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
             for j in np.nonzero(b_p == k)[0]:
                 notes[act[j]] = "base loop winding not clean"
         Z0[act] = z_loop[b_p] + P_open[act]
-        br_p, br_i = [], []
+        br_p, br_i, br_ga, br_gb = [], [], [], []
         G = len(grid_ix.items)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv_Z = 1.0 / model.Z(np.arange(G)[:, None], s[None, :])      # (G, W)
@@ -432,12 +447,15 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
                 & np.isfinite(qa) & np.isfinite(qb)
             br_p.append(j[r[ok]])
             br_i.append(c[ok])
+            br_ga.append(qa.imag[ok])
+            br_gb.append(qb.imag[ok])
             if margin is not None:
                 if not feeders:
                     with np.errstate(divide="ignore", invalid="ignore"):
                         A = -F0 / q
                 margin_count[act[j]] = _margin_count(F0, np.nan_to_num(A), margin)
         br_p, br_i = np.concatenate(br_p), np.concatenate(br_i)
+        br_ga, br_gb = np.concatenate(br_ga), np.concatenate(br_gb)
 
         def q_at(jj, w):
             s = 1j * w
@@ -446,7 +464,8 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
             return -F0 / A, F0, A
 
         if br_p.size:
-            wc = _illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1])
+            wc = _illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1],
+                           ga=br_ga, gb=br_gb)        # the ends' values from the grid above
             jj = br_p
             qc, _, A = q_at(jj, wc)
             keep = ((qc.real > 0) & (qc.real <= top[act[jj]])
@@ -454,8 +473,9 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
             jj, wc, cnt, A = jj[keep], wc[keep], qc.real[keep], A[keep]
             # crossing direction: Re(ds/dN) = Im(A / dF/dw), F = (1 + L_B) + N A
             hw = 1e-6 * wc
-            _, F0p, Ap = q_at(jj, wc + hw)
-            _, F0m, Am = q_at(jj, wc - hw)
+            _, F0pm, Apm = q_at(np.concatenate([jj, jj]), np.concatenate([wc + hw, wc - hw]))
+            F0p, F0m = F0pm[:jj.size], F0pm[jj.size:]
+            Ap, Am = Apm[:jj.size], Apm[jj.size:]
             ratio = A / ((F0p + cnt * Ap - F0m - cnt * Am) / (2 * hw))
             d = np.where(np.abs(ratio.imag) <= 1e-9 * np.abs(ratio), 0, np.sign(ratio.imag))
             for k in range(jj.size):
