@@ -571,7 +571,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         attrs["rating"] = float(rating)
     if seed is not None:
         attrs["seed"] = str(seed)
-    return make_dataset("hosting_map", data, coords, attrs)
+    return make_dataset("hosting_map", data, coords, attrs,
+                        title=f"hosting capacity of a PV plant against {', '.join(names)}")
 
 
 def _pairs(base) -> bool:
@@ -615,7 +616,7 @@ def _monte_carlo(data, coords, counts, low, high, hosting, shape, dims, S, n_max
     coords["count"] = ("count", n, dict(one, long_name="added inverters"))
     coords["sample"] = ("sample", np.arange(S), dict(one, long_name="Monte-Carlo draw"))
     coords["class"] = ("class", np.array([f"base{k}" for k in range(n_base)] + ["added"],
-                                         dtype=object), dict(one, long_name="inverter class"))
+                                         dtype=object), {"long_name": "inverter class"})
     for name, d in draws.items():
         kind, w = spread[name]
         unit = "1" if kind == "relative" else _INVERTER_FIELDS[name][0]

@@ -165,11 +165,9 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
     shape = [c.sizes[d] for d in other]
     dims = tuple(other)
     coords = {d: c[d] for d in other if d in c.coords}
-    coords = {d: (d, np.asarray(v.values), dict(v.attrs, units=v.attrs.get("units", "1"),
-                                               long_name=v.attrs.get("long_name", d)))
-              for d, v in coords.items()}
+    coords = {d: (d, np.asarray(v.values), _coordinate_attrs(d, v)) for d, v in coords.items()}
     coords["inverter"] = ("inverter", np.array(labels, dtype=object),
-                          {"units": "1", "long_name": "inverter class label"})
+                          {"long_name": "inverter class label"})
     data = {
         "stable": (dims, stable.reshape(shape).astype(np.int8),
                    {"units": "1", "long_name": "closed loop stable (1) or not (0)"}),
@@ -188,7 +186,19 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
                             {"units": "H", "long_name": "feeder inductance per class"})
         data["feeder_R"] = (("inverter",), np.array([f.R for f in fd]),
                             {"units": "Ohm", "long_name": "feeder resistance per class"})
-    return make_dataset("stability_map", data, coords, attrs)
+    return make_dataset("stability_map", data, coords, attrs,
+                        title="Nyquist verdicts of PV inverter populations on a common bus")
+
+
+def _coordinate_attrs(name, coord) -> dict:
+    """A coordinate of ``counts`` as the map keeps it: a long_name; units ("1" unless
+    given) if numeric, none if strings."""
+    attrs = dict(coord.attrs, long_name=coord.attrs.get("long_name", name))
+    if coord.dtype.kind in "OSU":
+        attrs.pop("units", None)
+    else:
+        attrs.setdefault("units", "1")
+    return attrs
 
 
 def _check_classes(classes) -> dict:

@@ -1,15 +1,26 @@
 """The one builder and the one validator of pvhosting Datasets.
 
-Conventions (stored in every Dataset's ``conventions`` attribute): frequency
-coordinate ``frequency`` in Hz; complex responses at ``s = j 2 pi f``;
-currents flow out of the inverters into the grid; ``Y_pv`` and ``Z_grid`` are
-referred to the inverters' low-voltage side. Every variable and coordinate
-carries ``units`` and ``long_name``.
+Every Dataset follows the CF conventions (``Conventions = "CF-1.9"``) so that
+CF tools read its archives: global attributes ``title``, ``history`` (when and
+by which command line it was made), ``source`` (the toolkit and its version),
+``references`` (the paper) and ``comment``, the toolkit's own conventions:
+frequency coordinate ``frequency`` in Hz; complex responses at ``s = j 2 pi
+f``; currents flow out of the inverters into the grid; ``Y_pv`` and
+``Z_grid`` are referred to the inverters' low-voltage side. Every variable
+carries ``long_name``, every numeric one ``units`` (SI, written as udunits
+reads them; ``"1"`` for a count or a ratio) and a string one none; a 0/1 or
+coded variable carries ``flag_values`` and ``flag_meanings``. What netCDF
+cannot store as it is (complex values, string dimension coordinates) the
+archive encodes (:mod:`impedance.archive`).
 """
 
 from __future__ import annotations
 
+import shlex
+import sys
+from datetime import datetime, timezone
 from importlib import metadata
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,12 +29,21 @@ from .errors import PVHostingError
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "make_dataset", "validate_dataset"]
+__all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "REFERENCES", "COMMENT", "make_dataset",
+           "validate_dataset", "history_line"]
 
 TOOLKIT = "pvhosting"
-CONVENTIONS = ("frequency coordinate in Hz; complex responses at s = j*2*pi*frequency; "
-               "currents out of the inverters towards the grid; admittances and impedances "
-               "referred to the inverters' low-voltage side; SI units")
+#: the CF version the Datasets and archives follow
+CONVENTIONS = "CF-1.9"
+#: the seed paper, the global attribute ``references`` of every Dataset
+REFERENCES = ('Liu, Zhou, Molinas, "Impact of Digital Time Delay on the Stable Grid Hosting '
+              'Capacity of Large-scale Centralized Photovoltaic Plant"')
+#: the toolkit's own conventions, the global attribute ``comment`` of every Dataset
+COMMENT = ("frequency coordinate in Hz; complex responses at s = j*2*pi*frequency; "
+           "currents out of the inverters towards the grid; admittances and impedances "
+           "referred to the inverters' low-voltage side; SI units")
+#: global attributes every Dataset has (CF-1.9, section 2.6.2)
+GLOBAL_ATTRIBUTES = ("Conventions", "title", "history", "source", "references")
 
 
 def toolkit_version() -> str:
@@ -34,7 +54,29 @@ def toolkit_version() -> str:
         return "0+unknown"
 
 
-def make_dataset(kind: str, data_vars: dict, coords: dict, attrs: dict | None = None) -> xr.Dataset:
+def history_line() -> str:
+    """One line of a ``history`` attribute: UTC time, the command that ran, toolkit version.
+
+    ``"2026-05-04T10:20:30Z pvhosting sweep --output s.nc (pvhosting 0.1.0)"``; the
+    command is this process's command line (``sys.argv``, the program by its file name).
+    """
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    argv = [str(a) for a in sys.argv] or [""]
+    program = Path(argv[0]).name
+    if not program or program in ("-c", "-m") or program.endswith(".py"):
+        argv = ["python"] + ([program] if program else []) + argv[1:]
+    else:
+        argv = [program] + argv[1:]
+    return f"{when} {shlex.join(argv)} ({TOOLKIT} {toolkit_version()})"
+
+
+def default_title(kind: str) -> str:
+    """The ``title`` of a Dataset of ``kind`` whose builder names none."""
+    return f"{TOOLKIT} {kind.replace('_', ' ')}"
+
+
+def make_dataset(kind: str, data_vars: dict, coords: dict, attrs: dict | None = None,
+                 title: str | None = None) -> xr.Dataset:
     """Build a pvhosting Dataset and validate it.
 
     Parameters
@@ -47,11 +89,17 @@ def make_dataset(kind: str, data_vars: dict, coords: dict, attrs: dict | None = 
         with ``units`` and ``long_name`` in ``attrs``.
     attrs : dict, optional
         Further global attributes (numbers or strings).
+    title : str, optional
+        What the Dataset holds, in words (the CF global attribute ``title``);
+        default from ``kind``.
     """
     import xarray as xr  # here, not at the top: ``import impedance`` stays quick
     ds = xr.Dataset(data_vars=data_vars, coords=coords)
-    ds.attrs.update({"toolkit": TOOLKIT, "toolkit_version": toolkit_version(),
-                     "pvhosting_kind": kind, "conventions": CONVENTIONS})
+    version = toolkit_version()
+    ds.attrs.update({"Conventions": CONVENTIONS, "title": title or default_title(kind),
+                     "history": history_line(), "source": f"{TOOLKIT} {version}",
+                     "references": REFERENCES, "comment": COMMENT,
+                     "toolkit": TOOLKIT, "toolkit_version": version, "pvhosting_kind": kind})
     ds.attrs.update(attrs or {})
     validate_dataset(ds)
     return ds
@@ -61,8 +109,10 @@ def validate_dataset(ds) -> xr.Dataset:
     """Check that ``ds`` is a pvhosting Dataset; return it or raise ``ValueError``.
 
     Checks: it is an :class:`xarray.Dataset` made by :func:`make_dataset`
-    (attributes ``toolkit`` and ``pvhosting_kind``); every variable and
-    coordinate has ``units`` and ``long_name``; a ``frequency`` coordinate is
+    (attributes ``toolkit`` and ``pvhosting_kind``) with the CF global
+    attributes ``Conventions``, ``title``, ``history``, ``source`` and
+    ``references``; every variable and coordinate has ``long_name``, a
+    numeric one ``units`` and a string one none; a ``frequency`` coordinate is
     in Hz, positive and strictly increasing; attributes are strings or
     numbers (what netCDF can store).
     """
@@ -72,10 +122,23 @@ def validate_dataset(ds) -> xr.Dataset:
     if ds.attrs.get("toolkit") != TOOLKIT or "pvhosting_kind" not in ds.attrs:
         raise PVHostingError("Dataset is not a pvhosting Dataset (attrs 'toolkit' and "
                          "'pvhosting_kind' missing); build it with impedance.dataset.make_dataset")
+    for key in GLOBAL_ATTRIBUTES:
+        value = ds.attrs.get(key)
+        if not isinstance(value, str) or not value.strip():
+            raise PVHostingError(f"global attribute {key!r} must be a non-empty string (CF), got "
+                                 f"{value!r}")
+    if not ds.attrs["Conventions"].startswith("CF-"):
+        raise PVHostingError(f"global attribute 'Conventions' must name a CF version, e.g. "
+                             f"{CONVENTIONS!r}, got {ds.attrs['Conventions']!r}")
     for name, var in ds.variables.items():
-        for key in ("units", "long_name"):
-            if key not in var.attrs:
-                raise PVHostingError(f"variable {name!r} lacks the attribute {key!r}")
+        if "long_name" not in var.attrs:
+            raise PVHostingError(f"variable {name!r} lacks the attribute 'long_name'")
+        text = var.dtype.kind in "OSU"
+        if text and "units" in var.attrs:
+            raise PVHostingError(f"variable {name!r} holds strings and has units "
+                                 f"{var.attrs['units']!r}; strings have none (CF)")
+        if not text and "units" not in var.attrs:
+            raise PVHostingError(f"variable {name!r} lacks the attribute 'units'")
     if "frequency" in ds.coords:
         f = ds["frequency"]
         if f.attrs.get("units") != "Hz":

@@ -44,8 +44,8 @@ netCDF format
 -------------
 A pvhosting Dataset (``pvhosting_kind = "scan"``) written by
 :func:`impedance.write_archive`: variable ``response`` on ``frequency``
-(and ``row``, ``col`` for dq), complex stored as ``response_real`` /
-``response_imag``; attributes ``kind``, ``frame``, ``f1`` [Hz],
+(and ``row``, ``col`` for dq, labelled ``d``, ``q`` by ``row_label``,
+``col_label``), complex stored as ``response_real`` / ``response_imag``; attributes ``kind``, ``frame``, ``f1`` [Hz],
 ``axis_poles`` [Hz] (a ``;``-separated string), ``open_loop_rhp_poles`` (a
 number or ``"unknown"``) and, when known, ``P_W``, ``Q_var``, ``U_V``,
 ``count``. The reader honours the ``units`` attribute of ``frequency``
@@ -182,12 +182,13 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
         dims = ("frequency",) if scan.frame == "siso" else ("frequency", "row", "col")
         coords = {"frequency": ("frequency", scan.frequency, {"units": "Hz", "long_name": "frequency"})}
         if scan.frame == "dq":
-            coords["row"] = ("row", ["d", "q"], {"units": "1", "long_name": "dq output axis"})
-            coords["col"] = ("col", ["d", "q"], {"units": "1", "long_name": "dq input axis"})
+            coords["row"] = ("row", ["d", "q"], {"long_name": "dq output axis"})
+            coords["col"] = ("col", ["d", "q"], {"long_name": "dq input axis"})
         ds = make_dataset("scan", {"response": (dims, scan.values, {
             "units": _UNITS[scan.kind], "long_name": f"{scan.frame} {scan.kind}"})}, coords,
             {"kind": scan.kind, "frame": scan.frame, "f1": scan.f1, "axis_poles": poles,
-             "open_loop_rhp_poles": "unknown" if P is None else int(P), **op})
+             "open_loop_rhp_poles": "unknown" if P is None else int(P), **op},
+            title=f"frequency scan of a {scan.frame} {scan.kind}")
         return write_archive(ds, path, overwrite=overwrite)
     if suffix != ".csv":
         raise PVHostingError(f"path {str(path)!r}: unknown scan format {suffix!r}; use .csv or .nc")

@@ -342,4 +342,5 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
                   "discrete PR, capacitor-current damping); one tagged inverter per class"),
         "initial_condition": "periodic steady state plus disturbance on the tagged i2",
     }
-    return make_dataset("simulation", data_vars, coords, attrs)
+    return make_dataset("simulation", data_vars, coords, attrs,
+                        title="sampled-data simulation of the grid-side currents of a PV plant")

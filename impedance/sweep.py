@@ -136,7 +136,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     }
     coords = {
         "frequency": ("frequency", f, {"units": "Hz", "long_name": "frequency"}),
-        "inverter": ("inverter", np.array(labels, dtype=object), {"units": "1", "long_name": "inverter class label"}),
+        "inverter": ("inverter", np.array(labels, dtype=object), {"long_name": "inverter class label"}),
         "grid_L": ((), grid.L, {"units": "H", "long_name": "grid inductance"}),
         "grid_R": ((), grid.R, {"units": "Ohm", "long_name": "grid resistance"}),
     }
@@ -144,7 +144,9 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
         coords[field] = ("inverter", np.array([getattr(inv, field) for inv in inverters.values()]),
                          {"units": _UNITS[field], "long_name": _LONG[field]})
     return make_dataset("admittance_sweep", data_vars, coords,
-                        {"delay_model": delay, "delay_model_description": DELAY_MODELS[delay]})
+                        {"delay_model": delay, "delay_model_description": DELAY_MODELS[delay]},
+                        title="Norton admittances of PV inverter classes and the grid impedance "
+                              "against frequency")
 
 
 def inverters_from_sweep(ds) -> dict[str, Inverter]:

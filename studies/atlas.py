@@ -186,7 +186,8 @@ def hosting_data(inverter, grid, Td, n_max=N_MAX_DEFAULT):
                               "flag_meanings": "below_search_limit at_least_search_limit"})},
         {"Td": ("Td", np.asarray(Td, dtype=float), {"units": "s", "long_name": "total digital delay"})},
         {"grid_L": grid.L, "grid_R": grid.R, "n_max": n_max, "method": "nyquist",
-         "delay_model": "exact"})
+         "delay_model": "exact"},
+        title="first and second critical counts of one inverter class against its delay")
 
 
 def waveform_runs(problem, counts, grid, Ts, duration=2.0):

@@ -46,23 +46,23 @@ def boundaries_dataset(rep):
     coords = {
         "problem": ("problem", np.arange(P), {"units": "1", "long_name": "problem index"}),
         "bound": ("bound", np.array(["lower", "upper"], dtype=object),
-                  {"units": "1", "long_name": "first or second critical count"}),
+                  {"long_name": "first or second critical count"}),
         "variant": ("variant", np.array([v.key for v in variants], dtype=object),
-                    {"units": "1", "long_name": "grid case:method:delay model"}),
+                    {"long_name": "grid case:method:delay model"}),
         "table": ("problem", np.array([p.table for p in probs], dtype=object),
-                  {"units": "1", "long_name": "table of the paper"}),
+                  {"long_name": "table of the paper"}),
         "case": ("problem", np.array([p.case for p in probs], dtype=object),
-                 {"units": "1", "long_name": "case of the paper"}),
+                 {"long_name": "case of the paper"}),
         "base": ("problem", np.array([p.base_spec for p in probs], dtype=object),
-                 {"units": "1", "long_name": "original plant, DELAY:COUNT pairs"}),
+                 {"long_name": "original plant, DELAY:COUNT pairs"}),
         "added_Td": ("problem", np.array([p.added.Td for p in probs]),
                      {"units": "s", "long_name": "total delay of the added class"}),
         "grid_case": ("variant", np.array([v.grid_case for v in variants], dtype=object),
-                      {"units": "1", "long_name": "grid used"}),
+                      {"long_name": "grid used"}),
         "method": ("variant", np.array([v.method for v in variants], dtype=object),
-                   {"units": "1", "long_name": "stability method"}),
+                   {"long_name": "stability method"}),
         "delay_model": ("variant", np.array([v.delay for v in variants], dtype=object),
-                        {"units": "1", "long_name": "delay model"}),
+                        {"long_name": "delay model"}),
         "grid_L": ("variant", np.array([rep.grids[v.grid_case].L for v in variants]),
                    {"units": "H", "long_name": "grid inductance"}),
         "grid_R": ("variant", np.array([rep.grids[v.grid_case].R for v in variants]),
@@ -90,7 +90,8 @@ def boundaries_dataset(rep):
                   "calibration_with_R_grid_R": rep.calibration_R.grid.R,
                   "calibration_with_R_rms_error": rep.calibration_R.rms_error,
                   "plant_source": rep.plant["source"], "sampling_frequency": rep.plant["f_s"]})
-    return make_dataset("critical_counts", data, coords, attrs)
+    return make_dataset("critical_counts", data, coords, attrs,
+                        title="critical counts of Tables II-IV of Liu, Zhou, Molinas, recomputed")
 
 
 def _delay_limit_lines(rep):

@@ -178,7 +178,8 @@ class WeakGridResult:
              "bandwidth": ("bandwidth", self.bandwidths,
                            {"units": "Hz", "long_name": "PLL natural frequency"})},
             {"rating": self.rating, "n_max": self.n_max, "set_point": "rated power, unity power factor",
-             "grid": "purely inductive, from Ssc at 270 V", "method": "critical_counts: nyquist (dq, exact delay)"})
+             "grid": "purely inductive, from Ssc at 270 V", "method": "critical_counts: nyquist (dq, exact delay)"},
+            title="hosting capacity of PV inverters with a PLL against short-circuit power")
 
     def describe(self) -> list[str]:
         """Report lines: the limits per case and which binds."""

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from impedance import Grid, Inverter, norton, sweep
-from impedance.dataset import CONVENTIONS, toolkit_version, validate_dataset
+from impedance.dataset import COMMENT, CONVENTIONS, REFERENCES, toolkit_version, validate_dataset
 from impedance.delay import DELAY_MODELS
 from impedance.sweep import check_frequency, frequency_grid, inverters_from_sweep
 
@@ -59,7 +59,10 @@ def test_units_and_long_names_everywhere(mixed, grid, frequency):
     ds = sweep(mixed, grid, frequency)
     validate_dataset(ds)
     for name, var in ds.variables.items():
-        assert isinstance(var.attrs.get("units"), str) and var.attrs["units"], name
+        if var.dtype.kind == "O":                      # the labels: strings carry no units
+            assert "units" not in var.attrs, name
+        else:
+            assert isinstance(var.attrs.get("units"), str) and var.attrs["units"], name
         assert isinstance(var.attrs.get("long_name"), str) and var.attrs["long_name"], name
     expected = {"frequency": "Hz", "Y_pv": "S", "Y_eq": "S", "G": "1", "H_pv": "1",
                 "Z_grid": "Ohm", "L1": "H", "L2": "H", "Cf": "F", "Td": "s", "LT": "H",
@@ -76,7 +79,9 @@ def test_attributes(mixed, grid, frequency, delay):
     assert ds.attrs["delay_model_description"] == DELAY_MODELS[delay]
     assert ds.attrs["toolkit"] == "pvhosting"
     assert ds.attrs["toolkit_version"] == toolkit_version()
-    assert ds.attrs["conventions"] == CONVENTIONS
+    assert ds.attrs["Conventions"] == CONVENTIONS == "CF-1.9"
+    assert ds.attrs["comment"] == COMMENT and ds.attrs["references"] == REFERENCES
+    assert ds.attrs["source"] == f"pvhosting {toolkit_version()}"
     assert ds.attrs["pvhosting_kind"] == "admittance_sweep"
 
 

@@ -88,7 +88,7 @@ def _waveform_ds(with_u=True, verdict="unstable (N5 > 10)"):
                          {"units": "V", "long_name": "bus voltage"})
     coords = {"time": ("time", t, {"units": "s", "long_name": "time"}),
               "class": ("class", np.array(["67.5us", "75us"], dtype=object),
-                        {"units": "1", "long_name": "inverter class"}),
+                        {"long_name": "inverter class"}),
               "Td": ("class", np.array([67.5e-6, 75e-6]), {"units": "s", "long_name": "delay"}),
               "count": ("class", np.array([8.0, 12.0]), {"units": "1", "long_name": "count"})}
     attrs = {"case": "Case I, N1 = 8"}
