@@ -1,10 +1,24 @@
-"""netCDF-4 archives of pvhosting Datasets.
+"""netCDF-4 archives of pvhosting Datasets, in the CF conventions (CF-1.9).
 
-netCDF has no complex type. A complex variable ``X`` is stored as two float64
-variables ``X_real`` and ``X_imag`` that keep ``X``'s attributes plus
-``complex_part`` ("real" or "imag") and ``complex_variable`` ("X"); the global
-attribute ``complex_encoding`` says so in words, so that any netCDF reader
-(ncdump, netCDF4-python, xarray alone) can rebuild ``X = X_real + 1j X_imag``.
+An archive holds the Dataset as built (:mod:`impedance.dataset`: global
+attributes, units, flags), with two encodings for what netCDF and CF cannot
+store as it is, both undone by :func:`open_archive`:
+
+* netCDF has no complex type. A complex variable ``X`` is stored as two float64
+  variables ``X_real`` and ``X_imag`` that keep ``X``'s attributes plus
+  ``complex_part`` ("real" or "imag") and ``complex_variable`` ("X"); where
+  such pairs exist, the global attribute ``complex_encoding`` says so in
+  words, so that any netCDF reader (ncdump, netCDF4-python, xarray alone) can
+  rebuild ``X = X_real + 1j X_imag``.
+* A CF coordinate variable is numeric. A dimension ``D`` labelled by strings
+  (``inverter``, ``variant``, dq ``row``/``col``) is stored as the index
+  ``D = 0, 1, ...`` and the labels as the auxiliary coordinate ``D_label``
+  (CF section 6.1), which has the attribute ``labels_of = "D"``.
+
+Coordinates carry no ``_FillValue`` (CF section 2.5.1). An archive written
+before this layout (a lowercase ``conventions`` attribute, no
+``Conventions``) is read as well: its global attributes are completed and the
+units of its string variables dropped, its variables are kept as written.
 """
 
 from __future__ import annotations
@@ -19,13 +33,19 @@ import numpy as np
 if TYPE_CHECKING:
     import xarray as xr
 
-from .dataset import validate_dataset
+from .dataset import CONVENTIONS, REFERENCES, TOOLKIT, default_title, history_line, validate_dataset
 from .errors import PVHostingError
 
 __all__ = ["write_archive", "open_archive"]
 
 COMPLEX_ENCODING = ("complex variable X stored as float64 variables X_real and X_imag "
                     "(attributes complex_variable='X', complex_part='real'/'imag'); X = X_real + 1j*X_imag")
+#: attribute of the auxiliary coordinate ``D_label`` that holds the labels of dimension ``D``
+LABELS_OF = "labels_of"
+
+
+def _is_text(var) -> bool:
+    return var.dtype.kind in "OSU"
 
 
 def _split_complex(ds: xr.Dataset) -> xr.Dataset:
@@ -44,8 +64,74 @@ def _split_complex(ds: xr.Dataset) -> xr.Dataset:
                 out = out.assign_coords({f"{name}_{part}": new})
             else:
                 out[f"{name}_{part}"] = new
-    out.attrs["complex_encoding"] = COMPLEX_ENCODING
+    if any(np.iscomplexobj(v.values) for v in ds.variables.values()):
+        out.attrs["complex_encoding"] = COMPLEX_ENCODING
     return out
+
+
+def _index_labels(ds: xr.Dataset) -> xr.Dataset:
+    """Each string dimension coordinate ``D`` as the index ``D`` and the labels ``D_label``."""
+    import xarray as xr
+    out = ds
+    for dim in ds.dims:
+        if dim not in ds.coords or not _is_text(ds[dim].variable):
+            continue
+        label = f"{dim}_label"
+        if label in ds.variables:
+            raise PVHostingError(f"ds: the labels of dimension {dim!r} are stored as {label!r}, "
+                                 f"but the Dataset already has a variable {label!r}")
+        var = ds[dim].variable
+        index = xr.Variable((dim,), np.arange(var.size),
+                            {"units": "1", "long_name": f"index of {label}"})
+        labels = xr.Variable((dim,), var.values, dict(var.attrs, **{LABELS_OF: dim}))
+        out = out.drop_vars(dim).assign_coords({dim: index, label: labels})
+    return out
+
+
+def _join_labels(ds: xr.Dataset) -> xr.Dataset:
+    """Undo :func:`_index_labels`: ``D_label`` becomes the dimension coordinate ``D``."""
+    out = ds
+    for name in list(ds.variables):
+        var = ds.variables[name]
+        dim = var.attrs.get(LABELS_OF)
+        if dim is None:
+            continue
+        if var.dims != (dim,):
+            raise PVHostingError(f"variable {name!r} holds the labels of dimension {dim!r} but "
+                                 f"lies on {var.dims}")
+        attrs = {k: v for k, v in var.attrs.items() if k != LABELS_OF}
+        out = out.drop_vars([name] + ([dim] if dim in out.variables else []))
+        out = out.assign_coords({dim: (dim, var.values, attrs)})
+    return out
+
+
+def _previous_layout(ds: xr.Dataset) -> xr.Dataset:
+    """An archive written before the CF layout, with the CF global attributes completed
+    and no units on its strings; its variables as written."""
+    attrs = dict(ds.attrs)
+    if attrs.get("toolkit") != TOOLKIT or "Conventions" in attrs:
+        return ds
+    comment = attrs.pop("conventions", None)
+    old = attrs.get("toolkit_version", "an unknown version")
+    cf = {"Conventions": CONVENTIONS, "title": default_title(str(attrs.get("pvhosting_kind", ""))),
+          "history": f"{history_line()}: read an archive of {TOOLKIT} {old} (written before "
+                     f"the {CONVENTIONS} layout)",
+          "source": f"{TOOLKIT} {old}", "references": REFERENCES}
+    if comment is not None:
+        cf["comment"] = comment
+    out = ds.copy()
+    out.attrs = {**cf, **attrs}
+    for name, var in out.variables.items():
+        if _is_text(var):
+            var.attrs.pop("units", None)
+    return out
+
+
+def _encode(ds: xr.Dataset):
+    """The Dataset as stored, and its netCDF encoding (no _FillValue on coordinates)."""
+    out = _index_labels(_split_complex(ds))
+    encoding = {name: {"_FillValue": None} for name in out.coords if not _is_text(out[name])}
+    return out, encoding
 
 
 def _join_complex(ds: xr.Dataset) -> xr.Dataset:
@@ -109,13 +195,13 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
         raise PVHostingError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
     if not path.parent.is_dir():
         raise PVHostingError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
-    encoded = _split_complex(ds)
+    encoded, encoding = _encode(ds)
     try:
         tmp = _create_temporary(path)
     except OSError as exc:
         raise PVHostingError(f"path {str(user)!r} cannot be written ({exc.strerror})") from None
     try:
-        encoded.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        encoded.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
         if overwrite:
             os.replace(tmp, path)
         else:
@@ -167,7 +253,8 @@ def open_archive(path, validate: bool = True) -> xr.Dataset:
     Returns
     -------
     xarray.Dataset
-        The Dataset as written, complex variables rebuilt.
+        The Dataset as written: complex variables rebuilt, string labels as
+        the dimension coordinates they were (module docstring).
     """
     path = Path(path)
     name = repr(str(path))
@@ -196,7 +283,7 @@ def open_archive(path, validate: bool = True) -> xr.Dataset:
         raise PVHostingError(f"archive {name} is truncated or corrupt: netCDF cannot read it "
                          f"({reason})") from None
     try:
-        joined = _join_complex(loaded)
+        joined = _previous_layout(_join_labels(_join_complex(loaded)))
         return validate_dataset(joined) if validate else joined
     except KeyError as exc:
         raise PVHostingError(f"archive {name}: complex variable lacks its part {exc}") from None

@@ -2,6 +2,8 @@
 
 import math
 import os
+import re
+from pathlib import Path
 
 import netCDF4
 import numpy as np
@@ -222,3 +224,87 @@ def test_write_through_a_symlink_keeps_the_link(ds, tmp_path):
     assert link.is_symlink()
     assert open_archive(target).sizes["frequency"] == 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.nc", "real.nc"]
+
+
+# ---------------------------------------------------------------- CF layout (issue 15)
+
+def test_file_carries_the_cf_global_attributes(ds, tmp_path):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    with netCDF4.Dataset(path) as nc:
+        attrs = {k: nc.getncattr(k) for k in nc.ncattrs()}
+    assert attrs["Conventions"] == "CF-1.9"
+    assert "conventions" not in attrs
+    for key in ("title", "history", "source", "references", "comment"):
+        assert isinstance(attrs[key], str) and attrs[key].strip(), key
+    assert "Molinas" in attrs["references"]
+    assert attrs["source"].startswith("pvhosting ")
+    assert re.match(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ .+ \(pvhosting .+\)$", attrs["history"])
+
+
+def test_coordinates_have_no_fill_value(ds, tmp_path):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    with netCDF4.Dataset(path) as nc:
+        coords = set(nc.dimensions) | {c for v in nc.variables.values()
+                                       for c in getattr(v, "coordinates", "").split()}
+        for name in coords & set(nc.variables):
+            assert "_FillValue" not in nc.variables[name].ncattrs(), name
+        assert "_FillValue" in nc.variables["Y_pv_real"].ncattrs()    # data keep theirs (NaN)
+
+
+def test_string_dimension_is_stored_as_an_index_with_labels(ds, tmp_path):
+    path = write_archive(ds, tmp_path / "sweep.nc")
+    with netCDF4.Dataset(path) as nc:
+        index, labels = nc.variables["inverter"], nc.variables["inverter_label"]
+        assert index.dtype.kind == "i" and list(index[:]) == [0, 1]
+        assert list(labels[:]) == ["67.5us", "82.5us+LT"]
+        assert labels.getncattr("labels_of") == "inverter"
+        assert "units" not in labels.ncattrs()
+        assert "inverter_label" in nc.variables["Y_pv_real"].getncattr("coordinates").split()
+    back = open_archive(path)
+    assert list(back["inverter"].values) == ["67.5us", "82.5us+LT"]
+    assert "inverter_label" not in back.variables
+    assert back.sel(inverter="67.5us")["Td"].item() == 67.5 * US
+
+
+def test_a_label_variable_of_that_name_is_refused(ds, tmp_path):
+    taken = ds.assign_coords(inverter_label=("inverter", np.array(["a", "b"], dtype=object),
+                                             {"long_name": "taken"}))
+    with pytest.raises(ValueError, match="inverter_label"):
+        write_archive(taken, tmp_path / "sweep.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_complex_encoding_only_where_complex_pairs_exist(tmp_path):
+    real = make_dataset("test", {"x": (("f",), np.arange(3.0), {"units": "1", "long_name": "x"})},
+                        {"f": ("f", [1.0, 2.0, 3.0], {"units": "Hz", "long_name": "f"})})
+    with netCDF4.Dataset(write_archive(real, tmp_path / "real.nc")) as nc:
+        assert "complex_encoding" not in nc.ncattrs()
+    xr.testing.assert_identical(open_archive(tmp_path / "real.nc"), real)
+
+
+#: archives written by the layout before CF (commit 9bc36c0): write_scan of Scan.from_model
+#: (Inverter.paper(), f) and of its dq counterpart, a sweep of the 67.5 and 75 us classes on
+#: Grid(L=38e-6), a hosting map over Td = linspace(60e-6, 82.5e-6, 4), all at f = 10, 100,
+#: 1000, 5000 Hz
+PREVIOUS = Path(__file__).parent / "data" / "previous_format"
+
+
+@pytest.mark.parametrize("name", ["sweep.nc", "hosting_map.nc", "scan_siso.nc", "scan_dq.nc"])
+def test_archives_of_the_previous_layout_are_read(name):
+    """Files written by pvhosting 0.1.0 before the CF layout (lowercase ``conventions``,
+    string dimension coordinates, units on strings) open and validate."""
+    back = open_archive(PREVIOUS / name)
+    assert back.attrs["Conventions"] == "CF-1.9" and "conventions" not in back.attrs
+    assert back.attrs["comment"].startswith("frequency coordinate in Hz")
+    assert "before the CF-1.9 layout" in back.attrs["history"]
+    for var in back.variables.values():
+        assert not (var.dtype.kind in "OSU" and "units" in var.attrs)
+
+
+def test_sweep_of_the_previous_layout_keeps_its_labels_and_values():
+    back = open_archive(PREVIOUS / "sweep.nc")
+    assert list(back["inverter"].values) == ["67.5us", "75us"]
+    assert back.sizes["frequency"] == 4
+    fresh = sweep({"67.5us": Inverter.paper().with_delay(67.5 * US), "75us": Inverter.paper()},
+                  Grid(L=38e-6), back["frequency"].values)
+    np.testing.assert_array_equal(back["Y_pv"].values, fresh["Y_pv"].values)
