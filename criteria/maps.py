@@ -153,7 +153,8 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
         N, P, stable, closest, decided, band_loop = _band_verdicts(classes, grid, delay, fd, rows)
         shape = [c.sizes[d] for d in other]
         extra["decided"] = (tuple(other), decided.reshape(shape).astype(np.int8), {
-            "units": "1", "long_name": "the band-limited count is decided (1) or ambiguous (0)"})
+            "units": "1", "long_name": "the band-limited count is decided (1) or ambiguous (0)",
+            "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "ambiguous decided"})
         lo, hi = band_loop.band
         attrs.update(method="nyquist (band-limited)", band_min=lo, band_max=hi,
                      frame=band_loop.frame,
@@ -170,7 +171,9 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
                           {"long_name": "inverter class label"})
     data = {
         "stable": (dims, stable.reshape(shape).astype(np.int8),
-                   {"units": "1", "long_name": "closed loop stable (1) or not (0)"}),
+                   {"units": "1", "long_name": "closed loop stable (1) or not (0)",
+                    "flag_values": np.array([0, 1], dtype=np.int8),
+                    "flag_meanings": "unstable stable"}),
         "encirclements": (dims, N.reshape(shape),
                           {"units": "1", "long_name": "clockwise encirclements of -1 by L(jw)"}),
         "open_loop_rhp_poles": (dims, P.reshape(shape),

@@ -112,7 +112,8 @@ def validate_dataset(ds) -> xr.Dataset:
     (attributes ``toolkit`` and ``pvhosting_kind``) with the CF global
     attributes ``Conventions``, ``title``, ``history``, ``source`` and
     ``references``; every variable and coordinate has ``long_name``, a
-    numeric one ``units`` and a string one none; a ``frequency`` coordinate is
+    numeric one ``units`` and a string one none; ``flag_values`` (of the
+    variable's type) and ``flag_meanings`` name the same flags; a ``frequency`` coordinate is
     in Hz, positive and strictly increasing; attributes are strings or
     numbers (what netCDF can store).
     """
@@ -139,6 +140,16 @@ def validate_dataset(ds) -> xr.Dataset:
                                  f"{var.attrs['units']!r}; strings have none (CF)")
         if not text and "units" not in var.attrs:
             raise PVHostingError(f"variable {name!r} lacks the attribute 'units'")
+    for name, var in ds.variables.items():
+        if "flag_values" in var.attrs or "flag_meanings" in var.attrs:
+            values = np.atleast_1d(var.attrs.get("flag_values", []))
+            meanings = str(var.attrs.get("flag_meanings", "")).split()
+            if values.size == 0 or len(meanings) != values.size:
+                raise PVHostingError(f"variable {name!r}: flag_values {values.tolist()} and "
+                                     f"flag_meanings {meanings} must name each flag once")
+            if values.dtype != var.dtype:
+                raise PVHostingError(f"variable {name!r}: flag_values must have its type "
+                                     f"{var.dtype}, got {values.dtype}")
     if "frequency" in ds.coords:
         f = ds["frequency"]
         if f.attrs.get("units") != "Hz":

@@ -56,3 +56,14 @@ def test_history_names_the_command_line(monkeypatch):
     assert " python study.py -v (pvhosting " in history_line()
     monkeypatch.setattr(sys, "argv", [""])
     assert " python (pvhosting " in history_line()
+
+
+@pytest.mark.parametrize("attrs, message", [
+    ({"flag_values": np.array([0, 1], dtype=np.int8)}, "must name each flag once"),
+    ({"flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "no"}, "each flag once"),
+    ({"flag_values": np.array([0, 1]), "flag_meanings": "no yes"}, "must have its type int8"),
+])
+def test_flags_name_each_value_in_the_variable_type(attrs, message):
+    with pytest.raises(ValueError, match=message):
+        make_dataset("test", {"ok": (("k",), np.array([0, 1], dtype=np.int8),
+                                     dict({"units": "1", "long_name": "ok"}, **attrs))}, {})
