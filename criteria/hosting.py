@@ -39,7 +39,7 @@ axes that do not change a scanned class apply: ``N_base<k>`` and the grid axes
 (on a :class:`impedance.Grid`); an inverter-field axis that would change a
 scanned class (``Td`` of a scanned added class, ``all_<field>`` with any scanned
 class), ``spread=`` over a scanned class and ``margin=`` (model problems only)
-raise ``ValueError`` saying why. ``hosting_mw`` of a scanned added class is NaN
+raise ``ValueError`` saying why. ``hosting_power`` of a scanned added class is NaN
 (a scan states no rating).
 
 The map is split into chunks of problems in a fixed way, so the in-process
@@ -53,7 +53,7 @@ import math
 
 import numpy as np
 
-from impedance.dataset import make_dataset
+from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset
 from impedance.delay import check_delay_model
 from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
 
@@ -409,7 +409,7 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
     xarray.Dataset
         ``critical_count``, ``crossing_frequency`` [Hz] (axes, boundary);
         ``stable_at_start``, ``hosting_count`` (the largest ``N`` with every
-        count ``1..N`` stable; 0 if one inverter is not), ``hosting_mw`` [MW]
+        count ``1..N`` stable; 0 if one inverter is not), ``hosting_power`` [W]
         (rated power of the added inverters at the hosting count),
         ``at_search_limit`` (1 where the hosting count is the search limit
         ``n_max``: at least ``n_max``, flag_values/flag_meanings),
@@ -506,10 +506,9 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
     at = lambda a: a[:M].reshape(shape + a.shape[1:])          # noqa: E731
     one = {"units": "1"}
     data = {
-        "critical_count": (dims + ("boundary",), at(counts),
-                           dict(one, long_name="added count at which stability changes")),
+        "critical_count": (dims + ("boundary",), at(counts), SHARED_VARIABLES["critical_count"]),
         "crossing_frequency": (dims + ("boundary",), at(freqs),
-                               {"units": "Hz", "long_name": "frequency of the pole pair on the axis"}),
+                               SHARED_VARIABLES["crossing_frequency"]),
         "stable_at_start": (dims, at(stable0).astype(np.int8),
                             dict(one, long_name="stable just above zero added inverters (1/0)",
                                  flag_values=np.array([0, 1], dtype=np.int8),
@@ -524,10 +523,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
             flag_meanings="decided undecided_above_hosting_count")),
         "undecided_from": (dims, at(und_from), dict(one, long_name=(
             "lowest count the data do not decide (inf: every count decided)"))),
-        "hosting_mw": (dims, at(hosting[:M] * rated / 1e6),
-                       {"units": "MW", "long_name": "rated power of the added inverters at "
-                                                    "the hosting count",
-                        "comment": SEARCH_LIMIT_COMMENT}),
+        "hosting_power": (dims, at(hosting[:M] * rated),
+                          dict(SHARED_VARIABLES["hosting_power"], comment=SEARCH_LIMIT_COMMENT)),
         "at_search_limit": (dims, at(hosting >= np.floor(n_max + 1e-9)).astype(np.int8),
                             dict(one, long_name="hosting count at the search limit n_max: no "
                                  "loss of stability found up to n_max, the capacity is at least "
@@ -557,7 +554,7 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         data["hosting_count_margin"] = (dims, at(hm), dict(one, long_name=(
             f"hosting count keeping the modulus margin {margin}")))
     coords = {n: (n, ax[n], _axis_attrs(n)) for n in names}
-    coords["boundary"] = ("boundary", np.arange(B), dict(one, long_name="boundary index"))
+    coords["boundary"] = boundary_coordinate(B)
     coords["band"] = ("band", np.arange(low.shape[1]), dict(one, long_name="stable band index"))
     if S:
         _monte_carlo(data, coords, counts[M:], low[M:], high[M:], hosting[M:], shape, dims, S,

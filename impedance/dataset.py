@@ -30,7 +30,8 @@ if TYPE_CHECKING:
     import xarray as xr
 
 __all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "REFERENCES", "COMMENT", "make_dataset",
-           "validate_dataset", "history_line"]
+           "validate_dataset", "history_line", "boundary_coordinate",
+           "SHARED_VARIABLES"]
 
 TOOLKIT = "pvhosting"
 #: the CF version the Datasets and archives follow
@@ -68,6 +69,26 @@ def history_line() -> str:
     else:
         argv = [program] + argv[1:]
     return f"{when} {shlex.join(argv)} ({TOOLKIT} {toolkit_version()})"
+
+
+#: attributes of the variables that several kinds of Dataset hold: one name, one unit and
+#: one meaning in every archive
+SHARED_VARIABLES = {
+    "critical_count": {"units": "1", "long_name": "count of the added class at which stability "
+                                                  "changes"},
+    "crossing_frequency": {"units": "Hz", "long_name": "frequency at which closed-loop poles "
+                                                       "cross the imaginary axis"},
+    "hosting_power": {"units": "W", "long_name": "rated power of the added inverters at the "
+                                                 "hosting count"},
+}
+
+
+def boundary_coordinate(count: int) -> tuple:
+    """The dimension coordinate ``boundary`` of ``count`` critical counts, the same in
+    every Dataset: ``(dims, values, attrs)`` for :func:`make_dataset`."""
+    return ("boundary", np.arange(count), {
+        "units": "1", "long_name": "boundary index: 0 the first critical count (the lower "
+                                   "boundary), 1 the second (the upper), ..."})
 
 
 def default_title(kind: str) -> str:

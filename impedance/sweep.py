@@ -11,8 +11,8 @@ from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
 from .inverter import _FIELDS as _NORTON_FIELDS
 from .inverter import Norton, _norton_arrays, grid_impedance
-from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, Grid, Inverter, _INVERTER_FIELDS,
-                         check_grid, check_range)
+from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, PARAMETER_RANGES, Grid, Inverter,
+                         _INVERTER_FIELDS, check_grid, check_range)
 from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
@@ -64,8 +64,8 @@ def check_frequency(frequency) -> np.ndarray:
     return f
 
 
-_UNITS = {"L1": "H", "L2": "H", "Cf": "F", "kp": "A-1", "kr": "A-1", "omega_i": "rad/s",
-          "omega_0": "rad/s", "kd": "A-1", "Vdc": "V", "Td": "s", "LT": "H", "rating": "W"}
+#: field -> units, those of the parameters (``kp``, ``kr``, ``kd`` in 1/A as everywhere)
+_UNITS = {name: PARAMETER_RANGES[name][2] for name in _INVERTER_FIELDS}
 _LONG = {"L1": "inverter-side filter inductance", "L2": "grid-side filter inductance",
          "Cf": "filter capacitance", "kp": "PR proportional gain", "kr": "PR resonant gain",
          "omega_i": "PR resonant cut-off angular frequency",

@@ -14,7 +14,7 @@ from criteria import critical_counts, is_stable
 from criteria.poles import alone_poles, root_locus
 from criteria.population import N_MAX_DEFAULT
 from impedance import sweep
-from impedance.dataset import make_dataset
+from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset
 from impedance.sweep import frequency_grid
 
 from . import figures
@@ -159,32 +159,34 @@ def boundary_loads(sweep_ds, label, base_counts, added_label, boundaries):
 def hosting_data(inverter, grid, Td, n_max=N_MAX_DEFAULT):
     """First two critical counts against the delay (Table II as a curve), as a Dataset.
 
-    ``stable_capacity`` is the rated power below the first boundary; where no
-    boundary exists up to ``n_max`` it is that of ``n_max`` inverters and
-    ``at_search_limit`` is 1: at least that, never a capacity."""
-    lower = np.full(len(Td), np.nan)
-    upper = np.full(len(Td), np.nan)
+    ``critical_count`` (Td, boundary); ``hosting_power`` [W] is the rated power
+    below the first boundary; where no boundary exists up to ``n_max`` it is
+    that of ``n_max`` inverters and ``at_search_limit`` is 1: at least that,
+    never a capacity."""
+    counts = np.full((len(Td), 2), np.nan)
+    freqs = np.full((len(Td), 2), np.nan)
     for i, t in enumerate(Td):
         b = critical_counts([], inverter.with_delay(float(t)), grid, n_max=n_max)
-        if len(b) > 0:
-            lower[i] = b.counts[0]
-        if len(b) > 1:
-            upper[i] = b.counts[1]
-    rating = inverter.rating
+        k = min(2, len(b))
+        counts[i, :k], freqs[i, :k] = b.counts[:k], b.frequencies[:k]
+    lower = counts[:, 0]
     return make_dataset(
         "hosting_capacity",
-        {"lower": (("Td",), lower, {"units": "1", "long_name": "first critical count"}),
-         "upper": (("Td",), upper, {"units": "1", "long_name": "second critical count"}),
-         "stable_capacity": (("Td",), np.floor(np.nan_to_num(lower, nan=n_max)) * rating,
-                             {"units": "W", "long_name": "largest stable plant below the first boundary",
-                              "comment": "where at_search_limit is 1, the plant of n_max inverters: "
-                                         "the capacity is at least that"}),
+        {"critical_count": (("Td", "boundary"), counts, SHARED_VARIABLES["critical_count"]),
+         "crossing_frequency": (("Td", "boundary"), freqs, SHARED_VARIABLES["crossing_frequency"]),
+         "hosting_power": (("Td",), np.floor(np.nan_to_num(lower, nan=n_max)) * inverter.rating,
+                           dict(SHARED_VARIABLES["hosting_power"],
+                                long_name="rated power of the largest stable plant below the "
+                                          "first boundary",
+                                comment="where at_search_limit is 1, the plant of n_max "
+                                        "inverters: the capacity is at least that")),
          "at_search_limit": (("Td",), np.isnan(lower).astype(np.int8),
                              {"units": "1", "long_name": "no boundary up to the search limit n_max "
-                              "(stable_capacity is a lower bound)",
+                              "(hosting_power is a lower bound)",
                               "flag_values": np.array([0, 1], dtype=np.int8),
                               "flag_meanings": "below_search_limit at_least_search_limit"})},
-        {"Td": ("Td", np.asarray(Td, dtype=float), {"units": "s", "long_name": "total digital delay"})},
+        {"Td": ("Td", np.asarray(Td, dtype=float), {"units": "s", "long_name": "total digital delay"}),
+         "boundary": boundary_coordinate(2)},
         {"grid_L": grid.L, "grid_R": grid.R, "n_max": n_max, "method": "nyquist",
          "delay_model": "exact"},
         title="first and second critical counts of one inverter class against its delay")
@@ -331,7 +333,8 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
     hosting = hosting_data(inv, grid, Tds)
     rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
     paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]
-    found = hosting.Td.values[np.isfinite(hosting.lower.values)]
+    lower, upper = hosting["critical_count"].values.T
+    found = hosting.Td.values[np.isfinite(lower)]
     first = float(found.min()) * 1e6 if found.size and found.min() > Tds[0] else None
     draw("hosting_chart.png", figures.plot_hosting_chart, "Hosting capacity against Td",
          "Hosting capacity on the calibrated grid: first and second "
@@ -340,7 +343,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
          "triangles are the paper's Table II bounds."
          + (f" Below {first:g} µs no boundary exists up to the search limit of "
             f"{hosting.attrs['n_max']:g} inverters (a capacity of at least that)." if first else ""),
-         Td=hosting.Td.values, lower=hosting.lower.values, upper=hosting.upper.values,
+         Td=hosting.Td.values, lower=lower, upper=upper,
          rating=inv.rating, paper=paper,
          title=f"Stable counts against Td (calibrated grid, L = {grid.L * 1e6:.1f} µH)")
     return lines

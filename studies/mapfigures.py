@@ -14,6 +14,8 @@ __all__ = ["axis_scale", "axis_value_text", "plot_hosting_heatmap", "plot_bands"
 _SCALES = {"Td": (1e6, "Td [us]"), "Ssc": (1e-6, "Ssc [MVA]"), "L": (1e6, "grid L [uH]"),
            "R": (1e3, "grid R [mOhm]"), "XR": (1.0, "X/R [-]"), "SCR": (1.0, "SCR [-]"),
            "kd": (1e3, "kd [1e-3 1/A]")}
+# unit of a mapped variable -> (factor, unit shown); power is archived in W, shown in MW
+_VALUE_SCALES = {"W": (1e-6, "MW")}
 
 
 def axis_value_text(name: str, value: float, attrs=None) -> str:
@@ -89,10 +91,11 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     cax = fig.add_axes([0.84, 0.22, 0.03, 0.71])
     fx, lx = axis_scale(x, ds[x].attrs)
     fy, ly = axis_scale(y, ds[y].attrs)
-    z = ds[variable].transpose(y, x).values.astype(float)
+    unit = ds[variable].attrs.get("units", "1")
+    fz, unit = _VALUE_SCALES.get(unit, (1.0, unit))
+    z = ds[variable].transpose(y, x).values.astype(float) * fz
     xs, ys = ds[x].values * fx, ds[y].values * fy
     mesh = ax.pcolormesh(_edges(xs), _edges(ys), z, cmap="viridis", shading="flat")
-    unit = ds[variable].attrs.get("units", "1")
     what = "hosting capacity " + ("[inverters]" if unit == "1" else f"[{unit}]")
     limit = _at_limit(ds, y, x)
     cbar = fig.colorbar(mesh, cax=cax, label=what)

@@ -176,7 +176,7 @@ def capacity_summary(ds) -> str:
     search limit, their value is stated as a lower bound, never as a capacity."""
     from .specs import count_text
     h = ds["hosting_count"]
-    lo, hi, mw = int(h.min()), int(h.max()), float(ds["hosting_mw"].max())
+    lo, hi, mw = int(h.min()), int(h.max()), float(ds["hosting_power"].max()) / 1e6
     n_max = float(ds.attrs["n_max"])
     at = int(ds["at_search_limit"].sum()) if "at_search_limit" in ds else 0
     if not at:
@@ -201,7 +201,7 @@ def _figures(ds, names, inverter, grid, base, added, tmp, mf):
         pts = paper_points(inverter, grid, x, y) if not base else []
         limit = (f"; at least {ds.attrs['n_max']:g} where no boundary is found up to the "
                  "search limit") if int(ds["at_search_limit"].sum()) else ""
-        for var, label in (("hosting_count", "inverters"), ("hosting_mw", "MW")):
+        for var, label in (("hosting_count", "inverters"), ("hosting_power", "MW")):
             name = f"hosting_{label.lower()}.png"
             save(mf.plot_hosting_heatmap(ds, x, y, var, paper=pts, title=(
                 f"Hosting capacity [{label}] ({who}): largest N with every count 1..N "

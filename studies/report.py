@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from impedance import sweep, write_archive
-from impedance.dataset import make_dataset, toolkit_version
+from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset, toolkit_version
 from impedance.sweep import frequency_grid
 
 from .output import prepare_output, staged_output
@@ -45,8 +45,7 @@ def boundaries_dataset(rep):
     probs = rep.problems
     coords = {
         "problem": ("problem", np.arange(P), {"units": "1", "long_name": "problem index"}),
-        "bound": ("bound", np.array(["lower", "upper"], dtype=object),
-                  {"long_name": "first or second critical count"}),
+        "boundary": boundary_coordinate(2),
         "variant": ("variant", np.array([v.key for v in variants], dtype=object),
                     {"long_name": "grid case:method:delay model"}),
         "table": ("problem", np.array([p.table for p in probs], dtype=object),
@@ -72,11 +71,11 @@ def boundaries_dataset(rep):
     }
     paper = np.array([[p.paper_lower, p.paper_upper] for p in probs])
     data = {
-        "critical_count": (("problem", "bound", "variant"), count,
-                           {"units": "1", "long_name": "count of the added class where stability changes"}),
-        "crossing_frequency": (("problem", "bound", "variant"), freq,
-                               {"units": "Hz", "long_name": "frequency of the poles on the imaginary axis"}),
-        "paper_count": (("problem", "bound"), paper,
+        "critical_count": (("problem", "boundary", "variant"), count,
+                           SHARED_VARIABLES["critical_count"]),
+        "crossing_frequency": (("problem", "boundary", "variant"), freq,
+                               SHARED_VARIABLES["crossing_frequency"]),
+        "paper_count": (("problem", "boundary"), paper,
                         {"units": "1", "long_name": "the paper's published boundary (input)"}),
     }
     inv = rep.plant["inverter"]
@@ -428,7 +427,7 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         lines += fig_lines
         lines += ["## Files", "",
                   "- `tables.csv`: every boundary, every variant, crossing frequencies and differences.",
-                  "- `archives/boundaries.nc`: the same as a netCDF-4 Dataset (problem x bound x variant) "
+                  "- `archives/boundaries.nc`: the same as a netCDF-4 Dataset (problem x boundary x variant) "
                   "with the paper's values, the grids and the calibration in its attributes.",
                   "- `archives/sweeps.nc`: Norton admittances of the delay classes and the calibrated "
                   "grid impedance, 1 Hz - 10 kHz (complex values as `_real`/`_imag` pairs).",

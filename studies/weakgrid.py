@@ -159,10 +159,10 @@ class WeakGridResult:
                                     if self.mode_frequency is None else self.mode_frequency,
                                     {"units": "Hz", "long_name": "dq-frame frequency of the "
                                                                  "unstable mode at the PLL limit"}),
-             "hosting_capacity": (dims3, self.hosting.astype(float),
-                                  {"units": "1", "long_name": "largest stable feasible count",
-                                   "comment": "where at_search_limit is 1 the value is the search "
-                                              "limit n_max: at least that, not a capacity"}),
+             "hosting_count": (dims3, self.hosting.astype(np.int64),
+                               {"units": "1", "long_name": "largest stable feasible count",
+                                "comment": "where at_search_limit is 1 the value is the search "
+                                           "limit n_max: at least that, not a capacity"}),
              "binding": (dims3, np.vectorize(code.get)(self.binding).astype(np.int8),
                          {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power "
                           "flow, 3 none up to the search limit n_max",
@@ -170,7 +170,7 @@ class WeakGridResult:
                           "flag_meanings": "pll harmonic power_flow search_limit"}),
              "at_search_limit": (dims3, (self.binding == "search limit").astype(np.int8),
                                  {"units": "1", "long_name": "no limit found up to the search "
-                                  "limit n_max (hosting_capacity is a lower bound)",
+                                  "limit n_max (hosting_count is a lower bound)",
                                   "flag_values": np.array([0, 1], dtype=np.int8),
                                   "flag_meanings": "below_search_limit at_least_search_limit"})},
             {"Ssc": ("Ssc", self.ssc, {"units": "VA", "long_name": "short-circuit power at the bus"}),

@@ -36,7 +36,7 @@ def test_td_ssc_map_matches_per_problem_critical_counts(inv):
             np.testing.assert_allclose(_counts(ds, Td=t, Ssc=s), ref.counts, atol=1e-6, rtol=0)
             h = ds["hosting_count"].sel(Td=t, Ssc=s).item()
             assert h == (math.ceil(ref.counts[0]) - 1 if ref.counts else N_MAX_DEFAULT)
-            assert ds["hosting_mw"].sel(Td=t, Ssc=s).item() == pytest.approx(h * 0.5)
+            assert ds["hosting_power"].sel(Td=t, Ssc=s).item() == pytest.approx(h * 0.5e6)
     # the paper's Table II cell (75 us, L = 38 uH): N <= 19, then 709 <= N
     cell = ds.sel(Td=75e-6, Ssc=s38)
     assert cell["stable_low"].values[:2].tolist() == [0, 709]

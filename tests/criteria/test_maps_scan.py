@@ -113,7 +113,7 @@ def test_hosting_map_of_scans_equals_the_model_map(scans):
     np.testing.assert_array_equal(m["hosting_count"].values, ref["hosting_count"].values)
     np.testing.assert_array_equal(m["stable_low"].values, ref["stable_low"].values)
     np.testing.assert_array_equal(m["stable_high"].values, ref["stable_high"].values)
-    assert np.isnan(m["hosting_mw"].values).all()         # a scan states no rating
+    assert np.isnan(m["hosting_power"].values).all()         # a scan states no rating
     assert m.attrs["method"] == "nyquist (band-limited)"
 
 

@@ -67,7 +67,7 @@ def test_units_and_long_names_everywhere(mixed, grid, frequency):
     expected = {"frequency": "Hz", "Y_pv": "S", "Y_eq": "S", "G": "1", "H_pv": "1",
                 "Z_grid": "Ohm", "L1": "H", "L2": "H", "Cf": "F", "Td": "s", "LT": "H",
                 "Vdc": "V", "omega_0": "rad/s", "omega_i": "rad/s", "rating": "W",
-                "grid_L": "H", "grid_R": "Ohm", "kp": "A-1", "kd": "A-1", "kr": "A-1"}
+                "grid_L": "H", "grid_R": "Ohm", "kp": "1/A", "kd": "1/A", "kr": "1/A"}
     for name, units in expected.items():
         assert ds[name].attrs["units"] == units, name
 

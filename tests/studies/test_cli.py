@@ -53,7 +53,7 @@ def test_reproduce_quick_end_to_end(tmp_path):
     report = (out / "report.md").read_text()
     assert "Table III" in report and "eq. 11" in report
     ds = open_archive(out / "archives" / "boundaries.nc")
-    assert ds.sizes["problem"] == 24 and ds.sizes["bound"] == 2
+    assert ds.sizes["problem"] == 24 and ds.sizes["boundary"] == 2
     csv_text = (out / "tables.csv").read_text().splitlines()
     assert len(csv_text) == 1 + 48
     # the archive holds what the CSV says

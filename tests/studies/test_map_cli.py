@@ -30,7 +30,8 @@ def test_small_map_writes_archive_and_figures(tmp_path, capsys):
     np.testing.assert_allclose(c[~np.isnan(c)], ref.counts, atol=1e-6)
     h = int(ds["hosting_count"].sel(Td=75e-6, Ssc=20e6, method="nearest"))
     assert h == math.ceil(ref.counts[0]) - 1
-    assert float(ds["hosting_mw"].sel(Td=75e-6, Ssc=20e6, method="nearest")) == h * 0.5
+    assert float(ds["hosting_power"].sel(Td=75e-6, Ssc=20e6, method="nearest")) == h * 0.5e6
+    assert ds["hosting_power"].attrs["units"] == "W"
     ds.close()
     # again without --overwrite: refused, with it: replaced
     assert main(["map", "--axis", "Td=75us", "--output", str(out)]) == 2
@@ -121,7 +122,7 @@ def test_cells_at_the_search_limit_read_at_least(tmp_path, capsys):
     assert cbar.get_ylabel().endswith("top: ≥ 300 inverters (search limit)")
     assert cbar.get_yticklabels()[-1].get_text() == "≥ 300"
     assert "300" not in [t.get_text() for t in cbar.get_yticklabels()]
-    fig_mw = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc", "hosting_mw")
+    fig_mw = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc", "hosting_power")     # W, in MW
     assert fig_mw.axes[1].get_ylabel().endswith("top: ≥ 150 MW (search limit)")
     ds.close()
 
