@@ -30,8 +30,8 @@ if TYPE_CHECKING:
     import xarray as xr
 
 __all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "REFERENCES", "COMMENT", "make_dataset",
-           "validate_dataset", "history_line", "boundary_coordinate",
-           "SHARED_VARIABLES"]
+           "validate_dataset", "history_line", "decimal_axis",
+           "boundary_coordinate", "SHARED_VARIABLES"]
 
 TOOLKIT = "pvhosting"
 #: the CF version the Datasets and archives follow
@@ -81,6 +81,28 @@ SHARED_VARIABLES = {
     "hosting_power": {"units": "W", "long_name": "rated power of the added inverters at the "
                                                  "hosting count"},
 }
+
+
+def decimal_axis(values, digits: int = 12) -> np.ndarray:
+    """``values`` rounded to ``digits`` significant decimal digits, as floats.
+
+    An axis built by ``linspace`` (or ``k * Ts``) then holds the numbers a
+    user types: ``np.linspace(60e-6, 82.5e-6, 4)[2]`` is 7.500000000000001e-05,
+    its rounded value 7.5e-05, so that ``ds.sel(Td=75e-6)`` finds it. Zeros
+    and non-finite values are kept.
+    """
+    v = np.asarray(values, dtype=float)
+    out = v.copy()
+    ok = np.isfinite(v) & (v != 0)
+    x = v[ok]
+    keep = digits - 1 - np.floor(np.log10(np.abs(x))).astype(int)     # decimals kept
+    exact = np.abs(keep) <= 22                                        # 10**keep is a double
+    p = 10.0 ** np.abs(np.where(exact, keep, 0))
+    # an integer times or over an exact power of ten: the double nearest the decimal
+    r = np.where(keep >= 0, np.round(x * p) / p, np.round(x / p) * p)
+    r[~exact] = [float(f"{y:.{digits}g}") for y in x[~exact]]
+    out[ok] = r
+    return out
 
 
 def boundary_coordinate(count: int) -> tuple:

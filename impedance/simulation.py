@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .circuit_sim import propagate
-from .dataset import make_dataset
+from .dataset import decimal_axis, make_dataset
 from .parameters import Grid, check_grid, check_positive
 from .sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
                       sampling_period)
@@ -322,7 +322,7 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
         "u_g": (("time",), rec[:, K + 1], {"units": "V", "long_name": "grid voltage source"}),
     }
     coords = {
-        "time": ("time", time, {"units": "s", "long_name": "time (sample instants k Ts)"}),
+        "time": ("time", decimal_axis(time), {"units": "s", "long_name": "time (sample instants k Ts)"}),
         "class": ("class", np.arange(K), {"units": "1", "long_name": "inverter class index"}),
         "Td": ("class", np.array([inv.Td for inv, _ in classes]),
                {"units": "s", "long_name": "total digital delay"}),

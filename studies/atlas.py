@@ -14,7 +14,7 @@ from criteria import critical_counts, is_stable
 from criteria.poles import alone_poles, root_locus
 from criteria.population import N_MAX_DEFAULT
 from impedance import sweep
-from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset
+from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, decimal_axis, make_dataset
 from impedance.sweep import frequency_grid
 
 from . import figures
@@ -329,7 +329,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
 
     if progress:
         progress("figures: hosting capacity against Td")
-    Tds = np.linspace(50e-6, 85e-6, 36)
+    Tds = decimal_axis(np.linspace(50e-6, 85e-6, 36))
     hosting = hosting_data(inv, grid, Tds)
     rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
     paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]

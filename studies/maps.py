@@ -13,6 +13,7 @@ import time
 from decimal import Decimal
 
 import numpy as np
+from impedance.dataset import decimal_axis
 from impedance.errors import PVHostingError
 
 __all__ = ["parse_axis", "parse_spread", "register", "paper_points", "capacity_summary"]
@@ -66,7 +67,7 @@ def parse_axis(spec: str):
         raise PVHostingError(f"{what}: COUNT must be in [1, 100000], got {n}")
     if n > 1 and not hi > lo:
         raise PVHostingError(f"{what}: STOP must exceed START, got {parts[0]} : {parts[1]}")
-    return name, np.linspace(lo, hi, n)
+    return name, decimal_axis(np.linspace(lo, hi, n))
 
 
 def parse_spread(spec: str):
@@ -240,11 +241,11 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     from . import mapfigures as mf
     from .specs import count_text
     t0 = time.perf_counter()
-    tds = np.unique(np.concatenate([np.linspace(*Td[:2], Td[2]), delays]))
-    ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": np.linspace(*Ssc[:2], Ssc[2])})
+    tds = np.unique(np.concatenate([decimal_axis(np.linspace(*Td[:2], Td[2])), delays]))
+    ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": decimal_axis(np.linspace(*Ssc[:2], Ssc[2]))})
     t_map = time.perf_counter() - t0
-    K = np.linspace(*kd[:2], kd[2])
-    S = np.linspace(*kd_span[:2], kd_span[2])
+    K = decimal_axis(np.linspace(*kd[:2], kd[2]))
+    S = decimal_axis(np.linspace(*kd_span[:2], kd_span[2]))
     t0 = time.perf_counter()
     kds = hosting_map(inverter, grid, {"all_kd": K, "Ssc": S, "Td": np.array(delays)})
     t_kd = time.perf_counter() - t0

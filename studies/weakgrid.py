@@ -39,7 +39,7 @@ from criteria.dq import dq_verdict, first_unstable_count, has_pll
 from criteria.hosting import grid_from_ssc
 from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
-from impedance.dataset import make_dataset
+from impedance.dataset import decimal_axis, make_dataset
 from impedance.dq_model import dq_population_poles
 from impedance.operating_point import operating_point
 from impedance.pll_simulation import simulate_pll
@@ -51,7 +51,7 @@ __all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", 
            "report_section",
            "SSC", "BANDWIDTHS", "DELAYS"]
 
-SSC = np.geomspace(2e6, 60e6, 10)          #: default short-circuit powers [VA]
+SSC = decimal_axis(np.geomspace(2e6, 60e6, 10))          #: default short-circuit powers [VA]
 BANDWIDTHS = (5.0, 20.0, 50.0)              #: default PLL natural frequencies [Hz]
 DELAYS = (67.5e-6, 75e-6, 82.5e-6)          #: the paper's delays [s]
 
@@ -426,7 +426,7 @@ def _numbers(text, option, scale, default):
         raise PVHostingError(f"{option} must be comma-separated numbers, got {text!r}") from None
     if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
         raise PVHostingError(f"{option} must be positive finite numbers, got {text!r}")
-    return v
+    return decimal_axis(v)                   # 82.5 * 1e-6 as 8.25e-05, to select exactly
 
 
 def _cmd_weakgrid(args, plant_loader):

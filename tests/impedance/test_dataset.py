@@ -5,8 +5,8 @@ import sys
 import numpy as np
 import pytest
 
-from impedance.dataset import (CONVENTIONS, REFERENCES, history_line, make_dataset,
-                               validate_dataset)
+from impedance.dataset import (CONVENTIONS, REFERENCES, decimal_axis, history_line,
+                               make_dataset, validate_dataset)
 
 
 def _ds(**coord_attrs):
@@ -67,3 +67,17 @@ def test_flags_name_each_value_in_the_variable_type(attrs, message):
     with pytest.raises(ValueError, match=message):
         make_dataset("test", {"ok": (("k",), np.array([0, 1], dtype=np.int8),
                                      dict({"units": "1", "long_name": "ok"}, **attrs))}, {})
+
+
+def test_decimal_axis_holds_the_values_a_user_types():
+    td = np.linspace(60e-6, 82.5e-6, 4)
+    assert td[2] != 75e-6                                     # what linspace gives
+    assert decimal_axis(td).tolist() == [60e-6, 67.5e-6, 75e-6, 82.5e-6]
+    assert decimal_axis(5e-5 * np.arange(4)).tolist() == [0.0, 5e-5, 1e-4, 1.5e-4]
+    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 1e-300, -3e250])
+    np.testing.assert_array_equal(decimal_axis(special), special)
+    rng = np.random.default_rng(15)
+    x = rng.uniform(-1, 1, 2000) * 10.0 ** rng.integers(-15, 15, 2000)
+    got = decimal_axis(x)
+    np.testing.assert_allclose(got, x, rtol=5e-12, atol=0)
+    assert all(float(f"{g:.12g}") == g for g in got)          # 12 significant digits

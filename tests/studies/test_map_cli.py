@@ -21,7 +21,10 @@ def test_small_map_writes_archive_and_figures(tmp_path, capsys):
     names = {p.name for p in out.iterdir()}
     assert {"map.nc", "hosting_inverters.png", "hosting_mw.png", "bands.png"} <= names
     ds = xr.open_dataset(out / "map.nc")
-    assert ds["Td"].values.tolist() == pytest.approx([60e-6, 67.5e-6, 75e-6, 82.5e-6])
+    # the axis values select as typed (issue 15: linspace gave 7.500000000000001e-05)
+    assert ds["Td"].values.tolist() == [60e-6, 67.5e-6, 75e-6, 82.5e-6]
+    assert ds["Ssc"].values.tolist() == [4e6, 12e6, 20e6]
+    assert ds.sel(Td=75e-6, Ssc=12e6)["hosting_count"].size == 1
     assert ds.attrs["n_max"] == N_MAX_DEFAULT           # the CLI's default is the library's
     inv = Inverter.paper()
     L = 270.0 ** 2 / 20e6 / (2 * math.pi * 50)                # Ssc = U^2 / (w L), by hand
