@@ -208,10 +208,11 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     Returns
     -------
     xarray.Dataset
-        Kind ``"simulation"``: ``i_s`` (class, time) grid-side current of one
-        inverter of each class [A], ``i_s_deviation`` (class, time) its
-        deviation from the steady state [A], ``u_bus`` and ``u_g`` (time)
-        [V]; per-class coordinates ``Td``, ``count``, ``reference``. Attrs:
+        Kind ``"simulation"``: ``i_s`` (class, elapsed_time) grid-side
+        current of one inverter of each class [A], ``i_s_deviation`` (class,
+        elapsed_time) its deviation from the steady state [A], ``u_bus`` and
+        ``u_g`` (elapsed_time) [V]; coordinate ``elapsed_time`` [s] from the
+        start of the run; per-class coordinates ``Td``, ``count``, ``reference``. Attrs:
         ``status`` ("stable, decayed to X of its initial size in Y s" or
         "unstable, grew by X in Y s"), ``stopped_at_bound`` (0/1),
         ``growth_rate_estimate`` (:func:`growth_rate` of ``i_s_deviation``)
@@ -313,16 +314,19 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     if stopped:
         status += f" (stopped: |i_s| exceeded bound = {bound:.6g} A)"
     data_vars = {
-        "i_s": (("class", "time"), i_s,
+        "i_s": (("class", "elapsed_time"), i_s,
                 {"units": "A", "long_name": "grid-side current of one inverter of each class"}),
-        "i_s_deviation": (("class", "time"), dev,
+        "i_s_deviation": (("class", "elapsed_time"), dev,
                           {"units": "A", "long_name": "deviation of i_s from the periodic "
                                                       "steady state"}),
-        "u_bus": (("time",), rec[:, K], {"units": "V", "long_name": "common-bus voltage"}),
-        "u_g": (("time",), rec[:, K + 1], {"units": "V", "long_name": "grid voltage source"}),
+        "u_bus": (("elapsed_time",), rec[:, K], {"units": "V", "long_name": "common-bus voltage"}),
+        "u_g": (("elapsed_time",), rec[:, K + 1], {"units": "V", "long_name": "grid voltage source"}),
     }
     coords = {
-        "time": ("time", decimal_axis(time), {"units": "s", "long_name": "time (sample instants k Ts)"}),
+        # not "time": CF reads a coordinate of that name as dates ("s since" an epoch)
+        "elapsed_time": ("elapsed_time", decimal_axis(time),
+                         {"units": "s", "long_name": "time since the start of the run (sample "
+                                                     "instants k Ts)"}),
         "class": ("class", np.arange(K), {"units": "1", "long_name": "inverter class index"}),
         "Td": ("class", np.array([inv.Td for inv, _ in classes]),
                {"units": "s", "long_name": "total digital delay"}),

@@ -990,8 +990,8 @@ def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variabl
     Parameters
     ----------
     ds : xarray.Dataset
-        A simulation Dataset: coordinate ``time`` [s]; ``i_s`` with dims
-        ``(class, time)`` [A]; optional ``u_bus`` (time) [V], drawn in an
+        A simulation Dataset: coordinate ``elapsed_time`` [s]; ``i_s`` with
+        dims ``(class, elapsed_time)`` [A]; optional ``u_bus`` (elapsed_time) [V], drawn in an
         extra panel. Per-class coordinates ``Td`` [s] and ``count`` [-] are
         used in labels when present. ``attrs["verdict"]`` (a string) and
         ``attrs["case"]`` go into the title.
@@ -1005,17 +1005,17 @@ def plot_waveforms(ds, title: str | None = None, *, fig=None, path=None, variabl
     -------
     matplotlib.figure.Figure
     """
-    if variable not in ds or "time" not in ds.coords:
-        raise PVHostingError(f"ds must hold {variable!r} over the coordinate 'time' [s]")
+    if variable not in ds or "elapsed_time" not in ds.coords:
+        raise PVHostingError(f"ds must hold {variable!r} over the coordinate 'elapsed_time' [s]")
     da = ds[variable]
     if da.ndim == 1:
         da = da.expand_dims("class")
-    dim = [d for d in da.dims if d != "time"]
+    dim = [d for d in da.dims if d != "elapsed_time"]
     if len(dim) != 1:
-        raise PVHostingError(f"{variable} must have dims (class, time), got {da.dims}")
+        raise PVHostingError(f"{variable} must have dims (class, elapsed_time), got {da.dims}")
     dim = dim[0]
-    da = da.transpose(dim, "time")
-    t_ms = np.asarray(ds["time"].values, dtype=float) * 1e3
+    da = da.transpose(dim, "elapsed_time")
+    t_ms = np.asarray(ds["elapsed_time"].values, dtype=float) * 1e3
     has_u = "u_bus" in ds
     n_cls = da.sizes[dim]
     fig, own = _figure(fig, (9, 2.3 * (n_cls + has_u) + 1.0))

@@ -42,7 +42,7 @@ def test_steady_state_without_disturbance(inv):
     ds = simulate([(inv, 5)], GRID, 0.04, disturbance=0.0)
     validate_dataset(ds)
     assert ds.attrs["pvhosting_kind"] == "simulation"
-    assert ds["time"].attrs["units"] == "s"
+    assert ds["elapsed_time"].attrs["units"] == "s"
     i_s = ds["i_s"].values[0]
     assert np.max(np.abs(ds["i_s_deviation"].values)) < 1e-6
     # periodic at 50 Hz (400 samples), amplitude close to the rated reference

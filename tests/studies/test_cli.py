@@ -114,7 +114,7 @@ def test_simulate_end_to_end(tmp_path, capsys):
     assert "the deviation of i_s grows at" in text and "predicts it grows at" in text
     assert "decays" not in text and not re.search(r"\bnan\b", text)
     ds = open_archive(out)
-    assert ds["time"].attrs["units"] == "s" and ds["i_s"].attrs["units"] == "A"
+    assert ds["elapsed_time"].attrs["units"] == "s" and ds["i_s"].attrs["units"] == "A"
     assert np.all(np.isfinite(ds["i_s"].values))
     assert abs(ds.attrs["growth_rate_estimate"] - ds.attrs["growth_rate_predicted"]) \
         < 0.05 * abs(ds.attrs["growth_rate_predicted"])

@@ -82,11 +82,11 @@ def _sweep():
 def _waveform_ds(with_u=True, verdict="unstable (N5 > 10)"):
     t = np.linspace(0, 0.1, 501)
     i = np.stack([100 * np.sin(2 * np.pi * 50 * t), 120 * np.sin(2 * np.pi * 50 * t + 0.3)])
-    data = {"i_s": (("class", "time"), i, {"units": "A", "long_name": "grid-side current"})}
+    data = {"i_s": (("class", "elapsed_time"), i, {"units": "A", "long_name": "grid-side current"})}
     if with_u:
-        data["u_bus"] = (("time",), 311 * np.sin(2 * np.pi * 50 * t),
+        data["u_bus"] = (("elapsed_time",), 311 * np.sin(2 * np.pi * 50 * t),
                          {"units": "V", "long_name": "bus voltage"})
-    coords = {"time": ("time", t, {"units": "s", "long_name": "time"}),
+    coords = {"elapsed_time": ("elapsed_time", t, {"units": "s", "long_name": "time"}),
               "class": ("class", np.array(["67.5us", "75us"], dtype=object),
                         {"long_name": "inverter class"}),
               "Td": ("class", np.array([67.5e-6, 75e-6]), {"units": "s", "long_name": "delay"}),
@@ -382,7 +382,7 @@ def test_waveforms_per_class_panels_in_ms(tmp_path):
     assert fig.axes[0].get_ylabel() == "grid-side current [A]"
     assert fig.axes[-1].get_ylabel() == "bus voltage [V]"
     (line,) = fig.axes[1].get_lines()
-    np.testing.assert_allclose(line.get_xdata(), ds["time"].values * 1e3)
+    np.testing.assert_allclose(line.get_xdata(), ds["elapsed_time"].values * 1e3)
     np.testing.assert_allclose(line.get_ydata(), ds["i_s"].values[1])
     assert line.get_label() == "Td = 75 µs, N = 12"
     assert matplotlib.colors.same_color(line.get_color(), figures.delay_color(75e-6))
