@@ -29,9 +29,9 @@ from .errors import PVHostingError
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "REFERENCES", "COMMENT", "make_dataset",
-           "validate_dataset", "history_line", "decimal_axis",
-           "boundary_coordinate", "SHARED_VARIABLES"]
+__all__ = ["TOOLKIT", "toolkit_version", "CONVENTIONS", "REFERENCES", "COMMENT",
+           "SHARED_VARIABLES", "make_dataset", "validate_dataset", "default_title",
+           "history_line", "decimal_axis", "boundary_coordinate"]
 
 TOOLKIT = "pvhosting"
 #: the CF version the Datasets and archives follow
@@ -45,6 +45,16 @@ COMMENT = ("frequency coordinate in Hz; complex responses at s = j*2*pi*frequenc
            "referred to the inverters' low-voltage side; SI units")
 #: global attributes every Dataset has (CF-1.9, section 2.6.2)
 GLOBAL_ATTRIBUTES = ("Conventions", "title", "history", "source", "references")
+#: attributes of the variables that several kinds of Dataset hold: one name, one unit and
+#: one meaning in every archive
+SHARED_VARIABLES = {
+    "critical_count": {"units": "1", "long_name": "count of the added class at which stability "
+                                                  "changes"},
+    "crossing_frequency": {"units": "Hz", "long_name": "frequency at which closed-loop poles "
+                                                       "cross the imaginary axis"},
+    "hosting_power": {"units": "W", "long_name": "rated power of the added inverters at the "
+                                                 "hosting count"},
+}
 
 
 def toolkit_version() -> str:
@@ -69,18 +79,6 @@ def history_line() -> str:
     else:
         argv = [program] + argv[1:]
     return f"{when} {shlex.join(argv)} ({TOOLKIT} {toolkit_version()})"
-
-
-#: attributes of the variables that several kinds of Dataset hold: one name, one unit and
-#: one meaning in every archive
-SHARED_VARIABLES = {
-    "critical_count": {"units": "1", "long_name": "count of the added class at which stability "
-                                                  "changes"},
-    "crossing_frequency": {"units": "Hz", "long_name": "frequency at which closed-loop poles "
-                                                       "cross the imaginary axis"},
-    "hosting_power": {"units": "W", "long_name": "rated power of the added inverters at the "
-                                                 "hosting count"},
-}
 
 
 def decimal_axis(values, digits: int = 12) -> np.ndarray:
