@@ -15,7 +15,8 @@ store as it is, both undone by :func:`open_archive`:
   ``D = 0, 1, ...`` and the labels as the auxiliary coordinate ``D_label``
   (CF section 6.1), which has the attribute ``labels_of = "D"``.
 
-Coordinates carry no ``_FillValue`` (CF section 2.5.1). An archive written
+Coordinates carry no ``_FillValue`` (CF section 2.5.1); strings are stored as
+character arrays (UTF-8, CF section 2.2). An archive written
 before this layout (a lowercase ``conventions`` attribute, no
 ``Conventions``) is read as well: its global attributes are completed and the
 units of its string variables dropped, its variables are kept as written.
@@ -128,9 +129,11 @@ def _previous_layout(ds: xr.Dataset) -> xr.Dataset:
 
 
 def _encode(ds: xr.Dataset):
-    """The Dataset as stored, and its netCDF encoding (no _FillValue on coordinates)."""
+    """The Dataset as stored, and its netCDF encoding: no _FillValue on coordinates,
+    strings as character arrays (which every CF version and tool reads)."""
     out = _index_labels(_split_complex(ds))
-    encoding = {name: {"_FillValue": None} for name in out.coords if not _is_text(out[name])}
+    encoding = {name: {"dtype": "S1"} if _is_text(var) else {"_FillValue": None}
+                for name, var in out.variables.items() if _is_text(var) or name in out.coords}
     return out, encoding
 
 

@@ -159,9 +159,10 @@ def test_cf_essentials(archives, kind):
                 assert not _is_text(var), f"dimension coordinate {name} holds strings"
             if _is_text(var):
                 assert "units" not in var_attrs, f"string variable {name} has units"
+                assert var.dtype == "S1", f"{name}: strings stored as a character array"
                 if "labels_of" in var_attrs:             # the labels of an index
                     dim = var.getncattr("labels_of")
-                    assert var.dimensions == (dim,) and f"{dim}_label" == name
+                    assert var.dimensions[0] == dim and f"{dim}_label" == name
                     assert list(nc.variables[dim][:]) == list(range(len(nc.dimensions[dim])))
                 continue
             assert "long_name" in var_attrs, name
