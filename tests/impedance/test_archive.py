@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from impedance import Grid, Inverter, open_archive, sweep, write_archive
+from impedance import Grid, Inverter, Scan, open_archive, read_scan, sweep, write_archive
 from impedance.dataset import make_dataset
 from impedance.sweep import frequency_grid
 from impedance.archive import COMPLEX_ENCODING
@@ -308,3 +308,13 @@ def test_sweep_of_the_previous_layout_keeps_its_labels_and_values():
     fresh = sweep({"67.5us": Inverter.paper().with_delay(67.5 * US), "75us": Inverter.paper()},
                   Grid(L=38e-6), back["frequency"].values)
     np.testing.assert_array_equal(back["Y_pv"].values, fresh["Y_pv"].values)
+
+
+@pytest.mark.parametrize("frame", ["siso", "dq"])
+def test_scans_of_the_previous_layout_are_read_by_read_scan(frame):
+    back = read_scan(PREVIOUS / f"scan_{frame}.nc")
+    f = np.array([10.0, 100.0, 1000.0, 5000.0])
+    siso = Scan.from_model(Inverter.paper(), f).values
+    assert back.frame == frame and back.kind == "admittance" and back.open_loop_rhp_poles == 0
+    np.testing.assert_array_equal(back.frequency, f)
+    np.testing.assert_array_equal(back.values if frame == "siso" else back.values[:, 0, 0], siso)
