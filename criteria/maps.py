@@ -156,7 +156,8 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
         N, P, stable, closest, decided, band_loop = _band_verdicts(classes, grid, delay, fd, rows)
         shape = [c.sizes[d] for d in other]
         extra["decided"] = (tuple(other), decided.reshape(shape).astype(np.int8), {
-            "units": "1", "long_name": "the band-limited count is decided (1) or ambiguous (0)"})
+            "units": "1", "long_name": "the band-limited count is decided (1) or ambiguous (0)",
+            "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "ambiguous decided"})
         lo, hi = band_loop.band
         attrs.update(method="nyquist (band-limited)", band_min=lo, band_max=hi,
                      frame=band_loop.frame,
@@ -168,14 +169,14 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
     shape = [c.sizes[d] for d in other]
     dims = tuple(other)
     coords = {d: c[d] for d in other if d in c.coords}
-    coords = {d: (d, np.asarray(v.values), dict(v.attrs, units=v.attrs.get("units", "1"),
-                                               long_name=v.attrs.get("long_name", d)))
-              for d, v in coords.items()}
+    coords = {d: (d, np.asarray(v.values), _coordinate_attrs(d, v)) for d, v in coords.items()}
     coords["inverter"] = ("inverter", np.array(labels, dtype=object),
-                          {"units": "1", "long_name": "inverter class label"})
+                          {"long_name": "inverter class label"})
     data = {
         "stable": (dims, stable.reshape(shape).astype(np.int8),
-                   {"units": "1", "long_name": "closed loop stable (1) or not (0)"}),
+                   {"units": "1", "long_name": "closed loop stable (1) or not (0)",
+                    "flag_values": np.array([0, 1], dtype=np.int8),
+                    "flag_meanings": "unstable stable"}),
         "encirclements": (dims, N.reshape(shape),
                           {"units": "1", "long_name": "clockwise encirclements of -1 by L(jw)"}),
         "open_loop_rhp_poles": (dims, P.reshape(shape),
@@ -191,7 +192,19 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
                             {"units": "H", "long_name": "feeder inductance per class"})
         data["feeder_R"] = (("inverter",), np.array([f.R for f in fd]),
                             {"units": "Ohm", "long_name": "feeder resistance per class"})
-    return make_dataset("stability_map", data, coords, attrs)
+    return make_dataset("stability_map", data, coords, attrs,
+                        title="Nyquist verdicts of PV inverter populations on a common bus")
+
+
+def _coordinate_attrs(name, coord) -> dict:
+    """A coordinate of ``counts`` as the map keeps it: a long_name; units ("1" unless
+    given) if numeric, none if strings."""
+    attrs = dict(coord.attrs, long_name=coord.attrs.get("long_name", name))
+    if coord.dtype.kind in "OSU":
+        attrs.pop("units", None)
+    else:
+        attrs.setdefault("units", "1")
+    return attrs
 
 
 def _check_classes(classes) -> dict:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from impedance import sweep, write_archive
-from impedance.dataset import make_dataset, toolkit_version
+from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset, toolkit_version
 from impedance.sweep import frequency_grid
 
 from .output import prepare_output, staged_output
@@ -45,24 +45,23 @@ def boundaries_dataset(rep):
     probs = rep.problems
     coords = {
         "problem": ("problem", np.arange(P), {"units": "1", "long_name": "problem index"}),
-        "bound": ("bound", np.array(["lower", "upper"], dtype=object),
-                  {"units": "1", "long_name": "first or second critical count"}),
+        "boundary": boundary_coordinate(2),
         "variant": ("variant", np.array([v.key for v in variants], dtype=object),
-                    {"units": "1", "long_name": "grid case:method:delay model"}),
+                    {"long_name": "grid case:method:delay model"}),
         "table": ("problem", np.array([p.table for p in probs], dtype=object),
-                  {"units": "1", "long_name": "table of the paper"}),
+                  {"long_name": "table of the paper"}),
         "case": ("problem", np.array([p.case for p in probs], dtype=object),
-                 {"units": "1", "long_name": "case of the paper"}),
+                 {"long_name": "case of the paper"}),
         "base": ("problem", np.array([p.base_spec for p in probs], dtype=object),
-                 {"units": "1", "long_name": "original plant, DELAY:COUNT pairs"}),
+                 {"long_name": "original plant, DELAY:COUNT pairs"}),
         "added_Td": ("problem", np.array([p.added.Td for p in probs]),
                      {"units": "s", "long_name": "total delay of the added class"}),
         "grid_case": ("variant", np.array([v.grid_case for v in variants], dtype=object),
-                      {"units": "1", "long_name": "grid used"}),
+                      {"long_name": "grid used"}),
         "method": ("variant", np.array([v.method for v in variants], dtype=object),
-                   {"units": "1", "long_name": "stability method"}),
+                   {"long_name": "stability method"}),
         "delay_model": ("variant", np.array([v.delay for v in variants], dtype=object),
-                        {"units": "1", "long_name": "delay model"}),
+                        {"long_name": "delay model"}),
         "grid_L": ("variant", np.array([rep.grids[v.grid_case].L for v in variants]),
                    {"units": "H", "long_name": "grid inductance"}),
         "grid_R": ("variant", np.array([rep.grids[v.grid_case].R for v in variants]),
@@ -72,11 +71,11 @@ def boundaries_dataset(rep):
     }
     paper = np.array([[p.paper_lower, p.paper_upper] for p in probs])
     data = {
-        "critical_count": (("problem", "bound", "variant"), count,
-                           {"units": "1", "long_name": "count of the added class where stability changes"}),
-        "crossing_frequency": (("problem", "bound", "variant"), freq,
-                               {"units": "Hz", "long_name": "frequency of the poles on the imaginary axis"}),
-        "paper_count": (("problem", "bound"), paper,
+        "critical_count": (("problem", "boundary", "variant"), count,
+                           SHARED_VARIABLES["critical_count"]),
+        "crossing_frequency": (("problem", "boundary", "variant"), freq,
+                               SHARED_VARIABLES["crossing_frequency"]),
+        "paper_count": (("problem", "boundary"), paper,
                         {"units": "1", "long_name": "the paper's published boundary (input)"}),
     }
     inv = rep.plant["inverter"]
@@ -90,7 +89,8 @@ def boundaries_dataset(rep):
                   "calibration_with_R_grid_R": rep.calibration_R.grid.R,
                   "calibration_with_R_rms_error": rep.calibration_R.rms_error,
                   "plant_source": rep.plant["source"], "sampling_frequency": rep.plant["f_s"]})
-    return make_dataset("critical_counts", data, coords, attrs)
+    return make_dataset("critical_counts", data, coords, attrs,
+                        title="critical counts of Tables II-IV of Liu, Zhou, Molinas, recomputed")
 
 
 def _delay_limit_lines(rep):
@@ -427,7 +427,7 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         lines += fig_lines
         lines += ["## Files", "",
                   "- `tables.csv`: every boundary, every variant, crossing frequencies and differences.",
-                  "- `archives/boundaries.nc`: the same as a netCDF-4 Dataset (problem x bound x variant) "
+                  "- `archives/boundaries.nc`: the same as a netCDF-4 Dataset (problem x boundary x variant) "
                   "with the paper's values, the grids and the calibration in its attributes.",
                   "- `archives/sweeps.nc`: Norton admittances of the delay classes and the calibrated "
                   "grid impedance, 1 Hz - 10 kHz (complex values as `_real`/`_imag` pairs).",

@@ -42,7 +42,7 @@ from criteria.dq import dq_verdict, first_unstable_count, has_pll
 from criteria.hosting import grid_from_ssc
 from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
-from impedance.dataset import make_dataset
+from impedance.dataset import decimal_axis, make_dataset
 from impedance.dq_model import dq_population_poles
 from impedance.operating_point import operating_point
 from impedance.pll_simulation import simulate_pll
@@ -54,7 +54,7 @@ __all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", 
            "report_section",
            "SSC", "BANDWIDTHS", "DELAYS"]
 
-SSC = np.geomspace(2e6, 60e6, 10)          #: default short-circuit powers [VA]
+SSC = decimal_axis(np.geomspace(2e6, 60e6, 10))          #: default short-circuit powers [VA]
 BANDWIDTHS = (5.0, 20.0, 50.0)              #: default PLL natural frequencies [Hz]
 DELAYS = (67.5e-6, 75e-6, 82.5e-6)          #: the paper's delays [s]
 
@@ -165,10 +165,10 @@ class WeakGridResult:
                                     if self.mode_frequency is None else self.mode_frequency,
                                     {"units": "Hz", "long_name": "dq-frame frequency of the "
                                                                  "unstable mode at the PLL limit"}),
-             "hosting_capacity": (dims3, self.hosting.astype(float),
-                                  {"units": "1", "long_name": "largest stable feasible count",
-                                   "comment": "where at_search_limit is 1 the value is the search "
-                                              "limit n_max: at least that, not a capacity"}),
+             "hosting_count": (dims3, self.hosting.astype(np.int64),
+                               {"units": "1", "long_name": "largest stable feasible count",
+                                "comment": "where at_search_limit is 1 the value is the search "
+                                           "limit n_max: at least that, not a capacity"}),
              "binding": (dims3, np.vectorize(code.get)(self.binding).astype(np.int8),
                          {"units": "1", "long_name": "binding limit: 0 pll, 1 harmonic, 2 power "
                           "flow, 3 none up to the search limit n_max",
@@ -176,7 +176,7 @@ class WeakGridResult:
                           "flag_meanings": "pll harmonic power_flow search_limit"}),
              "at_search_limit": (dims3, (self.binding == "search limit").astype(np.int8),
                                  {"units": "1", "long_name": "no limit found up to the search "
-                                  "limit n_max (hosting_capacity is a lower bound)",
+                                  "limit n_max (hosting_count is a lower bound)",
                                   "flag_values": np.array([0, 1], dtype=np.int8),
                                   "flag_meanings": "below_search_limit at_least_search_limit"})},
             {"Ssc": ("Ssc", self.ssc, {"units": "VA", "long_name": "short-circuit power at the bus"}),
@@ -185,7 +185,8 @@ class WeakGridResult:
                            {"units": "Hz", "long_name": "PLL natural frequency"})},
             {"rating": self.rating, "n_max": self.n_max, "set_point": "rated power, unity power factor",
              "grid": "purely inductive, from Ssc at 270 V", "pll_measure": self.measure,
-             "method": "critical_counts: nyquist (dq, exact delay)"})
+             "method": "critical_counts: nyquist (dq, exact delay)"},
+            title="hosting capacity of PV inverters with a PLL against short-circuit power")
 
     def describe(self) -> list[str]:
         """Report lines: the limits per case and which binds."""
@@ -446,7 +447,7 @@ def _numbers(text, option, scale, default):
         raise PVHostingError(f"{option} must be comma-separated numbers, got {text!r}") from None
     if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
         raise PVHostingError(f"{option} must be positive finite numbers, got {text!r}")
-    return v
+    return decimal_axis(v)                   # 82.5 * 1e-6 as 8.25e-05, to select exactly
 
 
 def _cmd_weakgrid(args, plant_loader):

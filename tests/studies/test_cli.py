@@ -53,7 +53,7 @@ def test_reproduce_quick_end_to_end(tmp_path):
     report = (out / "report.md").read_text()
     assert "Table III" in report and "eq. 11" in report
     ds = open_archive(out / "archives" / "boundaries.nc")
-    assert ds.sizes["problem"] == 24 and ds.sizes["bound"] == 2
+    assert ds.sizes["problem"] == 24 and ds.sizes["boundary"] == 2
     csv_text = (out / "tables.csv").read_text().splitlines()
     assert len(csv_text) == 1 + 48
     # the archive holds what the CSV says
@@ -114,7 +114,7 @@ def test_simulate_end_to_end(tmp_path, capsys):
     assert "the deviation of i_s grows at" in text and "predicts it grows at" in text
     assert "decays" not in text and not re.search(r"\bnan\b", text)
     ds = open_archive(out)
-    assert ds["time"].attrs["units"] == "s" and ds["i_s"].attrs["units"] == "A"
+    assert ds["elapsed_time"].attrs["units"] == "s" and ds["i_s"].attrs["units"] == "A"
     assert np.all(np.isfinite(ds["i_s"].values))
     assert abs(ds.attrs["growth_rate_estimate"] - ds.attrs["growth_rate_predicted"]) \
         < 0.05 * abs(ds.attrs["growth_rate_predicted"])

@@ -21,7 +21,10 @@ def test_small_map_writes_archive_and_figures(tmp_path, capsys):
     names = {p.name for p in out.iterdir()}
     assert {"map.nc", "hosting_inverters.png", "hosting_mw.png", "bands.png"} <= names
     ds = xr.open_dataset(out / "map.nc")
-    assert ds["Td"].values.tolist() == pytest.approx([60e-6, 67.5e-6, 75e-6, 82.5e-6])
+    # the axis values select as typed (issue 15: linspace gave 7.500000000000001e-05)
+    assert ds["Td"].values.tolist() == [60e-6, 67.5e-6, 75e-6, 82.5e-6]
+    assert ds["Ssc"].values.tolist() == [4e6, 12e6, 20e6]
+    assert ds.sel(Td=75e-6, Ssc=12e6)["hosting_count"].size == 1
     assert ds.attrs["n_max"] == N_MAX_DEFAULT           # the CLI's default is the library's
     inv = Inverter.paper()
     L = 270.0 ** 2 / 20e6 / (2 * math.pi * 50)                # Ssc = U^2 / (w L), by hand
@@ -30,7 +33,8 @@ def test_small_map_writes_archive_and_figures(tmp_path, capsys):
     np.testing.assert_allclose(c[~np.isnan(c)], ref.counts, atol=1e-6)
     h = int(ds["hosting_count"].sel(Td=75e-6, Ssc=20e6, method="nearest"))
     assert h == math.ceil(ref.counts[0]) - 1
-    assert float(ds["hosting_mw"].sel(Td=75e-6, Ssc=20e6, method="nearest")) == h * 0.5
+    assert float(ds["hosting_power"].sel(Td=75e-6, Ssc=20e6, method="nearest")) == h * 0.5e6
+    assert ds["hosting_power"].attrs["units"] == "W"
     ds.close()
     # again without --overwrite: refused, with it: replaced
     assert main(["map", "--axis", "Td=75us", "--output", str(out)]) == 2
@@ -121,7 +125,7 @@ def test_cells_at_the_search_limit_read_at_least(tmp_path, capsys):
     assert cbar.get_ylabel().endswith("top: ≥ 300 inverters (search limit)")
     assert cbar.get_yticklabels()[-1].get_text() == "≥ 300"
     assert "300" not in [t.get_text() for t in cbar.get_yticklabels()]
-    fig_mw = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc", "hosting_mw")
+    fig_mw = mapfigures.plot_hosting_heatmap(ds, "Td", "Ssc", "hosting_power")     # W, in MW
     assert fig_mw.axes[1].get_ylabel().endswith("top: ≥ 150 MW (search limit)")
     ds.close()
 
