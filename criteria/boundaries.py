@@ -55,7 +55,8 @@ from .bandlimited import BandLoop
 from .dq import dq_critical_counts
 from .margins import margins
 from .stability import is_stable
-from .population import N_MAX_DEFAULT, check_count, check_feeders, check_grid, check_population, has_pll
+from .population import (ClassLike, Feeders, GridLike, N_MAX_DEFAULT, Population, check_count,
+                         check_feeders, check_grid, check_population, has_pll)
 from .winding import base_omega
 from impedance.errors import PVHostingError
 
@@ -120,8 +121,8 @@ def _verdicts(method, base, added, grid, delay, counts, options, feeders=None):
                                feeders=fd, **options).stable for row in rows])
 
 
-def critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                    delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
+def critical_counts(base: Population, added: ClassLike, grid: GridLike, method: str = "nyquist",
+                    delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders: Feeders = None,
                     **options) -> Boundaries:
     """Counts of ``added`` inverters at which the plant's stability changes.
 
@@ -212,8 +213,8 @@ def _last_integer_below(x: float) -> int:
     return int(np.ceil(x - 1e-9)) - 1
 
 
-def stable_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
-                  delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
+def stable_counts(base: Population, added: ClassLike, grid: GridLike, method: str = "nyquist",
+                  delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders: Feeders = None,
                   margin: float | None = None, **options) -> StableRanges:
     """Integer ranges of ``added`` counts that keep the plant stable, as the paper
     prints them (Tables II-IV), from :func:`critical_counts` (same parameters;

@@ -37,7 +37,7 @@ from .bandlimited import bandlimited_verdict
 from .loci import (asymptote_coefficient, class_features, class_port, is_band_limited,
                    stability_rule, track)
 from .results import Verdict
-from .population import check_feeders, check_grid, check_population
+from .population import Feeders, GridLike, Population, check_feeders, check_grid, check_population
 from .winding import base_omega, nyquist_turns
 
 __all__ = ["GeneralizedVerdict", "return_ratio", "generalized_nyquist"]
@@ -119,8 +119,8 @@ class GeneralizedVerdict(Verdict):
     decided: bool = True
 
 
-def generalized_nyquist(population, grid: Grid, feeders=None, delay: str = "exact"
-                        ) -> GeneralizedVerdict:
+def generalized_nyquist(population: Population, grid: GridLike, feeders: Feeders = None,
+                        delay: str = "exact") -> GeneralizedVerdict:
     """Judge a multi-port population by the generalized Nyquist criterion.
 
     Parameters

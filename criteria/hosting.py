@@ -61,7 +61,8 @@ from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .boundaries import critical_counts
 from .methods import method_entry
 from .loci import class_port
-from .population import N_MAX_DEFAULT, check_count, check_grid, check_population, has_pll
+from .population import (ClassLike, GridLike, N_MAX_DEFAULT, Population, check_count, check_grid,
+                         check_population, has_pll)
 from impedance.errors import PVHostingError
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
@@ -353,7 +354,7 @@ SEARCH_LIMIT_COMMENT = ("where at_search_limit is 1 the value is the search limi
                         "capacity is at least that, not equal to it")
 
 
-def hosting_map(inverter, grid, axes: dict, base=(), added=None,
+def hosting_map(inverter: ClassLike, grid: GridLike, axes: dict, base: Population = (), added=None,
                 method: str = "nyquist", delay: str = "exact", margin: float | None = None,
                 n_max: float = N_MAX_DEFAULT, rating: float | None = None, scheduler=None,
                 samples: int | None = None, spread: dict | None = None, seed=None,

@@ -43,7 +43,8 @@ from impedance.scan import negative_bands, passivity_index
 
 from .bandlimited import BandLoop, shared_loop
 from .loci import class_port, is_band_limited
-from .population import check_feeders, check_grid, check_population, has_pll
+from .population import (Feeders, GridLike, Population, check_feeders, check_grid,
+                         check_population, has_pll)
 from .winding import base_omega
 from impedance.errors import PVHostingError
 
@@ -177,7 +178,8 @@ def _crossovers(f, lam):
     return float(gm), float(gf), float(pm), float(pf), int(n_gain), int(n_phase), rising
 
 
-def margins(population, grid, delay: str = "exact", feeders=None, frequency=None) -> Margins:
+def margins(population: Population, grid: GridLike, delay: str = "exact",
+            feeders: Feeders = None, frequency=None) -> Margins:
     """Modulus, gain and phase margins and passivity indices (module docstring).
 
     Parameters

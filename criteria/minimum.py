@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from .boundaries import stable_counts
-from .population import N_MAX_DEFAULT, check_population
+from .population import ClassLike, Feeders, GridLike, N_MAX_DEFAULT, Population, check_population
 from .results import MinimumCount
 from .stability import is_stable
 from impedance.errors import PVHostingError
@@ -28,8 +28,9 @@ from impedance.errors import PVHostingError
 __all__ = ["minimum_count"]
 
 
-def minimum_count(base, candidate, grid, method: str = "nyquist", delay: str = "exact",
-                  n_max: float = N_MAX_DEFAULT, feeders=None, **options) -> MinimumCount:
+def minimum_count(base: Population, candidate: ClassLike, grid: GridLike,
+                  method: str = "nyquist", delay: str = "exact", n_max: float = N_MAX_DEFAULT,
+                  feeders: Feeders = None, **options) -> MinimumCount:
     """Smallest whole count of ``candidate`` that makes ``base`` stable (module docstring).
 
     Parameters

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from impedance import Grid, Inverter
 from impedance.parameters import COUNT_MAX, check_grid
-from impedance.ports import InverterPort, is_port
+from impedance.ports import InverterPort, Port, is_port
 from impedance.errors import PVHostingError
 
 __all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",
@@ -24,6 +24,15 @@ Population = Sequence[tuple[Inverter, float]]
 
 #: Default search limit of the boundary searches and hosting maps [inverters]: no
 #: boundary found up to it means "at least N_MAX_DEFAULT", never a capacity of it.
+#: What a population class may be: a model inverter or any admittance port (a Scan, ...).
+ClassLike = Inverter | Port
+#: What a grid may be: an R-L Grid, or any impedance port (a Network, a Scan, ...).
+GridLike = Grid | Port
+#: ``(class, count)`` pairs.
+Population = Sequence[tuple[ClassLike, float]]
+#: One R-L feeder (or None) per class, or None for none.
+Feeders = Sequence[Grid | None] | None
+
 N_MAX_DEFAULT = 2000.0
 
 

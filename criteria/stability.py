@@ -7,14 +7,16 @@ from impedance.delay import check_delay_model
 
 from .methods import method_entry
 from .options import check_options
-from .population import check_feeders, check_grid, check_population, has_pll
+from .results import Verdict
+from .population import (Feeders, GridLike, Population, check_feeders, check_grid,
+                         check_population, has_pll)
 from impedance.errors import PVHostingError
 
 __all__ = ["is_stable"]
 
 
-def is_stable(population, grid: Grid, method: str = "nyquist", delay: str = "exact",
-              feeders=None, **options):
+def is_stable(population: Population, grid: GridLike, method: str = "nyquist",
+              delay: str = "exact", feeders: Feeders = None, **options) -> Verdict:
     """Judge the stability of a population of inverters on a common bus.
 
     Parameters
