@@ -263,6 +263,9 @@ class _Model:
     def base(self, loop, s, Y=None):
         """``(1 + L_B, det)`` of base loops ``loop`` at ``s``; ``Y`` the class table on ``s``."""
         cls, n, fd = self.b_cls[loop], self.b_n[loop], self.b_fd[loop]
+        if Y is None and not n.any():                 # no base inverters: 1 + L_B = 1
+            one = np.ones(np.broadcast_shapes(np.shape(loop), np.shape(s)), dtype=complex)
+            return one, one.copy()
         if Y is None:
             Yk = self.Y(cls, s[..., None])
             Zf = self.Z(fd, s[..., None])

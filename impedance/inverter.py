@@ -54,7 +54,7 @@ def _norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
     parameters common to all inverters are formed on the smaller shape, the
     exponential is evaluated once, and in-place updates avoid temporaries.
     """
-    shape = np.broadcast_shapes(s.shape, *(np.shape(getattr(p, name)) for name in _FIELDS))
+    shape = np.broadcast_shapes(s.shape, *(getattr(getattr(p, name), "shape", ()) for name in _FIELDS))
     # Factors that do not involve the delay: formed on the shape of s (or of
     # the parameters that differ between inverters), never bigger than needed.
     kpwm = 0.5 * p.Vdc                                         # G_s = kpwm G_d
