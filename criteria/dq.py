@@ -37,7 +37,7 @@ import numpy as np
 
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 from impedance.dq_model import dq_port
 from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
@@ -411,7 +411,7 @@ CHUNK = 64      #: counts judged together on one refined grid (:func:`_shared_ve
 
 def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     from impedance.dq_model import dq_responses
-    from impedance.inverter import grid_impedance
+    from impedance.norton_model import grid_impedance
     from impedance.ports import siso_to_dq
     from .winding import phase_change
     M = counts.size

@@ -29,7 +29,7 @@ import numpy as np
 
 from impedance import Grid
 from impedance.delay import check_delay_model
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 from impedance.ports import GridPort
 
 from .nyquist import (_coefficient, _settled_top, alone_notes, class_features, class_port,

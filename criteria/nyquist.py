@@ -41,7 +41,7 @@ import numpy as np
 
 from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model
-from impedance.inverter import characteristic, grid_impedance
+from impedance.norton_model import characteristic, grid_impedance
 from impedance.ports import GridPort, InverterPort, Port, as_kind, as_port, product_limit
 
 from .population import check_feeders, check_grid, check_population

@@ -47,7 +47,7 @@ from math import isfinite, pi
 import numpy as np
 
 from impedance import Grid, Inverter, norton
-from impedance.inverter import characteristic, grid_impedance
+from impedance.norton_model import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 

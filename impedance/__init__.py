@@ -2,13 +2,13 @@
 frequency sweeps into xarray Datasets, scans, networks and netCDF archives.
 
 The names a user reaches for first are here; everything else lives in its
-submodule (``impedance.inverter``, ``impedance.delay``, ``impedance.statespace``,
+submodule (``impedance.norton_model``, ``impedance.delay``, ``impedance.statespace``,
 ``impedance.sampled``, ``impedance.dq_model``, ``impedance.ports``, ...).
 """
 
 from .archive import open_archive, write_archive
 from .dataset import toolkit_version
-from .inverter import norton
+from .norton_model import norton
 from .network import Network
 from .parameters import Grid, Inverter, load_plant
 from .dq_model import dq_admittance

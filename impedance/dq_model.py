@@ -122,7 +122,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .delay import _delay, check_delay_model
-from .inverter import Norton, norton, pr_controller
+from .norton_model import Norton, norton, pr_controller
 from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote, dq_from_parts

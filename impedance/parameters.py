@@ -1,7 +1,7 @@
 """Parameter dataclasses: one inverter (Table I) and the grid (Table V).
 
 All values are SI. The dataclasses are frozen and validate themselves; the
-physics lives in module-level functions elsewhere (`impedance.inverter`).
+physics lives in module-level functions elsewhere (`impedance.norton_model`).
 
 Which Table I "k_d" is k_p?
 ---------------------------

@@ -40,7 +40,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from .delay import check_delay_model
-from .inverter import grid_impedance, norton
+from .norton_model import grid_impedance, norton
 from .parameters import Grid, Inverter, check_positive
 from .statespace import _resonance
 from .errors import PVHostingError

@@ -26,7 +26,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .inverter import rhp_poles_alone
+from .norton_model import rhp_poles_alone
 from .parameters import Inverter, ParameterTypeError, check_array, check_finite, check_positive
 from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
 from .errors import PVHostingError
@@ -271,7 +271,7 @@ class Scan:
         open_loop_rhp_poles : int, optional
             Known RHP poles in ``frame``; default what the port knows, and for
             an ``Inverter`` the RHP poles of ``Y_pv`` alone on a stiff bus
-            (:func:`impedance.inverter.rhp_poles_alone`; twice that in dq),
+            (:func:`impedance.norton_model.rhp_poles_alone`; twice that in dq),
             so that a class unstable alone never passes for a stable one.
         operating_point : mapping, optional
             Metadata, see :class:`Scan`.

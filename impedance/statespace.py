@@ -478,7 +478,7 @@ def inverter_statespace(inverter: Inverter, delay: str = "pade2",
         Inputs ``u_g`` (the bus voltage) [V], ``i_ref[0]`` [A]; output
         ``i2[0]`` [A]. Its transfer functions are ``-Y_pv`` and ``H_pv`` of
         eqs. 6-7; its eigenvalues are the zeros of
-        :func:`impedance.inverter.characteristic`.
+        :func:`impedance.norton_model.characteristic`.
     """
     inv = _check_inverter(inverter)
     m = rational_delay_order(delay)

@@ -9,8 +9,8 @@ import numpy as np
 
 from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
-from .inverter import _FIELDS as _NORTON_FIELDS
-from .inverter import Norton, _norton_arrays, grid_impedance
+from .norton_model import _FIELDS as _NORTON_FIELDS
+from .norton_model import Norton, _norton_arrays, grid_impedance
 from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, Grid, Inverter, _INVERTER_FIELDS,
                          check_grid, check_range)
 from .errors import PVHostingError

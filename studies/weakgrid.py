@@ -293,7 +293,7 @@ def _example_cases(res, inverter, grids):
     f = np.geomspace(1.0, 5e3, 600)
     cases = {"ssc": float(res.ssc[s]), "grid": grid, "bandwidth": float(res.bandwidths[b]),
              "Td": float(res.delays[d]), "frequency": f, "runs": []}
-    from impedance.inverter import grid_impedance
+    from impedance.norton_model import grid_impedance
     from impedance.ports import siso_to_dq
     w1 = 2 * np.pi * 50.0
     Zg = siso_to_dq(lambda x: grid_impedance(grid, x), 2j * np.pi * f, w1)

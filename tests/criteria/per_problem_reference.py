@@ -15,7 +15,7 @@ from criteria.nyquist import _Loop, alone_verdict, class_features, merge_populat
 from criteria.population import check_feeders, check_population
 from criteria.winding import base_omega, phase_change
 from impedance import Grid, norton
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 
 TWO_PI = 2 * np.pi
 

@@ -73,7 +73,7 @@ def test_phase_margin_note_where_the_gain_rises_through_one():
     """Table III case I at N3 = 10 is stable (N3 < 18), yet |L| rises through 1 near
     246 Hz just above -1: a negative phase margin there must come with a note."""
     from criteria import is_stable
-    from impedance.inverter import norton
+    from impedance.norton_model import norton
     inv = Inverter.paper()
     pop = [(inv.with_delay(67.5e-6), 8), (inv, 10)]
     grid = Grid(L=38e-6)

@@ -8,7 +8,7 @@ import scipy.optimize
 from criteria.poles import (_crossings, alone_poles, closed_loop_poles, pole_critical_counts,
                             pole_delay_limit, pole_residuals, pole_verdict, root_locus)
 from impedance import Grid, Inverter, norton
-from impedance.inverter import characteristic, grid_impedance
+from impedance.norton_model import characteristic, grid_impedance
 from impedance.statespace import population_statespace
 
 

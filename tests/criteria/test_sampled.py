@@ -24,7 +24,7 @@ from criteria.sampled import (SampledVerdict, alone_eigenvalues, sampled_critica
                               sampled_delay_limit, sampled_verdict)
 from impedance import Grid, Inverter
 from impedance.delay import pade_coefficients
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 from impedance.sampled import sampled_admittance
 
 US = 1e-6

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from impedance import Grid, Network, Scan, as_port, load_plant
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 from impedance.ports import Port
 
 TWO_PI = 2 * np.pi

@@ -10,7 +10,7 @@ import scipy.linalg
 import scipy.optimize
 
 from impedance import Grid, Inverter, norton
-from impedance.inverter import characteristic, grid_impedance
+from impedance.norton_model import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, pade_realization,
                                   population_statespace, rational_delay_order)
 
@@ -86,7 +86,7 @@ def test_inverter_eigenvalues_are_the_characteristic_roots(paper, LT):
     w = 2 * np.pi * 3e3
     roots = w * _char_poly_scaled(inv, w).roots()
     assert _match_error(ev, roots) < 1e-9
-    # and impedance.inverter.characteristic vanishes there: its Newton step is a tiny fraction of |p|
+    # and impedance.norton_model.characteristic vanishes there: its Newton step is a tiny fraction of |p|
     h = 1e-6 * np.abs(ev)
     c0 = characteristic(inv, ev, "pade2")
     dc = (characteristic(inv, ev + h, "pade2") - characteristic(inv, ev - h, "pade2")) / (2 * h)

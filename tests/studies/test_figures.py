@@ -427,13 +427,13 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
 
     import criteria.boundaries  # noqa: F401
     import criteria.nyquist  # noqa: F401
-    import impedance.inverter  # noqa: F401
+    import impedance.norton_model  # noqa: F401
     mod = sys.modules          # (impedance.sweep is also the name of a function)
-    targets = [(impedance, "norton"), (mod["impedance.inverter"], "norton"),
-               (mod["impedance.inverter"], "_norton_arrays"), (mod["impedance.sweep"], "_norton_arrays"),
+    targets = [(impedance, "norton"), (mod["impedance.norton_model"], "norton"),
+               (mod["impedance.norton_model"], "_norton_arrays"), (mod["impedance.sweep"], "_norton_arrays"),
                (mod["criteria.nyquist"], "norton"),
                (mod["criteria.boundaries"], "norton"),
-               (mod["impedance.inverter"], "grid_impedance"), (mod["impedance.inverter"], "characteristic"),
+               (mod["impedance.norton_model"], "grid_impedance"), (mod["impedance.norton_model"], "characteristic"),
                (impedance, "sweep"), (mod["criteria.nyquist"], "nyquist_verdict"),
                (criteria, "critical_counts"), (mod["criteria.boundaries"], "critical_counts"),
                (criteria, "delay_limit"), (mod["criteria.boundaries"], "delay_limit"),

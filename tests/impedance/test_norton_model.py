@@ -6,7 +6,7 @@ import pytest
 
 from impedance import Grid, Inverter, norton
 from impedance.delay import DELAY_MODELS
-from impedance.inverter import (characteristic, current_gain, grid_impedance, norton_admittance, norton_gain,
+from impedance.norton_model import (characteristic, current_gain, grid_impedance, norton_admittance, norton_gain,
                                 output_admittance, pr_controller)
 from lcl_reference import circuit_current, closed_loop_poles
 
@@ -189,7 +189,7 @@ def test_non_finite_s_is_refused(paper, bad):
 def test_rhp_poles_alone_counts_the_state_space_poles(rng, delay):
     """issue 14: the count a scan carries is the number of unstable eigenvalues of
     the independent closed-loop state matrix (lcl_reference), not a guess."""
-    from impedance.inverter import rhp_poles_alone
+    from impedance.norton_model import rhp_poles_alone
     counted = []
     for _ in range(30):
         inv = random_inverter(rng).replace(Td=rng.uniform(1e-6, 300e-6))
@@ -206,7 +206,7 @@ def test_rhp_poles_alone_exact_delay_of_the_paper(paper):
     """eq. 11: alone on a stiff bus the paper's inverter is stable for Td below about
     86 us and loses stability by one complex pair; far beyond, a high-order Pade
     model agrees where its accuracy holds (|s Td| < 3 at the unstable modes: error ~1e-7)."""
-    from impedance.inverter import rhp_poles_alone
+    from impedance.norton_model import rhp_poles_alone
     assert rhp_poles_alone(paper.with_delay(75e-6)) == 0
     assert rhp_poles_alone(paper.with_delay(85e-6)) == 0
     assert rhp_poles_alone(paper.with_delay(87e-6)) == 2
