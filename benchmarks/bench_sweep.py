@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     import numpy as np
 
     import impedance
-    from impedance.sweep import frequency_grid
+    from impedance.sweeps import frequency_grid
 
     plant = impedance.load_plant()
     inverter = plant["inverter"]

@@ -51,7 +51,7 @@ FAST_TESTS = (
     "tests/impedance/test_parameters.py",
     "tests/impedance/test_statespace.py",
     "tests/impedance/test_sampled.py",
-    "tests/impedance/test_sweep.py",
+    "tests/impedance/test_sweeps.py",
     "tests/impedance/test_ports.py",
     "tests/criteria/test_unstable_alone.py",
     "tests/criteria/test_feeders.py",

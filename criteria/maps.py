@@ -37,7 +37,7 @@ import numpy as np
 from impedance.dataset import make_dataset, validate_dataset
 from impedance.delay import check_delay_model
 from impedance.parameters import Grid, Inverter
-from impedance.sweep import inverters_from_sweep
+from impedance.sweeps import inverters_from_sweep
 
 from .nyquist import _Loop, class_features, class_port, stability_rule
 from .winding import phase_change

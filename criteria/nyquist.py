@@ -511,7 +511,7 @@ def nyquist_verdict(population, grid: Grid, delay: str = "exact", frequency=None
         return bandlimited_verdict(pop, grid, delay=delay, feeders=fd, frequency=frequency)
     omega = None
     if frequency is not None:
-        from impedance.sweep import check_frequency
+        from impedance.sweeps import check_frequency
         omega = TWO_PI * check_frequency(frequency)
     if fd is None:
         merged = merge_population(pop)

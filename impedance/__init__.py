@@ -2,8 +2,9 @@
 frequency sweeps into xarray Datasets, scans, networks and netCDF archives.
 
 The names a user reaches for first are here; everything else lives in its
-submodule (``impedance.norton_model``, ``impedance.delay``, ``impedance.statespace``,
-``impedance.sampled``, ``impedance.dq_model``, ``impedance.ports``, ...).
+submodule (``impedance.norton_model``, ``impedance.sweeps``, ``impedance.delay``,
+``impedance.statespace``, ``impedance.sampled``, ``impedance.dq_model``,
+``impedance.ports``, ...).
 """
 
 from .archive import open_archive, write_archive
@@ -16,7 +17,7 @@ from .pll import PLL, DCLink
 from .ports import as_port
 from .scan import Scan, to_frd
 from .scanfile import read_scan, write_scan
-from .sweep import sweep
+from .sweeps import sweep
 
 # loaded so that the submodules are attributes of the package
 from . import dq_model, operating_point, sampled, simulation, statespace  # noqa: F401

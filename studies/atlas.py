@@ -15,7 +15,7 @@ from criteria.poles import alone_poles, root_locus
 from criteria.population import N_MAX_DEFAULT
 from impedance import sweep
 from impedance.dataset import make_dataset
-from impedance.sweep import frequency_grid
+from impedance.sweeps import frequency_grid
 
 from . import figures
 from impedance.errors import PVHostingError

@@ -175,7 +175,7 @@ def _add_plant_options(p):
 
 def _cmd_sweep(args):
     from impedance import sweep, write_archive
-    from impedance.sweep import frequency_grid
+    from impedance.sweeps import frequency_grid
     from .output import check_output_file
     from .specs import in_range, parse_class
     in_range("--points", args.points, "points")

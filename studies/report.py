@@ -16,7 +16,7 @@ import numpy as np
 
 from impedance import sweep, write_archive
 from impedance.dataset import make_dataset, toolkit_version
-from impedance.sweep import frequency_grid
+from impedance.sweeps import frequency_grid
 
 from .output import prepare_output, staged_output
 

@@ -203,7 +203,7 @@ def register(sub, add_plant_options=None, plant_loader=None):
 
 def _cmd_scan(args, plant_loader):
     from impedance import write_scan
-    from impedance.sweep import frequency_grid
+    from impedance.sweeps import frequency_grid
     from .output import check_output_file
     from .specs import in_range, parse_class
     if not str(args.output).endswith((".csv", ".nc")):

@@ -27,7 +27,7 @@ import xarray as xr
 
 from criteria.hosting import hosting_map
 from criteria.maps import stability_map
-from impedance.sweep import frequency_grid, sweep
+from impedance.sweeps import frequency_grid, sweep
 
 INV = Inverter.paper()
 BASE, ADDED = INV.with_delay(67.5e-6), INV.with_delay(75e-6)     # Table III, case I

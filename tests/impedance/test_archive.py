@@ -10,7 +10,7 @@ import xarray as xr
 
 from impedance import Grid, Inverter, open_archive, sweep, write_archive
 from impedance.dataset import make_dataset
-from impedance.sweep import frequency_grid
+from impedance.sweeps import frequency_grid
 from impedance.archive import COMPLEX_ENCODING
 
 US = 1e-6

@@ -8,7 +8,7 @@ import pytest
 
 from impedance import Grid, Inverter
 from impedance import parameters as P
-from impedance.sweep import check_frequency, frequency_grid
+from impedance.sweeps import check_frequency, frequency_grid
 
 PAPER = Inverter.paper()
 

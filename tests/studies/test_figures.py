@@ -20,7 +20,7 @@ from criteria.boundaries import DelayLimit  # noqa: E402
 from criteria.nyquist import NyquistVerdict  # noqa: E402
 from impedance import Grid, Inverter, sweep  # noqa: E402
 from impedance.dataset import make_dataset  # noqa: E402
-from impedance.sweep import frequency_grid  # noqa: E402
+from impedance.sweeps import frequency_grid  # noqa: E402
 from studies import figures  # noqa: E402
 
 UNIT = re.compile(r"\[[^\]]+\]|\([^)]+\)")
@@ -428,9 +428,9 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
     import criteria.boundaries  # noqa: F401
     import criteria.nyquist  # noqa: F401
     import impedance.norton_model  # noqa: F401
-    mod = sys.modules          # (impedance.sweep is also the name of a function)
+    mod = sys.modules
     targets = [(impedance, "norton"), (mod["impedance.norton_model"], "norton"),
-               (mod["impedance.norton_model"], "_norton_arrays"), (mod["impedance.sweep"], "_norton_arrays"),
+               (mod["impedance.norton_model"], "_norton_arrays"), (mod["impedance.sweeps"], "_norton_arrays"),
                (mod["criteria.nyquist"], "norton"),
                (mod["criteria.boundaries"], "norton"),
                (mod["impedance.norton_model"], "grid_impedance"), (mod["impedance.norton_model"], "characteristic"),

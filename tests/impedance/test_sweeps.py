@@ -8,7 +8,7 @@ import pytest
 from impedance import Grid, Inverter, norton, sweep
 from impedance.dataset import CONVENTIONS, toolkit_version, validate_dataset
 from impedance.delay import DELAY_MODELS
-from impedance.sweep import check_frequency, frequency_grid, inverters_from_sweep
+from impedance.sweeps import check_frequency, frequency_grid, inverters_from_sweep
 
 US = 1e-6
 RESPONSES = ("Y_pv", "Y_eq", "G", "H_pv")
