@@ -13,7 +13,7 @@ from harness import Bench  # puts the repository root on sys.path
 import impedance as im
 from criteria.dq import dq_first_unstable, dq_verdict
 from impedance.dq_model import dq_admittance
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 
 
 def main():

@@ -58,7 +58,7 @@ FAST_TESTS = (
     "tests/criteria/test_batch.py",
     # independent checks beyond the paper (issue 14, item 10)
     "tests/criteria/test_hosting_by_hand.py",
-    "tests/impedance/test_operating_point_power.py",
+    "tests/impedance/test_powerflow.py",
     "tests/criteria/test_dq_independent.py",
     "tests/criteria/test_scan_feeders.py",
     "tests/criteria/test_passivity_index.py",
@@ -241,7 +241,7 @@ MUTATIONS = (
       "out[name] = 1 + rng.uniform(-w, w, (samples, n_class))",
       "out[name] = 1 + rng.uniform(-w / 2, w / 2, (samples, n_class))",
       "Monte-Carlo: relative tolerance drawn over half its width (optimistic confidence)"),
-    M("op_reactive_sign", "impedance/operating_point.py",
+    M("op_reactive_sign", "impedance/powerflow.py",
       "            i = np.conj(t * S_k / (1.5 * U))\n            return U, i,",
       "            i = t * S_k / (1.5 * U)\n            return U, i,",
       "operating point: reactive current of the wrong sign (delivers P - jQ)"),

@@ -39,7 +39,7 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.norton_model import grid_impedance
 from impedance.dq_model import dq_port
-from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
+from impedance.powerflow import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
 from .nyquist import _settled_top, alone_verdict, stability_rule

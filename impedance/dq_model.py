@@ -2,7 +2,7 @@
 
 Frame and signs: real-frame dq vectors ``[d, q]`` of a frame rotating at
 ``w1 = 2 pi f1`` (:mod:`impedance.ports`); a class's own frame has its d-axis
-on its port voltage (amplitude ``U``, :class:`impedance.operating_point.ClassPoint`);
+on its port voltage (amplitude ``U``, :class:`impedance.powerflow.ClassPoint`);
 ``i`` is the current of one inverter out of its port, ``v`` the port
 voltage; the admittance is ``Y = -di/dv`` (the Norton sign of eq. 7).
 
@@ -123,7 +123,7 @@ import numpy as np
 
 from .delay import _delay, check_delay_model
 from .norton_model import Norton, norton, pr_controller
-from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
+from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_grid
 from .ports import Asymptote, dq_from_parts
 from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
@@ -286,7 +286,7 @@ def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "
     frequency : array_like of float
         Frequencies in the dq frame [Hz], finite.
     operating_point : OperatingPoint, ClassPoint or None
-        The class's steady state (:func:`impedance.operating_point`); ``None``:
+        The class's steady state (:func:`impedance.powerflow.operating_point`); ``None``:
         no current at the rated voltage (the PLL then has no effect).
     delay : str, default "exact"
     index : int, default 0

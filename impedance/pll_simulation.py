@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .operating_point import ClassPoint, OperatingPoint
+from .powerflow import ClassPoint, OperatingPoint
 from .parameters import COUNT_MAX, Grid, Inverter, check_range
 from .errors import PVHostingError
 

@@ -41,7 +41,7 @@ from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
 from impedance.dataset import make_dataset
 from impedance.dq_model import dq_population_poles
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 from impedance.pll_simulation import simulate_pll
 
 from .specs import count_text

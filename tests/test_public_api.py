@@ -39,7 +39,7 @@ def test_version_is_kept():
     "impedance.delay.DELAY_MODELS", "impedance.norton_model.characteristic",
     "impedance.statespace.inverter_statespace", "impedance.sampled.sampled_admittance",
     "impedance.sweeps.frequency_grid", "impedance.dq_model.dq_admittance",
-    "impedance.operating_point.operating_point", "impedance.pll.DCLink", "impedance.ports.Port",
+    "impedance.powerflow.operating_point", "impedance.pll.DCLink", "impedance.ports.Port",
     "criteria.nyquist.nyquist_verdict", "criteria.nyquist.alone_verdict", "criteria.poles.root_locus",
     "criteria.sampled.sampled_verdict", "criteria.generalized.GeneralizedVerdict",
     "criteria.boundaries.DelayLimit", "criteria.population.check_population",

@@ -15,7 +15,7 @@ import pytest
 from criteria.margins import margins
 from impedance import Grid, Inverter
 from impedance.dq_model import dq_admittance, dq_port
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 
 
 def _index_by_hand(Y):

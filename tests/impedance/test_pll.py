@@ -11,7 +11,7 @@ import impedance as im
 from criteria.dq import dq_first_unstable, dq_verdict
 from impedance.dq_model import (dq_admittance, dq_population_poles, dq_response, pll_statespace,
                                 reference_current)
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 from impedance.pll import DCLink
 from impedance.ports import siso_to_dq
 

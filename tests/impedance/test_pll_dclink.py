@@ -7,7 +7,7 @@ import criteria
 import impedance as im
 from criteria.dq import dq_verdict
 from impedance.dq_model import pll_statespace
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 from impedance.pll_simulation import dq_frequency_scan
 
 

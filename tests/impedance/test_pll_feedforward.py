@@ -11,7 +11,7 @@ import impedance as im
 from impedance.dq_model import (dq_admittance, dq_population_poles, feedforward_admittance,
                                 pll_statespace, reference_current)
 from impedance.norton_model import norton
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 from impedance.pll import FeedForward
 from impedance.pll_simulation import dq_frequency_scan, steady_reference
 

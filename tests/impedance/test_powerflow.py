@@ -1,6 +1,6 @@
 """The operating point delivers its set-points P + jQ (issue 14, item 10).
 
-Convention (module docstring of :mod:`impedance.operating_point`): amplitude-invariant
+Convention (module docstring of :mod:`impedance.powerflow`): amplitude-invariant
 space vectors, ``|x|`` the phase peak, so one inverter delivers ``S = 1.5 v conj(i)``
 (``= 3 V_rms conj(I_rms)``) at its port, ``i`` out of the port; positive ``Q`` is
 injected (capacitive). The power is computed here from the phasors in the bus frame
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from impedance import Grid, Inverter
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 
 W1 = 2 * math.pi * 50.0
 E = math.sqrt(2) * 156.0                 # source phase peak [V] (156 V rms default)
