@@ -15,7 +15,7 @@ from harness import Bench  # puts the repository root on sys.path
 
 from criteria.sampled import sampled_critical_counts, sampled_delay_limit  # noqa: E402
 from impedance import Grid, Inverter  # noqa: E402
-from impedance.simulation import simulate  # noqa: E402
+from impedance.timedomain.sampled import simulate  # noqa: E402
 
 US = 1e-6
 GRID = Grid(L=38e-6, R=0.0)

@@ -20,7 +20,7 @@ from .scanfile import read_scan, write_scan
 from .sweeps import sweep
 
 # loaded so that the submodules are attributes of the package
-from . import dq_model, powerflow, sampled, simulation, statespace  # noqa: F401
+from . import dq_model, powerflow, sampled, statespace, timedomain  # noqa: F401
 
 __version__ = toolkit_version()
 

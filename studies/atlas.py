@@ -193,7 +193,7 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
     """Simulations of ``problem`` with several counts of the added class, stacked:
     the added class's current deviation per run along ``class``."""
     import xarray as xr
-    from impedance.simulation import simulate
+    from impedance.timedomain.sampled import simulate
     runs = []
     for n in counts:
         ds = simulate(list(problem.base) + [(problem.added, float(n))], grid, duration, Ts=Ts)

@@ -36,7 +36,7 @@ from scipy.linalg import expm
 
 from criteria.nyquist import alone_verdict
 from impedance import Grid, Inverter, Scan
-from impedance.circuit_sim import CircuitMap
+from impedance.timedomain.circuit import CircuitMap
 from impedance.errors import PVHostingError
 
 __all__ = ["time_domain_scan", "register"]

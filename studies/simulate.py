@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 from criteria import is_stable
 from impedance import write_archive
-from impedance.simulation import growth_rate, simulate
-from impedance.circuit_sim import circuit_run
+from impedance.timedomain.sampled import growth_rate, simulate
+from impedance.timedomain.circuit import circuit_run
 from impedance.errors import PVHostingError
 
 __all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "MAP_TOLERANCE",

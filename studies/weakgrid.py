@@ -42,7 +42,7 @@ from impedance import dq_admittance, load_plant
 from impedance.dataset import make_dataset
 from impedance.dq_model import dq_population_poles
 from impedance.powerflow import operating_point
-from impedance.pll_simulation import simulate_pll
+from impedance.timedomain.nonlinear import simulate_pll
 
 from .specs import count_text
 from impedance.errors import PVHostingError

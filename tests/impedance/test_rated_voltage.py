@@ -9,7 +9,7 @@ import pytest
 
 from impedance import Grid, Inverter
 from impedance.sampled import rated_voltage
-from impedance.simulation import simulate
+from impedance.timedomain.sampled import simulate
 
 PAPER = resources.files("impedance").joinpath("paper.toml").read_text()
 

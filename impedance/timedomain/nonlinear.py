@@ -51,9 +51,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .powerflow import ClassPoint, OperatingPoint
-from .parameters import COUNT_MAX, Grid, Inverter, check_range
-from .errors import PVHostingError
+from ..powerflow import ClassPoint, OperatingPoint
+from ..parameters import COUNT_MAX, Grid, Inverter, check_range
+from ..errors import PVHostingError
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]
 

@@ -2,7 +2,7 @@
 sampled-data model of :mod:`impedance.sampled` (cf. Section V, Figs. 11-16).
 
 The state is advanced by the one-period transition map of the closed loop
-(in blocks of its precomputed powers, :func:`impedance.circuit_sim.propagate`), in which the 50 Hz grid voltage ``u_g`` and the current
+(in blocks of its precomputed powers, :func:`impedance.timedomain.circuit.propagate`), in which the 50 Hz grid voltage ``u_g`` and the current
 reference ``i_ref`` come from two exogenous states
 ``(cos omega_g t, sin omega_g t)`` that the matrix exponential integrates
 exactly; there is no ODE solver and no discretization error.
@@ -25,12 +25,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .circuit_sim import propagate
-from .dataset import make_dataset
-from .parameters import Grid, check_grid, check_positive
-from .sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
+from .circuit import propagate
+from ..dataset import make_dataset
+from ..parameters import Grid, check_grid, check_positive
+from ..sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
                       sampling_period)
-from .errors import PVHostingError
+from ..errors import PVHostingError
 
 __all__ = ["simulate", "growth_rate", "rated_current", "MAX_STEPS"]
 

@@ -7,8 +7,8 @@ import pytest
 import impedance as im
 from impedance.dq_model import dq_population_poles, reference_current
 from impedance.powerflow import operating_point
-from impedance.simulation import growth_rate
-from impedance.pll_simulation import dq_frequency_scan, simulate_pll, steady_reference
+from impedance.timedomain.sampled import growth_rate
+from impedance.timedomain.nonlinear import dq_frequency_scan, simulate_pll, steady_reference
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""Tests of the sampled-data time-domain simulation (impedance/simulation.py, issue 5).
+"""Tests of the sampled-data time-domain simulation (impedance/timedomain/sampled.py, issue 5).
 
 The growth rate fitted to the simulated deviation is compared with the
 eigenvalue of largest modulus of the criteria's sampled verdict (a second
@@ -15,7 +15,7 @@ import pytest
 from criteria.sampled import sampled_verdict
 from impedance import Grid, Inverter
 from impedance.dataset import validate_dataset
-from impedance.simulation import growth_rate, rated_current, simulate
+from impedance.timedomain.sampled import growth_rate, rated_current, simulate
 
 GRID = Grid(L=38e-6)
 
@@ -122,9 +122,9 @@ def test_bad_input(inv):
         simulate([(inv, 1)], GRID, 0.1, bound=-1.0)
 
 
-# --- block stepping and the independent circuit integrator (impedance/circuit_sim.py) ---
+# --- block stepping and the independent circuit integrator (impedance/timedomain/circuit.py) ---
 
-from impedance.circuit_sim import circuit_map, circuit_run, propagate  # noqa: E402
+from impedance.timedomain.circuit import circuit_map, circuit_run, propagate  # noqa: E402
 
 
 def test_block_stepping_equals_one_step_stepping(inv):

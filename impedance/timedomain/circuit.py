@@ -43,8 +43,8 @@ import math
 
 import numpy as np
 
-from .parameters import Grid, Inverter, check_grid
-from .errors import PVHostingError
+from ..parameters import Grid, Inverter, check_grid
+from ..errors import PVHostingError
 
 __all__ = ["CircuitMap", "circuit_map", "circuit_run", "propagate"]
 
