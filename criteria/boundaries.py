@@ -42,7 +42,7 @@ import numpy as np
 from impedance import Grid, Inverter, norton
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
 from impedance.norton_model import characteristic_parts, grid_impedance
-from impedance.parameters import check_real
+from impedance.checks import check_real
 
 from .batch import is_model_problem
 from .nyquist import _Loop, alone_verdict, class_features, class_port, merge_population

@@ -13,7 +13,8 @@ import numbers
 from collections.abc import Sequence
 
 from impedance import Grid, Inverter
-from impedance.parameters import COUNT_MAX, check_grid
+from impedance.checks import COUNT_MAX
+from impedance.parameters import check_grid
 from impedance.ports import InverterPort, Port
 from impedance.errors import PVHostingError
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from impedance import Grid, Inverter
-from impedance.parameters import F_S_MAX, TD_MAX_PERIODS
+from impedance.checks import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 

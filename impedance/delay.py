@@ -13,7 +13,7 @@ from math import factorial
 
 import numpy as np
 
-from .parameters import check_nonnegative
+from .checks import check_nonnegative
 from .errors import PVHostingError
 
 __all__ = ["DELAY_MODELS", "check_delay_model", "pade_order", "pade_coefficients",

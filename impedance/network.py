@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .parameters import Grid, check_nonnegative, check_positive
+from .checks import check_nonnegative, check_positive
+from .parameters import Grid
 from .ports import TWO_PI, Asymptote, DQPort
 from .errors import PVHostingError
 

@@ -12,7 +12,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .delay import _delay, check_delay_model, delay_response
-from .parameters import Grid, Inverter, check_array
+from .checks import check_array
+from .parameters import Grid, Inverter
 from .errors import PVHostingError
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .parameters import CAPACITANCE_MAX, VDC_MAX, check_range
+from .checks import CAPACITANCE_MAX, VDC_MAX, check_range
 from .errors import PVHostingError
 
 __all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX",

@@ -41,7 +41,8 @@ import numpy as np
 
 from .delay import check_delay_model
 from .norton_model import grid_impedance, norton
-from .parameters import Grid, Inverter, check_positive
+from .checks import check_positive
+from .parameters import Grid, Inverter
 from .statespace import _resonance
 from .errors import PVHostingError
 

@@ -33,7 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import COUNT_MAX, Grid, Inverter, check_grid, check_range
+from .checks import COUNT_MAX, check_range
+from .parameters import Grid, Inverter, check_grid
 from .errors import PVHostingError
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]

@@ -70,7 +70,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .parameters import Grid, Inverter, check_grid, check_positive, load_plant
+from .checks import check_positive
+from .parameters import Grid, Inverter, check_grid, load_plant
 from .errors import PVHostingError
 
 __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledModel",

@@ -27,9 +27,10 @@ from types import MappingProxyType
 import numpy as np
 
 from .norton_model import rhp_poles_alone
-from .parameters import Inverter, ParameterTypeError, check_array, check_finite, check_positive
+from .checks import check_array, check_finite, check_positive
+from .parameters import Inverter
 from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
-from .errors import PVHostingError
+from .errors import ParameterTypeError, PVHostingError
 
 __all__ = ["Scan", "to_frd", "non_passive_bands", "passivity_margin", "OPERATING_POINT_FIELDS", "RESPONSE_UNITS",
            "FREQUENCY_UNITS"]

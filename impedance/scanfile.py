@@ -65,7 +65,7 @@ import numpy as np
 
 from .archive import _create_temporary, _rename_no_clobber, open_archive, write_archive
 from .dataset import make_dataset
-from .parameters import check_real
+from .checks import check_real
 from .ports import FRAMES, KINDS
 from .scan import FREQUENCY_UNITS, OPERATING_POINT_FIELDS, RESPONSE_UNITS, Scan
 from .errors import PVHostingError

@@ -83,7 +83,8 @@ from math import isfinite, sqrt
 import numpy as np
 
 from .delay import DELAY_MODELS, check_delay_model, pade_coefficients, pade_order
-from .parameters import Grid, Inverter, check_grid, check_positive
+from .checks import check_positive
+from .parameters import Grid, Inverter, check_grid
 from .errors import PVHostingError
 
 __all__ = ["StateSpace", "CountFamily", "pade_realization", "rational_delay_order",

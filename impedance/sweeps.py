@@ -11,8 +11,8 @@ from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
 from .norton_model import _FIELDS as _NORTON_FIELDS
 from .norton_model import Norton, _norton_arrays, grid_impedance
-from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, Grid, Inverter, _INVERTER_FIELDS,
-                         check_grid, check_range)
+from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
+from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_grid
 from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]

@@ -14,7 +14,7 @@ import sys
 from decimal import Decimal
 
 from impedance import Grid, Inverter
-from impedance.parameters import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_MAX, TD_MAX
+from impedance.checks import COUNT_MAX, F_S_MAX, INDUCTANCE_MAX, RESISTANCE_MAX, TD_MAX
 from impedance.errors import PVHostingError
 
 __all__ = ["parse_delay", "parse_class", "parse_population", "format_population",

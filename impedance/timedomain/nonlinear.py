@@ -52,7 +52,8 @@ import numpy as np
 import scipy.linalg
 
 from ..powerflow import ClassPoint, OperatingPoint
-from ..parameters import COUNT_MAX, Grid, Inverter, check_range
+from ..checks import COUNT_MAX, check_range
+from ..parameters import Grid, Inverter
 from ..errors import PVHostingError
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]

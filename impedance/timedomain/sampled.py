@@ -27,7 +27,8 @@ import numpy as np
 
 from .circuit import propagate
 from ..dataset import make_dataset
-from ..parameters import Grid, check_grid, check_positive
+from ..checks import check_positive
+from ..parameters import Grid, check_grid
 from ..sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
                       sampling_period)
 from ..errors import PVHostingError

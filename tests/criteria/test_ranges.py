@@ -11,7 +11,7 @@ from criteria.population import check_count
 from criteria.sampled import sampled_verdict
 from criteria import winding
 from impedance import Grid, Inverter
-from impedance.parameters import COUNT_MAX, F_S_MAX, TD_MAX_PERIODS
+from impedance.checks import COUNT_MAX, F_S_MAX, TD_MAX_PERIODS
 
 INV = Inverter.paper()
 GRID = Grid(L=38e-6)

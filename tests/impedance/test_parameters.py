@@ -333,7 +333,7 @@ def test_bad_transformer_value(name, args):
 
 def test_wrong_types_are_type_errors_that_old_callers_still_catch():
     """issue 14: a string where a number belongs is a TypeError, and still a ValueError."""
-    from impedance.parameters import ParameterTypeError
+    from impedance.errors import ParameterTypeError
     for make in (lambda: Grid(L="38e-6"), lambda: Inverter.paper().replace(Td="75e-6")):
         with pytest.raises(ParameterTypeError, match=r"must be a real number \[(H|s)\], got '"):
             make()

@@ -1,4 +1,4 @@
-"""Accepted parameter ranges (impedance.parameters): the edges are accepted, just
+"""Accepted parameter ranges (impedance.checks): the edges are accepted, just
 outside is refused at once with the range in the message."""
 
 import time
@@ -7,22 +7,22 @@ import numpy as np
 import pytest
 
 from impedance import Grid, Inverter
-from impedance import parameters as P
+from impedance import checks
 from impedance.sweeps import check_frequency, frequency_grid
 
 PAPER = Inverter.paper()
 
 EDGES = [  # field, largest accepted, smallest refused above it
-    ("Td", P.TD_MAX, P.TD_MAX * (1 + 1e-9)),
-    ("L1", P.INDUCTANCE_MAX, P.INDUCTANCE_MAX * (1 + 1e-9)),
-    ("L2", P.INDUCTANCE_MAX, 1e300),
-    ("LT", P.INDUCTANCE_MAX, np.nextafter(P.INDUCTANCE_MAX, 2)),
-    ("Cf", P.CAPACITANCE_MAX, P.CAPACITANCE_MAX * (1 + 1e-9)),
-    ("kp", P.GAIN_MAX, P.GAIN_MAX * (1 + 1e-9)),
-    ("kd", P.GAIN_MAX, 1e9),
-    ("Vdc", P.VDC_MAX, P.VDC_MAX * (1 + 1e-9)),
-    ("omega_0", P.ANGULAR_FREQUENCY_MAX, P.ANGULAR_FREQUENCY_MAX * (1 + 1e-9)),
-    ("rating", P.RATING_MAX, P.RATING_MAX * 2),
+    ("Td", checks.TD_MAX, checks.TD_MAX * (1 + 1e-9)),
+    ("L1", checks.INDUCTANCE_MAX, checks.INDUCTANCE_MAX * (1 + 1e-9)),
+    ("L2", checks.INDUCTANCE_MAX, 1e300),
+    ("LT", checks.INDUCTANCE_MAX, np.nextafter(checks.INDUCTANCE_MAX, 2)),
+    ("Cf", checks.CAPACITANCE_MAX, checks.CAPACITANCE_MAX * (1 + 1e-9)),
+    ("kp", checks.GAIN_MAX, checks.GAIN_MAX * (1 + 1e-9)),
+    ("kd", checks.GAIN_MAX, 1e9),
+    ("Vdc", checks.VDC_MAX, checks.VDC_MAX * (1 + 1e-9)),
+    ("omega_0", checks.ANGULAR_FREQUENCY_MAX, checks.ANGULAR_FREQUENCY_MAX * (1 + 1e-9)),
+    ("rating", checks.RATING_MAX, checks.RATING_MAX * 2),
 ]
 
 
@@ -36,11 +36,11 @@ def test_inverter_range_edges(name, inside, outside):
 
 
 def test_paper_values_are_well_inside():
-    assert 0 < PAPER.Td < P.TD_MAX / 100 and PAPER.L1 < P.INDUCTANCE_MAX / 1000
+    assert 0 < PAPER.Td < checks.TD_MAX / 100 and PAPER.L1 < checks.INDUCTANCE_MAX / 1000
 
 
 @pytest.mark.parametrize("field, inside, outside", [
-    ("L", P.INDUCTANCE_MAX, 1e300), ("R", P.RESISTANCE_MAX, P.RESISTANCE_MAX * (1 + 1e-9))])
+    ("L", checks.INDUCTANCE_MAX, 1e300), ("R", checks.RESISTANCE_MAX, checks.RESISTANCE_MAX * (1 + 1e-9))])
 def test_grid_range_edges(field, inside, outside):
     assert getattr(Grid(**{"L": 1e-6, field: inside}), field) == inside
     with pytest.raises(ValueError, match=rf"{field} must be at most .*\[0, "):
@@ -54,15 +54,15 @@ def test_seconds_of_delay_refused():
 
 
 def test_frequency_grid_limits_are_checked_before_allocating():
-    assert frequency_grid(1.0, P.FREQUENCY_MAX, 3)[-1] == pytest.approx(P.FREQUENCY_MAX)
+    assert frequency_grid(1.0, checks.FREQUENCY_MAX, 3)[-1] == pytest.approx(checks.FREQUENCY_MAX)
     t = time.perf_counter()
     with pytest.raises(ValueError, match="points must be an integer in"):
-        frequency_grid(1.0, 1e4, P.FREQUENCY_POINTS_MAX + 1)
+        frequency_grid(1.0, 1e4, checks.FREQUENCY_POINTS_MAX + 1)
     with pytest.raises(ValueError, match="points"):
         frequency_grid(1.0, 1e4, 10**10)
     with pytest.raises(ValueError, match="f_max must be at most"):
-        frequency_grid(1.0, P.FREQUENCY_MAX * 1.001, 10)
+        frequency_grid(1.0, checks.FREQUENCY_MAX * 1.001, 10)
     assert time.perf_counter() - t < 0.05
-    assert check_frequency([1.0, P.FREQUENCY_MAX]).size == 2
+    assert check_frequency([1.0, checks.FREQUENCY_MAX]).size == 2
     with pytest.raises(ValueError, match=r"in \(0, 1e\+08\]"):
-        check_frequency([1.0, P.FREQUENCY_MAX * (1 + 1e-9)])
+        check_frequency([1.0, checks.FREQUENCY_MAX * (1 + 1e-9)])
