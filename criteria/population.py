@@ -14,8 +14,7 @@ from collections.abc import Sequence
 
 from impedance import Grid, Inverter
 from impedance.checks import COUNT_MAX
-from impedance.parameters import check_grid
-from impedance.ports import InverterPort, Port
+from impedance.ports import InverterPort, Port, check_grid
 from impedance.errors import PVHostingError
 
 __all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",

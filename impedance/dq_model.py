@@ -124,7 +124,7 @@ import numpy as np
 from .delay import _delay, check_delay_model
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
-from .parameters import Grid, Inverter, check_grid
+from .parameters import Grid, Inverter, check_rl_grid
 from .ports import Asymptote, dq_from_parts
 from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
     rational_delay_order
@@ -533,7 +533,7 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     ``N_k > 1`` add their poles alone on a stiff bus (differential modes).
     Feeders are not represented.
     """
-    check_grid(grid)
+    check_rl_grid(grid)
     classes = [(inv, float(n)) for inv, n in population]
     w = max(_resonance(inv) for inv, _ in classes)
     Vb = max(inv.kpwm for inv, _ in classes)

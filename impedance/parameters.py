@@ -31,8 +31,9 @@ from .checks import (ANGULAR_FREQUENCY_MAX, CAPACITANCE_MAX, COUNT_MAX, F_S_MAX,
                      GAIN_MAX, INDUCTANCE_MAX, RATING_MAX, RESISTANCE_MAX, TD_MAX, VDC_MAX,
                      check_nonnegative, check_positive, check_range)
 from .errors import PVHostingError
+from .pll import PLL, DCLink, FeedForward
 
-__all__ = ["Inverter", "Grid", "load_plant", "check_grid", "transformer_inductance",
+__all__ = ["Inverter", "Grid", "load_plant", "check_rl_grid", "transformer_inductance",
            "PARAMETER_RANGES"]
 
 # field -> (unit, upper bound, lower bound excluded); the lower bound is 0
@@ -132,7 +133,6 @@ class Inverter:
         for name, (unit, high, strict) in _INVERTER_FIELDS.items():
             object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
                                                        low_open=strict))
-        from .pll import PLL, DCLink, FeedForward   # pll.py imports this module
         if self.pll is not None and not isinstance(self.pll, PLL):
             raise PVHostingError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
         if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
@@ -159,7 +159,6 @@ class Inverter:
     def with_pll(self, bandwidth: float, damping: float = 0.707) -> "Inverter":
         """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz] and
         damping ratio ``damping`` [-] (:class:`impedance.PLL`)."""
-        from .pll import PLL
         return dataclasses.replace(self, pll=PLL(bandwidth, damping))
 
     @property
@@ -264,35 +263,15 @@ class Grid:
         return cls(L=Z_ref.imag / (2 * math.pi * f), R=Z_ref.real)
 
 
-def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = ""):
-    """The one grid check: the grid argument of a model or a criterion.
-
-    Parameters
-    ----------
-    grid : Grid, Network or impedance Port
-        The grid seen from the common bus.
-    ports : bool, default False
-        ``False``: a :class:`Grid` (R + sL) is required (state-space, sampled-data,
-        time-domain and dq models) and returned as is. ``True``: the grid is
-        returned as an impedance port: a :class:`Grid` as a ``GridPort``, a
-        Network or any impedance :class:`impedance.ports.Port` as is, a port of
-        kind admittance (e.g. a Scan) inverted.
-    name : str, default "grid"
-        The parameter's name in error messages.
-    purpose : str, default ""
-        Appended to "must be a Grid" in the message (e.g. " for the power flow").
-    """
-    if not ports:
-        if not isinstance(grid, Grid):
-            raise PVHostingError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
-        return grid
-    from .ports import GridPort, Port, as_kind     # impedance.ports imports this module
-    if isinstance(grid, Grid):
-        return GridPort(grid)
-    if not isinstance(grid, Port):
-        raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
-                         f"of kind impedance), got {type(grid).__name__}")
-    return as_kind(grid, "impedance", name, "the grid")
+def check_rl_grid(grid, name: str = "grid", purpose: str = "") -> Grid:
+    """``grid`` if it is a :class:`Grid` (R + sL), as the state-space, sampled-data,
+    time-domain and dq models and the power flow require, else an error naming
+    ``name`` (the parameter) and ``purpose`` (appended to "must be a Grid", e.g.
+    " for the power flow"). The grid check that also takes ports is
+    :func:`impedance.ports.check_grid`."""
+    if not isinstance(grid, Grid):
+        raise PVHostingError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
+    return grid
 
 
 def transformer_inductance(uz: float, S: float, U: float, f_grid: float = 50.0) -> float:
@@ -526,7 +505,6 @@ def _parse_plant(raw: dict, source: str) -> dict:
     u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
     pll = feedforward = None
     if "pll" in raw:                            # beyond the paper's inverter
-        from .pll import PLL
         pll_raw = raw["pll"]
         for key in _KNOWN_KEYS["pll"]:
             if key in pll_raw:
@@ -538,7 +516,6 @@ def _parse_plant(raw: dict, source: str) -> dict:
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [pll] {exc}") from None
         if "feedforward_gain" in pll_raw:       # optional; absent: no feed-forward
-            from .pll import FeedForward
             try:
                 feedforward = FeedForward(pll_raw["feedforward_gain"],
                                           pll_raw.get("feedforward_cutoff"))
@@ -549,7 +526,6 @@ def _parse_plant(raw: dict, source: str) -> dict:
                               "feedforward_gain [-]")
     dc_link = None
     if "dc_link" in raw:                        # optional outer loop; absent: none (the paper's)
-        from .pll import DCLink
         dc_raw = raw["dc_link"]
         for key in ("C", "kp", "ki", "Vdc_ref"):
             if key in dc_raw:

@@ -42,13 +42,13 @@ import numpy as np
 from .delay import check_delay_model
 from .norton_model import grid_impedance, norton
 from .checks import check_positive
-from .parameters import Grid, Inverter
+from .parameters import Grid, Inverter, check_rl_grid
 from .statespace import _resonance
 from .errors import PVHostingError
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
            "dq_from_parts", "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind",
-           "FRAMES", "KINDS"]
+           "check_grid", "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
 FRAMES = ("siso", "dq")
@@ -141,6 +141,35 @@ def as_kind(port, kind: str, name: str, role: str):
             raise PVHostingError(f"{name} is an {other} port; {role} must be an {kind}")
         port = port.to_kind(kind)
     return port
+
+
+def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = ""):
+    """The one grid check: the grid argument of a model or a criterion.
+
+    Parameters
+    ----------
+    grid : Grid, Network or impedance Port
+        The grid seen from the common bus.
+    ports : bool, default False
+        ``False``: a :class:`Grid` (R + sL) is required (state-space, sampled-data,
+        time-domain and dq models) and returned as is
+        (:func:`impedance.parameters.check_rl_grid`). ``True``: the grid is
+        returned as an impedance port: a :class:`Grid` as a ``GridPort``, a
+        Network or any impedance :class:`Port` as is, a port of kind admittance
+        (e.g. a Scan) inverted.
+    name : str, default "grid"
+        The parameter's name in error messages.
+    purpose : str, default ""
+        Appended to "must be a Grid" in the message (e.g. " for the power flow").
+    """
+    if not ports:
+        return check_rl_grid(grid, name, purpose)
+    if isinstance(grid, Grid):
+        return GridPort(grid)
+    if not isinstance(grid, Port):
+        raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
+                         f"of kind impedance), got {type(grid).__name__}")
+    return as_kind(grid, "impedance", name, "the grid")
 
 
 def _improper(power):

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import COUNT_MAX, check_range
-from .parameters import Grid, Inverter, check_grid
+from .parameters import Grid, Inverter, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
@@ -138,7 +138,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         classes.append((inv, check_range(f"population[{i}] count", n, "1", COUNT_MAX)))
     if not classes:
         raise PVHostingError("population must hold at least one (Inverter, count) class")
-    check_grid(grid, purpose=" for the power flow")
+    check_rl_grid(grid, purpose=" for the power flow")
     E = math.sqrt(2) * check_range("u_grid_rms", u_grid_rms, "V", 1e6, low_open=True)
     f1 = check_range("f1", f1, "Hz", 1e4, low_open=True)
     w1 = 2 * math.pi * f1

@@ -71,7 +71,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .checks import check_positive
-from .parameters import Grid, Inverter, check_grid, load_plant
+from .parameters import Grid, Inverter, check_rl_grid, load_plant
 from .errors import PVHostingError
 
 __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledModel",
@@ -595,7 +595,7 @@ def plant_matrices(population, grid: Grid) -> ContinuousPlant:
     ContinuousPlant
     """
     classes = check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     Ts = sampling_period(None)
     p = _parts(tuple((inv.with_delay(max(inv.Td, Ts / 2)), n) for inv, n in classes), grid, Ts,
                "tustin", None)
@@ -638,7 +638,7 @@ def sampled_model(population, grid: Grid, Ts: float | None = None,
         differential modes; see :func:`alone_model`).
     """
     classes = check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     counts = np.array([c for _, c in classes])
@@ -682,7 +682,7 @@ def transition_family(population, grid: Grid, index: int, counts, Ts: float | No
         ``Phi`` at each count, states as in :func:`sampled_model`.
     """
     classes = check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) \
             or not 0 <= index < len(classes):
         raise PVHostingError(f"index must be an integer from 0 to {len(classes) - 1}, got {index!r}")

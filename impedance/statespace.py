@@ -84,7 +84,7 @@ import numpy as np
 
 from .delay import DELAY_MODELS, check_delay_model, pade_coefficients, pade_order
 from .checks import check_positive
-from .parameters import Grid, Inverter, check_grid
+from .parameters import Grid, Inverter, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["StateSpace", "CountFamily", "pade_realization", "rational_delay_order",
@@ -539,7 +539,7 @@ def _check_feeders(feeders, h: int) -> list:
         raise PVHostingError(f"feeders must give one Grid or None per class ({h}), got {len(fd)}")
     for i, f in enumerate(fd):
         if f is not None:
-            check_grid(f, name=f"feeders[{i}]")
+            check_rl_grid(f, name=f"feeders[{i}]")
     return fd
 
 
@@ -578,7 +578,7 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
         ``i_g`` [A] and ``u_bus`` [V].
     """
     classes = _check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     fd = _check_feeders(feeders, len(classes))
     m = rational_delay_order(delay)
     w = (max(_resonance(inv) for inv, _ in classes) if omega_ref is None

@@ -12,7 +12,7 @@ from .delay import DELAY_MODELS, check_delay_model
 from .norton_model import _FIELDS as _NORTON_FIELDS
 from .norton_model import Norton, _norton_arrays, grid_impedance
 from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
-from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_grid
+from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
@@ -120,7 +120,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     for label, inv in inverters.items():
         if not isinstance(inv, Inverter):
             raise PVHostingError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
-    check_grid(grid)
+    check_rl_grid(grid)
     labels = [str(k) for k in inverters]
     if len(set(labels)) != len(labels):
         raise PVHostingError("inverter labels must be unique")

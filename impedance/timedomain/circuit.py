@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from ..parameters import Grid, Inverter, check_grid
+from ..parameters import Grid, Inverter, check_rl_grid
 from ..errors import PVHostingError
 
 __all__ = ["CircuitMap", "circuit_map", "circuit_run", "propagate"]
@@ -195,7 +195,7 @@ def circuit_map(population, grid: Grid, Ts: float) -> CircuitMap:
     CircuitMap
         ``tagged`` attribute: the group index of each class's tagged inverter.
     """
-    check_grid(grid)
+    check_rl_grid(grid)
     if not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
         raise PVHostingError(f"Ts must be a positive sampling period [s], got {Ts!r}")
     groups, tagged = [], []

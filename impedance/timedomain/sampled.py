@@ -28,7 +28,7 @@ import numpy as np
 from .circuit import propagate
 from ..dataset import make_dataset
 from ..checks import check_positive
-from ..parameters import Grid, check_grid
+from ..parameters import Grid, check_rl_grid
 from ..sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
                       sampling_period)
 from ..errors import PVHostingError
@@ -223,7 +223,7 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     classes = check_classes(population)
     if sum(n for _, n in classes) == 0:
         raise PVHostingError("population is empty: at least one class needs a positive count")
-    check_grid(grid)
+    check_rl_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     duration = check_positive("duration", duration, "s")
