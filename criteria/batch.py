@@ -38,7 +38,7 @@ import numpy as np
 
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
-from impedance.norton_model import _norton_arrays
+from impedance.norton_model import norton_arrays as _norton_arrays
 
 from .nyquist import alone_verdict, class_features, class_port, mm2, weighted
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population

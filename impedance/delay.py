@@ -17,7 +17,7 @@ from .checks import check_nonnegative
 from .errors import PVHostingError
 
 __all__ = ["DELAY_MODELS", "check_delay_model", "pade_order", "pade_coefficients",
-           "delay_response"]
+           "delay_response", "delay_arrays"]
 
 #: Known delay models and what they are.
 DELAY_MODELS = {"exact": "exp(-s*Td)"}
@@ -77,8 +77,9 @@ def _horner(c: np.ndarray, y: np.ndarray) -> np.ndarray:
     return acc
 
 
-def _delay(s: np.ndarray, Td, delay: str) -> np.ndarray:
-    """Delay model at ``s`` for ``Td`` broadcastable against ``s`` (no checks).
+def delay_arrays(s: np.ndarray, Td, delay: str) -> np.ndarray:
+    """Delay model at ``s`` for ``Td`` broadcastable against ``s`` (no checks;
+    :func:`delay_response` is the checked entry).
 
     Returns a fresh complex array of the broadcast shape (callers may update it
     in place). The Pade approximant is evaluated through the even and odd parts
@@ -121,5 +122,5 @@ def delay_response(s, Td: float, delay: str = "exact") -> np.ndarray:
     Td = check_nonnegative("Td", Td, "s")
     s = np.asarray(s, dtype=complex)
     if s.ndim == 0:
-        return _delay(s.reshape(1), Td, delay)[0]
-    return _delay(s, Td, delay)
+        return delay_arrays(s.reshape(1), Td, delay)[0]
+    return delay_arrays(s, Td, delay)

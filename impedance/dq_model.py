@@ -121,7 +121,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .delay import _delay, check_delay_model
+from .delay import check_delay_model, delay_arrays
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_rl_grid
@@ -171,7 +171,7 @@ def bridge_current_gain(inv: Inverter, s, delay: str = "exact") -> np.ndarray:
     current loop closed and the port short-circuited [S] (module docstring, step 8)."""
     check_delay_model(delay)
     s = np.asarray(s, dtype=complex)
-    Gd = _delay(s, inv.Td, delay)
+    Gd = delay_arrays(s, inv.Td, delay)
     wr2 = 1.0 / (inv.L2 * inv.Cf)
     wres2 = (inv.L1 + inv.L2) / (inv.L1 * inv.L2 * inv.Cf)
     den = Gd * inv.kpwm * (inv.kd * s * s + wr2 * pr_controller(inv, s)) \
@@ -191,7 +191,7 @@ def feedforward_norton(inv: Inverter, s, delay: str = "exact") -> Norton:
     if ff is None or ff.gain == 0:
         return nt
     s = np.asarray(s, dtype=complex)
-    F = _delay(s, inv.Td, delay) * ff.response(s)
+    F = delay_arrays(s, inv.Td, delay) * ff.response(s)
     return nt._replace(Y_pv=nt.Y_pv - F * bridge_current_gain(inv, s, delay))
 
 

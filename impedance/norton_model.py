@@ -11,14 +11,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .delay import _delay, check_delay_model, delay_response
+from .delay import check_delay_model, delay_arrays, delay_response
 from .checks import check_array
 from .parameters import Grid, Inverter
 from .errors import PVHostingError
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
            "norton_admittance", "norton_gain", "grid_impedance", "characteristic",
-           "characteristic_parts", "rhp_poles_alone"]
+           "characteristic_parts", "rhp_poles_alone", "norton_arrays", "NORTON_FIELDS"]
 
 
 class Norton(NamedTuple):
@@ -42,11 +42,13 @@ def pr_controller(inv: Inverter, s) -> np.ndarray:
     return inv.kp + 2 * inv.kr * inv.omega_i * s / (s**2 + 2 * inv.omega_i * s + inv.omega_0**2)
 
 
-_FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
+#: The Inverter fields that eqs. 6-9 read (:func:`norton_arrays`).
+NORTON_FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
 
 
-def _norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
-    """Eqs. 6-9 for parameters ``p`` broadcastable against ``s``.
+def norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
+    """Eqs. 6-9 for parameters ``p`` broadcastable against ``s``, without checks
+    (:func:`norton` is the checked entry for one inverter).
 
     ``p`` is an :class:`Inverter` or any object with the same attribute names
     whose values are floats or arrays (e.g. of shape ``(n_inv, 1)`` against
@@ -55,7 +57,7 @@ def _norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
     parameters common to all inverters are formed on the smaller shape, the
     exponential is evaluated once, and in-place updates avoid temporaries.
     """
-    shape = np.broadcast_shapes(s.shape, *(np.shape(getattr(p, name)) for name in _FIELDS))
+    shape = np.broadcast_shapes(s.shape, *(np.shape(getattr(p, name)) for name in NORTON_FIELDS))
     # Factors that do not involve the delay: formed on the shape of s (or of
     # the parameters that differ between inverters), never bigger than needed.
     kpwm = 0.5 * p.Vdc                                         # G_s = kpwm G_d
@@ -69,7 +71,7 @@ def _norton_arrays(p, s: np.ndarray, delay: str) -> Norton:
     q = (p.L1 / p.L2) * s2 + wr2                               # (L1/L2) s^2 + wr^2
     d = p.L1 * s * (s2 + wres2)                                # L1 s^3 + L1 wres^2 s
     # Full-size work: the delay once, then in-place updates.
-    Gd = _delay(s, p.Td, delay)                                # G_d, a fresh array
+    Gd = delay_arrays(s, p.Td, delay)                          # G_d, a fresh array
     if Gd.shape != shape:
         Gd = np.array(np.broadcast_to(Gd, shape), order="C")
     inv_den = Gd * a                                           # denominator of eqs. 8-9
@@ -113,8 +115,8 @@ def norton(inv: Inverter, s, delay: str = "exact") -> Norton:
     check_delay_model(delay)
     s = _s(s)
     if s.ndim == 0:
-        return Norton(*(r[0] for r in _norton_arrays(inv, s.reshape(1), delay)))
-    return _norton_arrays(inv, s, delay)
+        return Norton(*(r[0] for r in norton_arrays(inv, s.reshape(1), delay)))
+    return norton_arrays(inv, s, delay)
 
 
 def current_gain(inv: Inverter, s, delay: str = "exact") -> np.ndarray:

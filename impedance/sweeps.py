@@ -9,8 +9,7 @@ import numpy as np
 
 from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
-from .norton_model import _FIELDS as _NORTON_FIELDS
-from .norton_model import Norton, _norton_arrays, grid_impedance
+from .norton_model import NORTON_FIELDS, Norton, grid_impedance, norton_arrays
 from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
 from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_rl_grid
 from .errors import PVHostingError
@@ -83,10 +82,10 @@ def _norton_stack(inverters: list[Inverter], s: np.ndarray, delay: str):
     arrays, equal element by element to ``norton(inv, s, delay)``.
     """
     params = {}
-    for name in _NORTON_FIELDS:
+    for name in NORTON_FIELDS:
         v = np.array([getattr(inv, name) for inv in inverters], dtype=float)
         params[name] = float(v[0]) if np.all(v == v[0]) else v[:, np.newaxis]
-    out = _norton_arrays(SimpleNamespace(**params), s, delay)
+    out = norton_arrays(SimpleNamespace(**params), s, delay)
     shape = (len(inverters), s.size)
     return Norton(*(r if r.shape == shape else np.array(np.broadcast_to(r, shape), order="C")
                     for r in out))

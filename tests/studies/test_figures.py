@@ -430,7 +430,7 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
     import impedance.norton_model  # noqa: F401
     mod = sys.modules
     targets = [(impedance, "norton"), (mod["impedance.norton_model"], "norton"),
-               (mod["impedance.norton_model"], "_norton_arrays"), (mod["impedance.sweeps"], "_norton_arrays"),
+               (mod["impedance.norton_model"], "norton_arrays"), (mod["impedance.sweeps"], "norton_arrays"),
                (mod["criteria.nyquist"], "norton"),
                (mod["criteria.boundaries"], "norton"),
                (mod["impedance.norton_model"], "grid_impedance"), (mod["impedance.norton_model"], "characteristic"),
