@@ -55,7 +55,7 @@ import numpy as np
 
 from impedance.dataset import make_dataset
 from impedance.delay import check_delay_model
-from impedance.parameters import _INVERTER_FIELDS, Grid, Inverter
+from impedance.parameters import INVERTER_FIELDS as _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .nyquist import class_port

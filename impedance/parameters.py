@@ -34,10 +34,11 @@ from .errors import PVHostingError
 from .pll import PLL, DCLink, FeedForward
 
 __all__ = ["Inverter", "Grid", "load_plant", "check_rl_grid", "transformer_inductance",
-           "PARAMETER_RANGES"]
+           "INVERTER_FIELDS", "PARAMETER_RANGES"]
 
-# field -> (unit, upper bound, lower bound excluded); the lower bound is 0
-_INVERTER_FIELDS = {
+#: The Inverter's Table I fields: name -> (unit, upper bound, lower bound excluded);
+#: the lower bound is 0.
+INVERTER_FIELDS = {
     "L1": ("H", INDUCTANCE_MAX, True), "L2": ("H", INDUCTANCE_MAX, True),
     "Cf": ("F", CAPACITANCE_MAX, True),
     "kp": ("1/A", GAIN_MAX, False), "kr": ("1/A", GAIN_MAX, False),
@@ -49,7 +50,7 @@ _INVERTER_FIELDS = {
 
 #: name -> (low, high, unit, low excluded) for every range above.
 PARAMETER_RANGES = {name: (0.0, high, unit, strict)
-                    for name, (unit, high, strict) in _INVERTER_FIELDS.items()}
+                    for name, (unit, high, strict) in INVERTER_FIELDS.items()}
 PARAMETER_RANGES.update({
     "grid L": (0.0, INDUCTANCE_MAX, "H", False), "grid R": (0.0, RESISTANCE_MAX, "Ohm", False),
     "f_s": (0.0, F_S_MAX, "Hz", True), "count": (0.0, COUNT_MAX, "1", False),
@@ -130,7 +131,7 @@ class Inverter:
     feedforward: object = None
 
     def __post_init__(self):
-        for name, (unit, high, strict) in _INVERTER_FIELDS.items():
+        for name, (unit, high, strict) in INVERTER_FIELDS.items():
             object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
                                                        low_open=strict))
         if self.pll is not None and not isinstance(self.pll, PLL):

@@ -11,7 +11,7 @@ from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
 from .norton_model import NORTON_FIELDS, Norton, grid_impedance, norton_arrays
 from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
-from .parameters import Grid, Inverter, _INVERTER_FIELDS, check_rl_grid
+from .parameters import INVERTER_FIELDS, Grid, Inverter, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
@@ -139,7 +139,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
         "grid_L": ((), grid.L, {"units": "H", "long_name": "grid inductance"}),
         "grid_R": ((), grid.R, {"units": "Ohm", "long_name": "grid resistance"}),
     }
-    for field in _INVERTER_FIELDS:
+    for field in INVERTER_FIELDS:
         coords[field] = ("inverter", np.array([getattr(inv, field) for inv in inverters.values()]),
                          {"units": _UNITS[field], "long_name": _LONG[field]})
     return make_dataset("admittance_sweep", data_vars, coords,
@@ -148,6 +148,6 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
 
 def inverters_from_sweep(ds) -> dict[str, Inverter]:
     """Rebuild the ``Inverter`` objects from a sweep's per-inverter coordinates."""
-    names = list(_INVERTER_FIELDS)         # the Table I fields; pll etc. are not swept
+    names = list(INVERTER_FIELDS)         # the Table I fields; pll etc. are not swept
     return {str(lbl): Inverter(**{n: float(ds[n].values[i]) for n in names})
             for i, lbl in enumerate(ds["inverter"].values)}
