@@ -124,10 +124,9 @@ import numpy as np
 from .delay import check_delay_model, delay_arrays
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
-from .parameters import Grid, Inverter, check_rl_grid
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
 from .ports import Asymptote, dq_from_parts
-from .statespace import _I1, _I2, _check_inverter, _class_block, _resonance, pade_realization, \
-    rational_delay_order
+from .statespace import I1, I2, class_block, pade_realization, rational_delay_order
 from .errors import PVHostingError
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
@@ -213,7 +212,7 @@ def _reference(nt1: Norton, point: ClassPoint) -> complex:
 
 def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int = 0) -> np.ndarray:
     """dq admittance (module docstring) at complex ``s`` [rad/s]: shape ``s.shape + (2, 2)`` [S]."""
-    _check_inverter(inv)
+    check_inverter(inv)
     check_delay_model(delay)
     return dq_responses(inv, s, [_point(inv, point, index)], delay)[0]
 
@@ -222,7 +221,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     """:func:`dq_response` of one class at many operating points at once (one
     evaluation of the current loop, shared): shape ``(len(points),) + s.shape + (2, 2)``
     [S]. ``points``: ClassPoints of one fundamental frequency."""
-    _check_inverter(inv)
+    check_inverter(inv)
     check_delay_model(delay)
     pts = list(points)
     if not pts or any(not isinstance(p, ClassPoint) for p in pts):
@@ -321,7 +320,7 @@ class PLLPort:
     axis_poles = ()
 
     def __post_init__(self):
-        _check_inverter(self.inverter)
+        check_inverter(self.inverter)
         check_delay_model(self.delay)
         if not isinstance(self.point, ClassPoint):
             raise PVHostingError(f"point must be a ClassPoint, got {type(self.point).__name__}")
@@ -366,7 +365,7 @@ class PLLPort:
 
 def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:
     """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`)."""
-    _check_inverter(inv)
+    check_inverter(inv)
     return PLLPort(inv, _point(inv, operating_point, index), delay)
 
 
@@ -428,12 +427,12 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     index : int
         Class of an OperatingPoint.
     """
-    _check_inverter(inv)
+    check_inverter(inv)
     m = rational_delay_order(delay)
     pt = _point(inv, operating_point, index)
-    w = _resonance(inv) if omega_ref is None else float(omega_ref)
+    w = lcl_resonance(inv) if omega_ref is None else float(omega_ref)
     Vb = inv.kpwm if V_b is None else float(V_b)
-    blk = _class_block(inv, m, w, Vb)
+    blk = class_block(inv, m, w, Vb)
     A1, bu, br = blk["A"], blk["b_bus"], blk["b_ref"]
     n = A1.shape[0]
     I_b = blk["I_b"]
@@ -457,7 +456,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         k = 1.0 / (w * dc.C * V0)            # C V0 dVdc/dt = c dVdc - dP_ac (step 7)
         I0 = pt.current
         A[y, y] = k * _dc_source_slope(inv, pt)
-        A[y, _I2] = -k * 1.5 * pt.U * I_b / Vb
+        A[y, I2] = -k * 1.5 * pt.U * I_b / Vb
         B[y, 0], B[y, 1] = -k * 1.5 * I0.real, -k * 1.5 * I0.imag
         A[z, y] = dc.ki * Vb / (w * I_b)
         A[:n, y] += br * dc.kp * Vb / I_b    # di*_d = kp dVdc + integral
@@ -477,7 +476,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     if inv.feedforward is not None and inv.feedforward.gain != 0:
         A, B = _feedforward_states(inv, A, B, n, m, w, w1)
     C = np.zeros((2, A.shape[0]))
-    C[0, _I2] = C[1, n + _I2] = 1.0
+    C[0, I2] = C[1, n + I2] = 1.0
     if pt.angle:
         T = rotation(pt.angle)
         B = B @ T.T                          # v_local = T^T v_bus
@@ -487,14 +486,14 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
 
 def _command_column(inv: Inverter, n: int, m: int, w: float) -> np.ndarray:
     """How a per-unit voltage added to the command before the delay enters one
-    axis of :func:`impedance.statespace._class_block` (its delay realisation)."""
+    axis of :func:`impedance.statespace.class_block` (its delay realisation)."""
     col = np.zeros(n)
     if inv.Td > 0:
         _, Bp, _, Dp = pade_realization(m)
         col[5:5 + m] = Bp / (w * inv.Td)
-        col[_I1] = Dp
+        col[I1] = Dp
     else:
-        col[_I1] = 1.0
+        col[I1] = 1.0
     return col
 
 
@@ -535,7 +534,7 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     """
     check_rl_grid(grid)
     classes = [(inv, float(n)) for inv, n in population]
-    w = max(_resonance(inv) for inv, _ in classes)
+    w = max(lcl_resonance(inv) for inv, _ in classes)
     Vb = max(inv.kpwm for inv, _ in classes)
     blocks = [pll_statespace(inv, operating_point, delay, w, Vb, k)
               for k, (inv, _) in enumerate(classes)]

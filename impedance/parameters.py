@@ -33,8 +33,8 @@ from .checks import (ANGULAR_FREQUENCY_MAX, CAPACITANCE_MAX, COUNT_MAX, F_S_MAX,
 from .errors import PVHostingError
 from .pll import PLL, DCLink, FeedForward
 
-__all__ = ["Inverter", "Grid", "load_plant", "check_rl_grid", "transformer_inductance",
-           "INVERTER_FIELDS", "PARAMETER_RANGES"]
+__all__ = ["Inverter", "Grid", "load_plant", "check_inverter", "check_rl_grid",
+           "lcl_resonance", "transformer_inductance", "INVERTER_FIELDS", "PARAMETER_RANGES"]
 
 #: The Inverter's Table I fields: name -> (unit, upper bound, lower bound excluded);
 #: the lower bound is 0.
@@ -262,6 +262,21 @@ class Grid:
         Z_lo = 1j * X_T + Z_line * (U_lo / U_hi)**2   # step 3, at U_lo
         Z_ref = Z_lo * (U_ref / U_lo)**2              # step 4, at U_ref
         return cls(L=Z_ref.imag / (2 * math.pi * f), R=Z_ref.real)
+
+
+def check_inverter(inv, name: str = "inverter") -> Inverter:
+    """``inv`` if it is an :class:`Inverter`, else an error naming ``name``."""
+    if not isinstance(inv, Inverter):
+        raise PVHostingError(f"{name} must be an Inverter, got {type(inv).__name__}")
+    return inv
+
+
+def lcl_resonance(inv: Inverter) -> float:
+    """LCL resonance of the inverter behind its transformer leakage,
+    ``sqrt((L1 + L2') / (L1 L2' Cf))`` with ``L2' = L2 + LT`` [rad/s]: the
+    ``omega_res`` of eqs. 8-9 with ``L2'`` in place of ``L2``."""
+    L2p = inv.L2 + inv.LT
+    return math.sqrt((inv.L1 + L2p) / (inv.L1 * L2p * inv.Cf))
 
 
 def check_rl_grid(grid, name: str = "grid", purpose: str = "") -> Grid:

@@ -42,8 +42,7 @@ import numpy as np
 from .delay import check_delay_model
 from .norton_model import grid_impedance, norton
 from .checks import check_positive
-from .parameters import Grid, Inverter, check_rl_grid
-from .statespace import _resonance
+from .parameters import Grid, Inverter, check_rl_grid, lcl_resonance
 from .errors import PVHostingError
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
@@ -259,7 +258,7 @@ class InverterPort:
         and ``1/sqrt(L1 Cf)`` with 30 % (``L2' = L2 + LT``)."""
         inv = self.inverter
         feats = [(inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5)]
-        for w in (_resonance(inv), 1 / np.sqrt(inv.L1 * inv.Cf)):
+        for w in (lcl_resonance(inv), 1 / np.sqrt(inv.L1 * inv.Cf)):
             feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
         return tuple(feats)
 

@@ -84,17 +84,20 @@ import numpy as np
 
 from .delay import DELAY_MODELS, check_delay_model, pade_coefficients, pade_order
 from .checks import check_positive
-from .parameters import Grid, Inverter, check_rl_grid
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
 from .errors import PVHostingError
 
 __all__ = ["StateSpace", "CountFamily", "pade_realization", "rational_delay_order",
-           "inverter_statespace", "population_statespace", "count_family"]
+           "inverter_statespace", "population_statespace", "count_family", "class_block",
+           "CLASS_STATES", "I1", "UC", "I2", "P1", "P2"]
 
 _PADE_NAMES = tuple(name for name in DELAY_MODELS if name != "exact")
 
-# state offsets inside one class block
-_I1, _UC, _I2, _P1, _P2 = range(5)
-_CLASS_STATES = ("i1", "uc", "i2", "p1", "p2")
+#: State offsets inside one class block (:func:`class_block`): the currents ``i1``,
+#: ``i2``, the capacitor voltage ``uc``, the PR controller's ``p1``, ``p2``; the
+#: delay states follow.
+I1, UC, I2, P1, P2 = range(5)
+CLASS_STATES = ("i1", "uc", "i2", "p1", "p2")     #: their names
 
 
 def rational_delay_order(delay: str) -> int:
@@ -334,7 +337,7 @@ def _with_feeders(A, b, H, a, rows, N, ratio, resistance):
         if not (ratio[k] or resistance[k]):
             continue
         g = 1.0 / (1.0 + N[k] * ratio[k])
-        uc = i2 + (_UC - _I2)
+        uc = i2 + (UC - I2)
         A[i2] *= g                              # (L2' + N Lf) di2/dt = uc - N Rf i2 - u_bus
         A[i2, i2] += g * N[k] * resistance[k] * b[i2]      # b[i2] = -L1/L2'
         b[i2] *= g
@@ -401,19 +404,27 @@ class CountFamily:
         return self.omega_ref * scipy.linalg.eigvals(self.matrix(count), check_finite=False)
 
 
-def _check_inverter(inv, name="inverter") -> Inverter:
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"{name} must be an Inverter, got {type(inv).__name__}")
-    return inv
+def class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
+    """Per-unit model of one inverter with the bus voltage as an input (module docstring).
 
+    Parameters
+    ----------
+    inv : Inverter
+    m : int
+        Pade order of the delay (``m`` delay states when ``Td > 0``, none at ``Td = 0``).
+    omega_ref : float
+        Time scale [rad/s].
+    V_b : float
+        Voltage base [V].
 
-def _resonance(inv: Inverter) -> float:
-    L2p = inv.L2 + inv.LT
-    return sqrt((inv.L1 + L2p) / (inv.L1 * L2p * inv.Cf))
-
-
-def _class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
-    """Per-unit model of one inverter with the bus voltage as an input."""
+    Returns
+    -------
+    dict
+        ``A`` (n, n), ``b_bus`` and ``b_ref`` (n,): the bus-voltage and current-reference
+        columns; ``names``: the state names (:data:`CLASS_STATES`, then ``z1`` ...);
+        ``scale``: the SI value of one per-unit of each state; ``I_b``: the current base
+        [A]; ``L2p``: ``L2 + LT`` [H].
+    """
     L2p = inv.L2 + inv.LT
     I_b = V_b / (omega_ref * inv.L1)
     g = inv.kpwm / (omega_ref * inv.L1)        # kpwm I_b / V_b
@@ -425,9 +436,9 @@ def _class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
     b_ref = np.zeros(n)
     # controller output before the delay, per unit voltage: w = wx.x + wr i_ref
     wx = np.zeros(n)
-    wx[_I1] = -g * inv.kd
-    wx[_I2] = g * (inv.kd - inv.kp)
-    wx[_P2] = 2.0 * g * inv.kr * wi
+    wx[I1] = -g * inv.kd
+    wx[I2] = g * (inv.kd - inv.kp)
+    wx[P2] = 2.0 * g * inv.kr * wi
     wr = g * inv.kp
     if nd:
         Ap, Bp, Cp, Dp = pade_realization(m)
@@ -441,19 +452,19 @@ def _class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
         vr = Dp * wr
     else:
         vx, vr = wx, wr
-    A[_I1] = vx                                 # L1 di1/dt = v - uc
-    A[_I1, _UC] -= 1.0
-    b_ref[_I1] = vr
+    A[I1] = vx                                 # L1 di1/dt = v - uc
+    A[I1, UC] -= 1.0
+    b_ref[I1] = vr
     kc = 1.0 / (omega_ref**2 * inv.L1 * inv.Cf)  # Cf duc/dt = i1 - i2
-    A[_UC, _I1], A[_UC, _I2] = kc, -kc
-    A[_I2, _UC] = inv.L1 / L2p                  # L2' di2/dt = uc - u_bus
-    b_bus[_I2] = -inv.L1 / L2p
-    A[_P1, _P2] = w0                            # PR controller, eq. 1, on e = i_ref - i2
-    A[_P2, _P1] = -w0
-    A[_P2, _P2] = -2.0 * wi
-    A[_P2, _I2] = -1.0
-    b_ref[_P2] = 1.0
-    names = _CLASS_STATES + tuple(f"z{j + 1}" for j in range(nd))
+    A[UC, I1], A[UC, I2] = kc, -kc
+    A[I2, UC] = inv.L1 / L2p                  # L2' di2/dt = uc - u_bus
+    b_bus[I2] = -inv.L1 / L2p
+    A[P1, P2] = w0                            # PR controller, eq. 1, on e = i_ref - i2
+    A[P2, P1] = -w0
+    A[P2, P2] = -2.0 * wi
+    A[P2, I2] = -1.0
+    b_ref[P2] = 1.0
+    names = CLASS_STATES + tuple(f"z{j + 1}" for j in range(nd))
     scale = np.array([I_b, V_b, I_b, I_b, I_b] + [V_b] * nd)
     return {"A": A, "b_bus": b_bus, "b_ref": b_ref, "names": names, "scale": scale,
             "I_b": I_b, "L2p": L2p}
@@ -481,14 +492,14 @@ def inverter_statespace(inverter: Inverter, delay: str = "pade2",
         eqs. 6-7; its eigenvalues are the zeros of
         :func:`impedance.norton_model.characteristic`.
     """
-    inv = _check_inverter(inverter)
+    inv = check_inverter(inverter)
     m = rational_delay_order(delay)
-    w = _resonance(inv) if omega_ref is None else check_positive("omega_ref", omega_ref, "rad/s")
+    w = lcl_resonance(inv) if omega_ref is None else check_positive("omega_ref", omega_ref, "rad/s")
     V_b = inv.kpwm
-    blk = _class_block(inv, m, w, V_b)
+    blk = class_block(inv, m, w, V_b)
     n = blk["A"].shape[0]
     C = np.zeros((1, n))
-    C[0, _I2] = 1.0
+    C[0, I2] = 1.0
     names = tuple(f"{x}[0]" for x in blk["names"])
     return StateSpace(A=blk["A"], B=np.column_stack([blk["b_bus"], blk["b_ref"]]), C=C,
                       D=np.zeros((1, 2)), omega_ref=w, state_names=names,
@@ -512,7 +523,7 @@ def _check_classes(population) -> tuple:
             inv, count = item
         except (TypeError, ValueError):
             raise PVHostingError(f"population[{i}] must be an (Inverter, count) pair, got {item!r}") from None
-        _check_inverter(inv, f"population[{i}][0]")
+        check_inverter(inv, f"population[{i}][0]")
         try:
             N = float(count)
         except (TypeError, ValueError):
@@ -581,10 +592,10 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
     check_rl_grid(grid)
     fd = _check_feeders(feeders, len(classes))
     m = rational_delay_order(delay)
-    w = (max(_resonance(inv) for inv, _ in classes) if omega_ref is None
+    w = (max(lcl_resonance(inv) for inv, _ in classes) if omega_ref is None
          else check_positive("omega_ref", omega_ref, "rad/s"))
     V_b = max(inv.kpwm for inv, _ in classes)
-    blocks = [_class_block(inv, m, w, V_b) for inv, _ in classes]
+    blocks = [class_block(inv, m, w, V_b) for inv, _ in classes]
     sizes = [b["A"].shape[0] for b in blocks]
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     n, h = int(offsets[-1]), len(blocks)
@@ -599,14 +610,14 @@ def population_statespace(population, grid: Grid, delay: str = "pade2",
         o = offsets[k]
         B_ref[o:o + sizes[k], k] = blk["b_ref"]
         a[k] = grid.L / blk["L2p"]
-        H[k, o + _UC] = a[k]                            # L uc_k / L2'_k
-        H[k, o + _I2] = grid.R / (w * inv.L1)           # R i2_k  (R I_b,k / V_b)
-        C_i2[k, o + _I2] = 1.0
+        H[k, o + UC] = a[k]                            # L uc_k / L2'_k
+        H[k, o + I2] = grid.R / (w * inv.L1)           # R i2_k  (R I_b,k / V_b)
+        C_i2[k, o + I2] = 1.0
     N = np.array([c for _, c in classes])
     ratio = np.array([f.L / blk["L2p"] if f is not None else 0.0 for f, blk in zip(fd, blocks)])
     resistance = np.array([f.R / (w * inv.L1) if f is not None else 0.0       # R_f I_b,k / V_b
                            for f, (inv, _) in zip(fd, classes)])
-    rows = offsets[:-1] + _I2
+    rows = offsets[:-1] + I2
     A_f, b_f, H_f, a_f = _with_feeders(A_open, b_bus, H, a, rows, N, ratio, resistance)
     den = 1.0 + N @ a_f
     c_bus = (N @ H_f) / den                             # per-unit u_bus without u_g
