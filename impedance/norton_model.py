@@ -13,7 +13,7 @@ import numpy as np
 
 from .delay import check_delay_model, delay_arrays, delay_response
 from .checks import check_array
-from .parameters import Grid, Inverter
+from .parameters import Grid, Inverter, check_inverter
 from .errors import PVHostingError
 
 __all__ = ["Norton", "pr_controller", "norton", "current_gain", "output_admittance",
@@ -213,8 +213,7 @@ def rhp_poles_alone(inv: Inverter, delay: str = "exact", max_points: int = 2_000
         round-off of the imaginary axis, or a count that is not near a whole
         number).
     """
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     check_delay_model(delay)
 
     def Q(w):

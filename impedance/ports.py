@@ -42,7 +42,7 @@ import numpy as np
 from .delay import check_delay_model
 from .norton_model import grid_impedance, norton
 from .checks import check_positive
-from .parameters import Grid, Inverter, check_rl_grid, lcl_resonance
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
 from .errors import PVHostingError
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
@@ -244,8 +244,7 @@ class InverterPort:
     kind = "admittance"
 
     def __post_init__(self):
-        if not isinstance(self.inverter, Inverter):
-            raise PVHostingError(f"inverter must be an Inverter, got {type(self.inverter).__name__}")
+        check_inverter(self.inverter)
         check_delay_model(self.delay)
 
     def response(self, s) -> np.ndarray:

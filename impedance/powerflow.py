@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import COUNT_MAX, check_range
-from .parameters import Grid, Inverter, check_rl_grid
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
@@ -133,8 +133,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
     classes = []
     for i, item in enumerate(population):
         inv, n = item
-        if not isinstance(inv, Inverter):
-            raise PVHostingError(f"population[{i}][0] must be an Inverter, got {type(inv).__name__}")
+        check_inverter(inv, f"population[{i}][0]")
         classes.append((inv, check_range(f"population[{i}] count", n, "1", COUNT_MAX)))
     if not classes:
         raise PVHostingError("population must hold at least one (Inverter, count) class")

@@ -71,7 +71,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .checks import check_positive
-from .parameters import Grid, Inverter, check_rl_grid, load_plant
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, load_plant
 from .errors import PVHostingError
 
 __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledModel",
@@ -236,8 +236,7 @@ def pr_discrete(inv: Inverter, Ts: float, method: str = "tustin_prewarp") -> Dis
     """
     check_discretization(method)
     Ts = check_positive("Ts", Ts, "s")
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     return _pr_discrete(inv.kp, inv.kr, inv.omega_i, inv.omega_0, Ts, method)
 
 
@@ -655,8 +654,7 @@ def alone_model(inv: Inverter, Ts: float | None = None,
     These are also the differential modes inside a class of ``N > 1``
     identical inverters on any grid.
     """
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     return sampled_model(((inv, 0.0),), Grid(L=0.0), Ts, discretization)
 
 

@@ -11,7 +11,7 @@ from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
 from .norton_model import NORTON_FIELDS, Norton, grid_impedance, norton_arrays
 from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
-from .parameters import INVERTER_FIELDS, Grid, Inverter, check_rl_grid
+from .parameters import INVERTER_FIELDS, Grid, Inverter, check_inverter, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
@@ -117,8 +117,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     if not isinstance(inverters, Mapping) or len(inverters) == 0:
         raise PVHostingError("inverters must be a non-empty mapping of labels to Inverter")
     for label, inv in inverters.items():
-        if not isinstance(inv, Inverter):
-            raise PVHostingError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
+        check_inverter(inv, f"inverters[{label!r}]")
     check_rl_grid(grid)
     labels = [str(k) for k in inverters]
     if len(set(labels)) != len(labels):

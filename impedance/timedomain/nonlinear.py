@@ -53,7 +53,7 @@ import scipy.linalg
 
 from ..powerflow import ClassPoint, OperatingPoint
 from ..checks import COUNT_MAX, check_range
-from ..parameters import Grid, Inverter
+from ..parameters import Grid, Inverter, check_inverter
 from ..errors import PVHostingError
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]
@@ -188,8 +188,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     decimate : int, default 1
         Keep every ``decimate``-th point.
     """
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     if inv.Td <= 0:
         raise PVHostingError(f"Td must be positive for the delay buffer [s], got {inv.Td!r}")
     duration = check_range("duration", duration, "s", 10.0, low_open=True)
