@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 from .dataset import validate_dataset
 from .errors import PVHostingError
 
-__all__ = ["write_archive", "open_archive"]
+__all__ = ["write_archive", "open_archive", "create_temporary", "rename_no_clobber"]
 
 COMPLEX_ENCODING = ("complex variable X stored as float64 variables X_real and X_imag "
                     "(attributes complex_variable='X', complex_part='real'/'imag'); X = X_real + 1j*X_imag")
@@ -111,7 +111,7 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
         raise PVHostingError(f"path {str(path)!r}: directory {str(path.parent)!r} does not exist")
     encoded = _split_complex(ds)
     try:
-        tmp = _create_temporary(path)
+        tmp = create_temporary(path)
     except OSError as exc:
         raise PVHostingError(f"path {str(user)!r} cannot be written ({exc.strerror})") from None
     try:
@@ -119,7 +119,7 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
         if overwrite:
             os.replace(tmp, path)
         else:
-            _rename_no_clobber(tmp, path)
+            rename_no_clobber(tmp, path)
     except OSError as exc:                     # never name the temporary file
         reason = (exc.strerror or str(exc) or type(exc).__name__).replace(str(tmp), str(user))
         raise PVHostingError(f"path {str(user)!r}: writing failed ({reason})") from None
@@ -128,7 +128,7 @@ def write_archive(ds: xr.Dataset, path, overwrite: bool = False) -> Path:
     return user
 
 
-def _create_temporary(path: Path) -> Path:
+def create_temporary(path: Path) -> Path:
     """Create an empty, new file beside ``path`` with the permissions a plain
     ``open`` would give (0o666 less the umask; ``tempfile.mkstemp`` gives 0o600,
     which the archive would keep after the rename)."""
@@ -141,7 +141,7 @@ def _create_temporary(path: Path) -> Path:
         return tmp
 
 
-def _rename_no_clobber(tmp: Path, path: Path) -> None:
+def rename_no_clobber(tmp: Path, path: Path) -> None:
     """Move ``tmp`` to ``path`` unless ``path`` has appeared meanwhile."""
     try:
         os.link(tmp, path)                     # atomic, fails if path exists

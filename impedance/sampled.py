@@ -78,7 +78,7 @@ __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledMod
            "check_discretization", "sampling_period", "delay_split", "pr_discrete",
            "held_input_map", "expm_batch", "closed_loop_matrix", "ContinuousPlant",
            "plant_matrices", "sampled_model", "alone_model", "transition_family",
-           "sampled_admittance", "check_classes", "rated_voltage"]
+           "transition_map", "sampled_admittance", "check_classes", "rated_voltage"]
 
 #: PR discretizations by name (the method parameter of the functions below).
 #:
@@ -605,10 +605,35 @@ def plant_matrices(population, grid: Grid) -> ContinuousPlant:
                            bus=bus, bus_g=1.0 / D, labels=tuple(p.labels))
 
 
-def _build(classes, grid, Ts, method, counts, exo=None):
-    p = _parts(classes, grid, Ts, method, exo)
-    Phi, bus, labels = _assemble(p, counts, Ts)
-    return p, Phi, bus, labels
+def transition_map(classes, grid: Grid, Ts: float, discretization: str, counts,
+                   exo: tuple | None = None) -> tuple[np.ndarray, np.ndarray, list]:
+    """The one-period transition matrix of classes already checked (:func:`check_classes`).
+
+    Parameters
+    ----------
+    classes : tuple of (Inverter, float)
+    grid : Grid
+    Ts : float
+        Sampling period [s].
+    discretization : str
+        PR discretization, see :data:`DISCRETIZATIONS`.
+    counts : array_like, shape (..., K)
+        Counts of the ``K`` classes; leading axes are a batch.
+    exo : (omega_g, Ug, Iref per class), optional
+        Adds the exogenous states ``(cos omega_g t, sin omega_g t)`` with the grid
+        voltage ``u_g = Ug cos`` [V] and the current references ``i_ref = Iref cos``
+        [A] (the periodic steady state a simulation starts from); default none, the
+        small-signal loop.
+
+    Returns
+    -------
+    Phi : ndarray, shape (..., nz, nz)
+    bus : ndarray, shape (..., nz)
+        The bus voltage as a row over the states.
+    labels : list of str
+        The state names.
+    """
+    return _assemble(_parts(classes, grid, Ts, discretization, exo), counts, Ts)
 
 
 def sampled_model(population, grid: Grid, Ts: float | None = None,
@@ -641,7 +666,8 @@ def sampled_model(population, grid: Grid, Ts: float | None = None,
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     counts = np.array([c for _, c in classes])
-    p, Phi, bus, labels = _build(classes, grid, Ts, discretization, counts)
+    p = _parts(classes, grid, Ts, discretization, None)
+    Phi, bus, labels = _assemble(p, counts, Ts)
     return SampledModel(Phi=Phi, labels=tuple(labels), bus=bus, i2=p.i2, n_plant=3 * len(classes),
                         Ts=Ts, splits=tuple(delay_split(inv.Td, Ts) for inv, _ in classes),
                         classes=classes, grid=grid, discretization=discretization)
@@ -691,7 +717,7 @@ def transition_family(population, grid: Grid, index: int, counts, Ts: float | No
     check_discretization(discretization)
     C = np.tile(np.array([c for _, c in classes]), (n.size, 1))
     C[:, index] = n
-    _, Phi, _, _ = _build(classes, grid, Ts, discretization, C)
+    Phi, _, _ = transition_map(classes, grid, Ts, discretization, C)
     return Phi
 
 

@@ -63,7 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .archive import _create_temporary, _rename_no_clobber, open_archive, write_archive
+from .archive import create_temporary, open_archive, rename_no_clobber, write_archive
 from .dataset import make_dataset
 from .checks import check_real
 from .ports import FRAMES, KINDS
@@ -210,13 +210,13 @@ def write_scan(scan: Scan, path, overwrite: bool = False) -> Path:
     flat = scan.values.reshape(scan.frequency.size, -1)
     for f, row in zip(scan.frequency, flat):
         writer.writerow([repr(float(f))] + [repr(float(x)) for v in row for x in (v.real, v.imag)])
-    tmp = _create_temporary(path)
+    tmp = create_temporary(path)
     try:
         tmp.write_text(buf.getvalue())
         if overwrite:
             os.replace(tmp, path)
         else:
-            _rename_no_clobber(tmp, path)
+            rename_no_clobber(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
     return path

@@ -29,8 +29,8 @@ from .circuit import propagate
 from ..dataset import make_dataset
 from ..checks import check_positive
 from ..parameters import Grid, check_rl_grid
-from ..sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
-                      sampling_period)
+from ..sampled import (check_classes, check_discretization, delay_split, rated_voltage,
+                      sampling_period, transition_map)
 from ..errors import PVHostingError
 
 __all__ = ["simulate", "growth_rate", "rated_current", "MAX_STEPS"]
@@ -262,8 +262,8 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
             iref_x.append(iref[k])
     omega_g = 2 * math.pi * f_grid
     counts = np.array([n for _, n in expanded])
-    p, Phi, bus, _ = _build(tuple(expanded), grid, Ts, discretization, counts,
-                            exo=(omega_g, Ug, np.array(iref_x)))
+    Phi, bus, _ = transition_map(tuple(expanded), grid, Ts, discretization, counts,
+                                 exo=(omega_g, Ug, np.array(iref_x)))
     nz = Phi.shape[0]
     nxp = 3 * len(expanded)
     w_idx = np.array([nxp, nxp + 1])
