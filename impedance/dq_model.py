@@ -125,7 +125,7 @@ from .delay import check_delay_model, delay_arrays
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
-from .ports import Asymptote, dq_from_parts
+from .ports import Asymptote, InverterPort, dq_from_parts
 from .statespace import I1, I2, class_block, pade_realization, rational_delay_order
 from .errors import PVHostingError
 
@@ -334,7 +334,6 @@ class PLLPort:
 
     def features(self) -> tuple:
         """PR and LCL resonances moved to ``|f -+ f1|``, and the PLL's ``fn``."""
-        from .ports import InverterPort
         out = []
         for fc, hw in InverterPort(self.inverter, self.delay).features():
             out += [(abs(fc - self.f1), hw), (fc + self.f1, hw)]

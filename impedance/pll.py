@@ -33,6 +33,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .checks import CAPACITANCE_MAX, VDC_MAX, check_range
 from .errors import PVHostingError
 
@@ -91,7 +93,6 @@ class PLL:
 
     def response(self, s):
         """``G_pll(s) = dtheta U1 / v_q`` [-] at complex ``s`` [rad/s]."""
-        import numpy as np
         s = np.asarray(s, dtype=complex)
         wn, z = self.omega_n, self.damping
         return (2 * z * wn * s + wn**2) / (s * s + 2 * z * wn * s + wn**2)
@@ -184,7 +185,6 @@ class FeedForward:
 
     def response(self, s):
         """``gain H_ff(s)`` [-] at complex ``s`` [rad/s] (without the delay)."""
-        import numpy as np
         s = np.asarray(s, dtype=complex)
         if self.cutoff is None:
             return np.full(s.shape, complex(self.gain))

@@ -43,6 +43,7 @@ from .delay import check_delay_model
 from .norton_model import grid_impedance, norton
 from .checks import check_positive
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
+from .statespace import inverter_statespace
 from .errors import PVHostingError
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
@@ -273,7 +274,6 @@ class InverterPort:
         """:func:`impedance.statespace.inverter_statespace` for a Pade delay, else ``None``."""
         if self.delay == "exact":
             return None
-        from .statespace import inverter_statespace
         return inverter_statespace(self.inverter, self.delay)
 
 
