@@ -2,7 +2,7 @@
 
 Prints, with wall and CPU time (the machine is shared; CPU time is the fairer
 figure): the 46 boundaries of Tables II-IV batched, against the old per-problem
-search (tests/criteria/per_problem_reference.py) and against ``critical_counts``
+search (tests/references/per_problem.py) and against ``critical_counts``
 (now a batch of one) in the same run (target <= 10 ms); a 100 x 100 Td x Ssc map
 (target <= 2 s on one core), 200 x 200 measured and 1000 x 1000 extrapolated;
 ``stability_map`` populations per second for 3 classes (target >= 50,000); and,
@@ -24,7 +24,7 @@ from criteria.batch import solve_boundaries  # noqa: E402
 from criteria.hosting import hosting_map  # noqa: E402
 from impedance import Grid, Inverter, sweep  # noqa: E402
 from studies.problems import paper_problems  # noqa: E402
-from tests.criteria.per_problem_reference import reference_critical_counts  # noqa: E402
+from tests.references.per_problem import reference_critical_counts  # noqa: E402
 
 
 def main(argv):

@@ -139,7 +139,7 @@ def test_bad_input(inv):
         solve_boundaries([((), inv, grid)], delay="pade9")
 
 
-# --- the batched solver against the old per-problem search (tests/criteria/per_problem_reference.py)
+# --- the batched solver against the old per-problem search (tests/references/per_problem.py)
 
 def _equal_to_reference(batch, i, ref):
     b = batch.boundaries(i)
@@ -152,7 +152,7 @@ def _equal_to_reference(batch, i, ref):
 
 
 def test_batch_equals_old_per_problem_search_on_the_paper_tables(inv):
-    from tests.criteria.per_problem_reference import reference_critical_counts
+    from tests.references.per_problem import reference_critical_counts
     grid = Grid(L=38e-6, R=0)
     probs = paper_problems(inv)
     batch = solve_boundaries([(p.base, p.added, grid) for p in probs])
@@ -162,7 +162,7 @@ def test_batch_equals_old_per_problem_search_on_the_paper_tables(inv):
 
 
 def test_batch_equals_old_per_problem_search_on_random_and_odd_plants(inv):
-    from tests.criteria.per_problem_reference import reference_critical_counts
+    from tests.references.per_problem import reference_critical_counts
     rng = np.random.default_rng(7)
     bad = inv.with_delay(90e-6)                       # past the eq. 11 limit: unstable alone
     probs = []

@@ -1,6 +1,6 @@
 """Series-compensated grid: band-limited verdicts on scans (siso, dq) and the
 Network model path against closed-loop poles computed independently
-(tests/criteria/compensated_reference.py: state matrix from the circuit,
+(tests/references/compensated.py: state matrix from the circuit,
 Pade-2 delay, N identical inverters by their common mode).
 
 The line is L = 38 uH with R = 0 (R = 1 mOhm already damps every count up to
@@ -15,7 +15,7 @@ import pytest
 from criteria import critical_counts, is_stable
 from impedance import Inverter, Network, Scan
 
-import compensated_reference as ref
+from tests.references import compensated as ref
 
 L_LINE = 38e-6
 DELAYS = (67.5e-6, 75e-6)

@@ -1,6 +1,6 @@
 """Class feeders (one series R-L per class, shared by its inverters) against an
 independent circuit model with every inverter, feeder and the grid as elements
-(tests/criteria/feeder_reference.py, Pade-2 delay)."""
+(tests/references/feeder.py, Pade-2 delay)."""
 
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ import xarray as xr
 from criteria import critical_counts, generalized_nyquist, is_stable, stability_map, stable_counts
 from impedance import Grid, Inverter, sweep
 
-import feeder_reference as ref
+from tests.references import feeder as ref
 
 GRID = Grid(L=38e-6)
 

@@ -1,6 +1,6 @@
 """Headline numbers and stable ranges pinned against references that share no
 code with ``criteria``: the paper's tables (data/paper_tables.csv) and the
-independent circuit solve of ``tests/impedance/lcl_reference.py`` (element
+independent circuit solve of ``tests/references/lcl.py`` (element
 equations solved numerically; Pade state-space model from scipy).
 
 On the calibrated grid (``Grid(L=38e-6, R=0)``, the fit of Table II) the
@@ -11,9 +11,6 @@ Here ``Y`` comes from the reference circuit and the zeros of ``Im q`` are
 found by a plain scan plus Brent's method written below.
 """
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.optimize import brentq, fsolve
@@ -22,11 +19,7 @@ from criteria import critical_counts, stable_counts
 from criteria.sampled import sampled_verdict
 from impedance import Grid, Inverter
 from studies.problems import paper_problems
-
-_REF_DIR = str(Path(__file__).resolve().parents[1] / "impedance")
-if _REF_DIR not in sys.path:
-    sys.path.insert(0, _REF_DIR)
-import lcl_reference as ref  # noqa: E402
+from tests.references import lcl as ref
 
 US = 1e-6
 L_CAL = 38e-6

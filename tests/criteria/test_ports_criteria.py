@@ -49,18 +49,11 @@ def test_bad_class_and_grid(inv):
 
 
 # -- validation (issue 9) ------------------------------------------------------
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
-
 from criteria import critical_counts  # noqa: E402
 from impedance import Scan  # noqa: E402
 from impedance.ports import DQPort  # noqa: E402
 from studies.problems import paper_problems  # noqa: E402
-
-_REF_DIR = str(Path(__file__).resolve().parents[1] / "impedance")
-if _REF_DIR not in sys.path:
-    sys.path.insert(0, _REF_DIR)
-import lcl_reference as ref  # noqa: E402
+from tests.references import lcl as ref  # noqa: E402
 
 CAL = Grid(L=38e-6, R=0.0)
 # dense around the upper boundaries' crossing (60-70 Hz), log-spaced elsewhere
@@ -103,7 +96,7 @@ def test_scanned_classes_give_the_model_verdicts_near_each_boundary(problem, fra
 
 def _reference_stable(inv, N, L, k, f1=50.0):
     """Closed-loop poles of N inverters on a series-compensated line L, C (Pade-2 delay),
-    from the independent circuit model of tests/impedance/lcl_reference.py: the common
+    from the independent circuit model of tests/references/lcl.py: the common
     mode sees (L2 + LT + N L) di2/dt = uc - vc, C dvc/dt = N i2 (the differential modes
     are the inverter alone, stable here)."""
     TAU = ref.TAU

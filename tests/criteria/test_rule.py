@@ -4,12 +4,9 @@ and its effect on populations with a class that is unstable alone.
 A class unstable on a stiff bus has differential modes (between identical
 inverters) that see the stiff bus, so two or more of them are unstable
 whatever the grid; one of them behind a soft grid may well be stable. The
-reference for that is the circuit model of tests/impedance/lcl_reference.py:
+reference for that is the circuit model of tests/references/lcl.py:
 N identical inverters on an R = 0 grid have the common mode of one inverter
 behind LT + N L_g and differential modes of the inverter alone."""
-
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,11 +14,7 @@ import pytest
 from criteria import is_stable
 from criteria.nyquist import stability_rule
 from impedance import Grid, Inverter
-
-_REF_DIR = str(Path(__file__).resolve().parents[1] / "impedance")
-if _REF_DIR not in sys.path:
-    sys.path.insert(0, _REF_DIR)
-import lcl_reference as ref  # noqa: E402
+from tests.references import lcl as ref
 
 GRID = Grid(L=38e-6, R=0.0)
 BAD = Inverter.paper().with_delay(90e-6)      # past eq. 11's limit (85.9 us)

@@ -1,13 +1,13 @@
 """A class unstable alone (Td = 90 us, past eq. 11's 85.9 us) is reported as such by
 every method, never as a boundary at 1 with a nan frequency nor as "stable for N >= 1".
-Expected values come from the independent circuit model (feeder_reference.py)."""
+Expected values come from the independent circuit model (tests/references/feeder.py)."""
 
 import math
 
 import numpy as np
 import pytest
 
-import feeder_reference as ref
+from tests.references import feeder as ref
 from criteria import critical_counts, is_stable, stable_counts
 from criteria.boundaries import AloneInstability
 from impedance import Grid, Inverter

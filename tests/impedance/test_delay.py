@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from impedance.delay import DELAY_MODELS, check_delay_model, delay_response, pade_coefficients, pade_order
-from lcl_reference import pade_reference
+from tests.references.lcl import pade_reference
 
 TS = 1 / 20e3          # sampling period of the paper [s]
 TD = 1.5 * TS          # eq. 4 [s]

@@ -8,7 +8,7 @@ from impedance import Grid, Inverter, norton
 from impedance.delay import DELAY_MODELS
 from impedance.norton_model import (characteristic, current_gain, grid_impedance, norton_admittance, norton_gain,
                                 output_admittance, pr_controller)
-from lcl_reference import circuit_current, closed_loop_poles
+from tests.references.lcl import circuit_current, closed_loop_poles
 
 RTOL = 1e-9
 N_SETS = 24
@@ -152,7 +152,7 @@ def test_characteristic_vanishes_at_state_space_poles(rng, delay):
 def test_characteristic_has_no_other_zeros(rng, delay):
     """``characteristic`` times the Pade denominator is the monic polynomial
     whose roots are the state-space poles: the two agree at arbitrary s."""
-    from lcl_reference import pade_reference
+    from tests.references.lcl import pade_reference
     m = int(delay[4:])
     for _ in range(6):
         inv = random_inverter(rng).replace(Td=rng.uniform(10e-6, 150e-6))
@@ -188,7 +188,7 @@ def test_non_finite_s_is_refused(paper, bad):
 @pytest.mark.parametrize("delay", ["pade2", "pade4", "pade6"])
 def test_rhp_poles_alone_counts_the_state_space_poles(rng, delay):
     """issue 14: the count a scan carries is the number of unstable eigenvalues of
-    the independent closed-loop state matrix (lcl_reference), not a guess."""
+    the independent closed-loop state matrix (tests.references.lcl), not a guess."""
     from impedance.norton_model import rhp_poles_alone
     counted = []
     for _ in range(30):

@@ -9,7 +9,7 @@ import pytest
 
 from impedance import Grid, Inverter, load_plant
 from impedance.parameters import transformer_inductance
-from lcl_reference import closed_loop_poles
+from tests.references.lcl import closed_loop_poles
 
 PAPER_TOML = Path(__file__).resolve().parents[2] / "data" / "paper.toml"
 US = 1e-6
@@ -30,7 +30,7 @@ def plant():
 
 def stable(inv: Inverter) -> bool:
     """Inverter alone on a stiff bus: all poles of the state-space model with a
-    6th-order Pade delay (built in the tests, see lcl_reference) in the LHP."""
+    6th-order Pade delay (built in the tests, see tests.references.lcl) in the LHP."""
     return bool(np.max(closed_loop_poles(inv, "pade6").real) < 0)
 
 

@@ -15,7 +15,7 @@ from impedance.powerflow import operating_point
 from impedance.pll import FeedForward
 from impedance.timedomain.nonlinear import dq_frequency_scan, steady_reference
 
-from lcl_reference import circuit_current, delay_reference
+from tests.references.lcl import circuit_current, delay_reference
 
 GRID = im.Grid(L=10e-6)
 
@@ -27,7 +27,7 @@ def inv():
 
 
 def _circuit_admittance(inv, s, delay, gain, cutoff):
-    """Independent: the element equations of Fig. 2 (as in lcl_reference.circuit_current)
+    """Independent: the element equations of Fig. 2 (as in tests.references.lcl.circuit_current)
     with the extra bridge voltage ``gain D(s) H_ff(s) u`` (``u`` the bus voltage behind
     LT), solved with numpy at each s; ``Y = -i2 / u`` with ``i_ref = 0``."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
@@ -90,7 +90,7 @@ def test_siso_admittance_matches_circuit_solve(inv, delay, gain, cutoff):
     ref = _circuit_admittance(model, s, delay, gain, cutoff)
     assert np.abs(feedforward_admittance(model, s, delay) - ref).max() \
         <= 1e-9 * np.abs(ref).max()
-    # the test's own solve without the term is lcl_reference's circuit
+    # the test's own solve without the term is tests.references.lcl's circuit
     base = -circuit_current(model, s, delay, 0.0, 1.0, terminal=False)
     assert np.abs(_circuit_admittance(model, s, delay, 0.0, None) - base).max() \
         <= 1e-12 * np.abs(base).max()

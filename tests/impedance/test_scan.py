@@ -318,8 +318,8 @@ def test_dq_passivity_uses_the_smallest_eigenvalue():
 
 def test_the_paper_inverter_is_not_passive_where_the_circuit_says(inv):
     """Bands where Re Y_pv < 0, checked against the independent circuit solution
-    (lcl_reference: Y_pv = -i2 / u with i2 the current out of the inverter)."""
-    from lcl_reference import circuit_current
+    (tests.references.lcl: Y_pv = -i2 / u with i2 the current out of the inverter)."""
+    from tests.references.lcl import circuit_current
     f = np.geomspace(1, 2e4, 3000)
     bands = Scan.from_model(inv, f).non_passive_bands()
     assert len(bands) >= 1
@@ -343,7 +343,7 @@ def test_admittance_convention_is_current_into_the_element(inv):
     """Y = i / v with i the current from the bus into the element: the scan of an
     inverter is minus the current the independent circuit delivers per volt at the bus,
     and dq rows are responses, columns excitations (Z_dq of R-L: dv_d/di_q = -w1 L)."""
-    from lcl_reference import circuit_current
+    from tests.references.lcl import circuit_current
     f = np.geomspace(1, 2e4, 30)
     delivered = circuit_current(inv, 1j * TWO_PI * f, "exact", 0.0, 1.0, False)
     np.testing.assert_allclose(Scan.from_model(inv, f).values, -delivered, rtol=1e-9)

@@ -1,6 +1,6 @@
 """Independent reference for a series-compensated grid (not collected).
 
-Like :mod:`feeder_reference`, and sharing no algebra with ``impedance`` or
+Like :mod:`tests.references.feeder`, and sharing no algebra with ``impedance`` or
 ``criteria``, the plant is written from the circuit (Fig. 2) and its
 closed-loop poles are the eigenvalues of the state matrix. Per inverter
 (``i_ref = 0``): ``L1 i1' = v - uc``, ``Cf uc' = i1 - i2``,
