@@ -12,10 +12,10 @@ a chosen set of fast tests is run there, and the mutation is
 
 Usage::
 
-    python benchmarks/mutations.py --list
-    python benchmarks/mutations.py                   # all, default fast tests
-    python benchmarks/mutations.py --only rule_count_gt2 --jobs 2
-    python benchmarks/mutations.py --tests "tests/criteria/test_pins.py tests/criteria/test_rule.py"
+    python tools/mutations.py --list
+    python tools/mutations.py                   # all, default fast tests
+    python tools/mutations.py --only rule_count_gt2 --jobs 2
+    python tools/mutations.py --tests "tests/criteria/test_pins.py tests/criteria/test_rule.py"
 
 The default tests are the fast files in :data:`FAST_TESTS` (about 30 s per
 mutation on a 2-core machine); ``--tests all`` runs the whole suite.
