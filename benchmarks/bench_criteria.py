@@ -12,27 +12,11 @@ seconds and machine units (``harness.py``).
 
 from __future__ import annotations
 
-import os
+import argparse
+import math
+import sys
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", "1")
-
-import argparse  # noqa: E402
-import math  # noqa: E402
-import sys  # noqa: E402
-
-from harness import Bench  # noqa: E402  (puts the repository root on sys.path)
-from criteria import critical_counts  # noqa: E402
-from impedance import Grid, Inverter  # noqa: E402
-from studies.problems import paper_problems  # noqa: E402
-
-GRID = Grid(L=38e-6, R=0.0)
-
-
-def run_ours(problems, method="nyquist", delay="exact"):
-    return [critical_counts(p.base, p.added, GRID, method=method, delay=delay, n_max=1000)
-            for p in problems]
+from harness import Bench, one_core  # puts the repository root on sys.path
 
 
 def main(argv=None) -> int:
@@ -40,12 +24,21 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the python-control baseline")
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    bench = Bench("pvhosting criteria benchmark")
+    pinning = one_core()                                 # before numpy is imported
+    from criteria import critical_counts
+    from criteria.nyquist import alone_verdict
+    from impedance import Grid, Inverter
+    from studies.problems import paper_problems
+
+    grid = Grid(L=38e-6, R=0.0)
+
+    def run_ours(problems, method="nyquist", delay="exact"):
+        return [critical_counts(p.base, p.added, grid, method=method, delay=delay, n_max=1000)
+                for p in problems]
+
+    bench = Bench(f"pvhosting criteria benchmark (one thread, {pinning})")
     problems = paper_problems(Inverter.paper(), include_zero_delay=False)
     run_ours(problems)                                   # warm-up
-    from criteria.nyquist import alone_verdict
 
     def cold():
         alone_verdict.cache_clear()                      # no help from an earlier repeat

@@ -16,26 +16,10 @@ from harness import Bench  # puts the repository root on sys.path
 from criteria.sampled import sampled_critical_counts, sampled_delay_limit  # noqa: E402
 from impedance import Grid, Inverter  # noqa: E402
 from impedance.timedomain.sampled import simulate  # noqa: E402
+from studies.problems import paper_problems  # noqa: E402
 
 US = 1e-6
 GRID = Grid(L=38e-6, R=0.0)
-
-
-def problems():
-    """(table, base as [(Td [us], count)], added Td [us]) of Tables II-IV."""
-    out = [("II", [], td) for td in (67.5, 75, 82.5)]
-    cases = [
-        ("III Case I", [[(67.5, 8)], [(67.5, 32)]], (75, 82.5)),
-        ("III Case II", [[(82.5, 2)], [(82.5, 8)]], (67.5, 75)),
-        ("IV Case III", [[(67.5, 2), (75, 6)], [(67.5, 6), (75, 2)]], (79.5, 82.5)),
-        ("IV Case IV", [[(67.5, 2), (82.5, 6)], [(67.5, 6), (82.5, 2)]], (75, 79.5)),
-        ("IV Case V", [[(75, 2), (82.5, 6)], [(75, 6), (82.5, 2)]], (67.5, 72)),
-    ]
-    for name, bases, added in cases:
-        for base in bases:
-            for td in added:
-                out.append((name, base, td))
-    return out
 
 
 def main() -> None:
@@ -51,21 +35,17 @@ def main() -> None:
     print(f"  {ds.attrs['status']}; growth rate estimate {ds.attrs['growth_rate_estimate']:.3f} "
           f"1/s, predicted {ds.attrs['growth_rate_predicted']:.3f} 1/s")
 
+    problems = paper_problems(inv, include_zero_delay=False)
+
     def all_problems():
-        rows = []
-        for table, base, td in problems():
-            b = [(inv.with_delay(t * US), n) for t, n in base]
-            found = sampled_critical_counts(b, inv.with_delay(td * US), GRID)
-            rows.append((table, base, td, found))
-        return rows
+        return [(p, sampled_critical_counts(p.base, p.added, GRID)) for p in problems]
     t = bench.time(all_problems, 1)
     rows = t.result
     print(bench.line(f"sampled critical counts, {len(rows)} problems of Tables II-IV", t,
                      target=5.0))
-    for table, base, td, found in rows:
-        b = ", ".join(f"{t} us x {n}" for t, n in base) or "empty"
+    for p, found in rows:
         counts = "; ".join(f"{c:.4f} @ {f:.1f} Hz" for c, f in found) or "none"
-        print(f"  Table {table:12s} base [{b:26s}] added {td:5.1f} us: {counts}")
+        print(f"  {p.label:48s}: {counts}")
 
     t = bench.time(lambda: sampled_delay_limit(inv), 1)
     Td, f = t.result

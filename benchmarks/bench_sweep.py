@@ -17,32 +17,16 @@ the numerical libraries to 1 before it imports numpy.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 from pathlib import Path
 
-from harness import Bench
+from harness import THREAD_VARS, Bench, one_core
 
 TARGET = 0.1              # [s]
 N_INVERTERS = 8
 N_POINTS = 100_000
 DELAYS_US = (60.0, 85.0)  # first and last delay class [us]
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
-
-
-def _one_core() -> str:
-    """Limit this process to one thread (and one CPU where the OS allows it)."""
-    for var in THREAD_VARS:
-        os.environ[var] = "1"
-    if "numpy" in sys.modules:
-        print("warning: numpy was imported before the thread limits were set", file=sys.stderr)
-    if hasattr(os, "sched_setaffinity"):
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
-    return "not pinned (no sched_setaffinity)"
 
 
 def main(argv=None) -> int:
@@ -53,7 +37,7 @@ def main(argv=None) -> int:
     if args.repeats < 1:
         parser.error("--repeats must be at least 1")
 
-    pinning = _one_core()
+    pinning = one_core()
     bench = Bench("pvhosting sweep benchmark")
     import numpy as np
 

@@ -13,8 +13,9 @@ in seconds only, with a note.
     print(bench.line("sweep", t, target=0.1))
     print(f"... {bench.fmt(seconds)} ...")  # "12.3 ms (0.0112 u)"
 
-Importing this module imports no numpy (a benchmark may set thread limits first) and puts
-the repository root on ``sys.path``, so that a benchmark runs from a source tree.
+Importing this module imports no numpy, so that a benchmark may first limit itself to one
+core (:func:`one_core`), and puts the repository root on ``sys.path``, so that a benchmark
+runs from a source tree.
 """
 
 from __future__ import annotations
@@ -27,11 +28,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["ROOT", "Bench", "Timing", "machine_unit_script", "machine_unit"]
+__all__ = ["ROOT", "Bench", "Timing", "machine_unit_script", "machine_unit", "one_core",
+           "THREAD_VARS"]
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_VAR = "PVHOSTING_MACHINE_UNIT"
 SCRIPT = Path("shared", "tools", "machine_unit.py")
+#: The thread-count variables of the numerical libraries that :func:`one_core` sets to 1.
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -69,6 +74,21 @@ def machine_unit() -> tuple[float | None, str]:
         return float(run.stdout.split()[-1]), f"{script.name}, measured in this run"
     except (IndexError, ValueError):
         return None, f"no machine unit: {script} printed no number ({run.stderr.strip()[-200:]})"
+
+
+def one_core() -> str:
+    """Limit this process to one thread of the numerical libraries (:data:`THREAD_VARS`)
+    and to one CPU where the OS allows it; call it before numpy is imported (a warning
+    says when it was not). Returns what was done, for the benchmark's report."""
+    for var in THREAD_VARS:
+        os.environ[var] = "1"
+    if "numpy" in sys.modules:
+        print("warning: numpy was imported before the thread limits were set", file=sys.stderr)
+    if hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        return f"pinned to CPU {cpu}"
+    return "not pinned (no sched_setaffinity)"
 
 
 def _fmt_seconds(s: float) -> str:
