@@ -2,9 +2,20 @@
 frequency sweeps into xarray Datasets, scans, networks and netCDF archives.
 
 The names a user reaches for first are here; everything else lives in its
-submodule (``impedance.norton_model``, ``impedance.sweeps``, ``impedance.delay``,
-``impedance.statespace``, ``impedance.sampled``, ``impedance.dq_model``,
-``impedance.ports``, ...).
+submodule. From the bottom of the stack up (a module imports only what lies
+below it):
+
+* parameters: ``impedance.errors``, ``impedance.checks`` (accepted ranges and
+  number checks), ``impedance.pll`` (PLL, dc link, feed-forward),
+  ``impedance.parameters`` (``Inverter``, ``Grid``, plant files);
+* models: ``impedance.delay``, ``impedance.norton_model`` (eqs. 1, 6-9),
+  ``impedance.statespace``, ``impedance.sampled``, ``impedance.powerflow``;
+* ports: ``impedance.ports`` (the protocol criteria consume),
+  ``impedance.dq_model`` (the inverter with its PLL as a dq port),
+  ``impedance.network``, ``impedance.scan``;
+* data: ``impedance.dataset``, ``impedance.sweeps``, ``impedance.archive``,
+  ``impedance.scanfile``;
+* the time domain: ``impedance.timedomain`` (three simulators).
 """
 
 from .archive import open_archive, write_archive

@@ -109,7 +109,7 @@ Derivation, step by step
    frame); the simulation adds ``g y_ff`` (stationary frame) likewise.
 
 The state-space model (:func:`pll_statespace`) is the second derivation: the
-circuit's states of :func:`impedance.inverter_statespace` in the rotating
+circuit's states of :func:`impedance.statespace.inverter_statespace` in the rotating
 frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
 (the PI integrator and the angle), with a Pade delay.
 """
@@ -374,7 +374,7 @@ class DQStateSpace:
 
     ``tau = omega_ref t``; ``v`` [per unit of ``V_b``] and ``i`` [per unit of
     ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
-    states of :func:`impedance.inverter_statespace`, d then q, then
+    states of :func:`impedance.statespace.inverter_statespace`, d then q, then
     ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``, then with a dc
     link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``, then with a
     filtered feed-forward its two filter states ``/ V_b`` (d, q).
@@ -406,7 +406,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
                    index: int = 0) -> DQStateSpace:
     """dq state space of one inverter with its PLL, Pade delay (module docstring).
 
-    Built from the circuit block of :func:`impedance.inverter_statespace`
+    Built from the circuit block of :func:`impedance.statespace.inverter_statespace`
     (stationary frame, per unit) without using eqs. 6-9: in the frame
     rotating at ``w1`` each state pair obeys ``x_d' = A x_d + w1 x_q``,
     ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,

@@ -118,7 +118,7 @@ class DCLink:
     Notes
     -----
     Modelled by :func:`impedance.dq_admittance` and
-    :func:`impedance.pll_statespace` (linearized power balance
+    :func:`impedance.dq_model.pll_statespace` (linearized power balance
     ``C V0 dVdc/dt = P_pv - P_ac``; the PI's output adds to the d-axis current
     reference in the PLL frame; the modulator compensates the dc voltage) and
     by the nonlinear simulator :mod:`impedance.timedomain.nonlinear`. The

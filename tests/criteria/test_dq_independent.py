@@ -2,7 +2,7 @@
 
 - Open-loop RHP poles of a PLL class unstable alone (90 us, past the delay limit):
   the count the dq Nyquist rule uses must be the RHP eigenvalue count of the class's
-  own state space on a stiff bus (:func:`impedance.pll_statespace`, a second
+  own state space on a stiff bus (:func:`impedance.dq_model.pll_statespace`, a second
   derivation), and the closed-loop count ``Z = P - turns`` the RHP count of the
   population's closed-loop state space (:func:`criteria.dq.dq_pole_verdict`), at N = 1
   on a grid where the class is stabilised and on one where it is not.
