@@ -26,7 +26,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     pinning = one_core()                                 # before numpy is imported
     from criteria import critical_counts
-    from criteria.nyquist import alone_verdict
+    from criteria.alone import alone_verdict
     from impedance import Grid, Inverter
     from studies.problems import paper_problems
 

@@ -40,9 +40,14 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.norton_model import norton_arrays as _norton_arrays
 
-from .nyquist import alone_verdict, class_features, class_port, mm2, weighted
+from .bandlimited import shared_loop
+from .generalized import generalized_nyquist
+from .nyquist import nyquist_verdict
+from .alone import alone_verdict, nyquist_alone, unstable_alone
+from .loci import class_features, class_port, mm2, pencil2, track2, weighted
+from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
-from .winding import phase_change
+from .winding import base_omega, phase_change
 from impedance.errors import PVHostingError
 
 __all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
@@ -55,11 +60,10 @@ _FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td"
 def _alone_records(p: BoundaryProblem, delay: str):
     """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``:
     the records and ``unstable_above`` as :func:`criteria.critical_counts` has them
-    (:func:`criteria.boundaries._unstable_alone`), and the RHP poles of the classes
+    (:func:`criteria.alone.unstable_alone`), and the RHP poles of the classes
     present (the added class's too, unless it joins an identical base class or the
     base already makes every count unstable)."""
-    from .boundaries import _unstable_alone
-    recs, above, present = _unstable_alone("nyquist", p.base, p.added, delay, {}, p.feeders)
+    recs, above, present = unstable_alone(nyquist_alone, p.base, p.added, delay, {}, p.feeders)
     P0 = sum(alone_verdict(inv, delay).rhp_zeros for inv, _ in present)
     fatal = any(r.role == "base" and r.count > 1 for r in recs)
     same = 0.0 if p.feeders is not None else dict(present).get(p.added, 0.0)
@@ -179,7 +183,6 @@ class BatchBoundaries:
 
     def boundaries(self, i: int):
         """Problem ``i`` as a :class:`criteria.boundaries.Boundaries`."""
-        from .boundaries import Boundaries
         c, f = self.counts[i], self.frequencies[i]
         ok = ~np.isnan(c)
         kw = dict(counts=tuple(float(x) for x in c[ok]), frequencies=tuple(float(x) for x in f[ok]),
@@ -259,23 +262,6 @@ class _Model:
         return F, F * np.prod(D, axis=-1 if Y is None else 1)
 
 
-def _start_grid(classes) -> np.ndarray:
-    """0, a log grid 0.01 Hz .. F_TOP and dense intervals around the classes'
-    resonances (as :func:`criteria.winding.base_omega`, overlapping ones merged) [rad/s]."""
-    feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(classes)})
-    parts = [np.zeros(1), np.geomspace(1e-2, F_TOP, 600)]
-    iv = sorted((max(fc - hw, 1e-3), fc + hw, 2 * hw / 120) for fc, hw in feats if fc > 0 < hw)
-    merged = []
-    for lo, hi, d in iv:
-        if merged and lo <= merged[-1][1]:
-            merged[-1] = [merged[-1][0], max(hi, merged[-1][1]), min(d, merged[-1][2])]
-        else:
-            merged.append([lo, hi, d])
-    for lo, hi, d in merged:
-        parts.append(np.linspace(lo, hi, int(min(4000, np.ceil((hi - lo) / d))) + 1))
-    return TWO_PI * np.unique(np.concatenate(parts))
-
-
 def _illinois(g, a, b, rtol=1e-14, iters=80):
     """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
     changes of ``g(idx, w)``; only unconverged brackets are evaluated."""
@@ -311,9 +297,7 @@ def _fallback_verdict(p: BoundaryProblem, count: float, delay: str) -> bool:
     """Full Nyquist verdict of ``p`` at ``count`` added (only when the fast path disagrees)."""
     pop = list(p.base) + [(p.added, count)]
     if p.feeders is not None and any(f.L or f.R for f in p.feeders):
-        from .generalized import generalized_nyquist
         return generalized_nyquist(pop, p.grid, feeders=p.feeders, delay=delay).stable
-    from .nyquist import nyquist_verdict
     return nyquist_verdict(pop, p.grid, delay=delay).stable
 
 
@@ -400,7 +384,7 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
             F, D = model.base(loops, s, Y)
             return np.concatenate([Y, F, D])
 
-        pc = phase_change(rows, _start_grid(cls_ix.items))
+        pc = phase_change(rows, base_omega(class_features(cls_ix.items), F_TOP, merge=True))
         omega, W = pc.omega, pc.omega.size
         s = 1j * omega
         Y, FB, DB = pc.values[:C], pc.values[C:C + NB], pc.values[C + NB:]
@@ -603,9 +587,8 @@ def _band_classes(p: BoundaryProblem):
 def _port_alone(c, delay, role, count=None):
     """An :class:`AloneInstability` for a class unstable alone: a model by its own
     Nyquist count, a scan only when its ``open_loop_rhp_poles`` says so."""
-    from .boundaries import AloneInstability, _alone_instability
     if isinstance(c, Inverter):
-        return _alone_instability("nyquist", c, delay, {}, role, count)
+        return nyquist_alone(c, delay, {}, role, count)
     P = getattr(c, "open_loop_rhp_poles", None)
     if not P:
         return None
@@ -617,42 +600,14 @@ def _port_alone(c, delay, role, count=None):
                             role=role, count=count, label=label)
 
 
-def _band_frequency(classes, grid, delay):
+def band_frequency(classes, grid, delay):
     """None when a port has a band (the scans' samples are used); otherwise the
     model grid of :func:`criteria.margins.margins` (resonances, 1e-2 Hz .. 100 kHz)."""
-    from .winding import base_omega
     ports = [class_port(c) for c in classes] + [check_grid(grid, ports=True)]
     if any(hasattr(pt, "band") for pt in ports):
         return None
     feats = [ft for pt in ports for ft in pt.features()]
     return base_omega(feats, 1e5)[1:] / TWO_PI
-
-
-def _track2(lam):
-    """Order the two eigenvalue branches (S, 2) by continuity along the samples."""
-    p, c = lam[:-1], lam[1:]
-    swap = (np.abs(p[:, 0] - c[:, 1]) + np.abs(p[:, 1] - c[:, 0])
-            < np.abs(p[:, 0] - c[:, 0]) + np.abs(p[:, 1] - c[:, 1]))
-    parity = np.concatenate([[False], np.cumsum(swap) % 2 == 1])
-    return np.where(parity[:, None], lam[:, ::-1], lam)
-
-
-def _pencil2(M, A):
-    """Roots ``q`` (S, 2) of ``det(M + q A) = 0`` for 2 x 2 matrices (S, 2, 2),
-    closed form: ``det(A) q**2 + c q + det(M)`` with ``c = M00 A11 + M11 A00 -
-    M01 A10 - M10 A01``. A singular ``A`` (e.g. an R-L grid's dq impedance at
-    ``f = f1``) gives a root at infinity, not an error."""
-    a = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-    c = M[:, 0, 0] * A[:, 1, 1] + M[:, 1, 1] * A[:, 0, 0] - M[:, 0, 1] * A[:, 1, 0] \
-        - M[:, 1, 0] * A[:, 0, 1]
-    d = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        disc = np.sqrt(c * c - 4 * a * d)
-        big = np.where(np.abs(-c + disc) >= np.abs(-c - disc), -c + disc, -c - disc)
-        q1 = big / (2 * a)                         # the root of larger modulus
-        q2 = 2 * d / big                           # and the other, without cancellation
-    q1 = np.where(a == 0, complex(np.inf), q1)
-    return np.stack([q1, q2], axis=-1)
 
 
 def _band_q(Y, Zg, Zf, counts, j):
@@ -677,7 +632,7 @@ def _band_q(Y, Zg, Zf, counts, j):
             raise PVHostingError("critical counts of dq ports with class feeders are not "
                              "implemented; give the feeders in the siso frame")
         M = np.eye(2) + mm2(Zg, weighted(counts[None], Y)[0])
-        return _pencil2(M, mm2(Zg, Y[j]))
+        return pencil2(M, mm2(Zg, Y[j]))
 
 
 def _loop_responses(loop, w):
@@ -700,7 +655,7 @@ def _band_candidates(loop, b_counts, j, top):
     f = loop.frequency
     q = _band_q(loop.Y, loop.Zg, loop.Zf, b_counts, j)            # (S, m)
     if q.shape[1] == 2:
-        q = _track2(q)
+        q = track2(q)
     qa, qb = q[:-1], q[1:]
     ok = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & ~loop.gap[:, None]
           & (np.fmax(qa.real, qb.real) > 0) & (np.fmin(qa.real, qb.real) <= 2 * top)
@@ -818,7 +773,6 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
 
 
 def _solve_one_band(p: BoundaryProblem, delay: str):
-    from .bandlimited import BandLoop
     classes, b_counts, j, fd = _band_classes(p)
     recs = [r for r in (_port_alone(c, delay, "base", float(n))
                         for c, n in zip(classes, b_counts) if n > 0) if r is not None]
@@ -831,7 +785,7 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
             recs.append(rec)
             above = max(0.0, 1.0 - b_counts[j])
     top = min(p.n_max, above)
-    loop = BandLoop(classes, p.grid, delay, fd, frequency=_band_frequency(classes, p.grid, delay))
+    loop = shared_loop(classes, p.grid, delay, fd, frequency=band_frequency(classes, p.grid, delay))
     f = loop.frequency
     lo, hi = loop.band
     row = b_counts.copy()

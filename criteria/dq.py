@@ -38,13 +38,17 @@ import numpy as np
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.norton_model import grid_impedance
-from impedance.dq_model import dq_port
+from impedance.dq_model import dq_population_poles, dq_port, dq_responses, pll_statespace
+from impedance.statespace import rational_delay_order
 from impedance.powerflow import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
-from .nyquist import _settled_top, alone_verdict, stability_rule
-from .population import N_MAX_DEFAULT, check_grid
-from .winding import base_omega, nyquist_turns
+from .alone import alone_verdict, nyquist_alone, settled_top
+from .poles import pole_alone
+from .loci import pencil2, stability_rule, track2
+from .results import Boundaries, Verdict
+from .population import N_MAX_DEFAULT, check_grid, has_pll
+from .winding import base_omega, nyquist_turns, phase_change
 from impedance.errors import PVHostingError
 
 __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_unstable",
@@ -54,17 +58,8 @@ __all__ = ["DQVerdict", "dq_verdict", "dq_return_ratio", "has_pll", "dq_first_un
 TWO_PI = 2 * np.pi
 
 
-def has_pll(population) -> bool:
-    """True when any class of ``(class, count)`` pairs is an Inverter that needs the dq
-    model: one with a PLL, a dc-link loop or a PCC-voltage feed-forward (their
-    admittance depends on the operating point or is not frame-symmetric)."""
-    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
-                                            or getattr(c, "feedforward", None) is not None)
-               for c, _ in population)
-
-
 @dataclass(frozen=True)
-class DQVerdict:
+class DQVerdict(Verdict):
     """Verdict of the dq generalized Nyquist criterion, with its evidence.
 
     Attributes
@@ -102,6 +97,7 @@ class DQVerdict:
     det: np.ndarray = field(repr=False, default=None)
     notes: tuple = ()
     method: str = "nyquist (dq, exact delay)"
+    decided: bool = True
 
 
 def dq_return_ratio(ports, counts, grid: Grid, s, feeders=None, f1: float = 50.0) -> np.ndarray:
@@ -162,7 +158,7 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     N = np.array([n for _, n in pop])
     det_inf = _det_limit(pop, grid, fd)
     loop = _det_function(ports, N, grid, fd, op.f1)
-    f_top = _settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
+    f_top = settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
     feats = [ft for p in ports for ft in p.features()]
     omega = base_omega(feats, f_top)
     turns = nyquist_turns(lambda s: loop(s) - 1.0, omega, limit=det_inf - 1.0)
@@ -233,9 +229,10 @@ def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
     array needs ``1.5 U kp > P / V0``): the count is taken from the eigenvalues of
     :func:`impedance.pll_statespace` (Pade-6 for the exact delay).
     """
+    if inv.gfm is not None:             # grid-forming: from its own state space
+        return dq_port(inv, op, delay, k).open_loop_rhp_poles
     if inv.dc_link is None:
         return 2 * alone_verdict(inv, delay).rhp_zeros
-    from impedance.dq_model import pll_statespace
     model = "pade6" if delay == "exact" else delay
     return int(np.count_nonzero(pll_statespace(inv, op, model, index=k).eigenvalues().real > 0))
 
@@ -280,7 +277,7 @@ def dq_first_unstable(added: Inverter, grid: Grid, n_max: float = N_MAX_DEFAULT,
 
 
 @dataclass(frozen=True)
-class DQPoleVerdict:
+class DQPoleVerdict(Verdict):
     """Closed-loop poles of a population with PLLs (:func:`impedance.dq_population_poles`).
 
     Attributes
@@ -298,6 +295,8 @@ class DQPoleVerdict:
     operating_point: OperatingPoint = field(repr=False)
     delay: str = "pade4"
     method: str = "poles (dq)"
+    notes: tuple = ()
+    decided: bool = True
 
 
 def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
@@ -310,7 +309,6 @@ def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
     if not pop:
         raise PVHostingError("population is empty: at least one class needs a positive count")
     op = operating_point(pop, grid, None, u_grid_rms, f1)
-    from impedance.dq_model import dq_population_poles
     poles = dq_population_poles(pop, grid, op, delay)
     a = float(np.max(poles.real))
     return DQPoleVerdict(stable=a < 0, poles=poles, abscissa=a, operating_point=op, delay=delay)
@@ -351,8 +349,8 @@ def feasible_count(base, added: Inverter, grid: Grid, n_max: float, feeders=None
     same set-points, counts and grid (a study over delays and PLL bandwidths)."""
     key = None
     if all(isinstance(c, Inverter) for c, _ in list(base) + [(added, 1.0)]):
-        key = (tuple((c.active_power, c.Q, float(n)) for c, n in base),
-               (added.active_power, added.Q), grid, float(n_max),
+        key = (tuple((c.active_power, c.Q, c.gfm, float(n)) for c, n in base),
+               (added.active_power, added.Q, added.gfm), grid, float(n_max),
                None if feeders is None else tuple(feeders), float(u_grid_rms), float(f1))
         if key in _FEASIBLE:
             return _FEASIBLE[key]
@@ -410,10 +408,6 @@ CHUNK = 64      #: counts judged together on one refined grid (:func:`_shared_ve
 
 
 def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
-    from impedance.dq_model import dq_responses
-    from impedance.norton_model import grid_impedance
-    from impedance.ports import siso_to_dq
-    from .winding import phase_change
     M = counts.size
     pops, ops, fds = [], [], []
     for n in counts:
@@ -445,7 +439,7 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     feats = []
     for j in sorted({0, M - 1}):
         rows = slice(j, j + 1)
-        f_top = max(f_top, _settled_top(lambda w: det(w, rows)[0],
+        f_top = max(f_top, settled_top(lambda w: det(w, rows)[0],
                                         lambda w: np.full(np.size(w), lim[j]), 1e5, 0.5))
         feats += [ft for p in (dq_port(inv, ops[j], delay, k) for k, inv in enumerate(classes))
                   for ft in p.features()]
@@ -472,6 +466,60 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     return out
 
 
+def _pencil_guess(base, added, grid, lo, hi, delay, feeders, u_grid_rms, f1, tol=1e-4,
+                  evaluations=5):
+    """A boundary of ``added``'s count inside ``(lo, hi)`` from the closed-loop pencil, or
+    ``None``. With the admittances frozen at the operating point of a count ``n``,
+    ``det(I + Z_g (sum_base N_k Y_k + N Y)) = det(M + N A)`` is a 2 x 2 pencil in ``N`` at
+    each dq frequency (:func:`criteria.loci.pencil2`); a real root ``g(n)`` where its
+    imaginary part changes sign along the axis is where a closed-loop pole crosses it.
+    The operating point moves with ``N``, so the boundary is the fixed point
+    ``g(n) = n``, found by the secant method (to ``tol`` inverters, at most
+    ``evaluations`` pencils). Only a guess: :func:`dq_critical_counts` confirms it by the
+    verdicts either side, and bisects when they disagree."""
+    if feeders is not None and any(f is not None for f in feeders):
+        return None
+    w = TWO_PI * np.geomspace(0.1, 2e4, 1500)
+    s = 1j * w
+
+    def g(n):
+        pop, _ = _population(base, added, n, None)
+        try:
+            op = operating_point(pop, grid, None, u_grid_rms, f1)
+        except ValueError:
+            return None
+        ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]
+        Zg = siso_to_dq(lambda x: grid_impedance(grid, x), s, TWO_PI * op.f1)
+        Yb = sum((c * p.response(s) for (_, c), p in zip(pop[:-1], ports[:-1])),
+                 np.zeros((s.size, 2, 2), dtype=complex))
+        q = track2(pencil2(np.eye(2) + Zg @ Yb, Zg @ ports[-1].response(s)))
+        qa, qb = q[:-1], q[1:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cross = ((np.signbit(qa.imag) != np.signbit(qb.imag)) & np.isfinite(qa)
+                     & np.isfinite(qb))
+            t = qa.imag / (qa.imag - qb.imag)
+            roots = (qa.real + t * (qb.real - qa.real))[cross]
+        roots = roots[(roots > lo) & (roots < hi)]
+        return float(roots[np.argmin(np.abs(roots - n))]) if roots.size else None
+
+    n0 = 0.5 * (lo + hi)
+    n1 = g(n0)
+    if n1 is None:
+        return None
+    f0 = n1 - n0
+    for _ in range(evaluations - 1):
+        g1 = g(n1)
+        if g1 is None:
+            return None
+        f1_ = g1 - n1
+        if abs(f1_) < tol or f1_ == f0:
+            return g1
+        n0, n1, f0 = n1, n1 - f1_ * (n1 - n0) / (f1_ - f0), f1_
+        if not lo < n1 < hi:
+            return None
+    return n1
+
+
 def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist",
                        delay: str = "exact", n_max: float = N_MAX_DEFAULT, feeders=None,
                        u_grid_rms: float = U_GRID_RMS, f1: float = 50.0, tol: float = 1e-3):
@@ -490,8 +538,11 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
        ``min(n_max, feasible_up_to)``: ``"nyquist"``, the dq generalized Nyquist
        criterion with all counts on one shared frequency grid (:func:`_shared_verdicts`);
        ``"poles"``, :func:`dq_pole_verdict` (Pade delay);
-    3. each change of verdict between neighbours bisected in continuous ``N`` to
+    3. each change of verdict between neighbours refined in continuous ``N`` to
        ``tol`` inverters (with the same method); the boundary is the bracket's middle.
+       ``"nyquist"`` first tries the closed-loop pencil's root (:func:`_pencil_guess`)
+       and confirms it by the two verdicts ``tol`` apart around it; where they do not
+       confirm it, the bracket they leave is bisected.
 
     Two boundaries within one inverter of each other (a stable or unstable window
     narrower than one count) are not resolved. The evidence of each boundary, from the
@@ -506,12 +557,10 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
         With ``frequencies`` in the dq frame [Hz], ``channels``, ``feasible_up_to``
         and a ``note`` that says how they were found.
     """
-    from .boundaries import Boundaries, _alone_instability
     if method not in ("nyquist", "poles"):
         raise PVHostingError(f"method {method!r} has no model of the PLL; classes with a PLL need "
                          "method='nyquist' or 'poles'")
     if method == "poles":
-        from impedance.statespace import rational_delay_order
         rational_delay_order(delay)
         if feeders is not None and any(f is not None for f in feeders):
             raise PVHostingError("method 'poles' cannot represent class feeders for dq classes; "
@@ -523,10 +572,11 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     n_max = float(n_max)
     common = dict(method=f"{method} (dq)", delay=delay, n_max=n_max)
     # classes unstable alone (without a dc link the siso criterion's count, twice)
+    alone_check = nyquist_alone if method == "nyquist" else pole_alone
     alone = []
     for inv, n in base:
-        if n > 0 and inv.dc_link is None:
-            a = _alone_instability(method, inv.replace(pll=None), delay, {}, "base", n)
+        if n > 0 and inv.dc_link is None and inv.gfm is None:
+            a = alone_check(inv.replace(pll=None), delay, {}, "base", n)
             if a is not None:
                 alone.append(a)
     if any(a.count > 1 for a in alone):
@@ -534,8 +584,8 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
                           unstable_alone=tuple(alone), unstable_above=0.0, **common,
                           note="a base class is unstable alone: every count is unstable")
     unstable_above = float("inf")
-    if added.dc_link is None:
-        a = _alone_instability(method, added.replace(pll=None), delay, {}, "added")
+    if added.dc_link is None and added.gfm is None:
+        a = alone_check(added.replace(pll=None), delay, {}, "added")
         if a is not None:
             alone.append(a)
             same = sum(n for inv, n in base if inv == added) if feeders is None else 0.0
@@ -569,6 +619,17 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
     for i in np.nonzero(ok[:-1] != ok[1:])[0]:
         lo, hi = float(grid_n[i]), float(grid_n[i + 1])
         s_lo = bool(ok[i])
+        guess = (_pencil_guess(base, added, grid, lo, hi, delay, feeders, u_grid_rms, f1)
+                 if method == "nyquist" else None)
+        if guess is not None and lo + tol < guess < hi - tol:
+            a, c = guess - 0.49 * tol, guess + 0.49 * tol    # a bracket of one tolerance
+            va, vc = (bool(x) for x in verdicts([a, c]))
+            if va == s_lo and vc != s_lo:
+                lo, hi = a, c                               # confirmed either side
+            elif va == s_lo:
+                lo = c                                      # beyond the guess
+            else:
+                hi = a                                      # before it
         while hi - lo > tol:
             mid = 0.5 * (lo + hi)
             if bool(verdicts([mid])[0]) == s_lo:

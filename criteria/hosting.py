@@ -58,8 +58,10 @@ from impedance.delay import check_delay_model
 from impedance.parameters import INVERTER_FIELDS as _INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
-from .nyquist import class_port
-from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
+from .boundaries import critical_counts
+from .methods import method_entry
+from .loci import class_port
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population, has_pll
 from impedance.errors import PVHostingError
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
@@ -225,8 +227,7 @@ def _perturb(inv, draws, spread, s, k):
 
 
 def _is_dq(problem) -> bool:
-    """A class of the problem needs the dq model (:func:`criteria.dq.has_pll`)."""
-    from .dq import has_pll
+    """A class of the problem needs the dq model (:func:`criteria.population.has_pll`)."""
     return has_pll(list(problem.base) + [(problem.added, 1)])
 
 
@@ -245,7 +246,6 @@ def _solve_chunk(problems, delay, margin):
 
 def _solve_dq_chunk(problems, delay):
     """Cells with PLL classes, one dq boundary search each (module docstring)."""
-    from .boundaries import critical_counts
     bs = [critical_counts(p.base, p.added, p.grid, delay=delay, n_max=p.n_max, feeders=p.feeders)
           for p in problems]
     B = max([len(b) for b in bs] + [1])
@@ -418,7 +418,7 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
         count), ``hosting_count_confidence`` (axes), ``sample_hosting_count``
         (axes, sample) and the draws ``draw_<field>`` (sample, class).
     """
-    if method != "nyquist":
+    if not method_entry(method).batched:
         raise PVHostingError(f"hosting maps use method='nyquist' (poles and sampled are not batched); "
                          f"got {method!r}")
     check_delay_model(delay)
@@ -472,7 +472,8 @@ def hosting_map(inverter, grid, axes: dict, base=(), added=None,
                 if "pll_bandwidth" in v:
                     pll = cl[-1].pll
                     cl[-1] = cl[-1].with_pll(v["pll_bandwidth"],
-                                             0.707 if pll is None else pll.damping)
+                                             0.707 if pll is None else pll.damping,
+                                             "terminal" if pll is None else pll.measure)
                 invs[ik] = [c if s < 0 else _perturb(c, draws, spread, s, k)
                             for k, c in enumerate(cl)]
             cl = invs[ik]

@@ -16,7 +16,7 @@ by pi/32) of it; where a population's polygon may come closer to the origin
 than that, the shared grid is split there (four rounds at most, the union over
 such populations), and what is still undecided, or has a locus that has not
 settled at the top of the grid, is judged again by the per-population
-refined Nyquist path (:class:`criteria.nyquist._Loop`). With feeders (a
+refined Nyquist path (:class:`criteria.nyquist.ModelLoop`). With feeders (a
 determinant not linear in the counts) every population takes that path.
 
 Scanned classes: given ``{label: class}`` and a grid instead of a
@@ -39,8 +39,11 @@ from impedance.delay import check_delay_model
 from impedance.parameters import Grid, Inverter
 from impedance.sweeps import inverters_from_sweep
 
-from .nyquist import _Loop, class_features, class_port, stability_rule
-from .winding import phase_change
+from .loci import class_features, class_port, stability_rule
+from .bandlimited import shared_loop
+from .batch import band_frequency
+from .nyquist import ModelLoop
+from .winding import base_omega, phase_change
 from .population import check_count, check_feeders, check_grid
 from impedance.errors import PVHostingError
 
@@ -144,7 +147,7 @@ def stability_map(sweep_ds, counts: xr.DataArray, feeders=None, grid=None,
     classes = [invs[lbl] for lbl in labels]
     extra, attrs = {}, {"delay_model": delay, "method": "nyquist"}
     if isinstance(grid, Grid) and all(isinstance(k, Inverter) for k in classes):
-        loop = _Loop(classes, grid, delay, fd)
+        loop = ModelLoop(classes, grid, delay, fd)
         if loop.feeders is None:
             N, P, stable, closest = _shared_grid_verdicts(loop, rows)
         else:
@@ -205,9 +208,7 @@ def _check_classes(classes) -> dict:
 def _band_verdicts(classes, grid, delay, feeders, rows):
     """Band-limited verdicts of every row of counts on one :class:`BandLoop`:
     ``(N, P, stable, closest, decided, loop)``."""
-    from .bandlimited import BandLoop
-    from .batch import _band_frequency
-    loop = BandLoop(classes, grid, delay, feeders, frequency=_band_frequency(classes, grid, delay))
+    loop = shared_loop(classes, grid, delay, feeders, frequency=band_frequency(classes, grid, delay))
     parts = []
     for i in range(0, rows.shape[0], CHUNK):
         r = loop.judge(rows[i:i + CHUNK])
@@ -242,9 +243,8 @@ def _shared_grid_verdicts(loop, rows, rounds: int = 4):
         return loop.grid_port.response(s) * np.stack([p.response(s) for p in loop.ports])
 
     feats = sorted({(round(fc, 9), round(hw, 9)) for fc, hw in class_features(invs)})
-    start = np.unique(np.concatenate([np.geomspace(1e-2, 1e6, 200)] + [
-        np.linspace(max(fc - hw, 1e-2), fc + hw, 41) for fc, hw in feats if fc > 0 < hw]))
-    pc = phase_change(Lk, TWO_PI * start, max_step=np.pi / 32, max_ratio=1.05)
+    start = base_omega(feats, 1e6, points=200, per_feature=41, floor=1e-2)[1:]
+    pc = phase_change(Lk, start, max_step=np.pi / 32, max_ratio=1.05)
     omega, Lw = pc.omega, pc.values
     alone = [loop.alone(inv) for inv in invs]
     rhp = np.array([a.rhp_zeros for a in alone])

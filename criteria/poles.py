@@ -51,6 +51,7 @@ from impedance.norton_model import characteristic, grid_impedance
 from impedance.statespace import (count_family, inverter_statespace, population_statespace,
                                   rational_delay_order)
 
+from .results import AloneInstability, Verdict
 from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
 from impedance.errors import PVHostingError
 
@@ -225,7 +226,7 @@ def pole_residuals(population, grid: Grid, poles, delay: str = "pade2",
 
 
 @dataclass(frozen=True, eq=False)
-class PoleVerdict:
+class PoleVerdict(Verdict):
     """Stability of a population judged by its closed-loop poles.
 
     Attributes
@@ -269,6 +270,8 @@ class PoleVerdict:
     modes: np.ndarray
     delay: str
     notes: tuple = ()
+    method: str = "poles"
+    decided: bool = True
 
 
 def pole_verdict(population, grid: Grid, delay: str = "pade2", n_rightmost: int = 4,
@@ -358,7 +361,8 @@ def _family(base, added_inverter, grid, delay, feeders=None):
                         index=-1, feeders=None if fd is None else [fd[k] for k in keep] + [fd[-1]])
 
 
-def _match(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
+def match_poles(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """``new`` reordered so that each pole continues the nearest of ``prev`` (one to one)."""
     from scipy.optimize import linear_sum_assignment  # where used: a quick import
     cost = np.abs(prev[:, None] - new[None, :])
     _, cols = linear_sum_assignment(cost)
@@ -398,7 +402,7 @@ def root_locus(base, added_inverter: Inverter, grid: Grid, counts, delay: str = 
     P = np.empty((c.size, fam.A_fixed.shape[0]), dtype=complex)
     P[0] = _sorted(fam.eigenvalues(c[0]))
     for i in range(1, c.size):
-        P[i] = _match(P[i - 1], fam.eigenvalues(c[i]))
+        P[i] = match_poles(P[i - 1], fam.eigenvalues(c[i]))
     P.setflags(write=False)
     c.setflags(write=False)
     return RootLocus(counts=c, poles=P, delay=delay)
@@ -462,18 +466,9 @@ def _coarse_grid(n_max: float, hints) -> np.ndarray:
     return np.unique(np.concatenate(pts))
 
 
-def _nyquist_hints(base, added_inverter, grid, delay, n_max, feeders=None):
-    """Counts where the frequency-domain model sees a pole on the axis (same delay
-    model); used only to place scan points, never as a verdict."""
-    from .boundaries import _q_crossings
-    base = check_population(base, allow_empty=True, name="base")
-    return [c for c, _ in _q_crossings(base, added_inverter, grid, delay, n_max,
-                                       check_feeders(feeders, len(base) + 1))]
-
-
 def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str = "pade2",
-                         n_max: float = N_MAX_DEFAULT, scan: str = "hinted", feeders=None
-                         ) -> list[tuple[float, float]]:
+                         n_max: float = N_MAX_DEFAULT, scan: str = "hinted", feeders=None,
+                         hints=()) -> list[tuple[float, float]]:
     """Counts of an added class where the aggregated loop changes stability.
 
     The spectral abscissa of the aggregated closed loop (eigenvalues only) is
@@ -483,11 +478,12 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     the eigenvalues' real parts alone.
 
     With ``scan="hinted"`` (default) the scan is coarse (about 55 counts) plus a
-    narrow bracket around each count where the frequency-domain model (the
-    impedance ratio of eq. 13 with the same Pade delay) has a pole on the
-    axis: those counts only place scan points, so a crossing the frequency
-    model missed is still found wherever the coarse scan or the refinement of
-    its extrema sees it; a hint the eigenvalues do not confirm gives nothing.
+    narrow bracket around each of ``hints``: :func:`criteria.critical_counts`
+    passes the counts where the frequency-domain model (the impedance ratio of
+    eq. 13 with the same Pade delay, :func:`criteria.batch.solve_boundaries`)
+    has a pole on the axis. Hints only place scan points, so a crossing they
+    miss is still found wherever the coarse scan or the refinement of its
+    extrema sees it; a hint the eigenvalues do not confirm gives nothing.
     ``scan="dense"`` scans geometrically below 10 and then every half
     inverter (about ``2 n_max`` eigenvalue problems, no hints).
 
@@ -508,6 +504,8 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
         One per class: the base classes in the order given, then the added
         class last; each a series ``R + s L`` between the class and the bus,
         shared by its inverters (module docstring).
+    hints : sequence of float, default ()
+        Counts [-] near which to place scan points (``scan="hinted"``).
 
     Returns
     -------
@@ -535,8 +533,7 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     if scan == "dense":
         points = _count_grid(n_max)
     else:
-        points = _coarse_grid(n_max, _nyquist_hints(base, added_inverter, grid, delay, n_max,
-                                                     feeders))
+        points = _coarse_grid(n_max, [float(c) for c in hints])
     out = []
     for N in _crossings(abscissa, points):
         p = fam.eigenvalues(N)
@@ -595,3 +592,13 @@ def pole_delay_limit(inverter: Inverter, delay: str = "pade2", Td_max: float = 1
     Td = roots[0]
     p = alone_poles(inverter.with_delay(Td), delay)[0]
     return float(Td), float(abs(p.imag) / (2 * pi))
+
+
+def pole_alone(inv: Inverter, delay: str, options: dict, role: str, count=None):
+    """:class:`criteria.results.AloneInstability` of ``inv`` alone on a stiff bus by its
+    rightmost state-space pole (:func:`alone_poles`), or None if it is stable."""
+    p = alone_poles(inv, delay)[0]
+    if p.real < 0:
+        return None
+    return AloneInstability(Td=inv.Td, frequency=float(abs(p.imag) / (2 * pi)),
+                            criterion=f"poles ({delay})", role=role, count=count)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from impedance import Grid, Inverter
 from impedance.checks import COUNT_MAX
-from impedance.ports import InverterPort, Port, check_grid
+from impedance.ports import InverterPort, check_grid, is_port
 from impedance.errors import PVHostingError
 
 __all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",
@@ -97,7 +97,7 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
             article = "a" if ports else "an"
             raise PVHostingError(f"{name}[{i}] must be {article} {what} pair, got {item!r}")
         obj, count = item
-        if ports and not isinstance(obj, (Inverter, InverterPort, Port)):
+        if ports and not (isinstance(obj, (Inverter, InverterPort)) or is_port(obj)):
             raise PVHostingError(f"{name}[{i}][0] must be an Inverter or a Port (e.g. a Scan), "
                              f"got {type(obj).__name__}")
         if not ports and not isinstance(obj, Inverter):
@@ -106,3 +106,14 @@ def check_population(population, allow_empty: bool = False, name: str = "populat
     if not allow_empty and sum(c for _, c in out) == 0:
         raise PVHostingError(f"{name} is empty: at least one class needs a positive count")
     return tuple(out)
+
+
+def has_pll(population) -> bool:
+    """True when any class of ``(class, count)`` pairs is an Inverter that needs the dq
+    model: one with a PLL, a dc-link loop, a PCC-voltage feed-forward or a
+    grid-forming control (their
+    admittance depends on the operating point or is not frame-symmetric)."""
+    return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
+                                            or getattr(c, "feedforward", None) is not None
+                                            or getattr(c, "gfm", None) is not None)
+               for c, _ in population)

@@ -91,6 +91,16 @@ class Port(Protocol):
         """A state-space model, or ``None``."""
 
 
+_PORT_MEMBERS = ("ports", "frame", "kind", "open_loop_rhp_poles", "response", "features",
+                 "limit_at_infinity", "statespace")
+
+
+def is_port(obj) -> bool:
+    """True when ``obj`` has every member of :class:`Port` (what
+    ``isinstance(obj, Port)`` checks, without the protocol machinery's cost)."""
+    return all(hasattr(obj, name) for name in _PORT_MEMBERS)
+
+
 @dataclass(frozen=True)
 class Asymptote:
     """``response(s) ~ coefficient * s**power`` as ``|s| -> inf``.
@@ -166,7 +176,7 @@ def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = "")
         return check_rl_grid(grid, name, purpose)
     if isinstance(grid, Grid):
         return GridPort(grid)
-    if not isinstance(grid, Port):
+    if not is_port(grid):
         raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
                          f"of kind impedance), got {type(grid).__name__}")
     return as_kind(grid, "impedance", name, "the grid")
@@ -397,7 +407,7 @@ def as_port(obj, delay: str = "exact", frame: str = "siso", f1: float = 50.0,
         port = InverterPort(obj, delay, open_loop_rhp_poles)
     elif isinstance(obj, Grid):
         port = GridPort(obj)
-    elif isinstance(obj, Port):
+    elif is_port(obj):
         port = obj
     else:
         raise PVHostingError(f"expected an Inverter, a Grid or a Port, got {type(obj).__name__}")

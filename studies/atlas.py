@@ -32,7 +32,7 @@ def _close(fig):
 
 def delay_locus_data(inverter, Td, delay="pade2"):
     """Poles of the inverter alone for each delay in ``Td`` [s] (Fig. 4), tracked."""
-    from criteria.poles import _match
+    from criteria.poles import match_poles
     rows = [np.sort_complex(alone_poles(inverter.with_delay(float(t)), delay)) for t in Td]
     width = max(r.size for r in rows)
     out = np.full((len(rows), width), np.nan + 0j)
@@ -40,7 +40,7 @@ def delay_locus_data(inverter, Td, delay="pade2"):
     for i in range(1, len(rows)):
         r = rows[i]
         if r.size == width and np.all(np.isfinite(out[i - 1])):
-            out[i] = _match(out[i - 1], r)
+            out[i] = match_poles(out[i - 1], r)
         else:
             out[i, :r.size] = r
     return out
@@ -97,7 +97,7 @@ def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 400
     """
     import xarray as xr
 
-    from criteria.nyquist import class_port
+    from criteria.loci import class_port
     from criteria.population import check_grid
     band = common_band(classes.values(), grid)
     if band is None and all(_is_model(c) for c in list(classes.values()) + [grid]):

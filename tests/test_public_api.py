@@ -16,7 +16,8 @@ IMPEDANCE_ALL = ["Inverter", "Grid", "Network", "Scan", "PLL", "DCLink", "load_p
                  "sweep", "dq_admittance", "read_scan", "write_scan", "write_archive",
                  "open_archive", "as_port", "to_frd"]
 CRITERIA_ALL = ["is_stable", "critical_counts", "stable_counts", "delay_limit", "generalized_nyquist",
-                "stability_map", "hosting_map", "margins", "Boundaries", "StableRanges", "METHODS"]
+                "stability_map", "hosting_map", "margins", "minimum_count", "Boundaries",
+                "StableRanges", "METHODS"]
 
 
 @pytest.mark.parametrize("package, names", [(impedance, IMPEDANCE_ALL), (criteria, CRITERIA_ALL)])
@@ -40,9 +41,9 @@ def test_version_is_kept():
     "impedance.statespace.inverter_statespace", "impedance.sampled.sampled_admittance",
     "impedance.sweeps.frequency_grid", "impedance.dq_model.dq_admittance",
     "impedance.powerflow.operating_point", "impedance.pll.DCLink", "impedance.ports.Port",
-    "criteria.nyquist.nyquist_verdict", "criteria.nyquist.alone_verdict", "criteria.poles.root_locus",
+    "criteria.nyquist.nyquist_verdict", "criteria.alone.alone_verdict", "criteria.poles.root_locus",
     "criteria.sampled.sampled_verdict", "criteria.generalized.GeneralizedVerdict",
-    "criteria.boundaries.DelayLimit", "criteria.population.check_population",
+    "criteria.results.DelayLimit", "criteria.population.check_population",
     "criteria.hosting.short_circuit_power", "criteria.batch.solve_boundaries"])
 def test_removed_names_stay_in_their_submodules(qualified):
     module, name = qualified.rsplit(".", 1)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from criteria import is_stable
-from criteria.nyquist import stability_rule
+from criteria.loci import stability_rule
 from impedance import Grid, Inverter
 from tests.references import lcl as ref
 

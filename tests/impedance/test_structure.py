@@ -118,6 +118,8 @@ def test_no_impedance_function_imports_a_project_module():
 
 
 def test_parameters_import_no_port_and_no_model():
-    for low in ("impedance.errors", "impedance.checks", "impedance.pll", "impedance.parameters"):
+    bottom = ("impedance.errors", "impedance.checks", "impedance.pll", "impedance.gfm",
+              "impedance.parameters")
+    for low in bottom:
         targets = {t for t, _, _ in IMPORTS[low]}
-        assert targets <= {"impedance.errors", "impedance.checks", "impedance.pll"}, (low, targets)
+        assert targets <= set(bottom) - {"impedance.parameters"}, (low, targets)

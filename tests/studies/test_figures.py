@@ -16,7 +16,7 @@ import pytest  # noqa: E402
 from matplotlib.collections import PathCollection, PolyCollection  # noqa: E402
 
 from criteria import Boundaries  # noqa: E402
-from criteria.boundaries import DelayLimit  # noqa: E402
+from criteria.results import DelayLimit  # noqa: E402
 from criteria.nyquist import NyquistVerdict  # noqa: E402
 from impedance import Grid, Inverter, sweep  # noqa: E402
 from impedance.dataset import make_dataset  # noqa: E402
@@ -432,7 +432,6 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
     targets = [(impedance, "norton"), (mod["impedance.norton_model"], "norton"),
                (mod["impedance.norton_model"], "norton_arrays"), (mod["impedance.sweeps"], "norton_arrays"),
                (mod["criteria.nyquist"], "norton"),
-               (mod["criteria.boundaries"], "norton"),
                (mod["impedance.norton_model"], "grid_impedance"), (mod["impedance.norton_model"], "characteristic"),
                (impedance, "sweep"), (mod["criteria.nyquist"], "nyquist_verdict"),
                (criteria, "critical_counts"), (mod["criteria.boundaries"], "critical_counts"),
