@@ -7,15 +7,17 @@ below it):
 
 * parameters: ``impedance.errors``, ``impedance.checks`` (accepted ranges and
   number checks), ``impedance.pll`` (PLL, dc link, feed-forward),
-  ``impedance.parameters`` (``Inverter``, ``Grid``, plant files);
+  ``impedance.gfm`` (grid-forming control), ``impedance.parameters``
+  (``Inverter``, ``Grid``, plant files);
 * models: ``impedance.delay``, ``impedance.norton_model`` (eqs. 1, 6-9),
   ``impedance.statespace``, ``impedance.sampled``, ``impedance.powerflow``;
 * ports: ``impedance.ports`` (the protocol criteria consume),
+  ``impedance.gfm_model`` (the grid-forming unit as a dq port),
   ``impedance.dq_model`` (the inverter with its PLL as a dq port),
   ``impedance.network``, ``impedance.scan``;
 * data: ``impedance.dataset``, ``impedance.sweeps``, ``impedance.archive``,
   ``impedance.scanfile``;
-* the time domain: ``impedance.timedomain`` (three simulators).
+* the time domain: ``impedance.timedomain`` (four simulators).
 """
 
 from .archive import open_archive, write_archive

@@ -60,7 +60,7 @@ nonlinear state equations of the circuit, the loops (in the unit's frame, with
 the rotations), the power loop and a Pade realization of the delay in the
 rotating frame, written as one function and linearized by complex-step
 differentiation at the equilibrium (no algebra shared with the steps above).
-The third, :mod:`impedance.gfm_simulation`, samples a discrete controller.
+The third, :mod:`impedance.timedomain.grid_forming`, samples a discrete controller.
 """
 
 from __future__ import annotations

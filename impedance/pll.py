@@ -132,7 +132,7 @@ class DCLink:
     :func:`impedance.dq_model.pll_statespace` (linearized power balance
     ``C V0 dVdc/dt = P_pv - P_ac``; the PI's output adds to the d-axis current
     reference in the PLL frame; the modulator compensates the dc voltage) and
-    by the nonlinear simulator :mod:`impedance.timedomain.nonlinear`. The
+    by the nonlinear simulator :mod:`impedance.timedomain.grid_following`. The
     dc-loop crossover is about ``1.5 U kp / (2 pi C V0)`` [Hz]; with a
     constant-current array the loop alone is stable only if
     ``1.5 U kp > P / V0``.

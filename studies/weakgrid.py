@@ -45,7 +45,7 @@ from impedance import dq_admittance, load_plant
 from impedance.dataset import make_dataset
 from impedance.dq_model import dq_population_poles
 from impedance.powerflow import operating_point
-from impedance.timedomain.nonlinear import simulate_pll
+from impedance.timedomain.grid_following import simulate_pll
 
 from .specs import count_text
 from impedance.errors import PVHostingError

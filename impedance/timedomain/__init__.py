@@ -1,5 +1,5 @@
-"""The time domain: three simulators, each an independent check of a frequency-domain
-verdict.
+"""The time domain: four simulators, each an independent check of a frequency-domain
+model or verdict.
 
 * :mod:`impedance.timedomain.sampled`: a population on its grid with the exact
   sampled-data model of :mod:`impedance.sampled`, advanced by its one-period map
@@ -7,10 +7,15 @@ verdict.
 * :mod:`impedance.timedomain.circuit`: the circuit laws integrated between sampling
   instants and the controller as difference equations, sharing no code with the
   sampled-data model (:func:`~impedance.timedomain.circuit.circuit_run`).
-* :mod:`impedance.timedomain.nonlinear`: the nonlinear inverter with its PLL and dc
-  link, and its small-signal dq scan (:func:`~impedance.timedomain.nonlinear.simulate_pll`,
-  :func:`~impedance.timedomain.nonlinear.dq_frequency_scan`); it loads scipy, so it is
-  imported where it is used.
+* :mod:`impedance.timedomain.grid_following`: the nonlinear inverter with its PLL and
+  dc link, and its small-signal dq scan
+  (:func:`~impedance.timedomain.grid_following.simulate_pll`,
+  :func:`~impedance.timedomain.grid_following.dq_frequency_scan`).
+* :mod:`impedance.timedomain.grid_forming`: the nonlinear grid-forming unit with a
+  sampled controller, and its dq scan
+  (:func:`~impedance.timedomain.grid_forming.gfm_frequency_scan`).
+
+The two nonlinear simulators load scipy, so they are imported where they are used.
 """
 
 from . import circuit, sampled  # noqa: F401  (numpy only: ``import impedance`` stays quick)

@@ -13,7 +13,7 @@ from impedance.errors import PVHostingError
 from impedance.gfm import GridForming
 from impedance.gfm_model import (GFMPort, gfm_equations, gfm_response, gfm_statespace,
                                  gfm_steady_state)
-from impedance.gfm_simulation import gfm_frequency_scan
+from impedance.timedomain.grid_forming import gfm_frequency_scan
 from impedance.powerflow import ClassPoint, operating_point
 
 
@@ -246,7 +246,7 @@ def test_terminal_pll_critical_count_of_the_independent_derivation(inv):
 def test_terminal_pll_frequency_scan_matches_analytic(inv):
     """The nonlinear simulation with the PLL on (L2 v + LT uc) / (L2 + LT): 2-3e-4 from the
     terminal model, 3-4e-2 from the bus-side one (measured)."""
-    from impedance.timedomain.nonlinear import dq_frequency_scan
+    from impedance.timedomain.grid_following import dq_frequency_scan
     model = inv.replace(pll=im.PLL(20.0, measure="terminal"), Q=100e3)
     op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0])

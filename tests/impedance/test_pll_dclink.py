@@ -8,7 +8,7 @@ import impedance as im
 from criteria.dq import dq_verdict
 from impedance.dq_model import pll_statespace
 from impedance.powerflow import operating_point
-from impedance.timedomain.nonlinear import dq_frequency_scan
+from impedance.timedomain.grid_following import dq_frequency_scan
 
 
 @pytest.fixture

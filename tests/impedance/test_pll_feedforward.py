@@ -13,7 +13,7 @@ from impedance.dq_model import (dq_admittance, dq_population_poles, feedforward_
 from impedance.norton_model import norton
 from impedance.powerflow import operating_point
 from impedance.pll import FeedForward
-from impedance.timedomain.nonlinear import dq_frequency_scan, steady_reference
+from impedance.timedomain.grid_following import dq_frequency_scan, steady_reference
 
 from tests.references.lcl import circuit_current, delay_reference
 
@@ -112,7 +112,7 @@ def test_dq_admittance_matches_statespace(inv, cutoff):
 @pytest.mark.parametrize("cutoff", [None, 500.0])
 def test_simulation_scan_matches_analytic(inv, cutoff):
     """The nonlinear simulation's dq scan against the analytic exact-delay model, with the
-    tolerances of tests/impedance/timedomain/test_nonlinear.py (step h = 7.5 us; 1 % amplitude;
+    tolerances of tests/impedance/timedomain/test_grid_following.py (step h = 7.5 us; 1 % amplitude;
     0.2 s settling). The scan runs on a stiff bus, where the class is stable."""
     model = inv.replace(feedforward=FeedForward(1.0, cutoff))
     op = operating_point([(model, 10)], GRID)

@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .errors import PVHostingError
-from .gfm_model import check_grid_forming, class_point, gfm_steady_state
-from .checks import check_range
-from .powerflow import ClassPoint, OperatingPoint
+from ..checks import check_range
+from ..errors import PVHostingError
+from ..gfm_model import check_grid_forming, class_point, gfm_steady_state
+from ..powerflow import ClassPoint, OperatingPoint
 
 __all__ = ["GFMSimulation", "simulate_gfm", "gfm_frequency_scan"]
 

@@ -8,7 +8,7 @@ import impedance as im
 from impedance.dq_model import dq_population_poles, reference_current
 from impedance.powerflow import operating_point
 from impedance.timedomain.sampled import growth_rate
-from impedance.timedomain.nonlinear import dq_frequency_scan, simulate_pll, steady_reference
+from impedance.timedomain.grid_following import dq_frequency_scan, simulate_pll, steady_reference
 
 
 @pytest.fixture
