@@ -113,27 +113,35 @@ def _cycles(edges):
 ANALYSIS = _analyse()
 
 
-@pytest.mark.parametrize("package", ["criteria"])
+@pytest.mark.parametrize("package", ["criteria", "impedance"])
 def test_no_import_cycle(package):
     _, edges, _, _, _ = ANALYSIS
     cycles = [c for c in _cycles(edges) if c[0].startswith(package + ".")]
     assert not cycles, cycles
 
 
-@pytest.mark.parametrize("package", ["criteria"])
+@pytest.mark.parametrize("package", ["criteria", "impedance"])
 def test_no_private_names_across_modules(package):
+    """No module, in the package or outside it, imports the package's private names."""
     _, _, private, _, _ = ANALYSIS
-    mine = [p for p in private if p.startswith(package + ".") and
-            p.split(" <- ")[1].startswith(package + ".")]
+    mine = [p for p in private if p.split(" <- ")[1].startswith(package + ".")]
     assert not mine, mine
 
 
 @pytest.mark.parametrize("package, most", sorted(MAX_FUNCTION_LEVEL.items()))
 def test_few_function_level_imports(package, most):
     _, _, _, local, _ = ANALYSIS
-    if package == "impedance":
-        pytest.skip("impedance's lazy imports are being removed with its layering")
     assert len(local.get(package, [])) <= most, local.get(package)
+
+
+def test_impedance_parameters_import_no_port_and_no_model():
+    """The parameter modules are the bottom of impedance: they import one another only."""
+    _, edges, _, _, _ = ANALYSIS
+    bottom = {"impedance.errors", "impedance.checks", "impedance.pll", "impedance.gfm",
+              "impedance.parameters"}
+    for low in sorted(bottom):
+        assert edges[low] <= bottom - {"impedance.parameters"}, (low, sorted(edges[low]))
+    assert "impedance.parameters" in edges["impedance.ports"]     # the probe sees edges
 
 
 def test_no_process_words_in_library_code():
