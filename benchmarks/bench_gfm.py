@@ -13,7 +13,7 @@ from harness import Bench  # puts the repository root on sys.path
 import impedance as im
 from criteria import critical_counts
 from impedance.gfm_model import gfm_port
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 
 
 def main():

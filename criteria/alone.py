@@ -15,7 +15,7 @@ import numpy as np
 from impedance import Inverter
 from impedance.delay import check_delay_model
 from impedance.errors import PVHostingError
-from impedance.inverter import characteristic
+from impedance.norton_model import characteristic
 from impedance.ports import InverterPort
 from impedance.statespace import inverter_statespace
 

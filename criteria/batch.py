@@ -38,7 +38,7 @@ import numpy as np
 
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
-from impedance.inverter import _norton_arrays
+from impedance.norton_model import norton_arrays as _norton_arrays
 
 from .bandlimited import shared_loop
 from .generalized import generalized_nyquist

@@ -40,8 +40,8 @@ import numpy as np
 
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model, pade_coefficients, pade_order
-from impedance.inverter import characteristic_parts
-from impedance.parameters import check_real
+from impedance.norton_model import characteristic_parts
+from impedance.checks import check_real
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .methods import METHODS, method_entry

@@ -37,10 +37,10 @@ import numpy as np
 
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 from impedance.dq_model import dq_population_poles, dq_port, dq_responses, pll_statespace
 from impedance.statespace import rational_delay_order
-from impedance.operating_point import U_GRID_RMS, OperatingPoint, operating_point
+from impedance.powerflow import U_GRID_RMS, OperatingPoint, operating_point
 from impedance.ports import siso_to_dq
 
 from .alone import alone_verdict, nyquist_alone, settled_top

@@ -40,8 +40,8 @@ import numpy as np
 
 from impedance import Grid, norton
 from impedance.delay import check_delay_model
-from impedance.inverter import grid_impedance
-from impedance.sweep import check_frequency
+from impedance.norton_model import grid_impedance
+from impedance.sweeps import check_frequency
 from impedance.ports import GridPort, product_limit
 
 from .alone import alone_notes, port_alone_verdict, settled_top

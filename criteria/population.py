@@ -13,8 +13,8 @@ import numbers
 from collections.abc import Sequence
 
 from impedance import Grid, Inverter
-from impedance.parameters import COUNT_MAX, check_grid
-from impedance.ports import InverterPort, Port, is_port
+from impedance.checks import COUNT_MAX
+from impedance.ports import InverterPort, Port, check_grid, is_port
 from impedance.errors import PVHostingError
 
 __all__ = ["Population", "check_population", "check_grid", "check_count", "check_feeders",

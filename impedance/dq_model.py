@@ -2,7 +2,7 @@
 
 Frame and signs: real-frame dq vectors ``[d, q]`` of a frame rotating at
 ``w1 = 2 pi f1`` (:mod:`impedance.ports`); a class's own frame has its d-axis
-on its port voltage (amplitude ``U``, :class:`impedance.operating_point.ClassPoint`);
+on its port voltage (amplitude ``U``, :class:`impedance.powerflow.ClassPoint`);
 ``i`` is the current of one inverter out of its port, ``v`` the port
 voltage; the admittance is ``Y = -di/dv`` (the Norton sign of eq. 7).
 
@@ -126,7 +126,7 @@ Derivation, step by step
    PLL 100 Hz: critical counts 1.891 on the bus side, 1.438 at the terminal).
 
 The state-space model (:func:`pll_statespace`) is the second derivation: the
-circuit's states of :func:`impedance.inverter_statespace` in the rotating
+circuit's states of :func:`impedance.statespace.inverter_statespace` in the rotating
 frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
 (the PI integrator and the angle), with a Pade delay.
 """
@@ -138,14 +138,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .delay import _delay, check_delay_model
+from .delay import check_delay_model, delay_arrays
 from .gfm_model import gfm_port, gfm_responses, gfm_statespace
-from .inverter import Norton, norton, pr_controller
-from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
-from .parameters import Grid, Inverter, check_grid
-from .ports import Asymptote, dq_from_parts
-from .statespace import _I1, _I2, _UC, _check_inverter, _class_block, _resonance, pade_realization, \
-    rational_delay_order
+from .norton_model import Norton, norton, pr_controller
+from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
+from .ports import Asymptote, InverterPort, dq_from_parts
+from .statespace import I1, I2, UC, class_block, pade_realization, rational_delay_order
 from .errors import PVHostingError
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
@@ -189,7 +188,7 @@ def bridge_current_gain(inv: Inverter, s, delay: str = "exact") -> np.ndarray:
     current loop closed and the port short-circuited [S] (module docstring, step 8)."""
     check_delay_model(delay)
     s = np.asarray(s, dtype=complex)
-    Gd = _delay(s, inv.Td, delay)
+    Gd = delay_arrays(s, inv.Td, delay)
     wr2 = 1.0 / (inv.L2 * inv.Cf)
     wres2 = (inv.L1 + inv.L2) / (inv.L1 * inv.L2 * inv.Cf)
     den = Gd * inv.kpwm * (inv.kd * s * s + wr2 * pr_controller(inv, s)) \
@@ -209,7 +208,7 @@ def feedforward_norton(inv: Inverter, s, delay: str = "exact") -> Norton:
     if ff is None or ff.gain == 0:
         return nt
     s = np.asarray(s, dtype=complex)
-    F = _delay(s, inv.Td, delay) * ff.response(s)
+    F = delay_arrays(s, inv.Td, delay) * ff.response(s)
     return nt._replace(Y_pv=nt.Y_pv - F * bridge_current_gain(inv, s, delay))
 
 
@@ -231,7 +230,7 @@ def _reference(nt1: Norton, point: ClassPoint) -> complex:
 
 def dq_response(inv: Inverter, s, point=None, delay: str = "exact", index: int = 0) -> np.ndarray:
     """dq admittance (module docstring) at complex ``s`` [rad/s]: shape ``s.shape + (2, 2)`` [S]."""
-    _check_inverter(inv)
+    check_inverter(inv)
     check_delay_model(delay)
     return dq_responses(inv, s, [_point(inv, point, index)], delay)[0]
 
@@ -240,7 +239,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     """:func:`dq_response` of one class at many operating points at once (one
     evaluation of the current loop, shared): shape ``(len(points),) + s.shape + (2, 2)``
     [S]. ``points``: ClassPoints of one fundamental frequency."""
-    _check_inverter(inv)
+    check_inverter(inv)
     check_delay_model(delay)
     pts = list(points)
     if not pts or any(not isinstance(p, ClassPoint) for p in pts):
@@ -335,7 +334,7 @@ def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "
     frequency : array_like of float
         Frequencies in the dq frame [Hz], finite.
     operating_point : OperatingPoint, ClassPoint or None
-        The class's steady state (:func:`impedance.operating_point`); ``None``:
+        The class's steady state (:func:`impedance.powerflow.operating_point`); ``None``:
         no current at the rated voltage. The PLL still acts then: its term
         turns the reference ``I* = Y_pv(j w1) U / H_pv(j w1)`` that holds the
         zero current against the voltage (module docstring, steps 2 and 5),
@@ -373,7 +372,7 @@ class PLLPort:
     axis_poles = ()
 
     def __post_init__(self):
-        _check_inverter(self.inverter)
+        check_inverter(self.inverter)
         check_delay_model(self.delay)
         if not isinstance(self.point, ClassPoint):
             raise PVHostingError(f"point must be a ClassPoint, got {type(self.point).__name__}")
@@ -387,7 +386,6 @@ class PLLPort:
 
     def features(self) -> tuple:
         """PR and LCL resonances moved to ``|f -+ f1|``, and the PLL's ``fn``."""
-        from .ports import InverterPort
         out = []
         for fc, hw in InverterPort(self.inverter, self.delay).features():
             out += [(abs(fc - self.f1), hw), (fc + self.f1, hw)]
@@ -419,7 +417,7 @@ class PLLPort:
 def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:
     """:class:`PLLPort` of ``inv`` at its operating point (see :func:`dq_admittance`);
     for a grid-forming ``inv`` its :class:`impedance.gfm_model.GFMPort`."""
-    _check_inverter(inv)
+    check_inverter(inv)
     if inv.gfm is not None:
         return gfm_port(inv, operating_point, delay, index)
     return PLLPort(inv, _point(inv, operating_point, index), delay)
@@ -431,7 +429,7 @@ class DQStateSpace:
 
     ``tau = omega_ref t``; ``v`` [per unit of ``V_b``] and ``i`` [per unit of
     ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
-    states of :func:`impedance.inverter_statespace`, d then q, then
+    states of :func:`impedance.statespace.inverter_statespace`, d then q, then
     ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``, then with a dc
     link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``, then with a
     filtered feed-forward its two filter states ``/ V_b`` (d, q).
@@ -463,7 +461,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
                    index: int = 0) -> DQStateSpace:
     """dq state space of one inverter with its PLL, Pade delay (module docstring).
 
-    Built from the circuit block of :func:`impedance.inverter_statespace`
+    Built from the circuit block of :func:`impedance.statespace.inverter_statespace`
     (stationary frame, per unit) without using eqs. 6-9: in the frame
     rotating at ``w1`` each state pair obeys ``x_d' = A x_d + w1 x_q``,
     ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,
@@ -483,12 +481,12 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     index : int
         Class of an OperatingPoint.
     """
-    _check_inverter(inv)
+    check_inverter(inv)
     m = rational_delay_order(delay)
     pt = _point(inv, operating_point, index)
-    w = _resonance(inv) if omega_ref is None else float(omega_ref)
+    w = lcl_resonance(inv) if omega_ref is None else float(omega_ref)
     Vb = inv.kpwm if V_b is None else float(V_b)
-    blk = _class_block(inv, m, w, Vb)
+    blk = class_block(inv, m, w, Vb)
     A1, bu, br = blk["A"], blk["b_bus"], blk["b_ref"]
     n = A1.shape[0]
     I_b = blk["I_b"]
@@ -512,7 +510,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         k = 1.0 / (w * dc.C * V0)            # C V0 dVdc/dt = c dVdc - dP_ac (step 7)
         I0 = pt.current
         A[y, y] = k * _dc_source_slope(inv, pt)
-        A[y, _I2] = -k * 1.5 * pt.U * I_b / Vb
+        A[y, I2] = -k * 1.5 * pt.U * I_b / Vb
         B[y, 0], B[y, 1] = -k * 1.5 * I0.real, -k * 1.5 * I0.imag
         A[z, y] = dc.ki * Vb / (w * I_b)
         A[:n, y] += br * dc.kp * Vb / I_b    # di*_d = kp dVdc + integral
@@ -529,7 +527,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
             Vt = pt.U + 1j * TWO_PI * pt.f1 * inv.LT * pt.current
             row = np.array([-math.sin(np.angle(Vt)), math.cos(np.angle(Vt))]) * Vb / abs(Vt)
             e_v = row * inv.L2 / (inv.L2 + inv.LT)
-            e_x[_UC], e_x[n + _UC] = row * inv.LT / (inv.L2 + inv.LT)
+            e_x[UC], e_x[n + UC] = row * inv.LT / (inv.L2 + inv.LT)
         A[th, th], A[th, xi] = -2 * z * wn, 1.0
         A[th] += 2 * z * wn * e_x
         B[th] = 2 * z * wn * e_v
@@ -541,7 +539,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     if inv.feedforward is not None and inv.feedforward.gain != 0:
         A, B = _feedforward_states(inv, A, B, n, m, w, w1)
     C = np.zeros((2, A.shape[0]))
-    C[0, _I2] = C[1, n + _I2] = 1.0
+    C[0, I2] = C[1, n + I2] = 1.0
     if pt.angle:
         T = rotation(pt.angle)
         B = B @ T.T                          # v_local = T^T v_bus
@@ -551,14 +549,14 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
 
 def _command_column(inv: Inverter, n: int, m: int, w: float) -> np.ndarray:
     """How a per-unit voltage added to the command before the delay enters one
-    axis of :func:`impedance.statespace._class_block` (its delay realisation)."""
+    axis of :func:`impedance.statespace.class_block` (its delay realisation)."""
     col = np.zeros(n)
     if inv.Td > 0:
         _, Bp, _, Dp = pade_realization(m)
         col[5:5 + m] = Bp / (w * inv.Td)
-        col[_I1] = Dp
+        col[I1] = Dp
     else:
-        col[_I1] = 1.0
+        col[I1] = 1.0
     return col
 
 
@@ -597,9 +595,9 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     ``N_k > 1`` add their poles alone on a stiff bus (differential modes).
     Feeders are not represented.
     """
-    check_grid(grid)
+    check_rl_grid(grid)
     classes = [(inv, float(n)) for inv, n in population]
-    w = max(_resonance(inv) for inv, _ in classes)
+    w = max(lcl_resonance(inv) for inv, _ in classes)
     Vb = max(inv.kpwm for inv, _ in classes)
     blocks = [(pll_statespace if inv.gfm is None else gfm_statespace)(
         inv, operating_point, delay, w, Vb, k) for k, (inv, _) in enumerate(classes)]

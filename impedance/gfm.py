@@ -89,7 +89,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import PVHostingError
-from .parameters import check_range
+from .checks import check_range
 
 __all__ = ["GridForming", "GFM_CONTROLS", "GFMGains", "DROOP_MAX", "GFM_BANDWIDTH_MAX"]
 

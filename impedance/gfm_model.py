@@ -2,7 +2,7 @@
 
 Frame and signs as :mod:`impedance.dq_model`: real-frame dq vectors ``[d, q]``
 of the frame rotating at ``w1 = 2 pi f1``; the class frame has its d-axis on
-the port voltage (amplitude ``U``, :class:`impedance.operating_point.ClassPoint`),
+the port voltage (amplitude ``U``, :class:`impedance.powerflow.ClassPoint`),
 ``i`` is the current of one inverter out of its port (the grid side of ``L2 +
 LT``), ``Y = -di/dv``, turned to the bus frame by ``T(phi) Y T(phi)^T``.
 ``J = [[0, -1], [1, 0]]`` (``j`` of a space vector), ``L2' = L2 + LT``.
@@ -60,7 +60,7 @@ nonlinear state equations of the circuit, the loops (in the unit's frame, with
 the rotations), the power loop and a Pade realization of the delay in the
 rotating frame, written as one function and linearized by complex-step
 differentiation at the equilibrium (no algebra shared with the steps above).
-The third, :mod:`impedance.gfm_simulation`, samples a discrete controller.
+The third, :mod:`impedance.timedomain.grid_forming`, samples a discrete controller.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ import numpy as np
 
 from .delay import check_delay_model, delay_response
 from .errors import PVHostingError
-from .operating_point import U_GRID_RMS, ClassPoint, OperatingPoint
+from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Inverter
 from .ports import Asymptote, dq_from_parts
 from .statespace import pade_realization, rational_delay_order

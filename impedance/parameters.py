@@ -1,7 +1,7 @@
 """Parameter dataclasses: one inverter (Table I) and the grid (Table V).
 
 All values are SI. The dataclasses are frozen and validate themselves; the
-physics lives in module-level functions elsewhere (`impedance.inverter`).
+physics lives in module-level functions elsewhere (`impedance.norton_model`).
 
 Which Table I "k_d" is k_p?
 ---------------------------
@@ -15,155 +15,31 @@ stability only above ``Td`` of about 58 us, contradicting eq. 11. The test
 ``tests/impedance/test_parameters.py::test_table1_kp_kd_assignment`` checks
 both assignments.
 
-Accepted ranges
----------------
-The constants below (``TD_MAX``, ``INDUCTANCE_MAX``, ...)
-are generous -- orders of magnitude beyond any real inverter or grid --
-and exist so that an absurd value is refused at once, with the range, before
-any array is sized from it:
-
-==================  ===================  ===========================================
-quantity            accepted range       why this bound
-==================  ===================  ===========================================
-Td                  [0, 10 ms]           1.5 Ts at f_s = 150 Hz; the paper: 75 us.
-                    and <= 10 Ts         where Ts is known (sampled model), since a
-                                         delay of d samples costs d states
-L1, L2, LT, grid L  [0, 1 H]             (L1, L2 > 0); the paper: 18-90 uH
-feeder L            [0, 1 H]             a feeder is a Grid
-R (grid, feeder)    [0, 1 kOhm]          the paper: 25 uOhm
-Cf                  (0, 1 F]             the paper: 182 uF
-kp, kr, kd          [0, 1e3] [1/A]       the paper: 1e-3, 1, 1.7e-3
-omega_i, omega_0    (0, 2 pi 1 MHz]      the paper: pi, 100 pi rad/s
-Vdc                 (0, 100 kV]          the paper: 553 V
-rating              (0, 1 GW]            the paper: 500 kW
-f_s                 (0, 1 MHz]           Ts >= 1 us; the paper: 20 kHz
-inverter counts     [0, 1e6]             real numbers, not bool or str
-frequency points    <= 1e7 per grid      80 MB of float64
-frequencies         (0, 1e8 Hz]          the models settle far below
-==================  ===================  ===========================================
+The accepted range of every field is in :mod:`impedance.checks`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
-from .errors import ParameterTypeError, PVHostingError
+from .checks import (ANGULAR_FREQUENCY_MAX, CAPACITANCE_MAX, COUNT_MAX, F_S_MAX, FREQUENCY_MAX,
+                     GAIN_MAX, INDUCTANCE_MAX, RATING_MAX, RESISTANCE_MAX, TD_MAX, VDC_MAX,
+                     check_nonnegative, check_positive, check_range)
+from .errors import PVHostingError
+from .gfm import GFM_CONTROLS, GridForming
+from .pll import PLL, DCLink, FeedForward
 
-__all__ = ["Inverter", "Grid", "load_plant", "check_positive", "check_nonnegative",
-           "check_range", "check_grid", "check_real", "check_finite", "check_array", "transformer_inductance", "PARAMETER_RANGES",
-           "ParameterTypeError"]
+__all__ = ["Inverter", "Grid", "load_plant", "check_inverter", "check_rl_grid",
+           "lcl_resonance", "transformer_inductance", "INVERTER_FIELDS", "PARAMETER_RANGES"]
 
-TD_MAX = 10e-3                      #: largest total digital delay [s]
-TD_MAX_PERIODS = 10.0               #: largest delay in sampling periods where Ts is known [-]
-INDUCTANCE_MAX = 1.0                #: largest inductance [H]
-RESISTANCE_MAX = 1e3                #: largest resistance [Ohm]
-CAPACITANCE_MAX = 1.0               #: largest capacitance [F]
-GAIN_MAX = 1e3                      #: largest controller gain kp, kr, kd [1/A]
-ANGULAR_FREQUENCY_MAX = 2 * math.pi * 1e6   #: largest omega_i, omega_0 [rad/s]
-VDC_MAX = 1e5                       #: largest dc-link voltage [V]
-RATING_MAX = 1e9                    #: largest rated power [W]
-F_S_MAX = 1e6                       #: largest sampling frequency [Hz]
-COUNT_MAX = 1e6                     #: largest inverter count [-]
-FREQUENCY_POINTS_MAX = 10_000_000   #: most points of one frequency grid [-]
-FREQUENCY_MAX = 1e8                 #: highest frequency of a grid [Hz]
-
-
-def check_real(name: str, value, unit: str) -> float:
-    """``value`` as a float if it is a real number (not a string, bytes, bool or
-    complex), else :class:`ParameterTypeError` naming ``name``, the value and the
-    unit. Finite or not is left to the caller."""
-    if isinstance(value, (str, bytes, bool)) or _is_complex(value):
-        raise ParameterTypeError(f"{name} must be a real number [{unit}], got {value!r} "
-                                 f"({type(value).__name__})")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterTypeError(f"{name} must be a real number [{unit}], got {value!r} "
-                                 f"({type(value).__name__})") from None
-
-
-def _is_complex(value) -> bool:
-    """True for a complex scalar (Python or numpy), whose ``float`` would fail or drop
-    the imaginary part."""
-    return isinstance(value, complex) or getattr(getattr(value, "dtype", None), "kind", "") == "c"
-
-
-_ARRAY_KINDS = {"real": "iuf", "complex": "iufc"}
-
-
-def check_array(name: str, value, unit: str, numbers_of: str = "real") -> np.ndarray:
-    """``value`` as a float (``numbers_of="real"``) or complex (``"complex"``) array,
-    or :class:`ParameterTypeError` naming ``name``, the value and the unit when it
-    holds anything else (strings such as ``"1,2"`` or ``["1", "2"]``, which numpy
-    would convert silently, booleans, ``None``; complex numbers where reals belong).
-    Shape and finiteness are left to the caller."""
-    kinds = _ARRAY_KINDS[numbers_of]
-    try:
-        a = np.asarray(value)
-    except (TypeError, ValueError):             # ragged nesting
-        a = np.asarray(value, dtype=object) if not isinstance(value, str) else np.asarray(value)
-    if a.dtype.kind == "O":
-        flat = a.ravel()
-        ok = all(isinstance(x, numbers.Number) and not isinstance(x, bool)
-                 and (numbers_of == "complex" or not _is_complex(x)) for x in flat)
-        if ok:
-            a = a.astype(complex if numbers_of == "complex" else float)
-    if a.dtype.kind not in kinds:
-        text = repr(value)
-        text = text if len(text) <= 60 else text[:57] + "..."
-        raise ParameterTypeError(f"{name} must be {numbers_of} numbers [{unit}], got {text} "
-                                 f"({type(value).__name__} of {a.dtype})")
-    return a.astype(complex if numbers_of == "complex" else float, copy=False)
-
-
-def check_finite(name: str, value: float, unit: str) -> float:
-    """Return ``value`` as float: a real number (:func:`check_real`) and finite."""
-    v = check_real(name, value, unit)
-    if not math.isfinite(v):
-        raise PVHostingError(f"{name} must be finite [{unit}], got {value!r}")
-    return v
-
-
-def check_positive(name: str, value: float, unit: str) -> float:
-    """Return ``value`` as float, or raise ``ValueError`` unless finite and > 0."""
-    v = check_finite(name, value, unit)
-    if v <= 0:
-        raise PVHostingError(f"{name} must be positive [{unit}], got {value!r}")
-    return v
-
-
-def check_nonnegative(name: str, value: float, unit: str) -> float:
-    """Return ``value`` as float, or raise ``ValueError`` unless finite and >= 0."""
-    v = check_finite(name, value, unit)
-    if v < 0:
-        raise PVHostingError(f"{name} must be non-negative [{unit}], got {value!r}")
-    return v
-
-
-def check_range(name: str, value: float, unit: str, high: float, low: float = 0.0,
-                low_open: bool = False) -> float:
-    """Return ``value`` as float, or raise ``ValueError`` unless it is a real number
-    in ``[low, high]`` (``(low, high]`` if ``low_open``), naming the range."""
-    v = check_finite(name, value, unit)
-    span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
-    if v < low or (low_open and v == low):
-        kind = ("positive" if low_open else "non-negative") if low == 0 else f"above {low:g}"
-        raise PVHostingError(f"{name} must be {kind} [{unit}], accepted range {span}, got {value!r}")
-    if v > high:
-        raise PVHostingError(f"{name} must be at most {high:g} [{unit}], accepted range {span}, "
-                         f"got {value!r}")
-    return v
-
-
-# field -> (unit, upper bound, lower bound excluded); the lower bound is 0
-_INVERTER_FIELDS = {
+#: The Inverter's Table I fields: name -> (unit, upper bound, lower bound excluded);
+#: the lower bound is 0.
+INVERTER_FIELDS = {
     "L1": ("H", INDUCTANCE_MAX, True), "L2": ("H", INDUCTANCE_MAX, True),
     "Cf": ("F", CAPACITANCE_MAX, True),
     "kp": ("1/A", GAIN_MAX, False), "kr": ("1/A", GAIN_MAX, False),
@@ -175,7 +51,7 @@ _INVERTER_FIELDS = {
 
 #: name -> (low, high, unit, low excluded) for every range above.
 PARAMETER_RANGES = {name: (0.0, high, unit, strict)
-                    for name, (unit, high, strict) in _INVERTER_FIELDS.items()}
+                    for name, (unit, high, strict) in INVERTER_FIELDS.items()}
 PARAMETER_RANGES.update({
     "grid L": (0.0, INDUCTANCE_MAX, "H", False), "grid R": (0.0, RESISTANCE_MAX, "Ohm", False),
     "f_s": (0.0, F_S_MAX, "Hz", True), "count": (0.0, COUNT_MAX, "1", False),
@@ -261,10 +137,9 @@ class Inverter:
     gfm: object = None
 
     def __post_init__(self):
-        for name, (unit, high, strict) in _INVERTER_FIELDS.items():
+        for name, (unit, high, strict) in INVERTER_FIELDS.items():
             object.__setattr__(self, name, check_range(name, getattr(self, name), unit, high,
                                                        low_open=strict))
-        from .pll import PLL, DCLink, FeedForward   # pll.py imports this module
         if self.pll is not None and not isinstance(self.pll, PLL):
             raise PVHostingError(f"pll must be an impedance.PLL or None, got {type(self.pll).__name__}")
         if self.dc_link is not None and not isinstance(self.dc_link, DCLink):
@@ -278,7 +153,6 @@ class Inverter:
                 raise PVHostingError("feedforward needs a pll: only the dq model represents the "
                                  "feed-forward (the siso models of eqs. 6-9 do not)")
         if self.gfm is not None:
-            from .gfm import GridForming        # gfm.py imports this module
             if not isinstance(self.gfm, GridForming):
                 raise PVHostingError(f"gfm must be an impedance.gfm.GridForming or None, "
                                      f"got {type(self.gfm).__name__}")
@@ -302,7 +176,6 @@ class Inverter:
         """A copy with an SRF-PLL of natural frequency ``bandwidth`` [Hz], damping
         ratio ``damping`` [-] and measurement point ``measure`` (``"terminal"``, the
         default, or ``"bus"``; :class:`impedance.PLL`)."""
-        from .pll import PLL
         return dataclasses.replace(self, pll=PLL(bandwidth, damping, measure))
 
     def with_gfm(self, control="vsm", **params) -> "Inverter":
@@ -312,7 +185,6 @@ class Inverter:
         ``control``: ``"droop"`` or ``"vsm"`` with the parameters ``params`` (the rest
         at their defaults), or a :class:`impedance.gfm.GridForming` (e.g. a plant
         file's, ``load_plant()["gfm"]``) with ``params`` changed in it."""
-        from .gfm import GridForming
         if isinstance(control, GridForming):
             gfm = dataclasses.replace(control, **params) if params else control
         else:
@@ -421,35 +293,30 @@ class Grid:
         return cls(L=Z_ref.imag / (2 * math.pi * f), R=Z_ref.real)
 
 
-def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = ""):
-    """The one grid check: the grid argument of a model or a criterion.
+def check_inverter(inv, name: str = "inverter") -> Inverter:
+    """``inv`` if it is an :class:`Inverter`, else an error naming ``name``."""
+    if not isinstance(inv, Inverter):
+        raise PVHostingError(f"{name} must be an Inverter, got {type(inv).__name__}")
+    return inv
 
-    Parameters
-    ----------
-    grid : Grid, Network or impedance Port
-        The grid seen from the common bus.
-    ports : bool, default False
-        ``False``: a :class:`Grid` (R + sL) is required (state-space, sampled-data,
-        time-domain and dq models) and returned as is. ``True``: the grid is
-        returned as an impedance port: a :class:`Grid` as a ``GridPort``, a
-        Network or any impedance :class:`impedance.ports.Port` as is, a port of
-        kind admittance (e.g. a Scan) inverted.
-    name : str, default "grid"
-        The parameter's name in error messages.
-    purpose : str, default ""
-        Appended to "must be a Grid" in the message (e.g. " for the power flow").
-    """
-    if not ports:
-        if not isinstance(grid, Grid):
-            raise PVHostingError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
-        return grid
-    from .ports import GridPort, as_kind, is_port     # impedance.ports imports this module
-    if isinstance(grid, Grid):
-        return GridPort(grid)
-    if not is_port(grid):
-        raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
-                         f"of kind impedance), got {type(grid).__name__}")
-    return as_kind(grid, "impedance", name, "the grid")
+
+def lcl_resonance(inv: Inverter) -> float:
+    """LCL resonance of the inverter behind its transformer leakage,
+    ``sqrt((L1 + L2') / (L1 L2' Cf))`` with ``L2' = L2 + LT`` [rad/s]: the
+    ``omega_res`` of eqs. 8-9 with ``L2'`` in place of ``L2``."""
+    L2p = inv.L2 + inv.LT
+    return math.sqrt((inv.L1 + L2p) / (inv.L1 * L2p * inv.Cf))
+
+
+def check_rl_grid(grid, name: str = "grid", purpose: str = "") -> Grid:
+    """``grid`` if it is a :class:`Grid` (R + sL), as the state-space, sampled-data,
+    time-domain and dq models and the power flow require, else an error naming
+    ``name`` (the parameter) and ``purpose`` (appended to "must be a Grid", e.g.
+    " for the power flow"). The grid check that also takes ports is
+    :func:`impedance.ports.check_grid`."""
+    if not isinstance(grid, Grid):
+        raise PVHostingError(f"{name} must be a Grid{purpose}, got {type(grid).__name__}")
+    return grid
 
 
 def transformer_inductance(uz: float, S: float, U: float, f_grid: float = 50.0) -> float:
@@ -701,7 +568,6 @@ def _parse_plant(raw: dict, source: str) -> dict:
     u_pv = _number(source, "[inverter] u_pv_rms", inv_raw.get("u_pv_rms", 156.0), positive=True)
     pll = feedforward = None
     if "pll" in raw:                            # beyond the paper's inverter
-        from .pll import PLL
         pll_raw = raw["pll"]
         for key in _KNOWN_KEYS["pll"]:
             if key in pll_raw and key != "measure":
@@ -714,7 +580,6 @@ def _parse_plant(raw: dict, source: str) -> dict:
         except ValueError as exc:
             raise _PlantError(f"plant file {source}: [pll] {exc}") from None
         if "feedforward_gain" in pll_raw:       # optional; absent: no feed-forward
-            from .pll import FeedForward
             try:
                 feedforward = FeedForward(pll_raw["feedforward_gain"],
                                           pll_raw.get("feedforward_cutoff"))
@@ -725,7 +590,6 @@ def _parse_plant(raw: dict, source: str) -> dict:
                               "feedforward_gain [-]")
     dc_link = None
     if "dc_link" in raw:                        # optional outer loop; absent: none (the paper's)
-        from .pll import DCLink
         dc_raw = raw["dc_link"]
         for key in ("C", "kp", "ki", "Vdc_ref"):
             if key in dc_raw:
@@ -753,7 +617,6 @@ def _gfm_table(raw: dict, source: str):
     ``None`` without one (:func:`load_plant`)."""
     if "gfm" not in raw:
         return None
-    from .gfm import GFM_CONTROLS, GridForming
     table = raw["gfm"]
     control = table.get("control", "droop")
     if not isinstance(control, str):

@@ -33,7 +33,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .parameters import CAPACITANCE_MAX, VDC_MAX, check_range
+import numpy as np
+
+from .checks import CAPACITANCE_MAX, VDC_MAX, check_range
 from .errors import PVHostingError
 
 __all__ = ["PLL", "DCLink", "FeedForward", "PLL_BANDWIDTH_MAX", "PLL_DAMPING_MAX",
@@ -102,7 +104,6 @@ class PLL:
 
     def response(self, s):
         """``G_pll(s) = dtheta U1 / v_q`` [-] at complex ``s`` [rad/s]."""
-        import numpy as np
         s = np.asarray(s, dtype=complex)
         wn, z = self.omega_n, self.damping
         return (2 * z * wn * s + wn**2) / (s * s + 2 * z * wn * s + wn**2)
@@ -128,10 +129,10 @@ class DCLink:
     Notes
     -----
     Modelled by :func:`impedance.dq_admittance` and
-    :func:`impedance.pll_statespace` (linearized power balance
+    :func:`impedance.dq_model.pll_statespace` (linearized power balance
     ``C V0 dVdc/dt = P_pv - P_ac``; the PI's output adds to the d-axis current
     reference in the PLL frame; the modulator compensates the dc voltage) and
-    by the nonlinear simulator :mod:`impedance.pll_simulation`. The
+    by the nonlinear simulator :mod:`impedance.timedomain.grid_following`. The
     dc-loop crossover is about ``1.5 U kp / (2 pi C V0)`` [Hz]; with a
     constant-current array the loop alone is stable only if
     ``1.5 U kp > P / V0``.
@@ -195,7 +196,6 @@ class FeedForward:
 
     def response(self, s):
         """``gain H_ff(s)`` [-] at complex ``s`` [rad/s] (without the delay)."""
-        import numpy as np
         s = np.asarray(s, dtype=complex)
         if self.cutoff is None:
             return np.full(s.shape, complex(self.gain))

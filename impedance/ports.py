@@ -40,14 +40,15 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from .delay import check_delay_model
-from .inverter import grid_impedance, norton
-from .parameters import Grid, Inverter, check_positive
-from .statespace import _resonance
+from .norton_model import grid_impedance, norton
+from .checks import check_positive
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
+from .statespace import inverter_statespace
 from .errors import PVHostingError
 
 __all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
            "dq_from_parts", "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind",
-           "FRAMES", "KINDS"]
+           "check_grid", "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
 FRAMES = ("siso", "dq")
@@ -152,6 +153,35 @@ def as_kind(port, kind: str, name: str, role: str):
     return port
 
 
+def check_grid(grid, ports: bool = False, name: str = "grid", purpose: str = ""):
+    """The one grid check: the grid argument of a model or a criterion.
+
+    Parameters
+    ----------
+    grid : Grid, Network or impedance Port
+        The grid seen from the common bus.
+    ports : bool, default False
+        ``False``: a :class:`Grid` (R + sL) is required (state-space, sampled-data,
+        time-domain and dq models) and returned as is
+        (:func:`impedance.parameters.check_rl_grid`). ``True``: the grid is
+        returned as an impedance port: a :class:`Grid` as a ``GridPort``, a
+        Network or any impedance :class:`Port` as is, a port of kind admittance
+        (e.g. a Scan) inverted.
+    name : str, default "grid"
+        The parameter's name in error messages.
+    purpose : str, default ""
+        Appended to "must be a Grid" in the message (e.g. " for the power flow").
+    """
+    if not ports:
+        return check_rl_grid(grid, name, purpose)
+    if isinstance(grid, Grid):
+        return GridPort(grid)
+    if not is_port(grid):
+        raise PVHostingError(f"{name} must be a Grid, a Network or a Port (e.g. an impedance.Scan "
+                         f"of kind impedance), got {type(grid).__name__}")
+    return as_kind(grid, "impedance", name, "the grid")
+
+
 def _improper(power):
     raise PVHostingError(f"the product grows like s**{power} at infinity; the loop is not proper")
 
@@ -225,8 +255,7 @@ class InverterPort:
     kind = "admittance"
 
     def __post_init__(self):
-        if not isinstance(self.inverter, Inverter):
-            raise PVHostingError(f"inverter must be an Inverter, got {type(self.inverter).__name__}")
+        check_inverter(self.inverter)
         check_delay_model(self.delay)
 
     def response(self, s) -> np.ndarray:
@@ -239,7 +268,7 @@ class InverterPort:
         and ``1/sqrt(L1 Cf)`` with 30 % (``L2' = L2 + LT``)."""
         inv = self.inverter
         feats = [(inv.omega_0 / TWO_PI, 40 * inv.omega_i / TWO_PI + 0.5)]
-        for w in (_resonance(inv), 1 / np.sqrt(inv.L1 * inv.Cf)):
+        for w in (lcl_resonance(inv), 1 / np.sqrt(inv.L1 * inv.Cf)):
             feats.append((w / TWO_PI, 0.3 * w / TWO_PI))
         return tuple(feats)
 
@@ -255,7 +284,6 @@ class InverterPort:
         """:func:`impedance.statespace.inverter_statespace` for a Pade delay, else ``None``."""
         if self.delay == "exact":
             return None
-        from .statespace import inverter_statespace
         return inverter_statespace(self.inverter, self.delay)
 
 

@@ -70,14 +70,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .parameters import Grid, Inverter, check_grid, check_positive, load_plant
+from .checks import check_positive
+from .parameters import Grid, Inverter, check_inverter, check_rl_grid, load_plant
 from .errors import PVHostingError
 
 __all__ = ["DISCRETIZATIONS", "DelaySplit", "DiscretePR", "HeldMap", "SampledModel",
            "check_discretization", "sampling_period", "delay_split", "pr_discrete",
            "held_input_map", "expm_batch", "closed_loop_matrix", "ContinuousPlant",
            "plant_matrices", "sampled_model", "alone_model", "transition_family",
-           "sampled_admittance", "check_classes", "rated_voltage"]
+           "transition_map", "sampled_admittance", "check_classes", "rated_voltage"]
 
 #: PR discretizations by name (the method parameter of the functions below).
 #:
@@ -235,8 +236,7 @@ def pr_discrete(inv: Inverter, Ts: float, method: str = "tustin_prewarp") -> Dis
     """
     check_discretization(method)
     Ts = check_positive("Ts", Ts, "s")
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     return _pr_discrete(inv.kp, inv.kr, inv.omega_i, inv.omega_0, Ts, method)
 
 
@@ -594,7 +594,7 @@ def plant_matrices(population, grid: Grid) -> ContinuousPlant:
     ContinuousPlant
     """
     classes = check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     Ts = sampling_period(None)
     p = _parts(tuple((inv.with_delay(max(inv.Td, Ts / 2)), n) for inv, n in classes), grid, Ts,
                "tustin", None)
@@ -605,10 +605,35 @@ def plant_matrices(population, grid: Grid) -> ContinuousPlant:
                            bus=bus, bus_g=1.0 / D, labels=tuple(p.labels))
 
 
-def _build(classes, grid, Ts, method, counts, exo=None):
-    p = _parts(classes, grid, Ts, method, exo)
-    Phi, bus, labels = _assemble(p, counts, Ts)
-    return p, Phi, bus, labels
+def transition_map(classes, grid: Grid, Ts: float, discretization: str, counts,
+                   exo: tuple | None = None) -> tuple[np.ndarray, np.ndarray, list]:
+    """The one-period transition matrix of classes already checked (:func:`check_classes`).
+
+    Parameters
+    ----------
+    classes : tuple of (Inverter, float)
+    grid : Grid
+    Ts : float
+        Sampling period [s].
+    discretization : str
+        PR discretization, see :data:`DISCRETIZATIONS`.
+    counts : array_like, shape (..., K)
+        Counts of the ``K`` classes; leading axes are a batch.
+    exo : (omega_g, Ug, Iref per class), optional
+        Adds the exogenous states ``(cos omega_g t, sin omega_g t)`` with the grid
+        voltage ``u_g = Ug cos`` [V] and the current references ``i_ref = Iref cos``
+        [A] (the periodic steady state a simulation starts from); default none, the
+        small-signal loop.
+
+    Returns
+    -------
+    Phi : ndarray, shape (..., nz, nz)
+    bus : ndarray, shape (..., nz)
+        The bus voltage as a row over the states.
+    labels : list of str
+        The state names.
+    """
+    return _assemble(_parts(classes, grid, Ts, discretization, exo), counts, Ts)
 
 
 def sampled_model(population, grid: Grid, Ts: float | None = None,
@@ -637,11 +662,12 @@ def sampled_model(population, grid: Grid, Ts: float | None = None,
         differential modes; see :func:`alone_model`).
     """
     classes = check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     counts = np.array([c for _, c in classes])
-    p, Phi, bus, labels = _build(classes, grid, Ts, discretization, counts)
+    p = _parts(classes, grid, Ts, discretization, None)
+    Phi, bus, labels = _assemble(p, counts, Ts)
     return SampledModel(Phi=Phi, labels=tuple(labels), bus=bus, i2=p.i2, n_plant=3 * len(classes),
                         Ts=Ts, splits=tuple(delay_split(inv.Td, Ts) for inv, _ in classes),
                         classes=classes, grid=grid, discretization=discretization)
@@ -654,8 +680,7 @@ def alone_model(inv: Inverter, Ts: float | None = None,
     These are also the differential modes inside a class of ``N > 1``
     identical inverters on any grid.
     """
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     return sampled_model(((inv, 0.0),), Grid(L=0.0), Ts, discretization)
 
 
@@ -681,7 +706,7 @@ def transition_family(population, grid: Grid, index: int, counts, Ts: float | No
         ``Phi`` at each count, states as in :func:`sampled_model`.
     """
     classes = check_classes(population)
-    check_grid(grid)
+    check_rl_grid(grid)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) \
             or not 0 <= index < len(classes):
         raise PVHostingError(f"index must be an integer from 0 to {len(classes) - 1}, got {index!r}")
@@ -692,7 +717,7 @@ def transition_family(population, grid: Grid, index: int, counts, Ts: float | No
     check_discretization(discretization)
     C = np.tile(np.array([c for _, c in classes]), (n.size, 1))
     C[:, index] = n
-    _, Phi, _, _ = _build(classes, grid, Ts, discretization, C)
+    Phi, _, _ = transition_map(classes, grid, Ts, discretization, C)
     return Phi
 
 

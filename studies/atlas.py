@@ -15,7 +15,7 @@ from criteria.poles import alone_poles, root_locus
 from criteria.population import N_MAX_DEFAULT
 from impedance import sweep
 from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, decimal_axis, make_dataset
-from impedance.sweep import frequency_grid
+from impedance.sweeps import frequency_grid
 
 from . import figures
 from impedance.errors import PVHostingError
@@ -196,7 +196,7 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
     """Simulations of ``problem`` with several counts of the added class, stacked:
     the added class's current deviation per run along ``class``."""
     import xarray as xr
-    from impedance.simulation import simulate
+    from impedance.timedomain.sampled import simulate
     runs = []
     for n in counts:
         ds = simulate(list(problem.base) + [(problem.added, float(n))], grid, duration, Ts=Ts)

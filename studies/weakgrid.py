@@ -44,8 +44,8 @@ from criteria.population import N_MAX_DEFAULT
 from impedance import dq_admittance, load_plant
 from impedance.dataset import decimal_axis, make_dataset
 from impedance.dq_model import dq_population_poles
-from impedance.operating_point import operating_point
-from impedance.pll_simulation import simulate_pll
+from impedance.powerflow import operating_point
+from impedance.timedomain.grid_following import simulate_pll
 
 from .specs import count_text
 from impedance.errors import PVHostingError
@@ -306,7 +306,7 @@ def _example_cases(res, inverter, grids):
     f = np.geomspace(1.0, 5e3, 600)
     cases = {"ssc": float(res.ssc[s]), "grid": grid, "bandwidth": float(res.bandwidths[b]),
              "Td": float(res.delays[d]), "frequency": f, "runs": []}
-    from impedance.inverter import grid_impedance
+    from impedance.norton_model import grid_impedance
     from impedance.ports import siso_to_dq
     w1 = 2 * np.pi * 50.0
     Zg = siso_to_dq(lambda x: grid_impedance(grid, x), 2j * np.pi * f, w1)

@@ -28,8 +28,8 @@ from criteria import critical_counts, hosting_map, stability_map
 from impedance import Grid, Inverter, Scan, load_plant, open_archive, read_scan, sweep
 from impedance import write_archive, write_scan
 from impedance.dataset import decimal_axis
-from impedance.simulation import simulate
-from impedance.sweep import frequency_grid
+from impedance.timedomain.sampled import simulate
+from impedance.sweeps import frequency_grid
 from studies.atlas import hosting_data
 from studies.paper import VARIANTS, Reproduction
 from studies.problems import paper_problems

@@ -8,7 +8,7 @@ import criteria
 import impedance as im
 from criteria.dq import dq_pole_verdict, dq_verdict
 from impedance.dq_model import dq_population_poles
-from impedance.operating_point import operating_point
+from impedance.powerflow import operating_point
 
 
 @pytest.fixture

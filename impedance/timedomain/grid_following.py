@@ -53,9 +53,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .operating_point import ClassPoint, OperatingPoint
-from .parameters import COUNT_MAX, Grid, Inverter, check_range
-from .errors import PVHostingError
+from ..powerflow import ClassPoint, OperatingPoint
+from ..checks import COUNT_MAX, check_range
+from ..parameters import Grid, Inverter, check_inverter
+from ..errors import PVHostingError
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]
 
@@ -189,8 +190,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     decimate : int, default 1
         Keep every ``decimate``-th point.
     """
-    if not isinstance(inv, Inverter):
-        raise PVHostingError(f"inv must be an Inverter, got {type(inv).__name__}")
+    check_inverter(inv, "inv")
     if inv.Td <= 0:
         raise PVHostingError(f"Td must be positive for the delay buffer [s], got {inv.Td!r}")
     duration = check_range("duration", duration, "s", 10.0, low_open=True)

@@ -9,10 +9,10 @@ import numpy as np
 
 from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
-from .inverter import _FIELDS as _NORTON_FIELDS
-from .inverter import Norton, _norton_arrays, grid_impedance
-from .parameters import (FREQUENCY_MAX, FREQUENCY_POINTS_MAX, PARAMETER_RANGES, Grid, Inverter,
-                         _INVERTER_FIELDS, check_grid, check_range)
+from .norton_model import NORTON_FIELDS, Norton, grid_impedance, norton_arrays
+from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
+from .parameters import (INVERTER_FIELDS, PARAMETER_RANGES, Grid, Inverter, check_inverter,
+                         check_rl_grid)
 from .errors import PVHostingError
 
 __all__ = ["frequency_grid", "check_frequency", "sweep"]
@@ -65,7 +65,7 @@ def check_frequency(frequency) -> np.ndarray:
 
 
 #: field -> units, those of the parameters (``kp``, ``kr``, ``kd`` in 1/A as everywhere)
-_UNITS = {name: PARAMETER_RANGES[name][2] for name in _INVERTER_FIELDS}
+_UNITS = {name: PARAMETER_RANGES[name][2] for name in INVERTER_FIELDS}
 _LONG = {"L1": "inverter-side filter inductance", "L2": "grid-side filter inductance",
          "Cf": "filter capacitance", "kp": "PR proportional gain", "kr": "PR resonant gain",
          "omega_i": "PR resonant cut-off angular frequency",
@@ -83,10 +83,10 @@ def _norton_stack(inverters: list[Inverter], s: np.ndarray, delay: str):
     arrays, equal element by element to ``norton(inv, s, delay)``.
     """
     params = {}
-    for name in _NORTON_FIELDS:
+    for name in NORTON_FIELDS:
         v = np.array([getattr(inv, name) for inv in inverters], dtype=float)
         params[name] = float(v[0]) if np.all(v == v[0]) else v[:, np.newaxis]
-    out = _norton_arrays(SimpleNamespace(**params), s, delay)
+    out = norton_arrays(SimpleNamespace(**params), s, delay)
     shape = (len(inverters), s.size)
     return Norton(*(r if r.shape == shape else np.array(np.broadcast_to(r, shape), order="C")
                     for r in out))
@@ -118,9 +118,8 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
     if not isinstance(inverters, Mapping) or len(inverters) == 0:
         raise PVHostingError("inverters must be a non-empty mapping of labels to Inverter")
     for label, inv in inverters.items():
-        if not isinstance(inv, Inverter):
-            raise PVHostingError(f"inverters[{label!r}] must be an Inverter, got {type(inv).__name__}")
-    check_grid(grid)
+        check_inverter(inv, f"inverters[{label!r}]")
+    check_rl_grid(grid)
     labels = [str(k) for k in inverters]
     if len(set(labels)) != len(labels):
         raise PVHostingError("inverter labels must be unique")
@@ -140,7 +139,7 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
         "grid_L": ((), grid.L, {"units": "H", "long_name": "grid inductance"}),
         "grid_R": ((), grid.R, {"units": "Ohm", "long_name": "grid resistance"}),
     }
-    for field in _INVERTER_FIELDS:
+    for field in INVERTER_FIELDS:
         coords[field] = ("inverter", np.array([getattr(inv, field) for inv in inverters.values()]),
                          {"units": _UNITS[field], "long_name": _LONG[field]})
     return make_dataset("admittance_sweep", data_vars, coords,
@@ -151,6 +150,6 @@ def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str =
 
 def inverters_from_sweep(ds) -> dict[str, Inverter]:
     """Rebuild the ``Inverter`` objects from a sweep's per-inverter coordinates."""
-    names = list(_INVERTER_FIELDS)         # the Table I fields; pll etc. are not swept
+    names = list(INVERTER_FIELDS)         # the Table I fields; pll etc. are not swept
     return {str(lbl): Inverter(**{n: float(ds[n].values[i]) for n in names})
             for i, lbl in enumerate(ds["inverter"].values)}

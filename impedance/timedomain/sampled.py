@@ -2,7 +2,7 @@
 sampled-data model of :mod:`impedance.sampled` (cf. Section V, Figs. 11-16).
 
 The state is advanced by the one-period transition map of the closed loop
-(in blocks of its precomputed powers, :func:`impedance.circuit_sim.propagate`), in which the 50 Hz grid voltage ``u_g`` and the current
+(in blocks of its precomputed powers, :func:`impedance.timedomain.circuit.propagate`), in which the 50 Hz grid voltage ``u_g`` and the current
 reference ``i_ref`` come from two exogenous states
 ``(cos omega_g t, sin omega_g t)`` that the matrix exponential integrates
 exactly; there is no ODE solver and no discretization error.
@@ -25,12 +25,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .circuit_sim import propagate
-from .dataset import decimal_axis, make_dataset
-from .parameters import Grid, check_grid, check_positive
-from .sampled import (_build, check_classes, check_discretization, delay_split, rated_voltage,
-                      sampling_period)
-from .errors import PVHostingError
+from .circuit import propagate
+from ..dataset import decimal_axis, make_dataset
+from ..checks import check_positive
+from ..parameters import Grid, check_rl_grid
+from ..sampled import (check_classes, check_discretization, delay_split, rated_voltage,
+                      sampling_period, transition_map)
+from ..errors import PVHostingError
 
 __all__ = ["simulate", "growth_rate", "rated_current", "MAX_STEPS"]
 
@@ -223,7 +224,7 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
     classes = check_classes(population)
     if sum(n for _, n in classes) == 0:
         raise PVHostingError("population is empty: at least one class needs a positive count")
-    check_grid(grid)
+    check_rl_grid(grid)
     Ts = sampling_period(Ts)
     check_discretization(discretization)
     duration = check_positive("duration", duration, "s")
@@ -262,8 +263,8 @@ def simulate(population, grid: Grid, duration: float, Ts: float | None = None,
             iref_x.append(iref[k])
     omega_g = 2 * math.pi * f_grid
     counts = np.array([n for _, n in expanded])
-    p, Phi, bus, _ = _build(tuple(expanded), grid, Ts, discretization, counts,
-                            exo=(omega_g, Ug, np.array(iref_x)))
+    Phi, bus, _ = transition_map(tuple(expanded), grid, Ts, discretization, counts,
+                                 exo=(omega_g, Ug, np.array(iref_x)))
     nz = Phi.shape[0]
     nxp = 3 * len(expanded)
     w_idx = np.array([nxp, nxp + 1])

@@ -12,10 +12,10 @@ a chosen set of fast tests is run there, and the mutation is
 
 Usage::
 
-    python benchmarks/mutations.py --list
-    python benchmarks/mutations.py                   # all, default fast tests
-    python benchmarks/mutations.py --only rule_count_gt2 --jobs 2
-    python benchmarks/mutations.py --tests "tests/criteria/test_pins.py tests/criteria/test_rule.py"
+    python tools/mutations.py --list
+    python tools/mutations.py                   # all, default fast tests
+    python tools/mutations.py --only rule_count_gt2 --jobs 2
+    python tools/mutations.py --tests "tests/criteria/test_pins.py tests/criteria/test_rule.py"
 
 The default tests are the fast files in :data:`FAST_TESTS` (about 30 s per
 mutation on a 2-core machine); ``--tests all`` runs the whole suite.
@@ -46,19 +46,19 @@ FAST_TESTS = (
     "tests/criteria/test_poles.py",
     "tests/criteria/test_generalized.py",
     "tests/criteria/test_sampled.py",
-    "tests/impedance/test_inverter.py",
+    "tests/impedance/test_norton_model.py",
     "tests/impedance/test_delay.py",
     "tests/impedance/test_parameters.py",
     "tests/impedance/test_statespace.py",
     "tests/impedance/test_sampled.py",
-    "tests/impedance/test_sweep.py",
+    "tests/impedance/test_sweeps.py",
     "tests/impedance/test_ports.py",
     "tests/criteria/test_unstable_alone.py",
     "tests/criteria/test_feeders.py",
     "tests/criteria/test_batch.py",
     # independent checks beyond the paper (issue 14, item 10)
     "tests/criteria/test_hosting_by_hand.py",
-    "tests/impedance/test_operating_point_power.py",
+    "tests/impedance/test_powerflow.py",
     "tests/criteria/test_dq_independent.py",
     "tests/criteria/test_scan_feeders.py",
     "tests/criteria/test_passivity_index.py",
@@ -171,28 +171,28 @@ MUTATIONS = (
       "raw = (5 - 2 * (pc.delta + tail) / np.pi) / 2",
       "raw = (4 - 2 * (pc.delta + tail) / np.pi) / 2",
       "alone verdict: wrong degree in Mikhailov's count"),
-    # --- impedance/inverter.py -------------------------------------------------------
-    M("pr_resonant_2", "impedance/inverter.py",
+    # --- impedance/norton_model.py -------------------------------------------------------
+    M("pr_resonant_2", "impedance/norton_model.py",
       "Gc = p.kp + (2.0 * p.kr * p.omega_i) * s / (s2 + (2.0 * p.omega_i) * s + p.omega_0**2)",
       "Gc = p.kp + (1.0 * p.kr * p.omega_i) * s / (s2 + (2.0 * p.omega_i) * s + p.omega_0**2)",
       "eq. 1: resonant gain halved in the Norton model"),
-    M("kpwm_full", "impedance/inverter.py",
+    M("kpwm_full", "impedance/norton_model.py",
       "kpwm = 0.5 * p.Vdc ",
       "kpwm = 1.0 * p.Vdc ",
       "PWM gain Vdc instead of Vdc/2"),
-    M("kd_3pct", "impedance/inverter.py",
+    M("kd_3pct", "impedance/norton_model.py",
       "a = (kpwm * p.kd) * s2 + b ",
       "a = (kpwm * p.kd * 1.03) * s2 + b ",
       "active damping gain 3 % high in the denominator"),
-    M("lt_dropped", "impedance/inverter.py",
+    M("lt_dropped", "impedance/norton_model.py",
       "inv_series = Y_eq * (p.LT * s) ",
       "inv_series = Y_eq * (0.0 * s) ",
       "eqs. 6-7: transformer leakage ignored"),
-    M("grid_R_dropped", "impedance/inverter.py",
+    M("grid_R_dropped", "impedance/norton_model.py",
       "return grid.R + s * grid.L",
       "return s * grid.L",
       "grid impedance without R"),
-    M("char_parts_kp", "impedance/inverter.py",
+    M("char_parts_kp", "impedance/norton_model.py",
       "ctrl = inv.kd * L2 * inv.Cf * s**2 * r + inv.kp * r + 2 * inv.kr * inv.omega_i * s",
       "ctrl = inv.kd * L2 * inv.Cf * s**2 * r + inv.kp * r + 1 * inv.kr * inv.omega_i * s",
       "characteristic: resonant term halved"),
@@ -241,7 +241,7 @@ MUTATIONS = (
       "out[name] = 1 + rng.uniform(-w, w, (samples, n_class))",
       "out[name] = 1 + rng.uniform(-w / 2, w / 2, (samples, n_class))",
       "Monte-Carlo: relative tolerance drawn over half its width (optimistic confidence)"),
-    M("op_reactive_sign", "impedance/operating_point.py",
+    M("op_reactive_sign", "impedance/powerflow.py",
       "            i = np.conj(t * S_k / (1.5 * U))\n            return U, i,",
       "            i = t * S_k / (1.5 * U)\n            return U, i,",
       "operating point: reactive current of the wrong sign (delivers P - jQ)"),

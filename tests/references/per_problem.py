@@ -17,7 +17,7 @@ from criteria.nyquist import ModelLoop
 from criteria.population import check_feeders, check_population
 from criteria.winding import base_omega, phase_change
 from impedance import Grid, norton
-from impedance.inverter import grid_impedance
+from impedance.norton_model import grid_impedance
 
 TWO_PI = 2 * np.pi
 
