@@ -16,7 +16,7 @@ from impedance import Inverter
 from impedance.delay import check_delay_model
 from impedance.errors import PVHostingError
 from impedance.norton_model import characteristic
-from impedance.ports import InverterPort
+from impedance.ports import DQPort, InverterPort
 from impedance.statespace import inverter_statespace
 
 from .loci import class_features, merge_population
@@ -138,15 +138,14 @@ def port_alone_verdict(obj, delay: str = "exact"):
         return alone_verdict(obj, delay)
     if isinstance(obj, InverterPort):
         return alone_verdict(obj.inverter, obj.delay)
-    siso = getattr(obj, "siso", None)                  # a dq view of a siso port (DQPort)
-    if siso is not None and getattr(obj, "frame", "") == "dq" and \
-            isinstance(siso, (Inverter, InverterPort)):
+    siso = obj.siso if isinstance(obj, DQPort) else None    # a dq view of a siso port
+    if siso is not None and isinstance(siso, (Inverter, InverterPort)):
         v = port_alone_verdict(siso)
         return replace(v, rhp_zeros=2 * v.rhp_zeros)   # each pole p at p -+ j w1
-    P = getattr(obj, "open_loop_rhp_poles", None)
+    P = obj.open_loop_rhp_poles
     P = 0 if P is None else int(P)
     return AloneVerdict(stable=P == 0, rhp_zeros=P, count_residual=0.0, frequency=np.zeros(0),
-                        assumed=getattr(obj, "open_loop_rhp_poles", None) is None)
+                        assumed=obj.open_loop_rhp_poles is None)
 
 
 def alone_notes(population, alone, delay: str) -> list[str]:

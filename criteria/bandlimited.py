@@ -72,7 +72,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance import Grid, Inverter
-from impedance.ports import DQPort, GridPort, InverterPort
+from impedance.ports import (GridPort, InverterPort, axis_poles_of, band_of, f1_of, in_frame,
+                             operating_point_of)
 
 from .alone import alone_notes, port_alone_verdict
 from .loci import class_port, mm2, stability_rule, track, weighted
@@ -182,18 +183,6 @@ class BandVerdict(Verdict):
     undecided_reasons: tuple = ()
 
 
-def _in_frame(port, frame, f1):
-    if port.frame == frame:
-        return port
-    if frame == "siso":
-        raise PVHostingError("a dq port cannot join a siso criterion here")
-    if hasattr(port, "to_frame"):
-        return port.to_frame("dq")
-    if hasattr(port, "in_frame"):
-        return port.in_frame("dq")
-    return DQPort(port, f1)
-
-
 def _mm(A, B):
     """Products of stacks of m x m matrices: elementwise for m = 1, :func:`criteria.nyquist.mm2` for 2."""
     if A.shape[-1] == 1:
@@ -300,18 +289,18 @@ class BandLoop:
         gp = check_grid(grid, ports=True)
         allp = ports + [gp]
         self.frame = "dq" if any(p.frame == "dq" for p in allp) else "siso"
-        f1s = {round(float(p.f1), 9) for p in allp if p.frame == "dq" and hasattr(p, "f1")}
+        f1s = {round(f1_of(p), 9) for p in allp if p.frame == "dq"}
         if len(f1s) > 1:
             raise PVHostingError(f"dq ports rotate at different frame frequencies f1: {sorted(f1s)} Hz")
         self.f1 = f1s.pop() if f1s else 50.0
-        self.ports = [_in_frame(p, self.frame, self.f1) for p in ports]
-        self.grid_port = _in_frame(gp, self.frame, self.f1)
+        self.ports = [in_frame(p, self.frame, self.f1) for p in ports]
+        self.grid_port = in_frame(gp, self.frame, self.f1)
         fd = [None] * len(ports) if feeders is None else list(feeders)
         if len(fd) != len(ports):
             raise PVHostingError(f"feeders must give one impedance per class ({len(ports)}), got {len(fd)}")
         self.feeder_ports = None if all(f is None or not (f.L or f.R) for f in fd) else [
-            _in_frame(GridPort(Grid(L=0.0) if f is None else f), self.frame, self.f1) for f in fd]
-        scans = [p for p in self.ports + [self.grid_port] if hasattr(p, "band")]
+            in_frame(GridPort(Grid(L=0.0) if f is None else f), self.frame, self.f1) for f in fd]
+        scans = [p for p in self.ports + [self.grid_port] if band_of(p) is not None]
         if not scans and frequency is None:
             raise PVHostingError("the band-limited criterion needs at least one scan (a port with a "
                              "band) or a frequency grid [Hz]")
@@ -326,7 +315,7 @@ class BandLoop:
         self.band = (float(lo), float(hi))
         poles = set()
         for p in self.ports + [self.grid_port] + (self.feeder_ports or []):
-            poles |= set(getattr(p, "axis_poles", ()))
+            poles |= set(axis_poles_of(p))
         self.axis_poles = tuple(sorted(p for p in poles if lo < p < hi))
         self.origin_pole = self.frame == "siso" and 0.0 in poles
         if frequency is None:
@@ -357,7 +346,7 @@ class BandLoop:
                     self.static_reasons.append(
                         f"{name} has {n_in} sample(s) in the band {lo:.6g}..{hi:.6g} Hz: too few "
                         f"to measure its resolution (at least {MIN_SAMPLES}); rescan densely")
-                for fp in suspected_axis_poles(p, getattr(p, "axis_poles", ())):
+                for fp in suspected_axis_poles(p, axis_poles_of(p)):
                     self.static_reasons.append(
                         f"the data suggest a pole on the imaginary axis near {fp:.6g} Hz ({name}: "
                         "the response grows toward it from both sides); declare it with "
@@ -833,7 +822,7 @@ class BandLoop:
         return out
 
     def _grid_P(self):
-        P = getattr(self.grid_port, "open_loop_rhp_poles", None)
+        P = self.grid_port.open_loop_rhp_poles
         return 0 if P is None else int(P)
 
     # -- words -------------------------------------------------------------------
@@ -862,17 +851,17 @@ class BandLoop:
         out = []
         for i, (c, n) in enumerate(zip(self.classes, counts_row)):
             if n > 0 and not isinstance(c, (Inverter, InverterPort)):
-                P = getattr(c, "open_loop_rhp_poles", None)
+                P = c.open_loop_rhp_poles
                 out.append(f"class {i} ({type(c).__name__}) " + (
                     "is taken as stable on its own: open_loop_rhp_poles not given, P = 0 assumed"
                     if P is None else f"has P = {P} open-loop RHP poles, as given"))
         for i, (c, n) in enumerate(zip(self.classes, counts_row)):
-            op = getattr(c, "operating_point", None)
+            op = operating_point_of(c)
             if n > 0 and op:
                 at = ", ".join(f"{k} = {v:g} {_OP_UNITS.get(k, '')}".rstrip() for k, v in op.items())
                 out.append(f"class {i} was scanned at one operating point ({at}): every one of "
                            f"its {n:g} units is assumed at that point")
-        if getattr(self.grid_port, "open_loop_rhp_poles", 0) is None:
+        if self.grid_port.open_loop_rhp_poles is None:
             out.append("the grid scan is taken as having no RHP poles (P = 0 assumed)")
         lo, hi = self.band
         out.append(f"contour not closed by the data: only {lo:.6g}..{hi:.6g} Hz (and its mirror) is "
@@ -883,9 +872,9 @@ class BandLoop:
         """True when a scanned class present or the grid has an unknown RHP pole count."""
         for c, n in zip(self.classes, counts_row):
             if n > 0 and not isinstance(c, (Inverter, InverterPort)) and \
-                    getattr(c, "open_loop_rhp_poles", None) is None:
+                    c.open_loop_rhp_poles is None:
                 return True
-        return getattr(self.grid_port, "open_loop_rhp_poles", 0) is None
+        return self.grid_port.open_loop_rhp_poles is None
 
 
 _RECENT = {}                # key -> (what the loop was built from, the loop)

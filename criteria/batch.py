@@ -38,7 +38,7 @@ import numpy as np
 
 from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
-from impedance.norton_model import norton_arrays as _norton_arrays
+from impedance.norton_model import NORTON_FIELDS, norton_arrays
 
 from .bandlimited import shared_loop
 from .generalized import generalized_nyquist
@@ -49,13 +49,13 @@ from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import base_omega, phase_change
 from impedance.errors import PVHostingError
+from impedance.ports import band_of, delay_of, label_of
 
 __all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
 
 TWO_PI = 2 * np.pi
 F_TOP = 1e6          # top of the shared grid [Hz]; the loci are settled there
 _NO_FEEDER = Grid(L=0.0)
-_FIELDS = ("L1", "L2", "Cf", "kp", "kr", "omega_i", "omega_0", "kd", "Vdc", "Td", "LT")
 
 def _alone_records(p: BoundaryProblem, delay: str):
     """``(records, unstable_above, open-loop RHP poles at N = 0+)`` of problem ``p``:
@@ -227,7 +227,7 @@ class _Model:
 
     def __init__(self, classes, grids, loops, delay):
         self.delay = delay
-        self.par = {f: np.array([getattr(c, f) for c in classes], dtype=float) for f in _FIELDS}
+        self.par = {f: np.array([getattr(c, f) for c in classes], dtype=float) for f in NORTON_FIELDS}
         self.R = np.array([g.R for g in grids])
         self.L = np.array([g.L for g in grids])
         K = max([len(b) for b, _ in loops] + [1])
@@ -245,10 +245,10 @@ class _Model:
         s = np.asarray(s, dtype=complex)
         if cls.size and np.all(cls == cls.flat[0]):     # one class (a single query): scalars
             p = self._one(int(cls.flat[0]))
-            Y = _norton_arrays(p, s, self.delay).Y_pv
+            Y = norton_arrays(p, s, self.delay).Y_pv
             return np.broadcast_to(Y, np.broadcast_shapes(cls.shape, s.shape))
         p = SimpleNamespace(**{f: v[cls] for f, v in self.par.items()})
-        return _norton_arrays(p, s, self.delay).Y_pv
+        return norton_arrays(p, s, self.delay).Y_pv
 
     def _one(self, c: int):
         """The parameters of class ``c`` as floats (kept)."""
@@ -612,13 +612,12 @@ def _port_alone(c, delay, role, count=None):
     Nyquist count, a scan only when its ``open_loop_rhp_poles`` says so."""
     if isinstance(c, Inverter):
         return nyquist_alone(c, delay, {}, role, count)
-    P = getattr(c, "open_loop_rhp_poles", None)
+    P = c.open_loop_rhp_poles
     if not P:
         return None
-    band = getattr(c, "band", None)
-    label = getattr(c, "label", None) or (
-        f"{getattr(c, 'frame', 'siso')}, {band[0]:.6g}..{band[1]:.6g} Hz" if band else None)
-    return AloneInstability(Td=float(getattr(c, "Td", np.nan)), frequency=float("nan"),
+    band = band_of(c)
+    label = label_of(c) or (f"{c.frame}, {band[0]:.6g}..{band[1]:.6g} Hz" if band else None)
+    return AloneInstability(Td=delay_of(c), frequency=float("nan"),
                             criterion=f"{type(c).__name__} with open_loop_rhp_poles = {P} (given)",
                             role=role, count=count, label=label)
 
@@ -627,7 +626,7 @@ def band_frequency(classes, grid, delay):
     """None when a port has a band (the scans' samples are used); otherwise the
     model grid of :func:`criteria.margins.margins` (resonances, 1e-2 Hz .. 100 kHz)."""
     ports = [class_port(c) for c in classes] + [check_grid(grid, ports=True)]
-    if any(hasattr(pt, "band") for pt in ports):
+    if any(band_of(pt) is not None for pt in ports):
         return None
     feats = [ft for pt in ports for ft in pt.features()]
     return base_omega(feats, 1e5)[1:] / TWO_PI

@@ -30,7 +30,7 @@ import numpy as np
 from impedance import Grid
 from impedance.delay import check_delay_model
 from impedance.norton_model import grid_impedance
-from impedance.ports import GridPort
+from impedance.ports import GridPort, axis_poles_of
 
 from .alone import alone_notes, port_alone_verdict, settled_top
 from .bandlimited import bandlimited_verdict
@@ -166,7 +166,7 @@ def generalized_nyquist(population: Population, grid: GridLike, feeders: Feeders
                          lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
     omega = base_omega(class_features(ports) + list(gp.features()), f_top)
     turns = nyquist_turns(det_minus_one, omega, limit=det_inf - 1.0,
-                          axis_poles=tuple(TWO_PI * p for p in getattr(gp, "axis_poles", ())))
+                          axis_poles=tuple(TWO_PI * p for p in axis_poles_of(gp)))
     n_ccw = int(np.rint(turns.turns))
     w = turns.axis.omega
     loci = track(np.linalg.eigvals(return_ratio(pop, grid, 1j * w, fd, delay)))

@@ -55,7 +55,7 @@ import numpy as np
 
 from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset
 from impedance.delay import check_delay_model
-from impedance.parameters import INVERTER_FIELDS as _INVERTER_FIELDS, Grid, Inverter
+from impedance.parameters import INVERTER_FIELDS, Grid, Inverter
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
 from .boundaries import critical_counts
@@ -64,6 +64,7 @@ from .loci import class_port
 from .population import (ClassLike, GridLike, N_MAX_DEFAULT, Population, check_count, check_grid,
                          check_population, has_pll)
 from impedance.errors import PVHostingError
+from impedance.ports import band_of, delay_of
 
 __all__ = ["hosting_map", "short_circuit_power", "grid_from_ssc"]
 
@@ -101,7 +102,7 @@ def grid_from_ssc(Ssc: float, XR: float = math.inf, voltage: float = 270.0,
 def _check_axes(axes, n_base, rating):
     if not isinstance(axes, dict) or not axes:
         raise PVHostingError("axes must be a non-empty dict of name -> 1-D array")
-    fields = [f for f in _INVERTER_FIELDS]
+    fields = [f for f in INVERTER_FIELDS]
     known = fields + [f"all_{f}" for f in fields] + list(GRID_AXES) \
         + [f"N_base{k}" for k in range(n_base)] + list(PLL_AXES)
     out = {}
@@ -132,7 +133,7 @@ def _check_scan_axes(ax, classes, grid, spread):
     n_base = len(classes) - 1
     who = lambda k: "the added class" if k == n_base else f"base class {k}"    # noqa: E731
     for name in ax:
-        if name in _INVERTER_FIELDS and n_base in scanned:
+        if name in INVERTER_FIELDS and n_base in scanned:
             raise PVHostingError(f"axis {name!r} changes the added class, which is a "
                              f"{type(classes[-1]).__name__} (a scan has no {name}); axes that "
                              "apply to scans: N_base<k> and the grid axes "
@@ -153,7 +154,7 @@ def _check_scan_axes(ax, classes, grid, spread):
 def _class_text(c) -> str:
     if isinstance(c, Inverter):
         return f"{c.Td * 1e6:g}us"
-    band = getattr(c, "band", None)
+    band = band_of(c)
     return type(c).__name__ + (f"({band[0]:.6g}..{band[1]:.6g} Hz)" if band else "")
 
 
@@ -183,9 +184,9 @@ def _check_spread(spread, samples):
         raise PVHostingError("spread= needs samples=N (Monte-Carlo draws)")
     out = {}
     for name, spec in dict(spread).items():
-        if name not in _INVERTER_FIELDS or name == "rating":
+        if name not in INVERTER_FIELDS or name == "rating":
             raise PVHostingError(f"spread names an unknown inverter field {name!r}; known: "
-                             f"{', '.join(f for f in _INVERTER_FIELDS if f != 'rating')}")
+                             f"{', '.join(f for f in INVERTER_FIELDS if f != 'rating')}")
         if isinstance(spec, (int, float)) and not isinstance(spec, bool):
             spec = ("relative", float(spec))
         if not (isinstance(spec, tuple) and len(spec) == 2
@@ -453,7 +454,7 @@ def hosting_map(inverter: ClassLike, grid: GridLike, axes: dict, base: Populatio
     draws = _draws(spread, S, len(classes), seed) if S else {}
     names = list(ax)
     shape = tuple(ax[n].size for n in names)
-    inv_ax = [n for n in names if n in _INVERTER_FIELDS or n.startswith("all_")
+    inv_ax = [n for n in names if n in INVERTER_FIELDS or n.startswith("all_")
               or n in PLL_AXES]
     grid_ax = [n for n in names if n in GRID_AXES]
     grids, invs = {}, {}
@@ -563,7 +564,7 @@ def hosting_map(inverter: ClassLike, grid: GridLike, axes: dict, base: Populatio
                      n_max, confidence, draws, spread, len(base))
     band_limited = not all(is_model_problem(p.base, p.added, p.grid) for p in problems[:1])
     attrs = {"method": method + (" (band-limited)" if band_limited else ""), "delay_model": delay, "n_max": float(n_max), "voltage": voltage,
-             "f_grid": f_grid, "added_Td": getattr(added, "Td", np.nan), "samples": S,
+             "f_grid": f_grid, "added_Td": delay_of(added), "samples": S,
              "added": _class_text(added),
              "base": "; ".join(f"{_class_text(inv)}:{n:g}" for inv, n in base),
              "axes_apply_to": "inverter fields: added class; all_<field>: every class"}
@@ -595,7 +596,7 @@ def _axis_attrs(name):
         return {"units": "1", "long_name": f"count of base class {name[6:]}"}
     field = name[4:] if name.startswith("all_") else name
     who = "every class" if name.startswith("all_") else "added class"
-    return {"units": _INVERTER_FIELDS[field][0], "long_name": f"{field} of the {who}"}
+    return {"units": INVERTER_FIELDS[field][0], "long_name": f"{field} of the {who}"}
 
 
 def _monte_carlo(data, coords, counts, low, high, hosting, shape, dims, S, n_max, confidence,
@@ -622,7 +623,7 @@ def _monte_carlo(data, coords, counts, low, high, hosting, shape, dims, S, n_max
                                          dtype=object), {"long_name": "inverter class"})
     for name, d in draws.items():
         kind, w = spread[name]
-        unit = "1" if kind == "relative" else _INVERTER_FIELDS[name][0]
+        unit = "1" if kind == "relative" else INVERTER_FIELDS[name][0]
         what = "factor" if kind == "relative" else "offset"
         data[f"draw_{name}"] = (("sample", "class"), d, {"units": unit, "long_name": (
             f"{what} applied to {name} ({kind}, width {w:g})")})

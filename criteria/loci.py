@@ -9,7 +9,7 @@ import numpy as np
 
 from impedance import Inverter
 from impedance.errors import PVHostingError
-from impedance.ports import InverterPort, as_kind, as_port, is_port
+from impedance.ports import InverterPort, as_kind, as_port, asymptote_of, is_port
 
 __all__ = ["weighted", "mm2", "merge_population", "class_features", "class_port",
            "is_band_limited", "stability_rule", "track", "track2", "pencil2",
@@ -76,7 +76,7 @@ def class_port(obj, delay: str = "exact", name: str = "class"):
 
 def is_band_limited(port) -> bool:
     """A port known only on part of the imaginary axis (a Scan): no asymptote, or dq."""
-    return port.frame != "siso" or getattr(port, "asymptote", lambda: None)() is None
+    return port.frame != "siso" or asymptote_of(port) is None
 
 
 def stability_rule(Z, alone_stable, counts, residual, converged):

@@ -42,7 +42,7 @@ from impedance import Grid, norton
 from impedance.delay import check_delay_model
 from impedance.norton_model import grid_impedance
 from impedance.sweeps import check_frequency
-from impedance.ports import GridPort, product_limit
+from impedance.ports import GridPort, axis_poles_of, product_limit
 
 from .alone import alone_notes, port_alone_verdict, settled_top
 from .bandlimited import bandlimited_verdict
@@ -164,7 +164,7 @@ class ModelLoop:
     @property
     def axis_poles(self):
         """Poles of the grid on the imaginary axis [rad/s] (e.g. a series capacitor)."""
-        return tuple(TWO_PI * p for p in getattr(self.grid_port, "axis_poles", ()))
+        return tuple(TWO_PI * p for p in axis_poles_of(self.grid_port))
 
     def F(self, counts, w):
         """``det(I + L)`` for a (n_pop, n_class) array of counts at ``w`` [rad/s]."""

@@ -123,6 +123,5 @@ def has_pll(population) -> bool:
     grid-forming control (their
     admittance depends on the operating point or is not frame-symmetric)."""
     return any(isinstance(c, Inverter) and (c.pll is not None or c.dc_link is not None
-                                            or getattr(c, "feedforward", None) is not None
-                                            or getattr(c, "gfm", None) is not None)
+                                            or c.feedforward is not None or c.gfm is not None)
                for c, _ in population)

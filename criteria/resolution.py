@@ -32,6 +32,8 @@ import weakref
 
 import numpy as np
 
+from impedance.ports import is_sampled as is_data
+
 __all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "readings_at",
            "suspected_axis_poles"]
 
@@ -40,12 +42,6 @@ TWO_PI = 2 * np.pi
 READINGS = ("stated", "cartesian", "decimated")
 #: Fewest samples inside the band for which the resolution can be measured.
 MIN_SAMPLES = 3
-
-
-def is_data(port) -> bool:
-    """A port known by samples (a :class:`impedance.Scan`): it has ``frequency``,
-    ``values`` and a ``band``."""
-    return all(hasattr(port, a) for a in ("frequency", "values", "band"))
 
 
 class CartesianReading:

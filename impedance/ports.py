@@ -69,6 +69,25 @@ class Port(Protocol):
         ``"admittance"`` [S] or ``"impedance"`` [Ohm].
     open_loop_rhp_poles : int or None
         Right-half-plane poles of the response, ``None`` when unknown.
+
+    Optional members, read through the accessors below (which state what their
+    absence means), so that no criterion probes a port:
+
+    ``band`` : (float, float)
+        ``(f_min, f_max)`` [Hz] where the response is known, for a port known by
+        samples (a scan, with ``frequency`` and ``values``); absent: the whole
+        axis (:func:`band_of`, :func:`is_sampled`).
+    ``axis_poles`` : tuple of float
+        Declared poles on the imaginary axis [Hz]; absent: none (:func:`axis_poles_of`).
+    ``asymptote()`` : Asymptote or None
+        Behaviour at infinity; absent: unknown (:func:`asymptote_of`).
+    ``f1`` : float
+        Frame frequency of a dq port [Hz]; absent: 50 (:func:`f1_of`).
+    ``to_frame(frame)`` or ``in_frame(frame)``
+        The same element in another frame; absent: a frame-symmetric siso port
+        is viewed in dq by :class:`DQPort` (:func:`in_frame`).
+    ``label``, ``operating_point``, ``Td``
+        Descriptions for reports (:func:`label_of`, :func:`operating_point_of`).
     """
 
     ports: int
@@ -99,6 +118,62 @@ def is_port(obj) -> bool:
     """True when ``obj`` has every member of :class:`Port` (what
     ``isinstance(obj, Port)`` checks, without the protocol machinery's cost)."""
     return all(hasattr(obj, name) for name in _PORT_MEMBERS)
+
+
+def band_of(port):
+    """``(f_min, f_max)`` [Hz] of a port known by samples, None for a model (whole axis)."""
+    return getattr(port, "band", None)
+
+
+def is_sampled(port) -> bool:
+    """A port known by samples (a Scan or a reading of one): ``frequency``, ``values``
+    and ``band``."""
+    return all(hasattr(port, a) for a in ("frequency", "values", "band"))
+
+
+def axis_poles_of(port) -> tuple:
+    """Declared poles on the imaginary axis [Hz] (none if the port declares none)."""
+    return tuple(getattr(port, "axis_poles", ()))
+
+
+def asymptote_of(port):
+    """The port's :class:`Asymptote`, or None when it says nothing about infinity."""
+    fn = getattr(port, "asymptote", None)
+    return None if fn is None else fn()
+
+
+def f1_of(port) -> float:
+    """Frame frequency [Hz] of a dq port (50 if it does not say)."""
+    return float(getattr(port, "f1", 50.0))
+
+
+def label_of(port):
+    """What names a port in a report (a file name, ...), or None."""
+    return getattr(port, "label", None)
+
+
+def operating_point_of(port):
+    """The operating point a port was scanned at (a mapping), or None."""
+    return getattr(port, "operating_point", None)
+
+
+def delay_of(port) -> float:
+    """Total digital delay ``Td`` [s] of an inverter port, NaN when it has none (a scan)."""
+    return float(getattr(port, "Td", float("nan")))
+
+
+def in_frame(port, frame: str, f1: float = 50.0):
+    """``port`` in ``frame``: itself, its own conversion (``to_frame`` of a scan,
+    ``in_frame`` of a network), or a siso port viewed in dq by :class:`DQPort`."""
+    if port.frame == frame:
+        return port
+    if frame == "siso":
+        raise PVHostingError("a dq port cannot join a siso criterion here")
+    if hasattr(port, "to_frame"):
+        return port.to_frame("dq")
+    if hasattr(port, "in_frame"):
+        return port.in_frame("dq")
+    return DQPort(port, f1)
 
 
 @dataclass(frozen=True)
