@@ -144,7 +144,8 @@ from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
 from .ports import Asymptote, InverterPort, dq_from_parts
-from .statespace import I1, I2, UC, class_block, pade_realization, rational_delay_order
+from .statespace import (I1, I2, UC, DQStateSpace, class_block, pade_realization,
+                         rational_delay_order)
 from .errors import PVHostingError
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
@@ -421,39 +422,6 @@ def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: in
     if inv.gfm is not None:
         return gfm_port(inv, operating_point, delay, index)
     return PLLPort(inv, _point(inv, operating_point, index), delay)
-
-
-@dataclass(frozen=True, eq=False)
-class DQStateSpace:
-    """Per-unit dq model of one class: ``dx/dtau = A x + B v``, ``i = C x``.
-
-    ``tau = omega_ref t``; ``v`` [per unit of ``V_b``] and ``i`` [per unit of
-    ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
-    states of :func:`impedance.statespace.inverter_statespace`, d then q, then
-    ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``, then with a dc
-    link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``, then with a
-    filtered feed-forward its two filter states ``/ V_b`` (d, q).
-    """
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    omega_ref: float
-    V_b: float
-    I_b: float
-
-    def admittance(self, s) -> np.ndarray:
-        """``Y(s) = -di/dv`` [S], shape ``s.shape + (2, 2)``, at ``s`` [rad/s]."""
-        s = np.asarray(s, dtype=complex)
-        eye = np.eye(self.A.shape[0])
-        out = np.empty((s.size, 2, 2), dtype=complex)
-        for k, x in enumerate(s.reshape(-1) / self.omega_ref):
-            out[k] = self.C @ np.linalg.solve(x * eye - self.A, self.B)
-        return (-self.I_b / self.V_b * out).reshape(s.shape + (2, 2))
-
-    def eigenvalues(self) -> np.ndarray:
-        """Poles of the class alone on a stiff bus [rad/s]."""
-        import scipy.linalg  # scipy where it is used: ``import impedance`` stays quick
-        return self.omega_ref * scipy.linalg.eigvals(self.A)
 
 
 def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",

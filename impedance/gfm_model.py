@@ -75,7 +75,7 @@ from .errors import PVHostingError
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Inverter
 from .ports import Asymptote, dq_from_parts
-from .statespace import pade_realization, rational_delay_order
+from .statespace import DQStateSpace, pade_realization, rational_delay_order
 
 __all__ = ["GFMSteadyState", "gfm_steady_state", "gfm_response", "gfm_responses", "GFMPort",
            "gfm_port", "gfm_statespace", "GFMStateSpace", "check_grid_forming", "class_point", "gfm_equations", "is_grid_forming"]
@@ -364,31 +364,8 @@ def _jacobian(f, x0, v0):
     return A, B
 
 
-@dataclass(frozen=True, eq=False)
-class GFMStateSpace:
-    """Per-unit dq model of one grid-forming class: ``dx/dtau = A x + B v``, ``i = C x``
-    (``tau = omega_ref t``; ``v`` per unit of ``V_b``, ``i`` of ``I_b``, bus frame),
-    the interface of :class:`impedance.dq_model.DQStateSpace`."""
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    omega_ref: float
-    V_b: float
-    I_b: float
-
-    def admittance(self, s) -> np.ndarray:
-        """``Y(s) = -di/dv`` [S], shape ``s.shape + (2, 2)``, at ``s`` [rad/s]."""
-        s = np.asarray(s, dtype=complex)
-        eye = np.eye(self.A.shape[0])
-        out = np.empty((s.size, 2, 2), dtype=complex)
-        for k, x in enumerate(s.reshape(-1) / self.omega_ref):
-            out[k] = self.C @ np.linalg.solve(x * eye - self.A, self.B)
-        return (-self.I_b / self.V_b * out).reshape(s.shape + (2, 2))
-
-    def eigenvalues(self) -> np.ndarray:
-        """Poles of the unit alone on a stiff bus [rad/s]."""
-        import scipy.linalg  # scipy where it is used: ``import impedance`` stays quick
-        return self.omega_ref * scipy.linalg.eigvals(self.A)
+#: The grid-forming class's state space has the fields and methods of the PLL class's.
+GFMStateSpace = DQStateSpace
 
 
 def gfm_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
@@ -397,7 +374,7 @@ def gfm_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
 
     The same per-unit form as :func:`impedance.dq_model.pll_statespace`
     (:class:`GFMStateSpace`, the fields and methods of
-    :class:`impedance.dq_model.DQStateSpace`: ``dx/dtau = A x + B v``, ``i = C x``,
+    :class:`impedance.statespace.DQStateSpace`: ``dx/dtau = A x + B v``, ``i = C x``,
     bus frame), so that :func:`impedance.dq_model.dq_population_poles` takes it.
 
     Parameters

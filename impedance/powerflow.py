@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import COUNT_MAX, check_range
-from .parameters import Grid, Inverter, check_inverter, check_rl_grid
+from .parameters import Grid, check_inverter, check_rl_grid
 from .errors import PVHostingError
 
 __all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]

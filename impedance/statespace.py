@@ -87,7 +87,7 @@ from .checks import check_positive
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
 from .errors import PVHostingError
 
-__all__ = ["StateSpace", "CountFamily", "pade_realization", "rational_delay_order",
+__all__ = ["StateSpace", "DQStateSpace", "CountFamily", "pade_realization", "rational_delay_order",
            "inverter_statespace", "population_statespace", "count_family", "class_block",
            "CLASS_STATES", "I1", "UC", "I2", "P1", "P2"]
 
@@ -677,3 +677,38 @@ def count_family(population, grid: Grid, delay: str = "pade2", index: int = -1,
                        d1=float(ss.bus_weights[k]), omega_ref=ss.omega_ref, index=k,
                        feeder_ratio=float(ss.feeder_ratio[k]),
                        feeder_resistance=float(ss.feeder_resistance[k]), row=int(rows[k]))
+
+
+@dataclass(frozen=True, eq=False)
+class DQStateSpace:
+    """Per-unit dq model of one class (with a PLL, :func:`impedance.dq_model.pll_statespace`,
+    or grid-forming, :func:`impedance.gfm_model.gfm_statespace`): ``dx/dtau = A x + B v``,
+    ``i = C x``.
+
+    ``tau = omega_ref t``; ``v`` [per unit of ``V_b``] and ``i`` [per unit of
+    ``I_b``] are real dq vectors in the bus frame. States: the circuit and PR
+    states of :func:`impedance.statespace.inverter_statespace`, d then q, then
+    ``dtheta`` [rad] and the PI integrator ``xi / omega_ref``, then with a dc
+    link ``dVdc / V_b`` and the voltage PI's integral ``/ I_b``, then with a
+    filtered feed-forward its two filter states ``/ V_b`` (d, q).
+    """
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    omega_ref: float
+    V_b: float
+    I_b: float
+
+    def admittance(self, s) -> np.ndarray:
+        """``Y(s) = -di/dv`` [S], shape ``s.shape + (2, 2)``, at ``s`` [rad/s]."""
+        s = np.asarray(s, dtype=complex)
+        eye = np.eye(self.A.shape[0])
+        out = np.empty((s.size, 2, 2), dtype=complex)
+        for k, x in enumerate(s.reshape(-1) / self.omega_ref):
+            out[k] = self.C @ np.linalg.solve(x * eye - self.A, self.B)
+        return (-self.I_b / self.V_b * out).reshape(s.shape + (2, 2))
+
+    def eigenvalues(self) -> np.ndarray:
+        """Poles of the class alone on a stiff bus [rad/s]."""
+        import scipy.linalg  # scipy where it is used: ``import impedance`` stays quick
+        return self.omega_ref * scipy.linalg.eigvals(self.A)
