@@ -17,11 +17,14 @@ from impedance import sweep
 from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, decimal_axis, make_dataset
 from impedance.sweeps import frequency_grid
 
-from . import figures
 from impedance.errors import PVHostingError
 
+from . import figures
+from .populations import band_text
+
 __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_loads",
-           "atlas_responses", "hosting_data", "reproduction_figures", "register"]
+           "atlas_responses", "hosting_data", "reproduction_figures", "atlas_classes",
+           "write_population_atlas", "common_band"]
 
 
 def _close(fig):
@@ -349,71 +352,62 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
     return lines
 
 
-def register(sub, add_plant_options=None, plant_loader=None):
-    """Add the ``pvhosting atlas`` sub-command to the sub-parsers ``sub`` (its arguments are
-    defined in :mod:`studies.cli`, which imports this module only when the command runs;
-    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
-    from .cli import add_command
-    add_command(sub, "atlas")
-
-
 def _name(c, names) -> str:
     """A class in a figure title: its delay (``75 µs``) or its scan file's name."""
     return names.get(id(c)) or (_us(c.Td) if hasattr(c, "Td") else "scan")
 
 
-def _cmd_atlas(args, plant_loader):
-    from .cli import UsageError, classes_from_args
-    from .output import prepare_output, staged_output
-    from .specs import search_limit
-    args.n_max = search_limit(args.n_max)
-    if (args.add is None) == (args.add_scan is None):
-        raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
-    _, inverter, grid = plant_loader(args)
-    base, added, grid, names = classes_from_args(args, inverter, grid)
-    # labels of the Bode atlas's legend: a model class shows its delay, a scan its file
+def atlas_classes(base, added, names=None) -> dict:
+    """The classes of the Bode atlas by their legend labels: ``base0``, ``base1``, ...,
+    ``added``, each followed by its scan file's name where ``names`` (``id()`` -> name,
+    see :func:`studies.cli.inputs.classes_from_args`) has one."""
+    names = names or {}
     keys = [f"base{i}" + (f": {names[id(c)]}" if id(c) in names else "")
             for i, (c, _) in enumerate(base)]
-    added_key = "added" + (f": {names[id(added)]}" if id(added) in names else "")
     classes = dict(zip(keys, [c for c, _ in base]))
-    classes[added_key] = added
-    band = common_band(classes.values(), grid)          # before any output: bad bands refused
-    out = prepare_output(args.output, args.overwrite)
-    b = critical_counts(base, added, grid, n_max=args.n_max)
+    classes["added" + (f": {names[id(added)]}" if id(added) in names else "")] = added
+    return classes
+
+
+def write_population_atlas(base, added, grid, boundaries, directory, names=None,
+                           n_max=N_MAX_DEFAULT, grid_name=None):
+    """Draw the atlases of a population into ``directory``: the Bode atlas, the Nyquist
+    atlas one inverter inside and outside each of ``boundaries`` (when there is one) and
+    the root locus of the added class (models only).
+
+    Classes and the grid may be scans (drawn within their common band, which the
+    figures mark); ``names`` gives scanned classes their files' names, ``grid_name``
+    the grid's scan file. Returns ``(file names written, notes on what was not drawn)``.
+    """
+    names = names or {}
+    classes = atlas_classes(base, added, names)
+    keys, added_key = list(classes)[:-1], list(classes)[-1]
+    band = common_band(classes.values(), grid)
     models = band is None and all(_is_model(c) for c in list(classes.values()) + [grid])
     label = (f"base {' + '.join(f'{n:g} × {_name(c, names)}' for c, n in base) or 'empty'}, "
-             f"add {_name(added, names)}" + (f", grid scan {Path(args.grid_scan).name}"
-                                             if args.grid_scan else ""))
-    band_note = f" ({figures.band_text(band)})" if band else ""
+             f"add {_name(added, names)}" + (f", grid scan {grid_name}" if grid_name else ""))
+    band_note = f" ({band_text(band)})" if band else ""
+    directory = Path(directory)
     written = ["bode_atlas.png"]
-    from .render import use_agg
-    use_agg()
-    with staged_output(out, "atlas", args.overwrite) as tmp:
-        sw, _ = atlas_responses(classes, grid)
-        loads = boundary_loads(sw, f"add {_name(added, names)}",
-                               {k: n for k, (_, n) in zip(keys, base)}, added_key, b)
-        _close(figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}{band_note}",
-                                       path=tmp / "bode_atlas.png", band=band))
-        if len(b):
-            kind = "band-limited Nyquist atlas" if band else "Nyquist atlas"
-            _close(figures.plot_nyquist_atlas(nyquist_entries(base, added, grid, b),
-                                              title=f"{kind[0].upper()}{kind[1:]}: {label}{band_note}",
-                                              path=tmp / "nyquist_atlas.png"))
-            written.append("nyquist_atlas.png")
-        if models:
-            loc = root_locus(base, added, grid, locus_counts(args.n_max), delay="pade2")
-            _close(figures.plot_root_locus(loc.counts, loc.poles, b, title=f"Root locus: {label}",
-                                           path=tmp / "root_locus.png"))
-            written.append("root_locus.png")
+    sw, _ = atlas_responses(classes, grid)
+    loads = boundary_loads(sw, f"add {_name(added, names)}",
+                           {k: n for k, (_, n) in zip(keys, base)}, added_key, boundaries)
+    _close(figures.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}{band_note}",
+                                   path=directory / "bode_atlas.png", band=band))
+    if len(boundaries):
+        kind = "band-limited Nyquist atlas" if band else "Nyquist atlas"
+        _close(figures.plot_nyquist_atlas(nyquist_entries(base, added, grid, boundaries),
+                                          title=f"{kind[0].upper()}{kind[1:]}: {label}{band_note}",
+                                          path=directory / "nyquist_atlas.png"))
+        written.append("nyquist_atlas.png")
+    if models:
+        loc = root_locus(base, added, grid, locus_counts(n_max), delay="pade2")
+        _close(figures.plot_root_locus(loc.counts, loc.poles, boundaries,
+                                       title=f"Root locus: {label}", path=directory / "root_locus.png"))
+        written.append("root_locus.png")
     notes = []
-    if not len(b):
+    if not len(boundaries):
         notes.append("no boundary below n_max: no Nyquist atlas")
     if not models:
         notes.append("no root locus: a scan has no poles")
-    print(f"wrote {out}/: {', '.join(written)}" + (f" ({'; '.join(notes)})" if notes else "")
-          + f"; boundaries {', '.join(f'{c:.2f}' for c in b.counts) or 'none'}"
-          + (f"; {figures.band_text(band)}, band-limited verdicts" if band else ""))
-    if b.note:
-        print(f"note: {b.note}")
-    from .specs import UNDECIDED_STATUS
-    return UNDECIDED_STATUS if b.note.startswith("undecided") else 0
+    return written, notes

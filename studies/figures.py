@@ -37,8 +37,10 @@ from matplotlib import colors as mcolors
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-from .render import decimate_lines
 from impedance.errors import PVHostingError
+
+from .populations import band_text
+from .render import decimate_lines
 
 __all__ = ["delay_color", "plot_delay_locus", "plot_root_locus", "plot_bode_atlas",
            "plot_nyquist_atlas", "plot_hosting_chart", "plot_waveforms", "DPI"]
@@ -578,11 +580,6 @@ def plot_bode_atlas(sweep_ds, boundary_loads=None,
         _mark_band(axes, band, f[0], f[-1])
     fig.suptitle(title)
     return _finish(fig, path, own)
-
-
-def band_text(band) -> str:
-    """``"scan band 1..2e+04 Hz"``: the words every figure uses for a scan's band."""
-    return f"scan band {band[0]:.6g}..{band[1]:.6g} Hz"
 
 
 def _mark_band(axes, band, f0, f1):

@@ -1,96 +1,30 @@
-"""``pvhosting map``: hosting-capacity maps against two parameters.
+"""Hosting-capacity maps against one or two parameters: their figures and summary
+(``pvhosting map``), and the report's design study.
 
-Computes with :func:`criteria.hosting_map`, draws with :mod:`studies.mapfigures`,
-writes through :func:`studies.output.staged_output` (nothing half-written).
+Computes with :func:`criteria.hosting_map`, draws with :mod:`studies.mapfigures`.
 """
 
 from __future__ import annotations
 
-import math
-import re
-import sys
 import time
-from decimal import Decimal
+from pathlib import Path
 
 import numpy as np
+
+from criteria import hosting_map
+from criteria.hosting import short_circuit_power
 from impedance.dataset import decimal_axis
-from impedance.errors import PVHostingError
 
-__all__ = ["parse_axis", "parse_spread", "register", "paper_points", "capacity_summary"]
+from . import mapfigures
+from .populations import count_text, format_population
+from .problems import paper_problems
+from .render import Renderer
 
-_PREFIX = {"G": 9, "M": 6, "k": 3, "": 0, "m": -3, "u": -6, "n": -9}
-_NUM = r"[-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
-_VALUE = re.compile(rf"^\s*({_NUM})\s*([GMkmun]?)(s|H|Ohm|VA|W|F|V)?\s*$")
-_AXIS_UNIT = {"Td": "s", "LT": "H", "L1": "H", "L2": "H", "Cf": "F", "Vdc": "V", "L": "H",
-              "R": "Ohm", "Ssc": "VA"}
-MAX_CELLS = 4_000_000
-PROGRESS_AFTER = 5_000
-
-
-def _value(text: str, unit: str | None, what: str) -> float:
-    m = _VALUE.match(text)
-    if not m or (m.group(2) and not m.group(3)):
-        raise PVHostingError(f"{what}: {text!r} is not a number"
-                         + (f" with a unit of {unit}" if unit else ""))
-    if m.group(3) and m.group(3) != unit:
-        raise PVHostingError(f"{what}: {text!r} has unit {m.group(3)}, expected "
-                         + (unit or "no unit"))
-    v = float(Decimal(m.group(1)).scaleb(_PREFIX[m.group(2)]))
-    if not math.isfinite(v):
-        raise PVHostingError(f"{what}: {text!r} is not finite")
-    return v
-
-
-def _unit(name: str) -> str | None:
-    return _AXIS_UNIT.get(name[4:] if name.startswith("all_") else name)
-
-
-def parse_axis(spec: str):
-    """``"Td=50us:85us:71"`` -> ``("Td", array of 71 values [s])``; ``"kd=1.7e-3"``."""
-    name, eq, rest = spec.partition("=")
-    name = name.strip()
-    if not eq or not name:
-        raise PVHostingError(f"--axis {spec!r}: write NAME=START:STOP:COUNT, e.g. Td=50us:85us:71")
-    parts = rest.split(":")
-    unit = _unit(name)
-    what = f"--axis {name}"
-    if len(parts) == 1:
-        return name, np.array([_value(parts[0], unit, what)])
-    if len(parts) != 3:
-        raise PVHostingError(f"--axis {spec!r}: write NAME=START:STOP:COUNT or NAME=VALUE")
-    lo, hi = _value(parts[0], unit, what), _value(parts[1], unit, what)
-    try:
-        n = int(parts[2])
-    except ValueError:
-        raise PVHostingError(f"{what}: COUNT {parts[2]!r} must be a whole number") from None
-    if not 1 <= n <= 100_000:
-        raise PVHostingError(f"{what}: COUNT must be in [1, 100000], got {n}")
-    if n > 1 and not hi > lo:
-        raise PVHostingError(f"{what}: STOP must exceed START, got {parts[0]} : {parts[1]}")
-    return name, decimal_axis(np.linspace(lo, hi, n))
-
-
-def parse_spread(spec: str):
-    """``"kd=10%"`` -> ``("kd", 0.1)``; ``"Td=2us"`` -> ``("Td", ("uniform", 2e-6))``."""
-    name, eq, rest = spec.partition("=")
-    name, rest = name.strip(), rest.strip()
-    if not eq or not name or not rest:
-        raise PVHostingError(f"--spread {spec!r}: write FIELD=10% or FIELD=2us")
-    if rest.endswith("%"):
-        v = _value(rest[:-1], None, f"--spread {name}") / 100
-        if not 0 <= v < 1:
-            raise PVHostingError(f"--spread {name}: a relative spread must be in [0, 100) %, got {rest}")
-        return name, v
-    v = _value(rest, _unit(name), f"--spread {name}")
-    if v < 0:
-        raise PVHostingError(f"--spread {name}: the half-width must be >= 0, got {rest}")
-    return name, ("uniform", v)
+__all__ = ["paper_points", "capacity_summary", "map_figures", "design_study"]
 
 
 def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
     """The paper's Table II cases (delay, calibrated grid) on axes ``x``, ``y`` [SI]."""
-    from criteria.hosting import short_circuit_power
-    from .problems import paper_problems
     have = {"Ssc": short_circuit_power(grid, voltage, f_grid), "L": grid.L, "R": grid.R,
             "kd": inverter.kd}
     out = []
@@ -103,79 +37,9 @@ def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
     return out
 
 
-def register(sub, add_plant_options=None, plant_loader=None):
-    """Add the ``pvhosting map`` sub-command to the sub-parsers ``sub`` (its arguments are
-    defined in :mod:`studies.cli`, which imports this module only when the command runs;
-    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
-    from .cli import add_command
-    add_command(sub, "map")
-
-
-def _progress(total):
-    if total < PROGRESS_AFTER:
-        return None
-    t0 = time.perf_counter()
-
-    def show(done, total):
-        el = time.perf_counter() - t0
-        eta = el / done * (total - done) if done else float("nan")
-        print(f"\rmap: {done}/{total} problems, {el:.0f} s, about {eta:.0f} s left",
-              end="" if done < total else "\n", file=sys.stderr, flush=True)
-    return show
-
-
-def _cmd_map(args, plant_loader):
-    from criteria import hosting_map
-    from impedance import write_archive
-    from . import mapfigures
-    from .output import prepare_output, staged_output
-    from .specs import parse_class, parse_population, search_limit
-    axes = {}
-    for spec in args.axis:
-        name, values = parse_axis(spec)
-        if name in axes:
-            raise PVHostingError(f"--axis {name} given twice")
-        axes[name] = values
-    if len(axes) > 2:
-        raise PVHostingError(f"at most two --axis (a map has two dimensions), got {len(axes)}")
-    spread = dict(parse_spread(s) for s in args.spread)
-    if spread and args.samples is None:
-        raise PVHostingError("--spread needs --samples N")
-    rating = None if args.rating is None else _value(args.rating, "W", "--rating")
-    if rating is not None and not rating > 0:
-        raise PVHostingError(f"--rating must be positive, got {args.rating!r}")
-    args.n_max = search_limit(args.n_max)
-    if args.scheduler is not None and args.scheduler != "processes" \
-            and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", args.scheduler):
-        raise PVHostingError(f"--scheduler must be 'processes' or an address like "
-                         f"tcp://host:8786, got {args.scheduler!r}")
-    cells = int(np.prod([v.size for v in axes.values()])) * (1 + (args.samples or 0))
-    if cells > MAX_CELLS:
-        raise PVHostingError(f"the map has {cells} problems (axes x (samples + 1)); at most "
-                         f"{MAX_CELLS} in one run")
-    out = prepare_output(args.output, args.overwrite)
-    _, inverter, grid = plant_loader(args)
-    base = parse_population(args.base, inverter) if args.base else []
-    added = parse_class(args.add, inverter, count_required=False) if args.add else inverter
-    t0 = time.perf_counter()
-    ds = hosting_map(inverter, grid, axes, base=base, added=added, n_max=args.n_max,
-                     rating=rating, scheduler=args.scheduler, samples=args.samples,
-                     spread=spread or None, seed=args.seed if args.samples else None,
-                     progress=_progress(cells))
-    elapsed = time.perf_counter() - t0
-    names = list(axes)
-    with staged_output(out, "map", args.overwrite) as tmp:
-        write_archive(ds, tmp / "map.nc")
-        written = ["map.nc"] + _figures(ds, names, inverter, grid, base, added, tmp, mapfigures)
-    print(f"wrote {out}/: {', '.join(written)}; {cells} problems in {elapsed:.2f} s; "
-          + capacity_summary(ds))
-    return 0
-
-
 def capacity_summary(ds) -> str:
     """``"hosting capacity 19-700 inverters (up to 350 MW)"``; where cells reach the
     search limit, their value is stated as a lower bound, never as a capacity."""
-    from .specs import count_text
     h = ds["hosting_count"]
     lo, hi, mw = int(h.min()), int(h.max()), float(ds["hosting_power"].max()) / 1e6
     n_max = float(ds.attrs["n_max"])
@@ -186,9 +50,14 @@ def capacity_summary(ds) -> str:
             f"cells have no boundary up to n_max = {n_max:g}: at least {mw:g} MW there)")
 
 
-def _figures(ds, names, inverter, grid, base, added, tmp, mf):
+def map_figures(ds, names, inverter, grid, base, added, directory) -> list[str]:
+    """Draw the figures of the map ``ds`` (axes ``names``) of the class ``added`` on top
+    of ``base`` into ``directory``: heat maps of the hosting capacity in inverters and MW
+    (two axes), the stable and unstable bands against the first axis, and the probability
+    of instability (Monte-Carlo). Returns the file names written."""
     import matplotlib.pyplot as plt
-    from .specs import format_population
+    mf = mapfigures
+    tmp = Path(directory)
     who = (f"base {format_population(base)}, " if base else "") + \
         (f"added class {added.Td * 1e6:g} us" if "Td" not in names else "added class")
     written = []
@@ -236,10 +105,7 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     grid strengths for the paper's delays. Returns ``(lines, archives)``. The two
     figures (with ``figdir``) are drawn by ``renderer`` (:class:`studies.render.Renderer`;
     default serially); the caller waits for it."""
-    from criteria import hosting_map
-    from criteria.hosting import short_circuit_power
-    from . import mapfigures as mf
-    from .specs import count_text
+    mf = mapfigures
     t0 = time.perf_counter()
     tds = np.unique(np.concatenate([decimal_axis(np.linspace(*Td[:2], Td[2])), delays]))
     ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": decimal_axis(np.linspace(*Ssc[:2], Ssc[2]))})
@@ -293,7 +159,6 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
               "was searched: a lower bound, not a capacity. Outside the best range the smallest "
               "capacity falls (to 0 at kd = 0, to a few inverters at the top of the axis).", ""]
     if figdir is not None:
-        from .render import Renderer
         own = renderer is None
         renderer = Renderer(1) if own else renderer
         pts = paper_points(inverter, grid, "Td", "Ssc")

@@ -1,8 +1,8 @@
 """Reproduce the paper: eq. 11, Tables II-IV, with figures, report and archives.
 
 ``run_reproduction`` computes everything and returns a :class:`Reproduction`
-(no files); ``write_reproduction`` turns it into a report, CSV tables, PNG
-figures and netCDF archives. ``pvhosting reproduce`` does both.
+(no files); :func:`studies.report.write_reproduction` turns it into a report, CSV
+tables, PNG figures and netCDF archives. ``pvhosting reproduce`` does both.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ import ctypes
 import dataclasses
 import math
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -23,8 +22,11 @@ from impedance import Grid, load_plant
 
 from .calibration import Calibration, calibrate_grid
 from .problems import paper_problems
+from .simulate import validation_study
+from .weakgrid import DELAYS, weakgrid_study
 
-__all__ = ["Variant", "Reproduction", "run_reproduction", "VARIANTS", "register"]
+__all__ = ["Variant", "Reproduction", "run_reproduction", "VARIANTS", "comparison_rows",
+           "zero_delay_evidence", "single_threaded_blas"]
 
 
 @dataclass(frozen=True)
@@ -252,7 +254,6 @@ def _run_reproduction(plant_path, variants, progress) -> Reproduction:
     validation = []
     sampled_key = Variant("calibrated", "sampled", "exact").key
     if sampled_key in boundaries:
-        from .simulate import validation_study
         t = time.perf_counter()
         _progress(progress, "time-domain validation: one inverter inside and outside each "
                             "sampled boundary")
@@ -272,7 +273,6 @@ def _run_reproduction(plant_path, variants, progress) -> Reproduction:
 
     t = time.perf_counter()
     _progress(progress, "weak grid: a small PLL and power-flow study")
-    from .weakgrid import DELAYS, weakgrid_study
     extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]),
                                         ssc=np.geomspace(2e6, 60e6, 6), bandwidths=(5.0, 50.0),
                                         delays=DELAYS, examples=False)
@@ -300,28 +300,3 @@ def comparison_rows(rep: Reproduction):
                 row[v.key + ":diff"] = c - paper
             rows.append(row)
     return rows
-
-
-def register(sub, add_plant_options=None, plant_loader=None):
-    """Add the ``pvhosting reproduce`` sub-command to the sub-parsers ``sub`` (its arguments are
-    defined in :mod:`studies.cli`, which imports this module only when the command runs;
-    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
-    from .cli import add_command
-    add_command(sub, "reproduce")
-
-
-def _cmd_reproduce(args):
-    from .output import prepare_output
-    from .report import write_reproduction
-    out = prepare_output(args.output, args.overwrite)   # checks before any computing
-    start = time.perf_counter()
-
-    def progress(text):
-        print(f"[{time.perf_counter() - start:6.1f} s] {text}", file=sys.stderr, flush=True)
-
-    variants = [v for v in VARIANTS if v.method == "nyquist"] if args.quick else VARIANTS
-    rep = run_reproduction(args.plant, variants=variants, progress=progress)
-    path = write_reproduction(rep, out, figures=not args.quick, progress=progress,
-                              overwrite=args.overwrite, jobs=args.jobs)
-    print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")
-    return 0

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from impedance import Inverter
 
-from .specs import parse_population
+from .populations import format_population, parse_population
 
 __all__ = ["Problem", "paper_problems", "read_published"]
 
@@ -42,13 +42,11 @@ class Problem:
 
     @property
     def label(self) -> str:
-        from .specs import format_population
         base = format_population(self.base) or "empty"
         return f"Table {self.table} {self.case}: base {base}, add {self.added.Td * 1e6:g} us"
 
     @property
     def base_spec(self) -> str:
-        from .specs import format_population
         return format_population(self.base)
 
 

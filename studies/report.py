@@ -18,7 +18,12 @@ from impedance import sweep, write_archive
 from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset, toolkit_version
 from impedance.sweeps import frequency_grid
 
+from .atlas import reproduction_figures
+from .maps import design_study
 from .output import prepare_output, staged_output
+from .paper import comparison_rows, single_threaded_blas
+from .render import Renderer
+from .weakgrid import report_section
 
 try:
     import resource
@@ -161,7 +166,6 @@ def _table_lines(rep, table):
 
 
 def _rows(rep):
-    from .paper import comparison_rows
     return comparison_rows(rep)
 
 
@@ -345,7 +349,6 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
     Path
         The report file.
     """
-    from .paper import single_threaded_blas
     out = prepare_output(out, overwrite)
     with single_threaded_blas(), staged_output(out, "reproduce", overwrite) as tmp:
         (tmp / "archives").mkdir()
@@ -366,9 +369,6 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         write_archive(sw, tmp / "archives" / "sweeps.nc")
         fig_lines = []
         if figures:
-            from .atlas import reproduction_figures
-            from .maps import design_study            # the study beyond the paper
-            from .render import Renderer
             t0, c0 = time.perf_counter(), _cpu_seconds()
             with Renderer(jobs) as renderer:
                 fig_lines = reproduction_figures(rep, sw, tmp, progress=progress,
@@ -421,7 +421,6 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         lines += _sampled_lines(rep)
         lines += _validation_lines(rep)
         if "weakgrid" in rep.extras:                      # beyond the paper
-            from .weakgrid import report_section
             lines += report_section(rep.extras["weakgrid"], rep.plant["inverter"],
                                     rep.grids["calibrated"])
         lines += fig_lines

@@ -29,17 +29,15 @@ steady state to measure.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 from scipy.linalg import expm
 
-from criteria.alone import alone_verdict
 from impedance import Grid, Inverter, Scan
-from impedance.timedomain.circuit import CircuitMap
 from impedance.errors import PVHostingError
+from impedance.sampled import sampling_period
+from impedance.timedomain.circuit import CircuitMap
 
-__all__ = ["time_domain_scan", "register"]
+__all__ = ["time_domain_scan"]
 
 TWO_PI = 2 * np.pi
 
@@ -99,7 +97,6 @@ def time_domain_scan(inverter: Inverter, frequency, Ts: float | None = None,
         alone (a growing mode, which no steady state would follow) is a
         ``ValueError`` that names the delay and the mode's frequency.
     """
-    from impedance.sampled import sampling_period
     if not isinstance(inverter, Inverter):
         raise PVHostingError(f"inverter must be an Inverter, got {type(inverter).__name__}")
     Ts = sampling_period(Ts)
@@ -191,59 +188,3 @@ def _current_response(cm: CircuitMap, inverter: Inverter, f: np.ndarray, Ts: flo
         v = np.stack(vals, axis=1)
         acc += h / 3 * (v[:, 0] + v[:, -1] + 4 * v[:, 1:-1:2].sum(axis=1) + 2 * v[:, 2:-1:2].sum(axis=1))
     return acc / Ts
-
-
-def register(sub, add_plant_options=None, plant_loader=None):
-    """Add the ``pvhosting scan`` sub-command to the sub-parsers ``sub`` (its arguments are
-    defined in :mod:`studies.cli`, which imports this module only when the command runs;
-    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
-    from .cli import add_command
-    add_command(sub, "scan")
-
-
-def _cmd_scan(args, plant_loader):
-    from impedance import write_scan
-    from impedance.sweeps import frequency_grid
-    from .output import check_output_file
-    from .specs import in_range, parse_class
-    if not str(args.output).endswith((".csv", ".nc")):
-        raise PVHostingError(f"--output {args.output!r} must end in .csv or .nc")
-    in_range("--points", args.points, "points")
-    if args.points > 100_000:
-        raise PVHostingError(f"--points must be at most 100000 for a scan, got {args.points}")
-    plant, inverter, _ = plant_loader(args)
-    Ts = 1.0 / plant["f_s"]
-    f_max = args.f_max
-    if f_max is None:
-        f_max = 0.999 * 0.5 / Ts if args.source == "simulation" else 20e3
-    in_range("--f-min", args.f_min, "frequency")
-    in_range("--f-max", f_max, "frequency")
-    if not args.f_min < f_max:
-        raise PVHostingError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({f_max:g} Hz)")
-    if args.source == "simulation":
-        if args.frame != "siso":
-            raise PVHostingError("--frame dq needs --source model (the simulator scans the siso frame)")
-        if f_max >= 0.5 / Ts:
-            raise PVHostingError(f"--f-max must be below f_s/2 = {0.5 / Ts:g} Hz for a simulation "
-                             f"scan, got {f_max:g}")
-    check_output_file(args.output, args.overwrite)
-    inv = parse_class(args.add, inverter, count_required=False)
-    f = frequency_grid(args.f_min, f_max, args.points)
-    if args.source == "simulation":
-        def progress(done, total):
-            print(f"pvhosting scan: simulated {done} of {total} frequencies "
-                  f"({100 * done / total:.0f} %)", file=sys.stderr, flush=True)
-        scan = time_domain_scan(inv, f, Ts, progress=progress)
-    else:
-        alone = alone_verdict(inv)                  # the RHP poles of Y_pv alone, eq. 7
-        P = alone.rhp_zeros * (2 if args.frame == "dq" else 1)
-        if not alone.stable:
-            mode = alone.unstable_mode
-            where = f" (a mode near {abs(mode.imag) / TWO_PI:.4g} Hz grows)" if np.isfinite(mode) else ""
-            print(f"pvhosting scan: note: the {inv.Td * 1e6:g} us class is unstable alone on a stiff "
-                  f"bus{where}; the file records open_loop_rhp_poles = {P}", file=sys.stderr)
-        scan = Scan.from_model(inv, f, frame=args.frame, open_loop_rhp_poles=P)
-    write_scan(scan, args.output, overwrite=args.overwrite)
-    print(f"wrote {args.output}: {args.source} scan of the {inv.Td * 1e6:g} us inverter, "
-          f"{args.frame}, {f.size} frequencies {args.f_min:g}-{f_max:g} Hz")
-    return 0

@@ -1,6 +1,6 @@
 """Time-domain validation (Section V): simulate populations one inverter inside
 and outside each boundary with an integrator independent of the sampled
-verdict (:mod:`impedance.circuit_sim`), and the ``pvhosting simulate`` command."""
+verdict (:mod:`impedance.circuit_sim`)."""
 
 from __future__ import annotations
 
@@ -8,13 +8,10 @@ import math
 from dataclasses import dataclass
 
 from criteria import is_stable
-from impedance import write_archive
-from impedance.timedomain.sampled import growth_rate, simulate
 from impedance.timedomain.circuit import circuit_run
-from impedance.errors import PVHostingError
+from impedance.timedomain.sampled import growth_rate
 
-__all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "MAP_TOLERANCE",
-           "register"]
+__all__ = ["ValidationRow", "boundary_neighbours", "validation_study", "MAP_TOLERANCE"]
 
 #: Largest accepted ``|rate_map - rate_predicted|``: relative part and absolute
 #: part [1/s]. Two exact discretizations of one circuit agree to round-off
@@ -175,69 +172,3 @@ def validation_study(problems, sampled_boundaries, grid, Ts, duration=2.0, progr
             if i in keep:
                 runs[(i, n)] = run
     return rows, runs
-
-
-def _parse_pop(text, inverter):
-    from .specs import parse_population
-    pop = parse_population(text, inverter)
-    if not pop:
-        raise PVHostingError("--population is empty; write DELAY:COUNT;..., e.g. 75us:100")
-    return pop
-
-
-def register(sub, add_plant_options=None, plant_loader=None):
-    """Add the ``pvhosting simulate`` sub-command to the sub-parsers ``sub`` (its arguments are
-    defined in :mod:`studies.cli`, which imports this module only when the command runs;
-    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
-    from .cli import add_command
-    add_command(sub, "simulate")
-
-
-def _rate(r: float) -> str:
-    if not math.isfinite(r):
-        return "has no measurable rate"
-    return f"grows at {r:.4g} 1/s" if r > 0 else f"decays at {-r:.4g} 1/s"
-
-
-def _cmd_simulate(args, plant_loader):
-    from contextlib import nullcontext
-    from .output import atomic_file, check_output_file
-    from .specs import in_range
-    in_range("--duration", args.duration, "duration")
-    in_range("--disturbance", args.disturbance, "disturbance")
-    if args.bound is not None:
-        in_range("--bound", args.bound, "bound")
-    if args.fs is not None:
-        in_range("--fs", args.fs, "f_s")
-    check_output_file(args.output, args.overwrite)
-    if args.plot:
-        check_output_file(args.plot, args.overwrite, "plot")
-        if args.plot.rsplit(".", 1)[-1].lower() not in ("png", "pdf", "svg"):
-            raise PVHostingError(f"plot {args.plot!r}: name a .png, .pdf or .svg file")
-    plant, inverter, grid = plant_loader(args)
-    Ts = 1.0 / (args.fs or plant["f_s"])
-    pop = _parse_pop(args.population, inverter)
-    U = plant["u_pv_rms"]
-    ds = simulate(pop, grid, args.duration, Ts=Ts, disturbance=args.disturbance, bound=args.bound,
-                  voltage=U)
-    with (atomic_file(args.plot, args.overwrite, "plot") if args.plot else nullcontext()) as png:
-        if png is not None:
-            import matplotlib.pyplot as plt
-
-            from . import figures
-            from .render import use_agg
-            use_agg()
-            plt.close(figures.plot_waveforms(ds, title=f"deviation of i_s, population "
-                                             f"{args.population}", path=png,
-                                             variable="i_s_deviation"))
-        write_archive(ds, args.output, overwrite=args.overwrite)
-    a = ds.attrs
-    verdict = a["status"].split(",")[0]         # "stable" or "unstable"
-    if a.get("stopped_at_bound"):
-        verdict += f" (stopped when |i_s| exceeded {a['bound']:.4g} A)"
-    print(verdict)
-    print(f"the deviation of i_s {_rate(a['growth_rate_estimate'])} (simulated); the dominant "
-          f"eigenvalue predicts it {_rate(a['growth_rate_predicted'])} at "
-          f"{a['frequency_predicted']:.1f} Hz; wrote {args.output}"
-          + (f" and {args.plot}" if args.plot else ""))
-    return 0

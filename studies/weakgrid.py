@@ -38,21 +38,23 @@ import numpy as np
 
 from criteria import critical_counts
 from criteria.batch import BoundaryProblem, solve_boundaries
-from criteria.dq import dq_verdict, first_unstable_count, has_pll
+from criteria.dq import dq_verdict, feasible_count, first_unstable_count, has_pll
 from criteria.hosting import grid_from_ssc
 from criteria.population import N_MAX_DEFAULT
-from impedance import dq_admittance, load_plant
+from impedance import dq_admittance, load_plant, write_archive
 from impedance.dataset import decimal_axis, make_dataset
 from impedance.dq_model import dq_population_poles
+from impedance.errors import PVHostingError
+from impedance.norton_model import grid_impedance
+from impedance.ports import siso_to_dq
 from impedance.powerflow import operating_point
 from impedance.timedomain.grid_following import simulate_pll
 
-from .specs import count_text
-from impedance.errors import PVHostingError
+from .populations import count_text
+from .render import use_agg
 
-__all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit", "register",
-           "report_section",
-           "SSC", "BANDWIDTHS", "DELAYS"]
+__all__ = ["WeakGridResult", "weakgrid_study", "power_flow_limit", "pll_limit",
+           "report_section", "write_study", "SSC", "BANDWIDTHS", "DELAYS"]
 
 SSC = decimal_axis(np.geomspace(2e6, 60e6, 10))          #: default short-circuit powers [VA]
 BANDWIDTHS = (5.0, 20.0, 50.0)              #: default PLL natural frequencies [Hz]
@@ -306,8 +308,6 @@ def _example_cases(res, inverter, grids):
     f = np.geomspace(1.0, 5e3, 600)
     cases = {"ssc": float(res.ssc[s]), "grid": grid, "bandwidth": float(res.bandwidths[b]),
              "Td": float(res.delays[d]), "frequency": f, "runs": []}
-    from impedance.norton_model import grid_impedance
-    from impedance.ports import siso_to_dq
     w1 = 2 * np.pi * 50.0
     Zg = siso_to_dq(lambda x: grid_impedance(grid, x), 2j * np.pi * f, w1)
     n_far = min(n_bad + max(1, math.ceil(0.2 * n_bad)), int(res.power_flow[s]))
@@ -333,7 +333,6 @@ def report_section(res, inverter, grid) -> list[str]:
     """Lines of the reproduction report's section "Weak grid: PLL and power-flow limits"
     from a (small) study ``res`` and the power-flow limit of ``inverter`` on ``grid``
     (the calibrated grid of the reproduction)."""
-    from criteria.dq import feasible_count
     binds = {k: int(np.sum(res.binding == k))
              for k in ("pll", "harmonic", "power flow", "search limit")}
     n_pf = feasible_count([], inverter.replace(pll=None), grid, 1e6)
@@ -394,10 +393,7 @@ def _report(res, figures) -> str:
 
 def write_study(res, out: Path) -> list[str]:
     """Figures, report and archive of ``res`` into the directory ``out``."""
-    from impedance import write_archive
-
     from . import dqfigures
-    from .render import use_agg
     use_agg()
     names = []
     dqfigures.close(dqfigures.plot_weakgrid_limits(res, out / "weakgrid_limits.png"))
@@ -427,44 +423,3 @@ def write_study(res, out: Path) -> list[str]:
     write_archive(res.to_dataset(), out / "weakgrid.nc")
     (out / "weakgrid.md").write_text(_report(res, names))
     return [n for n, _ in names] + ["weakgrid.nc", "weakgrid.md"]
-
-
-def register(sub, add_plant_options=None, plant_loader=None):
-    """Add the ``pvhosting weakgrid`` sub-command to the sub-parsers ``sub`` (its arguments are
-    defined in :mod:`studies.cli`, which imports this module only when the command runs;
-    ``add_plant_options`` and ``plant_loader`` are the CLI's own and are not used)."""
-    from .cli import add_command
-    add_command(sub, "weakgrid")
-
-
-def _numbers(text, option, scale, default):
-    """``"1,2.5"`` -> array of floats times ``scale``; ValueError naming the option."""
-    if text is None:
-        return default
-    try:
-        v = np.array([float(x) for x in text.split(",")]) * scale
-    except ValueError:
-        raise PVHostingError(f"{option} must be comma-separated numbers, got {text!r}") from None
-    if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise PVHostingError(f"{option} must be positive finite numbers, got {text!r}")
-    return decimal_axis(v)                   # 82.5 * 1e-6 as 8.25e-05, to select exactly
-
-
-def _cmd_weakgrid(args, plant_loader):
-    from .output import prepare_output, staged_output
-    ssc = _numbers(args.ssc, "--ssc", 1e6, SSC)
-    bws = _numbers(args.bandwidths, "--bandwidths", 1.0, BANDWIDTHS)
-    tds = _numbers(args.delays, "--delays", 1e-6, DELAYS)
-    out = prepare_output(args.output, args.overwrite)
-    plant, inverter, _ = plant_loader(args)
-    if args.LT is None:
-        inverter = inverter.replace(LT=plant["LT"])
-    res = weakgrid_study(inverter, ssc=ssc, bandwidths=bws, delays=tds,
-                         examples=not args.no_examples)
-    with staged_output(out, "weakgrid", args.overwrite) as tmp:
-        names = write_study(res, Path(tmp))
-    binds = {k: int(np.sum(res.binding == k))
-             for k in ("pll", "harmonic", "power flow", "search limit")}
-    print(f"wrote {out}/: {', '.join(names)}; {res.binding.size} cases, binding limit: "
-          + ", ".join(f"{k} {v}" for k, v in binds.items()) + f" ({res.seconds:.1f} s)")
-    return 0

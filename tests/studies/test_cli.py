@@ -15,9 +15,10 @@ import xarray as xr
 
 import studies.atlas
 import studies.cli
+import studies.cli.parser
 from impedance import Grid, load_plant, open_archive
 from studies.cli import main
-from studies.specs import parse_feeders
+from studies.cli.inputs import parse_feeders
 
 
 def test_boundaries_json(capsys):
@@ -191,7 +192,7 @@ def _examples(epilog):
             for i, ln in enumerate(lines) if ln.strip().startswith("pvhosting boundaries")]
 
 
-@pytest.mark.parametrize("argv, says", _examples(studies.cli.EPILOG_BOUNDARIES))
+@pytest.mark.parametrize("argv, says", _examples(studies.cli.parser.EPILOG_BOUNDARIES))
 def test_boundaries_help_examples_produce_what_they_say(argv, says, capsys):
     assert main(argv) == 0
     out = capsys.readouterr().out

@@ -10,7 +10,7 @@ from criteria import critical_counts
 from criteria.population import N_MAX_DEFAULT
 from impedance import Grid, Inverter
 from studies.cli import main
-from studies.maps import parse_axis, parse_spread
+from studies.cli.inputs import parse_axis, parse_spread
 
 
 def test_small_map_writes_archive_and_figures(tmp_path, capsys):
@@ -132,7 +132,7 @@ def test_cells_at_the_search_limit_read_at_least(tmp_path, capsys):
 
 def test_count_text_and_band_axis_name_the_search_limit():
     from studies import mapfigures
-    from studies.specs import count_text
+    from studies.populations import count_text
     assert count_text(19, 2000) == "19"
     assert count_text(2000, 2000) == "at least 2000, the search limit"
     assert count_text(1000, 1000.0) == "at least 1000, the search limit"

@@ -1,21 +1,15 @@
-"""The ``pvhosting`` command line.
+"""The sub-commands of ``pvhosting`` and their options.
 
-Every sub-command has ``--help`` with examples that produce what they say.
-Bad input gives one line on stderr naming what is wrong and exit status 2,
-never a traceback; outputs are checked before anything is computed; Ctrl-C
-gives exit status 130 and leaves no half-written file. An answer from scans
-that the data do not decide for some counts (``undecided for a <= N <= b``)
-exits with status 3 (:data:`studies.specs.UNDECIDED_STATUS`), never 0.
+Nothing here imports the scientific stack: ``pvhosting --help``, ``pvhosting COMMAND
+--help`` and bad arguments answer without it. Each sub-command runs
+:data:`studies.cli.commands.COMMANDS` ``[name]``, imported only then (:func:`_run`).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import sys
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "add_scan_options", "add_output_dir_options"]
 
 GRID_HELP = ("The paper's plant names two grids: 'calibrated' (L = 38 uH, R = 0, the fit of "
              "Table II that reproduces Tables II-IV; the default) and 'table_v' (Table V "
@@ -76,39 +70,20 @@ EPILOG_SCAN = """examples:
 """
 
 
+def _run(name):
+    """The ``func`` of sub-command ``name``: its work is imported only when it runs, so
+    that ``--help`` and bad arguments import nothing heavy."""
+    def run(args):
+        from .commands import COMMANDS
+        return COMMANDS[name](args)
+    return run
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error and exit status 2."""
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-class UsageError(Exception):
-    """Bad input on the command line: one line, exit status 2."""
-
-
-def _plant(args):
-    """(plant dict, inverter, grid) from --plant, --grid, --grid-L, --grid-R, --LT."""
-    from impedance import Grid, load_plant
-    from .specs import in_range
-    for name, kind in (("grid_L", "inductance"), ("grid_R", "resistance"), ("LT", "inductance")):
-        if getattr(args, name, None) is not None:
-            in_range(name, getattr(args, name), kind, "--" + name.replace("_", "-"))
-    plant = load_plant(args.plant)
-    inverter = plant["inverter"]
-    if args.LT is not None:
-        inverter = inverter.replace(LT=args.LT)
-    if args.grid is None:
-        grid = plant["grid"]
-    elif args.grid in plant["grids"]:
-        grid = plant["grids"][args.grid]
-    else:
-        raise UsageError(f"--grid {args.grid!r} is not a grid of plant {plant['source']}; "
-                         f"known: {', '.join(plant['grids'])}")
-    if args.grid_L is not None or args.grid_R is not None:
-        grid = Grid(L=grid.L if args.grid_L is None else args.grid_L,
-                    R=grid.R if args.grid_R is None else args.grid_R)
-    return plant, inverter, grid
 
 
 def add_scan_options(p) -> None:
@@ -135,28 +110,6 @@ def add_output_dir_options(p, default, what) -> None:
                    help=f"replace an earlier pvhosting {what} in --output (never other files)")
 
 
-def classes_from_args(args, inverter, grid):
-    """``(base, added, grid, names)`` from --base/--base-scan, --add/--add-scan and
-    --grid-scan (see :func:`add_scan_options`); ``names`` maps ``id()`` of each class
-    read from a file to ``"scan FILE"`` (the file's name) for titles and legends."""
-    from pathlib import Path
-    from .specs import parse_class, parse_population, parse_scan_class, read_scan_file
-    base = parse_population(args.base, inverter) if args.base else []
-    names = {}
-    for text in args.base_scan:
-        scan, n = parse_scan_class(text, "--base-scan")
-        names[id(scan)] = f"scan {Path(text.rpartition(':')[0]).name}"
-        base.append((scan, n))
-    if args.add_scan is not None:
-        added = read_scan_file(args.add_scan, "admittance", "--add-scan")
-        names[id(added)] = f"scan {Path(args.add_scan).name}"
-    else:
-        added = parse_class(args.add, inverter, count_required=False)
-    if args.grid_scan is not None:
-        grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
-    return base, added, grid, names
-
-
 def _add_plant_options(p):
     p.add_argument("--plant", metavar="FILE", help="your plant file (default: the paper's; "
                    "'pvhosting plant --write FILE' writes a copy to start from)")
@@ -173,170 +126,65 @@ def _add_plant_options(p):
                         "0 for the paper)")
 
 
-def _cmd_sweep(args):
-    from impedance import sweep, write_archive
-    from impedance.sweeps import frequency_grid
-    from .output import check_output_file
-    from .specs import in_range, parse_class
-    in_range("--points", args.points, "points")
-    in_range("--f-min", args.f_min, "frequency")
-    in_range("--f-max", args.f_max, "frequency")
-    if not args.f_min < args.f_max:
-        raise UsageError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({args.f_max:g} Hz)")
-    check_output_file(args.output, args.overwrite)
-    _, inverter, grid = _plant(args)
-    delays = [d.strip() for d in args.delays.split(",") if d.strip()]
-    if not delays:
-        raise UsageError("--delays is empty; write e.g. 67.5us,75us")
-    invs = {d: parse_class(d, inverter, count_required=False) for d in delays}
-    f = frequency_grid(args.f_min, args.f_max, args.points)
-    ds = sweep(invs, grid, f, delay=args.delay)
-    write_archive(ds, args.output, overwrite=args.overwrite)
-    print(f"wrote {args.output}: {len(invs)} inverter classes x {f.size} frequencies "
-          f"({args.f_min:g}-{args.f_max:g} Hz), delay model {args.delay}")
-    return 0
+def _add_sweep(sub):
+    """The ``pvhosting sweep`` sub-command."""
+    p = sub.add_parser("sweep", help="evaluate inverter and grid admittances into a netCDF archive",
+                       description="Sweep the Norton admittance (eqs. 6-9) of inverter classes "
+                       "and the grid impedance over a log frequency grid; write a netCDF-4 archive.",
+                       epilog=EPILOG_SWEEP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--delays", default="67.5us,75us,82.5us",
+                   help="comma-separated total delays with unit, 0-10 ms (default: %(default)s)")
+    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
+                   help="first frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
+    p.add_argument("--f-max", dest="f_max", type=float, default=10e3,
+                   help="last frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
+    p.add_argument("--points", type=int, default=10000,
+                   help="number of frequencies, 2 to 1,000,000 (default: %(default)s)")
+    p.add_argument("--delay", default="exact", help="delay model: exact, pade1..pade6")
+    p.add_argument("--output", default="sweep.nc", help="archive to write (default: %(default)s)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing archive")
+    _add_plant_options(p)
+    p.set_defaults(func=_run("sweep"))
 
 
-def _unstable_alone(b):
-    """Classes unstable on their own (criteria.boundaries.AloneInstability), as JSON dicts."""
-    return [{"role": a.role, "Td_s": a.Td, "count": a.count, "frequency_Hz": a.frequency,
-             "criterion": a.criterion, "text": a.describe()} for a in b.unstable_alone]
+def _add_boundaries(sub):
+    """The ``pvhosting boundaries`` sub-command."""
+    p = sub.add_parser("boundaries", help="critical counts of an added inverter class",
+                       description="Counts of the added class at which stability changes, on top "
+                       "of a base population, and the stable integer ranges (Tables II-IV).",
+                       epilog=EPILOG_BOUNDARIES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." e.g. "67.5us:8" '
+                   "(default: empty, as Table II)")
+    p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
+    add_scan_options(p)
+    p.add_argument("--margin", type=float, default=None, metavar="M",
+                   help="keep only counts whose modulus margin min sigma_min(I + L) is >= M")
+    p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled "
+                   "(scans: nyquist only)")
+    p.add_argument("--delay", default=None,
+                   help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
+    p.add_argument("--n-max", dest="n_max", type=float, default=None,
+                   help="largest count searched, up to 1e5 (default: 2000, the search limit)")
+    p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",
+                   help="feeder impedance between the bus and the class with that delay, shared "
+                        "by its inverters (methods nyquist and poles), e.g. 75us=5uH or "
+                        "75us=5uH,1mOhm (repeatable)")
+    p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
+    _add_plant_options(p)
+    p.set_defaults(func=_run("boundaries"))
 
 
-def _cmd_boundaries(args):
-    from criteria import stable_counts
-    from .specs import describe_class, feeders_for, format_population, parse_feeders, \
-        search_limit, strict_json
-    args.n_max = search_limit(args.n_max)
-    if (args.add is None) == (args.add_scan is None):
-        raise UsageError("give the added class as --add DELAY or --add-scan FILE (one of them)")
-    if args.margin is not None and not (math.isfinite(args.margin) and args.margin > 0):
-        raise UsageError(f"--margin must be a positive modulus margin, got {args.margin!r}")
-    feeders = parse_feeders(args.feeder)
-    plant, inverter, grid = _plant(args)
-    base, added, grid, _ = classes_from_args(args, inverter, grid)
-    scanned = args.add_scan is not None or bool(args.base_scan) or args.grid_scan is not None
-    opts = {"Ts": 1.0 / plant["f_s"]} if args.method == "sampled" else {}
-    if feeders:
-        if scanned:
-            raise UsageError("--feeder applies to model classes by delay; it cannot be "
-                             "combined with --add-scan, --base-scan or --grid-scan")
-        opts["feeders"] = feeders_for(feeders, [inv for inv, _ in base] + [added])
-    r = stable_counts(base, added, grid, method=args.method, delay=args.delay, n_max=args.n_max,
-                      margin=args.margin, **opts)
-    b = r.boundaries
-    alone = _unstable_alone(b)
-    ranges = [list(x) for x in r.ranges]
-    summary = r.headline("N")
-    if scanned:
-        return _print_scanned(args, base, added, grid, r, summary, alone, describe_class)
-    if args.json:
-        notes = []
-        if any(not math.isfinite(f) for f in b.frequencies):
-            notes.append("crossing_frequencies_Hz: null where the crossing frequency is unknown")
-        if math.isinf(b.unstable_above):
-            notes.append("unstable_above: null, no class is unstable alone, so no count is "
-                         "unstable by that alone")
-        if alone:
-            notes.append("unstable_alone: " + summary)
-        doc = {"base": format_population(base), "added_Td_s": added.Td,
-               "grid": {"L_H": grid.L, "R_Ohm": grid.R},
-               "feeders": {f"{Td * 1e6:g}us": {"L_H": g.L, "R_Ohm": g.R}
-                           for Td, g in feeders.items()},
-               "method": b.method, "delay": b.delay, "n_max": b.n_max,
-               "critical_counts": list(b.counts), "crossing_frequencies_Hz": list(b.frequencies),
-               "stable_at_start": b.stable_at_start, "stable_ranges": ranges,
-               "unstable_above": b.unstable_above, "unstable_alone": alone,
-               "summary": summary}
-        doc = strict_json(doc, notes)
-        doc["notes"] = notes
-        print(json.dumps(doc, indent=2, allow_nan=False))
-        return 0
-    feeder_text = "".join(f"; feeder {Td * 1e6:g} us: L = {g.L:.4g} H, R = {g.R:.4g} Ohm"
-                          for Td, g in feeders.items())
-    print(f"base: {format_population(base) or '(empty)'}; added: {added.Td * 1e6:g} us; "
-          f"grid L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm{feeder_text}; method {b.method}, "
-          f"delay {b.delay}")
-    print(summary)
-    return 0
-
-
-def _print_scanned(args, base, added, grid, r, summary, alone, describe_class):
-    """Output of ``boundaries`` when a class or the grid is a scan: exit status
-    :data:`studies.specs.UNDECIDED_STATUS` when the data leave counts undecided."""
-    from .specs import UNDECIDED_STATUS, strict_json
-    b = r.boundaries
-    base_text = "; ".join(f"{describe_class(c)} x {n:g}" for c, n in base) or "(empty)"
-    grid_text = describe_class(grid) if not hasattr(grid, "L") else \
-        f"L = {grid.L:.4g} H, R = {grid.R:.4g} Ohm"
-    if args.json:
-        notes = []
-        if math.isinf(b.unstable_above):
-            notes.append("unstable_above: null, no class is unstable alone")
-        doc = {"base": base_text, "added": describe_class(added),
-               "added_scan": args.add_scan, "base_scans": list(args.base_scan),
-               "grid": grid_text, "grid_scan": args.grid_scan, "method": b.method,
-               "delay": b.delay, "n_max": b.n_max, "margin": r.margin,
-               "band_Hz": list(b.band) if b.band else None,
-               "assumptions": list(b.assumptions), "note": b.note,
-               "critical_counts": list(b.counts), "crossing_frequencies_Hz": list(b.frequencies),
-               "stable_at_start": b.stable_at_start, "stable_ranges": [list(x) for x in r.ranges],
-               "undecided_ranges": [list(x) for x in r.undecided],
-               "undecided_intervals": [list(x) for x in b.undecided],
-               "undecided_reasons": list(b.undecided_reasons), "within_band": b.within_band,
-               "assumes_P0": b.assumes_P0,
-               "unstable_above": b.unstable_above, "unstable_alone": alone, "summary": summary}
-        doc = strict_json(doc, notes)
-        doc["notes"] = notes
-        print(json.dumps(doc, indent=2, allow_nan=False))
-        return UNDECIDED_STATUS if r.undecided else 0
-    print(f"base: {base_text}; added: {describe_class(added)}; grid {grid_text}; "
-          f"method {b.method} (band-limited), delay {b.delay}")
-    print(summary)
-    if b.band:
-        print(f"band: {b.band[0]:.6g}..{b.band[1]:.6g} Hz")
-    for a in b.assumptions:
-        print(f"assumes: {a}")
-    if b.note:
-        print(f"note: {b.note}")
-    return UNDECIDED_STATUS if r.undecided else 0
-
-
-def _cmd_plant(args):
-    from importlib import resources
-    from impedance import load_plant
-    from .output import atomic_file
-    if args.write:
-        text = resources.files("impedance").joinpath("paper.toml").read_bytes()
-        with atomic_file(args.write, args.overwrite) as tmp:
-            tmp.write_bytes(text)
-        print(f"wrote {args.write}: the paper's plant file; edit it and pass --plant "
-              f"{args.write}")
-        return 0
-    p = load_plant(args.plant)
-    inv = p["inverter"]
-    print(f"plant {p['source']}")
-    print(f"inverter: L1 = {inv.L1 * 1e6:g} uH, L2 = {inv.L2 * 1e6:g} uH, Cf = {inv.Cf * 1e6:g} "
-          f"uF, kp = {inv.kp:g}, kr = {inv.kr:g}, kd = {inv.kd:g}, omega_0 = {inv.omega_0:.6g} "
-          f"rad/s, omega_i = {inv.omega_i:.6g} rad/s, Vdc = {inv.Vdc:g} V, Td = "
-          f"{inv.Td * 1e6:g} us, LT = {inv.LT * 1e6:g} uH, rating = {inv.rating / 1e3:g} kW")
-    print(f"sampling f_s = {p['f_s'] / 1e3:g} kHz; rated phase voltage {p['u_pv_rms']:g} V rms; "
-          f"delay classes: {', '.join(f'{d * 1e6:g}' for d in p['delays'])} us; "
-          f"split-winding leakage {p['LT'] * 1e6:.4g} uH per inverter")
-    print("grids (--grid NAME):")
-    for name, g in p["grids"].items():
-        mark = "  (default)" if name == p["grid_name"] else ""
-        print(f"  {name:<12} L = {g.L * 1e6:.4g} uH, R = {g.R * 1e6:.4g} uOhm{mark}")
-    return 0
-
-
-def _later(module, function, *extra):
-    """The ``func`` of a sub-command that ``module.function(args, *extra)`` runs: the module
-    is imported only then, so that ``--help`` and bad arguments import nothing heavy."""
-    def run(args):
-        from importlib import import_module
-        return getattr(import_module(module), function)(args, *extra)
-    return run
+def _add_plant(sub):
+    """The ``pvhosting plant`` sub-command."""
+    p = sub.add_parser("plant", help="summary of a plant file, or a copy of the paper's to edit",
+                       description="Print the inverter parameters, sampling frequency, delay "
+                       "classes and named grids of a plant file (default the paper's), or write "
+                       "the paper's plant file as a template for your own.",
+                       epilog=EPILOG_PLANT, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--plant", metavar="FILE", help="plant file to summarise (default: the paper's)")
+    p.add_argument("--write", metavar="FILE", help="write the paper's plant file to FILE")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
+    p.set_defaults(func=_run("plant"))
 
 
 def _add_reproduce(sub):
@@ -357,7 +205,7 @@ def _add_reproduce(sub):
     p.add_argument("--jobs", type=_jobs, default=None, metavar="N",
                    help="processes drawing the figures (default: the cores available, within "
                         "OMP_NUM_THREADS and the like; 1: one after the other, in this process)")
-    p.set_defaults(func=_later("studies.paper", "_cmd_reproduce"))
+    p.set_defaults(func=_run("reproduce"))
 
 
 def _jobs(text):
@@ -395,7 +243,7 @@ def _add_atlas(sub):
     p.add_argument("--n-max", dest="n_max", type=float, default=None,
                    help="largest count searched, up to 1e5 (default: 2000, the search limit)")
     _add_plant_options(p)
-    p.set_defaults(func=_later("studies.atlas", "_cmd_atlas", _plant))
+    p.set_defaults(func=_run("atlas"))
 
 
 def _add_simulate(sub):
@@ -428,7 +276,7 @@ def _add_simulate(sub):
     p.add_argument("--overwrite", action="store_true", help="replace an existing archive or plot")
     p.add_argument("--plot", metavar="PNG", help="also draw the waveforms")
     _add_plant_options(p)
-    p.set_defaults(func=_later("studies.simulate", "_cmd_simulate", _plant))
+    p.set_defaults(func=_run("simulate"))
 
 
 def _add_map(sub):
@@ -458,7 +306,7 @@ def _add_map(sub):
                         "n_max")
     add_output_dir_options(p, None, "map")
     _add_plant_options(p)
-    p.set_defaults(func=_later("studies.maps", "_cmd_map", _plant))
+    p.set_defaults(func=_run("map"))
 
 
 def _add_margins(sub):
@@ -483,7 +331,7 @@ def _add_margins(sub):
                    help="the grid as a scan (a file without a kind is read as an impedance)")
     p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
     _add_plant_options(p)
-    p.set_defaults(func=_later("studies.margins", "_cmd_margins", _plant))
+    p.set_defaults(func=_run("margins"))
 
 
 def _add_scan(sub):
@@ -511,7 +359,7 @@ def _add_scan(sub):
     p.add_argument("--output", required=True, help="file to write: .csv or .nc")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     _add_plant_options(p)
-    p.set_defaults(func=_later("studies.scan", "_cmd_scan", _plant))
+    p.set_defaults(func=_run("scan"))
 
 
 def _add_weakgrid(sub):
@@ -534,19 +382,7 @@ def _add_weakgrid(sub):
     p.add_argument("--no-examples", action="store_true",
                    help="skip the example case (dq Bode, Nyquist and waveform figures)")
     _add_plant_options(p)
-    p.set_defaults(func=_later("studies.weakgrid", "_cmd_weakgrid", _plant))
-
-
-#: The sub-commands defined by the study modules, in the order of ``pvhosting --help``; their
-#: arguments are defined here and their work is imported when they run.
-COMMANDS = {"reproduce": _add_reproduce, "atlas": _add_atlas, "simulate": _add_simulate,
-            "map": _add_map, "margins": _add_margins, "scan": _add_scan, "weakgrid": _add_weakgrid}
-
-
-def add_command(sub, name) -> None:
-    """Add the study sub-command ``name`` (a key of :data:`COMMANDS`) to the sub-parsers
-    ``sub`` of :func:`build_parser`."""
-    COMMANDS[name](sub)
+    p.set_defaults(func=_run("weakgrid"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -558,89 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
                "decide some counts or margins, the headline says which and why); 130 interrupted")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    raw = argparse.RawDescriptionHelpFormatter
-
-    p = sub.add_parser("sweep", help="evaluate inverter and grid admittances into a netCDF archive",
-                       description="Sweep the Norton admittance (eqs. 6-9) of inverter classes "
-                       "and the grid impedance over a log frequency grid; write a netCDF-4 archive.",
-                       epilog=EPILOG_SWEEP, formatter_class=raw)
-    p.add_argument("--delays", default="67.5us,75us,82.5us",
-                   help="comma-separated total delays with unit, 0-10 ms (default: %(default)s)")
-    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
-                   help="first frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
-    p.add_argument("--f-max", dest="f_max", type=float, default=10e3,
-                   help="last frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
-    p.add_argument("--points", type=int, default=10000,
-                   help="number of frequencies, 2 to 1,000,000 (default: %(default)s)")
-    p.add_argument("--delay", default="exact", help="delay model: exact, pade1..pade6")
-    p.add_argument("--output", default="sweep.nc", help="archive to write (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing archive")
-    _add_plant_options(p)
-    p.set_defaults(func=_cmd_sweep)
-
-    p = sub.add_parser("boundaries", help="critical counts of an added inverter class",
-                       description="Counts of the added class at which stability changes, on top "
-                       "of a base population, and the stable integer ranges (Tables II-IV).",
-                       epilog=EPILOG_BOUNDARIES, formatter_class=raw)
-    p.add_argument("--base", default="", help='base population, "DELAY:COUNT;..." e.g. "67.5us:8" '
-                   "(default: empty, as Table II)")
-    p.add_argument("--add", default=None, help="delay of the added class, e.g. 75us")
-    add_scan_options(p)
-    p.add_argument("--margin", type=float, default=None, metavar="M",
-                   help="keep only counts whose modulus margin min sigma_min(I + L) is >= M")
-    p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled "
-                   "(scans: nyquist only)")
-    p.add_argument("--delay", default=None,
-                   help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
-    p.add_argument("--n-max", dest="n_max", type=float, default=None,
-                   help="largest count searched, up to 1e5 (default: 2000, the search limit)")
-    p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",
-                   help="feeder impedance between the bus and the class with that delay, shared "
-                        "by its inverters (methods nyquist and poles), e.g. 75us=5uH or "
-                        "75us=5uH,1mOhm (repeatable)")
-    p.add_argument("--json", action="store_true", help="machine-readable output (strict JSON)")
-    _add_plant_options(p)
-    p.set_defaults(func=_cmd_boundaries)
-
-    p = sub.add_parser("plant", help="summary of a plant file, or a copy of the paper's to edit",
-                       description="Print the inverter parameters, sampling frequency, delay "
-                       "classes and named grids of a plant file (default the paper's), or write "
-                       "the paper's plant file as a template for your own.",
-                       epilog=EPILOG_PLANT, formatter_class=raw)
-    p.add_argument("--plant", metavar="FILE", help="plant file to summarise (default: the paper's)")
-    p.add_argument("--write", metavar="FILE", help="write the paper's plant file to FILE")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
-    p.set_defaults(func=_cmd_plant)
-
-    for name in COMMANDS:
-        add_command(sub, name)
+    for add in (_add_sweep, _add_boundaries, _add_plant, _add_reproduce, _add_atlas,
+                _add_simulate, _add_map, _add_margins, _add_scan, _add_weakgrid):
+        add(sub)
     return parser
-
-
-def _own_error(exc) -> bool:
-    """True for the toolkit's own input errors (imported only once one is raised,
-    so that ``--help`` stays light)."""
-    from impedance.errors import PVHostingError
-    return isinstance(exc, PVHostingError)
-
-
-def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "delay", "x") is None:
-        args.delay = "pade2" if getattr(args, "method", "") == "poles" else "exact"
-    try:
-        return args.func(args) or 0
-    except (UsageError, OSError, ValueError) as exc:
-        if isinstance(exc, ValueError) and not _own_error(exc):
-            raise                      # a bug, not bad input: keep its traceback
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"pvhosting {args.command}: error: {msg}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"pvhosting {args.command}: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
