@@ -19,9 +19,10 @@ from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_datase
 from impedance.sweeps import frequency_grid
 
 from .atlas import reproduction_figures
+from .blas import single_threaded_blas
 from .maps import design_study
 from .output import prepare_output, staged_output
-from .paper import comparison_rows, single_threaded_blas
+from .paper import comparison_rows
 from .render import Renderer
 from .weakgrid import report_section
 
