@@ -1,4 +1,4 @@
-"""Populations written as text: ``67.5us:8`` (delay with unit, whole count),
+"""Populations written as text: ``67.5us:8`` (delay, whole count),
 ``"67.5us:2;75us:6"``; and classes, scan bands and counts of inverters as a report
 states them."""
 
@@ -16,36 +16,44 @@ __all__ = ["parse_count", "parse_class", "parse_population", "format_population"
            "describe_class", "band_text", "count_text"]
 
 
-def parse_count(text: str, spec: str) -> float:
-    """The whole count ``text`` of the spec ``spec`` (named in errors) [inverters]."""
+def parse_count(text: str, spec: str, option: str | None = None) -> float:
+    """The whole count ``text`` of the spec ``spec`` [inverters]; errors name ``spec``
+    and the ``option`` it came from."""
+    where = f"{option}: count in {spec!r}" if option else f"count in {spec!r}"
     try:
         n = float(text)
     except ValueError:
-        raise PVHostingError(f"count in {spec!r} is not a number; write DELAY:COUNT, "
+        raise PVHostingError(f"{where} is not a number; write DELAY:COUNT, "
                              "e.g. 67.5us:8") from None
     if not n >= 0 or math.isinf(n):
-        raise PVHostingError(f"count in {spec!r} must be a non-negative number")
-    in_range("count", n, "count", f"count in {spec!r}")
+        raise PVHostingError(f"{where} must be a non-negative number")
+    in_range("count", n, "count", where)
     if n != int(n):
-        raise PVHostingError(f"count in {spec!r} must be a whole number of inverters")
+        raise PVHostingError(f"{where} must be a whole number of inverters")
     return n
 
 
-def parse_class(text: str, inverter: Inverter, count_required: bool = True):
-    """``"67.5us:8"`` -> ``(inverter.with_delay(67.5e-6), 8.0)``; ``"75us"`` -> the Inverter."""
+def parse_class(text: str, inverter: Inverter, count_required: bool = True,
+                option: str | None = None):
+    """``"67.5us:8"`` -> ``(inverter.with_delay(67.5e-6), 8.0)``; ``"75us"`` -> the Inverter.
+
+    The delay is a time (:func:`studies.quantities.parse_delay`: ``75us``, or ``75e-6``
+    in seconds); errors name ``option`` (e.g. ``"--add"``) when given."""
+    what = f"{option} delay" if option else "delay"
     if ":" in text:
         delay, _, count = text.partition(":")
-        n = parse_count(count, text)
-        return inverter.with_delay(parse_delay(delay)), n
+        n = parse_count(count, text, option)
+        return inverter.with_delay(parse_delay(delay, what)), n
     if count_required:
-        raise PVHostingError(f"class {text!r} lacks a count; write DELAY:COUNT, e.g. 67.5us:8")
-    return inverter.with_delay(parse_delay(text))
+        where = f"{option}: class" if option else "class"
+        raise PVHostingError(f"{where} {text!r} lacks a count; write DELAY:COUNT, e.g. 67.5us:8")
+    return inverter.with_delay(parse_delay(text, what))
 
 
-def parse_population(text: str, inverter: Inverter):
+def parse_population(text: str, inverter: Inverter, option: str | None = None):
     """``"67.5us:2;75us:6"`` (or comma separated) -> list of (Inverter, count)."""
     items = [t for t in re.split(r"[;,]", text) if t.strip()]
-    return [parse_class(t.strip(), inverter) for t in items]
+    return [parse_class(t.strip(), inverter, option=option) for t in items]
 
 
 def format_population(population) -> str:

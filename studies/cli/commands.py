@@ -31,10 +31,11 @@ from impedance.timedomain.sampled import simulate
 from ..output import atomic_file, check_output_file, prepare_output, staged_output
 from ..populations import band_text, describe_class, format_population, parse_class, \
     parse_population
-from ..quantities import in_range
+from ..quantities import in_range, parse_quantity
 from ..render import use_agg
-from .inputs import classes_from_args, feeders_for, parse_axis, parse_feeders, parse_numbers, \
-    parse_scan_class, parse_spread, parse_value, plant_from_args, read_scan_file, search_limit
+from .inputs import classes_from_args, feeders_for, parse_axis, parse_feeders, \
+    parse_scan_class, parse_spread, plant_from_args, positive_quantities, read_scan_file, \
+    search_limit
 from .status import UNDECIDED_STATUS, UsageError
 
 __all__ = ["COMMANDS", "strict_json"]
@@ -61,10 +62,16 @@ def strict_json(obj, notes: list, path: str = ""):
 
 
 # --------------------------------------------------------------------------- sweep
+def _frequencies(args):
+    """``--f-min`` and ``--f-max`` [Hz] (``--f-max`` None stays None)."""
+    args.f_min = parse_quantity(args.f_min, "frequency", "--f-min", "frequency")
+    if args.f_max is not None:
+        args.f_max = parse_quantity(args.f_max, "frequency", "--f-max", "frequency")
+
+
 def run_sweep(args):
     in_range("--points", args.points, "points")
-    in_range("--f-min", args.f_min, "frequency")
-    in_range("--f-max", args.f_max, "frequency")
+    _frequencies(args)
     if not args.f_min < args.f_max:
         raise UsageError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({args.f_max:g} Hz)")
     check_output_file(args.output, args.overwrite)
@@ -72,7 +79,7 @@ def run_sweep(args):
     delays = [d.strip() for d in args.delays.split(",") if d.strip()]
     if not delays:
         raise UsageError("--delays is empty; write e.g. 67.5us,75us")
-    invs = {d: parse_class(d, inverter, count_required=False) for d in delays}
+    invs = {d: parse_class(d, inverter, count_required=False, option="--delays") for d in delays}
     f = frequency_grid(args.f_min, args.f_max, args.points)
     ds = impedance.sweep(invs, grid, f, delay=args.delay)
     write_archive(ds, args.output, overwrite=args.overwrite)
@@ -260,12 +267,13 @@ def _rate(r: float) -> str:
 
 
 def run_simulate(args):
-    in_range("--duration", args.duration, "duration")
-    in_range("--disturbance", args.disturbance, "disturbance")
+    args.duration = parse_quantity(args.duration, "time", "--duration", "duration")
+    args.disturbance = parse_quantity(args.disturbance, "current", "--disturbance",
+                                      "disturbance")
     if args.bound is not None:
-        in_range("--bound", args.bound, "bound")
+        args.bound = parse_quantity(args.bound, "current", "--bound", "bound")
     if args.fs is not None:
-        in_range("--fs", args.fs, "f_s")
+        args.fs = parse_quantity(args.fs, "frequency", "--fs", "f_s")
     check_output_file(args.output, args.overwrite)
     if args.plot:
         check_output_file(args.plot, args.overwrite, "plot")
@@ -273,7 +281,7 @@ def run_simulate(args):
             raise PVHostingError(f"plot {args.plot!r}: name a .png, .pdf or .svg file")
     plant, inverter, grid = plant_from_args(args)
     Ts = 1.0 / (args.fs or plant["f_s"])
-    pop = parse_population(args.population, inverter)
+    pop = parse_population(args.population, inverter, "--population")
     if not pop:
         raise PVHostingError("--population is empty; write DELAY:COUNT;..., e.g. 75us:100")
     U = plant["u_pv_rms"]
@@ -330,9 +338,8 @@ def run_map(args):
     spread = dict(parse_spread(s) for s in args.spread)
     if spread and args.samples is None:
         raise PVHostingError("--spread needs --samples N")
-    rating = None if args.rating is None else parse_value(args.rating, "W", "--rating")
-    if rating is not None and not rating > 0:
-        raise PVHostingError(f"--rating must be positive, got {args.rating!r}")
+    rating = None if args.rating is None else \
+        parse_quantity(args.rating, "power", "--rating", "rating")
     args.n_max = search_limit(args.n_max)
     if args.scheduler is not None and args.scheduler != "processes" \
             and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", args.scheduler):
@@ -344,8 +351,9 @@ def run_map(args):
                              f"{MAX_CELLS} in one run")
     out = prepare_output(args.output, args.overwrite)
     _, inverter, grid = plant_from_args(args)
-    base = parse_population(args.base, inverter) if args.base else []
-    added = parse_class(args.add, inverter, count_required=False) if args.add else inverter
+    base = parse_population(args.base, inverter, "--base") if args.base else []
+    added = parse_class(args.add, inverter, count_required=False, option="--add") if args.add \
+        else inverter
     t0 = time.perf_counter()
     ds = hosting_map(inverter, grid, axes, base=base, added=added, n_max=args.n_max,
                      rating=rating, scheduler=args.scheduler, samples=args.samples,
@@ -364,9 +372,9 @@ def run_map(args):
 # --------------------------------------------------------------------------- margins
 def run_margins(args):
     _, inverter, grid = plant_from_args(args)
-    population = parse_population(args.base, inverter) if args.base else []
+    population = parse_population(args.base, inverter, "--base") if args.base else []
     if args.add:
-        population.append(parse_class(args.add, inverter))
+        population.append(parse_class(args.add, inverter, option="--add"))
     population += [parse_scan_class(t, "--scan") for t in args.scan]
     if not population:
         raise PVHostingError("no class given: use --base, --add or --scan")
@@ -406,13 +414,12 @@ def run_scan(args):
     in_range("--points", args.points, "points")
     if args.points > 100_000:
         raise PVHostingError(f"--points must be at most 100000 for a scan, got {args.points}")
+    _frequencies(args)
     plant, inverter, _ = plant_from_args(args)
     Ts = 1.0 / plant["f_s"]
     f_max = args.f_max
     if f_max is None:
         f_max = 0.999 * 0.5 / Ts if args.source == "simulation" else 20e3
-    in_range("--f-min", args.f_min, "frequency")
-    in_range("--f-max", f_max, "frequency")
     if not args.f_min < f_max:
         raise PVHostingError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({f_max:g} Hz)")
     if args.source == "simulation":
@@ -423,7 +430,7 @@ def run_scan(args):
             raise PVHostingError(f"--f-max must be below f_s/2 = {0.5 / Ts:g} Hz for a "
                                  f"simulation scan, got {f_max:g}")
     check_output_file(args.output, args.overwrite)
-    inv = parse_class(args.add, inverter, count_required=False)
+    inv = parse_class(args.add, inverter, count_required=False, option="--add")
     f = frequency_grid(args.f_min, f_max, args.points)
     if args.source == "simulation":
         def progress(done, total):
@@ -450,9 +457,11 @@ def run_scan(args):
 # --------------------------------------------------------------------------- weakgrid
 def run_weakgrid(args):
     from .. import weakgrid
-    ssc = parse_numbers(args.ssc, "--ssc", 1e6, weakgrid.SSC)
-    bws = parse_numbers(args.bandwidths, "--bandwidths", 1.0, weakgrid.BANDWIDTHS)
-    tds = parse_numbers(args.delays, "--delays", 1e-6, weakgrid.DELAYS)
+    ssc = positive_quantities(args.ssc, "apparent power", "--ssc", "short_circuit_power",
+                              weakgrid.SSC)
+    bws = positive_quantities(args.bandwidths, "frequency", "--bandwidths", "frequency",
+                              weakgrid.BANDWIDTHS)
+    tds = positive_quantities(args.delays, "time", "--delays", "delay", weakgrid.DELAYS)
     out = prepare_output(args.output, args.overwrite)
     plant, inverter, _ = plant_from_args(args)
     if args.LT is None:

@@ -8,10 +8,7 @@ Every error names the option and the value, and is a
 
 from __future__ import annotations
 
-import math
-import re
 import sys
-from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -22,22 +19,25 @@ from impedance.dataset import decimal_axis
 from impedance.errors import PVHostingError
 
 from ..populations import parse_class, parse_count, parse_population
-from ..quantities import L_UNITS, NUMBER, R_UNITS, in_range, parse_delay, scaled
+from ..quantities import in_range, parse_delay, parse_quantities, parse_quantity
 from .status import UsageError
 
 __all__ = ["plant_from_args", "classes_from_args", "search_limit", "parse_feeders",
            "feeders_for", "read_scan_file", "parse_scan_class", "parse_axis", "parse_spread",
-           "parse_value", "parse_numbers"]
+           "positive_quantities", "AXIS_DIMENSIONS"]
 
-_L = re.compile(rf"^\s*({NUMBER})\s*(H|mH|uH|nH)\s*$")
-_R = re.compile(rf"^\s*({NUMBER})\s*(Ohm|mOhm|uOhm)\s*$", re.IGNORECASE)
+#: The plant options: attribute of the parsed arguments -> (option, dimension).
+PLANT_QUANTITIES = {"grid_L": ("--grid-L", "inductance"), "grid_R": ("--grid-R", "resistance"),
+                    "LT": ("--LT", "inductance")}
 
 
 def plant_from_args(args):
-    """(plant dict, inverter, grid) from --plant, --grid, --grid-L, --grid-R, --LT."""
-    for name, kind in (("grid_L", "inductance"), ("grid_R", "resistance"), ("LT", "inductance")):
+    """(plant dict, inverter, grid) from --plant, --grid, --grid-L, --grid-R, --LT; the
+    values of the last three are replaced in ``args`` by floats [SI]."""
+    for name, (option, dimension) in PLANT_QUANTITIES.items():
         if getattr(args, name, None) is not None:
-            in_range(name, getattr(args, name), kind, "--" + name.replace("_", "-"))
+            setattr(args, name, parse_quantity(getattr(args, name), dimension, option,
+                                               dimension))
     plant = load_plant(args.plant)
     inverter = plant["inverter"]
     if args.LT is not None:
@@ -60,7 +60,7 @@ def classes_from_args(args, inverter, grid):
     --grid-scan (see :func:`studies.cli.parser.add_scan_options`); ``names`` maps ``id()``
     of each class read from a file to ``"scan FILE"`` (the file's name) for titles and
     legends."""
-    base = parse_population(args.base, inverter) if args.base else []
+    base = parse_population(args.base, inverter, "--base") if args.base else []
     names = {}
     for text in args.base_scan:
         scan, n = parse_scan_class(text, "--base-scan")
@@ -70,7 +70,7 @@ def classes_from_args(args, inverter, grid):
         added = read_scan_file(args.add_scan, "admittance", "--add-scan")
         names[id(added)] = f"scan {Path(args.add_scan).name}"
     else:
-        added = parse_class(args.add, inverter, count_required=False)
+        added = parse_class(args.add, inverter, count_required=False, option="--add")
     if args.grid_scan is not None:
         grid = read_scan_file(args.grid_scan, "impedance", "--grid-scan")
     return base, added, grid, names
@@ -84,33 +84,26 @@ def search_limit(value) -> float:
     return in_range("--n-max", value, "n_max")
 
 
-def parse_feeders(specs) -> dict:
-    """``["75us=5uH", "82.5us=2uH,1mOhm"]`` -> ``{Td [s]: Grid(L, R)}``."""
+def parse_feeders(specs, option: str = "--feeder") -> dict:
+    """``["75us=5uH", "82.5us=2uH,1mOhm"]`` -> ``{Td [s]: Grid(L, R)}`` (bare numbers
+    are in SI units: ``75e-6=5e-6`` is the first)."""
     out = {}
     for spec in specs or ():
         delay, eq, rest = spec.partition("=")
         parts = rest.split(",")
         if not eq or not 1 <= len(parts) <= 2:
-            raise PVHostingError(f"feeder {spec!r} not understood; write DELAY=L[,R], e.g. 75us=5uH "
-                                 "or 75us=5uH,1mOhm")
-        m = _L.match(parts[0])
-        if not m:
-            raise PVHostingError(f"feeder {spec!r}: inductance {parts[0]!r} needs a unit H, mH, uH "
-                                 "or nH, e.g. 5uH")
-        L = in_range("L", scaled(m.group(1), L_UNITS[m.group(2)]), "inductance",
-                     f"feeder {spec!r} inductance [H]")
+            raise PVHostingError(f"{option} {spec!r} not understood; write DELAY=L[,R], e.g. "
+                                 "75us=5uH or 75us=5uH,1mOhm")
+        what = f"{option} {spec!r}"
+        L = parse_quantity(parts[0], "inductance", f"{what} inductance", "inductance",
+                           label=f"{what} inductance")
         R = 0.0
         if len(parts) == 2:
-            m = _R.match(parts[1])
-            if not m:
-                raise PVHostingError(f"feeder {spec!r}: resistance {parts[1]!r} needs a unit Ohm, "
-                                     "mOhm or uOhm, e.g. 1mOhm")
-            unit = {u.lower(): u for u in R_UNITS}[m.group(2).lower()]
-            R = in_range("R", scaled(m.group(1), R_UNITS[unit]), "resistance",
-                         f"feeder {spec!r} resistance [Ohm]")
-        Td = parse_delay(delay)
+            R = parse_quantity(parts[1], "resistance", f"{what} resistance", "resistance",
+                               label=f"{what} resistance")
+        Td = parse_delay(delay, f"{what} delay")
         if Td in out:
-            raise PVHostingError(f"feeder for {delay.strip()} given twice")
+            raise PVHostingError(f"{option}: the feeder for {delay.strip()} is given twice")
         out[Td] = Grid(L=L, R=R)
     return out
 
@@ -170,29 +163,15 @@ def parse_scan_class(text: str, option: str = "--base-scan"):
     return read_scan_file(path, "admittance", option), n
 
 
-_PREFIX = {"G": 9, "M": 6, "k": 3, "": 0, "m": -3, "u": -6, "n": -9}
-_VALUE = re.compile(rf"^\s*([-+]?{NUMBER})\s*([GMkmun]?)(s|H|Ohm|VA|W|F|V)?\s*$")
-_AXIS_UNIT = {"Td": "s", "LT": "H", "L1": "H", "L2": "H", "Cf": "F", "Vdc": "V", "L": "H",
-              "R": "Ohm", "Ssc": "VA"}
+#: Dimensions of the map's axes and spreads (an inverter field with ``all_`` in front
+#: has the field's); a name not listed takes a number without a unit.
+AXIS_DIMENSIONS = {"Td": "time", "LT": "inductance", "L1": "inductance", "L2": "inductance",
+                   "Cf": "capacitance", "Vdc": "voltage", "rating": "power", "L": "inductance",
+                   "R": "resistance", "Ssc": "apparent power"}
 
 
-def parse_value(text: str, unit: str | None, what: str) -> float:
-    """``"4MVA"`` with ``unit="VA"`` -> 4e6; errors name ``what``."""
-    m = _VALUE.match(text)
-    if not m or (m.group(2) and not m.group(3)):
-        raise PVHostingError(f"{what}: {text!r} is not a number"
-                             + (f" with a unit of {unit}" if unit else ""))
-    if m.group(3) and m.group(3) != unit:
-        raise PVHostingError(f"{what}: {text!r} has unit {m.group(3)}, expected "
-                             + (unit or "no unit"))
-    v = float(Decimal(m.group(1)).scaleb(_PREFIX[m.group(2)]))
-    if not math.isfinite(v):
-        raise PVHostingError(f"{what}: {text!r} is not finite")
-    return v
-
-
-def _unit(name: str) -> str | None:
-    return _AXIS_UNIT.get(name[4:] if name.startswith("all_") else name)
+def _dimension(name: str) -> str:
+    return AXIS_DIMENSIONS.get(name[4:] if name.startswith("all_") else name, "number")
 
 
 def parse_axis(spec: str):
@@ -202,13 +181,13 @@ def parse_axis(spec: str):
     if not eq or not name:
         raise PVHostingError(f"--axis {spec!r}: write NAME=START:STOP:COUNT, e.g. Td=50us:85us:71")
     parts = rest.split(":")
-    unit = _unit(name)
+    dimension = _dimension(name)
     what = f"--axis {name}"
     if len(parts) == 1:
-        return name, np.array([parse_value(parts[0], unit, what)])
+        return name, np.array([parse_quantity(parts[0], dimension, what)])
     if len(parts) != 3:
         raise PVHostingError(f"--axis {spec!r}: write NAME=START:STOP:COUNT or NAME=VALUE")
-    lo, hi = parse_value(parts[0], unit, what), parse_value(parts[1], unit, what)
+    lo, hi = (parse_quantity(p, dimension, what) for p in parts[:2])
     try:
         n = int(parts[2])
     except ValueError:
@@ -227,25 +206,23 @@ def parse_spread(spec: str):
     if not eq or not name or not rest:
         raise PVHostingError(f"--spread {spec!r}: write FIELD=10% or FIELD=2us")
     if rest.endswith("%"):
-        v = parse_value(rest[:-1], None, f"--spread {name}") / 100
+        v = parse_quantity(rest, "ratio", f"--spread {name}")
         if not 0 <= v < 1:
             raise PVHostingError(f"--spread {name}: a relative spread must be in [0, 100) %, "
                                  f"got {rest}")
         return name, v
-    v = parse_value(rest, _unit(name), f"--spread {name}")
+    v = parse_quantity(rest, _dimension(name), f"--spread {name}")
     if v < 0:
         raise PVHostingError(f"--spread {name}: the half-width must be >= 0, got {rest}")
     return name, ("uniform", v)
 
 
-def parse_numbers(text, option, scale, default):
-    """``"1,2.5"`` -> array of floats times ``scale``; ValueError naming the option."""
+def positive_quantities(text, dimension: str, option: str, kind: str, default):
+    """``"5MVA,20MVA"`` -> array [SI] of positive values within ``LIMITS[kind]``
+    (:func:`studies.quantities.parse_quantities`), or ``default`` when not given (None)."""
     if text is None:
         return default
-    try:
-        v = np.array([float(x) for x in text.split(",")]) * scale
-    except ValueError:
-        raise PVHostingError(f"{option} must be comma-separated numbers, got {text!r}") from None
-    if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise PVHostingError(f"{option} must be positive finite numbers, got {text!r}")
-    return decimal_axis(v)                   # 82.5 * 1e-6 as 8.25e-05, to select exactly
+    v = np.array(parse_quantities(text, dimension, option, kind))   # exact: 82.5us is 8.25e-05
+    if np.any(v <= 0):
+        raise PVHostingError(f"{option} must be positive, got {text!r}")
+    return v

@@ -9,8 +9,13 @@ from __future__ import annotations
 
 import argparse
 
+from .status import UNDECIDED_STATUS
+
 __all__ = ["build_parser", "add_scan_options", "add_output_dir_options"]
 
+QUANTITY_HELP = ("Physical values take a unit with an SI prefix (75us, 38uH, 1mOhm, 182uF, "
+                 "10kHz, 1A, 100MW, 4MVA) or are bare numbers in SI units (75e-6 is 75 us, "
+                 "4e6 a short-circuit power of 4 MVA).")
 GRID_HELP = ("The paper's plant names two grids: 'calibrated' (L = 38 uH, R = 0, the fit of "
              "Table II that reproduces Tables II-IV; the default) and 'table_v' (Table V "
              "referred to the 270 V side: L = 4.0 uH, R = 25 uOhm).")
@@ -37,8 +42,9 @@ EPILOG_BOUNDARIES = f"""examples (default grid 'calibrated'; the paper's numbers
       the grid impedance from a scan as well)
 
 {GRID_HELP}
-Ranges: delays 0-10 ms, counts 0-1e6 (whole numbers), --n-max up to 1e5,
-inductances 0-1 H, resistances 0-1000 Ohm.
+Values: delays, inductances and resistances with a unit (75us, 5uH, 1mOhm) or bare in SI
+units (75e-6 is 75 us). Ranges: delays 0-10 ms, counts 0-1e6 (whole numbers), --n-max up
+to 1e5, inductances 0-1 H, resistances 0-1000 Ohm.
 """
 EPILOG_PLANT = """examples:
   pvhosting plant                        # summary of the paper's plant and its grids
@@ -57,13 +63,14 @@ Axes: an inverter field of the added class (Td, kd, kp, kr, L1, L2, Cf, LT, ...;
 'all_' in front, e.g. all_kd, of every class), the grid's L [H] and R [Ohm], Ssc [VA]
 (short-circuit power at 270 V, 50 Hz), XR, SCR (needs --rating) and N_base0, N_base1...
 (counts of the base classes). NAME=START:STOP:COUNT or NAME=VALUE; units: s/ms/us,
-H/mH/uH, Ohm/mOhm, VA/kVA/MVA/GVA, W/kW/MW; none for dimensionless fields.
+H/mH/uH, Ohm/mOhm, F/uF, V/kV, VA/kVA/MVA/GVA, W/kW/MW, or a bare number in SI units;
+none for dimensionless fields.
 Spreads: FIELD=10% (uniform relative), FIELD=2us (uniform half-width, in the field's unit).
 """
 EPILOG_SCAN = """examples:
   pvhosting scan --add 75us --output scan.csv
       time-domain scan of the 75 us inverter, 1 Hz .. 9.99 kHz (below f_s/2), 3000 points
-  pvhosting scan --add 75us --source model --frame dq --f-max 20e3 --output dq.nc
+  pvhosting scan --add 75us --source model --frame dq --f-max 20kHz --output dq.nc
       the continuous model of eqs. 7-9 sampled in the dq frame (no simulation)
   pvhosting boundaries --add-scan scan.csv
       critical counts of the scanned class on the default grid
@@ -116,14 +123,15 @@ def _add_plant_options(p):
     p.add_argument("--grid", metavar="NAME", help="named grid of the plant file (default: the "
                    "file's default; for the paper's plant 'calibrated', L = 38 uH, R = 0; "
                    "'table_v' for Table V's network)")
-    p.add_argument("--grid-L", dest="grid_L", type=float, metavar="H",
-                   help="grid inductance referred to the inverters' side [H], 0-1; overrides "
-                        "the named grid's L")
-    p.add_argument("--grid-R", dest="grid_R", type=float, metavar="OHM",
-                   help="grid resistance [Ohm], 0-1000; overrides the named grid's R")
-    p.add_argument("--LT", type=float, metavar="H",
-                   help="transformer leakage per inverter [H], 0-1 (default: the plant's, "
-                        "0 for the paper)")
+    p.add_argument("--grid-L", dest="grid_L", metavar="L",
+                   help="grid inductance referred to the inverters' side, e.g. 38uH (a bare "
+                        "number is in H), 0-1 H; overrides the named grid's L")
+    p.add_argument("--grid-R", dest="grid_R", metavar="R",
+                   help="grid resistance, e.g. 25uOhm (a bare number is in Ohm), 0-1000 Ohm; "
+                        "overrides the named grid's R")
+    p.add_argument("--LT", metavar="L",
+                   help="transformer leakage per inverter, e.g. 20.88uH (a bare number is in "
+                        "H), 0-1 H (default: the plant's, 0 for the paper)")
 
 
 def _add_sweep(sub):
@@ -133,11 +141,11 @@ def _add_sweep(sub):
                        "and the grid impedance over a log frequency grid; write a netCDF-4 archive.",
                        epilog=EPILOG_SWEEP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--delays", default="67.5us,75us,82.5us",
-                   help="comma-separated total delays with unit, 0-10 ms (default: %(default)s)")
-    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
-                   help="first frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
-    p.add_argument("--f-max", dest="f_max", type=float, default=10e3,
-                   help="last frequency [Hz], 1e-3 to 1e6 (default: %(default)s)")
+                   help="comma-separated total delays, 0-10 ms (default: %(default)s)")
+    p.add_argument("--f-min", dest="f_min", default="1Hz", metavar="F",
+                   help="first frequency, 1 mHz to 1 MHz (default: %(default)s)")
+    p.add_argument("--f-max", dest="f_max", default="10kHz", metavar="F",
+                   help="last frequency, 1 mHz to 1 MHz (default: %(default)s)")
     p.add_argument("--points", type=int, default=10000,
                    help="number of frequencies, 2 to 1,000,000 (default: %(default)s)")
     p.add_argument("--delay", default="exact", help="delay model: exact, pade1..pade6")
@@ -262,16 +270,19 @@ def _add_simulate(sub):
                "  pvhosting simulate --population \"67.5us:8;75us:10\" --plot sim.png "
                "--output sim.nc\n"
                "      Table III, case I with 10 < 18.07 added inverters: stable, it decays\n"
-               "Ranges: --duration up to 10 s, --disturbance up to 1e4 A, --fs up to 1 MHz.\n",
+               "Ranges: --duration up to 10 s, --disturbance up to 10 kA, --fs up to 1 MHz "
+               "(with a unit, e.g. 500ms, or bare in s, A, Hz).\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--population", required=True, help='"DELAY:COUNT;...", e.g. 75us:100')
-    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s], up to 10")
-    p.add_argument("--disturbance", type=float, default=1.0,
-                   help="initial deviation of one inverter's current [A], > 0")
-    p.add_argument("--bound", type=float, default=None,
-                   help="stop when |i_s| exceeds it [A] (default 10x the steady state)")
-    p.add_argument("--fs", type=float, default=None,
-                   help="sampling frequency [Hz], up to 1e6 (default: the plant's)")
+    p.add_argument("--duration", default="1s", metavar="T",
+                   help="simulated time, up to 10 s (default: %(default)s)")
+    p.add_argument("--disturbance", default="1A", metavar="I",
+                   help="initial deviation of one inverter's current, > 0 (default: "
+                        "%(default)s)")
+    p.add_argument("--bound", default=None, metavar="I",
+                   help="stop when |i_s| exceeds it, e.g. 5kA (default 10x the steady state)")
+    p.add_argument("--fs", default=None, metavar="F",
+                   help="sampling frequency, e.g. 20kHz, up to 1 MHz (default: the plant's)")
     p.add_argument("--output", default="simulation.nc", help="archive (default: %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing archive or plot")
     p.add_argument("--plot", metavar="PNG", help="also draw the waveforms")
@@ -298,8 +309,8 @@ def _add_map(sub):
     p.add_argument("--seed", type=int, default=0, help="Monte-Carlo seed (default: %(default)s)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS|processes",
                    help="dask scheduler: 'processes' or tcp://host:8786 (default: in-process)")
-    p.add_argument("--rating", default=None, metavar="W",
-                   help="plant rating for the SCR axis, e.g. 100MW")
+    p.add_argument("--rating", default=None, metavar="P",
+                   help="plant rating for the SCR axis, e.g. 100MW (a bare number is in W)")
     p.add_argument("--n-max", dest="n_max", type=float, default=None,
                    help="largest count searched, up to 1e5 (default: 2000, the search limit "
                         "of every command); a cell without a boundary up to it hosts at least "
@@ -349,11 +360,11 @@ def _add_scan(sub):
                    help="simulation (time domain, the default) or model")
     p.add_argument("--frame", default="siso", choices=("siso", "dq"),
                    help="frame of a model scan (a simulation scan is siso)")
-    p.add_argument("--f-min", dest="f_min", type=float, default=1.0,
-                   help="first frequency [Hz] (default: %(default)s)")
-    p.add_argument("--f-max", dest="f_max", type=float, default=None,
-                   help="last frequency [Hz] (default: 0.999 f_s/2 for a simulation, 20 kHz "
-                        "for a model)")
+    p.add_argument("--f-min", dest="f_min", default="1Hz", metavar="F",
+                   help="first frequency (default: %(default)s)")
+    p.add_argument("--f-max", dest="f_max", default=None, metavar="F",
+                   help="last frequency, e.g. 20kHz (default: 0.999 f_s/2 for a simulation, "
+                        "20 kHz for a model)")
     p.add_argument("--points", type=int, default=3000,
                    help="number of log-spaced frequencies, 2 to 100,000 (default: %(default)s)")
     p.add_argument("--output", required=True, help="file to write: .csv or .nc")
@@ -370,15 +381,20 @@ def _add_weakgrid(sub):
         "the bus (2-60 MVA) for PLL bandwidths 5, 20, 50 Hz and the delays 67.5, 75, 82.5 us: "
         "the power-flow limit, the paper's harmonic boundary and the PLL (dq) limit, with dq "
         "Bode, Nyquist and waveform figures of a PLL-driven instability.",
-        epilog="example:\n  pvhosting weakgrid --output weakgrid/\n",
+        epilog="examples:\n  pvhosting weakgrid --output weakgrid/\n"
+               "  pvhosting weakgrid --ssc 5MVA,20MVA --bandwidths 5Hz,50Hz --delays 75us "
+               "--no-examples --output wg/\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     add_output_dir_options(p, "weakgrid", "weakgrid")
-    p.add_argument("--ssc", default=None, metavar="MVA,...",
-                   help="short-circuit powers [MVA], comma-separated (default 10 from 2 to 60)")
-    p.add_argument("--bandwidths", default=None, metavar="HZ,...",
-                   help="PLL natural frequencies [Hz], comma-separated (default 5,20,50)")
-    p.add_argument("--delays", default=None, metavar="US,...",
-                   help="total delays [us], comma-separated (default 67.5,75,82.5)")
+    p.add_argument("--ssc", default=None, metavar="S,...",
+                   help="short-circuit powers, comma-separated, e.g. 5MVA,20MVA (a bare "
+                        "number is in VA; default 10 from 2 MVA to 60 MVA)")
+    p.add_argument("--bandwidths", default=None, metavar="F,...",
+                   help="PLL natural frequencies, comma-separated (a bare number is in Hz; "
+                        "default 5Hz,20Hz,50Hz)")
+    p.add_argument("--delays", default=None, metavar="T,...",
+                   help="total delays, comma-separated, e.g. 75us (a bare number is in s; "
+                        "default 67.5us,75us,82.5us)")
     p.add_argument("--no-examples", action="store_true",
                    help="skip the example case (dq Bode, Nyquist and waveform figures)")
     _add_plant_options(p)
@@ -390,8 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
         "How many digitally controlled PV inverters can a grid connection host before the "
         "grid-side current loses stability? Models, Nyquist/pole/sampled verdicts and the "
         "reproduction of Liu, Zhou, Molinas (Tables II-IV). " + GRID_HELP),
-        epilog="exit status: 0 answered; 2 bad input; 3 undecided (from scans: the data do not "
-               "decide some counts or margins, the headline says which and why); 130 interrupted")
+        epilog=QUANTITY_HELP + "\n\nexit status: 0 answered; 2 bad input; "
+               f"{UNDECIDED_STATUS} undecided (from scans: the data do not decide some counts "
+               "or margins, the headline says which and why); 130 interrupted")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_add_sweep, _add_boundaries, _add_plant, _add_reproduce, _add_atlas,

@@ -256,7 +256,8 @@ ABSURD = [
     (["boundaries", "--add", "75us", "--grid-L", "1e300"], "--grid-L must be in [0, 1] H"),
     (["boundaries", "--add", "75us", "--grid-R", "inf"], "--grid-R must be in [0, 1000] Ohm"),
     (["boundaries", "--add", "75us", "--feeder", "75us=1e300H"], "must be in [0, 1] H"),
-    (["boundaries", "--add", "75us", "--feeder", "75us=5"], "needs a unit"),
+    (["boundaries", "--add", "75us", "--feeder", "75us=5"],          # bare: 5 H (issue 15)
+     "inductance must be in [0, 1] H, got 5.0 (a number without a unit is in H: for 5 uH"),
     (["sweep", "--points", "10000000000", "--output", "/tmp/never.nc"],
      "--points must be in [2, 1e+06]"),
     (["sweep", "--f-max", "1e12", "--output", "/tmp/never.nc"], "--f-max must be in [0.001, 1e+06]"),
@@ -354,8 +355,10 @@ def test_simulate_uses_the_plants_rated_voltage(tmp_path, capsys):
 def test_feeder_specs():
     assert parse_feeders(["75us=5uH,1mOhm", "82.5us=2e-6H"]) == {
         75e-6: Grid(L=5e-6, R=1e-3), 82.5e-6: Grid(L=2e-6, R=0.0)}
-    for bad, message in (("75us", "not understood"), ("75us=5uH,1", "needs a unit"),
-                         ("7x=5uH", "delay '7x'")):
+    # bare numbers are in SI units (issue 15): 75e-6=5e-6,1 is 75 us, 5 uH, 1 Ohm
+    assert parse_feeders(["75e-6=5e-6,1"]) == {75e-6: Grid(L=5e-6, R=1.0)}
+    for bad, message in (("75us", "not understood"), ("75us=5uH,1uF", "unit of a capacitance"),
+                         ("7x=5uH", "delay '7x'"), ("75us=5uOhm", "unit of a resistance")):
         with pytest.raises(ValueError, match=message):
             parse_feeders([bad])
     with pytest.raises(ValueError, match="given twice"):

@@ -8,8 +8,8 @@ from studies.cli import main
 
 def test_small_weakgrid_run_writes_its_files(tmp_path, capsys):
     out = tmp_path / "wg"
-    rc = main(["weakgrid", "--output", str(out), "--ssc", "5,20", "--bandwidths", "5,50",
-               "--delays", "75", "--no-examples"])
+    rc = main(["weakgrid", "--output", str(out), "--ssc", "5MVA,20MVA", "--bandwidths", "5,50",
+               "--delays", "75us", "--no-examples"])
     cap = capsys.readouterr()
     assert rc == 0, cap.err
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == \
@@ -21,8 +21,8 @@ def test_small_weakgrid_run_writes_its_files(tmp_path, capsys):
     text = (out / "weakgrid.md").read_text()
     assert "| 50 | 75 | 20 | 20 |" in text                 # power flow Ssc / 2 / 500 kW = 20
     # a second run into the same directory needs --overwrite
-    assert main(["weakgrid", "--output", str(out), "--ssc", "5", "--bandwidths", "5",
-                 "--delays", "75", "--no-examples"]) == 2
+    assert main(["weakgrid", "--output", str(out), "--ssc", "5MVA", "--bandwidths", "5Hz",
+                 "--delays", "75us", "--no-examples"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
@@ -31,6 +31,11 @@ def test_small_weakgrid_run_writes_its_files(tmp_path, capsys):
     (["--ssc", "-5"], "--ssc"),
     (["--bandwidths", "0"], "--bandwidths"),
     (["--delays", "nan"], "--delays"),
+    # issue 15: bare numbers are SI (VA, s) as in every option; the old MVA and us are refused
+    (["--ssc", "5,20"], "for 5 MVA write 5MVA"),
+    (["--delays", "75"], "for 75 us write 75us"),
+    (["--ssc", "5MW"], "has the unit of an active power (W); expected an apparent power"),
+    (["--bandwidths", "5us"], "--bandwidths '5us' has the unit of a time"),
 ])
 def test_bad_input_one_line_exit_2(tmp_path, capsys, argv, words):
     out = tmp_path / "bad"
