@@ -48,7 +48,8 @@ parser = cli.build_parser()
 commands = sorted(next(a for a in parser._actions if a.dest == "command").choices)
 assert {"sweep", "boundaries", "plant", "reproduce", "map", "weakgrid"} <= set(commands), commands
 runs = [["--help"], ["no-such-command"], ["boundaries", "--n-max", "many"], ["map"],
-        ["reproduce", "--no-such-option"]] + [[c, "--help"] for c in commands]
+        ["reproduce", "--no-such-option"], ["boundaries", "--method", "bode"],
+        ["sweep", "--delay", "pade9"]] + [[c, "--help"] for c in commands]
 for argv in runs:
     out = io.StringIO()
     try:

@@ -11,7 +11,14 @@ import argparse
 
 from .status import UNDECIDED_STATUS
 
-__all__ = ["build_parser", "add_scan_options", "add_output_dir_options"]
+__all__ = ["build_parser", "add_scan_options", "add_output_dir_options", "METHODS",
+           "DELAY_MODELS"]
+
+#: The stability methods of ``--method`` (the keys of :data:`criteria.METHODS`, listed
+#: here so that building the parser imports nothing heavy; a test keeps them equal).
+METHODS = ("nyquist", "poles", "sampled")
+#: The delay models of ``--delay`` (the keys of :data:`impedance.delay.DELAY_MODELS`).
+DELAY_MODELS = ("exact", "pade1", "pade2", "pade3", "pade4", "pade5", "pade6")
 
 QUANTITY_HELP = ("Physical values take a unit with an SI prefix (75us, 38uH, 1mOhm, 182uF, "
                  "10kHz, 1A, 100MW, 4MVA) or are bare numbers in SI units (75e-6 is 75 us, "
@@ -148,7 +155,9 @@ def _add_sweep(sub):
                    help="last frequency, 1 mHz to 1 MHz (default: %(default)s)")
     p.add_argument("--points", type=int, default=10000,
                    help="number of frequencies, 2 to 1,000,000 (default: %(default)s)")
-    p.add_argument("--delay", default="exact", help="delay model: exact, pade1..pade6")
+    p.add_argument("--delay", default="exact", choices=DELAY_MODELS,
+                   help="delay model: exact, or the Pade approximant of order 1-6 (default: "
+                        "%(default)s)")
     p.add_argument("--output", default="sweep.nc", help="archive to write (default: %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing archive")
     _add_plant_options(p)
@@ -167,10 +176,11 @@ def _add_boundaries(sub):
     add_scan_options(p)
     p.add_argument("--margin", type=float, default=None, metavar="M",
                    help="keep only counts whose modulus margin min sigma_min(I + L) is >= M")
-    p.add_argument("--method", default="nyquist", help="nyquist, poles or sampled "
-                   "(scans: nyquist only)")
-    p.add_argument("--delay", default=None,
-                   help="delay model: exact (default; nyquist, sampled) or pade1..pade6 (poles: pade2)")
+    p.add_argument("--method", default="nyquist", choices=METHODS,
+                   help="stability method (default: %(default)s; scans: nyquist only)")
+    p.add_argument("--delay", default=None, choices=DELAY_MODELS,
+                   help="delay model: exact (default; nyquist, sampled) or a Pade approximant "
+                        "(poles: pade2, the default there)")
     p.add_argument("--n-max", dest="n_max", type=float, default=None,
                    help="largest count searched, up to 1e5 (default: 2000, the search limit)")
     p.add_argument("--feeder", action="append", metavar="DELAY=L[,R]",

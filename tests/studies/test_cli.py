@@ -78,7 +78,8 @@ def test_reproduce_quick_end_to_end(tmp_path):
     (["boundaries", "--add", "75us", "--n-max", "0"], "--n-max must be in (0, 100000]"),
     (["boundaries", "--add", "75us", "--plant", "/nonexistent.toml"], "does not exist"),
     (["boundaries", "--add", "75us", "--grid-L", "-1"], "--grid-L must be in [0, 1] H"),
-    (["sweep", "--delay", "pade9", "--output", "/tmp/never.nc"], "delay must be one of"),
+    (["sweep", "--delay", "pade9", "--output", "/tmp/never.nc"],
+     "argument --delay: invalid choice: 'pade9'"),
     (["reproduce", "--output", "/proc/forbidden/res"], "output"),
     (["boundaries", "--add", "75us", "--bogus"], "unrecognized"),
     (["frobnicate"], "invalid choice"),
@@ -409,6 +410,26 @@ def test_wheel_carries_the_license():
     assert meta["license"] == "BSD-3-Clause" and meta["license-files"] == ["LICENSE"]
     text = (ROOT / "LICENSE").read_text()
     assert "pvhosting developers" in text and "2026" in text and "Redistribution" in text
+
+
+def test_choices_are_the_librarys_methods_and_delay_models():
+    """Issue 15: --method and --delay list the library's tables (kept in the parser so
+    that --help imports nothing heavy)."""
+    import criteria
+    from impedance.delay import DELAY_MODELS
+    from studies.cli import parser
+    assert parser.METHODS == tuple(criteria.METHODS)
+    assert parser.DELAY_MODELS == tuple(DELAY_MODELS)
+    choices = {a.dest: a.choices for a in _subcommand("boundaries")._actions if a.choices}
+    assert tuple(choices["method"]) == parser.METHODS
+    assert tuple(choices["delay"]) == parser.DELAY_MODELS
+    assert tuple(next(a.choices for a in _subcommand("sweep")._actions
+                      if a.dest == "delay")) == parser.DELAY_MODELS
+
+
+def _subcommand(name):
+    parser = studies.cli.build_parser()
+    return next(a for a in parser._actions if a.dest == "command").choices[name]
 
 
 def test_only_the_toolkits_own_errors_become_one_line(monkeypatch, capsys):
