@@ -27,12 +27,12 @@ __all__ = ["plant_from_args", "classes_from_args", "search_limit", "parse_feeder
            "positive_quantities", "AXIS_DIMENSIONS"]
 
 #: The plant options: attribute of the parsed arguments -> (option, dimension).
-PLANT_QUANTITIES = {"grid_L": ("--grid-L", "inductance"), "grid_R": ("--grid-R", "resistance"),
-                    "LT": ("--LT", "inductance")}
+PLANT_QUANTITIES = {"grid_L": ("--grid-l", "inductance"), "grid_R": ("--grid-r", "resistance"),
+                    "LT": ("--lt", "inductance")}
 
 
 def plant_from_args(args):
-    """(plant dict, inverter, grid) from --plant, --grid, --grid-L, --grid-R, --LT; the
+    """(plant dict, inverter, grid) from --plant, --grid, --grid-l, --grid-r, --lt; the
     values of the last three are replaced in ``args`` by floats [SI]."""
     for name, (option, dimension) in PLANT_QUANTITIES.items():
         if getattr(args, name, None) is not None:

@@ -130,13 +130,13 @@ def _add_plant_options(p):
     p.add_argument("--grid", metavar="NAME", help="named grid of the plant file (default: the "
                    "file's default; for the paper's plant 'calibrated', L = 38 uH, R = 0; "
                    "'table_v' for Table V's network)")
-    p.add_argument("--grid-L", dest="grid_L", metavar="L",
+    p.add_argument("--grid-l", "--grid-L", dest="grid_L", metavar="L",
                    help="grid inductance referred to the inverters' side, e.g. 38uH (a bare "
                         "number is in H), 0-1 H; overrides the named grid's L")
-    p.add_argument("--grid-R", dest="grid_R", metavar="R",
+    p.add_argument("--grid-r", "--grid-R", dest="grid_R", metavar="R",
                    help="grid resistance, e.g. 25uOhm (a bare number is in Ohm), 0-1000 Ohm; "
                         "overrides the named grid's R")
-    p.add_argument("--LT", metavar="L",
+    p.add_argument("--lt", "--LT", dest="LT", metavar="L",
                    help="transformer leakage per inverter, e.g. 20.88uH (a bare number is in "
                         "H), 0-1 H (default: the plant's, 0 for the paper)")
 

@@ -77,7 +77,7 @@ def test_reproduce_quick_end_to_end(tmp_path):
     (["boundaries", "--add", "75us", "--method", "bode"], "method"),
     (["boundaries", "--add", "75us", "--n-max", "0"], "--n-max must be in (0, 100000]"),
     (["boundaries", "--add", "75us", "--plant", "/nonexistent.toml"], "does not exist"),
-    (["boundaries", "--add", "75us", "--grid-L", "-1"], "--grid-L must be in [0, 1] H"),
+    (["boundaries", "--add", "75us", "--grid-L", "-1"], "--grid-l must be in [0, 1] H"),
     (["sweep", "--delay", "pade9", "--output", "/tmp/never.nc"],
      "argument --delay: invalid choice: 'pade9'"),
     (["reproduce", "--output", "/proc/forbidden/res"], "output"),
@@ -183,7 +183,8 @@ def _help(cmd):
 def test_help_names_no_repository_path(cmd, capsys):
     _help(cmd)
     out = capsys.readouterr().out
-    assert "data/" not in out and "paper.toml" not in out and "--grid-R 0" not in out
+    assert "data/" not in out and "paper.toml" not in out and "--grid-R 0" not in out \
+        and "--grid-r 0" not in out
 
 
 def _examples(epilog):
@@ -254,8 +255,8 @@ ABSURD = [
     (["boundaries", "--add", "75us", "--base", "75us:2.5"], "must be a whole number"),
     (["boundaries", "--add", "75us", "--n-max", "1e300"], "--n-max must be in (0, 100000]"),
     (["boundaries", "--add", "75us", "--n-max", "nan"], "--n-max must be in"),
-    (["boundaries", "--add", "75us", "--grid-L", "1e300"], "--grid-L must be in [0, 1] H"),
-    (["boundaries", "--add", "75us", "--grid-R", "inf"], "--grid-R must be in [0, 1000] Ohm"),
+    (["boundaries", "--add", "75us", "--grid-l", "1e300"], "--grid-l must be in [0, 1] H"),
+    (["boundaries", "--add", "75us", "--grid-R", "inf"], "--grid-r must be in [0, 1000] Ohm"),
     (["boundaries", "--add", "75us", "--feeder", "75us=1e300H"], "must be in [0, 1] H"),
     (["boundaries", "--add", "75us", "--feeder", "75us=5"],          # bare: 5 H (issue 15)
      "inductance must be in [0, 1] H, got 5.0 (a number without a unit is in H: for 5 uH"),
@@ -425,6 +426,26 @@ def test_choices_are_the_librarys_methods_and_delay_models():
     assert tuple(choices["delay"]) == parser.DELAY_MODELS
     assert tuple(next(a.choices for a in _subcommand("sweep")._actions
                       if a.dest == "delay")) == parser.DELAY_MODELS
+
+
+def test_option_names_are_lower_case_with_the_mixed_case_ones_as_aliases():
+    """Issue 15: --grid-l, --grid-r, --lt; --grid-L, --grid-R, --LT still work."""
+    parser = studies.cli.build_parser()
+    for name, sub in next(a for a in parser._actions if a.dest == "command").choices.items():
+        for action in sub._actions:
+            upper = [o for o in action.option_strings if o != o.lower()]
+            assert not upper or action.option_strings[0] == action.option_strings[0].lower() \
+                and {o.lower() for o in upper} <= set(action.option_strings), (name, action)
+    pairs = [("--grid-l", "--grid-L", "38uH", "grid_L"), ("--grid-r", "--grid-R", "1mOhm", "grid_R"),
+             ("--lt", "--LT", "5uH", "LT")]
+    for cmd in ("boundaries", "sweep", "atlas", "simulate", "map", "margins", "scan", "weakgrid"):
+        for lower, mixed, value, dest in pairs:
+            base = {"boundaries": [], "sweep": [], "atlas": [], "simulate": ["--population", "x"],
+                    "map": ["--axis", "Td=75us", "--output", "x"], "margins": [],
+                    "scan": ["--add", "75us", "--output", "x.csv"], "weakgrid": []}[cmd]
+            a = parser.parse_args([cmd, *base, lower, value])
+            b = parser.parse_args([cmd, *base, mixed, value])
+            assert getattr(a, dest) == getattr(b, dest) == value
 
 
 def _subcommand(name):

@@ -113,8 +113,8 @@ def _json(argv, capsys):
 
 
 def test_the_command_line_reads_units_and_bare_si_alike(tmp_path, capsys):
-    with_units = _json(["boundaries", "--add", "75us", "--grid-L", "38uH", "--grid-R", "0Ohm",
-                        "--LT", "0uH", "--feeder", "75us=0.5uH,1mOhm"], capsys)
+    with_units = _json(["boundaries", "--add", "75us", "--grid-l", "38uH", "--grid-r", "0Ohm",
+                        "--lt", "0uH", "--feeder", "75us=0.5uH,1mOhm"], capsys)
     bare = _json(["boundaries", "--add", "75e-6", "--grid-L", "38e-6", "--grid-R", "0",
                   "--LT", "0", "--feeder", "75e-6=0.5e-6,1e-3"], capsys)
     assert with_units == bare and with_units["grid"] == {"L_H": 38e-6, "R_Ohm": 0.0}
