@@ -47,8 +47,8 @@ from studies import cli
 parser = cli.build_parser()
 commands = sorted(next(a for a in parser._actions if a.dest == "command").choices)
 assert {"sweep", "boundaries", "plant", "reproduce", "map", "weakgrid"} <= set(commands), commands
-runs = [["--help"], ["no-such-command"], ["boundaries", "--n-max", "many"], ["map"],
-        ["reproduce", "--no-such-option"], ["boundaries", "--method", "bode"],
+runs = [["--help"], ["--version"], ["no-such-command"], ["boundaries", "--n-max", "many"],
+        ["map"], ["reproduce", "--no-such-option"], ["boundaries", "--method", "bode"],
         ["sweep", "--delay", "pade9"]] + [[c, "--help"] for c in commands]
 for argv in runs:
     out = io.StringIO()
@@ -57,9 +57,26 @@ for argv in runs:
             code = cli.main(argv)
     except SystemExit as exc:
         code = exc.code
-    said = "usage: pvhosting" if "--help" in argv else "error:"
-    assert code == (0 if "--help" in argv else 2) and said in out.getvalue(), (argv, code, out.getvalue())
+    said = "usage: pvhosting" if "--help" in argv else "pvhosting " if "--version" in argv \
+        else "error:"
+    ok = 0 if "--help" in argv or "--version" in argv else 2
+    assert code == ok and said in out.getvalue(), (argv, code, out.getvalue())
 """
+
+
+def test_version_is_the_toolkits_and_loads_no_scientific_stack():
+    """Issue 15: ``pvhosting --version`` prints impedance.__version__ and loads nothing heavy."""
+    run = subprocess.run([sys.executable, "-m", "studies.cli", "--version"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    import impedance
+    assert run.returncode == 0 and run.stdout == f"pvhosting {impedance.__version__}\n", run
+    loaded = _loaded("import contextlib, io\nfrom studies import cli\n"
+                     "with contextlib.redirect_stdout(io.StringIO()):\n"
+                     "    try:\n        cli.main(['--version'])\n"
+                     "    except SystemExit as exc:\n        assert exc.code == 0\n")
+    assert "studies" in loaded and loaded.isdisjoint(HEAVY + ("impedance", "criteria")), \
+        sorted(loaded & set(HEAVY + ("impedance", "criteria")))
 
 
 def test_cli_help_and_argument_errors_load_no_scientific_stack():

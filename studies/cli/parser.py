@@ -8,6 +8,7 @@ Nothing here imports the scientific stack: ``pvhosting --help``, ``pvhosting COM
 from __future__ import annotations
 
 import argparse
+from importlib import metadata
 
 from .status import UNDECIDED_STATUS
 
@@ -91,6 +92,23 @@ def _run(name):
         from .commands import COMMANDS
         return COMMANDS[name](args)
     return run
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed toolkit's version (as :data:`impedance.__version__`),
+    read from the package metadata only when asked, importing nothing heavy."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="print the toolkit's version and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        try:
+            version = metadata.version("pvhosting")
+        except metadata.PackageNotFoundError:
+            version = "0+unknown"                 # run from a source tree, not installed
+        print(f"pvhosting {version}")
+        parser.exit(0)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -419,6 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=QUANTITY_HELP + "\n\nexit status: 0 answered; 2 bad input; "
                f"{UNDECIDED_STATUS} undecided (from scans: the data do not decide some counts "
                "or margins, the headline says which and why); 130 interrupted")
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_add_sweep, _add_boundaries, _add_plant, _add_reproduce, _add_atlas,
