@@ -1,7 +1,7 @@
 """Hosting-capacity maps against one or two parameters: their figures and summary
 (``pvhosting map``), and the report's design study.
 
-Computes with :func:`criteria.hosting_map`, draws with :mod:`studies.mapfigures`.
+Computes with :func:`criteria.hosting_map`, draws with :mod:`studies.figures.maps`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from criteria import hosting_map
 from criteria.hosting import short_circuit_power
 from impedance.dataset import decimal_axis
 
-from . import mapfigures
+from .figures import maps as mapfigures
+from .figures.style import close
 from .populations import count_text, format_population
 from .problems import paper_problems
 from .render import Renderer
@@ -55,7 +56,6 @@ def map_figures(ds, names, inverter, grid, base, added, directory) -> list[str]:
     of ``base`` into ``directory``: heat maps of the hosting capacity in inverters and MW
     (two axes), the stable and unstable bands against the first axis, and the probability
     of instability (Monte-Carlo). Returns the file names written."""
-    import matplotlib.pyplot as plt
     mf = mapfigures
     tmp = Path(directory)
     who = (f"base {format_population(base)}, " if base else "") + \
@@ -63,7 +63,7 @@ def map_figures(ds, names, inverter, grid, base, added, directory) -> list[str]:
     written = []
 
     def save(fig, name):
-        plt.close(fig)
+        close(fig)
         written.append(name)
 
     if len(names) == 2:

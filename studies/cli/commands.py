@@ -289,13 +289,11 @@ def run_simulate(args):
                   bound=args.bound, voltage=U)
     with (atomic_file(args.plot, args.overwrite, "plot") if args.plot else nullcontext()) as png:
         if png is not None:
-            import matplotlib.pyplot as plt
-
-            from .. import figures
+            from ..figures import style, waveforms
             use_agg()
-            plt.close(figures.plot_waveforms(ds, title=f"deviation of i_s, population "
-                                             f"{args.population}", path=png,
-                                             variable="i_s_deviation"))
+            style.close(waveforms.plot_waveforms(ds, title=f"deviation of i_s, population "
+                                                 f"{args.population}", path=png,
+                                                 variable="i_s_deviation"))
         write_archive(ds, args.output, overwrite=args.overwrite)
     a = ds.attrs
     verdict = a["status"].split(",")[0]         # "stable" or "unstable"

@@ -21,8 +21,8 @@ from criteria.boundaries import critical_counts
 from impedance.parameters import Grid, Inverter
 from impedance.scan import Scan
 from impedance.scanfile import write_scan
-from studies import figures
 from studies.atlas import atlas_responses, nyquist_entries
+from studies.figures import bode, nyquist
 
 GRID = Grid(L=38e-6, R=0)
 BASE, ADDED = Inverter.paper().with_delay(67.5e-6), Inverter.paper().with_delay(75e-6)
@@ -70,7 +70,7 @@ def test_bode_atlas_marks_the_scan_band(scanned, tmp_path):
     ds, band = atlas_responses({"base0": BASE, "added": added}, GRID)
     from studies.atlas import boundary_loads
     loads = boundary_loads(ds, "add scan", {"base0": 8.0}, "added", b)
-    fig = figures.plot_bode_atlas(ds, loads, band=band, path=tmp_path / "bode.png")
+    fig = bode.plot_bode_atlas(ds, loads, band=band, path=tmp_path / "bode.png")
     panels = [ax for ax in fig.axes if ax.get_visible()]
     assert len(panels) == 4
     for ax in panels:
@@ -83,7 +83,7 @@ def test_bode_atlas_marks_the_scan_band(scanned, tmp_path):
     assert "scan band 2..5000 Hz" in texts and "Td = 67.5 µs" in texts
     _legends_clear(fig)
     with pytest.raises(ValueError, match="band"):
-        figures.plot_bode_atlas(ds, band=(5e3, 2.0))
+        bode.plot_bode_atlas(ds, band=(5e3, 2.0))
 
 
 def test_nyquist_atlas_of_band_limited_verdicts(scanned, tmp_path, monkeypatch):
@@ -100,7 +100,7 @@ def test_nyquist_atlas_of_band_limited_verdicts(scanned, tmp_path, monkeypatch):
     monkeypatch.setattr(Scan, "at", boom)
     monkeypatch.setattr(criteria.bandlimited, "bandlimited_verdict", boom)
     monkeypatch.setattr(criteria, "is_stable", boom)
-    fig = figures.plot_nyquist_atlas(entries, title="scan", path=tmp_path / "nyq.png")
+    fig = nyquist.plot_nyquist_atlas(entries, title="scan", path=tmp_path / "nyq.png")
     fig.canvas.draw()
     panels = [ax for ax in fig.axes if ax.get_visible() and ax.get_title()]
     assert len(panels) == len(entries)

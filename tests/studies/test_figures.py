@@ -21,7 +21,7 @@ from criteria.nyquist import NyquistVerdict  # noqa: E402
 from impedance import Grid, Inverter, sweep  # noqa: E402
 from impedance.dataset import make_dataset  # noqa: E402
 from impedance.sweeps import frequency_grid  # noqa: E402
-from studies import figures  # noqa: E402
+from studies.figures import bode, hosting, loci, nyquist, style, waveforms  # noqa: E402
 
 UNIT = re.compile(r"\[[^\]]+\]|\([^)]+\)")
 
@@ -137,17 +137,17 @@ def _png_ok(path, fig):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     h, w = mimage.imread(path).shape[:2]
     fw, fh = fig.get_size_inches()
-    assert (h, w) == (round(fh * figures.DPI), round(fw * figures.DPI))
+    assert (h, w) == (round(fh * style.DPI), round(fw * style.DPI))
 
 
 # ----------------------------------------------------------------- colours
 def test_delay_colors_are_fixed_and_distinct_for_the_paper_classes():
     paper = [0, 67.5e-6, 72e-6, 75e-6, 79.5e-6, 82.5e-6]
-    colors = [matplotlib.colors.to_rgba(figures.delay_color(td)) for td in paper]
+    colors = [matplotlib.colors.to_rgba(style.delay_color(td)) for td in paper]
     assert len(set(colors)) == len(paper)
-    assert figures.delay_color(75e-6) == figures.delay_color(75.0e-6 + 1e-13)
+    assert style.delay_color(75e-6) == style.delay_color(75.0e-6 + 1e-13)
     with pytest.raises(ValueError, match="Td"):
-        figures.delay_color(float("nan"))
+        style.delay_color(float("nan"))
 
 
 # ----------------------------------------------------------------- Fig. 4
@@ -155,7 +155,7 @@ def test_delay_locus_marks_the_limit(tmp_path):
     Td, p = _delay_poles()
     lim = DelayLimit(Td=85.9e-6, frequency=3300.0, method="nyquist", delay="exact")
     path = tmp_path / "delay.png"
-    fig = figures.plot_delay_locus(Td, p, lim, title="inverter alone, case A", path=path)
+    fig = loci.plot_delay_locus(Td, p, lim, title="inverter alone, case A", path=path)
     assert isinstance(fig, matplotlib.figure.Figure)
     assert len(fig.axes) == 3                     # whole, zoom, colorbar
     ax_all, ax_zoom = fig.axes[:2]
@@ -182,7 +182,7 @@ def test_delay_locus_marks_the_limit(tmp_path):
 def test_root_locus_zooms_on_the_crossing_pair_and_labels_boundaries(tmp_path):
     n, p, w0 = _count_poles()
     path = tmp_path / "locus.png"
-    fig = figures.plot_root_locus(n, p, _boundaries(), title="Case I, N1 = 8", path=path,
+    fig = loci.plot_root_locus(n, p, _boundaries(), title="Case I, N1 = 8", path=path,
                                   count_symbol="N5")
     assert len(fig.axes) == 3
     ax_all, ax_zoom = fig.axes[:2]
@@ -214,7 +214,7 @@ def test_root_locus_notes_a_boundary_without_frequency():
     n, p, _ = _count_poles()
     b = Boundaries(counts=(1.0, 10.0), frequencies=(float("nan"), 235.0), stable_at_start=True,
                    candidates=(1.0, 10.0), method="nyquist", delay="exact", n_max=500.0)
-    fig = figures.plot_root_locus(n, p, b, title="unstable alone")
+    fig = loci.plot_root_locus(n, p, b, title="unstable alone")
     texts = " ".join(t.get_text() for t in fig.axes[1].texts)
     assert "unstable alone" in texts and "N = 10.00 @ 235 Hz" in texts
 
@@ -222,13 +222,13 @@ def test_root_locus_notes_a_boundary_without_frequency():
 def test_root_locus_rejects_mismatched_shapes():
     n, p, _ = _count_poles()
     with pytest.raises(ValueError, match="poles"):
-        figures.plot_root_locus(n[:-1], p)
+        loci.plot_root_locus(n[:-1], p)
 
 
 # ----------------------------------------------------------------- impedance ratio
 def test_bode_atlas_admittances_only():
     ds = _sweep()
-    fig = figures.plot_bode_atlas(ds, title="Table I inverters")
+    fig = bode.plot_bode_atlas(ds, title="Table I inverters")
     assert len(fig.axes) == 2
     assert "Table I inverters" in _suptitle(fig)
     mag, ph = fig.axes
@@ -240,7 +240,7 @@ def test_bode_atlas_admittances_only():
     # the drawn data are 20 log10 |Y_pv| of the Dataset, coloured by delay class
     _drawn_from(curves[1], ds["frequency"].values,
                 20 * np.log10(np.abs(ds["Y_pv"].sel(inverter="75us").values)))
-    assert matplotlib.colors.same_color(curves[1].get_color(), figures.delay_color(75e-6))
+    assert matplotlib.colors.same_color(curves[1].get_color(), style.delay_color(75e-6))
 
 
 def test_bode_atlas_marks_the_magnitude_crossing_and_phase_difference(tmp_path):
@@ -252,7 +252,7 @@ def test_bode_atlas_marks_the_magnitude_crossing_and_phase_difference(tmp_path):
     loads = [{"label": "resistor R0", "Z_load": np.full(f.shape, R0 + 0j), "frequency_cross": None},
              {"label": "N = 19.91", "Z_load": 1 / (19.91 * Y75), "frequency_cross": 235.0}]
     path = tmp_path / "bode.png"
-    fig = figures.plot_bode_atlas(ds, loads, title="75 us boundaries", path=path)
+    fig = bode.plot_bode_atlas(ds, loads, title="75 us boundaries", path=path)
     assert len(fig.axes) == 4
     for ax in fig.axes:
         assert ax.get_ylabel() and UNIT.search(ax.get_ylabel())
@@ -264,7 +264,7 @@ def test_bode_atlas_marks_the_magnitude_crossing_and_phase_difference(tmp_path):
     assert vlines[0] == pytest.approx(235.0)
     texts = [t for ln in ax_p.get_lines() for t in ln.get_label().split("\n")]
     # an inductor against a resistor: 90 deg apart (named in the phase panel's legend)
-    assert f"{figures._fmt_freq(f_meet)}: Δφ = 90.00°" in texts
+    assert f"{style.frequency_text(f_meet)}: Δφ = 90.00°" in texts
     _legends_clear_of_data(fig)
     labels = [ln.get_label() for ln in ax_m.get_lines()]
     assert "|Z_grid|" in labels and "|Z_load|, N = 19.91" in labels
@@ -274,7 +274,7 @@ def test_bode_atlas_marks_the_magnitude_crossing_and_phase_difference(tmp_path):
 def test_bode_atlas_rejects_loads_on_another_grid():
     ds = _sweep()
     with pytest.raises(ValueError, match="Z_load"):
-        figures.plot_bode_atlas(ds, [{"label": "x", "Z_load": np.ones(7), "frequency_cross": None}])
+        bode.plot_bode_atlas(ds, [{"label": "x", "Z_load": np.ones(7), "frequency_cross": None}])
 
 
 # ----------------------------------------------------------------- Nyquist
@@ -284,7 +284,7 @@ def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
                ("N = 12 (k = 12)", _third_order_verdict(12.0, False, 2)),
                ("N = 7.9 (k = 7.9)", _third_order_verdict(7.9, True, 0))]
     path = tmp_path / "nyq.png"
-    fig = figures.plot_nyquist_atlas(entries, title="third-order loops", path=path)
+    fig = nyquist.plot_nyquist_atlas(entries, title="third-order loops", path=path)
     assert "third-order loops" in _suptitle(fig)
     grid = fig.axes
     assert len(grid) == 4 and [ax.get_visible() for ax in grid] == [True, True, True, False]
@@ -325,13 +325,13 @@ def test_nyquist_atlas_panels_titles_and_zoom(tmp_path):
     # a single-class population takes its delay class's colour
     assert matplotlib.colors.same_color(
         {ln.get_label(): ln for ln in grid[0].get_lines()}["ω > 0"].get_color(),
-        figures.delay_color(inv.Td))
+        style.delay_color(inv.Td))
     _png_ok(path, fig)
 
 
 def test_nyquist_atlas_needs_entries():
     with pytest.raises(ValueError, match="entries"):
-        figures.plot_nyquist_atlas([])
+        nyquist.plot_nyquist_atlas([])
 
 
 # ----------------------------------------------------------------- Table II chart
@@ -341,7 +341,7 @@ def test_hosting_chart_band_twin_axis_and_published_points(tmp_path):
     upper = np.array([np.nan, 613.8, 708.8, 794.5])
     paper = [(67.5e-6, 48, 613), (75e-6, 20, 708), (82.5e-6, 9, 794)]
     path = tmp_path / "hosting.png"
-    fig = figures.plot_hosting_chart(Td, lower, upper, rating=500e3, paper=paper,
+    fig = hosting.plot_hosting_chart(Td, lower, upper, rating=500e3, paper=paper,
                                      title="Table II, L_g = 38 uH", path=path)
     (ax,) = fig.axes
     assert "Table II, L_g = 38 uH" in ax.get_title()
@@ -363,16 +363,16 @@ def test_hosting_chart_band_twin_axis_and_published_points(tmp_path):
 
 def test_hosting_chart_rejects_bad_input():
     with pytest.raises(ValueError, match="rating"):
-        figures.plot_hosting_chart([75e-6], [20.0], [700.0], rating=-1.0)
+        hosting.plot_hosting_chart([75e-6], [20.0], [700.0], rating=-1.0)
     with pytest.raises(ValueError, match="shape"):
-        figures.plot_hosting_chart([75e-6, 80e-6], [20.0], [700.0])
+        hosting.plot_hosting_chart([75e-6, 80e-6], [20.0], [700.0])
 
 
 # ----------------------------------------------------------------- Figs. 11-16
 def test_waveforms_per_class_panels_in_ms(tmp_path):
     ds = _waveform_ds()
     path = tmp_path / "wave.png"
-    fig = figures.plot_waveforms(ds, path=path)
+    fig = waveforms.plot_waveforms(ds, path=path)
     assert len(fig.axes) == 3                  # two classes and the bus voltage
     head = _suptitle(fig)
     assert "Case I, N1 = 8" in head and "unstable (N5 > 10)" in head
@@ -385,26 +385,26 @@ def test_waveforms_per_class_panels_in_ms(tmp_path):
     np.testing.assert_allclose(line.get_xdata(), ds["elapsed_time"].values * 1e3)
     np.testing.assert_allclose(line.get_ydata(), ds["i_s"].values[1])
     assert line.get_label() == "Td = 75 µs, N = 12"
-    assert matplotlib.colors.same_color(line.get_color(), figures.delay_color(75e-6))
+    assert matplotlib.colors.same_color(line.get_color(), style.delay_color(75e-6))
     _png_ok(path, fig)
 
 
 def test_waveforms_without_bus_voltage_or_verdict_use_the_given_title():
-    fig = figures.plot_waveforms(_waveform_ds(with_u=False, verdict=""), title="Fig. 12(a)")
+    fig = waveforms.plot_waveforms(_waveform_ds(with_u=False, verdict=""), title="Fig. 12(a)")
     assert len(fig.axes) == 2 and _suptitle(fig) == "Fig. 12(a)"
 
 
 def test_save_path_must_be_png(tmp_path):
     with pytest.raises(ValueError, match="png"):
-        figures.plot_waveforms(_waveform_ds(), path=tmp_path / "wave.pdf")
+        waveforms.plot_waveforms(_waveform_ds(), path=tmp_path / "wave.pdf")
 
 
 def test_figures_draw_into_a_given_axes_or_figure():
     fig0, ax0 = plt.subplots()
     Td = np.array([67.5e-6, 75e-6])
-    assert figures.plot_hosting_chart(Td, [47.0, 20.0], [613.0, 708.0], ax=ax0) is fig0
+    assert hosting.plot_hosting_chart(Td, [47.0, 20.0], [613.0, 708.0], ax=ax0) is fig0
     fig1 = plt.figure()
-    assert figures.plot_waveforms(_waveform_ds(), fig=fig1) is fig1
+    assert waveforms.plot_waveforms(_waveform_ds(), fig=fig1) is fig1
 
 
 # ----------------------------------------------------------------- nothing recomputed
@@ -439,19 +439,21 @@ def test_no_plot_function_calls_the_models_or_criteria(monkeypatch):
                (criteria, "is_stable"), (mod["criteria.nyquist"], "minor_loop_gain")]
     for module, name in targets:
         monkeypatch.setattr(module, name, boom)     # raises if the name went away
-    for name in ("norton", "nyquist_verdict", "critical_counts", "delay_limit", "sweep",
-                 "characteristic", "grid_impedance", "minor_loop_gain", "is_stable"):
-        if hasattr(figures, name):
-            monkeypatch.setattr(figures, name, boom)
-    assert not {"impedance", "criteria"} & set(vars(figures))
+    families = (style, loci, bode, nyquist, hosting, waveforms)
+    for module in families:
+        for name in ("norton", "nyquist_verdict", "critical_counts", "delay_limit", "sweep",
+                     "characteristic", "grid_impedance", "minor_loop_gain", "is_stable"):
+            if hasattr(module, name):
+                monkeypatch.setattr(module, name, boom)
+        assert not {"impedance", "criteria"} & set(vars(module)), module
 
-    figs = [figures.plot_delay_locus(Td, pd, lim),
-            figures.plot_root_locus(n, p, _boundaries()),
-            figures.plot_bode_atlas(ds, loads),
-            figures.plot_nyquist_atlas(entries),
-            figures.plot_hosting_chart(np.array([67.5e-6, 75e-6]), [47.0, 20.0], [613.0, 708.0],
+    figs = [loci.plot_delay_locus(Td, pd, lim),
+            loci.plot_root_locus(n, p, _boundaries()),
+            bode.plot_bode_atlas(ds, loads),
+            nyquist.plot_nyquist_atlas(entries),
+            hosting.plot_hosting_chart(np.array([67.5e-6, 75e-6]), [47.0, 20.0], [613.0, 708.0],
                                        paper=[(75e-6, 20, 708)]),
-            figures.plot_waveforms(wave)]
+            waveforms.plot_waveforms(wave)]
     for fig in figs:
         fig.canvas.draw()                      # rendering must not recompute either
     # the atlas draws the frequencies it was given (and nothing it computed itself)
@@ -469,7 +471,7 @@ def test_bode_phases_never_jump_across_their_window():
     loads = [{"label": "N = 19.91", "Z_load": 1 / (19.91 * Y75), "frequency_cross": 235.0},
              {"label": "wraps", "Z_load": np.exp(1j * np.linspace(0, 6 * np.pi, Y75.size)),
               "frequency_cross": None}]
-    fig = figures.plot_bode_atlas(ds, loads)
+    fig = bode.plot_bode_atlas(ds, loads)
     for ax in (fig.axes[1], fig.axes[3]):
         lo, hi = ax.get_ylim()
         for ln in ax.get_lines():
@@ -477,16 +479,16 @@ def test_bode_phases_never_jump_across_their_window():
             if y.size > 2:
                 assert np.all(np.abs(np.diff(y)[np.isfinite(np.diff(y))]) <= 180.0)
                 assert np.nanmin(y) >= lo and np.nanmax(y) <= hi
-    assert fig.axes[3].get_ylim() == figures.PHASE_WINDOW
+    assert fig.axes[3].get_ylim() == bode.PHASE_WINDOW
     wraps = [ln for ln in fig.axes[3].get_lines() if ln.get_label().startswith("wraps")]
     assert np.isnan(np.asarray(wraps[0].get_ydata(), dtype=float)).sum() >= 2     # broken
 
 
 def test_the_detail_near_minus_one_reads_as_offsets_from_it():
-    assert figures._near_minus_one(-1.0) == "−1"
-    assert figures._near_minus_one(-1.0 + 2e-4) == "−1+0.0002"
-    assert figures._near_minus_one(-1.0 - 3e-6) == "−1−3e-06"
-    fig = figures.plot_nyquist_atlas([("k = 7.9", _third_order_verdict(7.9, True, 0))])
+    assert nyquist._near_minus_one(-1.0) == "−1"
+    assert nyquist._near_minus_one(-1.0 + 2e-4) == "−1+0.0002"
+    assert nyquist._near_minus_one(-1.0 - 3e-6) == "−1−3e-06"
+    fig = nyquist.plot_nyquist_atlas([("k = 7.9", _third_order_verdict(7.9, True, 0))])
     fig.canvas.draw()
     (inset,) = fig.axes[0].child_axes
     assert inset.xaxis.get_offset_text().get_text() == ""           # no "1e-4-1"
@@ -495,10 +497,10 @@ def test_the_detail_near_minus_one_reads_as_offsets_from_it():
 
 
 def test_encirclements_are_not_named_like_the_inverter_count():
-    fig = figures.plot_nyquist_atlas([("N = 12", _third_order_verdict(12.0, False, 2))])
+    fig = nyquist.plot_nyquist_atlas([("N = 12", _third_order_verdict(12.0, False, 2))])
     title = fig.axes[0].get_title()
     assert "E = 2 clockwise encirclement" in title and "Z = 2" in title
-    assert "N clockwise" not in figures.NYQUIST_DEFINITION
+    assert "N clockwise" not in nyquist.NYQUIST_DEFINITION
 
 
 def test_kd_has_one_unit_everywhere():
@@ -506,7 +508,7 @@ def test_kd_has_one_unit_everywhere():
     kpwm kd s^2 sits beside kpwm wr^2 Gc, and Gc = kp + ... is in 1/A): [1/A]."""
     from pathlib import Path
 
-    from studies import mapfigures
+    from studies.figures import maps as mapfigures
     text = (Path(__file__).resolve().parents[2] / "data" / "paper.toml").read_text()
     line = next(ln for ln in text.splitlines() if ln.startswith("kd ="))
     assert "[1/A]" in line and "[-]" not in line
@@ -518,7 +520,7 @@ def test_kd_has_one_unit_everywhere():
 
 
 def test_map_titles_give_values_with_units():
-    from studies import mapfigures
+    from studies.figures import maps as mapfigures
     assert mapfigures.axis_value_text("Ssc", 14.67e6) == "Ssc = 14.67 MVA"
     assert mapfigures.axis_value_text("Td", 75e-6) == "Td = 75 us"
     assert mapfigures.axis_value_text("XR", 3.0) == "X/R = 3"
@@ -527,7 +529,7 @@ def test_map_titles_give_values_with_units():
 def test_heatmap_legend_is_off_the_map_and_contours_do_not_crowd():
     import xarray as xr
 
-    from studies import mapfigures
+    from studies.figures import maps as mapfigures
     Td = np.linspace(50e-6, 85e-6, 36)
     Ssc = np.linspace(2e6, 40e6, 20)
     T, S = np.meshgrid(Td, Ssc, indexing="ij")

@@ -102,7 +102,7 @@ def test_n_max_help_states_the_library_default(command, capsys):
 def test_cells_at_the_search_limit_read_at_least(tmp_path, capsys):
     """Issue 14: a cell with no boundary up to n_max hosts at least n_max; the archive
     flags it, the summary and the colour bar say so, never a plain n_max."""
-    from studies import mapfigures
+    from studies.figures import maps as mapfigures
     out = tmp_path / "lim"
     assert main(["map", "--axis", "Td=50us:75us:2", "--axis", "Ssc=4MVA:20MVA:2",
                  "--n-max", "300", "--output", str(out)]) == 0
@@ -131,7 +131,7 @@ def test_cells_at_the_search_limit_read_at_least(tmp_path, capsys):
 
 
 def test_count_text_and_band_axis_name_the_search_limit():
-    from studies import mapfigures
+    from studies.figures import maps as mapfigures
     from studies.populations import count_text
     assert count_text(19, 2000) == "19"
     assert count_text(2000, 2000) == "at least 2000, the search limit"

@@ -133,7 +133,9 @@ def test_importing_the_figure_modules_selects_no_backend():
     import subprocess
     import sys
     code = ("import matplotlib; b = matplotlib.rcParams._get_backend_or_none(); "
-            "import studies.figures, studies.dqfigures, studies.mapfigures, studies.render; "
+            "import studies.figures.bode, studies.figures.dq, studies.figures.hosting, "
+            "studies.figures.loci, studies.figures.maps, studies.figures.nyquist, "
+            "studies.figures.waveforms, studies.render; "
             "assert matplotlib.rcParams._get_backend_or_none() == b, "
             "matplotlib.rcParams._get_backend_or_none()")
     import os

@@ -1,5 +1,5 @@
-"""Figures of the weak-grid study: drawings of results computed by
-:mod:`studies.weakgrid`; nothing here calls :mod:`impedance` or :mod:`criteria`.
+"""Figures of the weak-grid study (dq frame, with a PLL): drawings of results computed
+by :mod:`studies.weakgrid`; nothing here calls :mod:`impedance` or :mod:`criteria`.
 
 Axes sit at fixed positions (``fig.add_axes``; no ``tight_layout``), legends
 below the panels, clear of the data; units in every axis label.
@@ -12,20 +12,15 @@ below the panels, clear of the data; units in every axis label.
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
+import matplotlib
 import matplotlib.ticker
 import numpy as np
 
-__all__ = ["plot_weakgrid_limits", "plot_dq_bode", "plot_dq_nyquist", "plot_dq_waveforms",
-           "close"]
+from .style import DPI, pyplot_figure
 
-DPI = 110
+__all__ = ["plot_weakgrid_limits", "plot_dq_bode", "plot_dq_nyquist", "plot_dq_waveforms"]
+
 RUN_COLORS = ("tab:blue", "tab:red")       # stable, unstable
-
-
-def close(fig):
-    """Release a saved figure."""
-    plt.close(fig)
 
 
 def _save(fig, path):
@@ -46,10 +41,10 @@ def _grid_axes(fig, rows, cols, left=0.08, right=0.02, bottom=0.2, top=0.1, hgap
 def plot_weakgrid_limits(res, path=None, title="Hosting limits against grid strength"):
     """One panel per delay: power-flow, harmonic and PLL limits [inverters] against Ssc [MVA]."""
     nd = res.delays.size
-    fig = plt.figure(figsize=(4.2 * nd, 4.6))
+    fig = pyplot_figure(figsize=(4.2 * nd, 4.6))
     axes = _grid_axes(fig, 1, nd, bottom=0.27, top=0.12)[0]
     x = res.ssc / 1e6
-    colors = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, res.bandwidths.size))
+    colors = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.85, res.bandwidths.size))
     for d, ax in enumerate(axes):
         ax.plot(x, res.power_flow, "k--", lw=1.5, label="power-flow limit")
         ax.plot(x, res.harmonic[d], color="0.55", lw=3, label="harmonic boundary (no PLL)")
@@ -80,7 +75,7 @@ def plot_dq_bode(case, path=None, title="dq admittance"):
     """Magnitude [S] and phase [deg] of Y_dd, Y_dq, Y_qd, Y_qq per run; bottom, |Z_g| [Ohm]
     against |1 / (N Y_qq)|."""
     f = case["frequency"]
-    fig = plt.figure(figsize=(11, 8))
+    fig = pyplot_figure(figsize=(11, 8))
     ax = _grid_axes(fig, 3, 4, left=0.07, bottom=0.08, top=0.08, hgap=0.05, vgap=0.1)
     for r, run in enumerate(case["runs"]):
         c = RUN_COLORS[r % 2]
@@ -120,7 +115,7 @@ def plot_dq_bode(case, path=None, title="dq admittance"):
 def plot_dq_nyquist(case, path=None, title="Eigenloci"):
     """Both eigenvalues of Z_g N Y(jw) [-], w from -f_max to f_max, per run; left the
     whole picture (symmetric-log), right the neighbourhood of -1 (linear)."""
-    fig = plt.figure(figsize=(11, 5.4))
+    fig = pyplot_figure(figsize=(11, 5.4))
     ax = _grid_axes(fig, 1, 2, left=0.08, bottom=0.22, top=0.1, hgap=0.09)[0]
     for r, run in enumerate(case["runs"]):
         c = RUN_COLORS[r % 2]
@@ -152,7 +147,7 @@ def plot_dq_waveforms(case, path=None, title="Simulated waveforms"):
     """Per run: d and q current deviations [A] and the PLL angle error [mrad] against
     time [ms]."""
     runs = case["runs"]
-    fig = plt.figure(figsize=(11, 3.2 * len(runs) + 1))
+    fig = pyplot_figure(figsize=(11, 3.2 * len(runs) + 1))
     ax = _grid_axes(fig, len(runs), 2, left=0.08, bottom=0.14, top=0.1, hgap=0.09, vgap=0.12)
     for r, run in enumerate(runs):
         sim = run["sim"]

@@ -6,6 +6,9 @@ Axes positions are fixed (no ``tight_layout``: it costs more than the drawing).
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
+
+from .style import pyplot_figure
 
 __all__ = ["axis_scale", "axis_value_text", "plot_hosting_heatmap", "plot_bands", "plot_probability",
            "search_limit_label"]
@@ -35,10 +38,7 @@ def axis_scale(name: str, attrs=None):
 
 
 def _figure(size=(7.0, 5.0)):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt.figure(figsize=size, dpi=100)
+    return pyplot_figure(size, dpi=100)
 
 
 def _line_figure():
@@ -109,7 +109,6 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     below = np.where(limit, np.nan, z)                    # no contours piled on the search limit
     if xs.size > 1 and ys.size > 1 and np.isfinite(below).any() \
             and np.nanmax(below) > np.nanmin(below):
-        from matplotlib.ticker import MaxNLocator
         levels = MaxNLocator(7).tick_values(np.nanmin(below), np.nanmax(below))
         levels = levels[(levels > np.nanmin(below)) & (levels < np.nanmax(below))]
         if levels.size:
