@@ -12,8 +12,9 @@ Datasets, verdicts) and a ``path``; it draws and saves a PNG there and never
 computes. Workers are forked where the platform allows it (Linux): a forked
 child inherits the imported modules and the parent's one-thread BLAS setting,
 and the Agg backend has no event loop or thread that a fork could break;
-elsewhere they are spawned. The Agg backend is selected in each worker and by
-the serial renderer, never at import time.
+elsewhere they are spawned. The Agg backend is selected in each worker, and by
+the serial renderer where the user chose no backend (:func:`use_agg`); never at
+import time.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import sys
 import numpy as np
 from impedance.errors import PVHostingError
 
-__all__ = ["decimate", "default_jobs", "Renderer", "FigureError", "use_agg"]
+__all__ = ["decimate", "default_jobs", "Renderer", "FigureError", "use_agg", "backend_chosen"]
 
 #: Environment variables by which a user limits the threads (and so the cores) used.
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -38,7 +39,29 @@ class FigureError(RuntimeError):
 
 
 def use_agg():
-    """Select matplotlib's non-interactive Agg backend (PNG files, no screen)."""
+    """Select matplotlib's non-interactive Agg backend (PNG files, no screen) unless the
+    user chose a backend: ``MPLBACKEND``, a ``matplotlibrc``, :func:`matplotlib.use` or
+    pyplot having settled one. Called where figures are about to be drawn (the command
+    line, :class:`Renderer`), never at import."""
+    import matplotlib
+    if not backend_chosen():
+        matplotlib.use("Agg")
+
+
+def backend_chosen() -> bool:
+    """Whether matplotlib's backend is settled (by the user, or by pyplot), rather than
+    left to be picked automatically when the first figure is made."""
+    import matplotlib
+    try:
+        return matplotlib.get_backend(auto_select=False) is not None     # matplotlib >= 3.10
+    except TypeError:
+        unset = getattr(matplotlib.rcParams, "_get_backend_or_none", None)
+        return unset() is not None if unset else "MPLBACKEND" in os.environ
+
+
+def _worker_agg():
+    """A drawing worker (this toolkit's process, never the user's session) always draws
+    with Agg: no event loop or thread for a fork to break."""
     import matplotlib
     matplotlib.use("Agg")
 
@@ -179,7 +202,7 @@ def _context():
 
 
 def _worker_init():
-    use_agg()
+    _worker_agg()
 
 
 def _draw(function, data):

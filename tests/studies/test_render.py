@@ -129,15 +129,44 @@ def test_default_jobs_respects_affinity_and_thread_limits(monkeypatch):
     assert default_jobs() == 2
 
 
-def test_importing_the_figure_modules_selects_no_backend():
+IMPORT_EVERY_STUDIES_MODULE = """
+import importlib, pkgutil, sys
+import matplotlib
+calls = []
+matplotlib.use = lambda *args, **kwargs: calls.append(args)
+import studies
+names = [m.name for m in pkgutil.walk_packages(studies.__path__, "studies.")
+         if not m.name.endswith("__main__")]
+for name in names:
+    importlib.import_module(name)
+assert "studies.figures.loci" in names and "studies.cli.commands" in names, names
+assert not calls, calls
+assert "matplotlib.pyplot" not in sys.modules
+from studies.render import backend_chosen
+assert not backend_chosen()
+"""
+
+
+def _fresh(code, **env):
+    import os
     import subprocess
     import sys
-    code = ("import matplotlib; b = matplotlib.rcParams._get_backend_or_none(); "
-            "import studies.figures.bode, studies.figures.dq, studies.figures.hosting, "
-            "studies.figures.loci, studies.figures.maps, studies.figures.nyquist, "
-            "studies.figures.waveforms, studies.render; "
-            "assert matplotlib.rcParams._get_backend_or_none() == b, "
-            "matplotlib.rcParams._get_backend_or_none()")
-    import os
-    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
-    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+    env = dict({k: v for k, v in os.environ.items() if k != "MPLBACKEND"}, **env)
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+
+
+def test_importing_any_studies_module_selects_no_backend_and_loads_no_pyplot():
+    """Issue 15: no module calls matplotlib.use or imports pyplot when it is imported;
+    figures bring pyplot in when they are drawn."""
+    _fresh(IMPORT_EVERY_STUDIES_MODULE)
+
+
+def test_use_agg_keeps_the_users_backend():
+    """Agg is selected only where no backend was chosen (MPLBACKEND, matplotlib.use)."""
+    probe = ("import matplotlib\n{before}\nfrom studies.render import use_agg\nuse_agg()\n"
+             "assert matplotlib.get_backend().lower() == {want!r}, matplotlib.get_backend()\n")
+    _fresh(probe.format(before="", want="agg"))
+    _fresh(probe.format(before="", want="svg"), MPLBACKEND="svg")
+    _fresh(probe.format(before="matplotlib.use('pdf')", want="pdf"))
