@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 
 from criteria import critical_counts, is_stable
-from criteria.poles import alone_poles, root_locus
-from criteria.population import N_MAX_DEFAULT
-from impedance import sweep
+from criteria.loci import class_port
+from criteria.poles import alone_poles, match_poles, root_locus
+from criteria.population import N_MAX_DEFAULT, check_grid
+from impedance import Grid, Inverter, sweep
 from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, decimal_axis, make_dataset
-from impedance.sweeps import frequency_grid
-
 from impedance.errors import PVHostingError
+from impedance.sweeps import frequency_grid
+from impedance.timedomain.sampled import simulate
 
 from .figures.bode import plot_bode_atlas
 from .figures.hosting import plot_hosting_chart
@@ -26,6 +27,7 @@ from .figures.nyquist import plot_nyquist_atlas
 from .figures.style import close
 from .figures.waveforms import plot_waveforms
 from .populations import band_text
+from .render import Renderer
 
 __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_loads",
            "atlas_responses", "hosting_data", "reproduction_figures", "atlas_classes",
@@ -34,7 +36,6 @@ __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_load
 
 def delay_locus_data(inverter, Td, delay="pade2"):
     """Poles of the inverter alone for each delay in ``Td`` [s] (Fig. 4), tracked."""
-    from criteria.poles import match_poles
     rows = [np.sort_complex(alone_poles(inverter.with_delay(float(t)), delay)) for t in Td]
     width = max(r.size for r in rows)
     out = np.full((len(rows), width), np.nan + 0j)
@@ -65,7 +66,6 @@ def nyquist_entries(base, added, grid, boundaries, delay="exact"):
 
 
 def _is_model(c) -> bool:
-    from impedance.parameters import Grid, Inverter
     return isinstance(c, (Inverter, Grid))
 
 
@@ -99,8 +99,6 @@ def atlas_responses(classes: dict, grid, delay: str = "exact", points: int = 400
     """
     import xarray as xr
 
-    from criteria.loci import class_port
-    from criteria.population import check_grid
     band = common_band(classes.values(), grid)
     if band is None and all(_is_model(c) for c in list(classes.values()) + [grid]):
         return sweep(classes, grid, frequency_grid(1.0, 10e3, points)), None
@@ -198,7 +196,6 @@ def waveform_runs(problem, counts, grid, Ts, duration=2.0):
     """Simulations of ``problem`` with several counts of the added class, stacked:
     the added class's current deviation per run along ``class``."""
     import xarray as xr
-    from impedance.timedomain.sampled import simulate
     runs = []
     for n in counts:
         ds = simulate(list(problem.base) + [(problem.added, float(n))], grid, duration, Ts=Ts)
@@ -227,7 +224,6 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
     by ``renderer`` (:class:`studies.render.Renderer`; default: serially, in
     this process), in a worker process while the next figure's data is
     computed when it has several. The caller waits for the renderer."""
-    from .render import Renderer
     if renderer is None:
         with Renderer(1) as serial:
             return reproduction_figures(rep, sweep_ds, out, progress, serial)
