@@ -53,6 +53,8 @@ def test_reproduce_quick_end_to_end(tmp_path):
     assert main(["reproduce", "--quick", "--output", str(out)]) == 0
     report = (out / "report.md").read_text()
     assert "Table III" in report and "eq. 11" in report
+    # issue 15: the report's headings and text speak of the physics, not of the process
+    assert not re.search(r"\bissues? #?\d+\b|\bas before\b", report, re.IGNORECASE)
     ds = open_archive(out / "archives" / "boundaries.nc")
     assert ds.sizes["problem"] == 24 and ds.sizes["boundary"] == 2
     csv_text = (out / "tables.csv").read_text().splitlines()
