@@ -21,9 +21,9 @@ import numpy as np
 
 import impedance
 from criteria import critical_counts, hosting_map, stable_counts
-from criteria.margins import margins
 from criteria.alone import alone_verdict
-from impedance import Scan, load_plant, write_archive, write_scan
+from criteria.margins import margins
+from impedance import Scan, write_archive, write_scan
 from impedance.errors import PVHostingError
 from impedance.sweeps import frequency_grid
 from impedance.timedomain.sampled import simulate
@@ -34,8 +34,8 @@ from ..populations import band_text, describe_class, format_population, parse_cl
 from ..quantities import in_range, parse_quantity
 from ..render import use_agg
 from .inputs import classes_from_args, feeders_for, parse_axis, parse_feeders, \
-    parse_scan_class, parse_spread, plant_from_args, positive_quantities, read_scan_file, \
-    search_limit
+    parse_scan_class, parse_spread, plant_file, plant_from_args, positive_quantities, \
+    read_scan_file, search_limit
 from .status import UNDECIDED_STATUS, UsageError
 
 __all__ = ["COMMANDS", "strict_json"]
@@ -74,7 +74,7 @@ def run_sweep(args):
     _frequencies(args)
     if not args.f_min < args.f_max:
         raise UsageError(f"--f-min ({args.f_min:g} Hz) must be below --f-max ({args.f_max:g} Hz)")
-    check_output_file(args.output, args.overwrite)
+    check_output_file(args.output, args.overwrite, "--output")
     _, inverter, grid = plant_from_args(args)
     delays = [d.strip() for d in args.delays.split(",") if d.strip()]
     if not delays:
@@ -194,12 +194,12 @@ def _print_scanned(args, base, added, grid, r, summary, alone):
 def run_plant(args):
     if args.write:
         text = resources.files("impedance").joinpath("paper.toml").read_bytes()
-        with atomic_file(args.write, args.overwrite) as tmp:
+        with atomic_file(args.write, args.overwrite, "--write") as tmp:
             tmp.write_bytes(text)
         print(f"wrote {args.write}: the paper's plant file; edit it and pass --plant "
               f"{args.write}")
         return 0
-    p = load_plant(args.plant)
+    p = plant_file(args.plant)
     inv = p["inverter"]
     print(f"plant {p['source']}")
     print(f"inverter: L1 = {inv.L1 * 1e6:g} uH, L2 = {inv.L2 * 1e6:g} uH, Cf = {inv.Cf * 1e6:g} "
@@ -274,11 +274,11 @@ def run_simulate(args):
         args.bound = parse_quantity(args.bound, "current", "--bound", "bound")
     if args.fs is not None:
         args.fs = parse_quantity(args.fs, "frequency", "--fs", "f_s")
-    check_output_file(args.output, args.overwrite)
+    check_output_file(args.output, args.overwrite, "--output")
     if args.plot:
-        check_output_file(args.plot, args.overwrite, "plot")
+        check_output_file(args.plot, args.overwrite, "--plot")
         if args.plot.rsplit(".", 1)[-1].lower() not in ("png", "pdf", "svg"):
-            raise PVHostingError(f"plot {args.plot!r}: name a .png, .pdf or .svg file")
+            raise PVHostingError(f"--plot {args.plot!r}: name a .png, .pdf or .svg file")
     plant, inverter, grid = plant_from_args(args)
     Ts = 1.0 / (args.fs or plant["f_s"])
     pop = parse_population(args.population, inverter, "--population")
@@ -287,7 +287,7 @@ def run_simulate(args):
     U = plant["u_pv_rms"]
     ds = simulate(pop, grid, args.duration, Ts=Ts, disturbance=args.disturbance,
                   bound=args.bound, voltage=U)
-    with (atomic_file(args.plot, args.overwrite, "plot") if args.plot else nullcontext()) as png:
+    with (atomic_file(args.plot, args.overwrite, "--plot") if args.plot else nullcontext()) as png:
         if png is not None:
             from ..figures import style, waveforms
             use_agg()
@@ -333,6 +333,9 @@ def run_map(args):
         axes[name] = values
     if len(axes) > 2:
         raise PVHostingError(f"at most two --axis (a map has two dimensions), got {len(axes)}")
+    if args.samples is not None and not 1 <= args.samples <= 100_000:
+        raise PVHostingError(f"--samples must be a whole number of draws in [1, 100000], "
+                             f"got {args.samples}")
     spread = dict(parse_spread(s) for s in args.spread)
     if spread and args.samples is None:
         raise PVHostingError("--spread needs --samples N")
@@ -427,7 +430,7 @@ def run_scan(args):
         if f_max >= 0.5 / Ts:
             raise PVHostingError(f"--f-max must be below f_s/2 = {0.5 / Ts:g} Hz for a "
                                  f"simulation scan, got {f_max:g}")
-    check_output_file(args.output, args.overwrite)
+    check_output_file(args.output, args.overwrite, "--output")
     inv = parse_class(args.add, inverter, count_required=False, option="--add")
     f = frequency_grid(args.f_min, f_max, args.points)
     if args.source == "simulation":

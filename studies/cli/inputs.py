@@ -22,7 +22,7 @@ from ..populations import parse_class, parse_count, parse_population
 from ..quantities import in_range, parse_delay, parse_quantities, parse_quantity
 from .status import UsageError
 
-__all__ = ["plant_from_args", "classes_from_args", "search_limit", "parse_feeders",
+__all__ = ["plant_from_args", "plant_file", "classes_from_args", "search_limit", "parse_feeders",
            "feeders_for", "read_scan_file", "parse_scan_class", "parse_axis", "parse_spread",
            "positive_quantities", "AXIS_DIMENSIONS"]
 
@@ -38,7 +38,7 @@ def plant_from_args(args):
         if getattr(args, name, None) is not None:
             setattr(args, name, parse_quantity(getattr(args, name), dimension, option,
                                                dimension))
-    plant = load_plant(args.plant)
+    plant = plant_file(args.plant)
     inverter = plant["inverter"]
     if args.LT is not None:
         inverter = inverter.replace(LT=args.LT)
@@ -53,6 +53,18 @@ def plant_from_args(args):
         grid = Grid(L=grid.L if args.grid_L is None else args.grid_L,
                     R=grid.R if args.grid_R is None else args.grid_R)
     return plant, inverter, grid
+
+
+def plant_file(path):
+    """:func:`impedance.load_plant` of ``--plant`` (None: the paper's); its errors
+    name the option."""
+    try:
+        return load_plant(path)
+    except (PVHostingError, OSError) as exc:
+        if path is None:
+            raise
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise PVHostingError(f"--plant: {msg}") from None
 
 
 def classes_from_args(args, inverter, grid):
