@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("impedance", "criteria", "studies")
 #: Most function-level imports of project modules the packages may hold (the command
 #: line's lazy imports, which keep ``pvhosting --help`` light, are among them).
-MAX_FUNCTION_LEVEL = {"impedance": 0, "criteria": 0}
+MAX_FUNCTION_LEVEL = {"impedance": 0, "criteria": 0, "studies": 8}
 
 
 def _modules():
@@ -113,14 +113,14 @@ def _cycles(edges):
 ANALYSIS = _analyse()
 
 
-@pytest.mark.parametrize("package", ["criteria", "impedance"])
+@pytest.mark.parametrize("package", ["criteria", "impedance", "studies"])
 def test_no_import_cycle(package):
     _, edges, _, _, _ = ANALYSIS
     cycles = [c for c in _cycles(edges) if c[0].startswith(package + ".")]
     assert not cycles, cycles
 
 
-@pytest.mark.parametrize("package", ["criteria", "impedance"])
+@pytest.mark.parametrize("package", ["criteria", "impedance", "studies"])
 def test_no_private_names_across_modules(package):
     """No module, in the package or outside it, imports the package's private names."""
     _, _, private, _, _ = ANALYSIS
