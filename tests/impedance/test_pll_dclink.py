@@ -79,8 +79,16 @@ def test_constant_current_array_needs_enough_gain(inv):
 
 
 @pytest.mark.slow
-def test_dclink_simulation_matches_analytic(inv):
-    model = inv.with_pll(20.0).replace(dc_link=im.DCLink(**DC))
+@pytest.mark.parametrize("measure", [
+    "bus",
+    pytest.param("terminal", marks=pytest.mark.xfail(strict=True, reason=(
+        "known disagreement, not yet explained: with the PLL at the terminal and a dc link "
+        "the nonlinear simulation differs from the analytic model (which equals its state "
+        "space to 1e-14) by 1.7 % at 20 Hz, mostly in Y_qd; with the PLL on the bus side "
+        "all three agree to 3e-4"))),
+])
+def test_dclink_simulation_matches_analytic(inv, measure):
+    model = inv.with_pll(20.0, measure=measure).replace(dc_link=im.DCLink(**DC))
     op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0])
     Ys = dq_frequency_scan(model, op, f, settle=0.2)
