@@ -460,8 +460,8 @@ class DQPort:
         return None
 
 
-def as_port(obj, delay: str = "exact", frame: str = "siso", f1: float = 50.0,
-            open_loop_rhp_poles: int | None = None):
+def as_port(obj: Inverter | Grid | Port, delay: str = "exact", frame: str = "siso",
+            f1: float = 50.0, open_loop_rhp_poles: int | None = None) -> Port:
     """``obj`` as a :class:`Port`, without changing the dataclasses.
 
     Parameters

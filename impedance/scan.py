@@ -28,8 +28,8 @@ import numpy as np
 
 from .norton_model import rhp_poles_alone
 from .checks import check_array, check_finite, check_positive
-from .parameters import Inverter
-from .ports import FRAMES, KINDS, TWO_PI, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
+from .parameters import Grid, Inverter
+from .ports import FRAMES, KINDS, TWO_PI, Port, as_port, dq_to_siso_parts, frame_shifted, siso_to_dq
 from .errors import ParameterTypeError, PVHostingError
 
 __all__ = ["Scan", "to_frd", "non_passive_bands", "passivity_margin", "OPERATING_POINT_FIELDS", "RESPONSE_UNITS",
@@ -493,7 +493,7 @@ def _check_operating_point(op):
     return MappingProxyType(out)
 
 
-def to_frd(obj, frequency=None, delay: str = "exact"):
+def to_frd(obj: "Scan | Inverter | Grid | Port", frequency=None, delay: str = "exact"):
     """A python-control ``FRD`` of a Scan, an Inverter, a Grid or a Port.
 
     Parameters

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from collections.abc import Mapping
 from types import SimpleNamespace
 
@@ -11,6 +13,9 @@ from .dataset import make_dataset
 from .delay import DELAY_MODELS, check_delay_model
 from .norton_model import NORTON_FIELDS, Norton, grid_impedance, norton_arrays
 from .checks import FREQUENCY_MAX, FREQUENCY_POINTS_MAX, check_range
+if TYPE_CHECKING:                       # xarray is imported where a Dataset is built
+    import xarray as xr
+
 from .parameters import (INVERTER_FIELDS, PARAMETER_RANGES, Grid, Inverter, check_inverter,
                          check_rl_grid)
 from .errors import PVHostingError
@@ -92,7 +97,8 @@ def _norton_stack(inverters: list[Inverter], s: np.ndarray, delay: str):
                     for r in out))
 
 
-def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency, delay: str = "exact"):
+def sweep(inverters: Mapping[str, Inverter], grid: Grid, frequency,
+          delay: str = "exact") -> xr.Dataset:
     """Evaluate the inverters' Norton models and the grid on a frequency grid.
 
     Parameters
