@@ -72,6 +72,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance import Grid, Inverter
+from impedance.sweeps import check_frequency
 from impedance.ports import (GridPort, InverterPort, axis_poles_of, band_of, f1_of, in_frame,
                              operating_point_of)
 
@@ -322,10 +323,9 @@ class BandLoop:
             f = np.unique(np.concatenate([p.frequency for p in scans]))
             f = f[(f >= lo) & (f <= hi)]
         else:
-            f = np.asarray(frequency, dtype=float)
-            if f.ndim != 1 or f.size < 2 or np.any(~np.isfinite(f)) or np.any(np.diff(f) <= 0):
-                raise PVHostingError("frequency must be a strictly increasing 1-D array of finite "
-                                 "values [Hz] with at least 2 points")
+            f = check_frequency(frequency)
+            if f.size < 2:
+                raise PVHostingError(f"frequency must have at least 2 points [Hz], got {f.size}")
             if f[0] < lo * (1 - 1e-12) or f[-1] > hi * (1 + 1e-12):
                 raise PVHostingError(f"frequency {f[0]:.6g}..{f[-1]:.6g} Hz is not covered by the scans' "
                                  f"common band {lo:.6g}..{hi:.6g} Hz")
