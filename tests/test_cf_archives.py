@@ -34,10 +34,11 @@ from studies.atlas import hosting_data
 from studies.paper import VARIANTS, Reproduction
 from studies.problems import paper_problems
 from studies.report import boundaries_dataset
+from studies.gfm import gfm_study
 from studies.weakgrid import weakgrid_study
 
 #: the units the archives use: SI, as udunits reads them ("1": a count or a ratio)
-UNITS = {"1", "s", "Hz", "S", "Ohm", "H", "F", "V", "A", "W", "VA", "rad/s", "1/A"}
+UNITS = {"1", "s", "Hz", "S", "Ohm", "H", "F", "V", "A", "W", "VA", "rad/s", "1/A", "1/s"}
 #: the global attributes CF-1.9 (section 2.6) asks for, and those the toolkit adds
 GLOBALS = ("Conventions", "title", "history", "source", "references", "comment")
 
@@ -86,12 +87,15 @@ def _build(kind, inv, grid):
     if kind == "weak_grid_hosting":
         return weakgrid_study(inv.replace(LT=20.9e-6), ssc=[5e6, 20e6], bandwidths=(50.0,),
                               delays=(75e-6,), examples=False).to_dataset()
+    if kind == "grid_forming_hosting":                # issue 16
+        return gfm_study(inv.replace(LT=20.9e-6), ssc=[15e6], bandwidths=(100.0,),
+                         counts=(0, 2), stiff_ssc=[4e6, 100e6], example=False).to_dataset()
     raise AssertionError(kind)
 
 
 KINDS = ("admittance_sweep", "scan_siso", "scan_dq", "simulation", "stability_map",
          "hosting_map", "hosting_map_draws", "critical_counts", "hosting_capacity",
-         "weak_grid_hosting")
+         "weak_grid_hosting", "grid_forming_hosting")
 
 
 @pytest.fixture(scope="module")

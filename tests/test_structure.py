@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("impedance", "criteria", "studies")
 #: Most function-level imports of project modules the packages may hold (the command
 #: line's lazy imports, which keep ``pvhosting --help`` light, are among them).
-MAX_FUNCTION_LEVEL = {"impedance": 0, "criteria": 0, "studies": 8}
+MAX_FUNCTION_LEVEL = {"impedance": 0, "criteria": 0, "studies": 9}
 
 
 def _modules():

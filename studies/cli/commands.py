@@ -478,7 +478,51 @@ def run_weakgrid(args):
     return 0
 
 
+# --------------------------------------------------------------------------- gfm
+def _counts(text: str, option: str) -> list[int]:
+    """``"0,2,5"`` -> whole numbers in 0-1000 (``option`` names the flag in errors)."""
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        if not re.fullmatch(r"\d+", part) or int(part) > 1000:
+            raise PVHostingError(f"{option} takes whole numbers 0-1000, comma-separated, "
+                                 f"got {text!r}")
+        out.append(int(part))
+    return sorted(set(out))
+
+
+def run_gfm(args):
+    from .. import gfm
+    ssc = positive_quantities(args.ssc, "apparent power", "--ssc", "short_circuit_power",
+                              gfm.SSC)
+    bws = positive_quantities(args.bandwidths, "frequency", "--bandwidths", "frequency",
+                              gfm.BANDWIDTHS)
+    counts = _counts(args.counts, "--counts")
+    if not 1 <= args.plant_count <= 1000:
+        raise PVHostingError(f"--plant-count must be a whole number 1-1000, got "
+                             f"{args.plant_count}")
+    out = prepare_output(args.output, args.overwrite)
+    plant, inverter, _ = plant_from_args(args)
+    if args.LT is None:
+        inverter = inverter.replace(LT=plant["LT"])
+    start = time.perf_counter()
+
+    def progress(text):
+        print(f"[{time.perf_counter() - start:6.1f} s] {text}", file=sys.stderr, flush=True)
+
+    res = gfm.gfm_study(inverter, ssc=ssc, bandwidths=bws, counts=counts, control=args.control,
+                        plant_count=args.plant_count, example=not args.no_example,
+                        progress=progress)
+    with staged_output(out, "gfm", args.overwrite) as tmp:
+        names = gfm.write_study(res, Path(tmp))
+    binds = {k: int(np.sum(res.binding == k)) for k in gfm.BINDINGS}
+    print(f"wrote {out}/: {', '.join(names)}; {res.binding.size} cases, binding limit: "
+          + ", ".join(f"{k} {v}" for k, v in binds.items()) + f" ({res.seconds:.1f} s)")
+    return 0
+
+
 #: The sub-commands by name (:mod:`studies.cli.parser` defines their options).
 COMMANDS = {"sweep": run_sweep, "boundaries": run_boundaries, "plant": run_plant,
             "reproduce": run_reproduce, "atlas": run_atlas, "simulate": run_simulate,
-            "map": run_map, "margins": run_margins, "scan": run_scan, "weakgrid": run_weakgrid}
+            "map": run_map, "margins": run_margins, "scan": run_scan, "weakgrid": run_weakgrid,
+            "gfm": run_gfm}

@@ -429,6 +429,40 @@ def _add_weakgrid(sub):
     p.set_defaults(func=_run("weakgrid"))
 
 
+def _add_gfm(sub):
+    """The ``pvhosting gfm`` sub-command."""
+    p = sub.add_parser(
+        "gfm", help="mixed plants: grid-following hosting beside grid-forming units",
+        description="Hosting capacity of grid-following inverters (with a PLL) against the "
+        "number of grid-forming units and the short-circuit power, with the binding limit "
+        "(power flow, PLL, harmonic, grid-forming); the smallest grid-forming count that "
+        "makes a grid-following plant stable; the power-loop mode of one grid-forming unit "
+        "against grid strength; eigenloci of a rescued plant.",
+        epilog="examples:\n  pvhosting gfm --output gfm/\n"
+               "  pvhosting gfm --ssc 8MVA,30MVA --bandwidths 100Hz --counts 0,5 "
+               "--no-example --output gfm-small/\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_output_dir_options(p, "gfm", "gfm")
+    p.add_argument("--ssc", default=None, metavar="S,...",
+                   help="short-circuit powers, comma-separated, e.g. 8MVA,30MVA (a bare "
+                        "number is in VA; default 4MVA,8MVA,15MVA,30MVA,60MVA)")
+    p.add_argument("--bandwidths", default=None, metavar="F,...",
+                   help="PLL natural frequencies of the grid-following inverters, "
+                        "comma-separated (a bare number is in Hz; default 50Hz,100Hz)")
+    p.add_argument("--counts", default="0,2,5,10,20", metavar="M,...",
+                   help="grid-forming counts, comma-separated whole numbers 0-1000 "
+                        "(default: %(default)s)")
+    p.add_argument("--control", choices=("droop", "vsm"), default="droop",
+                   help="grid-forming control, default design (default: %(default)s)")
+    p.add_argument("--plant-count", dest="plant_count", type=int, default=5, metavar="N",
+                   help="grid-following inverters of the plant to stabilise, 1-1000 "
+                        "(default: %(default)s)")
+    p.add_argument("--no-example", dest="no_example", action="store_true",
+                   help="skip the eigenloci of a rescued plant")
+    _add_plant_options(p)
+    p.set_defaults(func=_run("gfm"))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pvhosting", description=(
         "How many digitally controlled PV inverters can a grid connection host before the "
@@ -441,6 +475,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_add_sweep, _add_boundaries, _add_plant, _add_reproduce, _add_atlas,
-                _add_simulate, _add_map, _add_margins, _add_scan, _add_weakgrid):
+                _add_simulate, _add_map, _add_margins, _add_scan, _add_weakgrid,
+                _add_gfm):
         add(sub)
     return parser

@@ -11,6 +11,8 @@ module per family.
 - :mod:`~studies.figures.maps` -- hosting-capacity maps against two parameters;
 - :mod:`~studies.figures.dq` -- the weak-grid study: limits against grid strength,
   dq admittances, eigenloci and waveforms with a PLL;
+- :mod:`~studies.figures.gfm` -- the grid-forming study: hosting map of mixed plants and
+  the power loop of a grid-forming unit against grid strength;
 - :mod:`~studies.figures.style` -- what they share: style, delay colours, margins, saving.
 
 Every function only *draws*: it takes arrays, verdicts (:class:`criteria.NyquistVerdict`,
