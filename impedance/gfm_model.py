@@ -191,7 +191,6 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     g = inv.gfm.gains(inv)
     L2p = inv.L2 + inv.LT
     eye = np.eye(2)
-    out = np.empty((len(pts),) + s.shape + (2, 2), dtype=complex)
     Gd0 = delay_response(s, inv.Td, delay)
     pi_s = g.kpv * s + g.kiv                               # s Gv
     Rv = inv.gfm.Rv * (np.ones_like(s) if g.wr is None else s / (s + g.wr))   # Rv(s)
@@ -212,27 +211,33 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     Kinv = np.zeros(s.shape + (2, 2), dtype=complex)
     Kinv[..., 0, 0] = s * (g.M * s + g.Kd)
     Kinv[..., 1, 1] = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else 1.0
-    sc = s[..., None]
-    for k, pt in enumerate(pts):
-        ss = gfm_steady_state(inv, pt)
-        Jvb, Jvc, Ji1, Ji2 = (J @ _vec(z) for z in (ss.vb_cmd, ss.vc, ss.i1, ss.i2))
-        w_delta = sc * (Jvb - g.kpc * Ji2 + g.kpc * Ji1 - Jvc) \
-            + g.kpc * pi_s[..., None] * (Rv[..., None] * Ji2 + Jvc)        # step 3, s W
-        if g.nq > 0:
-            w_E = g.kpc * pi_s[..., None] * np.array([math.cos(ss.delta), math.sin(ss.delta)])
-        else:                                              # no Q-V droop: E is fixed
-            w_E = np.zeros_like(w_delta)
-        vc0, i0 = _vec(ss.vc), _vec(ss.i2)
-        R_i = 1.5 * np.array([vc0, vc0 @ J])                # step 4
-        R_v = 1.5 * np.array([i0, -i0 @ J])
-        HW = Hs @ np.stack([w_delta, w_E], axis=-1)
-        R = R_i + R_v @ ZL2
-        Y = Y0 + HW @ _solve2(Kinv + R @ HW, R_v - R @ Y0)
-        if pt.angle != 0:
-            T = _turn(pt.angle)
-            Y = T @ Y @ T.T
-        out[k] = Y
-    return out
+    # step 3 onwards for every point at once: a leading axis K over the points
+    sts = [gfm_steady_state(inv, pt) for pt in pts]
+    vecs = {name: np.array([_vec(getattr(st, name)) for st in sts])          # (K, 2)
+            for name in ("vb_cmd", "vc", "i1", "i2")}
+    Jv = {name: v @ J.T for name, v in vecs.items()}                          # J @ x per point
+    ex = (slice(None),) + (None,) * s.ndim + (slice(None),)                  # (K, 1.., 2)
+    sc = s[None, ..., None]
+    ps = pi_s[None, ..., None]
+    w_delta = sc * (Jv["vb_cmd"] - g.kpc * Jv["i2"] + g.kpc * Jv["i1"] - Jv["vc"])[ex] \
+        + g.kpc * ps * (Rv[None, ..., None] * Jv["i2"][ex] + Jv["vc"][ex])   # step 3, s W
+    if g.nq > 0:
+        dl = np.array([st.delta for st in sts])
+        w_E = g.kpc * ps * np.stack([np.cos(dl), np.sin(dl)], axis=-1)[ex]
+    else:                                                  # no Q-V droop: E is fixed
+        w_E = np.zeros_like(w_delta)
+    vc0, i0 = vecs["vc"], vecs["i2"]
+    R_i = 1.5 * np.stack([vc0, vc0 @ J], axis=1)                             # step 4, (K, 2, 2)
+    R_v = 1.5 * np.stack([i0, -(i0 @ J)], axis=1)
+    exm = (slice(None),) + (None,) * s.ndim                                   # (K, 1.., 2, 2)
+    HW = Hs[None] @ np.stack([w_delta, w_E], axis=-1)
+    R = R_i[exm] + R_v[exm] @ ZL2[None]
+    Y = Y0[None] + HW @ _solve2(Kinv[None] + R @ HW, R_v[exm] - R @ Y0[None])
+    angles = np.array([pt.angle for pt in pts])
+    if np.any(angles != 0):
+        T = np.stack([_turn(a) for a in angles])[exm]
+        Y = T @ Y @ np.swapaxes(T, -1, -2)
+    return Y
 
 
 def _solve2(M, B):
