@@ -143,7 +143,7 @@ from .gfm_model import gfm_port, gfm_responses, gfm_statespace
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
-from .ports import Asymptote, InverterPort, dq_from_parts
+from .ports import DQClassPort, InverterPort, dq_from_parts
 from .statespace import (I1, I2, UC, DQStateSpace, class_block, pade_realization,
                          rational_delay_order)
 from .errors import PVHostingError
@@ -356,7 +356,7 @@ def dq_admittance(inv: Inverter, frequency, operating_point=None, delay: str = "
 
 
 @dataclass(frozen=True)
-class PLLPort:
+class PLLPort(DQClassPort):
     """An inverter with its PLL at its operating point as a dq admittance port.
 
     ``open_loop_rhp_poles`` is ``None``: the criteria count the poles of the
@@ -366,21 +366,11 @@ class PLLPort:
     inverter: Inverter
     point: ClassPoint
     delay: str = "exact"
-    ports = 2
-    frame = "dq"
-    kind = "admittance"
     open_loop_rhp_poles = None
-    axis_poles = ()
 
     def __post_init__(self):
         check_inverter(self.inverter)
-        check_delay_model(self.delay)
-        if not isinstance(self.point, ClassPoint):
-            raise PVHostingError(f"point must be a ClassPoint, got {type(self.point).__name__}")
-
-    @property
-    def f1(self) -> float:
-        return self.point.f1
+        self._check_point()
 
     def response(self, s) -> np.ndarray:
         return dq_response(self.inverter, s, self.point, self.delay)
@@ -402,17 +392,9 @@ class PLLPort:
                     out.append((f, f))
         return tuple(out)
 
-    def asymptote(self) -> Asymptote:
-        """``I / ((L2 + LT) s)``: the PLL term decays faster."""
-        return Asymptote(np.eye(2) / (self.inverter.L2 + self.inverter.LT), -1)
-
-    def limit_at_infinity(self):
-        return self.asymptote().limit()
-
-    def statespace(self):
-        if self.delay == "exact":
-            return None
-        return pll_statespace(self.inverter, self.point, self.delay)
+    @staticmethod
+    def _statespace(inverter, point, delay):
+        return pll_statespace(inverter, point, delay)
 
 
 def dq_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> PLLPort:

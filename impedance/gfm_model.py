@@ -74,7 +74,7 @@ from .delay import check_delay_model, delay_response
 from .errors import PVHostingError
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Inverter
-from .ports import Asymptote, dq_from_parts
+from .ports import DQClassPort, dq_from_parts
 from .statespace import DQStateSpace, pade_realization, rational_delay_order
 
 __all__ = ["GFMSteadyState", "gfm_steady_state", "gfm_response", "gfm_responses", "GFMPort",
@@ -425,7 +425,7 @@ def _open_loop_rhp(inv: Inverter, point: ClassPoint, delay: str) -> int:
 
 
 @dataclass(frozen=True)
-class GFMPort:
+class GFMPort(DQClassPort):
     """A grid-forming unit at its operating point as a dq admittance port.
 
     ``open_loop_rhp_poles``: the eigenvalues of :func:`gfm_statespace` in the
@@ -436,20 +436,10 @@ class GFMPort:
     inverter: Inverter
     point: ClassPoint
     delay: str = "exact"
-    ports = 2
-    frame = "dq"
-    kind = "admittance"
-    axis_poles = ()
 
     def __post_init__(self):
         check_grid_forming(self.inverter)
-        check_delay_model(self.delay)
-        if not isinstance(self.point, ClassPoint):
-            raise PVHostingError(f"point must be a ClassPoint, got {type(self.point).__name__}")
-
-    @property
-    def f1(self) -> float:
-        return self.point.f1
+        self._check_point()
 
     @property
     def open_loop_rhp_poles(self) -> int:
@@ -474,17 +464,9 @@ class GFMPort:
             out += [(abs(fc - self.f1), 0.3 * fc), (fc + self.f1, 0.3 * fc)]
         return tuple(out)
 
-    def asymptote(self) -> Asymptote:
-        """``I / ((L2 + LT) s)``."""
-        return Asymptote(np.eye(2) / (self.inverter.L2 + self.inverter.LT), -1)
-
-    def limit_at_infinity(self):
-        return self.asymptote().limit()
-
-    def statespace(self):
-        if self.delay == "exact":
-            return None
-        return gfm_statespace(self.inverter, self.point, self.delay)
+    @staticmethod
+    def _statespace(inverter, point, delay):
+        return gfm_statespace(inverter, point, delay)
 
 
 def gfm_port(inv: Inverter, operating_point=None, delay: str = "exact", index: int = 0) -> GFMPort:

@@ -43,10 +43,11 @@ from .delay import check_delay_model
 from .norton_model import grid_impedance, norton
 from .checks import check_positive
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
+from .powerflow import ClassPoint
 from .statespace import inverter_statespace
 from .errors import PVHostingError
 
-__all__ = ["Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
+__all__ = ["DQClassPort", "Port", "Asymptote", "InverterPort", "GridPort", "DQPort", "as_port", "siso_to_dq",
            "dq_from_parts", "dq_to_siso_parts", "frame_shifted", "product_limit", "as_kind",
            "check_grid", "FRAMES", "KINDS"]
 
@@ -306,6 +307,44 @@ def dq_to_siso_parts(Y) -> tuple[np.ndarray, np.ndarray]:
     ``Ydd - j Ydq`` and ``Ydd + j Ydq`` (inverse of :func:`siso_to_dq`)."""
     Y = np.asarray(Y)
     return Y[..., 0, 0] - 1j * Y[..., 0, 1], Y[..., 0, 0] + 1j * Y[..., 0, 1]
+
+
+class DQClassPort:
+    """What the dq ports of one inverter class at its operating point share (the PLL's,
+    :class:`impedance.dq_model.PLLPort`, and the grid-forming one's,
+    :class:`impedance.gfm_model.GFMPort`): the LCL output ``I / ((L2 + LT) s)`` at
+    infinity (the control terms decay faster) and a state space from ``_statespace``
+    for a rational delay model. Needs ``inverter``, ``point`` (a ClassPoint) and
+    ``delay``."""
+
+    __slots__ = ()
+    ports = 2
+    frame = "dq"
+    kind = "admittance"
+    axis_poles = ()
+
+    @property
+    def f1(self) -> float:
+        """Frame frequency [Hz]: the operating point's fundamental."""
+        return self.point.f1
+
+    def _check_point(self) -> None:
+        """The delay model and the operating point (PVHostingError)."""
+        check_delay_model(self.delay)
+        if not isinstance(self.point, ClassPoint):
+            raise PVHostingError(f"point must be a ClassPoint, got {type(self.point).__name__}")
+
+    def asymptote(self) -> "Asymptote":
+        """``I / ((L2 + LT) s)``."""
+        return Asymptote(np.eye(2) / (self.inverter.L2 + self.inverter.LT), -1)
+
+    def limit_at_infinity(self):
+        return self.asymptote().limit()
+
+    def statespace(self):
+        if self.delay == "exact":
+            return None
+        return self._statespace(self.inverter, self.point, self.delay)
 
 
 @dataclass(frozen=True)
