@@ -241,21 +241,8 @@ class _Model:
 
     def Y(self, cls, s):
         """``Y_pv`` of classes ``cls`` (int array) at ``s`` (broadcastable) [S]."""
-        cls = np.asarray(cls)
-        s = np.asarray(s, dtype=complex)
-        if cls.size and np.all(cls == cls.flat[0]):     # one class (a single query): scalars
-            p = self._one(int(cls.flat[0]))
-            Y = norton_arrays(p, s, self.delay).Y_pv
-            return np.broadcast_to(Y, np.broadcast_shapes(cls.shape, s.shape))
         p = SimpleNamespace(**{f: v[cls] for f, v in self.par.items()})
-        return norton_arrays(p, s, self.delay).Y_pv
-
-    def _one(self, c: int):
-        """The parameters of class ``c`` as floats (kept)."""
-        cache = self.__dict__.setdefault("_ones", {})
-        if c not in cache:
-            cache[c] = SimpleNamespace(**{f: float(v[c]) for f, v in self.par.items()})
-        return cache[c]
+        return norton_arrays(p, np.asarray(s, dtype=complex), self.delay).Y_pv
 
     def Z(self, g, s):
         return self.R[g] + s * self.L[g]
