@@ -502,7 +502,7 @@ class BandLoop:
         uncertainty is ``counts @ d``), ``d`` (K, S) the per-class spread, and with
         ``ratio`` the stated return ratio ``L`` (R, S, n, n).
         """
-        f, Yr, Zgr, Zf, d = self.frequency, self._Yr, self._Zgr, self.Zf, self._d
+        f, Zf, d = self.frequency, self.Zf, self._d
         R = counts.shape[0]
         e = _eigs(self._base_ratio(0, counts))
         if e.shape[-1] == 1:                                 # one locus: neighbours of 1 + lambda

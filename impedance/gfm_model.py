@@ -307,7 +307,6 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
         i1ref = g.kpv * err + g.kiv * z + i2c
         u = g.kpc * (i1ref - i1c) + vcc
         cmd = rot(delta, u)                                # bus (class) frame, before the delay
-        dx = [None] * nx
         if md:
             pd, pq = x[ipd:ipd + md], x[ipq:ipq + md]
             dpd = (Ap @ pd + np.multiply.outer(Bp, cmd[0])) / inv.Td
@@ -359,7 +358,6 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
 def _jacobian(f, x0, v0):
     """``A = df/dx``, ``B = df/dv`` at ``(x0, v0)`` by complex steps, all columns at once."""
     h = 1e-30
-    n = x0.size
     sx = np.maximum(np.abs(x0), 1.0)
     X = x0[:, None] + 1j * h * np.diag(sx)
     A = f(X, v0[:, None].astype(complex)).imag / (h * sx[None, :])
