@@ -67,6 +67,7 @@ return ratio ``L = Y M`` of :mod:`criteria.generalized` is 2K x 2K, block
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,7 +85,7 @@ from .resolution import MIN_SAMPLES, is_data, readings, readings_at, suspected_a
 from impedance.errors import PVHostingError
 
 __all__ = ["BandVerdict", "BandLoop", "shared_loop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN",
-           "DECIMATED_SCALE"]
+           "DECIMATED_SCALE", "EDGE_FRACTION"]
 
 TWO_PI = 2 * np.pi
 #: Turn of ``1 + lambda`` between neighbouring points above which the interval is split [rad].
@@ -103,9 +104,10 @@ _OP_UNITS = {"P": "W", "Q": "var", "U": "V rms", "count": "inverters"}
 _MAX_ROUNDS = 6
 _SPLIT = 4                  # pieces each refined interval is split into per round
 _MAX_POINTS = 400_000
-_EDGE_FRACTION = 0.1        # the band edge region (fraction of the log band) for settling
-_SETTLED_PHASE = np.pi / 4
-_SHRINKING_PHASE = 4 * np.pi / 9
+#: The band edge region for settling: this fraction of the band in log frequency [-].
+EDGE_FRACTION = 0.1
+_COS_SETTLED = np.cos(np.pi / 4)            # settled: phase within 45 deg of 0
+_COS_SHRINKING = np.cos(4 * np.pi / 9)      # shrinking: phase within 80 deg of 0
 
 
 @dataclass(frozen=True)
@@ -354,6 +356,8 @@ class BandLoop:
         self.frequency = f
         self._expand = expand
         self._set_responses(f, self._evaluate(f, keep=True))
+        self.cut = np.zeros(f.size - 1, dtype=bool)     # joins of a view (:meth:`windows`)
+        self.intervals = np.arange(f.size - 1)
         self._alone = {}
 
     # -- evaluation ------------------------------------------------------------
@@ -399,6 +403,50 @@ class BandLoop:
         self._P = None if self.Zf is not None else np.stack(
             [_mm(Zg[r][None], Y[r]) for r in range(Y.shape[0])])          # (3, K, S, m, m)
         self._d = self._spread(Y, Zg, self._P)                           # (K, S)
+
+    @property
+    def products(self):
+        """``Z_g,r Y_k,r`` per reading, class and point, (3, K, S, m, m); None with
+        feeders (the loop is then not a weighted sum of per-class products)."""
+        return self._P
+
+    @property
+    def spread(self) -> np.ndarray:
+        """Per class and point, the readings' largest spread of ``Z_g Y_k`` (K, S) [-]."""
+        return self._d
+
+    def windows(self, ranges) -> "BandLoop":
+        """The same loop on some of its points: ``ranges`` of ``(first, last)`` point
+        indices (inclusive, increasing), joined into one view sharing the
+        responses, so that :meth:`judge` there costs what those points cost.
+
+        A join between two ranges is a cut, not a chord: never refined, no
+        crossing, no uncertainty carried across. Refinement is per interval,
+        so a view's refined points, loci and crossings are the whole loop's on
+        its intervals; at a range's two ends a point misses its outer
+        neighbour's uncertainty (the dilation), so a view never finds a chord
+        unresolved that the whole loop finds resolved.
+        """
+        if self.axis_poles or self.origin_pole:
+            raise PVHostingError("windows of a loop with poles on the axis are not defined")
+        merged = []
+        for a, b in ranges:
+            if merged and a <= merged[-1][1] + 1:
+                merged[-1][1] = max(merged[-1][1], int(b))
+            else:
+                merged.append([int(a), int(b)])
+        idx = np.concatenate([np.arange(a, b + 1) for a, b in merged])
+        v = copy.copy(self)
+        v.frequency = self.frequency[idx]
+        v._Yr, v._Zgr = self._Yr[:, :, idx], self._Zgr[:, idx]
+        v.Y, v.Zg = v._Yr[0], v._Zgr[0]
+        v.Zf = None if self.Zf is None else self.Zf[:, idx]
+        v.cut = idx[1:] != idx[:-1] + 1
+        v.gap = np.zeros(idx.size - 1, dtype=bool)
+        v._P = None if self._P is None else self._P[:, :, idx]
+        v._d = self._d[:, idx]
+        v.intervals = idx[:-1][~v.cut]          # the loop's intervals the view holds
+        return v
 
     def _base_ratio(self, r: int, counts):
         """Return ratio of reading ``r`` on the loop's own points for rows of counts."""
@@ -510,7 +558,7 @@ class BandLoop:
             flag = _big_turn(u[:, :-1], u[:, 1:])
         else:
             flag = _turns(e[:, :-1], e[:, 1:])
-        flag &= ~self.gap[None]
+        flag &= ~(self.gap | self.cut)[None]
         idx = np.flatnonzero(flag.any(axis=0))
         fa, fb, ea, eb = f[idx], f[idx + 1], e[:, idx], e[:, idx + 1]
         who = flag[:, idx]                                            # (R, W) rows asking
@@ -642,15 +690,18 @@ class BandLoop:
         ref = self._refined(counts, ratio)
         f, own = ref["frequency"], ref["own"]
         gap = self._gap(f)
+        sep = gap.copy()                                  # no chord: a pole's gap or a cut
+        if self.cut.any():
+            sep[np.searchsorted(f, self.frequency[:-1][self.cut])] = True
         lam = self._own_loci(ref["eig"], f, own)
         R = counts.shape[0]
         dist = np.abs(1 + lam)                                           # (R, S, n)
-        delta = self._uncertainty(ref, counts, lam, gap)
+        delta = self._uncertainty(ref, counts, lam, sep)
         # -1 within a locus's uncertainty anywhere on its chords (the refined polyline)
         d_int = np.maximum(delta[:, :-1], delta[:, 1:])
         seg = _chord_distance(lam, dist, d_int)                           # (R, S-1, n)
         reach = self._pole_reach(lam, gap)
-        skip = gap[None, :] | (reach[:, :-1] & reach[:, 1:])
+        skip = sep[None, :] | (reach[:, :-1] & reach[:, 1:])
         slack_int = np.where(skip, np.inf, (seg - d_int).min(axis=-1))   # (R, S-1)
         slack = np.minimum(np.concatenate([slack_int, np.full((R, 1), np.inf)], axis=1),
                            np.concatenate([np.full((R, 1), np.inf), slack_int], axis=1))
@@ -662,7 +713,7 @@ class BandLoop:
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(up_a != up_b, a.imag / (a.imag - b.imag), 0.0)
         re = a.real + t * (b.real - a.real)
-        sign = np.where((up_a != up_b) & (re < -1) & ~gap[None, :, None], np.where(up_b, 1, -1), 0)
+        sign = np.where((up_a != up_b) & (re < -1) & ~sep[None, :, None], np.where(up_b, 1, -1), 0)
         arcs, arc_bad = [], []
         arc_total = np.zeros(counts.shape[0], dtype=int)
         base = np.searchsorted(f, self.frequency)            # the loop's own points in f
@@ -679,22 +730,28 @@ class BandLoop:
             origin = np.zeros(counts.shape[0], dtype=int)
             self._origin_arc(lam, f, arcs, arc_bad, origin)
             N = N + origin
-        within = self._within_band(lam, f)
+        within = self.within_band(lam, f)
         bad_rows = np.zeros(counts.shape[0], dtype=bool)
         for r, _, _ in arc_bad:
             bad_rows[r] = True
         ambiguous = unresolved.any(axis=1) | bad_rows | bool(self.static_reasons)
-        present = counts > 0
-        P = np.array([sum(self.alone(c).rhp_zeros for c, on in zip(self.classes, row) if on)
-                      for row in present]) + self._grid_P()
-        alone_ok = [self.alone(c).stable for c in self.classes]
-        reading = stability_rule(N + P, alone_ok, counts, np.zeros(len(N)), True)
+        P, reading = self.reading(counts, N)
         stable = reading & ~ambiguous
         return dict(N=N, P=P, ambiguous=ambiguous, stable=stable, stable_reading=reading,
                     within_band=within, loci=lam,
                     frequency=f, sigma=sigma, delta=delta, slack=slack, unresolved=unresolved,
                     return_ratio=ref["ratio"],
                     cross_sign=sign, cross_re=re, arcs=arcs, arc_bad=arc_bad)
+
+    def reading(self, counts, N):
+        """``(P, stable)`` of rows of counts with ``N`` encirclements: the open-loop
+        RHP poles of the classes present and the grid, and the ``Z = N + P`` rule
+        with the classes' alone verdicts (the data's resolution not considered)."""
+        present = np.asarray(counts) > 0
+        P = np.array([sum(self.alone(c).rhp_zeros for c, on in zip(self.classes, row) if on)
+                      for row in present], dtype=int).reshape(len(N)) + self._grid_P()
+        alone_ok = [self.alone(c).stable for c in self.classes]
+        return P, stability_rule(N + P, alone_ok, counts, np.zeros(len(N)), True)
 
     @staticmethod
     def _pole_reach(lam, gap):
@@ -792,7 +849,7 @@ class BandLoop:
                 if cnt:
                     arcs.append((r, k, 0.0, cnt))
 
-    def _within_band(self, lam, f):
+    def within_band(self, lam, f):
         """Rows where a locus ends outside the unit circle at a band edge that the
         data do not show settling: toward a positive real number (phase within
         45 deg of 0 over the edge region), or shrinking toward the edge inside the
@@ -801,9 +858,9 @@ class BandLoop:
         x = np.log(f)
         span = x[-1] - x[0]
         out = np.zeros(lam.shape[0], dtype=bool)
-        ends = [("top", x >= x[-1] - _EDGE_FRACTION * span, -1)]
+        ends = [("top", x >= x[-1] - EDGE_FRACTION * span, -1)]
         if not self.origin_pole:
-            ends.append(("bottom", x <= x[0] + _EDGE_FRACTION * span, 0))
+            ends.append(("bottom", x <= x[0] + EDGE_FRACTION * span, 0))
         for _, region, i in ends:
             if np.count_nonzero(region) < 3:
                 region = np.zeros(f.size, dtype=bool)
@@ -812,12 +869,12 @@ class BandLoop:
             rows = np.flatnonzero(outside.any(axis=1) & ~out)
             if not rows.size:
                 continue
-            z = lam[rows][:, region]                                        # (r, W, n)
-            ph = np.abs(np.angle(z))
-            settled = np.all(ph <= _SETTLED_PHASE, axis=1)
+            z = lam[rows[:, None], np.flatnonzero(region)[None, :]]         # (r, W, n)
             mag = np.abs(z)
+            re = z.real                        # |phase| <= a  <=>  Re z >= |z| cos a
+            settled = np.all(re >= mag * _COS_SETTLED, axis=1)
             toward = np.diff(mag, axis=1) > 0 if i == 0 else np.diff(mag, axis=1) < 0
-            shrinking = np.all(toward, axis=1) & np.all(ph <= _SHRINKING_PHASE, axis=1)
+            shrinking = np.all(toward, axis=1) & np.all(re >= mag * _COS_SHRINKING, axis=1)
             out[rows] |= np.any(outside[rows] & ~settled & ~shrinking, axis=1)
         return out
 

@@ -40,6 +40,7 @@ from impedance import Grid, Inverter
 from impedance.delay import check_delay_model
 from impedance.norton_model import NORTON_FIELDS, norton_arrays
 
+from .axisjudge import AxisJudge
 from .bandlimited import shared_loop
 from .generalized import generalized_nyquist
 from .nyquist import nyquist_verdict
@@ -265,10 +266,11 @@ class _Model:
         return F, F * np.prod(D, axis=-1 if Y is None else 1)
 
 
-def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None):
+def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None, bracket: bool = False):
     """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
     changes of ``g(idx, w)``; only unconverged brackets are evaluated (``ga``, ``gb``:
-    the values at the ends when already known)."""
+    the values at the ends when already known). Returns the end nearer the root,
+    or with ``bracket`` the final brackets ``(a, b)`` (signs as at the start)."""
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     idx = np.arange(a.size)
     ga = g(idx, a) if ga is None else np.array(ga, dtype=float)
@@ -295,6 +297,8 @@ def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None):
         side[act] = np.where(left, 1, -1)
         done = (np.abs(b[act] - a[act]) <= rtol * np.abs(b[act])) | (gm == 0)
         act = act[~done]
+    if bracket:
+        return a, b
     return np.where(np.abs(ga) < np.abs(gb), a, b)
 
 
@@ -558,7 +562,6 @@ def _by_verdicts(p, cs, delay, top):
 # crossing count (criteria.bandlimited.BandLoop) just below and above it, not
 # by a winding (the data do not close the contour).
 
-_PROBE = 0.005          # verdicts this far (or less) either side of a candidate [inverters]
 _SPLIT = 1e-7           # relative step of the derivative dq/dw at a polished crossing
 
 
@@ -700,10 +703,59 @@ def _band_candidates(loop, b_counts, j, top):
     return merged
 
 
-_LADDER = (1e-6, 1e-4, 1e-2, 0.1)     # relative offsets probed either side of a candidate
+# Every candidate is undecided on data (-1 lies on its locus there, within any spread);
+# these relative offsets either side bracket the ends of its undecided interval.
+_LADDER = (1e-3, 0.1)
 _GRID_PROBES = 16                                # geometric probes of (0, top] for wide undecided bands
-_BISECT = 7                                      # ladders narrowing each undecided band's end
-_RUNG = 1                                        # counts per ladder
+_END_RTOL = 1e-4                                 # relative width of each undecided end's last bracket
+_END_ITERS = 8                                   # narrowing steps at most
+
+
+def _signed_slack(r):
+    """The least slack of each row from -1 (:meth:`BandLoop.judge`), signed as its
+    verdict: <= 0 where undecided, > 0 where decided."""
+    tiny = np.finfo(float).tiny
+    return np.where(r["ambiguous"], np.minimum(r["slack"], -tiny), np.maximum(r["slack"], tiny))
+
+
+def _narrow_ends(axis, out, inn, s_out, s_in):
+    """Narrow brackets ``[out, inn]`` of the ends of undecided intervals (decided at
+    ``out``, undecided at ``inn``; ``s_*`` the signed slack, :func:`_signed_slack`) to
+    :data:`_END_RTOL`: a secant step on the slack, judged a little before and after
+    the estimate so that one step closes a bracket where the slack is linear; a
+    geometric bisection where the secant is not finite or did not halve the bracket."""
+    out, inn = np.array(out, dtype=float), np.array(inn, dtype=float)
+    s_out, s_in = np.array(s_out, dtype=float), np.array(s_in, dtype=float)
+    width = np.abs(inn - out)
+    secant = np.ones(out.size, dtype=bool)
+    for _ in range(_END_ITERS):
+        act = np.flatnonzero(np.abs(inn - out) > _END_RTOL * np.abs(inn))
+        if not act.size:
+            break
+        o, i, so, si = out[act], inn[act], s_out[act], s_in[act]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            m = o - so * (i - o) / (si - so)
+        mid = np.where(o > 0, np.sqrt(np.abs(o * i)), 0.5 * (o + i))
+        lo, hi = np.minimum(o, i), np.maximum(o, i)
+        m = np.where(secant[act] & np.isfinite(m) & (m > lo) & (m < hi), m, mid)
+        step = np.sign(i - o) * 0.45 * _END_RTOL * np.abs(m)   # closes within the tolerance
+        p1 = np.clip(m - step, lo, hi)                 # nearer "out"
+        p2 = np.clip(m + step, lo, hi)
+        sv = _signed_slack(axis.decide(np.concatenate([p1, p2])))
+        s1, s2 = sv[:act.size], sv[act.size:]
+        for k, e in enumerate(act):
+            if s1[k] <= 0:                              # the first undecided from "out"
+                inn[e], s_in[e] = p1[k], s1[k]
+            else:
+                out[e], s_out[e] = p1[k], s1[k]
+                if s2[k] <= 0:
+                    inn[e], s_in[e] = p2[k], s2[k]
+                else:
+                    out[e], s_out[e] = p2[k], s2[k]
+        new = np.abs(inn[act] - out[act])
+        secant[act] = new <= 0.5 * width[act]
+        width[act] = new
+    return out, inn
 
 
 def _count_rows(b_counts, j, x):
@@ -717,6 +769,7 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
     undecided (the same :meth:`BandLoop.judge` that :func:`criteria.is_stable` uses),
     the reason of each, whether any count holds within the band only, and the stated
     reading's verdicts at ``probes`` (judged in the same call)."""
+    axis = AxisJudge(loop, b_counts, j)
     lo_x = min(1e-3, top * 1e-6)
     xs = set(np.geomspace(lo_x, top, _GRID_PROBES).tolist())
     for c in values:
@@ -726,12 +779,17 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
                     xs.add(x)
         xs.add(c)
     x = np.array(sorted(xs))
-    r = loop.judge(_count_rows(b_counts, j, np.concatenate([x, probes])))
+    every, back = np.unique(np.concatenate([x, probes]), return_inverse=True)
+    reading = np.zeros(every.size, dtype=bool)
+    reading[back[x.size:]] = True
+    r = axis.decide(every, reading=reading, within=True, reasons=True)
+    r = {k: r[k][back] for k in ("ambiguous", "stable_reading", "slack")} | {
+        "within_band": r["within_band"]}
     stable_probes = r["stable_reading"][x.size:]
     amb = r["ambiguous"][:x.size]
     within = bool(r["within_band"].any())
     if loop.static_reasons:
-        return [(0.0, float(top))], ["; ".join(loop.reasons(r, 0))], within, stable_probes
+        return [(0.0, float(top))], ["; ".join(axis.reasons(int(back[0])))], within, stable_probes
     runs = []
     idx = np.flatnonzero(amb)
     if idx.size:
@@ -740,44 +798,27 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
         stops = np.concatenate([idx[cut], [idx[-1]]])
         runs = list(zip(starts.tolist(), stops.tolist()))
     # each end lies between a decided probe ("out") and an undecided one ("in"): narrow
-    # every bracket at once by a geometric ladder of counts inside it, twice
-    ends = [(x[a - 1] if a > 0 else 0.0, x[a]) for a, _ in runs] + \
-           [(x[b + 1] if b + 1 < x.size else np.inf, x[b]) for _, b in runs]
-    ends = np.array(ends, dtype=float).reshape(-1, 2)
-    live = np.isfinite(ends[:, 0])
-    for _ in range(_BISECT if runs else 0):
-        ladders = []
-        for (out_, in_), on in zip(ends, live):
-            if not on:
-                ladders.append(np.zeros(0))
-            elif out_ > 0:
-                ladders.append(np.geomspace(out_, in_, _RUNG + 2)[1:-1])
-            else:
-                ladders.append(np.linspace(out_, in_, _RUNG + 2)[1:-1])
-        flat = np.concatenate(ladders)
-        if not flat.size:
-            break
-        rr = loop.judge(_count_rows(b_counts, j, flat))["ambiguous"]
-        pos = 0
-        for k, lad in enumerate(ladders):
-            if not lad.size:
-                continue
-            a_k = rr[pos:pos + lad.size]
-            pos += lad.size
-            pts = np.concatenate([[ends[k, 0]], lad, [ends[k, 1]]])
-            flags = np.concatenate([[False], a_k, [True]])
-            first = int(np.argmax(flags))               # the first undecided from "out"
-            ends[k] = pts[first - 1], pts[first]
+    # every bracket at once by Illinois on the least slack of the loci from -1 (the
+    # verdict is undecided where it is <= 0; near an end it is about linear in the count)
+    pairs = [(a - 1, a) if a > 0 else None for a, _ in runs] + \
+            [(b + 1, b) if b + 1 < x.size else None for _, b in runs]
+    ends = np.full((len(pairs), 2), np.nan)
+    live = [k for k, pr in enumerate(pairs) if pr is not None]
+    if live:
+        pick = np.array([pairs[k] for k in live])
+        signed = _signed_slack(r)
+        ends[live, 0], ends[live, 1] = _narrow_ends(
+            axis, x[pick[:, 0]], x[pick[:, 1]], signed[pick[:, 0]], signed[pick[:, 1]])
     out, reasons = [], []
     n = len(runs)
     for k, (ia, ib) in enumerate(runs):
         lo_v = 0.0 if ia == 0 else float(ends[k, 0])
-        hi_v = float(top) if not np.isfinite(ends[n + k, 0]) else float(ends[n + k, 0])
+        hi_v = float(top) if ib + 1 >= x.size else float(ends[n + k, 0])
         if out and lo_v <= out[-1][1]:
             out[-1] = (out[-1][0], max(out[-1][1], hi_v))
         else:
             out.append((lo_v, hi_v))
-            reasons.append("; ".join(loop.reasons(r, ia)))      # why its first probe is undecided
+            reasons.append("; ".join(axis.reasons(int(back[ia]))))   # why its first probe is undecided
     return out, reasons, within, stable_probes
 
 
@@ -815,7 +856,7 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
     edges = [0.0] + values + [top]
     probes = [min(1e-3, edges[1] / 2)]
     for k, c in enumerate(values):
-        d = min(_PROBE, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)
+        d = min(_LADDER[0] * c, (c - edges[k]) / 3, (edges[k + 2] - c) / 3)   # a ladder rung
         probes += [c - d, c + d]
     undecided, reasons, within, st = _undecided_counts(loop, b_counts, j, top, values,
                                                        np.array(probes))
