@@ -218,7 +218,7 @@ class AxisJudge:
             # every row on the windows: a row cold there is resolved there too, and its
             # least slack on them tells a search where its verdict is heading
             view = loop.windows(self._windows(hot))
-            r = view.judge(rows)
+            r = view.judge(rows, edges=False)
             ambiguous[:] = r["ambiguous"]
             slack[:] = r["slack"].min(axis=1)
             if wr.size:

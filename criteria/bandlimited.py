@@ -380,6 +380,10 @@ class BandLoop:
         f = np.asarray(f, dtype=float)
         m = 1 if self.frame == "siso" else 2
         shape = (f.size, m, m)
+        if which == (0,) and not keep and self.feeder_ports is None:
+            # the refinement's points, inside the band: the stated readings directly
+            Y = np.stack([_stated(p, f).reshape(shape) for p in self.ports])[None]
+            return Y, _stated(self.grid_port, f).reshape(shape)[None], None
 
         def ev(p):
             return [np.asarray(v).reshape(shape) for v in readings_at(p, f, which, keep)]
@@ -503,7 +507,8 @@ class BandLoop:
                 with np.errstate(invalid="ignore"):
                     dr = _paired_distance(lam, er) / _SCALE[r]
                 delta = np.maximum(delta, np.where(np.isnan(dr), np.inf, dr))
-        delta = self._own_spread(delta, own)
+        nb = ref.get("neighbours")
+        delta = self._own_spread(delta, own, nb)
         left, right = delta[:, :-1], delta[:, 1:]             # each point's neighbours
         if gap.any():
             g = gap[None, :, None]
@@ -511,7 +516,7 @@ class BandLoop:
         out = delta.copy()
         np.maximum(out[:, 1:], left, out=out[:, 1:])
         np.maximum(out[:, :-1], right, out=out[:, :-1])
-        return self._own_spread(out, own)
+        return self._own_spread(out, own, nb)
 
     def _zf_like(self, resp):
         """Feeder responses of an evaluation, zeros when the loop is only expanded."""
@@ -618,14 +623,14 @@ class BandLoop:
             out["ratio"] = merged(L, self._ratio(Y0, Zg0, Zfm, counts))
         return out
 
-    def _own_loci(self, e, f, own):
+    def _own_loci(self, e, f, own, nb=None):
         """Tracked loci (R, S, n) from eigenvalues ``e``; at a point another row asked
         for, a row's locus is its own chord there (linear in log f), so its polyline,
         crossings and distances are those of its own points."""
         if own.all():
             return self._track(e)
         if e.shape[2] == 1:                      # one locus: no tracking, chords only
-            cols, left, right = _own_neighbours(own)
+            cols, left, right = _own_neighbours(own) if nb is None else nb
             x = np.log(f)
             rows = np.arange(own.shape[0])[:, None]
             xl, xr = x[left], x[right]
@@ -653,12 +658,13 @@ class BandLoop:
         return np.stack([track(row) for row in e])
 
     @staticmethod
-    def _own_spread(delta, own):
+    def _own_spread(delta, own, nb=None):
         """At a point another row asked for, a row's uncertainty is the larger of its
-        own neighbours' (that of the chord it lies on)."""
+        own neighbours' (that of the chord it lies on; ``nb`` those neighbours when
+        known, :func:`_own_neighbours`)."""
         if own.all():
             return delta
-        cols, left, right = _own_neighbours(own)
+        cols, left, right = _own_neighbours(own) if nb is None else nb
         rows = np.arange(own.shape[0])[:, None]
         spread = np.maximum(delta[rows, left], delta[rows, right])
         mine = own[:, cols]
@@ -667,9 +673,10 @@ class BandLoop:
         return out
 
     # -- the verdict ---------------------------------------------------------------
-    def judge(self, counts, ratio: bool = False):
+    def judge(self, counts, ratio: bool = False, edges: bool = True):
         """Crossings, uncertainty and decision for rows of counts (with the return
-        ratio at the points when ``ratio``).
+        ratio at the points when ``ratio``; without the band-edge check when not
+        ``edges``, for a window inside the band).
 
         Returns
         -------
@@ -693,7 +700,9 @@ class BandLoop:
         sep = gap.copy()                                  # no chord: a pole's gap or a cut
         if self.cut.any():
             sep[np.searchsorted(f, self.frequency[:-1][self.cut])] = True
-        lam = self._own_loci(ref["eig"], f, own)
+        if not own.all():
+            ref["neighbours"] = _own_neighbours(own)
+        lam = self._own_loci(ref["eig"], f, own, ref.get("neighbours"))
         R = counts.shape[0]
         dist = np.abs(1 + lam)                                           # (R, S, n)
         delta = self._uncertainty(ref, counts, lam, sep)
@@ -730,7 +739,7 @@ class BandLoop:
             origin = np.zeros(counts.shape[0], dtype=int)
             self._origin_arc(lam, f, arcs, arc_bad, origin)
             N = N + origin
-        within = self.within_band(lam, f)
+        within = self.within_band(lam, f) if edges else np.zeros(R, dtype=bool)
         bad_rows = np.zeros(counts.shape[0], dtype=bool)
         for r, _, _ in arc_bad:
             bad_rows[r] = True
@@ -960,6 +969,15 @@ def shared_loop(classes, grid, delay: str = "exact", feeders=None, frequency=Non
         _RECENT.pop(next(iter(_RECENT)))
     _RECENT[key] = (classes + (grid,) + (fd or ()), loop)
     return loop
+
+
+def _stated(port, f):
+    """The stated reading of ``port`` at frequencies ``f`` [Hz] inside its band (a
+    scan's own interpolation, a model's response): :func:`criteria.resolution.readings_at`
+    of reading 0 without its checks."""
+    if is_data(port):
+        return port.interpolants(f)
+    return np.asarray(port.response(1j * TWO_PI * f))
 
 
 def _chord_distance(lam, dist, d_int):

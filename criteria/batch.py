@@ -562,7 +562,6 @@ def _by_verdicts(p, cs, delay, top):
 # crossing count (criteria.bandlimited.BandLoop) just below and above it, not
 # by a winding (the data do not close the contour).
 
-_SPLIT = 1e-7           # relative step of the derivative dq/dw at a polished crossing
 
 
 def _same_class(a, b) -> bool:
@@ -662,7 +661,7 @@ def _loop_responses(loop, w):
 
 
 def _band_candidates(loop, b_counts, j, top):
-    """``(count, frequency [Hz], |dq/dw|)`` where ``q`` is real in ``(0, top]``, on the
+    """``(count, frequency [Hz])`` where ``q`` is real in ``(0, top]``, on the
     loop's points and polished by the ports' stated responses."""
     f = loop.frequency
     q = _band_q(loop.Y, loop.Zg, loop.Zf, b_counts, j)            # (S, m)
@@ -688,24 +687,24 @@ def _band_candidates(loop, b_counts, j, top):
         pick = np.argmin(np.abs(qq - guess[:, None]), axis=1)
         return qq[np.arange(w.size), pick]
 
-    wc = _illinois(lambda k, w: q_at(k, w).imag, wa, wb)
+    # the ends' values are the loop's own (the same stated responses at its points)
+    wc = _illinois(lambda k, w: q_at(k, w).imag, wa, wb, ga=va.imag, gb=vb.imag)
     qc = q_at(np.arange(wc.size), wc)
     keep = (qc.real > 0) & (qc.real <= top) & (np.abs(qc.imag) <= 1e-6 * np.abs(qc))
     kk = np.flatnonzero(keep)
-    h = _SPLIT * wc[kk]
-    slope = np.abs(q_at(kk, wc[kk] + h) - q_at(kk, wc[kk] - h)) / (2 * h)   # |dq/dw| [s/rad]
-    cands = sorted(zip(qc.real[kk].tolist(), (wc[kk] / TWO_PI).tolist(), slope.tolist()))
+    cands = sorted(zip(qc.real[kk].tolist(), (wc[kk] / TWO_PI).tolist()))
     merged = []
-    for c, fc, sl in cands:                                # a pair touching at once: one candidate
+    for c, fc in cands:                                    # a pair touching at once: one candidate
         if merged and c - merged[-1][0] <= 1e-9 * max(c, 1.0):
             continue
-        merged.append((c, fc, sl))
+        merged.append((c, fc))
     return merged
 
 
 # Every candidate is undecided on data (-1 lies on its locus there, within any spread);
-# these relative offsets either side bracket the ends of its undecided interval.
-_LADDER = (1e-3, 0.1)
+# these relative offsets either side bracket the ends of its undecided interval (where
+# they are undecided too, the geometric probes do).
+_LADDER = (1e-3,)
 _GRID_PROBES = 16                                # geometric probes of (0, top] for wide undecided bands
 _END_RTOL = 1e-4                                 # relative width of each undecided end's last bracket
 _END_ITERS = 8                                   # narrowing steps at most
@@ -852,7 +851,7 @@ def _solve_one_band(p: BoundaryProblem, delay: str):
         return dict(counts=[], freqs=[], stable0=False, cands=[], recs=tuple(recs), above=above,
                     note="", **extra)
     merged = _band_candidates(loop, b_counts, j, top)
-    values = [c for c, _, _ in merged]
+    values = [c for c, _ in merged]
     edges = [0.0] + values + [top]
     probes = [min(1e-3, edges[1] / 2)]
     for k, c in enumerate(values):

@@ -202,7 +202,9 @@ def _suspected(scan, declared, phase_step, growth) -> tuple:
         return ()
     flat = scan.values.reshape(n, -1)
     mag = np.abs(flat)
-    phase = np.unwrap(np.angle(flat), axis=0)
+    phase = getattr(scan, "_phase", None)            # a Scan's own unwrapped phase
+    if phase is None or phase.shape != flat.shape:
+        phase = np.unwrap(np.angle(flat), axis=0)
     step = np.abs(np.diff(phase, axis=0))                       # (n-1, entries)
     with np.errstate(divide="ignore", invalid="ignore"):
         i = np.arange(1, n - 2)

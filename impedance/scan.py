@@ -248,35 +248,44 @@ class Scan:
             Shape ``(fa.size, entries)`` with ``entries`` 1 (siso) or 4 (dq).
         """
         fa = np.asarray(fa, dtype=float)
-        f, x = self.frequency, self._logf
+        f = self.frequency
+        z, dz, dx, flat, dflat = self._coefficients()
         i = np.searchsorted(f, fa, side="right") - 1
         np.clip(i, 0, f.size - 2, out=i)
-        j = i + 1
-        t = ((np.log(fa) - x[i]) / (x[j] - x[i]))[:, None]
-        flat = self.values.reshape(f.size, -1)
-        lm, ph = self._logmag, self._phase
-        if self._has_zero:
-            fi, fj = flat[i], flat[j]
-            with np.errstate(invalid="ignore"):           # log 0 = -inf: replaced below
-                out = np.exp(lm[i] + t * (lm[j] - lm[i]) + 1j * (ph[i] + t * (ph[j] - ph[i])))
+        t = ((np.log(fa) - self._logf[i]) / dx[i])[:, None]
+        exact = (t[:, 0] == 0.0) | (t[:, 0] == 1.0)
+        # between samples (on large grids only: there the samples' exp is worth skipping)
+        sub = ~exact if fa.size >= 256 else slice(None)
+        isub, tsub = i[sub], t[sub]
+        with np.errstate(invalid="ignore"):
+            mid = np.exp(z[isub] + tsub * dz[isub])
+        if self._has_zero:                                # log 0 = -inf: linear there
+            fi, fj = flat[isub], flat[isub + 1]
             zero = (fi == 0) | (fj == 0)
-            out[zero] = (fi + t * (fj - fi))[zero]
-        else:
-            out = np.exp(lm[i] + t * (lm[j] - lm[i]) + 1j * (ph[i] + t * (ph[j] - ph[i])))
+            mid[zero] = (fi + tsub * (fj - fi))[zero]
+        out = np.empty((fa.size, flat.shape[1]), dtype=complex)
+        out[sub] = mid
+        if exact.any():                                   # a sample itself where fa is one
+            k = np.where(t[exact, 0] == 0.0, i[exact], i[exact] + 1)
+            out[exact] = flat[k]
         if cartesian:
-            fi, fj = flat[i], flat[j]
-            lin = fi + t * (fj - fi)
-        exact = t[:, 0] == 0.0
-        if exact.any():
-            out[exact] = flat[i[exact]]
-            if cartesian:
-                lin[exact] = flat[i[exact]]
-        exact = t[:, 0] == 1.0
-        if exact.any():
-            out[exact] = flat[j[exact]]
-            if cartesian:
-                lin[exact] = flat[j[exact]]
+            lin = flat[i] + t * dflat[i]
+            if exact.any():
+                lin[exact] = flat[k]
         return (out, lin) if cartesian else out
+
+    def _coefficients(self):
+        """Per sample and interval, what :meth:`interpolants` needs, built once:
+        ``log v`` (log-magnitude + j unwrapped phase), its steps, the steps of log
+        frequency, the samples flattened and their steps."""
+        got = self.__dict__.get("_coef")
+        if got is None:
+            flat = self.values.reshape(self.frequency.size, -1)
+            with np.errstate(invalid="ignore"):          # -inf at zero samples: NaN steps
+                z = self._logmag + 1j * self._phase
+                got = (z, np.diff(z, axis=0), np.diff(self._logf), flat, np.diff(flat, axis=0))
+            object.__setattr__(self, "_coef", got)
+        return got
 
     # -- conversions -------------------------------------------------------
     @classmethod
