@@ -31,7 +31,9 @@ from pathlib import Path
 __all__ = ["ROOT", "Bench", "Timing", "machine_unit_script", "machine_unit", "one_core",
            "THREAD_VARS"]
 
-ROOT = Path(__file__).resolve().parents[1]
+#: The repository timed: this one, or ``$PVHOSTING_BENCH_ROOT`` (another checkout, so
+#: that a benchmark can time a reference commit in a child process of the same run).
+ROOT = Path(os.environ.get("PVHOSTING_BENCH_ROOT") or Path(__file__).resolve().parents[1])
 ENV_VAR = "PVHOSTING_MACHINE_UNIT"
 SCRIPT = Path("shared", "tools", "machine_unit.py")
 #: The thread-count variables of the numerical libraries that :func:`one_core` sets to 1.

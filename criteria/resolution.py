@@ -84,6 +84,9 @@ def _decimated(scan):
     keep = np.arange(0, n, 2)
     if keep[-1] != n - 1:
         keep = np.append(keep, n - 1)
+    take = getattr(scan, "take", None)
+    if take is not None:
+        return take(keep)
     return type(scan)(scan.frequency[keep], scan.values[keep], scan.kind, scan.frame, scan.f1,
                       scan.axis_poles, scan.open_loop_rhp_poles)
 

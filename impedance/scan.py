@@ -274,6 +274,30 @@ class Scan:
                 lin[exact] = flat[k]
         return (out, lin) if cartesian else out
 
+    def take(self, index) -> "Scan":
+        """The same scan on some of its samples (``index``: increasing sample indices,
+        at least two), without checking again what its samples passed once; the
+        unwrapped phase is unwrapped anew over the samples kept, as a new scan of
+        them would be."""
+        idx = np.asarray(index, dtype=int)
+        if idx.ndim != 1 or idx.size < 2 or np.any(np.diff(idx) <= 0) or idx[0] < 0 \
+                or idx[-1] >= self.frequency.size:
+            raise PVHostingError(f"index must be at least 2 increasing sample indices in "
+                                 f"0..{self.frequency.size - 1}, got {index!r}")
+        out = object.__new__(type(self))
+        flat = self.values.reshape(self.frequency.size, -1)[idx]
+        fields = {"frequency": self.frequency[idx], "values": self.values[idx], "kind": self.kind,
+                  "frame": self.frame, "f1": self.f1, "axis_poles": self.axis_poles,
+                  "open_loop_rhp_poles": self.open_loop_rhp_poles,
+                  "operating_point": self.operating_point, "_logmag": self._logmag[idx],
+                  "_phase": np.unwrap(self._phase[idx], axis=0), "_logf": self._logf[idx],
+                  "_has_zero": bool(np.any(flat == 0))}
+        for name, value in fields.items():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+            object.__setattr__(out, name, value)
+        return out
+
     def _coefficients(self):
         """Per sample and interval, what :meth:`interpolants` needs, built once:
         ``log v`` (log-magnitude + j unwrapped phase), its steps, the steps of log

@@ -351,3 +351,18 @@ def test_admittance_convention_is_current_into_the_element(inv):
     Z = Scan.from_model(Grid(L=L, R=R), f, frame="dq").values
     np.testing.assert_allclose(Z[:, 0, 1], -W1 * L, rtol=1e-12)
     np.testing.assert_allclose(Z[:, 1, 0], W1 * L, rtol=1e-12)
+
+
+def test_take_is_a_new_scan_of_the_samples_kept():
+    """``Scan.take`` (the decimated reading's constructor) gives what a new Scan of the
+    same samples gives: its phase unwrapped anew where the kept samples skip a turn."""
+    from impedance import Inverter
+    f = np.geomspace(1, 2e4, 301)
+    s = Scan.from_model(Inverter.paper(), f)
+    keep = np.arange(0, f.size, 3)
+    a, b = s.take(keep), Scan(f[keep], s.values[keep], s.kind, s.frame)
+    q = np.geomspace(1, f[keep][-1], 997)
+    np.testing.assert_allclose(a.interpolants(q), b.interpolants(q), rtol=1e-12, atol=0)
+    np.testing.assert_allclose(a._phase, b._phase, atol=1e-12)
+    with pytest.raises(ValueError, match="index"):
+        s.take([3, 2])
