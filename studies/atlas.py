@@ -20,12 +20,7 @@ from impedance.errors import PVHostingError
 from impedance.sweeps import frequency_grid
 from impedance.timedomain.sampled import simulate
 
-from .figures.bode import plot_bode_atlas
-from .figures.hosting import plot_hosting_chart
-from .figures.loci import plot_delay_locus, plot_root_locus
-from .figures.nyquist import plot_nyquist_atlas
-from .figures.style import close
-from .figures.waveforms import plot_waveforms
+from . import figures
 from .populations import band_text
 from .render import Renderer
 
@@ -244,7 +239,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
         progress("figures: delay locus (Fig. 4)")
     Td = np.linspace(0.0, 100e-6, 201)
     limit = rep.delay_limits.get("poles:pade2") or rep.delay_limits["nyquist:pade2"]
-    draw("fig04_delay_locus.png", plot_delay_locus, "Fig. 4 analogue: delay locus",
+    draw("fig04_delay_locus.png", figures.loci.plot_delay_locus, "Fig. 4 analogue: delay locus",
          f"Fig. 4 analogue: roots of one inverter alone on a stiff bus "
          f"(Pade-2 delay) as Td grows from 0 to 100 µs, coloured by Td; left the whole picture, "
          f"right the pair that crosses the imaginary axis. It crosses at Td = "
@@ -262,7 +257,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
         b = rep.boundaries[ref][i]
         loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-        draw(name, plot_root_locus, f"Root locus, {figure_label(p)}",
+        draw(name, figures.loci.plot_root_locus, f"Root locus, {figure_label(p)}",
              f"Root locus, {figure_label(p)}: closed-loop poles (Pade-2 delay) as the "
              f"added count N grows from 0.01 to 1000, coloured by N; right, the pair that crosses "
              f"the imaginary axis, with the critical counts of the reference method (Nyquist, "
@@ -277,7 +272,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
     for i, p in table2:
         lbl = f"{p.added.Td * 1e6:g}us"
         loads += boundary_loads(sweep_ds, f"Td = {_us(p.added.Td)}", {}, lbl, rep.boundaries[ref][i])
-    draw("bode_atlas.png", plot_bode_atlas, "Bode atlas of the delay classes",
+    draw("bode_atlas.png", figures.bode.plot_bode_atlas, "Bode atlas of the delay classes",
          "Bode atlas: top two panels, magnitude and phase of one inverter's "
          "Norton admittance Y_pv for each delay class; bottom two, the calibrated grid impedance "
          "|Z_grid| against the plant impedance |1/(N Y_pv)| at each Table II boundary count, and "
@@ -290,7 +285,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
     for i, p in table2:
         entries = nyquist_entries(p.base, p.added, grid, rep.boundaries[ref][i])
         name = f"nyquist_II_{p.added.Td * 1e7:.0f}.png"
-        draw(name, plot_nyquist_atlas,
+        draw(name, figures.nyquist.plot_nyquist_atlas,
              f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs",
              f"Nyquist atlas, Table II, Td = {p.added.Td * 1e6:g} µs: the minor-loop gain "
              f"L = Z_g · N Y_pv (grid impedance times the plant's admittance, N inverters) one "
@@ -315,7 +310,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
             counts = sorted({max(1, math.floor(lower / 2)), math.ceil(2 * lower)})
             ds = waveform_runs(p, counts, grid, Ts, duration=2.0)
             name = f"waveforms_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
-            draw(name, plot_waveforms, f"Simulated waveforms, {figure_label(p)}",
+            draw(name, figures.waveforms.plot_waveforms, f"Simulated waveforms, {figure_label(p)}",
                  f"Sampled-data simulation (Figs. 11-16 analogue), {figure_label(p)}: "
                  f"deviation of one added inverter's grid-side current [A] from its periodic "
                  f"steady state over 2 s, for N = {counts[0]} (inside the stable range: it decays) "
@@ -334,7 +329,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
     lower, upper = hosting["critical_count"].values.T
     found = hosting.Td.values[np.isfinite(lower)]
     first = float(found.min()) * 1e6 if found.size and found.min() > Tds[0] else None
-    draw("hosting_chart.png", plot_hosting_chart, "Hosting capacity against Td",
+    draw("hosting_chart.png", figures.hosting.plot_hosting_chart, "Hosting capacity against Td",
          "Hosting capacity on the calibrated grid: first and second "
          "critical counts of one inverter class against its delay Td (left axis in inverters, "
          "right axis in MW); the plant is unstable in the shaded band between them, and the "
@@ -387,18 +382,20 @@ def write_population_atlas(base, added, grid, boundaries, directory, names=None,
     sw, _ = atlas_responses(classes, grid)
     loads = boundary_loads(sw, f"add {_name(added, names)}",
                            {k: n for k, (_, n) in zip(keys, base)}, added_key, boundaries)
-    close(plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}{band_note}",
-                                   path=directory / "bode_atlas.png", band=band))
+    close = figures.style.close
+    close(figures.bode.plot_bode_atlas(sw, loads, title=f"Bode atlas: {label}{band_note}",
+                                       path=directory / "bode_atlas.png", band=band))
     if len(boundaries):
         kind = "band-limited Nyquist atlas" if band else "Nyquist atlas"
-        close(plot_nyquist_atlas(nyquist_entries(base, added, grid, boundaries),
-                                          title=f"{kind[0].upper()}{kind[1:]}: {label}{band_note}",
-                                          path=directory / "nyquist_atlas.png"))
+        close(figures.nyquist.plot_nyquist_atlas(nyquist_entries(base, added, grid, boundaries),
+                                                 title=f"{kind[0].upper()}{kind[1:]}: {label}{band_note}",
+                                                 path=directory / "nyquist_atlas.png"))
         written.append("nyquist_atlas.png")
     if models:
         loc = root_locus(base, added, grid, locus_counts(n_max), delay="pade2")
-        close(plot_root_locus(loc.counts, loc.poles, boundaries,
-                                       title=f"Root locus: {label}", path=directory / "root_locus.png"))
+        close(figures.loci.plot_root_locus(loc.counts, loc.poles, boundaries,
+                                           title=f"Root locus: {label}",
+                                           path=directory / "root_locus.png"))
         written.append("root_locus.png")
     notes = []
     if not len(boundaries):

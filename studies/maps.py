@@ -15,8 +15,7 @@ from criteria import hosting_map
 from criteria.hosting import short_circuit_power
 from impedance.dataset import decimal_axis
 
-from .figures import maps as mapfigures
-from .figures.style import close
+from . import figures
 from .populations import count_text, format_population
 from .problems import paper_problems
 from .render import Renderer
@@ -56,14 +55,14 @@ def map_figures(ds, names, inverter, grid, base, added, directory) -> list[str]:
     of ``base`` into ``directory``: heat maps of the hosting capacity in inverters and MW
     (two axes), the stable and unstable bands against the first axis, and the probability
     of instability (Monte-Carlo). Returns the file names written."""
-    mf = mapfigures
+    mf = figures.maps
     tmp = Path(directory)
     who = (f"base {format_population(base)}, " if base else "") + \
         (f"added class {added.Td * 1e6:g} us" if "Td" not in names else "added class")
     written = []
 
     def save(fig, name):
-        close(fig)
+        figures.style.close(fig)
         written.append(name)
 
     if len(names) == 2:
@@ -105,7 +104,7 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     grid strengths for the paper's delays. Returns ``(lines, archives)``. The two
     figures (with ``figdir``) are drawn by ``renderer`` (:class:`studies.render.Renderer`;
     default serially); the caller waits for it."""
-    mf = mapfigures
+    mf = figures.maps
     t0 = time.perf_counter()
     tds = np.unique(np.concatenate([decimal_axis(np.linspace(*Td[:2], Td[2])), delays]))
     ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": decimal_axis(np.linspace(*Ssc[:2], Ssc[2]))})

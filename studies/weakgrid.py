@@ -50,8 +50,7 @@ from impedance.ports import siso_to_dq
 from impedance.powerflow import operating_point
 from impedance.timedomain.grid_following import simulate_pll
 
-from .figures import dq as dqfigures
-from .figures.style import close
+from . import figures
 from .populations import count_text
 from .render import use_agg
 
@@ -397,7 +396,8 @@ def write_study(res, out: Path) -> list[str]:
     """Figures, report and archive of ``res`` into the directory ``out``."""
     use_agg()
     names = []
-    close(dqfigures.plot_weakgrid_limits(res, out / "weakgrid_limits.png"))
+    close, dq = figures.style.close, figures.dq
+    close(dq.plot_weakgrid_limits(res, out / "weakgrid_limits.png"))
     names.append(("weakgrid_limits.png",
                   "Hosting limits against short-circuit power, one panel per delay: power-flow "
                   "limit (black dashed), the paper's harmonic boundary without PLL (grey), and the "
@@ -407,11 +407,10 @@ def write_study(res, out: Path) -> list[str]:
     if c:
         label = (f"Ssc = {c['ssc'] / 1e6:.3g} MVA, PLL {c['bandwidth']:g} Hz, "
                  f"Td = {c['Td'] * 1e6:g} us")
-        close(dqfigures.plot_dq_bode(c, out / "dq_bode.png", title=f"dq admittance, {label}"))
-        close(dqfigures.plot_dq_nyquist(c, out / "dq_nyquist.png",
-                                                  title=f"Eigenloci of Z_g N Y, {label}"))
-        close(dqfigures.plot_dq_waveforms(c, out / "dq_waveforms.png",
-                                                    title=f"Simulated nonlinear model, {label}"))
+        close(dq.plot_dq_bode(c, out / "dq_bode.png", title=f"dq admittance, {label}"))
+        close(dq.plot_dq_nyquist(c, out / "dq_nyquist.png", title=f"Eigenloci of Z_g N Y, {label}"))
+        close(dq.plot_dq_waveforms(c, out / "dq_waveforms.png",
+                                   title=f"Simulated nonlinear model, {label}"))
         names += [("dq_bode.png", "dq Bode atlas: magnitude and phase of the four entries of "
                    "one inverter's dq admittance at the stable and the unstable count, and the "
                    "grid's |Z_g| against |1/(N Y_qq)|."),

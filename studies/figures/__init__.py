@@ -28,5 +28,17 @@ figure (:func:`studies.figures.style.delay_color`).
 
 Importing a figure module imports no pyplot and selects no backend: pyplot comes in
 when a figure is created, and the command line and the renderer's workers select Agg
-(:func:`studies.render.use_agg`) where the user chose no backend.
+(:func:`studies.render.use_agg`) where the user chose no backend. Importing this package
+imports no matplotlib at all: its modules load on first use (``figures.dq.plot_...``),
+so that a study that draws nothing (``reproduce --quick``) never pays for it.
 """
+
+import importlib
+
+FAMILIES = ("bode", "dq", "gfm", "hosting", "loci", "maps", "nyquist", "style", "waveforms")
+
+
+def __getattr__(name):
+    if name in FAMILIES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
