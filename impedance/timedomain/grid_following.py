@@ -51,12 +51,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from ..powerflow import ClassPoint, OperatingPoint
 from ..checks import COUNT_MAX, check_range
 from ..parameters import Grid, Inverter, check_inverter
 from ..errors import PVHostingError
+from .controllers import first_order_hold, pll_error
 
 __all__ = ["PLLSimulation", "simulate_pll", "dq_frequency_scan", "steady_reference"]
 
@@ -116,18 +116,6 @@ def steady_reference(inv: Inverter, I0: complex, E: complex, N: float = 1.0,
     Istar = (I0 - b[2] * E) / a[2]
     X = a * Istar + b * E
     return complex(Istar), X, complex(cx @ X + cr * Istar + ce * E)
-
-
-def _foh(A, B, h):
-    """Exact step with first-order-hold inputs: ``x+ = P x + G0 u + G1 u+``."""
-    n, m = B.shape
-    M = np.zeros((n + 2 * m, n + 2 * m))
-    M[:n, :n] = A * h
-    M[:n, n:n + m] = B * h
-    M[n:n + m, n + m:] = np.eye(m)
-    E = scipy.linalg.expm(M)
-    P, F1, F2 = E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
-    return P, F1 - F2, F2
 
 
 @dataclass(frozen=True)
@@ -213,7 +201,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     h = inv.Td / K
     n = int(math.ceil(duration / h))
     A, B, cx, cr, vx, ve, ce = _matrices(inv, count, grid)
-    P, G0, G1 = _foh(A, B, h)
+    P, G0, G1 = first_order_hold(A, B, h)
     I0 = complex(pt.current)                    # bus angle 0: class frame = bus frame
     Istar, X, W = steady_reference(inv, I0, E0, count, grid, f1)
     pert = (lambda t: np.zeros(1, complex)) if perturbation is None else perturbation
@@ -255,8 +243,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
         out = []
         if pll is not None:
             vm = (inv.L2 * v + inv.LT * xk[1]) / L2p if terminal else v
-            u = vm * np.conj(rotk) * np.exp(-1j * phik)    # in the PLL frame
-            e = u.imag / np.abs(u)
+            e = pll_error(vm, rotk, phik)
             out += [a1 * e + xik, a2 * e]
         if dc is not None:
             pac = 1.5 * (v * np.conj(xk[2])).real

@@ -32,12 +32,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-
 from ..checks import check_range
 from ..errors import PVHostingError
 from ..gfm_model import check_grid_forming, class_point, gfm_steady_state
 from ..powerflow import ClassPoint, OperatingPoint
+from .controllers import GridFormingController, first_order_hold
 
 __all__ = ["GFMSimulation", "simulate_gfm", "gfm_frequency_scan"]
 
@@ -61,16 +60,6 @@ class GFMSimulation:
     current: np.ndarray
     voltage: np.ndarray
     frequency: np.ndarray
-
-
-def _foh(A, B, h):
-    """``x+ = P x + G0 u + G1 u+`` for inputs linear over the step ``h``."""
-    n, m = B.shape
-    M = np.zeros((n + 2 * m, n + 2 * m))
-    M[:n, :n], M[:n, n:n + m], M[n:n + m, n + m:] = A * h, B * h, np.eye(m)
-    E = scipy.linalg.expm(M)
-    P, G1, G2 = E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
-    return P, G1 - G2, G2
 
 
 def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int = 8,
@@ -101,7 +90,6 @@ def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int =
     duration = check_range("duration", duration, "s", 100.0, low_open=True)
     pt = class_point(inv, point)
     pt = ClassPoint(U=pt.U, current=pt.current, angle=0.0, f1=pt.f1)
-    gf, g = inv.gfm, inv.gfm.gains(inv)
     ss = gfm_steady_state(inv, pt)
     Ts = inv.Td / 1.5
     h = Ts / int(substeps)
@@ -109,7 +97,7 @@ def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int =
     L2p = inv.L2 + inv.LT
     A = np.array([[0, -1 / inv.L1, 0], [1 / inv.Cf, 0, -1 / inv.Cf], [0, 1 / L2p, 0]])
     B = np.array([[1 / inv.L1, 0], [0, 0], [0, -1 / L2p]])
-    P, G0, G1 = _foh(A, B, h)
+    P, G0, G1 = first_order_hold(A, B, h)
     M = int(substeps)
     half = M // 2
     # one sampling period (and its middle) at once: x+ = Pk x + gb vb + Wv @ v(substep points)
@@ -133,24 +121,9 @@ def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int =
     # initial state: the continuous model's steady state (the sampled one differs
     # slightly; callers subtract an unperturbed run)
     x = np.tile(np.array([ss.i1, ss.vc, ss.i2])[:, None], (1, runs)).astype(complex)
-    d0 = ss.delta
-    u0 = np.exp(-1j * d0) * ss.vb_cmd
-    i2c0 = np.exp(-1j * d0) * ss.i2
-    i1c0, vcc0 = np.exp(-1j * d0) * ss.i1, np.exp(-1j * d0) * ss.vc
-    z = np.full(runs, ((u0 - vcc0) / g.kpc + i1c0 - i2c0) / g.kiv, dtype=complex)
-    P_set = ss.p + g.Kd * (w1 - g.w0)
-    Q_set = ss.q + ((ss.E - g.E0) / g.nq if g.nq > 0 else 0.0)
-    E_fix = ss.E if g.nq == 0 else None
-    theta = np.full(runs, d0)                       # angle against w1 t: theta_abs = w1 t + theta
-    pf = np.full(runs, ss.p)
-    xw = np.full(runs, w1 - g.w0)
-    qf = np.full(runs, ss.q)
-    i2f = np.full(runs, i2c0, dtype=complex)
-    af = 1 - math.exp(-g.wf * Ts)
-    ar = 0.0 if g.wr is None else 1 - math.exp(-g.wr * Ts)
-    comp = 1.5 * g.w0 * Ts
+    ctrl = GridFormingController(inv, ss, runs, Ts)
     # the bridge voltage of the first hold interval: the steady one
-    held = [np.full(runs, ss.vb * np.exp(0.5j * w1 * Ts))]
+    held = [ctrl.initial_bridge]
     n_samples = int(round(duration / Ts))
     times = np.arange(2 * n_samples + 1) * (0.5 * Ts)
     cur = np.empty((runs, times.size), dtype=complex)
@@ -162,29 +135,8 @@ def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int =
     for k in range(n_samples):
         tk = k * Ts
         # --- controller at t_k
-        w = g.w0 + (g.Kd ** -1 * (P_set - pf) if gf.control == "droop" else xw)
-        freq[:, k] = w
-        th_mid = theta + 0.5 * Ts * (w - w1)        # trapezoidal angle
-        rot = np.exp(-1j * (w1 * tk + th_mid))
-        i1c, vcc, i2c = x[0] * rot, x[1] * rot, x[2] * rot
-        S = 1.5 * x[1] * np.conj(x[2])
-        p, q = S.real, S.imag
-        E = E_fix if E_fix is not None else g.E0 + g.nq * (Q_set - qf)
-        Rterm = gf.Rv * (i2c - i2f) if g.wr is not None else gf.Rv * i2c
-        err = E - Rterm - vcc
-        i1ref = g.kpv * err + g.kiv * (z + 0.5 * Ts * err) + i2c
-        u = g.kpc * (i1ref - i1c) + vcc
-        held.append(np.exp(1j * (w1 * tk + th_mid + comp)) * u)
-        # --- state updates
-        z = z + Ts * err
-        theta = theta + Ts * (w - w1)
-        if gf.control == "droop":
-            pf = pf + af * (p - pf)
-        else:
-            xw = xw + Ts * (P_set - p - g.Kd * xw) / g.M
-        qf = qf + af * (q - qf)
-        if g.wr is not None:
-            i2f = i2f + ar * (i2c - i2f)
+        bridge, freq[:, k] = ctrl.sample(tk, x[0], x[1], x[2])
+        held.append(bridge)
         # --- circuit over [t_k, t_{k+1}) with the bridge voltage held
         vb = held.pop(0)
         vs = port(tk + sub)                         # (M + 1, runs)
