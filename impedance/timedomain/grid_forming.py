@@ -75,7 +75,7 @@ def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int =
     duration : float
         [s].
     perturbation : callable, optional
-        ``t -> t.shape + (runs,)`` complex dq perturbation of the port voltage [V]
+        ``t -> (n, runs)`` complex dq perturbation of the port voltage [V]
         (class frame), broadcasting over an array ``t`` of shape ``(n, 1)``;
         default none, one run.
     substeps : int, default 8
@@ -111,7 +111,7 @@ def simulate_gfm(inv, point, duration: float, perturbation=None, substeps: int =
     P_full, gb_full, Wv_full = span(M)
     P_half, gb_half, Wv_half = span(half)
     runs = 1 if perturbation is None else np.size(perturbation(0.0))
-    pert = (lambda t: np.zeros(np.shape(t) + (runs,))) if perturbation is None else perturbation
+    pert = (lambda t: np.zeros(np.shape(t)[:1] + (runs,))) if perturbation is None else perturbation
 
     def port(t):                                    # stationary-frame port voltage, (len(t), runs)
         t = np.asarray(t, dtype=float)[:, None]

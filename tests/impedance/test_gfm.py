@@ -13,7 +13,7 @@ from impedance.errors import PVHostingError
 from impedance.gfm import GridForming
 from impedance.gfm_model import (GFMPort, gfm_equations, gfm_response, gfm_statespace,
                                  gfm_steady_state)
-from impedance.timedomain.grid_forming import gfm_frequency_scan
+from impedance.timedomain.grid_forming import gfm_frequency_scan, simulate_gfm
 from impedance.powerflow import ClassPoint, operating_point
 
 
@@ -148,6 +148,13 @@ def test_time_domain_scan_matches_analytic_admittance(inv):
     err = _rel(gfm_frequency_scan(g, op, f, settle=1.0), gfm_response(g, 2j * np.pi * f, op[0]))
     assert np.all(err < np.array([3e-3, 3e-3, 6e-3, 1e-2]))
 
+
+
+def test_simulation_without_perturbation_runs_one_unperturbed_run(inv):
+    # issue 16 regression: the default perturbation had shape (n, 1, 1) and broke the run
+    g = inv.with_gfm("droop")
+    sim = simulate_gfm(g, operating_point([(g, 1)], im.Grid(L=0.0)), 0.002)
+    assert sim.current.shape == (1, 81) and sim.frequency.shape == (1, 40)      # 2 ms at 50 us
 
 @pytest.mark.slow
 def test_time_domain_scan_vsm_to_1khz(inv):
