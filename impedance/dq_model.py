@@ -534,7 +534,7 @@ def _feedforward_states(inv, A, B, n, m, w, w1):
 
 
 def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
-                        delay: str = "pade4") -> np.ndarray:
+                        delay: str = "pade4", differential: bool = True) -> np.ndarray:
     """Closed-loop poles of a population with PLLs on ``Grid(L, R)`` [rad/s].
 
     Each class is one representative inverter (:func:`pll_statespace`) whose
@@ -542,8 +542,10 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     cutset): with ``i_g = sum N_k I_b,k C_k x_k`` and the grid
     ``v = (R + w1 L J) i_g + L di_g/dt`` in dq (``J = [[0, -1], [1, 0]]``),
     ``v = (I - L w_ref sum N_k I_b,k C_k B_k / V_b)^-1 (...) x``. Classes with
-    ``N_k > 1`` add their poles alone on a stiff bus (differential modes).
-    Feeders are not represented.
+    ``N_k > 1`` add their poles alone on a stiff bus (differential modes: the
+    units of a class against each other), unless ``differential`` is False (the
+    poles of the aggregated plant only, where the units of a class move together, as
+    in :func:`impedance.timedomain.mixed.simulate_plant`). Feeders are not represented.
     """
     check_rl_grid(grid)
     classes = [(inv, float(n)) for inv, n in population]
@@ -562,5 +564,6 @@ def dq_population_poles(population, grid: Grid, operating_point: OperatingPoint,
     G = sum(n * b.I_b * b.C @ b.B for b, (_, n) in zip(blocks, classes)) * grid.L * w / Vb
     K = np.linalg.solve(np.eye(2) - G, (Zr @ NC + grid.L * w * NCA) / Vb)
     poles = [w * scipy.linalg.eigvals(A_open + B_all @ K)]
-    poles += [b.eigenvalues() for b, (_, n) in zip(blocks, classes) if n > 1]
+    if differential:
+        poles += [b.eigenvalues() for b, (_, n) in zip(blocks, classes) if n > 1]
     return np.concatenate(poles)

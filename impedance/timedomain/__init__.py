@@ -1,4 +1,4 @@
-"""The time domain: four simulators, each an independent check of a frequency-domain
+"""The time domain: five simulators, each an independent check of a frequency-domain
 model or verdict.
 
 * :mod:`impedance.timedomain.sampled`: a population on its grid with the exact
@@ -14,8 +14,16 @@ model or verdict.
 * :mod:`impedance.timedomain.grid_forming`: the nonlinear grid-forming unit with a
   sampled controller, and its dq scan
   (:func:`~impedance.timedomain.grid_forming.gfm_frequency_scan`).
+* :mod:`impedance.timedomain.mixed`: a plant of grid-forming and grid-following classes
+  on one bus behind the grid, nonlinear, every controller sampled
+  (:func:`~impedance.timedomain.mixed.simulate_plant`).
 
-The two nonlinear simulators load scipy, so they are imported where they are used.
+What they share, :mod:`impedance.timedomain.controllers`: the sampled controllers, the
+PLL's phase detector, the exact first-order-hold step. The modes of a simulated
+deviation, to set beside a model's poles: :mod:`impedance.timedomain.modes`
+(:func:`~impedance.timedomain.modes.fit_modes`).
+
+The nonlinear simulators load scipy, so they are imported where they are used.
 """
 
 from . import circuit, sampled  # noqa: F401  (numpy only: ``import impedance`` stays quick)

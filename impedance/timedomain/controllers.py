@@ -16,22 +16,31 @@ port voltage, :mod:`impedance.timedomain.mixed` for a plant of both kinds on a g
 * :class:`GridFollowingController`: the paper's PR current control (eq. 1, discretized
   by :func:`impedance.sampled.pr_discrete`, the bilinear map pre-warped at the
   fundamental, as the sampled-data verdict) with capacitor-current damping, and an
-  SRF-PLL (:mod:`impedance.pll`) whose angle and PI integrator advance by forward
-  Euler steps of ``Ts``, the usual fixed-point implementation.
+  SRF-PLL (:mod:`impedance.pll`) whose angle and PI integrator advance by the
+  trapezoidal rule over the samples (or by forward Euler steps, :data:`PLL_RULES`).
 """
 
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
 import scipy.linalg
 
+from ..errors import PVHostingError
 from ..gfm_model import GFMSteadyState
 from ..parameters import Inverter
 from ..sampled import pr_discrete
 
-__all__ = ["first_order_hold", "pll_error", "GridFormingController", "GridFollowingController"]
+__all__ = ["first_order_hold", "pll_error", "GridFormingController", "GridFollowingController",
+           "PLL_RULES"]
+
+#: the grid-following PLL's integration rules (:class:`GridFollowingController`)
+PLL_RULES = ("trapezoidal", "euler")
+#: Newton steps of the trapezoidal PLL's angle from its Euler prediction (``beta`` ~ 0.02 and
+#: a start within ~Ts^2 |phi''|: the first step already leaves an error of ~beta e^2)
+NEWTON_STEPS = 2
 
 
 def first_order_hold(A, B, h):
@@ -75,6 +84,9 @@ class GridFormingController:
         steady one at the middle of that period [V].
     theta : ndarray, shape (runs,)
         The unit's angle against ``w1 t`` [rad] (before the next sample).
+    angle : ndarray, shape (runs,)
+        The angle the last sample used, ``theta + Ts/2 (w - w1)`` (the trapezoidal
+        angle) [rad].
     """
 
     def __init__(self, inv: Inverter, ss: GFMSteadyState, runs: int, Ts: float):
@@ -90,6 +102,7 @@ class GridFormingController:
         self.Q_set = ss.q + ((ss.E - g.E0) / g.nq if g.nq > 0 else 0.0)
         self.E_fix = ss.E if g.nq == 0 else None
         self.theta = np.full(runs, d0)              # angle against w1 t: theta_abs = w1 t + theta
+        self.angle = self.theta                     # the angle used at the last sample
         self.pf = np.full(runs, ss.p)
         self.xw = np.full(runs, w1 - g.w0)
         self.qf = np.full(runs, ss.q)
@@ -116,6 +129,7 @@ class GridFormingController:
         i1ref = g.kpv * err + g.kiv * (self.z + 0.5 * Ts * err) + i2c
         u = g.kpc * (i1ref - i1c) + vcc
         bridge = np.exp(1j * (w1 * tk + th_mid + self.comp)) * u
+        self.angle = th_mid
         # --- state updates
         self.z = self.z + Ts * err
         self.theta = self.theta + Ts * (w - w1)
@@ -133,13 +147,27 @@ class GridFollowingController:
     """The sampled grid-following controller of ``inv`` (module docstring), started in
     a steady state of the continuous model, ``runs`` columns.
 
-    At ``t_k``: the PLL error ``e_k`` (:func:`pll_error` of the port voltage, or of the
-    terminal voltage ``(L2 v + LT uc) / (L2 + LT)`` when ``pll.measure`` is
-    ``"terminal"``), the PLL frequency ``w_k = w1 + 2 zeta wn e_k + xi_k``, the reference
+    At ``t_k``: the PLL's phase detector ``e_k = sin(psi_k - phi_k)`` (:func:`pll_error`:
+    ``psi_k`` the angle of the port voltage ``v``, or of the terminal voltage
+    ``(L2 v + LT uc) / (L2 + LT)`` when ``pll.measure`` is ``"terminal"``, against
+    ``w1 t_k``), its frequency ``w_k = w1 + 2 zeta wn e_k + xi_k``, the reference
     ``i*_k = e^{j (w1 t_k + phi_k)} I*`` (``I*`` turned by the PLL's steady angle), the PR
     state space on ``i*_k - i2_k`` and the command
-    ``c_k = kpwm (Gc(z)(i* - i2) - kd (i1 - i2))``; then ``phi_{k+1} = phi_k + Ts (w_k - w1)``,
-    ``xi_{k+1} = xi_k + Ts wn^2 e_k``. Without a PLL the reference turns at ``w1``.
+    ``c_k = kpwm (Gc(z)(i* - i2) - kd (i1 - i2))``. Without a PLL the reference turns at
+    ``w1``. The PLL's angle ``phi`` and PI integrator ``xi`` (:data:`PLL_RULES`):
+
+    * ``"trapezoidal"`` (default): the trapezoidal rule of ``phi' = 2 zeta wn e + xi``,
+      ``xi' = wn^2 e`` over the samples, ``phi_k = phi_{k-1} + Ts/2 (w_{k-1} + w_k - 2 w1)``,
+      ``xi_k = xi_{k-1} + Ts/2 wn^2 (e_{k-1} + e_k)``; the phase detector at ``t_k``
+      uses ``phi_k`` itself, so ``phi_k`` solves ``phi_k = c_k + beta sin(psi_k - phi_k)``
+      (``beta = Ts/2 (2 zeta wn + Ts/2 wn^2)``, a few 1e-2), by Newton's method;
+      second-order accurate, the sampled PLL closest to the continuous one of the dq
+      model;
+    * ``"euler"``: forward Euler, ``phi_{k+1} = phi_k + Ts (w_k - w1)``,
+      ``xi_{k+1} = xi_k + Ts wn^2 e_k``, ``e_k`` on ``phi_k``: the reference's angle
+      lags the continuous PLL's by about half a period, which for a fast PLL on a weak
+      grid damps its mode near 300 Hz by tens of 1/s (a real controller's choice, not
+      the dq model's).
 
     Parameters
     ----------
@@ -161,11 +189,23 @@ class GridFollowingController:
         Sampling period [s].
     f1 : float
         Frequency of the grid frame [Hz].
+    pll_rule : str, default "trapezoidal"
+        One of :data:`PLL_RULES`.
+
+    Attributes
+    ----------
+    angle : ndarray, shape (runs,)
+        The PLL's angle ``phi`` against ``w1 t`` used at the last sample [rad] (``phi0``
+        before the first; 0 without a PLL).
     """
 
     def __init__(self, inv: Inverter, reference: complex, error: complex, bridge: complex,
-                 phi0: float, runs: int, Ts: float, f1: float):
-        self.inv, self.Ts = inv, Ts
+                 phi0: float, runs: int, Ts: float, f1: float, pll_rule: str = "trapezoidal"):
+        if pll_rule not in PLL_RULES:
+            raise PVHostingError(f"pll_rule must be one of {', '.join(PLL_RULES)}, "
+                                 f"got {pll_rule!r}")
+        self.inv, self.Ts, self.rule = inv, Ts, pll_rule
+        self.kpwm, self.kd = inv.kpwm, inv.kd
         self.w1 = w1 = 2 * math.pi * f1
         self.pr = pr_discrete(inv, Ts)
         zk = np.exp(1j * w1 * Ts)
@@ -175,31 +215,52 @@ class GridFollowingController:
         self.pll = pll
         self.terminal = pll is not None and pll.measure == "terminal" and inv.LT > 0
         self.reference = reference * np.exp(-1j * phi0)   # in the PLL frame
-        self.phi = np.full(runs, float(phi0))
-        self.freq_int = np.zeros(runs)                     # the PLL's PI integrator [rad/s]
+        self.angle = np.full(runs, float(phi0))
+        self.next_angle = self.angle                       # "euler": phi_k before the sample
+        self.integral = np.zeros(runs)                     # the PLL's PI integrator xi [rad/s]
+        self.dw = np.zeros(runs)                           # w - w1 at the last sample [rad/s]
+        self.e = np.zeros(runs)                            # phase detector at the last sample
         if pll is not None:
             self.a1, self.a2 = 2 * pll.damping * pll.omega_n, pll.omega_n ** 2
+            self.beta = 0.5 * Ts * (self.a1 + 0.5 * Ts * self.a2)
         self.initial_bridge = np.full(runs, bridge * np.exp(-1j * w1 * Ts))
+
+    def _pll(self, vm, rot):
+        """Advance the PLL to ``t_k``: the angle for the reference and ``w_k - w1``."""
+        Ts, a1, a2 = self.Ts, self.a1, self.a2
+        if self.rule == "euler":
+            phi = self.next_angle
+            e = pll_error(vm, rot, phi)
+            dw = a1 * e + self.integral
+            self.next_angle = phi + Ts * dw
+            self.integral = self.integral + Ts * a2 * e
+            return phi, dw
+        psi = np.angle(vm * np.conj(rot))
+        xi_b = self.integral + 0.5 * Ts * a2 * self.e
+        c = self.angle + 0.5 * Ts * self.dw + 0.5 * Ts * xi_b
+        phi = self.angle + Ts * self.dw                   # the Euler prediction, then Newton
+        beta = self.beta
+        for _ in range(NEWTON_STEPS):
+            d = psi - phi
+            phi = phi - (phi - c - beta * np.sin(d)) / (1 + beta * np.cos(d))
+        e = np.sin(psi - phi)
+        self.integral = xi_b + 0.5 * Ts * a2 * e
+        self.e = e
+        return phi, a1 * e + self.integral
 
     def sample(self, tk: float, i1, uc, i2, v):
         """The controller at ``t_k`` [s] on the sampled ``i1``, ``uc``, ``i2`` and the port
         voltage ``v`` (stationary frame, shape (runs,)): returns ``(bridge, w)``, the
         command to hold over ``[t_{k+1}, t_{k+2})`` [V] and the PLL's angular frequency
         at ``t_k`` [rad/s]."""
-        inv, Ts, w1 = self.inv, self.Ts, self.w1
-        rot = np.exp(1j * w1 * tk)
-        phi = self.phi
+        inv, w1 = self.inv, self.w1
+        rot = cmath.exp(1j * w1 * tk)
         if self.pll is not None:
             vm = (inv.L2 * v + inv.LT * uc) / (inv.L2 + inv.LT) if self.terminal else v
-            e = pll_error(vm, rot, phi)
-            dw = self.a1 * e + self.freq_int
-            self.phi = phi + Ts * dw
-            self.freq_int = self.freq_int + Ts * self.a2 * e
-        else:
-            dw = np.zeros(phi.shape)
-        err = rot * np.exp(1j * phi) * self.reference - i2
+            self.angle, self.dw = self._pll(vm, rot)
+        err = rot * np.exp(1j * self.angle) * self.reference - i2
         pr = self.pr
         y = pr.C[0] @ self.xi + pr.D[0, 0] * err
         self.xi = pr.A @ self.xi + pr.B * err
-        bridge = inv.kpwm * (y - inv.kd * (i1 - i2))
-        return bridge, w1 + dw
+        bridge = self.kpwm * (y - self.kd * (i1 - i2))
+        return bridge, w1 + self.dw
