@@ -39,7 +39,13 @@ terminal; a grid-forming unit is the same hardware with
    grid-forming class per PLL bandwidth and ``Ssc``.
 
 4. **Example.** The eigenloci of the return ratio of a mixed plant rescued by
-   grid-forming units, one unit below the smallest count and at it.
+   grid-forming units, one unit below the smallest count and at it; and the time
+   domain (:func:`impedance.timedomain.mixed.simulate_plant`: nonlinear, every
+   controller sampled, the units of a class moving together) of the same two plants and
+   of one grid-forming unit on the grid where its power loop is the most unstable
+   (part 2), each after a kick of the grid-side currents. The simulation's verdict (the
+   modes fitted to the deviation, :func:`impedance.timedomain.modes.fit_modes`) stands
+   beside the dq model's (the poles of the aggregated plant).
 """
 
 from __future__ import annotations
@@ -59,6 +65,7 @@ from impedance.dataset import decimal_axis, make_dataset
 from impedance.dq_model import dq_population_poles, dq_port
 from impedance.errors import PVHostingError
 from impedance.powerflow import operating_point
+from impedance.timedomain.mixed import simulate_plant
 
 from .figures import dq as dqfigures
 from .figures import gfm as gfmfigures
@@ -66,7 +73,7 @@ from .figures.style import close
 from .render import use_agg
 
 __all__ = ["GFMResult", "gfm_study", "power_loop_mode", "write_study", "SSC", "BANDWIDTHS",
-           "COUNTS", "DESIGNS", "STIFF_SSC", "BINDINGS"]
+           "COUNTS", "DESIGNS", "STIFF_SSC", "BINDINGS", "WAVEFORM_DURATION", "KICK"]
 
 SSC = (4e6, 8e6, 15e6, 30e6, 60e6)            #: default short-circuit powers [VA]
 BANDWIDTHS = (50.0, 100.0)                    #: default PLL natural frequencies [Hz]
@@ -80,6 +87,10 @@ DESIGNS = (("droop mp 2%", {"control": "droop"}),
            ("vsm D 20", {"control": "vsm", "D": 20.0}))
 BINDINGS = ("pll", "harmonic", "power flow", "grid-forming", "search limit")
 POWER_LOOP_BAND = 15.0                        #: the power-loop pair lies below this [Hz]
+#: simulated time of the waveforms [s]: the rescued plant (one unit below the smallest
+#: count, at it), the grid-forming instability (a power loop of some 8 Hz: three periods)
+WAVEFORM_DURATION = (0.25, 0.2, 0.4)
+KICK = 1e-3                                   #: the current kick, a share of each class's current
 
 
 def power_loop_mode(model, grid) -> tuple:
@@ -136,6 +147,10 @@ class GFMResult:
         CPU time of the computation [s].
     example : dict
         The eigenloci of the rescued plant (empty if none).
+    waveforms : dict
+        The time domain of the rescued plant (``"rescued"``) and of a grid-forming
+        instability (``"instability"``), each with its runs, and ``"seconds"``, the CPU time
+        of the simulations [s] (empty without the example).
     """
     ssc: np.ndarray
     bandwidths: np.ndarray
@@ -158,6 +173,7 @@ class GFMResult:
     n_max: float
     seconds: float = 0.0
     example: dict = field(default_factory=dict, repr=False)
+    waveforms: dict = field(default_factory=dict, repr=False)
 
     def unstable_ranges(self, d: int) -> list:
         """Contiguous ``(Ssc_low, Ssc_high)`` [VA] of the stiff-grid axis where design ``d``
@@ -301,7 +317,8 @@ def gfm_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, counts=COUNTS,
     n_max : float
         Largest grid-following count searched.
     example : bool
-        Also compute the eigenloci of a rescued plant.
+        Also compute the examples: the eigenloci and waveforms of a rescued plant, the
+        waveforms of a grid-forming instability.
     progress : callable, optional
         ``progress(text)`` after each part.
     """
@@ -388,6 +405,9 @@ def gfm_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, counts=COUNTS,
                     rating=inverter.rating, n_max=n_max)
     if example:
         res.example = _example(res, inverter, gfm, grids)
+        if progress:
+            progress("time-domain waveforms")
+        res.waveforms = _waveforms(res, inverter, gfm, grids, designs)
     res.seconds = time.process_time() - t0
     return res
 
@@ -416,6 +436,114 @@ def _example(res, inverter, gfm, grids):
             "frequency": f, "runs": runs}
 
 
+def _pole_text(p) -> str:
+    """``-43.0 ± j 2π·297.2`` [1/s] (a real pole: ``-2.44 (real)``)."""
+    if abs(p.imag) < 1e-6 * max(abs(p), 1.0):
+        return f"{p.real:.4g} (real)"
+    return f"{p.real:.4g} ± j 2π·{abs(p.imag) / (2 * np.pi):.4g}"
+
+
+def _simulated(sim, fit, pole):
+    """The simulation's verdict in words: the envelope's sign, its dominant mode, and the
+    fitted mode nearest the dq pole ``pole`` [1/s]."""
+    rate = sim.growth()
+    near = fit.nearest(pole)
+    if rate > 0:
+        return rate, near, (f"grows at {near.real:.4g} 1/s at {near.imag / (2 * np.pi):.4g} Hz")
+    return rate, near, (f"decays (envelope {rate:.3g} 1/s); its mode near the dq pole: "
+                        f"{near.real:.4g} 1/s at {near.imag / (2 * np.pi):.4g} Hz")
+
+
+def _waveform_run(pop, grid, duration, start, rate, pick):
+    """One simulated plant beside its dq verdict: ``pick(aggregated dq poles)`` is the pole
+    it is compared with."""
+    op = operating_point(pop, grid)
+    verdict = dq_verdict(pop, grid, operating_point_=op)
+    P = dq_population_poles(pop, grid, op, "pade6", differential=False)
+    pole = complex(pick(P))
+    least = complex(P[np.argmax(P.real)])
+    kick = [KICK * op[k].current for k in range(len(pop))]
+    sim = simulate_plant(pop, grid, duration, op, current_kick=kick)
+    fit = sim.modes(start=start, rate=rate)
+    growth, mode, text = _simulated(sim, fit, pole)
+    same = abs(least - pole) <= 1e-9 * abs(pole)
+    if verdict.stable:
+        dq = f"stable, least-damped pole {_pole_text(least)}" + (
+            "" if same else f"; that mode's pole {_pole_text(pole)}")
+    else:
+        dq = (f"unstable pole {_pole_text(pole)}" if pole.real > 0 else
+              f"unstable; that mode's pole {_pole_text(pole)}") + (
+            "" if same else f"; least-damped pole {_pole_text(least)}")
+    return {"sim": sim, "stable": bool(verdict.stable), "pole": pole, "least": least,
+            "mode": mode, "growth": growth,
+            "text": f"simulation: {text}; dq: {dq}"}
+
+
+def _waveforms(res, inverter, gfm, grids, designs):
+    """The time domain of the example (module docstring, part 4)."""
+    t0 = time.process_time()
+    out = {}
+    ex = res.example
+    if ex:
+        s = int(np.argmin(np.abs(res.ssc - ex["ssc"])))
+        M = max(r["count"] for r in ex["runs"])
+        gfl = inverter.with_pll(ex["bandwidth"])
+        runs, pole = [], None
+        for m, duration in ((M - 1, WAVEFORM_DURATION[0]), (M, WAVEFORM_DURATION[1])):
+            pop = [(gfl, res.plant_count)] + ([(gfm, m)] if m else [])
+            if pole is None:            # the unstable plant: its least-damped pole
+                pick = lambda P: P[np.argmax(P.real)]                       # noqa: E731
+            else:                       # the rescued one: the same mode, moved
+                pick = lambda P, p=pole: P[np.argmin(np.abs(P - p))]          # noqa: E731
+            run = _waveform_run(pop, grids[s], duration, 0.02 if pole is None else 0.005,
+                                2000.0, pick)
+            run["count"] = m
+            pole = run["pole"]
+            runs.append(run)
+        out["rescued"] = {"ssc": ex["ssc"], "bandwidth": ex["bandwidth"],
+                          "plant_count": res.plant_count, "runs": runs}
+    worst = np.where(np.isfinite(res.abscissa), res.abscissa, -np.inf)
+    d, k = np.unravel_index(int(np.argmax(worst)), worst.shape)
+    if worst[d, k] > 0:
+        unit = inverter.with_gfm(**dict(designs)[res.designs[d]])
+        band = 2 * np.pi * POWER_LOOP_BAND
+        run = _waveform_run([(unit, 1)], grid_from_ssc(float(res.stiff_ssc[k])),
+                            WAVEFORM_DURATION[2], 0.03, 1000.0,
+                            lambda P: (lambda q: q[np.argmax(q.real)])(
+                                P[(P.imag > 0.5) & (P.imag < band)]))
+        run.update(design=res.designs[d], ssc=float(res.stiff_ssc[k]))
+        out["instability"] = run
+    out["seconds"] = time.process_time() - t0
+    return out
+
+
+def _waveform_lines(res) -> list[str]:
+    w = res.waveforms
+    if not w:
+        return ["Time-domain waveforms are not shown: the examples were not computed.", ""]
+    lines = ["Time-domain waveforms (nonlinear simulation, every controller sampled at "
+             "Ts = Td / 1.5, the units of a class moving together; a kick of "
+             f"{KICK:g} of each class's current at t = 0; deviations from an unperturbed run; "
+             "the simulated modes fitted to the record, the dq poles those of the aggregated "
+             f"plant; {w['seconds']:.1f} s of CPU):", ""]
+    r = w.get("rescued")
+    if r:
+        for run in r["runs"]:
+            lines.append(f"- {r['plant_count']} grid-following inverters (PLL "
+                         f"{r['bandwidth']:g} Hz) and {run['count']} grid-forming units on "
+                         f"{r['ssc'] / 1e6:.3g} MVA: {run['text']}.")
+    else:
+        lines.append("- No rescued plant: no grid at the fastest PLL needs grid-forming units.")
+    g = w.get("instability")
+    if g:
+        lines.append(f"- One grid-forming unit ({g['design']}) on {g['ssc'] / 1e6:.3g} MVA: "
+                     f"{g['text']}.")
+    else:
+        lines.append("- No grid-forming instability: every design is stable on every grid "
+                     "of part 2.")
+    return lines + [""]
+
+
 def _report(res, figures) -> str:
     lines = ["# Grid-forming study: mixed plants of grid-forming and grid-following inverters",
              "", f"Rated power {res.rating / 1e3:g} kW per unit, unity power factor; grids from "
@@ -425,9 +553,7 @@ def _report(res, figures) -> str:
              f"{res.control} control with its default design. Computed in {res.seconds:.1f} s "
              f"of CPU.", ""]
     lines += res.describe()
-    lines += ["", "Time-domain waveforms of a rescued plant are not shown: the nonlinear "
-              "simulation of a grid-forming unit covers one unit on a grid, not a mixed plant "
-              "with grid-following inverters.", ""]
+    lines += [""] + _waveform_lines(res)
     lines += [f"![{cap}]({name})\n\n*{cap}*\n" for name, cap in figures]
     return "\n".join(lines) + "\n"
 
@@ -453,6 +579,16 @@ def write_study(res, out: Path) -> list[str]:
         names.append(("gfm_eigenloci.png", "Eigenloci of the mixed plant's dq return ratio, "
                       "at the smallest stabilising count of grid-forming units (stable) and "
                       "one unit below it (unstable); N counts the grid-forming units."))
+    if res.waveforms.get("rescued") or res.waveforms.get("instability"):
+        close(gfmfigures.plot_waveforms(res.waveforms, out / "gfm_waveforms.png"))
+        names.append(("gfm_waveforms.png", "Time-domain waveforms of the nonlinear sampled "
+                      "simulation: deviation of one unit's d and q current [A] from the "
+                      "unperturbed run against time [ms] after a kick of the grid-side "
+                      "currents; (a) the rescued plant, one grid-forming unit below the "
+                      "smallest count (grows) and at it (decays), the grid-following class; "
+                      "(b) one grid-forming unit whose power loop is unstable, its current "
+                      "[A] and its frequency deviation [mHz]; titles: the simulated mode "
+                      "and the dq pole [1/s, Hz]."))
     write_archive(res.to_dataset(), out / "gfm.nc")
     (out / "gfm.md").write_text(_report(res, names))
     return [n for n, _ in names] + ["gfm.nc", "gfm.md"]

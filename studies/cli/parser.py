@@ -437,7 +437,8 @@ def _add_gfm(sub):
         "number of grid-forming units and the short-circuit power, with the binding limit "
         "(power flow, PLL, harmonic, grid-forming); the smallest grid-forming count that "
         "makes a grid-following plant stable; the power-loop mode of one grid-forming unit "
-        "against grid strength; eigenloci of a rescued plant.",
+        "against grid strength; eigenloci and time-domain waveforms of a rescued plant and "
+        "waveforms of a grid-forming instability.",
         epilog="examples:\n  pvhosting gfm --output gfm/\n"
                "  pvhosting gfm --ssc 8MVA,30MVA --bandwidths 100Hz --counts 0,5 "
                "--no-example --output gfm-small/\n",
@@ -458,7 +459,8 @@ def _add_gfm(sub):
                    help="grid-following inverters of the plant to stabilise, 1-1000 "
                         "(default: %(default)s)")
     p.add_argument("--no-example", dest="no_example", action="store_true",
-                   help="skip the eigenloci of a rescued plant")
+                   help="skip the examples: eigenloci and waveforms of a rescued plant, "
+                        "waveforms of a grid-forming instability")
     _add_plant_options(p)
     p.set_defaults(func=_run("gfm"))
 

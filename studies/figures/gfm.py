@@ -4,15 +4,18 @@
 - :func:`plot_hosting_map` -- hosting capacity of grid-following inverters against
   the grid-forming count and Ssc, with the binding limit marked;
 - :func:`plot_power_loop` -- damping ratio of one grid-forming unit's power loop
-  against Ssc.
+  against Ssc;
+- :func:`plot_waveforms` -- simulated current deviations of the rescued plant and of a
+  grid-forming instability, and the unit's frequency.
 """
 
 from __future__ import annotations
 
+import numpy as np
 
 from .style import DPI, pyplot_figure
 
-__all__ = ["plot_hosting_map", "plot_power_loop", "BINDING_LETTERS"]
+__all__ = ["plot_hosting_map", "plot_power_loop", "plot_waveforms", "BINDING_LETTERS"]
 
 #: one letter per binding limit, as in the figure's caption
 BINDING_LETTERS = {"pll": "P", "harmonic": "H", "power flow": "F", "grid-forming": "G",
@@ -63,5 +66,64 @@ def plot_power_loop(res, path=None, title="Power loop of one grid-forming unit")
     ax.set_ylabel("damping ratio [-]")
     ax.grid(True, which="both", alpha=0.3)
     fig.legend(loc="lower center", ncol=min(5, len(res.designs)), frameon=False, fontsize=9)
+    fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
+
+
+def _mode_title(head, run):
+    m, p = run["mode"], run["pole"]
+    verb = "grows" if run["growth"] > 0 else "decays"
+    return (f"{head}\nsimulation: {verb}, mode {m.real:+.3g} 1/s at {m.imag / (2 * np.pi):.4g} Hz"
+            f"\ndq: pole {p.real:+.3g} 1/s at {abs(p.imag) / (2 * np.pi):.4g} Hz "
+            f"({'stable' if run['stable'] else 'unstable'})")
+
+
+def _current(ax, sim, k, whose):
+    t = sim.time * 1e3
+    d = sim.current_deviation[k]
+    ax.plot(t, d.real, color="tab:blue", lw=0.8, label="i_d deviation")
+    ax.plot(t, d.imag, color="tab:orange", lw=0.8, label="i_q deviation")
+    ax.set_xlim(t[0], t[-1])
+    ax.set_xlabel("time [ms]")
+    ax.set_ylabel(f"{whose} current deviation [A]")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_waveforms(waveforms, path=None, title="Time domain of mixed plants"):
+    """(a) The rescued plant one grid-forming unit below the smallest count and at it: the
+    grid-following class's d and q current deviations [A] against time [ms]; (b) one
+    grid-forming unit whose power loop is unstable: its current deviations [A] and its
+    frequency deviation [mHz]. ``waveforms``: :attr:`studies.gfm.GFMResult.waveforms`."""
+    rows = [k for k in ("rescued", "instability") if waveforms.get(k)]
+    row_h = 3.9                                       # [in]
+    fig = pyplot_figure(figsize=(11, row_h * len(rows) + 1.0))
+    H = row_h * len(rows) + 1.0
+    for r, key in enumerate(rows):
+        top = 1 - (0.45 + r * row_h + 0.95) / H       # room for the suptitle and 3-line titles
+        axes = [fig.add_axes([0.08 + c * 0.48, top - 2.45 / H, 0.4, 2.45 / H]) for c in range(2)]
+        if key == "rescued":
+            w = waveforms["rescued"]
+            for ax, run in zip(axes, w["runs"]):
+                _current(ax, run["sim"], 0, "grid-following")
+                ax.set_title(_mode_title(f"(a) {w['plant_count']} grid-following (PLL "
+                                         f"{w['bandwidth']:g} Hz) + {run['count']} grid-forming, "
+                                         f"{w['ssc'] / 1e6:.3g} MVA", run), fontsize=9, loc="left")
+        else:
+            run = waveforms["instability"]
+            sim = run["sim"]
+            _current(axes[0], sim, 0, "grid-forming")
+            axes[0].set_title(_mode_title(f"(b) one grid-forming unit ({run['design']}), "
+                                          f"{run['ssc'] / 1e6:.3g} MVA", run),
+                              fontsize=9, loc="left")
+            t = sim.time * 1e3
+            axes[1].plot(t, sim.frequency_deviation[0] * 1e3, color="tab:green", lw=0.8,
+                         label="frequency deviation")
+            axes[1].set_xlim(t[0], t[-1])
+            axes[1].set_xlabel("time [ms]")
+            axes[1].set_ylabel("frequency deviation [mHz]")
+            axes[1].grid(True, alpha=0.3)
+            axes[1].set_title("(b) the unit's frequency", fontsize=9, loc="left")
+    h, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(h, labels, loc="lower center", ncol=2, frameon=False, fontsize=9)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)

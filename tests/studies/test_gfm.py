@@ -54,7 +54,8 @@ def test_cli_end_to_end_on_a_tiny_grid(tmp_path, capsys):
     assert ds.attrs["pvhosting_kind"] == "grid_forming_hosting"
     text = (out / "gfm.md").read_text()
     assert "| 100 | 15 | 2 (pll) | 5 (pll) | 5 |" in text
-    assert "s of CPU" in text and "not shown" in text
+    assert "s of CPU" in text
+    assert "Time-domain waveforms are not shown: the examples were not computed." in text
     # a second run needs --overwrite, and then replaces the earlier output
     assert main(argv) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
@@ -155,8 +156,36 @@ def test_example_eigenloci_cross_from_unstable_to_stable(small):
     assert runs[0]["loci"].shape[1] == 2
 
 
+def test_waveforms_beside_the_dq_verdicts(small):
+    """The study's time domain (issue 16): the rescued plant grows one grid-forming unit
+    below the smallest count and decays at it, and the most unstable grid-forming design
+    of the stiff-grid part grows; each simulated mode within the tolerances of
+    tests/impedance/test_mixed_simulation.py of its dq pole (6 1/s and 0.5 % for the
+    PLL-driven mode, 0.1 1/s and 0.05 Hz for a power loop)."""
+    w = small.waveforms
+    runs = w["rescued"]["runs"]
+    M = int(small.minimum[0, list(small.ssc).index(w["rescued"]["ssc"])])
+    assert [r["count"] for r in runs] == [M - 1, M]
+    assert [r["stable"] for r in runs] == [False, True]
+    for r in runs:
+        assert (r["growth"] > 0) is (not r["stable"])
+        assert abs(r["mode"].real - r["pole"].real) < 6.0
+        assert abs(r["mode"].imag - r["pole"].imag) < 0.005 * r["pole"].imag
+    assert runs[0]["text"].startswith("simulation: grows at ")
+    assert "; dq: unstable pole " in runs[0]["text"]
+    assert runs[1]["text"].startswith("simulation: decays") and "dq: stable" in runs[1]["text"]
+    g = w["instability"]
+    assert g["design"] == "droop mp 10%" and not g["stable"] and g["growth"] > 0
+    assert abs(g["mode"] - g["pole"]) < 0.1
+    assert g["ssc"] == max(small.stiff_ssc)
+    assert 0 < w["seconds"] < small.seconds
+
+
 def test_describe_and_write(small, tmp_path):
     names = gfm.write_study(small, tmp_path)
-    assert "gfm_eigenloci.png" in names
+    assert "gfm_eigenloci.png" in names and "gfm_waveforms.png" in names
+    text = (tmp_path / "gfm.md").read_text()
+    assert "not shown" not in text
+    assert text.count("simulation: grows at ") == 2 and text.count("simulation: decays") == 1
     lines = small.describe()
     assert any(ln.startswith("| droop mp 10% |") for ln in lines)
