@@ -67,6 +67,7 @@ from impedance.errors import PVHostingError
 from impedance.powerflow import operating_point
 from impedance.timedomain.mixed import simulate_plant
 
+from .blas import single_threaded_blas
 from .figures import dq as dqfigures
 from .figures import gfm as gfmfigures
 from .figures.style import close
@@ -480,7 +481,14 @@ def _waveform_run(pop, grid, duration, start, rate, pick):
 
 
 def _waveforms(res, inverter, gfm, grids, designs):
-    """The time domain of the example (module docstring, part 4)."""
+    """The time domain of the example (module docstring, part 4), BLAS on one thread (the
+    simulations multiply matrices of 3-6 rows some 20000 times: a spinning thread pool
+    triples their CPU time on a busy machine)."""
+    with single_threaded_blas():
+        return _simulate_waveforms(res, inverter, gfm, grids, designs)
+
+
+def _simulate_waveforms(res, inverter, gfm, grids, designs):
     t0 = time.process_time()
     out = {}
     ex = res.example
