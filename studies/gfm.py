@@ -68,9 +68,7 @@ from impedance.powerflow import operating_point
 from impedance.timedomain.mixed import simulate_plant
 
 from .blas import single_threaded_blas
-from .figures import dq as dqfigures
-from .figures import gfm as gfmfigures
-from .figures.style import close
+from . import figures
 from .render import use_agg
 
 __all__ = ["GFMResult", "gfm_study", "power_loop_mode", "write_study", "SSC", "BANDWIDTHS",
@@ -576,6 +574,7 @@ def write_study(res, out: Path) -> list[str]:
               "G grid-forming, S search limit)."),
              ("gfm_power_loop.png", "One grid-forming unit alone: damping ratio of its "
               "power-loop pole pair against Ssc, per design; below zero it is unstable.")]
+    close, dqfigures, gfmfigures = figures.style.close, figures.dq, figures.gfm
     close(gfmfigures.plot_hosting_map(res, out / "gfm_hosting.png"))
     close(gfmfigures.plot_power_loop(res, out / "gfm_power_loop.png"))
     c = res.example

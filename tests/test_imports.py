@@ -90,7 +90,7 @@ def test_a_reproduction_without_figures_loads_no_matplotlib():
     """``reproduce --quick`` draws nothing: its modules load the figure modules (and
     matplotlib) only when a figure is drawn."""
     loaded = _loaded("import studies.paper, studies.report, studies.weakgrid, studies.maps, "
-                     "studies.atlas")
+                     "studies.atlas, studies.gfm")
     assert "studies" in loaded and "matplotlib" not in loaded, sorted(loaded & set(HEAVY))
     drawn = _loaded("import studies.atlas as a\na.figures.style")
     assert "matplotlib" in drawn
