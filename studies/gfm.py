@@ -105,6 +105,45 @@ def power_loop_mode(model, grid) -> tuple:
     return complex(p), float(p.imag / (2 * np.pi)), float(zeta.min()), float(P.real.max())
 
 
+#: The high-gain check of part 5: droop gain, share of rated power, SCRs of weak grids.
+HIGH_GAIN = {"mp": 0.20, "share": 0.5, "scr": (0.8, 1.5)}
+
+
+def _rightmost(pop, grid):
+    """The rightmost closed-loop pole [1/s] of ``pop`` on ``grid`` (Pade-6), or None
+    without a power flow."""
+    try:
+        op = operating_point(pop, grid)
+    except PVHostingError as exc:
+        if "infeasible" in str(exc):
+            return None
+        raise
+    P = dq_population_poles(pop, grid, op, "pade6")
+    return complex(P[np.argmax(P.real)])
+
+
+def literature_evidence(inverter, gfm, ssc: float, bandwidth: float, plant_count: int,
+                        stiff_ssc: float) -> dict:
+    """What the literature states qualitatively, checked with the closed-loop poles
+    (module docstring, part 5): ``"weak grid"``, the rightmost pole of ``plant_count``
+    grid-following inverters (PLL ``bandwidth`` [Hz]) and of as many grid-forming units
+    alone on ``ssc`` [VA]; ``"high gain"``, the rightmost pole of one grid-forming
+    unit with the droop gain of :data:`HIGH_GAIN` at part power on weak grids (SCR) and
+    on ``stiff_ssc`` [VA]. Poles in [1/s]; None where there is no power flow."""
+    grid = grid_from_ssc(float(ssc))
+    out = {"weak grid": {"ssc": float(ssc), "bandwidth": float(bandwidth), "count": plant_count,
+                         "grid-following": _rightmost([(inverter.with_pll(bandwidth), plant_count)],
+                                                      grid),
+                         "grid-forming": _rightmost([(gfm, plant_count)], grid)}}
+    hg = inverter.with_gfm("droop", mp=HIGH_GAIN["mp"]).replace(
+        P=HIGH_GAIN["share"] * inverter.rating)
+    cases = [(f"SCR {x:g}", grid_from_ssc(x * inverter.rating)) for x in HIGH_GAIN["scr"]]
+    cases.append((f"{stiff_ssc / 1e6:.3g} MVA", grid_from_ssc(float(stiff_ssc))))
+    out["high gain"] = {"mp": HIGH_GAIN["mp"], "share": HIGH_GAIN["share"],
+                        "poles": [(name, _rightmost([(hg, 1)], g)) for name, g in cases]}
+    return out
+
+
 @dataclass
 class GFMResult:
     """Hosting limits of mixed plants (module docstring).
@@ -146,6 +185,8 @@ class GFMResult:
         CPU time of the computation [s].
     example : dict
         The eigenloci of the rescued plant (empty if none).
+    literature : dict
+        :func:`literature_evidence` of the weakest grid and the fastest PLL.
     waveforms : dict
         The time domain of the rescued plant (``"rescued"``) and of a grid-forming
         instability (``"instability"``), each with its runs, and ``"seconds"``, the CPU time
@@ -173,6 +214,7 @@ class GFMResult:
     seconds: float = 0.0
     example: dict = field(default_factory=dict, repr=False)
     waveforms: dict = field(default_factory=dict, repr=False)
+    literature: dict = field(default_factory=dict, repr=False)
 
     def unstable_ranges(self, d: int) -> list:
         """Contiguous ``(Ssc_low, Ssc_high)`` [VA] of the stiff-grid axis where design ``d``
@@ -269,6 +311,42 @@ class GFMResult:
             lines.append(f"| {name} | {self.loop_frequency[d, 0]:.2f} Hz, "
                          f"{self.loop_damping[d, 0]:.3f} | {self.loop_frequency[d, -1]:.2f} Hz, "
                          f"{self.loop_damping[d, -1]:.3f} | {where} |")
+        return lines + self._literature_lines()
+
+    def _literature_lines(self) -> list[str]:
+        """The literature's three statements and what the poles of this model say."""
+        ev = self.literature
+        if not ev:
+            return []
+        w, h = ev["weak grid"], ev["high gain"]
+        gfl, gfm = w["grid-following"], w["grid-forming"]
+        holds = gfl is not None and gfm is not None and gfl.real > 0 > gfm.real
+        lines = ["", "What the literature states, and what the closed-loop poles of this model "
+                 "say (Pade-6 state space, rightmost pole):", "",
+                 f"- *A grid-forming class is stable where a grid-following one with a fast PLL "
+                 f"is not.* On {w['ssc'] / 1e6:.3g} MVA, {w['count']} grid-following inverters "
+                 f"(PLL {w['bandwidth']:g} Hz): {_pole_text(gfl)}; {w['count']} grid-forming "
+                 f"units ({self.control}): {_pole_text(gfm)}. "
+                 + ("Holds." if holds else "Not shown on this grid.")]
+        falls = [n for d, n in enumerate(self.designs)
+                 if self.loop_damping[d, -1] < self.loop_damping[d, 0]]
+        lines.append(f"- *With droop or VSM the power loop loses damping as the grid stiffens.* "
+                     f"The damping ratio of the power-loop pair falls from the weakest to the "
+                     f"stiffest grid for {len(falls)} of {len(self.designs)} designs"
+                     + (f" ({', '.join(falls)})" if falls else "") + " (table above).")
+        weak = [(n, p) for n, p in h["poles"][:-1]]
+        stiff_name, stiff_p = h["poles"][-1]
+        unstable_weak = [n for n, p in weak if p is not None and p.real > 0]
+        lines.append(f"- *A high power-loop gain makes a grid-forming unit unstable on weak "
+                     f"grids.* Droop gain {h['mp']:.0%} at {h['share']:.0%} power: "
+                     + "; ".join(f"{n}: {_pole_text(p)}" for n, p in weak)
+                     + f"; {stiff_name}: {_pole_text(stiff_p)}. "
+                     + ("Holds." if unstable_weak else
+                        "Not reproduced: in this model the high gain is unstable on the stiff "
+                        "grid, not on the weak ones (there its rightmost pole stays left of "
+                        "the axis)."
+                        if stiff_p is not None and stiff_p.real > 0 else
+                        "Not reproduced: stable on every grid checked."))
         return lines
 
 
@@ -402,6 +480,12 @@ def gfm_study(inverter=None, ssc=SSC, bandwidths=BANDWIDTHS, counts=COUNTS,
                     minimum_reason=reason, designs=labels, stiff_ssc=st, loop_frequency=lf,
                     loop_damping=lz, abscissa=ab, control=control, plant_count=plant_count,
                     rating=inverter.rating, n_max=n_max)
+    if progress:
+        progress("the literature's statements, with the poles")
+    # the weakest grid where the grid-following plant needs grid-forming units (fastest PLL)
+    need = [k for k in range(ssc.size) if minimum[-1, k] >= 1] or [0]
+    res.literature = literature_evidence(inverter, gfm, float(ssc[need[0]]), float(bws[-1]),
+                                         plant_count, float(st[-1]))
     if example:
         res.example = _example(res, inverter, gfm, grids)
         if progress:
@@ -436,7 +520,9 @@ def _example(res, inverter, gfm, grids):
 
 
 def _pole_text(p) -> str:
-    """``-43.0 ± j 2π·297.2`` [1/s] (a real pole: ``-2.44 (real)``)."""
+    """``-43.0 ± j 2π·297.2`` [1/s] (a real pole: ``-2.44 (real)``; None: no power flow)."""
+    if p is None:
+        return "no power flow"
     if abs(p.imag) < 1e-6 * max(abs(p), 1.0):
         return f"{p.real:.4g} (real)"
     return f"{p.real:.4g} ± j 2π·{abs(p.imag) / (2 * np.pi):.4g}"

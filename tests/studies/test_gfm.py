@@ -189,3 +189,24 @@ def test_describe_and_write(small, tmp_path):
     assert text.count("simulation: grows at ") == 2 and text.count("simulation: decays") == 1
     lines = small.describe()
     assert any(ln.startswith("| droop mp 10% |") for ln in lines)
+
+
+def test_the_literature_statements_are_judged_by_the_poles_and_nyquist_agrees():
+    """Part 5 of the study: each rightmost pole it reports has the sign that the dq
+    Nyquist verdict (an independent criterion) gives the same plant."""
+    import impedance as im
+    from criteria.dq import dq_verdict
+    from criteria.hosting import grid_from_ssc
+    from studies.gfm import HIGH_GAIN, literature_evidence
+    inv = im.Inverter.paper().replace(LT=im.load_plant()["LT"])
+    gfm = inv.with_gfm("droop")
+    ev = literature_evidence(inv, gfm, 15e6, 100.0, 5, 400e6)
+    w = ev["weak grid"]
+    g = grid_from_ssc(15e6)
+    assert dq_verdict([(inv.with_pll(100.0), 5)], g).stable is bool(w["grid-following"].real < 0)
+    assert dq_verdict([(gfm, 5)], g).stable is bool(w["grid-forming"].real < 0)
+    assert w["grid-following"].real > 0 > w["grid-forming"].real      # the statement holds
+    hg = inv.with_gfm("droop", mp=HIGH_GAIN["mp"]).replace(P=HIGH_GAIN["share"] * inv.rating)
+    grids = [grid_from_ssc(x * inv.rating) for x in HIGH_GAIN["scr"]] + [grid_from_ssc(400e6)]
+    for (name, p), grid in zip(ev["high gain"]["poles"], grids):
+        assert dq_verdict([(hg, 1)], grid).stable is bool(p.real < 0), name
