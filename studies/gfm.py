@@ -46,6 +46,12 @@ terminal; a grid-forming unit is the same hardware with
    (part 2), each after a kick of the grid-side currents. The simulation's verdict (the
    modes fitted to the deviation, :func:`impedance.timedomain.modes.fit_modes`) stands
    beside the dq model's (the poles of the aggregated plant).
+
+5. **The literature's statements** (:func:`literature_evidence`), each with the
+   rightmost closed-loop pole: a grid-forming class against the fast-PLL plant on the
+   weakest grid that needs grid-forming units; the power loop's damping against grid
+   strength (part 2); a high droop gain at part power on weak grids and on the
+   stiffest grid.
 """
 
 from __future__ import annotations
