@@ -52,7 +52,8 @@ from .winding import base_omega, phase_change
 from impedance.errors import PVHostingError
 from impedance.ports import band_of, delay_of, label_of
 
-__all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem"]
+__all__ = ["BoundaryProblem", "BatchBoundaries", "solve_boundaries", "is_model_problem", "END_RTOL",
+           "END_ATOL"]
 
 TWO_PI = 2 * np.pi
 F_TOP = 1e6          # top of the shared grid [Hz]; the loci are settled there
@@ -706,7 +707,10 @@ def _band_candidates(loop, b_counts, j, top):
 # they are undecided too, the geometric probes do).
 _LADDER = (1e-3,)
 _GRID_PROBES = 16                                # geometric probes of (0, top] for wide undecided bands
-_END_RTOL = 1e-4                                 # relative width of each undecided end's last bracket
+#: An undecided interval's end is found to within this share of the count [-] ...
+END_RTOL = 1e-4
+#: ... or this many inverters, the tighter (whole counts are judged themselves).
+END_ATOL = 0.03
 _END_ITERS = 8                                   # narrowing steps at most
 
 
@@ -720,15 +724,15 @@ def _signed_slack(r):
 def _narrow_ends(axis, out, inn, s_out, s_in):
     """Narrow brackets ``[out, inn]`` of the ends of undecided intervals (decided at
     ``out``, undecided at ``inn``; ``s_*`` the signed slack, :func:`_signed_slack`) to
-    :data:`_END_RTOL`: a secant step on the slack, judged a little before and after
+    :data:`END_RTOL` or :data:`END_ATOL`, the tighter: a secant step on the slack, judged a little before and after
     the estimate so that one step closes a bracket where the slack is linear; a
-    geometric bisection where the secant is not finite or did not halve the bracket."""
+    geometric bisection where the secant is not finite or gained less than a tenth."""
     out, inn = np.array(out, dtype=float), np.array(inn, dtype=float)
     s_out, s_in = np.array(s_out, dtype=float), np.array(s_in, dtype=float)
     width = np.abs(inn - out)
     secant = np.ones(out.size, dtype=bool)
     for _ in range(_END_ITERS):
-        act = np.flatnonzero(np.abs(inn - out) > _END_RTOL * np.abs(inn))
+        act = np.flatnonzero(np.abs(inn - out) > np.minimum(END_RTOL * np.abs(inn), END_ATOL))
         if not act.size:
             break
         o, i, so, si = out[act], inn[act], s_out[act], s_in[act]
@@ -737,7 +741,7 @@ def _narrow_ends(axis, out, inn, s_out, s_in):
         mid = np.where(o > 0, np.sqrt(np.abs(o * i)), 0.5 * (o + i))
         lo, hi = np.minimum(o, i), np.maximum(o, i)
         m = np.where(secant[act] & np.isfinite(m) & (m > lo) & (m < hi), m, mid)
-        step = np.sign(i - o) * 0.45 * _END_RTOL * np.abs(m)   # closes within the tolerance
+        step = np.sign(i - o) * 0.45 * np.minimum(END_RTOL * np.abs(m), END_ATOL)  # closes
         p1 = np.clip(m - step, lo, hi)                 # nearer "out"
         p2 = np.clip(m + step, lo, hi)
         sv = _signed_slack(axis.decide(np.concatenate([p1, p2])))
@@ -752,8 +756,16 @@ def _narrow_ends(axis, out, inn, s_out, s_in):
                 else:
                     out[e], s_out[e] = p2[k], s2[k]
         new = np.abs(inn[act] - out[act])
-        secant[act] = new <= 0.5 * width[act]
+        secant[act] = new < 0.9 * width[act]       # a secant that did not gain: bisect next
         width[act] = new
+    # a whole count inside a last bracket is judged itself, so that every whole count is
+    # on the side of an end that its own verdict (is_stable's) puts it
+    k = np.where(inn > out, np.floor(inn), np.ceil(inn))
+    inside = (k - out) * (inn - k) > 0
+    if inside.any():
+        amb = axis.decide(k[inside])["ambiguous"]
+        e = np.flatnonzero(inside)
+        out[e[~amb]], inn[e[amb]] = k[inside][~amb], k[inside][amb]
     return out, inn
 
 

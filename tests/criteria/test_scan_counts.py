@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from criteria import critical_counts, is_stable, stable_counts
+from criteria.batch import END_ATOL
 from criteria.nyquist import nyquist_verdict
 from criteria.margins import margins
 from impedance import Grid, Inverter, Scan
@@ -46,10 +47,13 @@ def test_scanned_paper_tables_equal_model_counts(problems, scans):
         base, added = _scanned(p, scans)
         b = critical_counts(base, added, GRID)
         # where the data leave counts undecided, only about a candidate (a pole pair on the
-        # axis), less than 0.1 wide
+        # axis), less than 0.1 wide; each end as found, to within the search's tolerance
         for lo, hi in b.undecided:
             assert any(lo <= c <= hi for c in b.candidates), (p.label, lo, hi)
-            assert hi - lo < 0.1, (p.label, lo, hi)
+            assert hi - lo < 0.1 + 2 * END_ATOL, (p.label, lo, hi)
+            for end in (lo, hi):                   # decided just outside, as reported
+                side = end * (1 - 1e-9) if end == lo else end * (1 + 1e-9)
+                assert is_stable(base + [(added, side)], GRID).decided, (p.label, end)
         assert len(b.counts) == len(ref.counts), p.label
         assert b.stable_at_start == ref.stable_at_start, p.label
         if ref.counts:
