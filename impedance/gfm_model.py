@@ -74,14 +74,13 @@ from .delay import check_delay_model, delay_response
 from .errors import PVHostingError
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Inverter
-from .ports import DQClassPort, dq_from_parts
+from .ports import DQClassPort
 from .statespace import DQStateSpace, pade_realization, rational_delay_order
 
 __all__ = ["GFMSteadyState", "gfm_steady_state", "gfm_response", "gfm_responses", "GFMPort",
            "gfm_port", "gfm_statespace", "GFMStateSpace", "check_grid_forming", "class_point", "gfm_equations", "is_grid_forming"]
 
 TWO_PI = 2 * np.pi
-J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
 def is_grid_forming(inv) -> bool:
@@ -190,7 +189,6 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     s = np.asarray(s, dtype=complex)
     g = inv.gfm.gains(inv)
     L2p = inv.L2 + inv.LT
-    eye = np.eye(2)
     Gd0 = delay_response(s, inv.Td, delay)
     pi_s = g.kpv * s + g.kiv                               # s Gv
     Rv = inv.gfm.Rv * (np.ones_like(s) if g.wr is None else s / (s + g.wr))   # Rv(s)
@@ -205,49 +203,69 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
         b = s * zL1 + Gd * g.kpc * Rv * pi_s
         den = a * zL2 + b
         parts.append((a / den, Gd / den))
-    Y0 = dq_from_parts(parts[0][0], parts[1][0], s.shape)
-    Hs = dq_from_parts(parts[0][1], parts[1][1], s.shape)
-    ZL2 = L2p * (s[..., None, None] * eye + w1 * J)
-    Kinv = np.zeros(s.shape + (2, 2), dtype=complex)
-    Kinv[..., 0, 0] = s * (g.M * s + g.Kd)
-    Kinv[..., 1, 1] = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else 1.0
-    # step 3 onwards for every point at once: a leading axis K over the points
+    # the frame-symmetric matrices [[p, q], [-q, p]] (dq_from_parts) by their (p, q):
+    # Y0 and Hs of step 2
+    y0p, y0q = 0.5 * (parts[0][0] + parts[1][0]), 0.5j * (parts[0][0] - parts[1][0])
+    hp, hq = 0.5 * (parts[0][1] + parts[1][1]), 0.5j * (parts[0][1] - parts[1][1])
+    # step 3 onwards for every point at once, written out on the 2 x 2 entries (each an
+    # array (K,) + s.shape, K the points; numpy's matmul of stacks of 2 x 2 is far slower)
     sts = [gfm_steady_state(inv, pt) for pt in pts]
-    vecs = {name: np.array([_vec(getattr(st, name)) for st in sts])          # (K, 2)
-            for name in ("vb_cmd", "vc", "i1", "i2")}
-    Jv = {name: v @ J.T for name, v in vecs.items()}                          # J @ x per point
-    ex = (slice(None),) + (None,) * s.ndim + (slice(None),)                  # (K, 1.., 2)
-    sc = s[None, ..., None]
-    ps = pi_s[None, ..., None]
-    w_delta = sc * (Jv["vb_cmd"] - g.kpc * Jv["i2"] + g.kpc * Jv["i1"] - Jv["vc"])[ex] \
-        + g.kpc * ps * (Rv[None, ..., None] * Jv["i2"][ex] + Jv["vc"][ex])   # step 3, s W
+    ex = (slice(None),) + (None,) * s.ndim                                   # (K, 1..)
+
+    def col(values):
+        return np.array(values, dtype=float)[ex]
+
+    vbd, vbq = col([st.vb_cmd.real for st in sts]), col([st.vb_cmd.imag for st in sts])
+    vcd, vcq = col([st.vc.real for st in sts]), col([st.vc.imag for st in sts])
+    i1d, i1q = col([st.i1.real for st in sts]), col([st.i1.imag for st in sts])
+    i2d, i2q = col([st.i2.real for st in sts]), col([st.i2.imag for st in sts])
+    # s W: w_delta = s (J vb*0 - kpc J I + kpc J i1_0 - J vc0) + kpc (s Gv) (Rv(s) J I + J vc0),
+    # J [x_d, x_q] = [-x_q, x_d]
+    kps = g.kpc * pi_s
+    cd = -(vbq - g.kpc * i2q + g.kpc * i1q - vcq)
+    cq = vbd - g.kpc * i2d + g.kpc * i1d - vcd
+    wdd = s * cd + kps * (Rv * -i2q + -vcq)
+    wdq = s * cq + kps * (Rv * i2d + vcd)
     if g.nq > 0:
         dl = np.array([st.delta for st in sts])
-        w_E = g.kpc * ps * np.stack([np.cos(dl), np.sin(dl)], axis=-1)[ex]
+        wed, weq = kps * col(np.cos(dl)), kps * col(np.sin(dl))
     else:                                                  # no Q-V droop: E is fixed
-        w_E = np.zeros_like(w_delta)
-    vc0, i0 = vecs["vc"], vecs["i2"]
-    R_i = 1.5 * np.stack([vc0, vc0 @ J], axis=1)                             # step 4, (K, 2, 2)
-    R_v = 1.5 * np.stack([i0, -(i0 @ J)], axis=1)
-    exm = (slice(None),) + (None,) * s.ndim                                   # (K, 1.., 2, 2)
-    HW = Hs[None] @ np.stack([w_delta, w_E], axis=-1)
-    R = R_i[exm] + R_v[exm] @ ZL2[None]
-    Y = Y0[None] + HW @ _solve2(Kinv[None] + R @ HW, R_v[exm] - R @ Y0[None])
+        wed = weq = np.zeros(1)
+    # HW = Hs W (columns w_delta, w_E)
+    hw00, hw10 = hp * wdd + hq * wdq, -hq * wdd + hp * wdq
+    hw01, hw11 = hp * wed + hq * weq, -hq * wed + hp * weq
+    # step 4: R_i = 1.5 [[vc_d, vc_q], [vc_q, -vc_d]], R_v = 1.5 [[i_d, i_q], [-i_q, i_d]],
+    # R = R_i + R_v ZL2 with ZL2 = L2' [[s, -w1], [w1, s]]
+    zx, zy = 1.5 * L2p * (i2d * s + i2q * w1), 1.5 * L2p * (i2q * s - i2d * w1)
+    r00, r01 = 1.5 * vcd + zx, 1.5 * vcq + zy
+    r10, r11 = 1.5 * vcq - zy, -1.5 * vcd + zx
+    # M = K^-1 + R HW, K^-1 = diag(s (M s + Kd), (s + wf) / (nq wf))
+    k00 = s * (g.M * s + g.Kd)
+    k11 = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else 1.0
+    m00, m01 = k00 + r00 * hw00 + r01 * hw10, r00 * hw01 + r01 * hw11
+    m10, m11 = r10 * hw00 + r11 * hw10, k11 + r10 * hw01 + r11 * hw11
+    # B = R_v - R Y0
+    b00 = 1.5 * i2d - (r00 * y0p - r01 * y0q)
+    b01 = 1.5 * i2q - (r00 * y0q + r01 * y0p)
+    b10 = -1.5 * i2q - (r10 * y0p - r11 * y0q)
+    b11 = 1.5 * i2d - (r10 * y0q + r11 * y0p)
+    # X = M^-1 B, Y = Y0 + HW X
+    det = m00 * m11 - m01 * m10
+    x00, x01 = (m11 * b00 - m01 * b10) / det, (m11 * b01 - m01 * b11) / det
+    x10, x11 = (m00 * b10 - m10 * b00) / det, (m00 * b11 - m10 * b01) / det
+    Y = np.empty((len(pts),) + s.shape + (2, 2), dtype=complex)
+    Y[..., 0, 0] = y0p + hw00 * x00 + hw01 * x10
+    Y[..., 0, 1] = y0q + hw00 * x01 + hw01 * x11
+    Y[..., 1, 0] = -y0q + hw10 * x00 + hw11 * x10
+    Y[..., 1, 1] = y0p + hw10 * x01 + hw11 * x11
     angles = np.array([pt.angle for pt in pts])
-    if np.any(angles != 0):
-        T = np.stack([_turn(a) for a in angles])[exm]
-        Y = T @ Y @ np.swapaxes(T, -1, -2)
+    if np.any(angles != 0):                                # T(phi) Y T(phi)^T, bus frame
+        c, sn = np.cos(angles)[ex], np.sin(angles)[ex]
+        a, b, cc, d = Y[..., 0, 0], Y[..., 0, 1], Y[..., 1, 0], Y[..., 1, 1]
+        ta, tb, tc, td = c * a - sn * cc, c * b - sn * d, sn * a + c * cc, sn * b + c * d
+        Y[..., 0, 0], Y[..., 0, 1] = ta * c - tb * sn, ta * sn + tb * c
+        Y[..., 1, 0], Y[..., 1, 1] = tc * c - td * sn, tc * sn + td * c
     return Y
-
-
-def _solve2(M, B):
-    """``M^-1 B`` for stacks of 2 x 2 matrices (closed form)."""
-    a, b, c, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1]
-    inv = np.empty_like(M)
-    det = a * d - b * c
-    inv[..., 0, 0], inv[..., 0, 1], inv[..., 1, 0], inv[..., 1, 1] = d / det, -b / det, \
-        -c / det, a / det
-    return inv @ B
 
 
 # --- the second derivation: nonlinear equations, linearized ------------------------------
