@@ -288,20 +288,31 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
 def _terminal_pll(inv, pts, s, Y0, h, G, Ha, Hb):
     """The PLL measuring the terminal ``v_t = v + Z_LT i`` (module docstring, step 9),
     at every operating point of ``pts`` at once (leading axis): ``Y = (I - h w)^-1
-    (Y0 - h c)`` by Sherman-Morrison, and the dc-link's ``h_d`` through the same
-    inverse."""
+    (Y0 - h c)`` by Sherman-Morrison, and, for a class with a dc link, the dc loop's
+    ``h_d`` through the same inverse (else None). ``Y0`` (one matrix per point) is
+    overwritten; the 2 x 2 algebra is written out on its entries."""
     w1 = TWO_PI * pts[0].f1
     Vt = np.array([pt.U + 1j * w1 * inv.LT * pt.current for pt in pts])
     ph = np.angle(Vt)
-    unit = np.stack([-np.sin(ph), np.cos(ph)], axis=-1) / np.abs(Vt)[:, None]   # (K, 2)
-    c = G[None, ..., None] * unit.reshape((len(pts),) + (1,) * s.ndim + (2,))   # (K, ..., 2) row
+    ex = (slice(None),) + (None,) * s.ndim
+    c0 = G[None] * (-np.sin(ph) / np.abs(Vt))[ex]                   # c, a row (K, ...)
+    c1 = G[None] * (np.cos(ph) / np.abs(Vt))[ex]
     # w = c Z_LT, Z_LT = LT [[s, -w1], [w1, s]]
-    w = inv.LT * np.stack([c[..., 0] * s + c[..., 1] * w1, -c[..., 0] * w1 + c[..., 1] * s], -1)
-    k = 1.0 / (1.0 - np.sum(w * h, axis=-1))                         # Sherman-Morrison
-    Y = Y0 - h[..., :, None] * c[..., None, :]
-    Y = Y + (h * k[..., None])[..., :, None] * np.einsum("...j,...jk->...k", w, Y)[..., None, :]
+    wd = inv.LT * (c0 * s + c1 * w1)
+    wq = inv.LT * (c1 * s - c0 * w1)
+    h0, h1 = h[..., 0], h[..., 1]
+    k = 1.0 / (1.0 - (wd * h0 + wq * h1))                            # Sherman-Morrison
+    Y = Y0
+    y00, y01 = Y[..., 0, 0] - h0 * c0, Y[..., 0, 1] - h0 * c1          # Y0 - h c
+    y10, y11 = Y[..., 1, 0] - h1 * c0, Y[..., 1, 1] - h1 * c1
+    r0, r1 = wd * y00 + wq * y10, wd * y01 + wq * y11                # w (Y0 - h c)
+    hk0, hk1 = h0 * k, h1 * k
+    Y[..., 0, 0], Y[..., 0, 1] = y00 + hk0 * r0, y01 + hk0 * r1
+    Y[..., 1, 0], Y[..., 1, 1] = y10 + hk1 * r0, y11 + hk1 * r1
+    if inv.dc_link is None:
+        return Y, None
     hd = np.broadcast_to(np.stack([Ha, -Hb], axis=-1), h.shape)
-    hd = hd + h * (k * np.sum(w * hd, axis=-1))[..., None]
+    hd = hd + h * (k * np.sum(np.stack([wd, wq], axis=-1) * hd, axis=-1))[..., None]
     return Y, hd
 
 
