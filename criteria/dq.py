@@ -45,7 +45,7 @@ from impedance.ports import siso_to_dq
 
 from .alone import alone_verdict, nyquist_alone, settled_top
 from .poles import pole_alone
-from .loci import mm2, pencil2, stability_rule, track2
+from .loci import eig2, mm2, pencil2, stability_rule, track2
 from .results import Boundaries, Verdict
 from .population import N_MAX_DEFAULT, check_grid, has_pll
 from .winding import base_omega, nyquist_turns, phase_change
@@ -154,28 +154,22 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     check_grid(grid, purpose=" (R + sL) for the dq criterion")
     op = operating_point_ if operating_point_ is not None else operating_point(
         pop, grid, fd, u_grid_rms, f1)
-    ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]
-    N = np.array([n for _, n in pop])
-    det_inf = _det_limit(pop, grid, fd)
-    loop = _det_function(ports, N, grid, fd, op.f1)
-    f_top = settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
-    feats = [ft for p in ports for ft in p.features()]
-    omega = base_omega(feats, f_top)
-    turns = nyquist_turns(lambda s: loop(s) - 1.0, omega, limit=det_inf - 1.0)
-    n_ccw = int(np.rint(turns.turns))
-    residual = float(abs(turns.turns - n_ccw))
-    rhp = [_alone_rhp(inv, op, k, delay) for k, (inv, _) in enumerate(pop)]
-    P = sum(rhp)
-    Z = P - n_ccw
-    stable = bool(stability_rule(Z, [r == 0 for r in rhp], N, residual, turns.converged)[0])
+    return _with_evidence(pop, grid, delay, fd, op, _judge(pop, grid, delay, fd, op, keep=True))
+
+
+def _with_evidence(pop, grid, delay, fd, op, j) -> DQVerdict:
+    """The :class:`DQVerdict` of :func:`_judge`'s judgement ``j`` of ``pop`` at ``op``,
+    with its evidence."""
     # evidence: the locus closest to -1 and its eigenvector's channel
-    w = turns.axis.omega
-    L = dq_return_ratio(ports, N, grid, 1j * w, fd, op.f1)
-    lam, vec = np.linalg.eig(L)
+    w = j.turns.axis.omega
+    L = j.loop_values
+    if L is None:                       # not kept on the refined grid: evaluate it there
+        L = dq_return_ratio(j.ports, j.N, grid, 1j * w, fd, op.f1)
+    lam, vec = eig2(L) if L.shape[-1] == 2 else np.linalg.eig(L)
     dist = np.abs(1.0 + lam)
     i, k = np.unravel_index(np.argmin(dist), dist.shape)
     closest = float(dist[i, k])
-    if not stable:
+    if not j.stable:
         # the crossing of the negative real axis left of -1 nearest the axis: the frequency
         # of the unstable mode's encirclement (not the closest approach to -1)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -186,18 +180,72 @@ def dq_verdict(population, grid: Grid, delay: str = "exact", feeders=None,
     share_q = float(np.sum(np.abs(v[:, 1]) ** 2) / np.sum(np.abs(v) ** 2))
     channel = "q" if share_q > 0.8 else "d" if share_q < 0.2 else "symmetric"
     notes = []
-    for (inv, n), r in zip(pop, rhp):
+    for (inv, n), r in zip(pop, j.rhp):
         if r > 0:
             notes.append(f"a class (Td = {inv.Td * 1e6:.4g} us) is unstable alone on a stiff bus")
-    if residual > 0.1:
-        notes.append(f"encirclement count not whole (off by {residual:.2f})")
-    if not turns.converged:
+    if j.residual > 0.1:
+        notes.append(f"encirclement count not whole (off by {j.residual:.2f})")
+    if not j.turns.converged:
         notes.append("refinement did not resolve the locus near 0: marginal case")
-    return DQVerdict(stable=stable, encirclements=-n_ccw, open_loop_rhp_poles=int(P),
-                     closed_loop_rhp_poles=int(Z), converged=turns.converged,
+    return DQVerdict(stable=j.stable, encirclements=-j.n_ccw, open_loop_rhp_poles=int(j.P),
+                     closed_loop_rhp_poles=int(j.P - j.n_ccw), converged=j.turns.converged,
                      operating_point=op, closest_approach=closest,
                      critical_frequency=float(w[i] / TWO_PI), channel=channel,
-                     frequency=w / TWO_PI, det=turns.axis.values, notes=tuple(notes))
+                     frequency=w / TWO_PI, det=j.turns.axis.values, notes=tuple(notes))
+
+
+@dataclass(frozen=True)
+class _Judgement:
+    """What :func:`_judge` found (the verdict of :func:`dq_verdict` without its evidence)."""
+    stable: bool
+    n_ccw: int                  #: counter-clockwise turns of det(I + L) around the origin
+    residual: float             #: distance of the raw turns from a whole number
+    P: int                      #: open-loop RHP poles of the classes together
+    rhp: list                   #: and per class
+    turns: object               #: the ContourTurns (refined grid, det(I + L) on it)
+    ports: list
+    N: np.ndarray
+    loop_values: np.ndarray | None = None   #: L on ``turns.axis.omega`` when kept
+
+
+def _judge(pop, grid, delay, fd, op, keep: bool = False, rhp_of=None) -> _Judgement:
+    """The dq Nyquist verdict of a checked population ``pop`` (positive counts) at its
+    operating point ``op`` (:func:`dq_verdict`'s algorithm). ``keep``: also return the
+    return ratio on the refined grid (for the evidence), kept from the evaluations the
+    refinement made. ``rhp_of``: ``(inv, op, k) -> int``, the open-loop count of class
+    ``k`` (default :func:`_alone_rhp`)."""
+    ports = [dq_port(inv, op, delay, k) for k, (inv, _) in enumerate(pop)]
+    N = np.array([n for _, n in pop])
+    det_inf = _det_limit(pop, grid, fd)
+    loop = _det_function(ports, N, grid, fd, op.f1)
+    f_top = settled_top(lambda w: loop(1j * w), lambda w: np.full(np.size(w), det_inf), 1e5, 0.5)
+    feats = [ft for p in ports for ft in p.features()]
+    omega = base_omega(feats, f_top)
+    seen = []
+    m = 2 if (fd is None or all(f is None for f in fd)) else 2 * len(ports)
+
+    def ratio(s):                       # det(I + L) - 1, keeping L where asked
+        L = dq_return_ratio(ports, N, grid, s, fd, op.f1)
+        if keep:
+            seen.append((np.asarray(s).imag, L))
+        return np.linalg.det(np.eye(m) + L) - 1.0
+
+    turns = nyquist_turns(ratio, omega, limit=det_inf - 1.0)
+    n_ccw = int(np.rint(turns.turns))
+    residual = float(abs(turns.turns - n_ccw))
+    rhp_of = rhp_of or (lambda inv, op_, k: _alone_rhp(inv, op_, k, delay))
+    rhp = [rhp_of(inv, op, k) for k, (inv, _) in enumerate(pop)]
+    P = sum(rhp)
+    stable = bool(stability_rule(P - n_ccw, [r == 0 for r in rhp], N, residual,
+                                 turns.converged)[0])
+    L = None
+    if keep and seen:
+        w_all = np.concatenate([w for w, _ in seen])
+        order = np.argsort(w_all, kind="stable")
+        if np.array_equal(w_all[order], turns.axis.omega):     # every point of the grid once
+            L = np.concatenate([x for _, x in seen])[order]
+    return _Judgement(stable=stable, n_ccw=n_ccw, residual=residual, P=int(P), rhp=rhp,
+                      turns=turns, ports=ports, N=N, loop_values=L)
 
 
 def _det_limit(pop, grid, fd) -> complex:
@@ -335,6 +383,31 @@ def _population(base, added, n, feeders):
     return [full[k] for k in keep], fd
 
 
+class _SearchMemo:
+    """What one search over the added count asks for more than once, computed once: the
+    power flow of a population (it depends only on the frozen classes, the counts, the
+    feeders and the grid, fixed for the search) and the open-loop RHP poles of a class at
+    its class point (only on the class and that point). Lives as long as the search."""
+
+    def __init__(self, grid, delay, u_grid_rms, f1):
+        self.grid, self.delay, self.u_grid_rms, self.f1 = grid, delay, u_grid_rms, f1
+        self._points, self._rhp = {}, {}
+
+    def point(self, pop, fd) -> OperatingPoint:
+        """:func:`impedance.operating_point` of ``pop`` with feeders ``fd`` (raises as it does)."""
+        key = (tuple(pop), None if fd is None else tuple(fd))
+        if key not in self._points:
+            self._points[key] = operating_point(pop, self.grid, fd, self.u_grid_rms, self.f1)
+        return self._points[key]
+
+    def rhp(self, inv, op, k) -> int:
+        """:func:`_alone_rhp` of class ``k`` (``inv``) of ``op``."""
+        key = (inv, op[k])
+        if key not in self._rhp:
+            self._rhp[key] = _alone_rhp(inv, op, k, self.delay)
+        return self._rhp[key]
+
+
 _FEASIBLE = {}      #: feasible_count by what the power flow depends on (bounded below)
 
 
@@ -386,7 +459,7 @@ def _feasible_count(base, added, grid, n_max, feeders, u_grid_rms, f1):
     return lo
 
 
-def _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
+def _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1, memo=None):
     """dq Nyquist verdicts (bool array) at each of ``counts``.
 
     All counts are judged together: ``det(I + L)`` of every count on one grid (the
@@ -397,28 +470,32 @@ def _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     resolves a count's locus (no phase step above pi/8, no magnitude ratio above 2,
     settled on its limit over the last decade) its turns are those :func:`dq_verdict`
     finds; any other count (a locus through or near the origin, at a boundary) is
-    judged by :func:`dq_verdict` itself.
+    judged by :func:`dq_verdict` itself. A count whose locus turns clockwise around the
+    origin (``turns < 0``) is unstable whatever the open-loop RHP poles ``P >= 0``
+    (``Z = P - turns > 0``): they are counted only where they decide. ``memo``: a
+    :class:`_SearchMemo` of the search, for power flows and RHP counts asked again.
     """
     counts = np.asarray(counts, dtype=float)
+    memo = memo or _SearchMemo(grid, delay, u_grid_rms, f1)
     return np.concatenate([_chunk_verdicts(base, added, grid, counts[i:i + CHUNK], delay, feeders,
-                                           u_grid_rms, f1) for i in range(0, counts.size, CHUNK)])
+                                           memo) for i in range(0, counts.size, CHUNK)])
 
 
 CHUNK = 64      #: counts judged together on one refined grid (:func:`_shared_verdicts`)
 
 
-def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
+def _chunk_verdicts(base, added, grid, counts, delay, feeders, memo):
     M = counts.size
     pops, ops, fds = [], [], []
     for n in counts:
         pop, fd = _population(base, added, n, feeders)
         pops.append(pop)
         fds.append(fd)
-        ops.append(operating_point(pop, grid, fd, u_grid_rms, f1))
+        ops.append(memo.point(pop, fd))
     lumped = feeders is None or all(f is None for f in feeders)
     same = all(len(p) == len(pops[0]) for p in pops)
     if not (lumped and same):                        # feeders: one population at a time
-        return np.array([dq_verdict(p, grid, delay, fd, u_grid_rms, f1, operating_point_=op).stable
+        return np.array([_judge(p, grid, delay, fd, op, rhp_of=memo.rhp).stable
                          for p, fd, op in zip(pops, fds, ops)], dtype=bool)
     classes = [c for c, _ in pops[0]]
     N = np.array([[c for _, c in p] for p in pops])             # (M, K)
@@ -457,11 +534,12 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1):
     out = np.zeros(M, dtype=bool)
     for j in range(M):
         if not fine[j]:
-            out[j] = dq_verdict(pops[j], grid, delay, None, u_grid_rms, f1,
-                                operating_point_=ops[j]).stable
+            out[j] = _judge(pops[j], grid, delay, None, ops[j], rhp_of=memo.rhp).stable
             continue
         n_ccw = int(np.rint(turns[j]))
-        rhp = [_alone_rhp(inv, ops[j], k, delay) for k, inv in enumerate(classes)]
+        if n_ccw < 0:                   # Z = P - n_ccw > 0 for any P >= 0
+            continue
+        rhp = [memo.rhp(inv, ops[j], k) for k, inv in enumerate(classes)]
         out[j] = bool(stability_rule(sum(rhp) - n_ccw, [r == 0 for r in rhp], N[j],
                                      abs(turns[j] - n_ccw), True)[0])
     return out
@@ -604,9 +682,12 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
         return Boundaries(counts=(), frequencies=(), stable_at_start=False, candidates=(),
                           note=how, **kw)
 
+    memo = _SearchMemo(grid, delay, u_grid_rms, f1)
+
     def verdicts(counts):
         if method == "nyquist":
-            return _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1)
+            return _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1,
+                                    memo)
         out = []
         for n in counts:
             pop, _ = _population(base, added, n, None)
@@ -639,7 +720,12 @@ def dq_critical_counts(base, added: Inverter, grid: Grid, method: str = "nyquist
                 hi = mid
         stable_side, unstable_side = (lo, hi) if s_lo else (hi, lo)
         pop, fd = _population(base, added, stable_side, feeders)
-        v = dq_verdict(pop, grid, "exact" if method == "poles" else delay, fd, u_grid_rms, f1)
+        if method == "nyquist":         # judged already: its power flow and RHP counts
+            op = memo.point(pop, fd)
+            v = _with_evidence(pop, grid, delay, fd, op,
+                               _judge(pop, grid, delay, fd, op, keep=True, rhp_of=memo.rhp))
+        else:
+            v = dq_verdict(pop, grid, "exact", fd, u_grid_rms, f1)
         f = v.critical_frequency
         if method == "poles":
             pop, _ = _population(base, added, unstable_side, None)

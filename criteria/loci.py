@@ -12,7 +12,7 @@ from impedance.errors import PVHostingError
 from impedance.ports import InverterPort, as_kind, as_port, asymptote_of, is_port
 
 __all__ = ["weighted", "mm2", "merge_population", "class_features", "class_port",
-           "is_band_limited", "stability_rule", "track", "track2", "pencil2",
+           "is_band_limited", "stability_rule", "track", "track2", "pencil2", "eig2",
            "asymptote_coefficient"]
 
 
@@ -147,6 +147,37 @@ def pencil2(M, A):
         q2 = 2 * d / big                           # and the other, without cancellation
     q1 = np.where(a == 0, complex(np.inf), q1)
     return np.stack([q1, q2], axis=-1)
+
+
+def eig2(M):
+    """Eigenvalues ``(..., 2)`` and unit eigenvectors ``(..., 2, 2)`` (column ``k`` for
+    eigenvalue ``k``) of 2 x 2 matrices ``M`` (..., 2, 2), closed form: what
+    ``numpy.linalg.eig`` returns, without its per-matrix call into LAPACK (tens of times
+    faster on thousands of matrices), up to the order of the pair and the phase of each
+    vector. The eigenvalue of smaller modulus is ``det / lambda_1`` (no cancellation);
+    each vector is the better conditioned of ``(b, lambda - a)`` and ``(lambda - d, c)``
+    (``M = [[a, b], [c, d]]``), ``e_d`` and ``e_q`` for a multiple of the identity."""
+    M = np.asarray(M, dtype=complex)
+    a, b, c, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1]
+    half = 0.5 * (a + d)
+    root = np.sqrt(0.25 * (a - d) ** 2 + b * c)
+    l1 = np.where(np.abs(half + root) >= np.abs(half - root), half + root, half - root)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        l2 = np.where(l1 != 0, (a * d - b * c) / l1, 0.0)
+    lam = np.stack([l1, l2], axis=-1)
+    vec = np.empty(M.shape, dtype=complex)
+    for k, lk in enumerate((l1, l2)):
+        u = np.stack([b, lk - a], axis=-1)
+        v = np.stack([lk - d, c], axis=-1)
+        nu, nv = np.linalg.norm(u, axis=-1), np.linalg.norm(v, axis=-1)
+        x = np.where((nu >= nv)[..., None], u, v)
+        n = np.maximum(nu, nv)
+        flat = n == 0                                    # a multiple of the identity
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = x / n[..., None]
+        x[flat] = (1.0, 0.0) if k == 0 else (0.0, 1.0)
+        vec[..., :, k] = x
+    return lam, vec
 
 
 def track2(lam):
