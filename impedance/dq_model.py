@@ -133,6 +133,7 @@ frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -221,7 +222,17 @@ def feedforward_admittance(inv: Inverter, s, delay: str = "exact") -> np.ndarray
 
 def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
     """``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` [A] (module docstring, step 2)."""
-    return _reference(feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay), point)
+    return _reference(_fundamental_norton(inv, point.f1, delay), point)
+
+
+@functools.lru_cache(maxsize=256)
+def _fundamental_norton(inv: Inverter, f1: float, delay: str) -> Norton:
+    """:func:`feedforward_norton` at ``j 2 pi f1`` alone (read-only arrays), kept per
+    class: the reference of every operating point of the class reads it."""
+    nt = feedforward_norton(inv, np.array([1j * TWO_PI * f1]), delay)
+    for arr in nt:
+        arr.setflags(write=False)
+    return nt
 
 
 def _reference(nt1: Norton, point: ClassPoint) -> complex:
@@ -259,7 +270,7 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     hp, hm = both.H_pv[0], both.H_pv[1]
     Ha, Hb = 0.5 * (hp + hm), 0.5j * (hp - hm)                      # H0 = [[Ha, Hb], [-Hb, Ha]]
     if inv.pll is not None:
-        nt1 = feedforward_norton(inv, np.array([1j * w1]), delay)  # step 2, shared
+        nt1 = _fundamental_norton(inv, f1, delay)                   # step 2, shared
         G = inv.pll.response(s)
     K = len(pts)
     Y = np.broadcast_to(Y0, (K,) + Y0.shape).copy()                 # (K, ..., 2, 2)

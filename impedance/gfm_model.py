@@ -373,12 +373,15 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
     return f, x0, np.array([point.U, 0.0]), names
 
 
-def _jacobian(f, x0, v0):
-    """``A = df/dx``, ``B = df/dv`` at ``(x0, v0)`` by complex steps, all columns at once."""
+def _jacobian(f, x0, v0, inputs: bool = True):
+    """``A = df/dx``, ``B = df/dv`` at ``(x0, v0)`` by complex steps, all columns at once
+    (``B`` None without ``inputs``: the poles need only ``A``)."""
     h = 1e-30
     sx = np.maximum(np.abs(x0), 1.0)
     X = x0[:, None] + 1j * h * np.diag(sx)
     A = f(X, v0[:, None].astype(complex)).imag / (h * sx[None, :])
+    if not inputs:
+        return A, None
     sv = abs(v0[0])
     V = v0[:, None] + 1j * h * sv * np.eye(2)
     B = f(np.repeat(x0[:, None], 2, axis=1).astype(complex), V).imag / (h * sv)
@@ -412,19 +415,9 @@ def gfm_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     """
     m = rational_delay_order(delay)
     pt = class_point(check_grid_forming(inv), operating_point, index)
-    f, x0, v0, names = gfm_equations(inv, pt, m)
-    A, B = _jacobian(f, x0, v0)
-    w = 1.0 / math.sqrt(inv.L1 * inv.Cf) if omega_ref is None else float(omega_ref)
-    Vb = inv.kpwm if V_b is None else float(V_b)
-    I_b = Vb / (w * inv.L1)
-    scale = {"ifd": I_b, "ifq": I_b, "i": I_b, "v": Vb, "z": Vb / w, "p": Vb, "pf": 1.5 * Vb * I_b,
-             "qf": 1.5 * Vb * I_b, "x": w, "delta": 1.0}
-    sc = np.array([scale["i"] if n[0] == "i" else scale["v"] if n[0] == "v"
-                   else scale["z"] if n[0] == "z" else scale["p"] if n[:2] in ("pd", "pq")
-                   else scale[n] for n in names])
-    A_pu = (A * sc[None, :]) / sc[:, None] / w
+    A_pu, B, sc, w, Vb, I_b = _per_unit(inv, pt, m, omega_ref, V_b)
     B_pu = B * Vb / sc[:, None] / w
-    C = np.zeros((2, A.shape[0]))
+    C = np.zeros((2, A_pu.shape[0]))
     C[0, 4] = C[1, 5] = 1.0
     C_pu = C * sc[None, :] / I_b
     if pt.angle:
@@ -434,9 +427,28 @@ def gfm_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     return GFMStateSpace(A=A_pu, B=B_pu, C=C_pu, omega_ref=w, V_b=Vb, I_b=I_b)
 
 
+def _per_unit(inv, pt, m, omega_ref=None, V_b=None, inputs: bool = True):
+    """``(A_pu, B, state scales, omega_ref, V_b, I_b)`` of :func:`gfm_statespace` (``B``
+    in SI, None without ``inputs``)."""
+    f, x0, v0, names = gfm_equations(inv, pt, m)
+    A, B = _jacobian(f, x0, v0, inputs)
+    w = 1.0 / math.sqrt(inv.L1 * inv.Cf) if omega_ref is None else float(omega_ref)
+    Vb = inv.kpwm if V_b is None else float(V_b)
+    I_b = Vb / (w * inv.L1)
+    scale = {"ifd": I_b, "ifq": I_b, "i": I_b, "v": Vb, "z": Vb / w, "p": Vb, "pf": 1.5 * Vb * I_b,
+             "qf": 1.5 * Vb * I_b, "x": w, "delta": 1.0}
+    sc = np.array([scale["i"] if n[0] == "i" else scale["v"] if n[0] == "v"
+                   else scale["z"] if n[0] == "z" else scale["p"] if n[:2] in ("pd", "pq")
+                   else scale[n] for n in names])
+    return (A * sc[None, :]) / sc[:, None] / w, B, sc, w, Vb, I_b
+
+
 def _open_loop_rhp(inv: Inverter, point: ClassPoint, delay: str) -> int:
-    model = "pade6" if delay == "exact" else delay
-    ev = gfm_statespace(inv, point, model).eigenvalues()
+    """RHP eigenvalues of :func:`gfm_statespace` (Pade-6 for the exact delay): its ``A``
+    alone, the same matrix and eigenvalues as ``gfm_statespace(...).eigenvalues()``."""
+    A_pu, _, _, w, _, _ = _per_unit(inv, point, rational_delay_order(
+        "pade6" if delay == "exact" else delay), inputs=False)
+    ev = GFMStateSpace(A=A_pu, B=None, C=None, omega_ref=w, V_b=None, I_b=None).eigenvalues()
     return int(np.count_nonzero(ev.real > 0))
 
 

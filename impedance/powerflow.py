@@ -141,9 +141,10 @@ def _sharing(inv) -> str:
     return "droop" if inv.gfm.nq > 0 else "voltage"
 
 
-def _droop_residual(inv, i: complex, v: complex, w1: float) -> float:
-    """Q-V droop of a grid-forming class (module docstring) [V]: 0 when satisfied."""
-    g = inv.gfm.gains(inv)
+def _droop_residual(inv, i: complex, v: complex, w1: float, g=None) -> float:
+    """Q-V droop of a grid-forming class (module docstring) [V]: 0 when satisfied
+    (``g``: its gains, :meth:`impedance.gfm.GridForming.gains`, if known)."""
+    g = inv.gfm.gains(inv) if g is None else g
     vc = v + 1j * w1 * (inv.L2 + inv.LT) * i
     qc = 1.5 * (vc * np.conj(i)).imag
     Rv0 = inv.gfm.Rv if inv.gfm.Rv_cutoff is None else 0.0
@@ -286,6 +287,7 @@ def _droop_flow(classes, forming, S_k, solve, w1):
     Returns ``(S_k, solution, why)``; ``solution`` is None when there is none (``why``
     names the limit: the power flow, or a unit's rating)."""
     S_k = S_k.copy()
+    gains = [classes[k][0].gfm.gains(classes[k][0]) for k in forming]
 
     def resid(Qg):
         S = S_k.copy()
@@ -294,7 +296,8 @@ def _droop_flow(classes, forming, S_k, solve, w1):
         if sol is None:
             return None, None, S
         _, i, v = sol
-        return np.array([_droop_residual(classes[k][0], i[k], v[k], w1) for k in forming]), sol, S
+        return np.array([_droop_residual(classes[k][0], i[k], v[k], w1, g)
+                         for k, g in zip(forming, gains)]), sol, S
 
     Qg = S_k[forming].imag.astype(float)
     scale = max(max(inv.rating for inv, _ in classes), 1.0)
