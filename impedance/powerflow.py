@@ -310,8 +310,9 @@ def _droop_flow(classes, forming, S_k, solve, w1):
     if r is None:
         return S, None, "no real power-flow solution with the grid-forming units' reactive power"
     tol = 1e-9 * max(classes[k][0].gfm.V_ref for k in forming)
+    size = lambda x: max(abs(float(v)) for v in x)      # noqa: E731 (a few classes: no numpy)
     for _ in range(50):
-        if np.max(np.abs(r)) < tol:
+        if size(r) < tol:
             break
         Jm = np.empty((len(forming), len(forming)))
         for j in range(len(forming)):
@@ -324,10 +325,13 @@ def _droop_flow(classes, forming, S_k, solve, w1):
                 if r2 is None:
                     return S, None, "no real power-flow solution near the droop's reactive power"
             Jm[:, j] = (r2 - r) / dq[j]
-        step = -np.linalg.lstsq(Jm, r, rcond=None)[0]
+        if Jm.size == 1 and Jm[0, 0] != 0:     # one grid-forming class: a scalar step
+            step = -r / Jm[0, 0]
+        else:
+            step = -np.linalg.lstsq(Jm, r, rcond=None)[0]
         for _ in range(20):                     # damped: stay where the flow exists
             r_new, sol_new, S_new = resid(Qg + step)
-            if r_new is not None and np.max(np.abs(r_new)) < max(np.max(np.abs(r)), tol) * 1.5:
+            if r_new is not None and size(r_new) < max(size(r), tol) * 1.5:
                 break
             step = step / 2
         else:
