@@ -187,6 +187,7 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     if any(p.f1 != pts[0].f1 for p in pts):
         raise PVHostingError("points must share one fundamental frequency f1")
     s = np.asarray(s, dtype=complex)
+    shape, s = s.shape, s.reshape(-1)                      # one frequency axis
     g = inv.gfm.gains(inv)
     L2p = inv.L2 + inv.LT
     Gd0 = delay_response(s, inv.Td, delay)
@@ -201,19 +202,22 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
         Gd = Gd0 * np.exp(sign * 1j * phid)
         a = s * (zL1 * yC + 1 + Gd * (g.kpc * yC - 1)) + Gd * g.kpc * pi_s
         b = s * zL1 + Gd * g.kpc * Rv * pi_s
-        den = a * zL2 + b
-        parts.append((a / den, Gd / den))
+        inv_den = 1.0 / (a * zL2 + b)
+        parts.append((a * inv_den, Gd * inv_den))
     # the frame-symmetric matrices [[p, q], [-q, p]] (dq_from_parts) by their (p, q):
     # Y0 and Hs of step 2
     y0p, y0q = 0.5 * (parts[0][0] + parts[1][0]), 0.5j * (parts[0][0] - parts[1][0])
     hp, hq = 0.5 * (parts[0][1] + parts[1][1]), 0.5j * (parts[0][1] - parts[1][1])
+    kps = g.kpc * pi_s
+    k00 = s * (g.M * s + g.Kd)                             # K^-1 = diag(k00, k11)
+    k11 = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else np.ones_like(s)
     # step 3 onwards for every point at once, written out on the 2 x 2 entries (each an
-    # array (K,) + s.shape, K the points; numpy's matmul of stacks of 2 x 2 is far slower)
+    # array (K, frequencies), K the points; numpy's matmul of stacks of 2 x 2 is far
+    # slower), a block of frequencies at a time (the temporaries stay in cache)
     sts = [gfm_steady_state(inv, pt) for pt in pts]
-    ex = (slice(None),) + (None,) * s.ndim                                   # (K, 1..)
 
     def col(values):
-        return np.array(values, dtype=float)[ex]
+        return np.array(values, dtype=float)[:, None]
 
     vbd, vbq = col([st.vb_cmd.real for st in sts]), col([st.vb_cmd.imag for st in sts])
     vcd, vcq = col([st.vc.real for st in sts]), col([st.vc.imag for st in sts])
@@ -221,51 +225,58 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     i2d, i2q = col([st.i2.real for st in sts]), col([st.i2.imag for st in sts])
     # s W: w_delta = s (J vb*0 - kpc J I + kpc J i1_0 - J vc0) + kpc (s Gv) (Rv(s) J I + J vc0),
     # J [x_d, x_q] = [-x_q, x_d]
-    kps = g.kpc * pi_s
     cd = -(vbq - g.kpc * i2q + g.kpc * i1q - vcq)
     cq = vbd - g.kpc * i2d + g.kpc * i1d - vcd
-    wdd = s * cd + kps * (Rv * -i2q + -vcq)
-    wdq = s * cq + kps * (Rv * i2d + vcd)
-    if g.nq > 0:
-        dl = np.array([st.delta for st in sts])
-        wed, weq = kps * col(np.cos(dl)), kps * col(np.sin(dl))
-    else:                                                  # no Q-V droop: E is fixed
-        wed = weq = np.zeros(1)
-    # HW = Hs W (columns w_delta, w_E)
-    hw00, hw10 = hp * wdd + hq * wdq, -hq * wdd + hp * wdq
-    hw01, hw11 = hp * wed + hq * weq, -hq * wed + hp * weq
-    # step 4: R_i = 1.5 [[vc_d, vc_q], [vc_q, -vc_d]], R_v = 1.5 [[i_d, i_q], [-i_q, i_d]],
-    # R = R_i + R_v ZL2 with ZL2 = L2' [[s, -w1], [w1, s]]
-    zx, zy = 1.5 * L2p * (i2d * s + i2q * w1), 1.5 * L2p * (i2q * s - i2d * w1)
-    r00, r01 = 1.5 * vcd + zx, 1.5 * vcq + zy
-    r10, r11 = 1.5 * vcq - zy, -1.5 * vcd + zx
-    # M = K^-1 + R HW, K^-1 = diag(s (M s + Kd), (s + wf) / (nq wf))
-    k00 = s * (g.M * s + g.Kd)
-    k11 = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else 1.0
-    m00, m01 = k00 + r00 * hw00 + r01 * hw10, r00 * hw01 + r01 * hw11
-    m10, m11 = r10 * hw00 + r11 * hw10, k11 + r10 * hw01 + r11 * hw11
-    # B = R_v - R Y0
-    b00 = 1.5 * i2d - (r00 * y0p - r01 * y0q)
-    b01 = 1.5 * i2q - (r00 * y0q + r01 * y0p)
-    b10 = -1.5 * i2q - (r10 * y0p - r11 * y0q)
-    b11 = 1.5 * i2d - (r10 * y0q + r11 * y0p)
-    # X = M^-1 B, Y = Y0 + HW X
-    det = m00 * m11 - m01 * m10
-    x00, x01 = (m11 * b00 - m01 * b10) / det, (m11 * b01 - m01 * b11) / det
-    x10, x11 = (m00 * b10 - m10 * b00) / det, (m00 * b11 - m10 * b01) / det
-    Y = np.empty((len(pts),) + s.shape + (2, 2), dtype=complex)
-    Y[..., 0, 0] = y0p + hw00 * x00 + hw01 * x10
-    Y[..., 0, 1] = y0q + hw00 * x01 + hw01 * x11
-    Y[..., 1, 0] = -y0q + hw10 * x00 + hw11 * x10
-    Y[..., 1, 1] = y0p + hw10 * x01 + hw11 * x11
+    dl = np.array([st.delta for st in sts])
+    ed, eq = col(np.cos(dl)), col(np.sin(dl))
+    Y = np.empty((len(pts), s.size, 2, 2), dtype=complex)
+    step = max(1, _BLOCK // len(pts))
+    for lo in range(0, s.size, step):
+        f = slice(lo, lo + step)
+        sf, ks, Rf = s[f], kps[f], Rv[f]
+        wdd = sf * cd + ks * (Rf * -i2q + -vcq)
+        wdq = sf * cq + ks * (Rf * i2d + vcd)
+        if g.nq > 0:
+            wed, weq = ks * ed, ks * eq
+        else:                                              # no Q-V droop: E is fixed
+            wed = weq = np.zeros(1)
+        # HW = Hs W (columns w_delta, w_E)
+        hpf, hqf = hp[f], hq[f]
+        hw00, hw10 = hpf * wdd + hqf * wdq, -hqf * wdd + hpf * wdq
+        hw01, hw11 = hpf * wed + hqf * weq, -hqf * wed + hpf * weq
+        # step 4: R_i = 1.5 [[vc_d, vc_q], [vc_q, -vc_d]], R_v = 1.5 [[i_d, i_q], [-i_q, i_d]],
+        # R = R_i + R_v ZL2 with ZL2 = L2' [[s, -w1], [w1, s]]
+        zx, zy = 1.5 * L2p * (i2d * sf + i2q * w1), 1.5 * L2p * (i2q * sf - i2d * w1)
+        r00, r01 = 1.5 * vcd + zx, 1.5 * vcq + zy
+        r10, r11 = 1.5 * vcq - zy, -1.5 * vcd + zx
+        # M = K^-1 + R HW
+        m00, m01 = k00[f] + r00 * hw00 + r01 * hw10, r00 * hw01 + r01 * hw11
+        m10, m11 = r10 * hw00 + r11 * hw10, k11[f] + r10 * hw01 + r11 * hw11
+        # B = R_v - R Y0
+        yp, yq = y0p[f], y0q[f]
+        b00 = 1.5 * i2d - (r00 * yp - r01 * yq)
+        b01 = 1.5 * i2q - (r00 * yq + r01 * yp)
+        b10 = -1.5 * i2q - (r10 * yp - r11 * yq)
+        b11 = 1.5 * i2d - (r10 * yq + r11 * yp)
+        # X = M^-1 B, Y = Y0 + HW X
+        inv_det = 1.0 / (m00 * m11 - m01 * m10)
+        x00, x01 = (m11 * b00 - m01 * b10) * inv_det, (m11 * b01 - m01 * b11) * inv_det
+        x10, x11 = (m00 * b10 - m10 * b00) * inv_det, (m00 * b11 - m10 * b01) * inv_det
+        Y[:, f, 0, 0] = yp + hw00 * x00 + hw01 * x10
+        Y[:, f, 0, 1] = yq + hw00 * x01 + hw01 * x11
+        Y[:, f, 1, 0] = -yq + hw10 * x00 + hw11 * x10
+        Y[:, f, 1, 1] = yp + hw10 * x01 + hw11 * x11
     angles = np.array([pt.angle for pt in pts])
     if np.any(angles != 0):                                # T(phi) Y T(phi)^T, bus frame
-        c, sn = np.cos(angles)[ex], np.sin(angles)[ex]
+        c, sn = np.cos(angles)[:, None], np.sin(angles)[:, None]
         a, b, cc, d = Y[..., 0, 0], Y[..., 0, 1], Y[..., 1, 0], Y[..., 1, 1]
         ta, tb, tc, td = c * a - sn * cc, c * b - sn * d, sn * a + c * cc, sn * b + c * d
         Y[..., 0, 0], Y[..., 0, 1] = ta * c - tb * sn, ta * sn + tb * c
         Y[..., 1, 0], Y[..., 1, 1] = tc * c - td * sn, tc * sn + td * c
-    return Y
+    return Y.reshape((len(pts),) + shape + (2, 2))
+
+
+_BLOCK = 4096       #: points x frequencies per block of gfm_responses' power-loop algebra
 
 
 # --- the second derivation: nonlinear equations, linearized ------------------------------
