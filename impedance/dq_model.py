@@ -144,7 +144,7 @@ from .gfm_model import gfm_port, gfm_responses, gfm_statespace
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
-from .ports import DQClassPort, InverterPort, dq_from_parts
+from .ports import BLOCK, DQClassPort, InverterPort, dq_from_parts
 from .statespace import (I1, I2, UC, DQStateSpace, class_block, pade_realization,
                          rational_delay_order)
 from .errors import PVHostingError
@@ -275,16 +275,27 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     K = len(pts)
     Y = np.broadcast_to(Y0, (K,) + Y0.shape).copy()                 # (K, ..., 2, 2)
     hd = None
-    if inv.pll is not None:                                         # every point at once
+    if inv.pll is not None:             # every point at once, a block of frequencies at a time
         Istar = np.array([_reference(nt1, pt) for pt in pts])
-        ex = (slice(None),) + (None,) * s.ndim
-        rd, rq = -Istar.imag[ex], Istar.real[ex]
-        h = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1)   # H0 r, (K, ..., 2)
-        U = np.array([pt.U for pt in pts])[ex]
-        if inv.pll.measure == "terminal" and inv.LT > 0:
-            Y, hd = _terminal_pll(inv, pts, s, Y, h, G, Ha, Hb)
-        else:
-            Y[..., :, 1] -= h * (G[None] / U)[..., None]
+        rd, rq = -Istar.imag[:, None], Istar.real[:, None]
+        U = np.array([pt.U for pt in pts])[:, None]
+        terminal = inv.pll.measure == "terminal" and inv.LT > 0
+        flat = Y.reshape(K, -1, 2, 2)                                # views, one frequency axis
+        sf, Gf, Haf, Hbf = (x.reshape(-1) for x in (s, G, Ha, Hb))
+        if terminal and inv.dc_link is not None:
+            hd = np.empty((K, sf.size, 2), dtype=complex)
+        step = max(1, BLOCK // K)
+        for lo in range(0, sf.size, step):
+            f = slice(lo, lo + step)
+            h = np.stack([Haf[f] * rd + Hbf[f] * rq, -Hbf[f] * rd + Haf[f] * rq], axis=-1)  # H0 r
+            if terminal:
+                _, hdf = _terminal_pll(inv, pts, sf[f], flat[:, f], h, Gf[f], Haf[f], Hbf[f])
+                if hd is not None:
+                    hd[:, f] = hdf
+            else:
+                flat[:, f, :, 1] -= h * (Gf[f][None] / U)[..., None]
+        if hd is not None:
+            hd = hd.reshape((K,) + s.shape + (2,))
     if inv.dc_link is not None:
         for k, pt in enumerate(pts):
             Y[k] = _dc_link_term(inv, pt, s, Y[k], Ha, Hb, None if hd is None else hd[k])

@@ -74,7 +74,7 @@ from .delay import check_delay_model, delay_response
 from .errors import PVHostingError
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Inverter
-from .ports import DQClassPort
+from .ports import BLOCK, DQClassPort
 from .statespace import DQStateSpace, pade_realization, rational_delay_order
 
 __all__ = ["GFMSteadyState", "gfm_steady_state", "gfm_response", "gfm_responses", "GFMPort",
@@ -213,7 +213,7 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     k11 = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else np.ones_like(s)
     # step 3 onwards for every point at once, written out on the 2 x 2 entries (each an
     # array (K, frequencies), K the points; numpy's matmul of stacks of 2 x 2 is far
-    # slower), a block of frequencies at a time (the temporaries stay in cache)
+    # slower), a block of frequencies at a time (impedance.ports.BLOCK)
     sts = [gfm_steady_state(inv, pt) for pt in pts]
 
     def col(values):
@@ -230,7 +230,7 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     dl = np.array([st.delta for st in sts])
     ed, eq = col(np.cos(dl)), col(np.sin(dl))
     Y = np.empty((len(pts), s.size, 2, 2), dtype=complex)
-    step = max(1, _BLOCK // len(pts))
+    step = max(1, BLOCK // len(pts))
     for lo in range(0, s.size, step):
         f = slice(lo, lo + step)
         sf, ks, Rf = s[f], kps[f], Rv[f]
@@ -274,9 +274,6 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
         Y[..., 0, 0], Y[..., 0, 1] = ta * c - tb * sn, ta * sn + tb * c
         Y[..., 1, 0], Y[..., 1, 1] = tc * c - td * sn, tc * sn + td * c
     return Y.reshape((len(pts),) + shape + (2, 2))
-
-
-_BLOCK = 4096       #: points x frequencies per block of gfm_responses' power-loop algebra
 
 
 # --- the second derivation: nonlinear equations, linearized ------------------------------

@@ -52,6 +52,9 @@ __all__ = ["DQClassPort", "Port", "Asymptote", "InverterPort", "GridPort", "DQPo
            "check_grid", "FRAMES", "KINDS"]
 
 TWO_PI = 2 * np.pi
+#: Most points x frequencies that the dq models' written-out 2 x 2 algebra forms at once
+#: (a block of frequencies at a time: the temporaries stay in cache)
+BLOCK = 4096
 FRAMES = ("siso", "dq")
 KINDS = ("admittance", "impedance")
 
