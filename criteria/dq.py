@@ -40,7 +40,7 @@ from impedance.delay import check_delay_model
 from impedance.norton_model import grid_impedance
 from impedance.dq_model import dq_population_poles, dq_port, dq_responses, pll_statespace
 from impedance.statespace import rational_delay_order
-from impedance.powerflow import U_GRID_RMS, OperatingPoint, operating_point
+from impedance.powerflow import U_GRID_RMS, OperatingPoint, has_power_flow, operating_point
 from impedance.ports import siso_to_dq
 
 from .alone import alone_verdict, nyquist_alone, settled_top
@@ -371,10 +371,6 @@ def dq_pole_verdict(population, grid: Grid, delay: str = "pade4", feeders=None,
 # neighbours refined by bisection in continuous N (the operating point is continuous in N).
 
 
-def _infeasible(exc: ValueError) -> bool:
-    return "infeasible" in str(exc)
-
-
 def _population(base, added, n, feeders):
     """``(population, feeders)`` with ``n`` added inverters, classes of zero count dropped."""
     full = list(base) + [(added, float(n))]
@@ -438,15 +434,7 @@ def feasible_count(base, added: Inverter, grid: Grid, n_max: float, feeders=None
 def _feasible_count(base, added, grid, n_max, feeders, u_grid_rms, f1):
     def ok(n):
         pop, fd = _population(base, added, n, feeders)
-        if not pop:
-            return True
-        try:
-            operating_point(pop, grid, fd, u_grid_rms, f1)
-            return True
-        except ValueError as exc:
-            if _infeasible(exc):
-                return False
-            raise
+        return not pop or has_power_flow(pop, grid, fd, u_grid_rms, f1)
 
     if ok(n_max):
         return float("inf")

@@ -55,7 +55,7 @@ from .checks import COUNT_MAX, check_range
 from .parameters import Grid, check_inverter, check_rl_grid
 from .errors import PVHostingError
 
-__all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
+__all__ = ["ClassPoint", "OperatingPoint", "operating_point", "has_power_flow", "U_GRID_RMS"]
 
 U_GRID_RMS = 156.0      #: default grid phase voltage [V rms]: Table I's 156 V (270 V line)
 
@@ -179,6 +179,24 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         When no real solution exists: the power cannot be transferred at this
         grid strength; the message gives the largest transferable power.
     """
+    point, failure = _flow(population, grid, feeders, u_grid_rms, f1)
+    if point is None:
+        raise PVHostingError(failure())
+    return point
+
+
+def has_power_flow(population, grid: Grid, feeders=None, u_grid_rms: float = U_GRID_RMS,
+                   f1: float = 50.0) -> bool:
+    """Whether :func:`operating_point` finds the steady state (True) or finds it
+    infeasible (False), without the search for the largest transferable power that
+    its message reports. Parameters and other errors as :func:`operating_point`."""
+    return _flow(population, grid, feeders, u_grid_rms, f1)[0] is not None
+
+
+def _flow(population, grid, feeders, u_grid_rms, f1):
+    """``(OperatingPoint, None)``, or ``(None, message)`` when infeasible, ``message()``
+    the text of :func:`operating_point`'s error (it searches the largest transferable
+    power, 50 more power flows, only when asked)."""
     classes = []
     for i, item in enumerate(population):
         inv, n = item
@@ -200,6 +218,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         if f is not None and not isinstance(f, Grid):
             raise PVHostingError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
     Zf = np.array([0j if f is None else complex(f.R, w1 * f.L) for f in fd])
+    no_feeders = not np.any(Zf)
 
     def lumped(t, S_k=S_k):
         """Bus voltage amplitude without feeders at power scale t, or None."""
@@ -217,7 +236,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         U = lumped(t, S_k) if U0 is None else U0
         if U is None:
             return None
-        if not np.any(Zf):
+        if no_feeders:
             i = np.conj(t * S_k / (1.5 * U))
             return U, i, np.full(len(classes), complex(U))
         # Newton on the bus voltage (real U: frame) and the source angle
@@ -253,31 +272,33 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
 
     forming = [k for k, (inv, _) in enumerate(classes) if inv.gfm is not None and N[k] > 0]
     why = "no real power-flow solution"
-    sol = solve(1.0)
-    if forming:
+    if forming:                         # the droops set the grid-forming classes' powers
         S_k, sol, why = _droop_flow(classes, forming, S_k, solve, w1)
+    else:
+        sol = solve(1.0)
     if sol is None:
-        lo, hi = 0.0, 1.0
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            if solve(mid) is None:
-                hi = mid
-            else:
-                lo = mid
-        P = float(np.sum(N * S_k.real))
-        Q = float(np.sum(N * S_k.imag))
-        raise PVHostingError(
-            f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
-            f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
-            f"E = {u_grid_rms:g} V rms): {why}; at this power factor "
-            f"at most {lo * P / 1e6:.6g} MW ({lo:.4g} of the set-points)")
+        def message():
+            lo, hi = 0.0, 1.0
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                if solve(mid) is None:
+                    hi = mid
+                else:
+                    lo = mid
+            P = float(np.sum(N * S_k.real))
+            Q = float(np.sum(N * S_k.imag))
+            return (f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
+                    f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
+                    f"E = {u_grid_rms:g} V rms): {why}; at this power factor "
+                    f"at most {lo * P / 1e6:.6g} MW ({lo:.4g} of the set-points)")
+        return None, message
     U, i, v = sol
     src = U - Zg * np.sum(N * i)
     points = tuple(ClassPoint(U=float(abs(vk)), current=complex(ik * np.exp(-1j * np.angle(vk))),
                               angle=float(np.angle(vk)), f1=f1) for ik, vk in zip(i, v))
     return OperatingPoint(bus=complex(U), source=complex(src), classes=points,
                           counts=tuple(float(n) for n in N), f1=f1,
-                          sharing=tuple(_sharing(inv) for inv, _ in classes))
+                          sharing=tuple(_sharing(inv) for inv, _ in classes)), None
 
 
 def _droop_flow(classes, forming, S_k, solve, w1):

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from impedance import Grid, Inverter
-from impedance.powerflow import operating_point
+from impedance.errors import PVHostingError
+from impedance.powerflow import has_power_flow, operating_point
 
 W1 = 2 * math.pi * 50.0
 E = math.sqrt(2) * 156.0                 # source phase peak [V] (156 V rms default)
@@ -77,3 +78,28 @@ def test_set_points_delivered_at_each_port_with_feeders(inv, Q):
     i_a = op[0].current * np.exp(1j * op[0].angle)
     v_a = op[0].U * np.exp(1j * op[0].angle)
     assert v_a == pytest.approx(op.bus + complex(fa.R, W1 * fa.L) * 4 * i_a, rel=1e-9)
+
+
+@pytest.mark.parametrize("feeders", [False, True])
+def test_has_power_flow_says_whether_operating_point_finds_one(inv, feeders):
+    # issue 16: the feasibility check of the count searches skips the search for the largest
+    # transferable power that operating_point's error message reports; it must agree with
+    # operating_point on both sides of the limit, with and without grid-forming classes
+    gfm, gfl = inv.with_gfm("droop"), inv.with_pll(50.0)
+    grid = Grid(L=20e-6, R=1e-4)
+    seen = set()
+    for base in ([], [(gfm, 2.0)]):
+        for n in np.linspace(1.0, 16.0, 16):
+            pop = base + [(gfl, float(n))]
+            fd = [Grid(L=2e-6)] * len(pop) if feeders else None
+            try:
+                operating_point(pop, grid, fd)
+                found = True
+            except PVHostingError as exc:
+                assert "infeasible" in str(exc)
+                found = False
+            assert has_power_flow(pop, grid, fd) == found, (base, n)
+            seen.add(found)
+    assert seen == {True, False}
+    with pytest.raises(PVHostingError, match="count"):
+        has_power_flow([(gfl, -1.0)], grid)                 # other errors as operating_point
