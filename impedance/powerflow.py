@@ -219,16 +219,17 @@ def _flow(population, grid, feeders, u_grid_rms, f1):
             raise PVHostingError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
     Zf = np.array([0j if f is None else complex(f.R, w1 * f.L) for f in fd])
     no_feeders = not np.any(Zf)
+    E2, E4, EE = E**2, E**4, E * E
 
     def lumped(t, S_k=S_k):
         """Bus voltage amplitude without feeders at power scale t, or None."""
-        S = t * np.sum(N * S_k)
-        ab = Zg * np.conj(S) / 1.5
+        S = t * (N * S_k).sum()
+        ab = Zg * S.conjugate() / 1.5
         a, b = ab.real, ab.imag
-        disc = E**4 + 4 * a * E**2 - 4 * b * b
+        disc = E4 + 4 * a * E2 - 4 * b * b
         if disc < 0:
             return None
-        x = (2 * a + E * E + math.sqrt(disc)) / 2
+        x = (2 * a + EE + math.sqrt(disc)) / 2
         return math.sqrt(x) if x > 0 else None
 
     def solve(t, U0=None, S_k=S_k):
