@@ -32,11 +32,12 @@ def plot_hosting_map(res, path=None, title="Hosting capacity beside grid-forming
     """One panel per PLL bandwidth: the hosting count [inverters] as a coloured table of
     grid-forming count (columns) against Ssc [MVA] (rows), with the binding limit's letter."""
     nb = res.bandwidths.size
-    fig = pyplot_figure(figsize=(4.6 * nb, 4.4))
-    w = 0.84 / nb
+    left, panel, gap, right = 0.85, 3.5, 0.35, 1.25       # [in]: tick labels, colour bar
+    width = left + nb * panel + (nb - 1) * gap + right
+    fig = pyplot_figure(figsize=(width, 4.4))
     vmax = max(1, int(res.hosting.max()))
     for b, bw in enumerate(res.bandwidths):
-        ax = fig.add_axes([0.09 + b * (w + 0.02), 0.14, w - 0.04, 0.72])
+        ax = fig.add_axes([(left + b * (panel + gap)) / width, 0.14, panel / width, 0.72])
         H = res.hosting[b].T                              # rows Ssc, columns count
         im = ax.imshow(H, origin="lower", aspect="auto", cmap="viridis", vmin=0, vmax=vmax)
         for s in range(H.shape[0]):
@@ -50,7 +51,8 @@ def plot_hosting_map(res, path=None, title="Hosting capacity beside grid-forming
         if b == 0:
             ax.set_ylabel("Ssc [MVA]")
         ax.set_title(f"PLL {bw:g} Hz", fontsize=10)
-    fig.colorbar(im, ax=fig.axes, fraction=0.03, pad=0.02, label="hosting [inverters]")
+    cax = fig.add_axes([(width - right + 0.2) / width, 0.14, 0.15 / width, 0.72])
+    fig.colorbar(im, cax=cax, label="hosting [inverters]")
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 
