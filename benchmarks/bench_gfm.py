@@ -1,10 +1,16 @@
 """Benchmark (issue 16): the dq admittance of one grid-forming class on 1,000 frequencies,
 its open-loop RHP-pole count (state space, Pade-6), and critical counts of one mixed plant
 (one grid-forming and one grid-following class; target <= 100 ms), beside the same search
-for a grid-following plant alone, which bounds it.
+for a grid-following plant alone, which bounds it; then the reproduction's short
+grid-forming section (``studies.paper.GFM_SECTION``), computed and drawn once, in CPU time
+(target <= 1.5 s).
 
 Run: python benchmarks/bench_gfm.py (times in seconds and machine units, ``harness.py``)
 """
+
+import tempfile
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -14,6 +20,10 @@ import impedance as im
 from criteria import critical_counts
 from impedance.gfm_model import gfm_port
 from impedance.powerflow import operating_point
+from studies.figures import gfm as gfmfigures
+from studies.gfm import gfm_study
+from studies.paper import GFM_SECTION
+from studies.render import Renderer
 
 
 def main():
@@ -42,6 +52,29 @@ def main():
     ref = inv.with_pll(100.0).replace(P=400e3)
     t = best(lambda: critical_counts([(ref, 2)], gfl, grid, n_max=40), 3)
     print(f"the same search, two grid-following classes (no grid-forming): {fmt(t)}")
+    reproduction_section(bench, inv)
+
+
+def reproduction_section(bench, inv):
+    """The reproduction's grid-forming section: its study and its two figures (drawn in
+    this process, as ``--jobs 1`` does), CPU time."""
+    c = time.process_time()
+    res = gfm_study(inv, **GFM_SECTION)
+    compute = time.process_time() - c
+    with tempfile.TemporaryDirectory() as tmp, Renderer(1) as renderer:
+        # matplotlib imported and its fonts loaded first, as in the reproduction, where
+        # the section's figures follow two dozen others
+        renderer.submit("warm-up.png", gfmfigures.plot_power_loop, res=res,
+                        path=Path(tmp) / "warm-up.png")
+        c = time.process_time()
+        for name, plot in (("gfm_hosting.png", gfmfigures.plot_hosting_map),
+                           ("gfm_power_loop.png", gfmfigures.plot_power_loop)):
+            renderer.submit(name, plot, res=res, path=Path(tmp) / name)
+        draw = time.process_time() - c
+    total = compute + draw
+    print(f"the reproduction's grid-forming section ({res.binding.size} cases): study "
+          f"{bench.fmt(compute)}, figures {bench.fmt(draw)}, CPU {bench.fmt(total)} "
+          f"(target <= 1.5 s: {'PASS' if total <= 1.5 else 'FAIL'})")
 
 
 if __name__ == "__main__":

@@ -19,12 +19,13 @@ from impedance import Grid, load_plant
 
 from .blas import single_threaded_blas
 from .calibration import Calibration, calibrate_grid
+from .gfm import DESIGNS, gfm_study
 from .problems import paper_problems
 from .simulate import validation_study
 from .weakgrid import DELAYS, weakgrid_study
 
-__all__ = ["Variant", "Reproduction", "run_reproduction", "VARIANTS", "comparison_rows",
-           "zero_delay_evidence"]
+__all__ = ["Variant", "Reproduction", "run_reproduction", "VARIANTS", "GFM_SECTION",
+           "comparison_rows", "zero_delay_evidence"]
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,15 @@ class Variant:
     def key(self) -> str:
         return f"{self.grid_case}:{self.method}:{self.delay}"
 
+
+#: The reproduction's short grid-forming section (:func:`studies.gfm.gfm_study` on a small
+#: grid, about 1 s of CPU with its figures; ``pvhosting gfm`` computes the whole study): the
+#: fast PLL, a weak, a middling and a stiff grid, no and five grid-forming units (and the
+#: smallest count for five grid-following inverters), grid-following counts up to 20, and
+#: the stiff-grid sweep of the default droop and of a steep one that loses its damping
+GFM_SECTION = dict(ssc=(6e6, 15e6, 60e6), bandwidths=(100.0,), counts=(0, 5), n_max=20.0,
+                   designs=(DESIGNS[0], DESIGNS[2]),
+                   stiff_ssc=(1.5e6, 4e6, 10e6, 25e6, 60e6, 150e6, 400e6), example=False)
 
 #: The variants computed by the reproduction, the reference first.
 VARIANTS = (
@@ -76,6 +86,10 @@ class Reproduction:
         Simulations next to each sampled boundary (when the sampled variant ran).
     timings : dict
         Seconds per stage.
+    extras : dict
+        Beyond the paper: ``"weakgrid"`` (:class:`studies.weakgrid.WeakGridResult`),
+        ``"gfm"`` (:class:`studies.gfm.GFMResult`, :data:`GFM_SECTION`; absent when not
+        asked for), ``"calibration_sampled"``, and the design study's ``"archives"``.
     """
     plant: dict
     published_delay_limit: float
@@ -139,7 +153,8 @@ def zero_delay_evidence(inverter, paper_lower, paper_upper):
             "mid_band_closest": np.array([v.closest_approach for v in verdicts])}
 
 
-def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Reproduction:
+def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
+                     grid_forming: bool = True) -> Reproduction:
     """Compute the paper's study.
 
     Parameters
@@ -150,12 +165,15 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None) -> Repro
         Which boundaries to compute (default all of :data:`VARIANTS`).
     progress : callable, optional
         Called with one line of text per stage.
+    grid_forming : bool, default True
+        Also compute the short grid-forming section (:data:`GFM_SECTION`; the quick
+        reproduction leaves it out).
     """
     with single_threaded_blas():
-        return _run_reproduction(plant_path, variants, progress)
+        return _run_reproduction(plant_path, variants, progress, grid_forming)
 
 
-def _run_reproduction(plant_path, variants, progress) -> Reproduction:
+def _run_reproduction(plant_path, variants, progress, grid_forming) -> Reproduction:
     timings = {}
     plant = load_plant(plant_path)
     inverter = plant["inverter"]
@@ -223,6 +241,12 @@ def _run_reproduction(plant_path, variants, progress) -> Reproduction:
                                         ssc=np.geomspace(2e6, 60e6, 6), bandwidths=(5.0, 50.0),
                                         delays=DELAYS, examples=False)
     timings["weakgrid"] = time.perf_counter() - t
+    if grid_forming:
+        t = time.perf_counter()
+        _progress(progress, "grid-forming units: a small hosting map, smallest counts and "
+                            "power loops")
+        extras["gfm"] = gfm_study(inverter.replace(LT=plant["LT"]), **GFM_SECTION)
+        timings["gfm"] = time.perf_counter() - t
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,

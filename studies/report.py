@@ -20,6 +20,7 @@ from impedance.sweeps import frequency_grid
 
 from .atlas import reproduction_figures
 from .blas import single_threaded_blas
+from . import figures as figure_modules      # each loaded on first use
 from .maps import design_study
 from .output import prepare_output, staged_output
 from .paper import comparison_rows
@@ -326,6 +327,58 @@ def _validation_lines(rep):
     return lines
 
 
+def _gfm_figures(res, figdir, renderer):
+    """Submit the grid-forming section's figures; return ``(name, alt, caption)`` of each."""
+    gfmfigures = figure_modules.gfm          # loaded here: a report without figures needs none
+    letters = ", ".join(f"{v} {'PLL' if k == 'pll' else k}"
+                        for k, v in gfmfigures.BINDING_LETTERS.items())
+    bws = ", ".join(f"{b:g}" for b in res.bandwidths)
+    designs = " and ".join(res.designs)
+    figs = [("gfm_hosting.png", gfmfigures.plot_hosting_map, "Grid-forming section: hosting map",
+             f"Hosting capacity of grid-following inverters (PLL {bws} Hz) against the number "
+             f"of grid-forming units (columns) and Ssc (rows); the letter names the binding "
+             f"limit ({letters})."),
+            ("gfm_power_loop.png", gfmfigures.plot_power_loop,
+             "Grid-forming section: power-loop damping",
+             f"One grid-forming unit alone on grids of {res.stiff_ssc[0] / 1e6:.3g}-"
+             f"{res.stiff_ssc[-1] / 1e6:.3g} MVA: damping ratio of its power-loop pole pair "
+             f"(Pade-6 poles) against Ssc, {designs}; below zero it is unstable.")]
+    for name, function, _, _ in figs:
+        renderer.submit(name, function, res=res, path=figdir / name)
+    return [(name, alt, caption) for name, _, alt, caption in figs]
+
+
+def _gfm_lines(rep, drawn) -> list[str]:
+    """The report's grid-forming section from ``rep.extras["gfm"]`` (a short
+    :func:`studies.gfm.gfm_study`) and its figures ``drawn`` (name, alt, caption)."""
+    res = rep.extras.get("gfm")
+    head = ["## Grid-forming units beside the grid-following plant", ""]
+    if res is None:
+        return head + ["Not part of this (quick) reproduction: `pvhosting reproduce` has a short "
+                       "grid-forming section, `pvhosting gfm` the whole study.", ""]
+    bws = ", ".join(f"{b:g}" for b in res.bandwidths)
+    sscs = ", ".join(f"{x / 1e6:.3g}" for x in res.ssc)
+    lines = head + [
+        f"Beyond the paper: the inverter with an SRF-PLL of {bws} Hz (damping 0.707, measuring "
+        f"its own terminal) beside grid-forming units of the same hardware ({res.control} "
+        f"control, default design), each at rated power ({res.rating / 1e3:g} kW, unity power "
+        f"factor), on purely inductive grids of {sscs} MVA at 270 V; counts of the "
+        f"grid-following class searched up to {res.n_max:g} ({res.binding.size} cases, "
+        f"{res.seconds:.1f} s of CPU). A short section: `pvhosting gfm` computes the whole "
+        "study (more PLL bandwidths, grids, grid-forming counts and designs, the eigenloci and "
+        "the time domain of a rescued plant).", ""]
+    first, last = res.hosting[:, 0, :], res.hosting[:, -1, :]
+    for b, bw in enumerate(res.bandwidths):
+        lines.append(f"With the {bw:g} Hz PLL, {res.counts[-1]} grid-forming units change the "
+                     f"hosting capacity from " + ", ".join(str(h) for h in first[b]) + " to "
+                     + ", ".join(str(h) for h in last[b]) + f" inverters on {sscs} MVA "
+                     f"(M = {res.counts[0]} and M = {res.counts[-1]} below).")
+    lines += [""] + res.describe() + [""]
+    for name, alt, caption in drawn:
+        lines += [f"![{alt}](figures/{name})", "", f"*{caption}*", ""]
+    return lines
+
+
 _ARCHIVE_TEXT = {
     "hosting.nc": "the hosting-capacity chart's data: lower and upper critical counts of one "
                   "class on the calibrated grid against its delay Td [s] (netCDF-4).",
@@ -333,6 +386,10 @@ _ARCHIVE_TEXT = {
                         "(criteria.hosting_map, netCDF-4).",
     "design_kd.nc": "the design study's map against kd (every class), Ssc [VA] and the "
                     "paper's delays (netCDF-4).",
+    "gfm.nc": "the grid-forming section: hosting counts, binding limits, power-flow limits and "
+              "smallest grid-forming counts against PLL bandwidth, grid-forming count and Ssc "
+              "[VA], and the power-loop pair of one unit against Ssc (netCDF-4; the same "
+              "Dataset as `pvhosting gfm` writes).",
 }
 
 
@@ -368,7 +425,7 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         classes.update({f"{d * 1e6:g}us": inv.with_delay(d) for d in rep.plant["delays"]})
         sw = sweep(classes, rep.grids["calibrated"], frequency_grid(1.0, 10e3, 4000))
         write_archive(sw, tmp / "archives" / "sweeps.nc")
-        fig_lines = []
+        fig_lines, gfm_figures = [], []
         if figures:
             t0, c0 = time.perf_counter(), _cpu_seconds()
             with Renderer(jobs) as renderer:
@@ -376,6 +433,8 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
                                                  renderer=renderer)
                 design, archives = design_study(inv, rep.grids["calibrated"], tmp / "figures",
                                                 renderer=renderer)
+                if "gfm" in rep.extras:
+                    gfm_figures = _gfm_figures(rep.extras["gfm"], tmp / "figures", renderer)
                 if progress and renderer.jobs > 1:
                     progress(f"figures: waiting for {renderer.jobs} drawing processes")
             rep.timings["figures"] = time.perf_counter() - t0
@@ -384,6 +443,8 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
             rep.extras.setdefault("archives", {}).update(archives)
             for name, ds in rep.extras.get("archives", {}).items():
                 write_archive(ds, tmp / "archives" / name)
+        if "gfm" in rep.extras:
+            write_archive(rep.extras["gfm"].to_dataset(), tmp / "archives" / "gfm.nc")
         lines = [
             "# pvhosting: reproduction of Liu, Zhou, Molinas",
             "",
@@ -425,6 +486,7 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
             lines += report_section(rep.extras["weakgrid"], rep.plant["inverter"],
                                     rep.grids["calibrated"])
         lines += fig_lines
+        lines += _gfm_lines(rep, gfm_figures)
         lines += ["## Files", "",
                   "- `tables.csv`: every boundary, every variant, crossing frequencies and differences.",
                   "- `archives/boundaries.nc`: the same as a netCDF-4 Dataset (problem x boundary x variant) "
@@ -439,7 +501,8 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
                      "of the dominant modes [Hz] and the simulated `duration` [s]."]
                     if rep.validation else []),
                   *[f"- `archives/{n}`: " + _ARCHIVE_TEXT.get(n, "a pvhosting netCDF-4 Dataset.")
-                    for n in rep.extras.get("archives", {})],
+                    for n in list(rep.extras.get("archives", {}))
+                    + (["gfm.nc"] if "gfm" in rep.extras else [])],
                   "",
                   "Timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in rep.timings.items()), ""]
         (tmp / "report.md").write_text("\n".join(lines))

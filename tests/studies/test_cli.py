@@ -53,6 +53,8 @@ def test_reproduce_quick_end_to_end(tmp_path):
     assert main(["reproduce", "--quick", "--output", str(out)]) == 0
     report = (out / "report.md").read_text()
     assert "Table III" in report and "eq. 11" in report
+    # issue 16: the quick reproduction leaves the grid-forming section out, and says so
+    assert "Not part of this (quick) reproduction" in report and "`pvhosting gfm`" in report
     # issue 15: the report's headings and text speak of the physics, not of the process
     assert not re.search(r"\bissues? #?\d+\b|\bas before\b", report, re.IGNORECASE)
     ds = open_archive(out / "archives" / "boundaries.nc")

@@ -20,7 +20,8 @@ NOT_REPRODUCED = {
 
 @pytest.fixture(scope="module")
 def rep():
-    return run_reproduction(variants=[REF, Variant("calibrated", "nyquist", "pade2")])
+    return run_reproduction(variants=[REF, Variant("calibrated", "nyquist", "pade2")],
+                            grid_forming=False)
 
 
 def test_published_table_is_complete():

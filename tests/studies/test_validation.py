@@ -106,6 +106,18 @@ def test_full_reproduction_writes_figures_and_archives(tmp_path):
     assert "calibrated:sampled:exact" in list(ds.variant.values)
     h = open_archive(out / "archives" / "hosting.nc")
     assert h["Td"].attrs["units"] == "s"
+    # issue 16: a short grid-forming section, its two figures, its archive, and the pointer
+    # to the whole study
+    section = report.split("## Grid-forming units beside the grid-following plant")[1]
+    section = section.split("\n## ")[0]
+    assert "`pvhosting gfm`" in section and "smallest M for 5" in section
+    assert "figures/gfm_hosting.png" in section and "figures/gfm_power_loop.png" in section
+    assert "| 100 | 15 |" in section and "unstable on" in section
+    assert "gfm " in timings
+    g = open_archive(out / "archives" / "gfm.nc")
+    assert g.attrs["pvhosting_kind"] == "grid_forming_hosting"
+    assert g["hosting_count"].shape == (1, 2, 3) and g["Ssc"].attrs["units"] == "VA"
+    assert "`archives/gfm.nc`" in report
 
 
 def test_nyquist_verdicts_read_from_boundaries_equal_judged_ones():
