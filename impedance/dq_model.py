@@ -133,6 +133,7 @@ frame (``dx/dt = (A - j w1) x + ...`` in real form) plus two PLL states
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -143,7 +144,7 @@ from .gfm_model import gfm_port, gfm_responses, gfm_statespace
 from .norton_model import Norton, norton, pr_controller
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Grid, Inverter, check_inverter, check_rl_grid, lcl_resonance
-from .ports import DQClassPort, InverterPort, dq_from_parts
+from .ports import BLOCK, DQClassPort, InverterPort, dq_from_parts
 from .statespace import (I1, I2, UC, DQStateSpace, class_block, pade_realization,
                          rational_delay_order)
 from .errors import PVHostingError
@@ -221,7 +222,17 @@ def feedforward_admittance(inv: Inverter, s, delay: str = "exact") -> np.ndarray
 
 def reference_current(inv: Inverter, point: ClassPoint, delay: str = "exact") -> complex:
     """``I* = (I0 + Y_pv(j w1) U) / H_pv(j w1)`` [A] (module docstring, step 2)."""
-    return _reference(feedforward_norton(inv, np.array([1j * TWO_PI * point.f1]), delay), point)
+    return _reference(_fundamental_norton(inv, point.f1, delay), point)
+
+
+@functools.lru_cache(maxsize=256)
+def _fundamental_norton(inv: Inverter, f1: float, delay: str) -> Norton:
+    """:func:`feedforward_norton` at ``j 2 pi f1`` alone (read-only arrays), kept per
+    class: the reference of every operating point of the class reads it."""
+    nt = feedforward_norton(inv, np.array([1j * TWO_PI * f1]), delay)
+    for arr in nt:
+        arr.setflags(write=False)
+    return nt
 
 
 def _reference(nt1: Norton, point: ClassPoint) -> complex:
@@ -259,21 +270,32 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     hp, hm = both.H_pv[0], both.H_pv[1]
     Ha, Hb = 0.5 * (hp + hm), 0.5j * (hp - hm)                      # H0 = [[Ha, Hb], [-Hb, Ha]]
     if inv.pll is not None:
-        nt1 = feedforward_norton(inv, np.array([1j * w1]), delay)  # step 2, shared
+        nt1 = _fundamental_norton(inv, f1, delay)                   # step 2, shared
         G = inv.pll.response(s)
     K = len(pts)
     Y = np.broadcast_to(Y0, (K,) + Y0.shape).copy()                 # (K, ..., 2, 2)
     hd = None
-    if inv.pll is not None:                                         # every point at once
+    if inv.pll is not None:             # every point at once, a block of frequencies at a time
         Istar = np.array([_reference(nt1, pt) for pt in pts])
-        ex = (slice(None),) + (None,) * s.ndim
-        rd, rq = -Istar.imag[ex], Istar.real[ex]
-        h = np.stack([Ha * rd + Hb * rq, -Hb * rd + Ha * rq], axis=-1)   # H0 r, (K, ..., 2)
-        U = np.array([pt.U for pt in pts])[ex]
-        if inv.pll.measure == "terminal" and inv.LT > 0:
-            Y, hd = _terminal_pll(inv, pts, s, Y, h, G, Ha, Hb)
-        else:
-            Y[..., :, 1] -= h * (G[None] / U)[..., None]
+        rd, rq = -Istar.imag[:, None], Istar.real[:, None]
+        U = np.array([pt.U for pt in pts])[:, None]
+        terminal = inv.pll.measure == "terminal" and inv.LT > 0
+        flat = Y.reshape(K, -1, 2, 2)                                # views, one frequency axis
+        sf, Gf, Haf, Hbf = (x.reshape(-1) for x in (s, G, Ha, Hb))
+        if terminal and inv.dc_link is not None:
+            hd = np.empty((K, sf.size, 2), dtype=complex)
+        step = max(1, BLOCK // K)
+        for lo in range(0, sf.size, step):
+            f = slice(lo, lo + step)
+            h = np.stack([Haf[f] * rd + Hbf[f] * rq, -Hbf[f] * rd + Haf[f] * rq], axis=-1)  # H0 r
+            if terminal:
+                _, hdf = _terminal_pll(inv, pts, sf[f], flat[:, f], h, Gf[f], Haf[f], Hbf[f])
+                if hd is not None:
+                    hd[:, f] = hdf
+            else:
+                flat[:, f, :, 1] -= h * (Gf[f][None] / U)[..., None]
+        if hd is not None:
+            hd = hd.reshape((K,) + s.shape + (2,))
     if inv.dc_link is not None:
         for k, pt in enumerate(pts):
             Y[k] = _dc_link_term(inv, pt, s, Y[k], Ha, Hb, None if hd is None else hd[k])
@@ -288,20 +310,31 @@ def dq_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
 def _terminal_pll(inv, pts, s, Y0, h, G, Ha, Hb):
     """The PLL measuring the terminal ``v_t = v + Z_LT i`` (module docstring, step 9),
     at every operating point of ``pts`` at once (leading axis): ``Y = (I - h w)^-1
-    (Y0 - h c)`` by Sherman-Morrison, and the dc-link's ``h_d`` through the same
-    inverse."""
+    (Y0 - h c)`` by Sherman-Morrison, and, for a class with a dc link, the dc loop's
+    ``h_d`` through the same inverse (else None). ``Y0`` (one matrix per point) is
+    overwritten; the 2 x 2 algebra is written out on its entries."""
     w1 = TWO_PI * pts[0].f1
     Vt = np.array([pt.U + 1j * w1 * inv.LT * pt.current for pt in pts])
     ph = np.angle(Vt)
-    unit = np.stack([-np.sin(ph), np.cos(ph)], axis=-1) / np.abs(Vt)[:, None]   # (K, 2)
-    c = G[None, ..., None] * unit.reshape((len(pts),) + (1,) * s.ndim + (2,))   # (K, ..., 2) row
+    ex = (slice(None),) + (None,) * s.ndim
+    c0 = G[None] * (-np.sin(ph) / np.abs(Vt))[ex]                   # c, a row (K, ...)
+    c1 = G[None] * (np.cos(ph) / np.abs(Vt))[ex]
     # w = c Z_LT, Z_LT = LT [[s, -w1], [w1, s]]
-    w = inv.LT * np.stack([c[..., 0] * s + c[..., 1] * w1, -c[..., 0] * w1 + c[..., 1] * s], -1)
-    k = 1.0 / (1.0 - np.sum(w * h, axis=-1))                         # Sherman-Morrison
-    Y = Y0 - h[..., :, None] * c[..., None, :]
-    Y = Y + (h * k[..., None])[..., :, None] * np.einsum("...j,...jk->...k", w, Y)[..., None, :]
+    wd = inv.LT * (c0 * s + c1 * w1)
+    wq = inv.LT * (c1 * s - c0 * w1)
+    h0, h1 = h[..., 0], h[..., 1]
+    k = 1.0 / (1.0 - (wd * h0 + wq * h1))                            # Sherman-Morrison
+    Y = Y0
+    y00, y01 = Y[..., 0, 0] - h0 * c0, Y[..., 0, 1] - h0 * c1          # Y0 - h c
+    y10, y11 = Y[..., 1, 0] - h1 * c0, Y[..., 1, 1] - h1 * c1
+    r0, r1 = wd * y00 + wq * y10, wd * y01 + wq * y11                # w (Y0 - h c)
+    hk0, hk1 = h0 * k, h1 * k
+    Y[..., 0, 0], Y[..., 0, 1] = y00 + hk0 * r0, y01 + hk0 * r1
+    Y[..., 1, 0], Y[..., 1, 1] = y10 + hk1 * r0, y11 + hk1 * r1
+    if inv.dc_link is None:
+        return Y, None
     hd = np.broadcast_to(np.stack([Ha, -Hb], axis=-1), h.shape)
-    hd = hd + h * (k * np.sum(w * hd, axis=-1))[..., None]
+    hd = hd + h * (k * np.sum(np.stack([wd, wq], axis=-1) * hd, axis=-1))[..., None]
     return Y, hd
 
 

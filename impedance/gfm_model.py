@@ -74,14 +74,13 @@ from .delay import check_delay_model, delay_response
 from .errors import PVHostingError
 from .powerflow import U_GRID_RMS, ClassPoint, OperatingPoint
 from .parameters import Inverter
-from .ports import DQClassPort, dq_from_parts
+from .ports import BLOCK, DQClassPort
 from .statespace import DQStateSpace, pade_realization, rational_delay_order
 
 __all__ = ["GFMSteadyState", "gfm_steady_state", "gfm_response", "gfm_responses", "GFMPort",
            "gfm_port", "gfm_statespace", "GFMStateSpace", "check_grid_forming", "class_point", "gfm_equations", "is_grid_forming"]
 
 TWO_PI = 2 * np.pi
-J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
 def is_grid_forming(inv) -> bool:
@@ -188,9 +187,9 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
     if any(p.f1 != pts[0].f1 for p in pts):
         raise PVHostingError("points must share one fundamental frequency f1")
     s = np.asarray(s, dtype=complex)
+    shape, s = s.shape, s.reshape(-1)                      # one frequency axis
     g = inv.gfm.gains(inv)
     L2p = inv.L2 + inv.LT
-    eye = np.eye(2)
     Gd0 = delay_response(s, inv.Td, delay)
     pi_s = g.kpv * s + g.kiv                               # s Gv
     Rv = inv.gfm.Rv * (np.ones_like(s) if g.wr is None else s / (s + g.wr))   # Rv(s)
@@ -203,51 +202,78 @@ def gfm_responses(inv: Inverter, s, points, delay: str = "exact") -> np.ndarray:
         Gd = Gd0 * np.exp(sign * 1j * phid)
         a = s * (zL1 * yC + 1 + Gd * (g.kpc * yC - 1)) + Gd * g.kpc * pi_s
         b = s * zL1 + Gd * g.kpc * Rv * pi_s
-        den = a * zL2 + b
-        parts.append((a / den, Gd / den))
-    Y0 = dq_from_parts(parts[0][0], parts[1][0], s.shape)
-    Hs = dq_from_parts(parts[0][1], parts[1][1], s.shape)
-    ZL2 = L2p * (s[..., None, None] * eye + w1 * J)
-    Kinv = np.zeros(s.shape + (2, 2), dtype=complex)
-    Kinv[..., 0, 0] = s * (g.M * s + g.Kd)
-    Kinv[..., 1, 1] = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else 1.0
-    # step 3 onwards for every point at once: a leading axis K over the points
+        inv_den = 1.0 / (a * zL2 + b)
+        parts.append((a * inv_den, Gd * inv_den))
+    # the frame-symmetric matrices [[p, q], [-q, p]] (dq_from_parts) by their (p, q):
+    # Y0 and Hs of step 2
+    y0p, y0q = 0.5 * (parts[0][0] + parts[1][0]), 0.5j * (parts[0][0] - parts[1][0])
+    hp, hq = 0.5 * (parts[0][1] + parts[1][1]), 0.5j * (parts[0][1] - parts[1][1])
+    kps = g.kpc * pi_s
+    k00 = s * (g.M * s + g.Kd)                             # K^-1 = diag(k00, k11)
+    k11 = (s + g.wf) / (g.nq * g.wf) if g.nq > 0 else np.ones_like(s)
+    # step 3 onwards for every point at once, written out on the 2 x 2 entries (each an
+    # array (K, frequencies), K the points; numpy's matmul of stacks of 2 x 2 is far
+    # slower), a block of frequencies at a time (impedance.ports.BLOCK)
     sts = [gfm_steady_state(inv, pt) for pt in pts]
-    vecs = {name: np.array([_vec(getattr(st, name)) for st in sts])          # (K, 2)
-            for name in ("vb_cmd", "vc", "i1", "i2")}
-    Jv = {name: v @ J.T for name, v in vecs.items()}                          # J @ x per point
-    ex = (slice(None),) + (None,) * s.ndim + (slice(None),)                  # (K, 1.., 2)
-    sc = s[None, ..., None]
-    ps = pi_s[None, ..., None]
-    w_delta = sc * (Jv["vb_cmd"] - g.kpc * Jv["i2"] + g.kpc * Jv["i1"] - Jv["vc"])[ex] \
-        + g.kpc * ps * (Rv[None, ..., None] * Jv["i2"][ex] + Jv["vc"][ex])   # step 3, s W
-    if g.nq > 0:
-        dl = np.array([st.delta for st in sts])
-        w_E = g.kpc * ps * np.stack([np.cos(dl), np.sin(dl)], axis=-1)[ex]
-    else:                                                  # no Q-V droop: E is fixed
-        w_E = np.zeros_like(w_delta)
-    vc0, i0 = vecs["vc"], vecs["i2"]
-    R_i = 1.5 * np.stack([vc0, vc0 @ J], axis=1)                             # step 4, (K, 2, 2)
-    R_v = 1.5 * np.stack([i0, -(i0 @ J)], axis=1)
-    exm = (slice(None),) + (None,) * s.ndim                                   # (K, 1.., 2, 2)
-    HW = Hs[None] @ np.stack([w_delta, w_E], axis=-1)
-    R = R_i[exm] + R_v[exm] @ ZL2[None]
-    Y = Y0[None] + HW @ _solve2(Kinv[None] + R @ HW, R_v[exm] - R @ Y0[None])
+
+    def col(values):
+        return np.array(values, dtype=float)[:, None]
+
+    vbd, vbq = col([st.vb_cmd.real for st in sts]), col([st.vb_cmd.imag for st in sts])
+    vcd, vcq = col([st.vc.real for st in sts]), col([st.vc.imag for st in sts])
+    i1d, i1q = col([st.i1.real for st in sts]), col([st.i1.imag for st in sts])
+    i2d, i2q = col([st.i2.real for st in sts]), col([st.i2.imag for st in sts])
+    # s W: w_delta = s (J vb*0 - kpc J I + kpc J i1_0 - J vc0) + kpc (s Gv) (Rv(s) J I + J vc0),
+    # J [x_d, x_q] = [-x_q, x_d]
+    cd = -(vbq - g.kpc * i2q + g.kpc * i1q - vcq)
+    cq = vbd - g.kpc * i2d + g.kpc * i1d - vcd
+    dl = np.array([st.delta for st in sts])
+    ed, eq = col(np.cos(dl)), col(np.sin(dl))
+    Y = np.empty((len(pts), s.size, 2, 2), dtype=complex)
+    step = max(1, BLOCK // len(pts))
+    for lo in range(0, s.size, step):
+        f = slice(lo, lo + step)
+        sf, ks, Rf = s[f], kps[f], Rv[f]
+        wdd = sf * cd + ks * (Rf * -i2q + -vcq)
+        wdq = sf * cq + ks * (Rf * i2d + vcd)
+        if g.nq > 0:
+            wed, weq = ks * ed, ks * eq
+        else:                                              # no Q-V droop: E is fixed
+            wed = weq = np.zeros(1)
+        # HW = Hs W (columns w_delta, w_E)
+        hpf, hqf = hp[f], hq[f]
+        hw00, hw10 = hpf * wdd + hqf * wdq, -hqf * wdd + hpf * wdq
+        hw01, hw11 = hpf * wed + hqf * weq, -hqf * wed + hpf * weq
+        # step 4: R_i = 1.5 [[vc_d, vc_q], [vc_q, -vc_d]], R_v = 1.5 [[i_d, i_q], [-i_q, i_d]],
+        # R = R_i + R_v ZL2 with ZL2 = L2' [[s, -w1], [w1, s]]
+        zx, zy = 1.5 * L2p * (i2d * sf + i2q * w1), 1.5 * L2p * (i2q * sf - i2d * w1)
+        r00, r01 = 1.5 * vcd + zx, 1.5 * vcq + zy
+        r10, r11 = 1.5 * vcq - zy, -1.5 * vcd + zx
+        # M = K^-1 + R HW
+        m00, m01 = k00[f] + r00 * hw00 + r01 * hw10, r00 * hw01 + r01 * hw11
+        m10, m11 = r10 * hw00 + r11 * hw10, k11[f] + r10 * hw01 + r11 * hw11
+        # B = R_v - R Y0
+        yp, yq = y0p[f], y0q[f]
+        b00 = 1.5 * i2d - (r00 * yp - r01 * yq)
+        b01 = 1.5 * i2q - (r00 * yq + r01 * yp)
+        b10 = -1.5 * i2q - (r10 * yp - r11 * yq)
+        b11 = 1.5 * i2d - (r10 * yq + r11 * yp)
+        # X = M^-1 B, Y = Y0 + HW X
+        inv_det = 1.0 / (m00 * m11 - m01 * m10)
+        x00, x01 = (m11 * b00 - m01 * b10) * inv_det, (m11 * b01 - m01 * b11) * inv_det
+        x10, x11 = (m00 * b10 - m10 * b00) * inv_det, (m00 * b11 - m10 * b01) * inv_det
+        Y[:, f, 0, 0] = yp + hw00 * x00 + hw01 * x10
+        Y[:, f, 0, 1] = yq + hw00 * x01 + hw01 * x11
+        Y[:, f, 1, 0] = -yq + hw10 * x00 + hw11 * x10
+        Y[:, f, 1, 1] = yp + hw10 * x01 + hw11 * x11
     angles = np.array([pt.angle for pt in pts])
-    if np.any(angles != 0):
-        T = np.stack([_turn(a) for a in angles])[exm]
-        Y = T @ Y @ np.swapaxes(T, -1, -2)
-    return Y
-
-
-def _solve2(M, B):
-    """``M^-1 B`` for stacks of 2 x 2 matrices (closed form)."""
-    a, b, c, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1]
-    inv = np.empty_like(M)
-    det = a * d - b * c
-    inv[..., 0, 0], inv[..., 0, 1], inv[..., 1, 0], inv[..., 1, 1] = d / det, -b / det, \
-        -c / det, a / det
-    return inv @ B
+    if np.any(angles != 0):                                # T(phi) Y T(phi)^T, bus frame
+        c, sn = np.cos(angles)[:, None], np.sin(angles)[:, None]
+        a, b, cc, d = Y[..., 0, 0], Y[..., 0, 1], Y[..., 1, 0], Y[..., 1, 1]
+        ta, tb, tc, td = c * a - sn * cc, c * b - sn * d, sn * a + c * cc, sn * b + c * d
+        Y[..., 0, 0], Y[..., 0, 1] = ta * c - tb * sn, ta * sn + tb * c
+        Y[..., 1, 0], Y[..., 1, 1] = tc * c - td * sn, tc * sn + td * c
+    return Y.reshape((len(pts),) + shape + (2, 2))
 
 
 # --- the second derivation: nonlinear equations, linearized ------------------------------
@@ -355,12 +381,15 @@ def gfm_equations(inv: Inverter, point: ClassPoint, m: int):
     return f, x0, np.array([point.U, 0.0]), names
 
 
-def _jacobian(f, x0, v0):
-    """``A = df/dx``, ``B = df/dv`` at ``(x0, v0)`` by complex steps, all columns at once."""
+def _jacobian(f, x0, v0, inputs: bool = True):
+    """``A = df/dx``, ``B = df/dv`` at ``(x0, v0)`` by complex steps, all columns at once
+    (``B`` None without ``inputs``: the poles need only ``A``)."""
     h = 1e-30
     sx = np.maximum(np.abs(x0), 1.0)
     X = x0[:, None] + 1j * h * np.diag(sx)
     A = f(X, v0[:, None].astype(complex)).imag / (h * sx[None, :])
+    if not inputs:
+        return A, None
     sv = abs(v0[0])
     V = v0[:, None] + 1j * h * sv * np.eye(2)
     B = f(np.repeat(x0[:, None], 2, axis=1).astype(complex), V).imag / (h * sv)
@@ -394,19 +423,9 @@ def gfm_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     """
     m = rational_delay_order(delay)
     pt = class_point(check_grid_forming(inv), operating_point, index)
-    f, x0, v0, names = gfm_equations(inv, pt, m)
-    A, B = _jacobian(f, x0, v0)
-    w = 1.0 / math.sqrt(inv.L1 * inv.Cf) if omega_ref is None else float(omega_ref)
-    Vb = inv.kpwm if V_b is None else float(V_b)
-    I_b = Vb / (w * inv.L1)
-    scale = {"ifd": I_b, "ifq": I_b, "i": I_b, "v": Vb, "z": Vb / w, "p": Vb, "pf": 1.5 * Vb * I_b,
-             "qf": 1.5 * Vb * I_b, "x": w, "delta": 1.0}
-    sc = np.array([scale["i"] if n[0] == "i" else scale["v"] if n[0] == "v"
-                   else scale["z"] if n[0] == "z" else scale["p"] if n[:2] in ("pd", "pq")
-                   else scale[n] for n in names])
-    A_pu = (A * sc[None, :]) / sc[:, None] / w
+    A_pu, B, sc, w, Vb, I_b = _per_unit(inv, pt, m, omega_ref, V_b)
     B_pu = B * Vb / sc[:, None] / w
-    C = np.zeros((2, A.shape[0]))
+    C = np.zeros((2, A_pu.shape[0]))
     C[0, 4] = C[1, 5] = 1.0
     C_pu = C * sc[None, :] / I_b
     if pt.angle:
@@ -416,9 +435,28 @@ def gfm_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     return GFMStateSpace(A=A_pu, B=B_pu, C=C_pu, omega_ref=w, V_b=Vb, I_b=I_b)
 
 
+def _per_unit(inv, pt, m, omega_ref=None, V_b=None, inputs: bool = True):
+    """``(A_pu, B, state scales, omega_ref, V_b, I_b)`` of :func:`gfm_statespace` (``B``
+    in SI, None without ``inputs``)."""
+    f, x0, v0, names = gfm_equations(inv, pt, m)
+    A, B = _jacobian(f, x0, v0, inputs)
+    w = 1.0 / math.sqrt(inv.L1 * inv.Cf) if omega_ref is None else float(omega_ref)
+    Vb = inv.kpwm if V_b is None else float(V_b)
+    I_b = Vb / (w * inv.L1)
+    scale = {"ifd": I_b, "ifq": I_b, "i": I_b, "v": Vb, "z": Vb / w, "p": Vb, "pf": 1.5 * Vb * I_b,
+             "qf": 1.5 * Vb * I_b, "x": w, "delta": 1.0}
+    sc = np.array([scale["i"] if n[0] == "i" else scale["v"] if n[0] == "v"
+                   else scale["z"] if n[0] == "z" else scale["p"] if n[:2] in ("pd", "pq")
+                   else scale[n] for n in names])
+    return (A * sc[None, :]) / sc[:, None] / w, B, sc, w, Vb, I_b
+
+
 def _open_loop_rhp(inv: Inverter, point: ClassPoint, delay: str) -> int:
-    model = "pade6" if delay == "exact" else delay
-    ev = gfm_statespace(inv, point, model).eigenvalues()
+    """RHP eigenvalues of :func:`gfm_statespace` (Pade-6 for the exact delay): its ``A``
+    alone, the same matrix and eigenvalues as ``gfm_statespace(...).eigenvalues()``."""
+    A_pu, _, _, w, _, _ = _per_unit(inv, point, rational_delay_order(
+        "pade6" if delay == "exact" else delay), inputs=False)
+    ev = GFMStateSpace(A=A_pu, B=None, C=None, omega_ref=w, V_b=None, I_b=None).eigenvalues()
     return int(np.count_nonzero(ev.real > 0))
 
 

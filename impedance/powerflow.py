@@ -55,7 +55,7 @@ from .checks import COUNT_MAX, check_range
 from .parameters import Grid, check_inverter, check_rl_grid
 from .errors import PVHostingError
 
-__all__ = ["ClassPoint", "OperatingPoint", "operating_point", "U_GRID_RMS"]
+__all__ = ["ClassPoint", "OperatingPoint", "operating_point", "has_power_flow", "U_GRID_RMS"]
 
 U_GRID_RMS = 156.0      #: default grid phase voltage [V rms]: Table I's 156 V (270 V line)
 
@@ -141,9 +141,10 @@ def _sharing(inv) -> str:
     return "droop" if inv.gfm.nq > 0 else "voltage"
 
 
-def _droop_residual(inv, i: complex, v: complex, w1: float) -> float:
-    """Q-V droop of a grid-forming class (module docstring) [V]: 0 when satisfied."""
-    g = inv.gfm.gains(inv)
+def _droop_residual(inv, i: complex, v: complex, w1: float, g=None) -> float:
+    """Q-V droop of a grid-forming class (module docstring) [V]: 0 when satisfied
+    (``g``: its gains, :meth:`impedance.gfm.GridForming.gains`, if known)."""
+    g = inv.gfm.gains(inv) if g is None else g
     vc = v + 1j * w1 * (inv.L2 + inv.LT) * i
     qc = 1.5 * (vc * np.conj(i)).imag
     Rv0 = inv.gfm.Rv if inv.gfm.Rv_cutoff is None else 0.0
@@ -178,6 +179,24 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         When no real solution exists: the power cannot be transferred at this
         grid strength; the message gives the largest transferable power.
     """
+    point, failure = _flow(population, grid, feeders, u_grid_rms, f1)
+    if point is None:
+        raise PVHostingError(failure())
+    return point
+
+
+def has_power_flow(population, grid: Grid, feeders=None, u_grid_rms: float = U_GRID_RMS,
+                   f1: float = 50.0) -> bool:
+    """Whether :func:`operating_point` finds the steady state (True) or finds it
+    infeasible (False), without the search for the largest transferable power that
+    its message reports. Parameters and other errors as :func:`operating_point`."""
+    return _flow(population, grid, feeders, u_grid_rms, f1)[0] is not None
+
+
+def _flow(population, grid, feeders, u_grid_rms, f1):
+    """``(OperatingPoint, None)``, or ``(None, message)`` when infeasible, ``message()``
+    the text of :func:`operating_point`'s error (it searches the largest transferable
+    power, 50 more power flows, only when asked)."""
     classes = []
     for i, item in enumerate(population):
         inv, n = item
@@ -199,16 +218,18 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         if f is not None and not isinstance(f, Grid):
             raise PVHostingError(f"feeders[{k}] must be a Grid or None, got {type(f).__name__}")
     Zf = np.array([0j if f is None else complex(f.R, w1 * f.L) for f in fd])
+    no_feeders = not np.any(Zf)
+    E2, E4, EE = E**2, E**4, E * E
 
     def lumped(t, S_k=S_k):
         """Bus voltage amplitude without feeders at power scale t, or None."""
-        S = t * np.sum(N * S_k)
-        ab = Zg * np.conj(S) / 1.5
+        S = t * (N * S_k).sum()
+        ab = Zg * S.conjugate() / 1.5
         a, b = ab.real, ab.imag
-        disc = E**4 + 4 * a * E**2 - 4 * b * b
+        disc = E4 + 4 * a * E2 - 4 * b * b
         if disc < 0:
             return None
-        x = (2 * a + E * E + math.sqrt(disc)) / 2
+        x = (2 * a + EE + math.sqrt(disc)) / 2
         return math.sqrt(x) if x > 0 else None
 
     def solve(t, U0=None, S_k=S_k):
@@ -216,7 +237,7 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
         U = lumped(t, S_k) if U0 is None else U0
         if U is None:
             return None
-        if not np.any(Zf):
+        if no_feeders:
             i = np.conj(t * S_k / (1.5 * U))
             return U, i, np.full(len(classes), complex(U))
         # Newton on the bus voltage (real U: frame) and the source angle
@@ -252,31 +273,33 @@ def operating_point(population, grid: Grid, feeders=None, u_grid_rms: float = U_
 
     forming = [k for k, (inv, _) in enumerate(classes) if inv.gfm is not None and N[k] > 0]
     why = "no real power-flow solution"
-    sol = solve(1.0)
-    if forming:
+    if forming:                         # the droops set the grid-forming classes' powers
         S_k, sol, why = _droop_flow(classes, forming, S_k, solve, w1)
+    else:
+        sol = solve(1.0)
     if sol is None:
-        lo, hi = 0.0, 1.0
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            if solve(mid) is None:
-                hi = mid
-            else:
-                lo = mid
-        P = float(np.sum(N * S_k.real))
-        Q = float(np.sum(N * S_k.imag))
-        raise PVHostingError(
-            f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
-            f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
-            f"E = {u_grid_rms:g} V rms): {why}; at this power factor "
-            f"at most {lo * P / 1e6:.6g} MW ({lo:.4g} of the set-points)")
+        def message():
+            lo, hi = 0.0, 1.0
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                if solve(mid) is None:
+                    hi = mid
+                else:
+                    lo = mid
+            P = float(np.sum(N * S_k.real))
+            Q = float(np.sum(N * S_k.imag))
+            return (f"operating point infeasible: {P / 1e6:.6g} MW, {Q / 1e6:.6g} Mvar cannot be "
+                    f"transferred through this grid (L = {grid.L:.6g} H, R = {grid.R:.6g} Ohm, "
+                    f"E = {u_grid_rms:g} V rms): {why}; at this power factor "
+                    f"at most {lo * P / 1e6:.6g} MW ({lo:.4g} of the set-points)")
+        return None, message
     U, i, v = sol
     src = U - Zg * np.sum(N * i)
     points = tuple(ClassPoint(U=float(abs(vk)), current=complex(ik * np.exp(-1j * np.angle(vk))),
                               angle=float(np.angle(vk)), f1=f1) for ik, vk in zip(i, v))
     return OperatingPoint(bus=complex(U), source=complex(src), classes=points,
                           counts=tuple(float(n) for n in N), f1=f1,
-                          sharing=tuple(_sharing(inv) for inv, _ in classes))
+                          sharing=tuple(_sharing(inv) for inv, _ in classes)), None
 
 
 def _droop_flow(classes, forming, S_k, solve, w1):
@@ -286,6 +309,7 @@ def _droop_flow(classes, forming, S_k, solve, w1):
     Returns ``(S_k, solution, why)``; ``solution`` is None when there is none (``why``
     names the limit: the power flow, or a unit's rating)."""
     S_k = S_k.copy()
+    gains = [classes[k][0].gfm.gains(classes[k][0]) for k in forming]
 
     def resid(Qg):
         S = S_k.copy()
@@ -294,7 +318,8 @@ def _droop_flow(classes, forming, S_k, solve, w1):
         if sol is None:
             return None, None, S
         _, i, v = sol
-        return np.array([_droop_residual(classes[k][0], i[k], v[k], w1) for k in forming]), sol, S
+        return np.array([_droop_residual(classes[k][0], i[k], v[k], w1, g)
+                         for k, g in zip(forming, gains)]), sol, S
 
     Qg = S_k[forming].imag.astype(float)
     scale = max(max(inv.rating for inv, _ in classes), 1.0)
@@ -307,8 +332,9 @@ def _droop_flow(classes, forming, S_k, solve, w1):
     if r is None:
         return S, None, "no real power-flow solution with the grid-forming units' reactive power"
     tol = 1e-9 * max(classes[k][0].gfm.V_ref for k in forming)
+    size = lambda x: max(abs(float(v)) for v in x)      # noqa: E731 (a few classes: no numpy)
     for _ in range(50):
-        if np.max(np.abs(r)) < tol:
+        if size(r) < tol:
             break
         Jm = np.empty((len(forming), len(forming)))
         for j in range(len(forming)):
@@ -321,10 +347,13 @@ def _droop_flow(classes, forming, S_k, solve, w1):
                 if r2 is None:
                     return S, None, "no real power-flow solution near the droop's reactive power"
             Jm[:, j] = (r2 - r) / dq[j]
-        step = -np.linalg.lstsq(Jm, r, rcond=None)[0]
+        if Jm.size == 1 and Jm[0, 0] != 0:     # one grid-forming class: a scalar step
+            step = -r / Jm[0, 0]
+        else:
+            step = -np.linalg.lstsq(Jm, r, rcond=None)[0]
         for _ in range(20):                     # damped: stay where the flow exists
             r_new, sol_new, S_new = resid(Qg + step)
-            if r_new is not None and np.max(np.abs(r_new)) < max(np.max(np.abs(r)), tol) * 1.5:
+            if r_new is not None and size(r_new) < max(size(r), tol) * 1.5:
                 break
             step = step / 2
         else:
