@@ -49,6 +49,13 @@ GFM_SECTION = dict(ssc=(6e6, 15e6, 60e6), bandwidths=(100.0,), counts=(0, 5), n_
                    designs=(DESIGNS[0], DESIGNS[2]),
                    stiff_ssc=(1.5e6, 4e6, 10e6, 25e6, 60e6, 150e6, 400e6), example=False)
 
+#: The reproduction's weak-grid section (:func:`studies.weakgrid.weakgrid_study`; ``pvhosting
+#: weakgrid`` computes the whole study): six grids, a slow and a middling PLL, the paper's
+#: three delays; the quick reproduction's at the middle delay only.
+WEAKGRID_SECTION = dict(ssc=tuple(np.geomspace(2e6, 60e6, 6).tolist()), bandwidths=(5.0, 50.0),
+                        delays=DELAYS, examples=False)
+WEAKGRID_QUICK = dict(WEAKGRID_SECTION, delays=(DELAYS[1],))
+
 #: The variants computed by the reproduction, the reference first.
 VARIANTS = (
     Variant("calibrated", "nyquist", "exact"),
@@ -154,7 +161,7 @@ def zero_delay_evidence(inverter, paper_lower, paper_upper):
 
 
 def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
-                     grid_forming: bool = True) -> Reproduction:
+                     grid_forming: bool = True, weak_grid=None) -> Reproduction:
     """Compute the paper's study.
 
     Parameters
@@ -168,12 +175,16 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
     grid_forming : bool, default True
         Also compute the short grid-forming section (:data:`GFM_SECTION`; the quick
         reproduction leaves it out).
+    weak_grid : dict, optional
+        Arguments of the weak-grid section (default :data:`WEAKGRID_SECTION`; the quick
+        reproduction's :data:`WEAKGRID_QUICK`).
     """
     with single_threaded_blas():
-        return _run_reproduction(plant_path, variants, progress, grid_forming)
+        return _run_reproduction(plant_path, variants, progress, grid_forming,
+                                 WEAKGRID_SECTION if weak_grid is None else weak_grid)
 
 
-def _run_reproduction(plant_path, variants, progress, grid_forming) -> Reproduction:
+def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid) -> Reproduction:
     timings = {}
     plant = load_plant(plant_path)
     inverter = plant["inverter"]
@@ -237,9 +248,7 @@ def _run_reproduction(plant_path, variants, progress, grid_forming) -> Reproduct
 
     t = time.perf_counter()
     _progress(progress, "weak grid: a small PLL and power-flow study")
-    extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]),
-                                        ssc=np.geomspace(2e6, 60e6, 6), bandwidths=(5.0, 50.0),
-                                        delays=DELAYS, examples=False)
+    extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]), **weak_grid)
     timings["weakgrid"] = time.perf_counter() - t
     if grid_forming:
         t = time.perf_counter()

@@ -228,7 +228,8 @@ def run_reproduce(args):
     variants = [v for v in paper.VARIANTS if v.method == "nyquist"] if args.quick \
         else paper.VARIANTS
     rep = paper.run_reproduction(args.plant, variants=variants, progress=progress,
-                                 grid_forming=not args.quick)
+                                 grid_forming=not args.quick,
+                                 weak_grid=paper.WEAKGRID_QUICK if args.quick else None)
     path = report.write_reproduction(rep, out, figures=not args.quick, progress=progress,
                                      overwrite=args.overwrite, jobs=args.jobs)
     print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")

@@ -237,7 +237,8 @@ def _add_reproduce(sub):
     p.add_argument("--plant", metavar="FILE", help="plant file (default: the paper's; "
                    "'pvhosting plant --write FILE' writes a copy to start from)")
     p.add_argument("--quick", action="store_true",
-                   help="Nyquist only, no figures and no grid-forming section (a fast check)")
+                   help="Nyquist only, no figures, the weak-grid study at 75 us only and no "
+                        "grid-forming section (a fast check)")
     p.add_argument("--jobs", type=_jobs, default=None, metavar="N",
                    help="processes drawing the figures (default: the cores available, within "
                         "OMP_NUM_THREADS and the like; 1: one after the other, in this process)")
