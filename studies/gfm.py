@@ -70,6 +70,8 @@ from impedance import load_plant, write_archive
 from impedance.dataset import decimal_axis, make_dataset
 from impedance.dq_model import dq_population_poles, dq_port
 from impedance.errors import PVHostingError
+from impedance.norton_model import grid_impedance
+from impedance.ports import siso_to_dq
 from impedance.powerflow import operating_point
 from impedance.timedomain.mixed import simulate_plant
 
@@ -520,9 +522,14 @@ def _example(res, inverter, gfm, grids):
         ports = [dq_port(c, op, index=k) for k, (c, _) in enumerate(pop)]
         R = dq_return_ratio(ports, [n for _, n in pop], grid, 2j * np.pi * f)
         v = dq_verdict(pop, grid, operating_point_=op)
-        runs.append({"count": m, "stable": v.stable, "loci": np.linalg.eigvals(R)})
+        Y = [np.asarray(pt.response(2j * np.pi * f)) for pt in ports]     # (S, 2, 2) [S]
+        runs.append({"count": m, "stable": v.stable, "loci": np.linalg.eigvals(R),
+                     "classes": [("grid-following", res.plant_count, Y[0])]
+                     + ([("grid-forming", m, Y[1])] if m else []),
+                     "plant": sum(n * y for (_, n), y in zip(pop, Y))})
+    zg = siso_to_dq(lambda x: grid_impedance(grid, x), 2j * np.pi * f, 2 * np.pi * op.f1)
     return {"ssc": float(res.ssc[s]), "bandwidth": float(res.bandwidths[b]),
-            "frequency": f, "runs": runs}
+            "frequency": f, "runs": runs, "grid_impedance": zg}
 
 
 def _pole_text(p) -> str:
@@ -678,6 +685,14 @@ def write_study(res, out: Path) -> list[str]:
         names.append(("gfm_eigenloci.png", "Eigenloci of the mixed plant's dq return ratio, "
                       "at the smallest stabilising count of grid-forming units (stable) and "
                       "one unit below it (unstable); N counts the grid-forming units."))
+        close(gfmfigures.plot_mixed_bode(c, out / "gfm_bode.png",
+                                         title=f"dq admittances of the mixed plant, {label}"))
+        names.append(("gfm_bode.png", "dq Bode atlas of the mixed plant: magnitude [S] and "
+                      "phase [deg] of the four dq entries of one grid-following inverter and "
+                      "one grid-forming unit at the smallest stabilising count; bottom, the "
+                      "largest singular value of the grid's dq impedance [Ohm] against the "
+                      "inverse of the smallest singular value of the plant's admittance "
+                      "(sum of N Y over the classes) at that count and one unit below it."))
     if res.waveforms.get("rescued") or res.waveforms.get("instability"):
         close(gfmfigures.plot_waveforms(res.waveforms, out / "gfm_waveforms.png"))
         names.append(("gfm_waveforms.png", "Time-domain waveforms of the nonlinear sampled "

@@ -5,6 +5,8 @@
   the grid-forming count and Ssc, with the binding limit marked;
 - :func:`plot_power_loop` -- damping ratio of one grid-forming unit's power loop
   against Ssc;
+- :func:`plot_mixed_bode` -- the dq Bode atlas of a mixed plant: each class's dq
+  admittance and the plant's against the grid's impedance;
 - :func:`plot_waveforms` -- simulated current deviations of the rescued plant and of a
   grid-forming instability, and the unit's frequency.
 """
@@ -15,7 +17,11 @@ import numpy as np
 
 from .style import DPI, pyplot_figure
 
-__all__ = ["plot_hosting_map", "plot_power_loop", "plot_waveforms", "BINDING_LETTERS"]
+__all__ = ["plot_hosting_map", "plot_power_loop", "plot_mixed_bode", "plot_waveforms",
+           "BINDING_LETTERS"]
+
+_ENTRIES = (("dd", 0, 0), ("dq", 0, 1), ("qd", 1, 0), ("qq", 1, 1))
+_CLASS_COLORS = {"grid-following": "tab:blue", "grid-forming": "tab:red"}
 
 #: one letter per binding limit, as in the figure's caption
 BINDING_LETTERS = {"pll": "P", "harmonic": "H", "power flow": "F", "grid-forming": "G",
@@ -127,5 +133,52 @@ def plot_waveforms(waveforms, path=None, title="Time domain of mixed plants"):
             axes[1].set_title("(b) the unit's frequency", fontsize=9, loc="left")
     h, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(h, labels, loc="lower center", ncol=2, frameon=False, fontsize=9)
+    fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
+
+
+def plot_mixed_bode(case, path=None, title="dq admittances of a mixed plant"):
+    """Magnitude [S] and phase [deg] of the four dq entries of one unit of each class at
+    the first run's count (the stable one); bottom, the largest singular value of the
+    grid's dq impedance [Ohm] against ``1 / sigma_min`` of the plant's admittance
+    ``sum_k N_k Y_k`` [Ohm] for every run (where it is below, the loop gain exceeds one)."""
+    f = case["frequency"]
+    fig = pyplot_figure(figsize=(11, 8))
+    w, h, x0, y0 = 0.19, 0.22, 0.07, 0.08
+    ax = [[fig.add_axes([x0 + k * (w + 0.045), y0 + (2 - r) * (h + 0.08), w, h])
+           for k in range(4)] for r in range(3)]
+    first = case["runs"][0]
+    for name, _, Y in first["classes"]:
+        c = _CLASS_COLORS.get(name, "k")
+        for k, (entry, i, j) in enumerate(_ENTRIES):
+            ax[0][k].loglog(f, np.abs(Y[:, i, j]), color=c, label=f"one {name} unit")
+            ax[1][k].semilogx(f, np.degrees(np.angle(Y[:, i, j])), color=c)
+            ax[0][k].set_title(f"Y_{entry}", fontsize=10)
+    for k in range(4):
+        ax[0][k].set_ylabel("magnitude [S]" if k == 0 else "")
+        ax[1][k].set_ylabel("phase [deg]" if k == 0 else "")
+        ax[1][k].set_ylim(-180, 180)
+        ax[1][k].set_yticks([-180, -90, 0, 90, 180])
+        ax[1][k].set_xlabel("dq-frame frequency [Hz]")
+        for a in (ax[0][k], ax[1][k]):
+            a.grid(True, which="both", alpha=0.3)
+    g = ax[2][0]
+    zg = np.linalg.svd(case["grid_impedance"], compute_uv=False)[:, 0]
+    g.loglog(f, zg, "k--", label="grid: sigma_max(Z_g)")
+    for r, run in enumerate(case["runs"]):
+        smin = np.linalg.svd(run["plant"], compute_uv=False)[:, -1]
+        g.loglog(f, 1 / smin, color=("tab:green", "tab:orange")[r % 2],
+                 label=f"plant: 1 / sigma_min, {run['count']} grid-forming "
+                       f"({'stable' if run['stable'] else 'unstable'})")
+    g.set_xlabel("dq-frame frequency [Hz]")
+    g.set_ylabel("[Ohm]")
+    g.set_title("grid impedance against the plant's", fontsize=10)
+    g.grid(True, which="both", alpha=0.3)
+    for k in range(1, 4):
+        ax[2][k].set_visible(False)
+    handles, labels = ax[0][0].get_legend_handles_labels()
+    h2, l2 = g.get_legend_handles_labels()
+    fig.legend(handles + h2, labels + l2, loc="lower right", bbox_to_anchor=(0.97, 0.1),
+               frameon=False, fontsize=10)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)

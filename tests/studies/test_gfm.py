@@ -184,6 +184,7 @@ def test_waveforms_beside_the_dq_verdicts(small):
 def test_describe_and_write(small, tmp_path):
     names = gfm.write_study(small, tmp_path)
     assert "gfm_eigenloci.png" in names and "gfm_waveforms.png" in names
+    assert "gfm_bode.png" in names and (tmp_path / "gfm_bode.png").stat().st_size > 10_000
     text = (tmp_path / "gfm.md").read_text()
     assert "not shown" not in text
     assert text.count("simulation: grows at ") == 2 and text.count("simulation: decays") == 1
@@ -210,3 +211,20 @@ def test_the_literature_statements_are_judged_by_the_poles_and_nyquist_agrees():
     grids = [grid_from_ssc(x * inv.rating) for x in HIGH_GAIN["scr"]] + [grid_from_ssc(400e6)]
     for (name, p), grid in zip(ev["high gain"]["poles"], grids):
         assert dq_verdict([(hg, 1)], grid).stable is bool(p.real < 0), name
+
+
+def test_mixed_bode_data_are_the_ports_admittances(small):
+    """The Bode atlas draws each class's dq admittance and the plant's sum N_k Y_k: the
+    plant's at the stable run is the classes' weighted sum, and the grid's dq impedance
+    of a pure inductance is j w L on the diagonal and -/+ w1 L off it."""
+    c = small.example
+    run = c["runs"][0]
+    total = sum(n * y for _, n, y in run["classes"])
+    np.testing.assert_allclose(run["plant"], total, rtol=1e-12)
+    w = 2 * np.pi * c["frequency"]
+    w1 = 2 * np.pi * 50.0
+    L = (1 / (2 * np.pi * 50.0)) * (270.0 ** 2) / c["ssc"]     # grid_from_ssc, inductive
+    zg = c["grid_impedance"]
+    np.testing.assert_allclose(zg[:, 0, 0], 1j * w * L, rtol=1e-9)
+    np.testing.assert_allclose(zg[:, 0, 1], -w1 * L, rtol=1e-9)
+    np.testing.assert_allclose(zg[:, 1, 0], w1 * L, rtol=1e-9)
