@@ -157,6 +157,7 @@ def test_pole_locations_with_feeders_equal_the_circuit_model():
         assert cost[r, c].max() < 1e-5, (pop, fd)    # the reference pencil is badly scaled
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("R", [0.0, 1e-4, 1e-3])
 def test_pole_critical_counts_with_a_feeder_equal_the_nyquist_boundaries(R):
     """Table III's plant (8 x 67.5 us, 38 uH) with 75 us inverters added behind a shared

@@ -136,6 +136,7 @@ def test_open_loop_rhp_poles_come_from_the_state_space(inv):
 
 # ---- third derivation: the sampled nonlinear simulation ---------------------------------
 
+@pytest.mark.slow
 def test_time_domain_scan_matches_analytic_admittance(inv):
     """The sampled controller (Ts = Td / 1.5, zero-order hold, one period of computation,
     trapezoidal integrators) against the continuous exp(-s Td) model, 1 % of U perturbation.

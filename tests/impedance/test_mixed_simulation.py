@@ -89,6 +89,7 @@ def test_grid_following_without_pll_is_the_exact_circuit_map(inv):
     assert np.abs(got - ref).max() < 1e-9 * np.abs(ref).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bandwidth", [None, 20.0])
 def test_one_grid_following_class_is_simulate_pll(inv, bandwidth):
     """simulate_pll has a CONTINUOUS delay ``exp(-s Td)`` and PLL; the plant simulator a
@@ -198,6 +199,7 @@ def _pll_mode(P):
     return osc[np.argmax(osc.real)]
 
 
+@pytest.mark.slow
 def test_rescued_plant_grows_below_the_minimum_count_and_decays_at_it(inv):
     """Five grid-following inverters with a 100 Hz PLL on 15 MVA, rescued by M droop
     units (M = 5 by criteria.minimum_count). With M - 1 the dq verdict is unstable and the

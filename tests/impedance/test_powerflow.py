@@ -89,7 +89,7 @@ def test_has_power_flow_says_whether_operating_point_finds_one(inv, feeders):
     grid = Grid(L=20e-6, R=1e-4)
     seen = set()
     for base in ([], [(gfm, 2.0)]):
-        for n in np.linspace(1.0, 16.0, 16):
+        for n in np.linspace(1.0, 16.0, 6):       # both sides of the limit (about 12)
             pop = base + [(gfl, float(n))]
             fd = [Grid(L=2e-6)] * len(pop) if feeders else None
             try:

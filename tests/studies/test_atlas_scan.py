@@ -86,6 +86,7 @@ def test_bode_atlas_marks_the_scan_band(scanned, tmp_path):
         bode.plot_bode_atlas(ds, band=(5e3, 2.0))
 
 
+@pytest.mark.slow
 def test_nyquist_atlas_of_band_limited_verdicts(scanned, tmp_path, monkeypatch):
     _, b, entries = scanned
     assert [label for label, _ in entries] == ["N = 18", "N = 19", "N = 699", "N = 700"]
