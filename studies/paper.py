@@ -7,6 +7,7 @@ tables, PNG figures and netCDF archives. ``pvhosting reproduce`` does both.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
 import time
@@ -18,6 +19,7 @@ from criteria import Boundaries, critical_counts, delay_limit, is_stable
 from impedance import Grid, load_plant
 
 from .blas import single_threaded_blas
+from .render import default_jobs, process_context
 from .calibration import Calibration, calibrate_grid
 from .gfm import DESIGNS, gfm_study
 from .problems import paper_problems
@@ -161,7 +163,8 @@ def zero_delay_evidence(inverter, paper_lower, paper_upper):
 
 
 def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
-                     grid_forming: bool = True, weak_grid=None) -> Reproduction:
+                     grid_forming: bool = True, weak_grid=None, jobs: int | None = None
+                     ) -> Reproduction:
     """Compute the paper's study.
 
     Parameters
@@ -178,18 +181,50 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
     weak_grid : dict, optional
         Arguments of the weak-grid section (default :data:`WEAKGRID_SECTION`; the quick
         reproduction's :data:`WEAKGRID_QUICK`).
+    jobs : int, optional
+        Processes that may compute at once (default :func:`studies.render.default_jobs`):
+        with two or more, the sections beyond the paper (weak grid, grid-forming), which
+        need none of its results, are computed in a second process beside the paper's
+        stages (the same functions and arguments, so the same results).
     """
+    jobs = default_jobs() if jobs is None else jobs
     with single_threaded_blas():
         return _run_reproduction(plant_path, variants, progress, grid_forming,
-                                 WEAKGRID_SECTION if weak_grid is None else weak_grid)
+                                 WEAKGRID_SECTION if weak_grid is None else weak_grid, jobs)
 
 
-def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid) -> Reproduction:
+def _beside(jobs, inverter, weak_grid, grid_forming):
+    """The sections beyond the paper, submitted to a second process when ``jobs > 1``:
+    ``(pool, {name: future})``, or ``(None, {})``."""
+    if jobs < 2:
+        return None, {}
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=process_context())
+    todo = {"weakgrid": pool.submit(weakgrid_study, inverter, **weak_grid)}
+    if grid_forming:
+        todo["gfm"] = pool.submit(gfm_study, inverter, **GFM_SECTION)
+    return pool, todo
+
+
+def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
+                      jobs) -> Reproduction:
     timings = {}
     plant = load_plant(plant_path)
     inverter = plant["inverter"]
     published = plant.get("published", {}).get("delay_limit", 85.5e-6)
     f_s = plant["f_s"]
+    pool, ahead = _beside(jobs, inverter.replace(LT=plant["LT"]), weak_grid, grid_forming)
+    if ahead:
+        _progress(progress, "weak grid and grid-forming sections: computing in a second process")
+    try:
+        return _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
+                             weak_grid, timings, ahead)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+
+
+def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
+                  weak_grid, timings, ahead) -> Reproduction:
 
     t = time.perf_counter()
     _progress(progress, "delay limit (eq. 11) by four methods")
@@ -247,15 +282,22 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid) -
     timings["zero_delay"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    _progress(progress, "weak grid: a small PLL and power-flow study")
-    extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]), **weak_grid)
-    timings["weakgrid"] = time.perf_counter() - t
-    if grid_forming:
-        t = time.perf_counter()
-        _progress(progress, "grid-forming units: a small hosting map, smallest counts and "
-                            "power loops")
-        extras["gfm"] = gfm_study(inverter.replace(LT=plant["LT"]), **GFM_SECTION)
-        timings["gfm"] = time.perf_counter() - t
+    if ahead:
+        _progress(progress, "weak grid and grid-forming sections: collecting them")
+        for name, fut in ahead.items():
+            extras[name] = fut.result()
+            timings[name] = extras[name].seconds        # its CPU time in the other process
+        timings["waiting"] = time.perf_counter() - t
+    else:
+        _progress(progress, "weak grid: a small PLL and power-flow study")
+        extras["weakgrid"] = weakgrid_study(inverter.replace(LT=plant["LT"]), **weak_grid)
+        timings["weakgrid"] = time.perf_counter() - t
+        if grid_forming:
+            t = time.perf_counter()
+            _progress(progress, "grid-forming units: a small hosting map, smallest counts and "
+                                "power loops")
+            extras["gfm"] = gfm_study(inverter.replace(LT=plant["LT"]), **GFM_SECTION)
+            timings["gfm"] = time.perf_counter() - t
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,

@@ -27,7 +27,8 @@ import sys
 import numpy as np
 from impedance.errors import PVHostingError
 
-__all__ = ["decimate", "default_jobs", "Renderer", "FigureError", "use_agg", "backend_chosen"]
+__all__ = ["decimate", "default_jobs", "process_context", "Renderer", "FigureError", "use_agg",
+           "backend_chosen"]
 
 #: Environment variables by which a user limits the threads (and so the cores) used.
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -194,7 +195,9 @@ def default_jobs() -> int:
     return max(1, min([cores] + limits))
 
 
-def _context():
+def process_context():
+    """The multiprocessing context of the workers: fork on Linux (module docstring),
+    spawn elsewhere."""
     methods = multiprocessing.get_all_start_methods()
     if sys.platform.startswith("linux") and "fork" in methods:
         return multiprocessing.get_context("fork")
@@ -245,7 +248,7 @@ class Renderer:
             return
         if self._pool is None:
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.jobs, mp_context=_context(), initializer=_worker_init)
+                max_workers=self.jobs, mp_context=process_context(), initializer=_worker_init)
         self._pending.append((name, self._pool.submit(_draw, function, data)))
 
     def wait(self):
