@@ -47,14 +47,20 @@ Derivation, step by step
    ``P_ac = 1.5 (v_d i_d + v_q i_q)`` at the port (lossless filter), so
    ``dP_ac = 1.5 (U i_d + I0^T v)``, and ``dP_pv = c dVdc`` (``c = 0``: constant
    power; ``c = P / V0``: constant current). The PI adds to the d-axis
-   reference in the PLL frame ``di*_d = K(s) dVdc``, ``K = kp + ki/s`` (error
+   reference in the PLL frame ``di*_d,pll = K(s) dVdc``, ``K = kp + ki/s`` (error
    ``Vdc - Vdc_ref``: more dc voltage, more ac current); the modulator
-   divides by the measured ``Vdc``, so ``kpwm`` stays fixed. With
+   divides by the measured ``Vdc``, so ``kpwm`` stays fixed. The controller
+   knows no other frame: in the class frame that reference lies along the
+   PLL's steady d-axis ``u = [cos phi_pll, sin phi_pll]``, ``di* = u K dVdc``
+   (``phi_pll = 0`` with the PLL on the port or without a PLL, ``phi_pll =
+   phi_t``, the angle of the terminal voltage, with the PLL at the terminal,
+   step 9; the PLL's own deviation turns ``u K dVdc`` only in second order,
+   the steady PI output being zero). With
    ``D = C V0 s - c`` and ``q = s D / (1.5 (kp s + ki))``, eliminating
-   ``dVdc`` (``i = -Y_pll v - h_d lambda`` with ``h_d = H0 e_d``,
-   ``lambda = 1.5 K dP_ac / (1.5 D)`` and so ``U i_d + I0^T v = q lambda``):
+   ``dVdc`` (``i = -Y_pll v - h_d lambda`` with ``h_d = H0 u``,
+   ``lambda = (U i_d + I0^T v) / q = -K dVdc``):
 
-       Y = Y_pll + h_d (I0^T - U Y_pll[0, :]) / (q + U H0_dd),
+       Y = Y_pll + h_d (I0^T - U Y_pll[0, :]) / (q + U h_d[0]),
 
    finite at ``s = 0``. Below the dc-loop bandwidth ``q -> 0`` and
    ``U di_d = -I0^T v``: the inverter holds its ac power, a constant-power
@@ -118,7 +124,8 @@ Derivation, step by step
 
        Y = (I - h w^T)^-1 (Y0 - h G_pll c^T),   (I - h w^T)^-1 = I + h w^T / (1 - w^T h),
 
-   and the dc-link loop's ``h_d`` (step 7) goes through the same inverse. In the
+   and the dc-link loop's ``h_d = H0 u`` (step 7, ``u = V_t / |V_t|`` here) goes through
+   the same inverse: ``h_d = (I - h w^T)^-1 H0 u``. In the
    state space ``v_t = (L2 v + LT uc) / (L2 + LT)`` per axis (the inductive
    divider, ``uc`` the capacitor voltage). ``"terminal"`` is the default,
    what a real inverter measures; ``"bus"``, the model of earlier results, is
@@ -311,7 +318,8 @@ def _terminal_pll(inv, pts, s, Y0, h, G, Ha, Hb):
     """The PLL measuring the terminal ``v_t = v + Z_LT i`` (module docstring, step 9),
     at every operating point of ``pts`` at once (leading axis): ``Y = (I - h w)^-1
     (Y0 - h c)`` by Sherman-Morrison, and, for a class with a dc link, the dc loop's
-    ``h_d`` through the same inverse (else None). ``Y0`` (one matrix per point) is
+    ``h_d = (I - h w)^-1 H0 u_t`` (its reference on the PLL's d-axis ``u_t = V_t / |V_t|``,
+    step 7) through the same inverse (else None). ``Y0`` (one matrix per point) is
     overwritten; the 2 x 2 algebra is written out on its entries."""
     w1 = TWO_PI * pts[0].f1
     Vt = np.array([pt.U + 1j * w1 * inv.LT * pt.current for pt in pts])
@@ -333,15 +341,17 @@ def _terminal_pll(inv, pts, s, Y0, h, G, Ha, Hb):
     Y[..., 1, 0], Y[..., 1, 1] = y10 + hk1 * r0, y11 + hk1 * r1
     if inv.dc_link is None:
         return Y, None
-    hd = np.broadcast_to(np.stack([Ha, -Hb], axis=-1), h.shape)
+    cph, sph = np.cos(ph)[ex], np.sin(ph)[ex]                        # u_t, the PLL's d-axis
+    hd = np.stack([Ha[None] * cph + Hb[None] * sph, Ha[None] * sph - Hb[None] * cph], axis=-1)
     hd = hd + h * (k * np.sum(np.stack([wd, wq], axis=-1) * hd, axis=-1))[..., None]
     return Y, hd
 
 
 def _dc_link_term(inv, pt, s, Y, Ha, Hb, hd=None):
     """Close the dc-link loop on the class-frame admittance ``Y`` (step 7 of the
-    module docstring): ``Y + h_d (I0^T - U Y[0, :]) / (q + U H0_dd)``; ``hd``: the
-    dc loop's current per unit reference, default ``H0 e_d``."""
+    module docstring): ``Y + h_d (I0^T - U Y[0, :]) / (q + U h_d[0])``; ``hd``: the
+    dc loop's current per unit reference, default ``H0 e_d`` (the PLL's d-axis on the
+    port voltage, or no PLL)."""
     dc = inv.dc_link
     if dc.kp == 0 and dc.ki == 0:
         return Y                                   # no controller: the reference ignores Vdc
@@ -449,9 +459,10 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     rotating at ``w1`` each state pair obeys ``x_d' = A x_d + w1 x_q``,
     ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,
     ``xi' = wn^2 e`` with ``e = v_q / U - dtheta``, and the reference
-    ``i* = I* + j I* dtheta``; a dc link adds ``dVdc`` and its PI's integral
-    (module docstring, step 7); the feed-forward adds ``g v`` (or ``g y``, a
-    first-order filter's two states) to the command before the delay (step 8).
+    ``i* = I* + j I* dtheta``; a dc link adds ``dVdc`` and its PI's integral, whose
+    output enters the reference along the PLL's d-axis (module docstring, step 7);
+    the feed-forward adds ``g v`` (or ``g y``, a first-order filter's two states) to
+    the command before the delay (step 8).
 
     Parameters
     ----------
@@ -484,6 +495,12 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     B[:n, 0] = bu
     B[n:2 * n, 1] = bu
     th, xi = 2 * n, 2 * n + 1
+    terminal = inv.pll is not None and inv.pll.measure == "terminal" and inv.LT > 0
+    if terminal:                             # the PLL's d-axis: the terminal voltage (step 9)
+        Vt = pt.U + 1j * TWO_PI * pt.f1 * inv.LT * pt.current
+        ut = Vt / abs(Vt)
+    else:
+        ut = 1.0 + 0j                        # the port voltage, or no PLL: the class frame
     dc = inv.dc_link
     if dc is not None:                       # two more states: dVdc / V_b, PI integral / I_b
         A = np.pad(A, ((0, 2), (0, 2)))
@@ -496,8 +513,10 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         A[y, I2] = -k * 1.5 * pt.U * I_b / Vb
         B[y, 0], B[y, 1] = -k * 1.5 * I0.real, -k * 1.5 * I0.imag
         A[z, y] = dc.ki * Vb / (w * I_b)
-        A[:n, y] += br * dc.kp * Vb / I_b    # di*_d = kp dVdc + integral
-        A[:n, z] += br
+        # di* = u_t (kp dVdc + integral): the d-axis of the PLL frame (step 7)
+        for rows, u in ((slice(0, n), ut.real), (slice(n, 2 * n), ut.imag)):
+            A[rows, y] += u * br * dc.kp * Vb / I_b
+            A[rows, z] += u * br
     if inv.pll is not None:
         Istar = reference_current(inv, pt, delay) / I_b
         A[:n, th] = br * (-Istar.imag)
@@ -506,9 +525,8 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         # e = (Vb / U) v_q - dtheta (bus); terminal (step 9): e = (Vb / |Vt|) [-sin, cos] v_t
         # - dtheta with v_t = (L2 v + LT uc) / (L2 + LT) per axis
         e_v, e_x = np.array([0.0, Vb / pt.U]), np.zeros(A.shape[0])
-        if inv.pll.measure == "terminal" and inv.LT > 0:
-            Vt = pt.U + 1j * TWO_PI * pt.f1 * inv.LT * pt.current
-            row = np.array([-math.sin(np.angle(Vt)), math.cos(np.angle(Vt))]) * Vb / abs(Vt)
+        if terminal:
+            row = np.array([-ut.imag, ut.real]) * Vb / abs(Vt)
             e_v = row * inv.L2 / (inv.L2 + inv.LT)
             e_x[UC], e_x[n + UC] = row * inv.LT / (inv.L2 + inv.LT)
         A[th, th], A[th, xi] = -2 * z * wn, 1.0

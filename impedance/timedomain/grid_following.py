@@ -26,7 +26,8 @@ sequence). One representative inverter of a class of ``N`` feeds the source
   angle: ``i* = e^{j theta} (I* + delta)``, ``I*`` the constant set-point
   reference that gives the power-flow current ``I0`` at ``P``, ``Q`` (solved
   from this model's own phasor steady state, not from eqs. 6-9), ``delta``
-  the dc-link PI output on the d-axis (``0`` without a dc link);
+  the dc-link PI output on the d-axis of the PLL frame (``0`` without a dc
+  link): ``e^{j theta} delta`` lies along the voltage the PLL measures;
 * dc link (optional): ``C Vdc Vdc' = P_pv - P_ac``,
   ``P_ac = 1.5 Re(v conj(i2))`` at the port, ``P_pv = P`` (constant power) or
   ``I_pv Vdc`` with ``I_pv = P / Vdc_ref`` (constant current);

@@ -78,16 +78,91 @@ def test_constant_current_array_needs_enough_gain(inv):
         assert v.stable == p.stable == stable
 
 
+def _linearised_simulator_equations(model, pt, f):
+    """Y = -di/dv on a stiff bus from the equations of
+    :mod:`impedance.timedomain.grid_following` (its module docstring) written out here
+    in the frame rotating at w1, linearised by central differences about the
+    simulator's own steady state, the delay exp(-s Td) closed exactly."""
+    from impedance.timedomain.controllers import pll_error
+    from impedance.timedomain.grid_following import steady_reference
+    dc, pll = model.dc_link, model.pll
+    w1, L2p = 2 * np.pi * pt.f1, model.L2 + model.LT
+    U = complex(pt.U)
+    Istar, X, W = steady_reference(model, complex(pt.current), U, f1=pt.f1)
+    vt = (model.L2 * U + model.LT * X[1]) / L2p
+    phi_pll = np.angle(vt) if pll.measure == "terminal" else 0.0
+    Vref, a1, a2 = model.Vdc, 2 * pll.damping * pll.omega_n, pll.omega_n ** 2
+
+    def rhs(z, u):                  # z: i1, uc, i2, p1, p2 (re, im), phi, xi, vdc, zeta
+        i1, uc, i2, p1, p2 = z[0:10:2] + 1j * z[1:10:2]
+        phi, xi, vdc, zeta = z[10:]
+        vinv, v = u[0] + 1j * u[1], u[2] + 1j * u[3]
+        istar = np.exp(1j * phi) * (Istar * np.exp(-1j * phi_pll) + dc.kp * (vdc - Vref) + zeta)
+        e = istar - i2
+        vm = (model.L2 * v + model.LT * uc) / L2p if pll.measure == "terminal" else v
+        epll = pll_error(vm, 1.0, phi)
+        d = np.array([(vinv - uc) / model.L1, (i1 - i2) / model.Cf, (uc - v) / L2p,
+                      model.omega_0 * p2, -model.omega_0 * p1 - 2 * model.omega_i * p2 + e])
+        d -= 1j * w1 * np.array([i1, uc, i2, p1, p2])
+        cmd = model.kpwm * (model.kp * e + 2 * model.kr * model.omega_i * p2
+                            - model.kd * (i1 - i2))
+        dvdc = (pt.power.real - 1.5 * (v * np.conj(i2)).real) / (dc.C * vdc)
+        out = np.concatenate([np.column_stack([d.real, d.imag]).ravel(),
+                              [a1 * epll + xi, a2 * epll, dvdc, dc.ki * (vdc - Vref)]])
+        return out, np.array([cmd.real, cmd.imag, i2.real, i2.imag])
+
+    z0 = np.concatenate([np.column_stack([X.real, X.imag]).ravel(), [phi_pll, 0.0, Vref, 0.0]])
+    vinv0 = W * np.exp(-1j * w1 * model.Td)
+    u0 = np.array([vinv0.real, vinv0.imag, U.real, U.imag])
+    assert np.abs(rhs(z0, u0)[0][:10]).max() < 1e-9 * np.abs(W) / model.L1   # steady
+
+    def jac(i):                     # d(rhs, outputs) / d(z or u), central differences
+        x0 = (z0, u0)[i]
+        cols = []
+        for j in range(x0.size):
+            step = 1e-6 * (abs(x0[j]) + 1.0)
+            lo, hi = [z0.copy(), u0.copy()], [z0.copy(), u0.copy()]
+            lo[i][j] -= step
+            hi[i][j] += step
+            cols.append((np.concatenate(rhs(*hi)) - np.concatenate(rhs(*lo))) / (2 * step))
+        return np.array(cols).T
+
+    nz = z0.size
+    Jz, Ju = jac(0), jac(1)
+    A, C = Jz[:nz], Jz[nz:]
+    Bvinv, Bv, Dv = Ju[:nz, :2], Ju[:nz, 2:], Ju[nz:, 2:]
+    c, s_ = np.cos(w1 * model.Td), np.sin(w1 * model.Td)
+    R = np.array([[c, s_], [-s_, c]])                    # e^{-j w1 Td}: the stationary delay
+    Y = []
+    for fk in f:
+        s = 2j * np.pi * fk
+        Dl = np.exp(-s * model.Td) * R                   # vinv = Dl cmd
+        M = s * np.eye(nz) - A - Bvinv @ Dl @ C[:2]
+        dz = np.linalg.solve(M, Bvinv @ Dl @ Dv[:2] + Bv)
+        Y.append(-(C[2:] @ dz + Dv[2:]))
+    return np.array(Y)
+
+
+@pytest.mark.parametrize("measure", ["bus", "terminal"])
+def test_dclink_analytic_equals_linearised_simulator_equations(inv, measure):
+    """Issue 16: with the PLL at the terminal the dc loop's reference lies on the PLL's
+    d-axis, turned by the terminal voltage's angle from the port voltage (dq_model,
+    step 7). On the port's d-axis instead, the model differed from the simulation by
+    1.7 % at 20 Hz (mostly Y_qd); this third derivation, fast, finds the same."""
+    model = inv.with_pll(20.0, measure=measure).replace(dc_link=im.DCLink(**DC))
+    pt = operating_point([(model, 10)], im.Grid(L=10e-6))[0]
+    f = np.array([2.0, 20.0, 100.0, 300.0])
+    Yl = _linearised_simulator_equations(model, pt, f)
+    Ya = im.dq_admittance(model, f, pt)
+    assert (np.abs(Yl - Ya).max(axis=(1, 2)) / np.abs(Ya).max(axis=(1, 2))).max() < 1e-6
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("measure", [
-    "bus",
-    pytest.param("terminal", marks=pytest.mark.xfail(strict=True, reason=(
-        "known disagreement, not yet explained: with the PLL at the terminal and a dc link "
-        "the nonlinear simulation differs from the analytic model (which equals its state "
-        "space to 1e-14) by 1.7 % at 20 Hz, mostly in Y_qd; with the PLL on the bus side "
-        "all three agree to 3e-4"))),
-])
+@pytest.mark.parametrize("measure", ["bus", "terminal"])
 def test_dclink_simulation_matches_analytic(inv, measure):
+    """Issue 16: the nonlinear simulation against the analytic model, the PLL on the port
+    or at the terminal (2-3e-4 both, measured; the terminal case was 1.7 % while the dc
+    loop's reference sat on the port's d-axis in the model)."""
     model = inv.with_pll(20.0, measure=measure).replace(dc_link=im.DCLink(**DC))
     op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0])
