@@ -273,9 +273,10 @@ def _alone_rhp(inv: Inverter, op: OperatingPoint, k: int, delay: str) -> int:
 
     Without a dc link: twice the siso count of the current loop (the PLL alone
     is the stable ``G_pll``). With one, the dc loop closes through the current
-    loop (``dP_ac = 1.5 U i_d``) and may be unstable by itself (a constant-current
-    array needs ``1.5 U kp > P / V0``): the count is taken from the eigenvalues of
-    :func:`impedance.pll_statespace` (Pade-6 for the exact delay).
+    loop (the bridge's power, ``dP_b -> 1.5 U i_d`` at low frequency) and may be
+    unstable by itself (a constant-current array needs ``1.5 U kp > P / V0``): the
+    count is taken from the eigenvalues of :func:`impedance.pll_statespace` (Pade-6
+    for the exact delay).
     """
     if inv.gfm is not None:             # grid-forming: from its own state space
         return dq_port(inv, op, delay, k).open_loop_rhp_poles

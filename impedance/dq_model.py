@@ -43,9 +43,25 @@ Derivation, step by step
    ``phi``: ``Y_bus = T(phi) Y T(phi)^T`` with ``T`` the rotation (``Y0`` and
    ``H0`` commute with ``T``: only the PLL and dc-link terms turn).
 7. The dc-link loop (:class:`impedance.DCLink`, optional). Power balance of
-   the capacitor, linearized: ``C V0 s dVdc = dP_pv - dP_ac`` with
-   ``P_ac = 1.5 (v_d i_d + v_q i_q)`` at the port (lossless filter), so
-   ``dP_ac = 1.5 (U i_d + I0^T v)``, and ``dP_pv = c dVdc`` (``c = 0``: constant
+   the capacitor: ``C Vdc dVdc/dt = P_pv - P_b``, ``P_b = 1.5 v_b^T i1`` the power
+   the bridge delivers (bridge voltage ``v_b``, bridge current ``i1``; lossless
+   switching). It is not the port's ``1.5 v^T i``: the two differ by the rate of
+   the energy the filter stores, ``P_b = 1.5 v^T i + dW/dt``, ``W = 0.75 (L1 |i1|^2
+   + Cf |uc|^2 + (L2 + LT) |i|^2)``, zero in steady state only (the paper's filter
+   at 500 kW, a dc loop of 13 Hz: up to 3 % of ``|Y|`` between 1 and 300 Hz).
+   Linearized, ``C V0 s dVdc = dP_pv - dP_b`` with ``dP_b = 1.5 (V_b0^T di1 +
+   I1_0^T dv_b)``, the filter's steady phasors ``Uc0 = U + j w1 (L2 + LT) I0``,
+   ``I1_0 = I0 + j w1 Cf Uc0``, ``V_b0 = Uc0 + j w1 L1 I1_0``
+   (:func:`filter_steady_state`) and, by the filter's own equations in the
+   rotating frame (``Z_L = L (s I + w1 J)``, ``Y_C = C (s I + w1 J)``), ``uc = v +
+   Z_L2' i``, ``i1 = i + Y_Cf uc``, ``v_b = uc + Z_L1 i1`` (``L2' = L2 + LT``), so
+   in the port's quantities
+
+       dP_b = 1.5 (a^T i + b^T v),   M = I + Y_Cf Z_L2',
+       a^T = V_b0^T M + I1_0^T (Z_L2' + Z_L1 M),   b^T = V_b0^T Y_Cf + I1_0^T (I + Z_L1 Y_Cf)
+
+   (:func:`bridge_power_rows`; at ``s = 0`` the port's rows ``a = [U, 0]``,
+   ``b = I0``). ``dP_pv = c dVdc`` (``c = 0``: constant
    power; ``c = P / V0``: constant current). The PI adds to the d-axis
    reference in the PLL frame ``di*_d,pll = K(s) dVdc``, ``K = kp + ki/s`` (error
    ``Vdc - Vdc_ref``: more dc voltage, more ac current); the modulator
@@ -58,13 +74,13 @@ Derivation, step by step
    the steady PI output being zero). With
    ``D = C V0 s - c`` and ``q = s D / (1.5 (kp s + ki))``, eliminating
    ``dVdc`` (``i = -Y_pll v - h_d lambda`` with ``h_d = H0 u``,
-   ``lambda = (U i_d + I0^T v) / q = -K dVdc``):
+   ``lambda = (a^T i + b^T v) / q = -K dVdc``):
 
-       Y = Y_pll + h_d (I0^T - U Y_pll[0, :]) / (q + U h_d[0]),
+       Y = Y_pll + h_d (b^T - a^T Y_pll) / (q + a^T h_d),
 
    finite at ``s = 0``. Below the dc-loop bandwidth ``q -> 0`` and
-   ``U di_d = -I0^T v``: the inverter holds its ac power, a constant-power
-   source, ``Y_dd -> P / (1.5 U^2)`` (module :mod:`impedance.pll`).
+   ``a^T di = -b^T v``, at ``s -> 0`` ``U di_d = -I0^T v``: the inverter holds its
+   ac power, a constant-power source, ``Y_dd -> P / (1.5 U^2)`` (module :mod:`impedance.pll`).
    In this Norton sign (``i`` out of the port) that is positive for an
    inverter feeding power: its current falls as the voltage rises, the
    "negative incremental resistance" of the constant-power literature in the
@@ -158,7 +174,8 @@ from .errors import PVHostingError
 
 __all__ = ["dq_admittance", "dq_response", "dq_responses", "dq_port", "PLLPort", "pll_statespace",
            "DQStateSpace", "dq_population_poles", "rotation", "bridge_current_gain",
-           "feedforward_norton", "feedforward_admittance"]
+           "feedforward_norton", "feedforward_admittance", "filter_steady_state",
+           "bridge_power_rows"]
 
 TWO_PI = 2 * np.pi
 
@@ -347,11 +364,53 @@ def _terminal_pll(inv, pts, s, Y0, h, G, Ha, Hb):
     return Y, hd
 
 
+def filter_steady_state(inv: Inverter, point: ClassPoint) -> tuple:
+    """Steady phasors of the filter in the class frame (module docstring, step 7):
+    the capacitor voltage ``Uc0 = U + j w1 (L2 + LT) I0`` [V], the bridge current
+    ``I1_0 = I0 + j w1 Cf Uc0`` [A] and the bridge voltage ``V_b0 = Uc0 + j w1 L1
+    I1_0`` [V], a tuple of three complex numbers."""
+    w1 = TWO_PI * point.f1
+    uc = point.U + 1j * w1 * (inv.L2 + inv.LT) * point.current
+    i1 = point.current + 1j * w1 * inv.Cf * uc
+    return complex(uc), complex(i1), complex(uc + 1j * w1 * inv.L1 * i1)
+
+
+def bridge_power_rows(inv: Inverter, point: ClassPoint, s) -> tuple:
+    """``(a, b)``, each of shape ``s.shape + (2,)``: the bridge power linearised in the
+    port current ``i`` and voltage ``v`` of the class frame, ``dP_b = 1.5 (a^T i + b^T
+    v)`` [V, A] at ``s`` [rad/s] (module docstring, step 7). ``a -> [U, 0]`` and
+    ``b -> I0`` at ``s = 0``, the port's rows: in steady state the lossless filter
+    passes the port's power."""
+    s = np.asarray(s, dtype=complex)
+    w1 = TWO_PI * point.f1
+    _, i1, vb = filter_steady_state(inv, point)
+
+    # frame-symmetric 2 x 2 matrices alpha I + beta J (J = [[0, -1], [1, 0]]) as pairs
+    def mul(x, y):
+        return x[0] * y[0] - x[1] * y[1], x[0] * y[1] + x[1] * y[0]
+
+    def add(x, y):
+        return x[0] + y[0], x[1] + y[1]
+
+    def row(r, m):                                 # r^T (alpha I + beta J)
+        return np.stack([m[0] * r.real + m[1] * r.imag, m[0] * r.imag - m[1] * r.real], axis=-1)
+
+    one = (np.ones_like(s), np.zeros_like(s))
+    z2 = ((inv.L2 + inv.LT) * s, (inv.L2 + inv.LT) * w1 * one[0])
+    z1 = (inv.L1 * s, inv.L1 * w1 * one[0])
+    yc = (inv.Cf * s, inv.Cf * w1 * one[0])
+    mi = add(one, mul(yc, z2))                     # di1 = mi di + yc dv
+    a = row(vb, mi) + row(i1, add(z2, mul(z1, mi)))     # dvb = (z2 + z1 mi) di + (1 + z1 yc) dv
+    b = row(vb, yc) + row(i1, add(one, mul(z1, yc)))
+    return a, b
+
+
 def _dc_link_term(inv, pt, s, Y, Ha, Hb, hd=None):
     """Close the dc-link loop on the class-frame admittance ``Y`` (step 7 of the
-    module docstring): ``Y + h_d (I0^T - U Y[0, :]) / (q + U h_d[0])``; ``hd``: the
-    dc loop's current per unit reference, default ``H0 e_d`` (the PLL's d-axis on the
-    port voltage, or no PLL)."""
+    module docstring): ``Y + h_d (b^T - a^T Y) / (q + a^T h_d)`` with the bridge
+    power's rows ``a``, ``b`` (:func:`bridge_power_rows`); ``hd``: the dc loop's
+    current per unit reference, default ``H0 e_d`` (the PLL's d-axis on the port
+    voltage, or no PLL)."""
     dc = inv.dc_link
     if dc.kp == 0 and dc.ki == 0:
         return Y                                   # no controller: the reference ignores Vdc
@@ -359,11 +418,11 @@ def _dc_link_term(inv, pt, s, Y, Ha, Hb, hd=None):
     D = dc.C * V0 * s - _dc_source_slope(inv, pt)
     with np.errstate(divide="ignore", invalid="ignore"):
         q = s * D / (1.5 * (dc.kp * s + dc.ki))
-    I0 = pt.current
-    row = np.stack([I0.real - pt.U * Y[..., 0, 0], I0.imag - pt.U * Y[..., 0, 1]], axis=-1)
+    a, b = bridge_power_rows(inv, pt, s)
+    row = b - np.einsum("...i,...ij->...j", a, Y)
     if hd is None:
         hd = np.stack([Ha, -Hb], axis=-1)           # H0 e_d
-    den = (q + pt.U * hd[..., 0])[..., None, None]
+    den = (q + np.sum(a * hd, axis=-1))[..., None, None]
     return Y + hd[..., :, None] * row[..., None, :] / den
 
 
@@ -459,7 +518,8 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     rotating at ``w1`` each state pair obeys ``x_d' = A x_d + w1 x_q``,
     ``x_q' = A x_q - w1 x_d``; the PLL adds ``dtheta' = 2 zeta wn e + xi``,
     ``xi' = wn^2 e`` with ``e = v_q / U - dtheta``, and the reference
-    ``i* = I* + j I* dtheta``; a dc link adds ``dVdc`` and its PI's integral, whose
+    ``i* = I* + j I* dtheta``; a dc link adds ``dVdc``, driven by the bridge's power
+    read from the model's own bridge voltage and current, and its PI's integral, whose
     output enters the reference along the PLL's d-axis (module docstring, step 7);
     the feed-forward adds ``g v`` (or ``g y``, a first-order filter's two states) to
     the command before the delay (step 8).
@@ -505,13 +565,7 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
     if dc is not None:                       # two more states: dVdc / V_b, PI integral / I_b
         A = np.pad(A, ((0, 2), (0, 2)))
         B = np.pad(B, ((0, 2), (0, 0)))
-        y, z = 2 * n + 2, 2 * n + 3
-        V0 = dc_operating_voltage(inv)
-        k = 1.0 / (w * dc.C * V0)            # C V0 dVdc/dt = c dVdc - dP_ac (step 7)
-        I0 = pt.current
-        A[y, y] = k * _dc_source_slope(inv, pt)
-        A[y, I2] = -k * 1.5 * pt.U * I_b / Vb
-        B[y, 0], B[y, 1] = -k * 1.5 * I0.real, -k * 1.5 * I0.imag
+        y, z = 2 * n + 2, 2 * n + 3          # the dVdc row: below, once A is complete
         A[z, y] = dc.ki * Vb / (w * I_b)
         # di* = u_t (kp dVdc + integral): the d-axis of the PLL frame (step 7)
         for rows, u in ((slice(0, n), ut.real), (slice(n, 2 * n), ut.imag)):
@@ -539,6 +593,8 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         A[th, th] = A[xi, xi] = -1.0        # decoupled, stable: no PLL
     if inv.feedforward is not None and inv.feedforward.gain != 0:
         A, B = _feedforward_states(inv, A, B, n, m, w, w1)
+    if dc is not None:
+        A, B = _dc_power_row(inv, pt, A, B, n, w, w1, Vb, I_b)
     C = np.zeros((2, A.shape[0]))
     C[0, I2] = C[1, n + I2] = 1.0
     if pt.angle:
@@ -546,6 +602,31 @@ def pll_statespace(inv: Inverter, operating_point=None, delay: str = "pade4",
         B = B @ T.T                          # v_local = T^T v_bus
         C = T @ C                            # i_bus = T i_local
     return DQStateSpace(A=A, B=B, C=C, omega_ref=w, V_b=Vb, I_b=I_b)
+
+
+def _dc_power_row(inv, pt, A, B, n, w, w1, Vb, I_b):
+    """The dc-link row of the per-unit dq model (module docstring, step 7),
+    ``C V0 dVdc/dt = c dVdc - dP_b`` with the bridge power ``P_b = 1.5 v_b^T i1``
+    linearised, ``dP_b = 1.5 (V_b0^T di1 + I1_0^T dv_b)``: the bridge voltage read from
+    the completed ``i1`` rows, ``v_b = uc + L1 (di1/dt + w1 J i1)`` per unit (KVL of
+    ``L1`` in the rotating frame), so it carries every term of the command (the
+    delay's direct part, the PLL, the dc loop, the feed-forward) as the model has it."""
+    y = 2 * n + 2
+    _, i1, vb = filter_steady_state(inv, pt)
+    k = 1.0 / (w * inv.dc_link.C * dc_operating_voltage(inv))
+    vb_d, vb_q = A[I1].copy(), A[n + I1].copy()      # di1/dt, then + w1 J i1 and uc
+    vb_d[n + I1] -= w1
+    vb_q[I1] += w1
+    vb_d[UC] += 1.0
+    vb_q[n + UC] += 1.0
+    row = i1.real * vb_d + i1.imag * vb_q            # I1_0^T dv_b / V_b
+    row[I1] += vb.real * I_b / Vb                    # V_b0^T di1 / V_b
+    row[n + I1] += vb.imag * I_b / Vb
+    A, B = A.copy(), B.copy()
+    A[y] = -k * 1.5 * row
+    A[y, y] += k * _dc_source_slope(inv, pt)
+    B[y] = -k * 1.5 * (i1.real * B[I1] + i1.imag * B[n + I1])
+    return A, B
 
 
 def _command_column(inv: Inverter, n: int, m: int, w: float) -> np.ndarray:

@@ -130,10 +130,11 @@ class DCLink:
     -----
     Modelled by :func:`impedance.dq_admittance` and
     :func:`impedance.dq_model.pll_statespace` (linearized power balance
-    ``C V0 dVdc/dt = P_pv - P_ac``; the PI's output adds to the d-axis current
-    reference in the PLL frame, which with the PLL at the terminal is turned from
-    the port voltage by the terminal voltage's angle; the modulator compensates
-    the dc voltage) and by the nonlinear simulator
+    ``C V0 dVdc/dt = P_pv - P_b``, ``P_b`` the power the bridge delivers: the
+    port's and the rate of the energy the filter stores; the PI's output adds to
+    the d-axis current reference in the PLL frame, which with the PLL at the
+    terminal is turned from the port voltage by the terminal voltage's angle; the
+    modulator compensates the dc voltage) and by the nonlinear simulator
     :mod:`impedance.timedomain.grid_following`. The dc-loop crossover is about
     ``1.5 U kp / (2 pi C V0)`` [Hz]; with a constant-current array the loop alone
     is stable only if ``1.5 U kp > P / V0``.

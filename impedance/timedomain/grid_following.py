@@ -29,7 +29,9 @@ sequence). One representative inverter of a class of ``N`` feeds the source
   the dc-link PI output on the d-axis of the PLL frame (``0`` without a dc
   link): ``e^{j theta} delta`` lies along the voltage the PLL measures;
 * dc link (optional): ``C Vdc Vdc' = P_pv - P_ac``,
-  ``P_ac = 1.5 Re(v conj(i2))`` at the port, ``P_pv = P`` (constant power) or
+  ``P_ac = 1.5 Re(v_inv conj(i1))``, the power the bridge delivers (the port's
+  ``1.5 Re(v conj(i2))`` and the rate of the energy the filter stores,
+  :mod:`impedance.dq_model`, step 7), ``P_pv = P`` (constant power) or
   ``I_pv Vdc`` with ``I_pv = P / Vdc_ref`` (constant current);
   ``delta = kp (Vdc - Vdc_ref) + zeta``, ``zeta' = ki (Vdc - Vdc_ref)``;
   the modulator divides by the measured ``Vdc`` (the ac side sees ``kpwm``
@@ -239,7 +241,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     Et = E0 + np.asarray(pert(0.0), complex)
     prev = None
 
-    def derivs(xk, Ek, rotk, phik, xik, vdck):
+    def derivs(xk, Ek, rotk, phik, xik, vdck, vinvk):
         v = vx @ xk + ve * Ek                       # stationary bus voltage
         out = []
         if pll is not None:
@@ -247,7 +249,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
             e = pll_error(vm, rotk, phik)
             out += [a1 * e + xik, a2 * e]
         if dc is not None:
-            pac = 1.5 * (v * np.conj(xk[2])).real
+            pac = 1.5 * (vinvk * np.conj(xk[0])).real     # the bridge's power
             ppv = P_pv if P_pv is not None else I_pv * vdck
             out += [(ppv - pac) / (dc.C * vdck), dc.ki * (vdck - Vref)]
         return v, out
@@ -262,7 +264,7 @@ def simulate_pll(inv: Inverter, point, duration: float, count: float = 1.0,
     istar_k = reference(phi, rot, vdc_k, zeta_k)
     j_out = 0
     for k in range(n + 1):
-        v, f = derivs(x, E_k, rot, phi, xi, vdc_k)
+        v, f = derivs(x, E_k, rot, phi, xi, vdc_k, buf[(k - K) % (K + 1)])   # v_inv(t_k)
         if j_out < keep.size and k == keep[j_out]:
             c = np.conj(rot)
             out_i[:, j_out] = x[2] * c

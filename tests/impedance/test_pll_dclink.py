@@ -61,7 +61,9 @@ def test_dclink_constant_power_below_its_bandwidth(inv):
 
 
 def test_constant_current_array_needs_enough_gain(inv):
-    # C V0 s^2 + (1.5 U kp - P/V0) s + 1.5 U ki = 0 with an ideal current loop (H0_dd = 1):
+    # C V0 s^2 + (1.5 U kp - P/V0) s + 1.5 U ki = 0 with an ideal current loop (H0_dd = 1)
+    # and the port's power for the bridge's (the filter's stored energy adds
+    # about 1.5 (L1 + L2 + LT) I0 ki = 6 W/V to the s coefficient, < 1 % of P / V0):
     # stable alone only if kp > P / (1.5 U V0) = 500e3 / (1.5 * 311 * 553) = 1.94 A/V.
     # The real loop (PR with finite resonant gain, slow mode at 16 1/s) needs more (the
     # threshold lies between 2.5 and 4 A/V); 1.5 is below the ideal bound, 6 well above.
@@ -76,6 +78,32 @@ def test_constant_current_array_needs_enough_gain(inv):
         v = dq_verdict([(model, 1)], grid)
         p = criteria.is_stable([(model, 1)], grid, method="poles", delay="pade6")
         assert v.stable == p.stable == stable
+
+
+def test_bridge_power_is_the_ports_and_the_filters_stored_energy(inv):
+    """dP_b = dP_port + s dW (energy balance of the lossless filter), W = 0.75 (L1 |i1|^2
+    + Cf |uc|^2 + L2' |i|^2), against the rows from the filter's voltage and current
+    equations; at s = 0 the port's rows [U, 0] and I0."""
+    from impedance.dq_model import bridge_power_rows, filter_steady_state
+    model = inv.with_pll(20.0).replace(Q=-120e3)
+    pt = operating_point([(model, 10)], im.Grid(L=10e-6))[0]
+    s = 2j * np.pi * np.array([0.0, 3.0, 40.0, 700.0])
+    a, b = bridge_power_rows(model, pt, s)
+    assert np.allclose(a[0], [pt.U, 0.0], atol=1e-9 * pt.U)
+    assert np.allclose(b[0], [pt.current.real, pt.current.imag], atol=1e-9 * abs(pt.current))
+    uc0, i10, _ = filter_steady_state(model, pt)
+    w1, L2p = 2 * np.pi * pt.f1, model.L2 + model.LT
+    J = np.array([[0.0, -1.0], [1.0, 0.0]])
+    vec = lambda z: np.array([z.real, z.imag])                            # noqa: E731
+    rng = np.random.default_rng(16)
+    for k, sk in enumerate(s):
+        di, dv = rng.normal(size=2), rng.normal(size=2)
+        duc = dv + L2p * (sk * np.eye(2) + w1 * J) @ di
+        di1 = di + model.Cf * (sk * np.eye(2) + w1 * J) @ duc
+        dW = 1.5 * (model.L1 * vec(i10) @ di1 + model.Cf * vec(uc0) @ duc
+                    + L2p * vec(pt.current) @ di)
+        port = pt.U * di[0] + vec(pt.current) @ dv
+        assert a[k] @ di + b[k] @ dv == pytest.approx(port + sk * dW / 1.5, rel=1e-12)
 
 
 def _linearised_simulator_equations(model, pt, f):
@@ -106,7 +134,8 @@ def _linearised_simulator_equations(model, pt, f):
         d -= 1j * w1 * np.array([i1, uc, i2, p1, p2])
         cmd = model.kpwm * (model.kp * e + 2 * model.kr * model.omega_i * p2
                             - model.kd * (i1 - i2))
-        dvdc = (pt.power.real - 1.5 * (v * np.conj(i2)).real) / (dc.C * vdc)
+        ppv = pt.power.real * (1.0 if dc.source == "power" else vdc / Vref)
+        dvdc = (ppv - 1.5 * (vinv * np.conj(i1)).real) / (dc.C * vdc)      # the bridge's power
         out = np.concatenate([np.column_stack([d.real, d.imag]).ravel(),
                               [a1 * epll + xi, a2 * epll, dvdc, dc.ki * (vdc - Vref)]])
         return out, np.array([cmd.real, cmd.imag, i2.real, i2.imag])
@@ -143,14 +172,19 @@ def _linearised_simulator_equations(model, pt, f):
     return np.array(Y)
 
 
-@pytest.mark.parametrize("measure", ["bus", "terminal"])
-def test_dclink_analytic_equals_linearised_simulator_equations(inv, measure):
+@pytest.mark.parametrize("measure, source, Q", [("bus", "power", 0.0),
+                                                ("terminal", "power", 0.0),
+                                                ("terminal", "current", -100e3)])
+def test_dclink_analytic_equals_linearised_simulator_equations(inv, measure, source, Q):
     """Issue 16: with the PLL at the terminal the dc loop's reference lies on the PLL's
-    d-axis, turned by the terminal voltage's angle from the port voltage (dq_model,
-    step 7). On the port's d-axis instead, the model differed from the simulation by
-    1.7 % at 20 Hz (mostly Y_qd); this third derivation, fast, finds the same."""
-    model = inv.with_pll(20.0, measure=measure).replace(dc_link=im.DCLink(**DC))
+    d-axis, turned by the terminal voltage's angle from the port voltage, and the dc
+    link sees the power the bridge delivers, 1.5 Re(v_inv conj(i1)) (dq_model, step 7).
+    With the reference on the port's d-axis the model differed from the simulation by
+    1.7 % at 20 Hz (mostly Y_qd); this third derivation, fast, finds that too."""
+    model = inv.with_pll(20.0, measure=measure).replace(
+        dc_link=im.DCLink(**DC, source=source), Q=Q)
     pt = operating_point([(model, 10)], im.Grid(L=10e-6))[0]
+    assert pt.angle == 0.0                       # the class frame is the helper's bus frame
     f = np.array([2.0, 20.0, 100.0, 300.0])
     Yl = _linearised_simulator_equations(model, pt, f)
     Ya = im.dq_admittance(model, f, pt)
@@ -161,8 +195,8 @@ def test_dclink_analytic_equals_linearised_simulator_equations(inv, measure):
 @pytest.mark.parametrize("measure", ["bus", "terminal"])
 def test_dclink_simulation_matches_analytic(inv, measure):
     """Issue 16: the nonlinear simulation against the analytic model, the PLL on the port
-    or at the terminal (2-3e-4 both, measured; the terminal case was 1.7 % while the dc
-    loop's reference sat on the port's d-axis in the model)."""
+    or at the terminal (3.0e-4 and 2.9e-4, measured; the terminal case was 1.7 % while
+    the dc loop's reference sat on the port's d-axis in the model)."""
     model = inv.with_pll(20.0, measure=measure).replace(dc_link=im.DCLink(**DC))
     op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0])
