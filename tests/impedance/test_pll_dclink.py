@@ -61,7 +61,9 @@ def test_dclink_constant_power_below_its_bandwidth(inv):
 
 
 def test_constant_current_array_needs_enough_gain(inv):
-    # C V0 s^2 + (1.5 U kp - P/V0) s + 1.5 U ki = 0 with an ideal current loop (H0_dd = 1):
+    # C V0 s^2 + (1.5 U kp - P/V0) s + 1.5 U ki = 0 with an ideal current loop (H0_dd = 1)
+    # and the port's power for the bridge's (the filter's stored energy adds
+    # about 1.5 (L1 + L2 + LT) I0 ki = 6 W/V to the s coefficient, < 1 % of P / V0):
     # stable alone only if kp > P / (1.5 U V0) = 500e3 / (1.5 * 311 * 553) = 1.94 A/V.
     # The real loop (PR with finite resonant gain, slow mode at 16 1/s) needs more (the
     # threshold lies between 2.5 and 4 A/V); 1.5 is below the ideal bound, 6 well above.
@@ -78,16 +80,123 @@ def test_constant_current_array_needs_enough_gain(inv):
         assert v.stable == p.stable == stable
 
 
+def test_bridge_power_is_the_ports_and_the_filters_stored_energy(inv):
+    """dP_b = dP_port + s dW (energy balance of the lossless filter), W = 0.75 (L1 |i1|^2
+    + Cf |uc|^2 + L2' |i|^2), against the rows from the filter's voltage and current
+    equations; at s = 0 the port's rows [U, 0] and I0."""
+    from impedance.dq_model import bridge_power_rows, filter_steady_state
+    model = inv.with_pll(20.0).replace(Q=-120e3)
+    pt = operating_point([(model, 10)], im.Grid(L=10e-6))[0]
+    s = 2j * np.pi * np.array([0.0, 3.0, 40.0, 700.0])
+    a, b = bridge_power_rows(model, pt, s)
+    assert np.allclose(a[0], [pt.U, 0.0], atol=1e-9 * pt.U)
+    assert np.allclose(b[0], [pt.current.real, pt.current.imag], atol=1e-9 * abs(pt.current))
+    uc0, i10, _ = filter_steady_state(model, pt)
+    w1, L2p = 2 * np.pi * pt.f1, model.L2 + model.LT
+    J = np.array([[0.0, -1.0], [1.0, 0.0]])
+    vec = lambda z: np.array([z.real, z.imag])                            # noqa: E731
+    rng = np.random.default_rng(16)
+    for k, sk in enumerate(s):
+        di, dv = rng.normal(size=2), rng.normal(size=2)
+        duc = dv + L2p * (sk * np.eye(2) + w1 * J) @ di
+        di1 = di + model.Cf * (sk * np.eye(2) + w1 * J) @ duc
+        dW = 1.5 * (model.L1 * vec(i10) @ di1 + model.Cf * vec(uc0) @ duc
+                    + L2p * vec(pt.current) @ di)
+        port = pt.U * di[0] + vec(pt.current) @ dv
+        assert a[k] @ di + b[k] @ dv == pytest.approx(port + sk * dW / 1.5, rel=1e-12)
+
+
+def _linearised_simulator_equations(model, pt, f):
+    """Y = -di/dv on a stiff bus from the equations of
+    :mod:`impedance.timedomain.grid_following` (its module docstring) written out here
+    in the frame rotating at w1, linearised by central differences about the
+    simulator's own steady state, the delay exp(-s Td) closed exactly."""
+    from impedance.timedomain.controllers import pll_error
+    from impedance.timedomain.grid_following import steady_reference
+    dc, pll = model.dc_link, model.pll
+    w1, L2p = 2 * np.pi * pt.f1, model.L2 + model.LT
+    U = complex(pt.U)
+    Istar, X, W = steady_reference(model, complex(pt.current), U, f1=pt.f1)
+    vt = (model.L2 * U + model.LT * X[1]) / L2p
+    phi_pll = np.angle(vt) if pll.measure == "terminal" else 0.0
+    Vref, a1, a2 = model.Vdc, 2 * pll.damping * pll.omega_n, pll.omega_n ** 2
+
+    def rhs(z, u):                  # z: i1, uc, i2, p1, p2 (re, im), phi, xi, vdc, zeta
+        i1, uc, i2, p1, p2 = z[0:10:2] + 1j * z[1:10:2]
+        phi, xi, vdc, zeta = z[10:]
+        vinv, v = u[0] + 1j * u[1], u[2] + 1j * u[3]
+        istar = np.exp(1j * phi) * (Istar * np.exp(-1j * phi_pll) + dc.kp * (vdc - Vref) + zeta)
+        e = istar - i2
+        vm = (model.L2 * v + model.LT * uc) / L2p if pll.measure == "terminal" else v
+        epll = pll_error(vm, 1.0, phi)
+        d = np.array([(vinv - uc) / model.L1, (i1 - i2) / model.Cf, (uc - v) / L2p,
+                      model.omega_0 * p2, -model.omega_0 * p1 - 2 * model.omega_i * p2 + e])
+        d -= 1j * w1 * np.array([i1, uc, i2, p1, p2])
+        cmd = model.kpwm * (model.kp * e + 2 * model.kr * model.omega_i * p2
+                            - model.kd * (i1 - i2))
+        ppv = pt.power.real * (1.0 if dc.source == "power" else vdc / Vref)
+        dvdc = (ppv - 1.5 * (vinv * np.conj(i1)).real) / (dc.C * vdc)      # the bridge's power
+        out = np.concatenate([np.column_stack([d.real, d.imag]).ravel(),
+                              [a1 * epll + xi, a2 * epll, dvdc, dc.ki * (vdc - Vref)]])
+        return out, np.array([cmd.real, cmd.imag, i2.real, i2.imag])
+
+    z0 = np.concatenate([np.column_stack([X.real, X.imag]).ravel(), [phi_pll, 0.0, Vref, 0.0]])
+    vinv0 = W * np.exp(-1j * w1 * model.Td)
+    u0 = np.array([vinv0.real, vinv0.imag, U.real, U.imag])
+    assert np.abs(rhs(z0, u0)[0][:10]).max() < 1e-9 * np.abs(W) / model.L1   # steady
+
+    def jac(i):                     # d(rhs, outputs) / d(z or u), central differences
+        x0 = (z0, u0)[i]
+        cols = []
+        for j in range(x0.size):
+            step = 1e-6 * (abs(x0[j]) + 1.0)
+            lo, hi = [z0.copy(), u0.copy()], [z0.copy(), u0.copy()]
+            lo[i][j] -= step
+            hi[i][j] += step
+            cols.append((np.concatenate(rhs(*hi)) - np.concatenate(rhs(*lo))) / (2 * step))
+        return np.array(cols).T
+
+    nz = z0.size
+    Jz, Ju = jac(0), jac(1)
+    A, C = Jz[:nz], Jz[nz:]
+    Bvinv, Bv, Dv = Ju[:nz, :2], Ju[:nz, 2:], Ju[nz:, 2:]
+    c, s_ = np.cos(w1 * model.Td), np.sin(w1 * model.Td)
+    R = np.array([[c, s_], [-s_, c]])                    # e^{-j w1 Td}: the stationary delay
+    Y = []
+    for fk in f:
+        s = 2j * np.pi * fk
+        Dl = np.exp(-s * model.Td) * R                   # vinv = Dl cmd
+        M = s * np.eye(nz) - A - Bvinv @ Dl @ C[:2]
+        dz = np.linalg.solve(M, Bvinv @ Dl @ Dv[:2] + Bv)
+        Y.append(-(C[2:] @ dz + Dv[2:]))
+    return np.array(Y)
+
+
+@pytest.mark.parametrize("measure, source, Q", [("bus", "power", 0.0),
+                                                ("terminal", "power", 0.0),
+                                                ("terminal", "current", -100e3)])
+def test_dclink_analytic_equals_linearised_simulator_equations(inv, measure, source, Q):
+    """Issue 16: with the PLL at the terminal the dc loop's reference lies on the PLL's
+    d-axis, turned by the terminal voltage's angle from the port voltage, and the dc
+    link sees the power the bridge delivers, 1.5 Re(v_inv conj(i1)) (dq_model, step 7).
+    With the reference on the port's d-axis the model differed from the simulation by
+    1.7 % at 20 Hz (mostly Y_qd); this third derivation, fast, finds that too."""
+    model = inv.with_pll(20.0, measure=measure).replace(
+        dc_link=im.DCLink(**DC, source=source), Q=Q)
+    pt = operating_point([(model, 10)], im.Grid(L=10e-6))[0]
+    assert pt.angle == 0.0                       # the class frame is the helper's bus frame
+    f = np.array([2.0, 20.0, 100.0, 300.0])
+    Yl = _linearised_simulator_equations(model, pt, f)
+    Ya = im.dq_admittance(model, f, pt)
+    assert (np.abs(Yl - Ya).max(axis=(1, 2)) / np.abs(Ya).max(axis=(1, 2))).max() < 1e-6
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("measure", [
-    "bus",
-    pytest.param("terminal", marks=pytest.mark.xfail(strict=True, reason=(
-        "known disagreement, not yet explained: with the PLL at the terminal and a dc link "
-        "the nonlinear simulation differs from the analytic model (which equals its state "
-        "space to 1e-14) by 1.7 % at 20 Hz, mostly in Y_qd; with the PLL on the bus side "
-        "all three agree to 3e-4"))),
-])
+@pytest.mark.parametrize("measure", ["bus", "terminal"])
 def test_dclink_simulation_matches_analytic(inv, measure):
+    """Issue 16: the nonlinear simulation against the analytic model, the PLL on the port
+    or at the terminal (3.0e-4 and 2.9e-4, measured; the terminal case was 1.7 % while
+    the dc loop's reference sat on the port's d-axis in the model)."""
     model = inv.with_pll(20.0, measure=measure).replace(dc_link=im.DCLink(**DC))
     op = operating_point([(model, 10)], im.Grid(L=10e-6))
     f = np.array([20.0, 100.0, 300.0])
