@@ -46,7 +46,7 @@ def test_dclink_constant_power_below_its_bandwidth(inv):
     for P in (500e3, -300e3):
         model = inv.with_pll(20.0).replace(dc_link=dc, P=P)
         op = operating_point([(model, 10)], grid)
-        g = P / (1.5 * op[0].U ** 2)          # hand arithmetic: 7.2 S at 500 kW, 311 V
+        g = P / (1.5 * op[0].U ** 2)          # hand arithmetic: 7.2 S at 500 kW, U = 216 V peak
         Y = im.dq_admittance(model, f, op)
         assert Y[0, 0, 0].real == pytest.approx(g, rel=1e-4)
         assert Y[0, 1, 1].real == pytest.approx(-g, rel=2e-3)
@@ -64,9 +64,9 @@ def test_constant_current_array_needs_enough_gain(inv):
     # C V0 s^2 + (1.5 U kp - P/V0) s + 1.5 U ki = 0 with an ideal current loop (H0_dd = 1)
     # and the port's power for the bridge's (the filter's stored energy adds
     # about 1.5 (L1 + L2 + LT) I0 ki = 6 W/V to the s coefficient, < 1 % of P / V0):
-    # stable alone only if kp > P / (1.5 U V0) = 500e3 / (1.5 * 311 * 553) = 1.94 A/V.
-    # The real loop (PR with finite resonant gain, slow mode at 16 1/s) needs more (the
-    # threshold lies between 2.5 and 4 A/V); 1.5 is below the ideal bound, 6 well above.
+    # stable alone only if kp > P / (1.5 U V0) = 500e3 / (1.5 * 216 * 553) = 2.8 A/V (U the
+    # bus voltage, a peak value, about 216 V here). The real loop (PR with finite resonant
+    # gain) crosses near 2.7 A/V; 1.5 is below either bound, 6 well above.
     grid = im.Grid(L=2e-6)
     for kp, stable in ((1.5, False), (6.0, True)):
         model = inv.with_pll(20.0).replace(dc_link=im.DCLink(C=10e-3, kp=kp, ki=20.0,
