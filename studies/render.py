@@ -104,30 +104,41 @@ def decimate(xy, tolerance: float) -> np.ndarray:
         return np.arange(n)
     keep = np.zeros(n, dtype=bool)
     keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
-    while stack:
-        a, b = stack.pop()
-        if b - a < 2:
-            continue
-        q = p[a + 1:b]
-        d = _segment_distance(q, p[a], p[b])
-        k = int(np.argmax(d))
-        if d[k] > tol:
-            m = a + 1 + k
-            keep[m] = True
-            stack.append((a, m))
-            stack.append((m, b))
+    # every open segment of a level at once (the result does not depend on the order in
+    # which segments are split): the interior points of all segments, each measured to its
+    # own segment, the first farthest point of each segment kept where it is too far
+    a, b = np.array([0]), np.array([n - 1])
+    while a.size:
+        open_ = b - a >= 2
+        a, b = a[open_], b[open_]
+        if not a.size:
+            break
+        count = b - a - 1                                  # interior points per segment
+        start = np.cumsum(count) - count
+        owner = np.repeat(np.arange(a.size), count)
+        idx = np.arange(owner.size) - start[owner] + a[owner] + 1
+        d = _segment_distance(p[idx], p[a][owner], p[b][owner])
+        far = np.maximum.reduceat(d, start)
+        first = np.flatnonzero(d == far[owner])
+        first = first[np.concatenate([[True], owner[first][1:] != owner[first][:-1]])]
+        split = far > tol
+        m = idx[first][split]
+        keep[m] = True
+        a, b = np.concatenate([a[split], m]), np.concatenate([m, b[split]])
     return np.nonzero(keep)[0]
 
 
 def _segment_distance(q, a, b):
-    """Distances of the points ``q`` (m, 2) to the segment from ``a`` to ``b``."""
+    """Distances of the points ``q`` (m, 2) to the segments from ``a`` to ``b`` (each
+    (2,), or (m, 2): one segment per point)."""
     ab = b - a
-    L2 = float(ab @ ab)
-    if L2 == 0.0:
-        return np.hypot(*(q - a).T)
-    t = np.clip(((q - a) @ ab) / L2, 0.0, 1.0)
-    return np.hypot(*(q - (a + t[:, None] * ab)).T)
+    qa = q - a
+    L2 = np.einsum("...i,...i->...", ab, ab)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(np.einsum("...i,...i->...", qa, ab) / L2, 0.0, 1.0)
+    t = np.where(L2 == 0.0, 0.0, t)
+    r = qa - t[..., None] * ab
+    return np.hypot(r[..., 0], r[..., 1])
 
 
 def decimate_lines(fig, tolerance_px: float = 0.5, dpi: float | None = None,

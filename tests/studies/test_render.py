@@ -170,3 +170,34 @@ def test_use_agg_keeps_the_users_backend():
     _fresh(probe.format(before="", want="agg"))
     _fresh(probe.format(before="", want="svg"), MPLBACKEND="svg")
     _fresh(probe.format(before="matplotlib.use('pdf')", want="pdf"))
+
+
+def test_decimate_equals_the_recursive_ramer_douglas_peucker():
+    """The level-at-once decimation keeps exactly the vertices of the textbook recursion
+    (each segment split at its first farthest vertex), on random walks with repeats."""
+    def recursive(p, tol):
+        keep = np.zeros(len(p), dtype=bool)
+        keep[[0, -1]] = True
+
+        def split(a, b):
+            if b - a < 2:
+                return
+            q, ab = p[a + 1:b], p[b] - p[a]
+            L2 = ab @ ab
+            t = np.zeros(len(q)) if L2 == 0 else np.clip(((q - p[a]) @ ab) / L2, 0, 1)
+            d = np.hypot(*(q - (p[a] + t[:, None] * ab)).T)
+            k = int(np.argmax(d))
+            if d[k] > tol:
+                keep[a + 1 + k] = True
+                split(a, a + 1 + k)
+                split(a + 1 + k, b)
+        split(0, len(p) - 1)
+        return np.flatnonzero(keep)
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        n = int(rng.integers(3, 800))
+        p = np.column_stack([np.cumsum(rng.random(n)), np.cumsum(rng.normal(size=n))])
+        if trial % 5 == 0:
+            p[2:6] = p[2]
+        tol = rng.uniform(0, 1.5)
+        np.testing.assert_array_equal(decimate(p, tol), recursive(p, tol))
