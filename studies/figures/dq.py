@@ -18,7 +18,8 @@ import numpy as np
 
 from .style import DPI, pyplot_figure
 
-__all__ = ["plot_weakgrid_limits", "plot_dq_bode", "plot_dq_nyquist", "plot_dq_waveforms"]
+__all__ = ["plot_weakgrid_limits", "plot_dq_bode", "plot_dq_nyquist", "plot_dq_waveforms",
+           "dq_bode_axes", "finish_dq_bode", "DQ_ENTRIES"]
 
 RUN_COLORS = ("tab:blue", "tab:red")       # stable, unstable
 
@@ -68,7 +69,42 @@ def plot_weakgrid_limits(res, path=None, title="Hosting limits against grid stre
     return _save(fig, path)
 
 
-_ENTRIES = (("dd", 0, 0), ("dq", 0, 1), ("qd", 1, 0), ("qq", 1, 1))
+#: The four entries of a dq matrix: (name, row, column).
+DQ_ENTRIES = (("dd", 0, 0), ("dq", 0, 1), ("qd", 1, 0), ("qq", 1, 1))
+
+
+def dq_bode_axes(fig):
+    """The panels of a dq Bode atlas: magnitude and phase of the four entries (rows 0
+    and 1, labelled and gridded), and one bottom-left panel for impedances (row 2)."""
+    ax = _grid_axes(fig, 3, 4, left=0.07, bottom=0.08, top=0.08, hgap=0.05, vgap=0.1)
+    for k, (name, _, _) in enumerate(DQ_ENTRIES):
+        ax[0][k].set_title(f"Y_{name}", fontsize=10)
+        ax[0][k].set_ylabel("magnitude [S]" if k == 0 else "")
+        ax[1][k].set_ylabel("phase [deg]" if k == 0 else "")
+        ax[1][k].set_ylim(-180, 180)
+        ax[1][k].set_yticks([-180, -90, 0, 90, 180])
+        ax[1][k].set_xlabel("dq-frame frequency [Hz]")
+    for k in range(1, 4):
+        ax[2][k].set_visible(False)
+    g = ax[2][0]
+    g.set_xlabel("dq-frame frequency [Hz]")
+    g.set_ylabel("[Ohm]")
+    return ax
+
+
+def finish_dq_bode(fig, ax, title, anchor=(0.95, 0.12)):
+    """Grids, one legend of the entry and impedance panels at ``anchor`` (figure
+    coordinates, lower right, clear of the panels) and the title."""
+    for row in ax[:2]:
+        for a in row:
+            a.grid(True, which="both", alpha=0.3)
+    g = ax[2][0]
+    g.grid(True, which="both", alpha=0.3)
+    handles, labels = ax[0][0].get_legend_handles_labels()
+    h2, l2 = g.get_legend_handles_labels()
+    fig.legend(handles + h2, labels + l2, loc="lower right", bbox_to_anchor=anchor,
+               frameon=False, fontsize=10)
+    fig.suptitle(title, fontsize=11)
 
 
 def plot_dq_bode(case, path=None, title="dq admittance"):
@@ -76,39 +112,21 @@ def plot_dq_bode(case, path=None, title="dq admittance"):
     against |1 / (N Y_qq)|."""
     f = case["frequency"]
     fig = pyplot_figure(figsize=(11, 8))
-    ax = _grid_axes(fig, 3, 4, left=0.07, bottom=0.08, top=0.08, hgap=0.05, vgap=0.1)
+    ax = dq_bode_axes(fig)
     for r, run in enumerate(case["runs"]):
         c = RUN_COLORS[r % 2]
         lab = f"N = {run['count']} ({'stable' if run['stable'] else 'unstable'})"
-        for k, (name, i, j) in enumerate(_ENTRIES):
+        for k, (_, i, j) in enumerate(DQ_ENTRIES):
             y = run["Y"][:, i, j]
             ax[0][k].loglog(f, np.abs(y), color=c, label=lab)
             ax[1][k].semilogx(f, np.degrees(np.angle(y)), color=c)
-            ax[0][k].set_title(f"Y_{name}", fontsize=10)
-    for k in range(4):
-        ax[0][k].set_ylabel("magnitude [S]" if k == 0 else "")
-        ax[1][k].set_ylabel("phase [deg]" if k == 0 else "")
-        ax[1][k].set_ylim(-180, 180)
-        ax[1][k].set_yticks([-180, -90, 0, 90, 180])
-        ax[1][k].set_xlabel("dq-frame frequency [Hz]")
-        for a in (ax[0][k], ax[1][k]):
-            a.grid(True, which="both", alpha=0.3)
     g = ax[2][0]
     zg = np.abs(case["grid"].L * 2j * np.pi * (f + 50.0) + case["grid"].R)
     g.loglog(f, zg, "k--", label="|Z_g(j(w + w1))|")
     for r, run in enumerate(case["runs"]):
         g.loglog(f, 1 / np.abs(run["count"] * run["Y"][:, 1, 1]), color=RUN_COLORS[r % 2])
-    g.set_xlabel("dq-frame frequency [Hz]")
-    g.set_ylabel("[Ohm]")
     g.set_title("|Z_g| and |1/(N Y_qq)|", fontsize=10)
-    g.grid(True, which="both", alpha=0.3)
-    for k in range(1, 4):
-        ax[2][k].set_visible(False)
-    handles, labels = ax[0][0].get_legend_handles_labels()
-    h2, l2 = g.get_legend_handles_labels()
-    fig.legend(handles + h2, labels + l2, loc="lower right", bbox_to_anchor=(0.95, 0.12),
-               frameon=False, fontsize=10)
-    fig.suptitle(title, fontsize=11)
+    finish_dq_bode(fig, ax, title)
     return _save(fig, path)
 
 

@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .dq import DQ_ENTRIES, dq_bode_axes, finish_dq_bode
 from .style import DPI, pyplot_figure
 
 __all__ = ["plot_hosting_map", "plot_power_loop", "plot_mixed_bode", "plot_waveforms",
            "BINDING_LETTERS"]
 
-_ENTRIES = (("dd", 0, 0), ("dq", 0, 1), ("qd", 1, 0), ("qq", 1, 1))
 _CLASS_COLORS = {"grid-following": "tab:blue", "grid-forming": "tab:red"}
 
 #: one letter per binding limit, as in the figure's caption
@@ -144,24 +144,13 @@ def plot_mixed_bode(case, path=None, title="dq admittances of a mixed plant"):
     ``sum_k N_k Y_k`` [Ohm] for every run (where it is below, the loop gain exceeds one)."""
     f = case["frequency"]
     fig = pyplot_figure(figsize=(11, 8))
-    w, h, x0, y0 = 0.19, 0.22, 0.07, 0.08
-    ax = [[fig.add_axes([x0 + k * (w + 0.045), y0 + (2 - r) * (h + 0.08), w, h])
-           for k in range(4)] for r in range(3)]
+    ax = dq_bode_axes(fig)
     first = case["runs"][0]
     for name, _, Y in first["classes"]:
         c = _CLASS_COLORS.get(name, "k")
-        for k, (entry, i, j) in enumerate(_ENTRIES):
+        for k, (_, i, j) in enumerate(DQ_ENTRIES):
             ax[0][k].loglog(f, np.abs(Y[:, i, j]), color=c, label=f"one {name} unit")
             ax[1][k].semilogx(f, np.degrees(np.angle(Y[:, i, j])), color=c)
-            ax[0][k].set_title(f"Y_{entry}", fontsize=10)
-    for k in range(4):
-        ax[0][k].set_ylabel("magnitude [S]" if k == 0 else "")
-        ax[1][k].set_ylabel("phase [deg]" if k == 0 else "")
-        ax[1][k].set_ylim(-180, 180)
-        ax[1][k].set_yticks([-180, -90, 0, 90, 180])
-        ax[1][k].set_xlabel("dq-frame frequency [Hz]")
-        for a in (ax[0][k], ax[1][k]):
-            a.grid(True, which="both", alpha=0.3)
     g = ax[2][0]
     zg = np.linalg.svd(case["grid_impedance"], compute_uv=False)[:, 0]
     g.loglog(f, zg, "k--", label="grid: sigma_max(Z_g)")
@@ -170,15 +159,6 @@ def plot_mixed_bode(case, path=None, title="dq admittances of a mixed plant"):
         g.loglog(f, 1 / smin, color=("tab:green", "tab:orange")[r % 2],
                  label=f"plant: 1 / sigma_min, {run['count']} grid-forming "
                        f"({'stable' if run['stable'] else 'unstable'})")
-    g.set_xlabel("dq-frame frequency [Hz]")
-    g.set_ylabel("[Ohm]")
     g.set_title("grid impedance against the plant's", fontsize=10)
-    g.grid(True, which="both", alpha=0.3)
-    for k in range(1, 4):
-        ax[2][k].set_visible(False)
-    handles, labels = ax[0][0].get_legend_handles_labels()
-    h2, l2 = g.get_legend_handles_labels()
-    fig.legend(handles + h2, labels + l2, loc="lower right", bbox_to_anchor=(0.97, 0.1),
-               frameon=False, fontsize=10)
-    fig.suptitle(title, fontsize=11)
+    finish_dq_bode(fig, ax, title, anchor=(0.97, 0.1))
     return _save(fig, path)
