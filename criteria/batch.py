@@ -769,17 +769,14 @@ def _narrow_ends(axis, out, inn, s_out, s_in):
     return out, inn
 
 
-def _count_rows(b_counts, j, x):
-    rows = np.repeat(b_counts[None, :], len(x), axis=0)
-    rows[:, j] += np.asarray(x, dtype=float)
-    return rows
-
-
 def _undecided_counts(loop, b_counts, j, top, values, probes):
     """Count intervals ``(lo, hi)`` in ``(0, top]`` where the band-limited verdict is
-    undecided (the same :meth:`BandLoop.judge` that :func:`criteria.is_stable` uses),
-    the reason of each, whether any count holds within the band only, and the stated
-    reading's verdicts at ``probes`` (judged in the same call)."""
+    undecided (the same verdicts as :meth:`BandLoop.judge`, which :func:`criteria.is_stable`
+    uses, computed on windows by :class:`criteria.axisjudge.AxisJudge`), the reason of
+    each, whether any count holds within the band only, and the stated reading's
+    verdicts at ``probes`` (judged in the same call). Geometric probes of ``(0, top]``
+    and a ladder either side of each candidate find the undecided runs; their ends are
+    narrowed by :func:`_narrow_ends`."""
     axis = AxisJudge(loop, b_counts, j)
     lo_x = min(1e-3, top * 1e-6)
     xs = set(np.geomspace(lo_x, top, _GRID_PROBES).tolist())
