@@ -87,3 +87,23 @@ def test_hot_span_holds_every_count_where_the_bound_fails():
     inside = (lo[:, None] <= x[None]) & (x[None] <= hi[:, None])
     assert not (fails & ~inside).any()
     assert fails.any() and (~fails).any()
+
+
+def test_an_end_bracket_holding_a_whole_count_judges_it():
+    """_narrow_ends on a verdict undecided above 10.005 with a slack far from linear: the
+    last bracket ends within END_ATOL, and the whole count 10 inside it is judged itself
+    and put on the decided side (so a reported interval never holds a decided whole count)."""
+    from criteria.batch import END_ATOL, _narrow_ends
+
+    class Threshold:                   # undecided above t; slack cubic, so secants err
+        t = 10.005
+
+        def decide(self, xs):
+            xs = np.asarray(xs, dtype=float)
+            return {"ambiguous": xs > self.t, "slack": (self.t - xs) ** 3}
+
+    ax = Threshold()
+    out, inn = _narrow_ends(ax, np.array([9.0]), np.array([11.0]),
+                            np.array([(ax.t - 9.0) ** 3]), np.array([(ax.t - 11.0) ** 3]))
+    assert out[0] <= ax.t < inn[0] and inn[0] - out[0] <= END_ATOL
+    assert out[0] >= 10.0                    # 10 is decided: it sits on the out side

@@ -160,3 +160,17 @@ def test_margins_refuse_to_drop_a_pll():
 def test_strings_where_numbers_belong_are_type_errors():
     with pytest.raises(TypeError, match="margin"):
         stable_counts([], INV, GRID, margin="0.1")
+
+
+def test_whole_counts_next_to_undecided_ends_agree_with_is_stable():
+    """Every whole count within 3 of an end of an undecided interval is undecided by
+    is_stable exactly when critical_counts puts it inside the interval (the ends are
+    bracketed to a tolerance, and a whole count inside a last bracket is judged itself)."""
+    for points in (300, 3000):
+        sc = Scan.from_model(INV, np.geomspace(1, 2e4, points))
+        b = critical_counts([], sc, GRID)
+        assert b.undecided
+        for lo, hi in b.undecided:
+            for n in range(max(1, int(lo) - 3), int(hi) + 4):
+                inside = lo < n < hi
+                assert (is_stable([(sc, n)], GRID).stable is None) == inside, (points, n, lo, hi)
