@@ -113,6 +113,26 @@ class Reproduction:
     timings: dict = field(default_factory=dict)
     extras: dict = field(default_factory=dict)
     validation: list = field(default_factory=list)
+    pending: dict = field(default_factory=dict, repr=False)
+
+    def settle(self, discard: bool = False) -> "Reproduction":
+        """The reproduction complete: wait for what a second process still computes
+        (:func:`run_reproduction` with ``defer=True``: the validation runs), return a
+        copy with it in place and shut that process down; with ``discard``, drop it
+        without waiting (after an error). ``self`` when nothing is pending."""
+        if not self.pending:
+            return self
+        pool, todo = self.pending.pop("pool", None), self.pending.pop("validation", None)
+        try:
+            if todo is None or discard:
+                return dataclasses.replace(self, pending={})
+            rows, seconds = todo.result()
+            self.timings["validation"] = seconds
+            return dataclasses.replace(self, validation=rows, pending={})
+        finally:
+            self.pending.clear()
+            if pool is not None:
+                pool.shutdown(wait=not discard, cancel_futures=True)
 
     def inverter_for(self, grid_case: str, inv):
         return inv.replace(LT=self.LT[grid_case])
@@ -163,8 +183,8 @@ def zero_delay_evidence(inverter, paper_lower, paper_upper):
 
 
 def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
-                     grid_forming: bool = True, weak_grid=None, jobs: int | None = None
-                     ) -> Reproduction:
+                     grid_forming: bool = True, weak_grid=None, jobs: int | None = None,
+                     defer: bool = False) -> Reproduction:
     """Compute the paper's study.
 
     Parameters
@@ -186,11 +206,16 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
         with two or more, the sections beyond the paper (weak grid, grid-forming), which
         need none of its results, are computed in a second process beside the paper's
         stages (the same functions and arguments, so the same results).
+    defer : bool, default False
+        With a second process, leave the validation runs to it and return before they
+        end: the caller draws the figures meanwhile and calls
+        :meth:`Reproduction.settle` before it reads ``validation``.
     """
     jobs = default_jobs() if jobs is None else jobs
     with single_threaded_blas():
         return _run_reproduction(plant_path, variants, progress, grid_forming,
-                                 WEAKGRID_SECTION if weak_grid is None else weak_grid, jobs)
+                                 WEAKGRID_SECTION if weak_grid is None else weak_grid, jobs,
+                                 defer)
 
 
 def _beside(jobs, inverter, weak_grid, grid_forming):
@@ -205,8 +230,16 @@ def _beside(jobs, inverter, weak_grid, grid_forming):
     return pool, todo
 
 
+def _timed_validation(*args, **kwargs):
+    """:func:`studies.simulate.validation_study`'s rows and its seconds (in the process
+    that runs it)."""
+    t = time.perf_counter()
+    rows, _ = validation_study(*args, **kwargs)
+    return rows, time.perf_counter() - t
+
+
 def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
-                      jobs) -> Reproduction:
+                      jobs, defer) -> Reproduction:
     timings = {}
     plant = load_plant(plant_path)
     inverter = plant["inverter"]
@@ -215,16 +248,18 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     pool, ahead = _beside(jobs, inverter.replace(LT=plant["LT"]), weak_grid, grid_forming)
     if ahead:
         _progress(progress, "weak grid and grid-forming sections: computing in a second process")
+    rep = None
     try:
-        return _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
-                             weak_grid, timings, ahead)
+        rep = _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
+                            weak_grid, timings, ahead, pool if defer else None)
+        return rep
     finally:
-        if pool is not None:
+        if pool is not None and (rep is None or "pool" not in rep.pending):
             pool.shutdown(cancel_futures=True)
 
 
 def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
-                  weak_grid, timings, ahead) -> Reproduction:
+                  weak_grid, timings, ahead, pool) -> Reproduction:
 
     t = time.perf_counter()
     _progress(progress, "delay limit (eq. 11) by four methods")
@@ -261,19 +296,22 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
         boundaries[v.key] = [_boundaries_or_note(p, grids[v.grid_case], v, opts) for p in probs]
         timings[v.key] = time.perf_counter() - t
 
-    validation = []
+    validation, pending = [], {}
     sampled_key = Variant("calibrated", "sampled", "exact").key
     if sampled_key in boundaries:
-        t = time.perf_counter()
         _progress(progress, "time-domain validation: one inverter inside and outside each "
-                            "sampled boundary")
+                            "sampled boundary" + (" (in the second process)" if pool else ""))
         # the Nyquist verdicts next to each boundary from the boundaries computed above
         nyq_key = Variant("calibrated", "nyquist", "exact").key
         nyq = boundaries.get(nyq_key) if _problems_for(problems, LT["calibrated"]) == problems \
             else None
-        validation, _ = validation_study(problems, boundaries[sampled_key], grids["calibrated"],
-                                         1 / f_s, duration=2.0, nyquist_boundaries=nyq)
-        timings["validation"] = time.perf_counter() - t
+        args = (problems, boundaries[sampled_key], grids["calibrated"], 1 / f_s)
+        kw = dict(duration=2.0, nyquist_boundaries=nyq)
+        if pool is not None:                     # left to the second process (defer)
+            pending["validation"] = pool.submit(_timed_validation, *args, **kw)
+            pending["pool"] = pool
+        else:
+            validation, timings["validation"] = _timed_validation(*args, **kw)
 
     t = time.perf_counter()
     _progress(progress, "Table II, Td = 0: looking for any instability over grid inductances")
@@ -301,7 +339,7 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,
-                        timings=timings, validation=validation, extras=extras)
+                        timings=timings, validation=validation, extras=extras, pending=pending)
 
 
 def comparison_rows(rep: Reproduction):

@@ -407,12 +407,18 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
     Path
         The report file.
     """
-    out = prepare_output(out, overwrite)
+    try:
+        out = prepare_output(out, overwrite)
+        return _write_reproduction(rep, out, figures, progress, overwrite, jobs)
+    except BaseException:
+        rep.settle(discard=True)              # never leave the other process behind
+        raise
+
+
+def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
     with single_threaded_blas(), staged_output(out, "reproduce", overwrite) as tmp:
         (tmp / "archives").mkdir()
         rows = _rows(rep)
-        if rep.validation:
-            _write_validation_csv(rep, tmp / "validation.csv")
         with open(tmp / "tables.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
@@ -445,6 +451,9 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
                 write_archive(ds, tmp / "archives" / name)
         if "gfm" in rep.extras:
             write_archive(rep.extras["gfm"].to_dataset(), tmp / "archives" / "gfm.nc")
+        rep = rep.settle()                    # the validation runs, if another process ran them
+        if rep.validation:
+            _write_validation_csv(rep, tmp / "validation.csv")
         lines = [
             "# pvhosting: reproduction of Liu, Zhou, Molinas",
             "",

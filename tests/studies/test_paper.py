@@ -72,3 +72,29 @@ def test_pade2_and_exact_agree_on_the_tables(rep):
     for row in comparison_rows(rep):
         if not math.isnan(row[REF.key]):
             assert abs(row[REF.key] - row["calibrated:nyquist:pade2"]) < 0.01
+
+
+def test_settle_puts_the_deferred_validation_in_place_and_shuts_the_process_down(rep):
+    """run_reproduction(defer=True) leaves the validation runs to the second process;
+    settle() returns the reproduction with them, and shuts that process down (after an
+    error, discard drops them without waiting)."""
+    import concurrent.futures
+    import dataclasses
+
+    class Pool:
+        down = None
+
+        def shutdown(self, wait=True, cancel_futures=False):
+            Pool.down = wait
+
+    done = concurrent.futures.Future()
+    done.set_result((["row"], 1.5))
+    deferred = dataclasses.replace(rep, validation=[], pending={"validation": done, "pool": Pool()},
+                                   timings=dict(rep.timings))
+    settled = deferred.settle()
+    assert settled.validation == ["row"] and settled.timings["validation"] == 1.5
+    assert not settled.pending and not deferred.pending and Pool.down is True
+    assert settled.settle() is settled                  # nothing pending: itself
+    dropped = dataclasses.replace(rep, validation=[], pending={"validation": concurrent.futures.Future(),
+                                                                "pool": Pool()}).settle(discard=True)
+    assert dropped.validation == [] and Pool.down is False
