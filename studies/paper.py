@@ -218,16 +218,32 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
                                  defer)
 
 
-def _beside(jobs, inverter, weak_grid, grid_forming):
-    """The sections beyond the paper, submitted to a second process when ``jobs > 1``:
-    ``(pool, {name: future})``, or ``(None, {})``."""
+def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming):
+    """What needs none of the paper's boundaries, submitted to a second process when
+    ``jobs > 1`` (eq. 11's delay limits, then the sections beyond the paper; the
+    inverter without ``LT`` for the first, with it for the others): ``(pool, {name:
+    future})``, or ``(None, {})``."""
     if jobs < 2:
         return None, {}
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=process_context())
-    todo = {"weakgrid": pool.submit(weakgrid_study, inverter, **weak_grid)}
+    plain, with_lt = inverter
+    todo = {"delay_limits": pool.submit(_delay_limits, plain, variants, f_s),
+            "weakgrid": pool.submit(weakgrid_study, with_lt, **weak_grid)}
     if grid_forming:
-        todo["gfm"] = pool.submit(gfm_study, inverter, **GFM_SECTION)
+        todo["gfm"] = pool.submit(gfm_study, with_lt, **GFM_SECTION)
     return pool, todo
+
+
+def _delay_limits(inverter, variants, f_s):
+    """Eq. 11 by the methods the variants use (Nyquist always), and its seconds."""
+    t = time.perf_counter()
+    limits = {}
+    for method, delay in (("nyquist", "exact"), ("nyquist", "pade2"), ("poles", "pade2"),
+                          ("sampled", "exact")):
+        if any(v.method == method for v in variants) or method == "nyquist":
+            opts = {"Ts": 1 / f_s} if method == "sampled" else {}
+            limits[f"{method}:{delay}"] = delay_limit(inverter, method=method, delay=delay, **opts)
+    return limits, time.perf_counter() - t
 
 
 def _timed_validation(*args, **kwargs):
@@ -245,9 +261,11 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     inverter = plant["inverter"]
     published = plant.get("published", {}).get("delay_limit", 85.5e-6)
     f_s = plant["f_s"]
-    pool, ahead = _beside(jobs, inverter.replace(LT=plant["LT"]), weak_grid, grid_forming)
+    pool, ahead = _beside(jobs, (inverter, inverter.replace(LT=plant["LT"])), variants, f_s,
+                          weak_grid, grid_forming)
     if ahead:
-        _progress(progress, "weak grid and grid-forming sections: computing in a second process")
+        _progress(progress, "delay limits, weak grid and grid-forming sections: computing in a "
+                            "second process")
     rep = None
     try:
         rep = _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
@@ -261,15 +279,10 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
 def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
                   weak_grid, timings, ahead, pool) -> Reproduction:
 
-    t = time.perf_counter()
-    _progress(progress, "delay limit (eq. 11) by four methods")
-    limits = {}
-    for method, delay in (("nyquist", "exact"), ("nyquist", "pade2"), ("poles", "pade2"),
-                          ("sampled", "exact")):
-        if any(v.method == method for v in variants) or method == "nyquist":
-            opts = {"Ts": 1 / f_s} if method == "sampled" else {}
-            limits[f"{method}:{delay}"] = delay_limit(inverter, method=method, delay=delay, **opts)
-    timings["delay_limits"] = time.perf_counter() - t
+    _progress(progress, "delay limit (eq. 11) by four methods"
+              + (" (in the second process)" if "delay_limits" in ahead else ""))
+    if "delay_limits" not in ahead:
+        limits, timings["delay_limits"] = _delay_limits(inverter, variants, f_s)
 
     problems = paper_problems(inverter, path=None)
     table2 = [p for p in problems if p.table == "II" and p.added.Td > 0]
@@ -321,10 +334,12 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
 
     t = time.perf_counter()
     if ahead:
-        _progress(progress, "weak grid and grid-forming sections: collecting them")
+        _progress(progress, "delay limits, weak grid and grid-forming sections: collecting them")
+        limits, timings["delay_limits"] = ahead["delay_limits"].result()
         for name, fut in ahead.items():
-            extras[name] = fut.result()
-            timings[name] = extras[name].seconds        # its CPU time in the other process
+            if name != "delay_limits":
+                extras[name] = fut.result()
+                timings[name] = extras[name].seconds    # its CPU time in the other process
         timings["waiting"] = time.perf_counter() - t
     else:
         _progress(progress, "weak grid: a small PLL and power-flow study")
