@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bandlimited import EDGE_FRACTION
+from .contour import EDGE_FRACTION
+from .loci import mask_runs
 
 __all__ = ["AxisJudge", "K_TURN"]
 
@@ -81,16 +82,6 @@ def _hot_span(c, A, r, s):
     lo = np.where(whole, 0.0, lo)
     hi = np.where(whole, np.inf, hi)
     return lo * (1 - 1e-6), hi * (1 + 1e-6)
-
-
-def _runs(mask):
-    """``(first, last)`` index pairs of the runs of True in a 1-d mask."""
-    idx = np.flatnonzero(mask)
-    if not idx.size:
-        return []
-    cut = np.flatnonzero(np.diff(idx) > 1)
-    return list(zip(np.concatenate([[idx[0]], idx[cut + 1]]).tolist(),
-                    np.concatenate([idx[cut], [idx[-1]]]).tolist()))
 
 
 class AxisJudge:
@@ -165,7 +156,7 @@ class AxisJudge:
         for k in range(1, _WIDEN + 1):
             wide[k:] |= core[:-k]
             wide[:-k] |= core[k:]
-        return [(max(g0 - 1, 0), min(g1 + 1, n_int - 1) + 1) for g0, g1 in _runs(wide)]
+        return [(max(g0 - 1, 0), min(g1 + 1, n_int - 1) + 1) for g0, g1 in mask_runs(wide)]
 
     def decide(self, xs, reading=None, within: bool = False, reasons: bool = False) -> dict:
         """Verdicts of the counts ``b + x e_j``, as :meth:`BandLoop.judge` gives them.

@@ -62,10 +62,11 @@ from impedance.ports import (GridPort, InverterPort, axis_poles_of, band_of, f1_
 
 from .alone import alone_notes, port_alone_verdict
 from .contour import ARC_MIN, EDGE_FRACTION, origin_arc, pole_arc, pole_reach, within_band
-from .loci import class_port, mm2, stability_rule, track, weighted
+from .loci import class_port, mask_runs, mm2, stability_rule, track, weighted
 from .results import Verdict
 from .population import check_grid, check_population
-from .resolution import MIN_SAMPLES, is_data, readings, readings_at, suspected_axis_poles
+from .resolution import (MIN_SAMPLES, is_data, readings, readings_at, stated_at,
+                         suspected_axis_poles)
 from impedance.errors import PVHostingError
 
 __all__ = ["BandVerdict", "BandLoop", "shared_loop", "bandlimited_verdict", "REFINE_STEP", "ARC_MIN",
@@ -358,8 +359,8 @@ class BandLoop:
         shape = (f.size, m, m)
         if which == (0,) and not keep and self.feeder_ports is None:
             # the refinement's points, inside the band: the stated readings directly
-            Y = np.stack([_stated(p, f).reshape(shape) for p in self.ports])[None]
-            return Y, _stated(self.grid_port, f).reshape(shape)[None], None
+            Y = np.stack([stated_at(p, f).reshape(shape) for p in self.ports])[None]
+            return Y, stated_at(self.grid_port, f).reshape(shape)[None], None
 
         def ev(p):
             return [np.asarray(v).reshape(shape) for v in readings_at(p, f, which, keep)]
@@ -826,15 +827,6 @@ def shared_loop(classes, grid, delay: str = "exact", feeders=None, frequency=Non
     return loop
 
 
-def _stated(port, f):
-    """The stated reading of ``port`` at frequencies ``f`` [Hz] inside its band (a
-    scan's own interpolation, a model's response): :func:`criteria.resolution.readings_at`
-    of reading 0 without its checks."""
-    if is_data(port):
-        return port.interpolants(f)
-    return np.asarray(port.response(1j * TWO_PI * f))
-
-
 def _chord_distance(lam, dist, d_int):
     """Distance (R, S-1, n) from -1 of each chord of the loci ``lam`` (R, S, n), given
     ``dist = |1 + lam|``. Exact wherever it can come within ``d_int + |chord|`` of
@@ -876,13 +868,7 @@ def _own_neighbours(own):
 
 def _runs(f, mask):
     """Contiguous runs of ``mask`` as ``(f_first, f_last)`` [Hz]."""
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return []
-    cut = np.flatnonzero(np.diff(idx) > 1)
-    starts = np.concatenate([[idx[0]], idx[cut + 1]])
-    stops = np.concatenate([idx[cut], [idx[-1]]])
-    return [(float(f[max(a - 1, 0)]), float(f[min(b + 1, f.size - 1)])) for a, b in zip(starts, stops)]
+    return [(float(f[max(a - 1, 0)]), float(f[min(b + 1, f.size - 1)])) for a, b in mask_runs(mask)]
 
 
 def bandlimited_verdict(population, grid, delay: str = "exact", feeders=None, frequency=None,

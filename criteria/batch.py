@@ -45,7 +45,7 @@ from .bandlimited import shared_loop
 from .generalized import generalized_nyquist
 from .nyquist import nyquist_verdict
 from .alone import alone_verdict, nyquist_alone, unstable_alone
-from .loci import class_features, class_port, mm2, pencil2, track2, weighted
+from .loci import class_features, class_port, mask_runs, mm2, pencil2, track2, weighted
 from .results import AloneInstability, Boundaries
 from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from .winding import base_omega, phase_change
@@ -267,11 +267,10 @@ class _Model:
         return F, F * np.prod(D, axis=-1 if Y is None else 1)
 
 
-def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None, bracket: bool = False):
+def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None):
     """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
     changes of ``g(idx, w)``; only unconverged brackets are evaluated (``ga``, ``gb``:
-    the values at the ends when already known). Returns the end nearer the root,
-    or with ``bracket`` the final brackets ``(a, b)`` (signs as at the start)."""
+    the values at the ends when already known)."""
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     idx = np.arange(a.size)
     ga = g(idx, a) if ga is None else np.array(ga, dtype=float)
@@ -298,8 +297,6 @@ def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None, bracket: bool = F
         side[act] = np.where(left, 1, -1)
         done = (np.abs(b[act] - a[act]) <= rtol * np.abs(b[act])) | (gm == 0)
         act = act[~done]
-    if bracket:
-        return a, b
     return np.where(np.abs(ga) < np.abs(gb), a, b)
 
 
@@ -798,15 +795,9 @@ def _undecided_counts(loop, b_counts, j, top, values, probes):
     within = bool(r["within_band"].any())
     if loop.static_reasons:
         return [(0.0, float(top))], ["; ".join(axis.reasons(int(back[0])))], within, stable_probes
-    runs = []
-    idx = np.flatnonzero(amb)
-    if idx.size:
-        cut = np.flatnonzero(np.diff(idx) > 1)
-        starts = np.concatenate([[idx[0]], idx[cut + 1]])
-        stops = np.concatenate([idx[cut], [idx[-1]]])
-        runs = list(zip(starts.tolist(), stops.tolist()))
+    runs = mask_runs(amb)
     # each end lies between a decided probe ("out") and an undecided one ("in"): narrow
-    # every bracket at once by Illinois on the least slack of the loci from -1 (the
+    # every bracket at once by secant steps on the least slack of the loci from -1 (the
     # verdict is undecided where it is <= 0; near an end it is about linear in the count)
     pairs = [(a - 1, a) if a > 0 else None for a, _ in runs] + \
             [(b + 1, b) if b + 1 < x.size else None for _, b in runs]

@@ -13,7 +13,7 @@ from impedance.ports import InverterPort, as_kind, as_port, asymptote_of, is_por
 
 __all__ = ["weighted", "mm2", "merge_population", "class_features", "class_port",
            "is_band_limited", "stability_rule", "track", "track2", "pencil2", "eig2",
-           "asymptote_coefficient"]
+           "asymptote_coefficient", "mask_runs"]
 
 
 def weighted(counts, Y) -> np.ndarray:
@@ -187,3 +187,13 @@ def track2(lam):
             < np.abs(p[:, 0] - c[:, 0]) + np.abs(p[:, 1] - c[:, 1]))
     parity = np.concatenate([[False], np.cumsum(swap) % 2 == 1])
     return np.where(parity[:, None], lam[:, ::-1], lam)
+
+
+def mask_runs(mask) -> list:
+    """``(first, last)`` index pairs of the runs of True in a 1-d boolean ``mask``."""
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return []
+    cut = np.flatnonzero(np.diff(idx) > 1)
+    return list(zip(np.concatenate([[idx[0]], idx[cut + 1]]).tolist(),
+                    np.concatenate([idx[cut], [idx[-1]]]).tolist()))

@@ -34,7 +34,7 @@ import numpy as np
 
 from impedance.ports import is_sampled as is_data
 
-__all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "readings_at",
+__all__ = ["READINGS", "MIN_SAMPLES", "is_data", "readings", "readings_at", "stated_at",
            "suspected_axis_poles"]
 
 TWO_PI = 2 * np.pi
@@ -118,6 +118,14 @@ def readings(port) -> tuple:
 _ON_GRID = weakref.WeakKeyDictionary()       # a scan's three readings on its last full grid
 
 
+def stated_at(port, f) -> np.ndarray:
+    """The stated reading of ``port`` at frequencies ``f`` [Hz] >= 0 inside its band: a
+    scan's own interpolation, a model's response (no copy, no band check)."""
+    if is_data(port):
+        return port.interpolants(np.asarray(f, dtype=float))
+    return np.asarray(port.response(1j * TWO_PI * np.asarray(f, dtype=float)))
+
+
 def readings_at(port, f, which=(0, 1, 2), keep: bool = False) -> list:
     """The readings ``which`` of ``port`` (0 stated, 1 cartesian, 2 decimated) at
     frequencies ``f`` [Hz] >= 0 inside its band, each shaped ``f.shape + (m, m)``-like
@@ -130,8 +138,7 @@ def readings_at(port, f, which=(0, 1, 2), keep: bool = False) -> list:
     """
     f = np.asarray(f, dtype=float)
     if not is_data(port):
-        y = np.asarray(port.response(1j * TWO_PI * f))
-        return [y] * len(which)
+        return [stated_at(port, f)] * len(which)
     if keep:
         hit = _ON_GRID.get(port) if _weakable(port) else None
         if hit is not None and hit[0].shape == f.shape and np.array_equal(hit[0], f):
