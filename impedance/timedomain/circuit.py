@@ -249,29 +249,41 @@ def propagate(Phi, z0, rows, steps: int, block: int = 256, bound: float | None =
     b = int(max(1, min(block, steps)))
     RP = np.empty((b, rows.shape[0], Phi.shape[0]))
     RP[0] = rows
-    for i in range(1, b):
-        RP[i] = RP[i - 1] @ Phi
-    # Phi^b by repeated squaring
+    # rows Phi^i by doubling: RP[k:2k] = RP[:k] Phi^k; Phi^b by repeated squaring
+    k, Pk = 1, Phi.copy()
+    while k < b:
+        m = min(k, b - k)
+        RP[k:k + m] = RP[:m] @ Pk
+        k, Pk = k + m, Pk @ Pk
     Pb, e, base = np.eye(Phi.shape[0]), b, Phi.copy()
     while e:
         if e & 1:
             Pb = Pb @ base
         base = base @ base
         e >>= 1
+    # the block starts z, Phi^b z, Phi^2b z, ... in chunks of a few blocks, each chunk's
+    # outputs by one product (rows Phi^i) @ [z_j ...]; a chunk ends early once a state
+    # passes the bound, so that the bound is checked before the states can overflow
+    r = rows.shape[0]
+    RP2 = RP.reshape(b * r, Phi.shape[0])
     z = np.asarray(z0, dtype=float).copy()
-    out, done, stopped = [], 0, False
-    while done <= steps:
-        n_here = min(b, steps + 1 - done)
-        Y = RP[:n_here] @ z                           # (n_here, r)
+    out, done, stopped, chunk = [], 0, False, 1
+    while done <= steps and not stopped:
+        starts = []
+        while len(starts) < chunk and done + len(starts) * b <= steps:
+            starts.append(z)
+            z = Pb @ z
+            if bound is not None and not np.all(np.abs(z) <= bound):
+                break
+        Y = (RP2 @ np.column_stack(starts)).reshape(b, r, len(starts))
+        Y = Y.transpose(2, 0, 1).reshape(len(starts) * b, r)[:steps + 1 - done]
         if bound is not None:
             over = np.nonzero(np.any(np.abs(Y[:, :watch]) > bound, axis=1))[0]
             if over.size:
-                out.append(Y[:over[0] + 1])
-                stopped = True
-                break
+                Y, stopped = Y[:over[0] + 1], True
         out.append(Y)
-        done += n_here
-        z = Pb @ z
+        done += len(starts) * b
+        chunk = min(2 * chunk, 64)
     return np.concatenate(out), stopped
 
 

@@ -107,16 +107,15 @@ def growth_rate(time, deviation, floor: float | None = None) -> float:
     else:
         width = n // 20
     width = int(min(max(width, 2), max(n // 8, 2)))
-    times, logs = [], []
-    for a in range(start, last - width + 1, width):
-        w = e[a:a + width]
-        i = int(np.argmax(w))
-        if w[i] > floor:
-            times.append(t[a + i])
-            logs.append(math.log(w[i]))
-    if len(times) < 4:
+    windows = (last - start) // width                 # whole windows from ``start``
+    w = e[start:start + windows * width].reshape(windows, width)
+    i = np.argmax(w, axis=1)
+    peak = w[np.arange(windows), i]
+    keep = peak > floor
+    if np.count_nonzero(keep) < 4:
         return math.nan
-    return float(np.polyfit(times, logs, 1)[0])
+    times = t[start + width * np.arange(windows) + i][keep]
+    return float(np.polyfit(times, np.log(peak[keep]), 1)[0])
 
 
 def _steady_state(Pyy, Pyw, Rw):

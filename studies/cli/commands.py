@@ -280,8 +280,8 @@ def run_simulate(args):
     check_output_file(args.output, args.overwrite, "--output")
     if args.plot:
         check_output_file(args.plot, args.overwrite, "--plot")
-        if args.plot.rsplit(".", 1)[-1].lower() not in ("png", "pdf", "svg"):
-            raise PVHostingError(f"--plot {args.plot!r}: name a .png, .pdf or .svg file")
+        if not args.plot.lower().endswith(".png"):
+            raise PVHostingError(f"--plot {args.plot!r}: name a .png file")
     plant, inverter, grid = plant_from_args(args)
     Ts = 1.0 / (args.fs or plant["f_s"])
     pop = parse_population(args.population, inverter, "--population")

@@ -16,7 +16,7 @@ import matplotlib
 import matplotlib.ticker
 import numpy as np
 
-from .style import DPI, pyplot_figure
+from .style import pyplot_figure, save_png
 
 __all__ = ["plot_weakgrid_limits", "plot_dq_bode", "plot_dq_nyquist", "plot_dq_waveforms",
            "dq_bode_axes", "finish_dq_bode", "DQ_ENTRIES"]
@@ -25,8 +25,7 @@ RUN_COLORS = ("tab:blue", "tab:red")       # stable, unstable
 
 
 def _save(fig, path):
-    if path is not None:
-        fig.savefig(path, dpi=DPI)
+    save_png(fig, path)
     return fig
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .dq import DQ_ENTRIES, dq_bode_axes, finish_dq_bode
-from .style import DPI, pyplot_figure
+from .style import pyplot_figure, save_png
 
 __all__ = ["plot_hosting_map", "plot_power_loop", "plot_mixed_bode", "plot_waveforms",
            "BINDING_LETTERS"]
@@ -29,8 +29,7 @@ BINDING_LETTERS = {"pll": "P", "harmonic": "H", "power flow": "F", "grid-forming
 
 
 def _save(fig, path):
-    if path is not None:
-        fig.savefig(path, dpi=DPI)
+    save_png(fig, path)
     return fig
 
 

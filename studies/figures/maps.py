@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from .style import pyplot_figure
+from .style import pyplot_figure, save_png
 
 __all__ = ["axis_scale", "axis_value_text", "plot_hosting_heatmap", "plot_bands", "plot_probability",
            "search_limit_label"]
@@ -51,8 +51,7 @@ def _finish(fig, ax, title, path, legend_loc):
     """Title, legend at ``legend_loc``, and ``savefig(path)`` unless ``path`` is None."""
     ax.set_title(title, fontsize=9)
     ax.legend(loc=legend_loc, fontsize=7)
-    if path is not None:
-        fig.savefig(path)
+    save_png(fig, path, dpi=fig.dpi)
     return fig
 
 
@@ -138,8 +137,7 @@ def plot_hosting_heatmap(ds, x: str, y: str, variable: str = "hosting_count", pa
     if zero.any() or limit.any() or paper:
         ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.1), fontsize=7, frameon=False,
                   borderaxespad=0.0)
-    if path is not None:
-        fig.savefig(path)
+    save_png(fig, path, dpi=fig.dpi)
     return fig
 
 

@@ -146,12 +146,24 @@ def finish(fig, path, own: bool = False, decimate: bool = True):
     _plain_log_ticks(fig)
     if decimate:
         decimate_lines(fig, TOLERANCE_PX, dpi=DPI)
-    if path is not None:
-        path = Path(path)
-        if path.suffix.lower() != ".png":
-            raise PVHostingError(f"path must name a .png file, got {str(path)!r}")
-        fig.savefig(path, dpi=DPI)
+    save_png(fig, path)
     return fig
+
+
+#: zlib level of the saved PNGs: 2 writes them about 10 % larger than the default 6 in
+#: half its time (the encoding was an eighth of the figures' drawing).
+PNG_COMPRESS_LEVEL = 2
+
+
+def save_png(fig, path, dpi=DPI):
+    """Save ``fig`` as a PNG at ``path`` [``dpi`` dots per inch]; nothing when ``path``
+    is None."""
+    if path is None:
+        return
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise PVHostingError(f"path must name a .png file, got {str(path)!r}")
+    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
 
 
 def frequency_text(f_hz: float) -> str:

@@ -46,6 +46,7 @@ BAD = [
     (["simulate", "--population", "75us:10", "--bound", "-1"], "--bound"),
     (["simulate", "--population", "75us:10", "--fs", "20kHzz"], "--fs"),
     (["simulate", "--population", "75us:10", "--plot", "x.jpg"], "--plot"),
+    (["simulate", "--population", "75us:10", "--plot", "x.pdf"], "--plot"),   # png only
     (["map", "--axis", "Td=5MVA", "--output", "m"], "--axis"),
     (["map", "--axis", "Ssc=1MVA:2MVA:x", "--output", "m"], "--axis"),
     (["map", "--axis", "Td=75us", "--axis", "Td=80us", "--output", "m"], "--axis"),
