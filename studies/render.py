@@ -27,8 +27,8 @@ import sys
 import numpy as np
 from impedance.errors import PVHostingError
 
-__all__ = ["decimate", "default_jobs", "process_context", "Renderer", "FigureError", "use_agg",
-           "backend_chosen"]
+__all__ = ["decimate", "decimate_lines", "thin_scatters", "default_jobs", "process_context",
+           "Renderer", "FigureError", "use_agg", "backend_chosen"]
 
 #: Environment variables by which a user limits the threads (and so the cores) used.
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -183,6 +183,58 @@ def _decimated(ax, x, y, tol):
     gap = idx < 0
     return (np.where(gap, np.nan, x[np.maximum(idx, 0)]),
             np.where(gap, np.nan, y[np.maximum(idx, 0)]))
+
+
+def thin_scatters(fig, tolerance_px: float = 0.5, dpi: float | None = None):
+    """Drop the markers of every scatter (a collection of markers at data points) of
+    ``fig`` that cannot be seen: those wholly outside their axes, and those whose
+    centre falls in the same ``tolerance_px`` cell (pixels of the saved image) as a
+    later marker of the same collection, which is drawn over it. Every marker drawn
+    is one of the original's, in the original order; a dropped marker lies within
+    ``tolerance_px * sqrt(2)`` of one drawn on top of it. Call it after the axis
+    limits are set. ``dpi``: resolution of the saved image (default the figure's)."""
+    from matplotlib.collections import PathCollection
+    scale = 1.0 if dpi is None else fig.dpi / float(dpi)      # saved pixels -> display units
+    cell = tolerance_px * scale
+    for top in fig.get_axes():
+        for ax in (top, *top.child_axes):
+            ax.get_xlim(), ax.get_ylim()                      # settle autoscaled limits first
+            for coll in ax.collections:
+                if type(coll) is PathCollection and coll.get_offset_transform() == ax.transData:
+                    _thin(ax, coll, cell)
+
+
+def _thin(ax, coll, cell):
+    xy = np.asarray(coll.get_offsets(), dtype=float)
+    n = xy.shape[0]
+    sizes = np.asarray(coll.get_sizes(), dtype=float)
+    if n < 64 or sizes.size > 1 or not cell > 0:
+        return
+    with np.errstate(all="ignore"):
+        d = ax.transData.transform(xy)
+    radius = (np.sqrt(sizes.max()) if sizes.size else 6.0) * ax.figure.dpi / 72.0   # generous
+    box = ax.bbox
+    seen = (np.all(np.isfinite(d), axis=1) & (d[:, 0] > box.x0 - radius)
+            & (d[:, 0] < box.x1 + radius) & (d[:, 1] > box.y0 - radius)
+            & (d[:, 1] < box.y1 + radius))
+    idx = np.flatnonzero(seen)
+    cells = np.floor(d[idx] / cell).astype(np.int64)
+    # the last marker of each cell: first occurrence in the reversed order
+    _, first = np.unique(cells[::-1], axis=0, return_index=True)
+    keep = np.sort(idx[::-1][first])
+    if keep.size == n:
+        return
+    per_point = {}
+    for name in ("facecolors", "edgecolors", "linewidths"):
+        v = np.asarray(getattr(coll, f"get_{name}")())
+        if v.ndim >= 1 and len(v) == n and n > 1:
+            per_point[name] = v[keep]
+    values = coll.get_array()
+    coll.set_offsets(xy[keep])
+    if values is not None and np.size(values) == n:
+        coll.set_array(np.asarray(values)[keep])
+    for name, v in per_point.items():
+        getattr(coll, f"set_{name}")(v)
 
 
 # --------------------------------------------------------------------------- processes

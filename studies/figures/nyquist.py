@@ -81,6 +81,7 @@ def _nyquist_detail(ax, branches, colors, scale, closest, z_close, at):
     ins.set_ylim(-hy, hy)
     ins.tick_params(labelsize=7)
     ins.xaxis.set_major_locator(MaxNLocator(3))
+    ins.yaxis.set_major_locator(MaxNLocator(4))
     ins.xaxis.set_major_formatter(FuncFormatter(_near_minus_one))   # no offset text
     ins.set_title("detail near −1\n(linear, axes not to scale)", fontsize=7.5)
     ins.set_facecolor("white")
@@ -130,9 +131,12 @@ def _verdict_words(v):
 
 
 def _symlog_ticks(R):
-    """Major ticks 0, ±1, ±10, ... up to ``R`` with plain labels (no mathtext)."""
+    """Major ticks 0, ±1, ±10, ... up to ``R`` (every other decade beyond 1 from
+    ``R = 1e4``: each tick costs about a millisecond to draw) with plain labels."""
     k = int(round(math.log10(R)))
-    pos = [10.0 ** e for e in range(0, k + 1)]
+    step = 2 if k >= 4 else 1
+    pos = [10.0 ** e for e in range(k % step, k + 1, step)]
+    pos = ([1.0] if pos[0] != 1.0 else []) + pos
     return [-v for v in pos[::-1]] + [0.0] + pos
 
 

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from impedance.errors import PVHostingError
 
 from ..quantities import parse_quantity
-from ..render import decimate_lines
+from ..render import decimate_lines, thin_scatters
 
 __all__ = ["DPI", "TOLERANCE_PX", "STABLE_COLOR", "UNSTABLE_COLOR", "delay_color", "styled",
            "pyplot_figure", "close", "figure_or_new", "axes_or_new", "set_margins", "finish",
@@ -146,6 +146,7 @@ def finish(fig, path, own: bool = False, decimate: bool = True):
     _plain_log_ticks(fig)
     if decimate:
         decimate_lines(fig, TOLERANCE_PX, dpi=DPI)
+        thin_scatters(fig, TOLERANCE_PX, dpi=DPI)
     save_png(fig, path)
     return fig
 

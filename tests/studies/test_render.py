@@ -9,7 +9,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from studies import render  # noqa: E402
-from studies.render import FigureError, Renderer, decimate, decimate_lines, default_jobs  # noqa: E402
+from studies.render import FigureError, Renderer, decimate, decimate_lines, default_jobs, \
+    thin_scatters  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -79,6 +80,45 @@ def test_lines_of_a_figure_are_decimated_in_pixels_and_keep_their_gaps():
     polys = [ax.transData.transform(r[np.isfinite(r[:, 0])]) for r in runs]
     d = np.minimum(*(_distance_to_polyline(pts, p) for p in polys))
     assert np.max(d) <= 0.5 + 1e-9
+
+
+def _rgb(fig):
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+
+
+def test_scatters_lose_only_hidden_markers():
+    """Markers outside the axes and markers under a later one in the same half-pixel cell
+    go; what stays is in the original order with its own colour value, every visible
+    marker dropped lies within a pixel of a later one kept, and the image hardly changes."""
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.normal(0, 1, 3000), rng.normal(0, 1e-3, 3000), [50.0, -50.0]])
+    y = np.concatenate([rng.normal(0, 1, 3000), rng.normal(0, 1e-3, 3000), [0.0, 0.0]])
+    c = np.arange(x.size, dtype=float)
+
+    def draw():
+        fig, ax = plt.subplots(figsize=(4, 3), dpi=100)
+        sc = ax.scatter(x, y, c=c, s=10, edgecolors="none")
+        ax.set_xlim(-4, 4)
+        ax.set_ylim(-4, 4)
+        return fig, ax, sc
+
+    fig0, _, _ = draw()
+    before = _rgb(fig0)
+    fig, ax, sc = draw()
+    thin_scatters(fig, 0.5)
+    kept_xy, kept_c = np.asarray(sc.get_offsets()), np.asarray(sc.get_array())
+    assert 100 < kept_c.size < 3000                       # the tight cluster collapses
+    idx = kept_c.astype(int)                              # c is each marker's own index
+    assert np.all(np.diff(idx) > 0)                       # original order, no marker twice
+    np.testing.assert_array_equal(kept_xy, np.column_stack([x, y])[idx])
+    assert x.size - 2 not in idx and x.size - 1 not in idx        # outside the axes
+    d = ax.transData.transform(np.column_stack([x, y]))
+    for j in np.setdiff1d(np.arange(x.size - 2), idx)[::37]:
+        later = idx[idx > j]
+        assert later.size and np.min(np.hypot(*(d[later] - d[j]).T)) <= 0.5 * np.sqrt(2) + 1e-9
+    after = _rgb(fig)
+    assert np.mean(np.abs(after - before).max(axis=2) > 60) < 2e-3
 
 
 def _square(path, size=2.0):
