@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize, minimize_scalar
 
 from criteria import critical_counts
 from criteria.batch import BoundaryProblem, solve_boundaries
@@ -28,6 +27,8 @@ from criteria.dq import has_pll
 from criteria.population import COUNT_MAX, N_MAX_DEFAULT
 from impedance import Grid
 from impedance.errors import PVHostingError
+
+from .minimize import bounded_minimum, nelder_mead
 
 __all__ = ["Calibration", "calibrate_grid", "boundary_pair"]
 
@@ -181,8 +182,7 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
                 g = Grid(L=float(np.exp(logL)))
                 pairs = [boundary_pair(p, g, method, delay, **options)[0] for p in problems]
                 return float(np.sum(_residuals_of(problems, pairs)**2))
-        x_L = minimize_scalar(fine, bounds=(first - step, first + step), method="bounded",
-                              options={"xatol": 1e-7}).x
+        x_L = bounded_minimum(fine, first - step, first + step, xatol=1e-7)
     grid = Grid(L=float(np.exp(x_L)))
     if fit_R:
         scale = 2 * np.pi * 50 * grid.L              # R in units of the 50 Hz reactance
@@ -190,10 +190,9 @@ def calibrate_grid(problems, fit_R: bool = False, method: str = "nyquist", delay
         def cost(x):
             return cost_L(x[0], R=abs(x[1]) * scale)
         # tolerances well below the 4 digits the report prints of L and R
-        r2 = minimize(cost, x0=[x_L, 0.0], method="Nelder-Mead",
-                      options={"xatol": 1e-5, "fatol": 1e-6, "initial_simplex":
-                               [[x_L, 0.0], [x_L + 0.01, 0.0], [x_L, 0.01]]})
-        grid = Grid(L=float(np.exp(r2.x[0])), R=float(abs(r2.x[1]) * scale))
+        x = nelder_mead(cost, [[x_L, 0.0], [x_L + 0.01, 0.0], [x_L, 0.01]], xatol=1e-5,
+                        fatol=1e-6)
+        grid = Grid(L=float(np.exp(x[0])), R=float(abs(x[1]) * scale))
     r = _residuals(problems, grid, method, delay, options)
     return Calibration(grid=grid, fit_R=fit_R, rms_error=float(np.sqrt(np.mean(r**2))),
                        residuals=tuple(float(x) for x in r), problems=labels,

@@ -115,6 +115,17 @@ class Reproduction:
     validation: list = field(default_factory=list)
     pending: dict = field(default_factory=dict, repr=False)
 
+    def beside(self, function, *args):
+        """``function(*args)`` submitted to the second process that ``defer`` kept (a
+        :class:`concurrent.futures.Future`; collect it before :meth:`settle`), or None
+        when there is none. An argument that is this reproduction goes without its
+        pending work (which cannot travel)."""
+        pool = self.pending.get("pool")
+        if pool is None:
+            return None
+        return pool.submit(function, *(dataclasses.replace(self, pending={}) if a is self else a
+                                       for a in args))
+
     def settle(self, discard: bool = False) -> "Reproduction":
         """The reproduction complete: wait for what a second process still computes
         (:func:`run_reproduction` with ``defer=True``: the validation runs), return a
@@ -184,7 +195,7 @@ def zero_delay_evidence(inverter, paper_lower, paper_upper):
 
 def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
                      grid_forming: bool = True, weak_grid=None, jobs: int | None = None,
-                     defer: bool = False) -> Reproduction:
+                     defer: bool = False, archives_beside: bool = False) -> Reproduction:
     """Compute the paper's study.
 
     Parameters
@@ -210,19 +221,25 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
         With a second process, leave the validation runs to it and return before they
         end: the caller draws the figures meanwhile and calls
         :meth:`Reproduction.settle` before it reads ``validation``.
+    archives_beside : bool, default False
+        With ``defer`` and a second process, load the archive modules (xarray, netCDF4)
+        there while the paper's stages run, so that the archives can be written in it
+        (:func:`studies.report.write_reproduction` without figures does: this process then
+        never loads them).
     """
     jobs = default_jobs() if jobs is None else jobs
     with single_threaded_blas():
         return _run_reproduction(plant_path, variants, progress, grid_forming,
                                  WEAKGRID_SECTION if weak_grid is None else weak_grid, jobs,
-                                 defer)
+                                 defer, defer and archives_beside)
 
 
-def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming):
+def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, archives):
     """What needs none of the paper's boundaries, submitted to a second process when
     ``jobs > 1`` (eq. 11's delay limits, then the sections beyond the paper; the
-    inverter without ``LT`` for the first, with it for the others): ``(pool, {name:
-    future})``, or ``(None, {})``."""
+    inverter without ``LT`` for the first, with it for the others; then, with
+    ``archives``, the archive modules' import): ``(pool, {name: future})``, or
+    ``(None, {})``."""
     if jobs < 2:
         return None, {}
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=process_context())
@@ -231,7 +248,15 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming):
             "weakgrid": pool.submit(weakgrid_study, with_lt, **weak_grid)}
     if grid_forming:
         todo["gfm"] = pool.submit(gfm_study, with_lt, **GFM_SECTION)
+    if archives:
+        pool.submit(_load_archive_modules)
     return pool, todo
+
+
+def _load_archive_modules():
+    """Import what writing the archives needs (in the second process, ahead of them)."""
+    import netCDF4  # noqa: F401 (loaded, not used, here)
+    import xarray  # noqa: F401
 
 
 def _delay_limits(inverter, variants, f_s):
@@ -255,14 +280,14 @@ def _timed_validation(*args, **kwargs):
 
 
 def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
-                      jobs, defer) -> Reproduction:
+                      jobs, defer, archives) -> Reproduction:
     timings = {}
     plant = load_plant(plant_path)
     inverter = plant["inverter"]
     published = plant.get("published", {}).get("delay_limit", 85.5e-6)
     f_s = plant["f_s"]
     pool, ahead = _beside(jobs, (inverter, inverter.replace(LT=plant["LT"])), variants, f_s,
-                          weak_grid, grid_forming)
+                          weak_grid, grid_forming, archives)
     if ahead:
         _progress(progress, "delay limits, weak grid and grid-forming sections: computing in a "
                             "second process")
@@ -322,7 +347,6 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
         kw = dict(duration=2.0, nyquist_boundaries=nyq)
         if pool is not None:                     # left to the second process (defer)
             pending["validation"] = pool.submit(_timed_validation, *args, **kw)
-            pending["pool"] = pool
         else:
             validation, timings["validation"] = _timed_validation(*args, **kw)
 
@@ -351,6 +375,8 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
                                 "power loops")
             extras["gfm"] = gfm_study(inverter.replace(LT=plant["LT"]), **GFM_SECTION)
             timings["gfm"] = time.perf_counter() - t
+    if pool is not None:                         # kept for what the caller leaves to it
+        pending["pool"] = pool
     return Reproduction(plant=plant, published_delay_limit=published, delay_limits=limits,
                         grids=grids, LT=LT, calibration=cal, calibration_R=cal_R,
                         problems=problems, boundaries=boundaries, zero_delay=zero,

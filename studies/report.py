@@ -38,6 +38,22 @@ def _fmt(x, digits=2):
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
+def paper_sweep(rep):
+    """The admittance of each delay class of the plant (and 0 us) and the calibrated grid's
+    impedance, 1 Hz - 10 kHz (:func:`impedance.sweep`)."""
+    inv = rep.plant["inverter"]
+    classes = {"0us": inv.with_delay(0.0)}
+    classes.update({f"{d * 1e6:g}us": inv.with_delay(d) for d in rep.plant["delays"]})
+    return sweep(classes, rep.grids["calibrated"], frequency_grid(1.0, 10e3, 4000))
+
+
+def write_paper_archives(rep, directory, sw=None) -> None:
+    """Write ``boundaries.nc`` (:func:`boundaries_dataset`) and ``sweeps.nc`` (``sw``,
+    default :func:`paper_sweep`) into ``directory``."""
+    write_archive(boundaries_dataset(rep), Path(directory) / "boundaries.nc")
+    write_archive(paper_sweep(rep) if sw is None else sw, Path(directory) / "sweeps.nc")
+
+
 def boundaries_dataset(rep):
     """The critical counts of every problem and variant as a pvhosting Dataset."""
     variants = rep.variants()
@@ -423,22 +439,23 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
+        # without figures, in the second process where there is one (this one then never
+        # loads xarray); the figures draw from the sweep
+        beside = None if figures else rep.beside(write_paper_archives, rep, tmp / "archives")
         if progress:
-            progress("writing archives")
-        write_archive(boundaries_dataset(rep), tmp / "archives" / "boundaries.nc")
-        inv = rep.plant["inverter"]
-        classes = {"0us": inv.with_delay(0.0)}
-        classes.update({f"{d * 1e6:g}us": inv.with_delay(d) for d in rep.plant["delays"]})
-        sw = sweep(classes, rep.grids["calibrated"], frequency_grid(1.0, 10e3, 4000))
-        write_archive(sw, tmp / "archives" / "sweeps.nc")
+            progress("writing archives" + (" (in the second process)" if beside else ""))
+        sw = None
+        if beside is None:
+            sw = paper_sweep(rep)
+            write_paper_archives(rep, tmp / "archives", sw)
         fig_lines, gfm_figures = [], []
         if figures:
             t0, c0 = time.perf_counter(), _cpu_seconds()
             with Renderer(jobs) as renderer:
                 fig_lines = reproduction_figures(rep, sw, tmp, progress=progress,
                                                  renderer=renderer)
-                design, archives = design_study(inv, rep.grids["calibrated"], tmp / "figures",
-                                                renderer=renderer)
+                design, archives = design_study(rep.plant["inverter"], rep.grids["calibrated"],
+                                                tmp / "figures", renderer=renderer)
                 if "gfm" in rep.extras:
                     gfm_figures = _gfm_figures(rep.extras["gfm"], tmp / "figures", renderer)
                 if progress and renderer.jobs > 1:
@@ -451,6 +468,8 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
                 write_archive(ds, tmp / "archives" / name)
         if "gfm" in rep.extras:
             write_archive(rep.extras["gfm"].to_dataset(), tmp / "archives" / "gfm.nc")
+        if beside is not None:
+            beside.result()
         rep = rep.settle()                    # the validation runs, if another process ran them
         if rep.validation:
             _write_validation_csv(rep, tmp / "validation.csv")

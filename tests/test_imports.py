@@ -94,3 +94,26 @@ def test_a_reproduction_without_figures_loads_no_matplotlib():
     assert "studies" in loaded and "matplotlib" not in loaded, sorted(loaded & set(HEAVY))
     drawn = _loaded("import studies.atlas as a\na.figures.style")
     assert "matplotlib" in drawn
+
+
+def test_quick_reproduction_loads_no_archive_or_figure_modules_here(tmp_path):
+    """Issue 17: with a second process the quick reproduction writes its archives there
+    (xarray and netCDF4 loaded ahead in it) and needs no scipy.optimize (the calibration's
+    minimizers are studies.minimize) nor scipy.linalg; one process loads them itself."""
+    probe = ("import contextlib, io, sys, json\nfrom studies import cli\n"
+             "with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
+             f"    code = cli.main(['reproduce', '--quick', '--output', {str(tmp_path / 'q')!r}, '--jobs', '%d'])\n"
+             "assert code == 0, code\n"
+             "print(json.dumps(sorted(sys.modules)))\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    loaded = {}
+    for jobs in (2, 1):
+        run = subprocess.run([sys.executable, "-c", probe % jobs], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0, run.stderr
+        loaded[jobs] = set(json.loads(run.stdout.splitlines()[-1]))
+        assert (tmp_path / "q" / "archives" / "sweeps.nc").is_file()
+        (tmp_path / "q").rename(tmp_path / f"q{jobs}")
+    unwanted = {"xarray", "pandas", "netCDF4", "matplotlib", "scipy.optimize", "scipy.linalg"}
+    assert not loaded[2] & unwanted, sorted(loaded[2] & unwanted)
+    assert {"xarray", "netCDF4"} <= loaded[1]                 # the probe sees them when loaded

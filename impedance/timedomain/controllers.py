@@ -26,7 +26,6 @@ import cmath
 import math
 
 import numpy as np
-import scipy.linalg
 
 from ..errors import PVHostingError
 from ..gfm_model import GFMSteadyState
@@ -46,6 +45,7 @@ NEWTON_STEPS = 2
 def first_order_hold(A, B, h):
     """Exact step of ``x' = A x + B u`` over ``h`` [s] with ``u`` linear over the step:
     ``x+ = P x + G0 u + G1 u+``; returns ``(P, G0, G1)``."""
+    import scipy.linalg   # where used: importing the simulators stays quick
     n, m = B.shape
     M = np.zeros((n + 2 * m, n + 2 * m))
     M[:n, :n], M[:n, n:n + m], M[n:n + m, n + m:] = A * h, B * h, np.eye(m)
