@@ -27,6 +27,8 @@ import sys
 import numpy as np
 from impedance.errors import PVHostingError
 
+from .blas import user_thread_limit
+
 __all__ = ["decimate", "decimate_lines", "thin_scatters", "default_jobs", "process_context",
            "Renderer", "FigureError", "use_agg", "backend_chosen"]
 
@@ -240,7 +242,7 @@ def _thin(ax, coll, cell):
 # --------------------------------------------------------------------------- processes
 def _positive_env(name):
     try:
-        v = int(os.environ.get(name, ""))
+        v = int(user_thread_limit(name) or "")
     except ValueError:
         return None
     return v if v >= 1 else None
@@ -265,6 +267,16 @@ def process_context():
     if sys.platform.startswith("linux") and "fork" in methods:
         return multiprocessing.get_context("fork")
     return multiprocessing.get_context("spawn")
+
+
+def _preload_pyplot(context):
+    """Before forking the workers, load pyplot here once, where Agg is the backend (each
+    worker would load it again, about 0.2 s of CPU each); never a GUI toolkit ahead of a
+    fork."""
+    import matplotlib
+    if context.get_start_method() == "fork" and backend_chosen() \
+            and matplotlib.get_backend().lower() == "agg":
+        import matplotlib.pyplot  # noqa: F401 (inherited by the workers)
 
 
 def _worker_init():
@@ -310,8 +322,10 @@ class Renderer:
                 raise FigureError(f"figure {name}: {type(exc).__name__}: {exc}") from exc
             return
         if self._pool is None:
+            context = process_context()
+            _preload_pyplot(context)
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.jobs, mp_context=process_context(), initializer=_worker_init)
+                max_workers=self.jobs, mp_context=context, initializer=_worker_init)
         self._pending.append((name, self._pool.submit(_draw, function, data)))
 
     def wait(self):
