@@ -399,10 +399,10 @@ def root_locus(base, added_inverter: Inverter, grid: Grid, counts, delay: str = 
         raise PVHostingError(f"counts must be a non-empty 1-D array, got shape {c.shape}")
     if not np.all(np.isfinite(c)) or np.any(c < 0):
         raise PVHostingError("counts must be finite and non-negative numbers of inverters")
-    P = np.empty((c.size, fam.A_fixed.shape[0]), dtype=complex)
-    P[0] = _sorted(fam.eigenvalues(c[0]))
+    P = fam.eigenvalues_at(c)
+    P[0] = _sorted(P[0])
     for i in range(1, c.size):
-        P[i] = match_poles(P[i - 1], fam.eigenvalues(c[i]))
+        P[i] = match_poles(P[i - 1], P[i])
     P.setflags(write=False)
     c.setflags(write=False)
     return RootLocus(counts=c, poles=P, delay=delay)

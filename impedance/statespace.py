@@ -403,6 +403,11 @@ class CountFamily:
         import scipy.linalg
         return self.omega_ref * scipy.linalg.eigvals(self.matrix(count), check_finite=False)
 
+    def eigenvalues_at(self, counts) -> np.ndarray:
+        """Closed-loop poles for each of ``counts``, shape ``(len(counts), n)`` [rad/s]
+        (one batched eigenvalue call; each row in LAPACK's order)."""
+        return self.omega_ref * np.linalg.eigvals(np.stack([self.matrix(c) for c in counts]))
+
 
 def class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
     """Per-unit model of one inverter with the bus voltage as an input (module docstring).

@@ -247,7 +247,7 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, archives):
             any(v.method in ("sampled", "poles") for v in variants):
         # both processes use them (eq. 11's roots there, the sampled model and the pole
         # tracking here): loaded once, before the fork, rather than in each
-        import scipy.linalg  # noqa: F401
+        import scipy.linalg  # noqa: F401 (loaded, not used, here)
         import scipy.optimize  # noqa: F401
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context)
     plain, with_lt = inverter

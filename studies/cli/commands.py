@@ -32,7 +32,7 @@ from ..output import atomic_file, check_output_file, prepare_output, staged_outp
 from ..populations import band_text, describe_class, format_population, parse_class, \
     parse_population
 from ..quantities import in_range, parse_quantity
-from ..render import use_agg
+from ..render import own_process_gc, use_agg
 from .inputs import classes_from_args, feeders_for, parse_axis, parse_feeders, \
     parse_scan_class, parse_spread, plant_file, plant_from_args, positive_quantities, \
     read_scan_file, search_limit
@@ -219,6 +219,7 @@ def run_plant(args):
 # --------------------------------------------------------------------------- reproduce
 def run_reproduce(args):
     from .. import paper, report
+    own_process_gc()
     out = prepare_output(args.output, args.overwrite)   # checks before any computing
     start = time.perf_counter()
 
