@@ -38,6 +38,8 @@ _STYLE = {
     "axes.formatter.limits": (-3, 4), "axes.formatter.use_mathtext": False,
     # titles at a fixed height: their automatic placement measured every axes' tick labels
     "axes.titley": 1.0,
+    # glyphs not fitted to the pixel grid: no visible change at 110 dpi, 7 % less drawing
+    "text.hinting": "no_hinting",
 }
 
 
