@@ -277,22 +277,31 @@ class HeldMap(NamedTuple):
 def expm_batch(M) -> np.ndarray:
     """Matrix exponential of a stack of small real matrices, shape (..., n, n).
 
-    Scaling and squaring with a degree-14 Taylor polynomial: ``X = M / 2^s``
-    with ``||X||_1 <= 1/2``, truncation error below ``0.5^15/15! = 2e-17``
-    relative; only matrix products, so it is vectorized over the stack by
-    numpy. (``scipy.linalg.expm`` loops over the stack with threaded BLAS
-    calls, which on a busy machine costs ten times more.) Agrees with
-    ``scipy.linalg.expm`` to ~1e-14 for the plant matrices here.
+    Scaling and squaring with the degree-15 Taylor polynomial: ``X = M / 2^s``
+    with ``||X||_1 <= 1/2``, truncation error below ``0.5^16/16! = 7e-19``
+    relative; the polynomial by Paterson-Stockmeyer (``X^2, X^3, X^4``, then
+    Horner in ``X^4`` with cubic coefficients: 6 products instead of 14); only
+    matrix products, so it is vectorized over the stack by numpy.
+    (``scipy.linalg.expm`` loops over the stack with threaded BLAS calls, which
+    on a busy machine costs ten times more.) Agrees with ``scipy.linalg.expm``
+    to ~1e-14 for the plant matrices here.
     """
     M = np.asarray(M, dtype=float)
     n = M.shape[-1]
     norm = np.max(np.sum(np.abs(M), axis=-2), axis=-1)
     s = int(max(0, math.ceil(math.log2(max(float(np.max(norm, initial=0.0)), 1e-300) / 0.5))))
     X = M / 2.0**s
+    X2 = X @ X
+    X3 = X2 @ X
+    X4 = X2 @ X2
     eye = np.eye(n)
-    E = eye + X / 14.0
-    for k in range(13, 0, -1):
-        E = eye + (X @ E) / k
+    c = [1.0 / math.factorial(k) for k in range(16)]
+
+    def cubic(j):                                   # sum_i c[4j + i] X^i, i = 0..3
+        return c[4 * j] * eye + c[4 * j + 1] * X + c[4 * j + 2] * X2 + c[4 * j + 3] * X3
+    E = cubic(3)
+    for j in (2, 1, 0):
+        E = cubic(j) + E @ X4
     for _ in range(s):
         E = E @ E
     return E
