@@ -2,10 +2,10 @@
 
 Run: ``python benchmarks/bench_reproduce.py [--repeats 1]``. Prints wall and CPU time,
 in seconds and machine units (``harness.py``), of the full and the quick reproduction
-against the targets (full < 20 s, quick < 5 s CPU on a 2-core machine), the seconds of
-each stage of the full run, and the start-up of ``pvhosting --help`` (best of 5; target
-< 0.3 machine units). On a shared machine judge by CPU time: wall time includes waiting
-for the cores.
+against issue 17's goals in machine units of wall time (full <= 10, quick <= 2), the
+seconds of each stage of the full run, and the start-up of ``pvhosting --help`` (best of
+5; goal <= 0.3 units). On a shared machine the wall time includes waiting for the cores:
+compare the CPU time too.
 """
 
 import argparse
@@ -15,8 +15,13 @@ import tempfile
 
 from harness import ROOT, Bench
 
-TARGETS = {"full": 20.0, "quick": 5.0}
+GOAL_UNITS = {"full": 10.0, "quick": 2.0}
 HELP_TARGET_UNITS = 0.3
+
+
+def _verdict(bench, seconds, goal):
+    u = bench.units(seconds)
+    return "" if u is None else f"; goal <= {goal:g} u of wall time: {'PASS' if u <= goal else 'FAIL'}"
 
 
 def _run(bench, quick: bool, repeat: int):
@@ -38,13 +43,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     bench = Bench("pvhosting reproduce benchmark")
     t = bench.time_command([sys.executable, "-m", "studies.cli", "--help"], 5, cwd=ROOT)
-    u = bench.units(t.wall)
-    verdict = "" if u is None else \
-        f"; target < {HELP_TARGET_UNITS:g} u: {'PASS' if u < HELP_TARGET_UNITS else 'FAIL'}"
-    print(bench.line("pvhosting --help", t) + verdict)
+    print(bench.line("pvhosting --help", t) + _verdict(bench, t.wall, HELP_TARGET_UNITS))
     for name, quick in (("full", False), ("quick", True)):
         t, stages, log = _run(bench, quick, args.repeats)
-        print(bench.line(f"{name:5s}", t, target=TARGETS[name], by="cpu") + " (judged by CPU)")
+        print(bench.line(f"{name:5s}", t) + _verdict(bench, t.wall, GOAL_UNITS[name]))
         if stages:
             print("       " + stages)
         if name == "full":

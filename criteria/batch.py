@@ -41,6 +41,7 @@ from impedance.delay import check_delay_model
 from impedance.norton_model import NORTON_FIELDS, norton_arrays
 
 from .axisjudge import AxisJudge
+from .roots import illinois
 from .bandlimited import shared_loop
 from .generalized import generalized_nyquist
 from .nyquist import nyquist_verdict
@@ -267,39 +268,6 @@ class _Model:
         return F, F * np.prod(D, axis=-1 if Y is None else 1)
 
 
-def _illinois(g, a, b, rtol=1e-14, iters=80, ga=None, gb=None):
-    """Vectorized Illinois (modified regula falsi) on brackets ``[a, b]`` of sign
-    changes of ``g(idx, w)``; only unconverged brackets are evaluated (``ga``, ``gb``:
-    the values at the ends when already known)."""
-    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
-    idx = np.arange(a.size)
-    ga = g(idx, a) if ga is None else np.array(ga, dtype=float)
-    gb = g(idx, b) if gb is None else np.array(gb, dtype=float)
-    side = np.zeros(a.size, dtype=int)
-    act = idx.copy()
-    for _ in range(iters):
-        if act.size == 0:
-            break
-        A, B, GA, GB = a[act], b[act], ga[act], gb[act]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            m = (A * GB - B * GA) / (GB - GA)
-        bad = ~np.isfinite(m) | (m <= np.minimum(A, B)) | (m >= np.maximum(A, B))
-        m = np.where(bad, 0.5 * (A + B), m)
-        gm = g(act, m)
-        left = np.sign(gm) == np.sign(GA)
-        sd = side[act]
-        a[act] = np.where(left, m, A)
-        ga[act] = np.where(left, gm, GA)
-        b[act] = np.where(left, B, m)
-        gb[act] = np.where(left, GB, gm)
-        gb[act] = np.where(left & (sd == 1), 0.5 * gb[act], gb[act])
-        ga[act] = np.where(~left & (sd == -1), 0.5 * ga[act], ga[act])
-        side[act] = np.where(left, 1, -1)
-        done = (np.abs(b[act] - a[act]) <= rtol * np.abs(b[act])) | (gm == 0)
-        act = act[~done]
-    return np.where(np.abs(ga) < np.abs(gb), a, b)
-
-
 def _fallback_verdict(p: BoundaryProblem, count: float, delay: str) -> bool:
     """Full Nyquist verdict of ``p`` at ``count`` added (only when the fast path disagrees)."""
     pop = list(p.base) + [(p.added, count)]
@@ -456,7 +424,7 @@ def _solve_models(probs, delay, margin, chunk_elements) -> BatchBoundaries:
             return -F0 / A, F0, A
 
         if br_p.size:
-            wc = _illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1],
+            wc = illinois(lambda k, w: q_at(br_p[k], w)[0].imag, omega[br_i], omega[br_i + 1],
                            ga=br_ga, gb=br_gb)        # the ends' values from the grid above
             jj = br_p
             qc, _, A = q_at(jj, wc)
@@ -686,7 +654,7 @@ def _band_candidates(loop, b_counts, j, top):
         return qq[np.arange(w.size), pick]
 
     # the ends' values are the loop's own (the same stated responses at its points)
-    wc = _illinois(lambda k, w: q_at(k, w).imag, wa, wb, ga=va.imag, gb=vb.imag)
+    wc = illinois(lambda k, w: q_at(k, w).imag, wa, wb, ga=va.imag, gb=vb.imag)
     qc = q_at(np.arange(wc.size), wc)
     keep = (qc.real > 0) & (qc.real <= top) & (np.abs(qc.imag) <= 1e-6 * np.abs(qc))
     kk = np.flatnonzero(keep)

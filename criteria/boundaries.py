@@ -44,6 +44,7 @@ from impedance.norton_model import characteristic_parts
 from impedance.checks import check_real
 
 from .batch import BoundaryProblem, is_model_problem, solve_boundaries
+from .roots import illinois
 from .methods import METHODS, method_entry
 from .alone import unstable_alone
 from .results import AloneInstability, Boundaries, DelayLimit, StableRanges
@@ -390,41 +391,50 @@ def _integer_ranges(b: Boundaries) -> list:
 
 
 def _delay_phase(delay: str):
-    """Unwrapped phase of the delay model on the axis as a function of x = w Td."""
+    """Unwrapped phase of the delay model on the axis as a function of x = w Td (an array),
+    and its limit as x grows (None: unbounded, the exact delay's ``-x``)."""
     if delay == "exact":
-        return lambda x: -x, np.inf
+        return lambda x: -x, None
     m = pade_order(delay)
     _, den = pade_coefficients(m)
     roots = np.roots(den[::-1])                        # LHP roots of den(x)
 
     def phase(x):                                      # num(jx) = conj(den(jx))
-        return -2 * np.sum(np.angle(1j * x - roots)) + 2 * np.sum(np.angle(-roots))
+        return (-2 * np.sum(np.angle(1j * np.asarray(x)[..., None] - roots), axis=-1)
+                + 2 * np.sum(np.angle(-roots)))
     return phase, m * np.pi
 
 
 def _nyquist_delay_candidates(inv: Inverter, delay: str):
-    from scipy.optimize import brentq  # scipy where it is used: ``import criteria`` stays quick
+    """``(Td, f)`` at which the inverter alone has a pole pair on the axis: the
+    frequencies where ``|P0| = |P1|`` (all brackets of a dense scan solved at once), and
+    at each the delays whose phase equals that of ``-P0/P1`` (the exact delay's in closed
+    form, a Pade model's by the same root finder)."""
     w = TWO_PI * np.geomspace(1.0, 1e7, 20000)
     P0, P1 = characteristic_parts(inv, 1j * w)
     g = np.log(np.abs(P0)) - np.log(np.abs(P1))
     phase, span = _delay_phase(delay)
-    out = []
-    for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
-        def gg(x):
-            a, b = characteristic_parts(inv, np.array([1j * x]))
-            return float(np.log(abs(a[0])) - np.log(abs(b[0])))
-        wc = brentq(gg, w[i], w[i + 1], xtol=1e-12 * w[i + 1])
-        a, b = characteristic_parts(inv, np.array([1j * wc]))
-        theta = float(np.angle(-a[0] / b[0]))          # D(j wc Td) must equal -P0/P1
-        for k in range(0, 50):
-            target = theta - TWO_PI * k                # phase(x) = target, phase decreasing
-            if target >= 0:
-                continue
-            if target <= -span:
-                break
-            x = brentq(lambda x: phase(x) - target, 0.0, 1e3 if np.isinf(span) else 1e6)
-            out.append((x / wc, wc / TWO_PI))
-    return sorted(out)
+    i = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
+    if not i.size:
+        return []
+
+    def gg(k, x):
+        a, b = characteristic_parts(inv, 1j * x)
+        return np.log(np.abs(a)) - np.log(np.abs(b))
+    wc = illinois(gg, w[i], w[i + 1], ga=g[i], gb=g[i + 1])
+    a, b = characteristic_parts(inv, 1j * wc)
+    theta = np.angle(-a / b)                           # D(j wc Td) must equal -P0/P1
+    k = np.arange(50)
+    target = theta[:, None] - TWO_PI * k[None, :]      # phase(x) = target, phase decreasing
+    keep = (target < 0) & ((span is None) | (target > -(span or 0.0)))
+    ci, ki = np.nonzero(keep)
+    t = target[ci, ki]
+    if span is None:
+        x = -t
+    else:
+        lo, hi = np.zeros(t.size), np.full(t.size, 1e6)
+        x = illinois(lambda j, v: phase(v) - t[j], lo, hi, ga=-t, gb=phase(hi) - t)
+    return sorted(zip((x / wc[ci]).tolist(), (wc[ci] / TWO_PI).tolist()))
 
 
 def delay_limit(inverter: Inverter, method: str = "nyquist", delay: str = "exact",
