@@ -6,6 +6,7 @@ into place at the end, so an error leaves nothing half-written.
 
 from __future__ import annotations
 
+import concurrent.futures
 import csv
 import math
 import time
@@ -469,7 +470,11 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
         if "gfm" in rep.extras:
             write_archive(rep.extras["gfm"].to_dataset(), tmp / "archives" / "gfm.nc")
         if beside is not None:
-            beside.result()
+            try:
+                beside.result()
+            except BaseException:             # the other process done with tmp before it goes
+                concurrent.futures.wait([beside])
+                raise
         rep = rep.settle()                    # the validation runs, if another process ran them
         if rep.validation:
             _write_validation_csv(rep, tmp / "validation.csv")

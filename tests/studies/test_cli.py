@@ -485,3 +485,20 @@ def _with_func(parser, func):
     for action in parser._subparsers._group_actions:
         action.choices["plant"].set_defaults(func=func)
     return parser
+
+
+def test_quick_archives_failing_in_the_second_process_leave_nothing(tmp_path, monkeypatch,
+                                                                     capsys):
+    """The quick reproduction writes its archives in the second process: when that fails
+    the command fails with one line naming the cause, and the output directory it was to
+    create does not exist."""
+    from studies import report
+    monkeypatch.setattr(report, "write_paper_archives", _no_space)   # inherited by the fork
+    out = tmp_path / "res"
+    assert main(["reproduce", "--quick", "--output", str(out), "--jobs", "2"]) == 2
+    assert "No space left on device" in capsys.readouterr().err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def _no_space(rep, directory, sw=None):
+    raise OSError(28, "No space left on device (simulated)")
