@@ -120,14 +120,26 @@ def plain_log_label(x, _pos=None) -> str:
     return f"{x:g}"
 
 
-def _plain_log_ticks(fig):
-    from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
+#: Most intervals between the ticks of a linear axis left to matplotlib's default locator
+#: (which takes up to about nine on a panel of these figures; each tick costs about a
+#: millisecond to build and draw).
+LINEAR_TICK_BINS = 6
+
+
+def _ticks(fig):
+    """Log axes: plain labels (no mathtext), no minor ticks. Linear axes with matplotlib's
+    default locator: at most :data:`LINEAR_TICK_BINS` intervals, the same round steps."""
+    from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullFormatter, \
+        NullLocator
     for ax in [a for top in fig.get_axes() for a in (top, *top.child_axes)]:
         for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
             if scale == "log":
                 axis.set_major_formatter(FuncFormatter(plain_log_label))
                 axis.set_minor_formatter(NullFormatter())
                 axis.set_minor_locator(NullLocator())     # unlabelled, and costly to draw
+            elif type(axis.get_major_locator()) is AutoLocator:
+                axis.set_major_locator(MaxNLocator(nbins=LINEAR_TICK_BINS,
+                                                   steps=[1, 2, 2.5, 5, 10]))
 
 
 def set_margins(fig, left, right, bottom, top, wspace=0.0, hspace=0.0):
@@ -143,9 +155,10 @@ TOLERANCE_PX = 0.5
 
 
 def finish(fig, path, own: bool = False, decimate: bool = True):
-    """Plain tick labels, curves decimated to within :data:`TOLERANCE_PX` of their
-    data, then save (one draw: no layout engine, no tight bbox)."""
-    _plain_log_ticks(fig)
+    """Plain tick labels and fewer ticks (:func:`_ticks`), curves decimated to within
+    :data:`TOLERANCE_PX` of their data, then save (one draw: no layout engine, no tight
+    bbox)."""
+    _ticks(fig)
     if decimate:
         decimate_lines(fig, TOLERANCE_PX, dpi=DPI)
         thin_scatters(fig, TOLERANCE_PX, dpi=DPI)
