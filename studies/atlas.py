@@ -21,11 +21,13 @@ from impedance.sweeps import frequency_grid
 from impedance.timedomain.sampled import simulate
 
 from . import figures
+from .maps import design_maps
 from .populations import band_text
 from .render import Renderer
 
 __all__ = ["delay_locus_data", "locus_counts", "nyquist_entries", "boundary_loads",
-           "atlas_responses", "hosting_data", "reproduction_figures", "atlas_classes",
+           "atlas_responses", "hosting_data", "locus_problems", "figure_data",
+           "reproduction_figures", "atlas_classes",
            "write_population_atlas", "common_band"]
 
 
@@ -212,16 +214,47 @@ def figure_label(problem):
     return f"Table {problem.table} {problem.case}: base {base}, add {_us(problem.added.Td)}"
 
 
-def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None):
+#: The delays of the delay-locus figure (Fig. 4) [s] and of the hosting curve [s].
+DELAY_LOCUS_TD = np.linspace(0.0, 100e-6, 201)
+HOSTING_TD = decimal_axis(np.linspace(50e-6, 85e-6, 36))
+
+
+def locus_problems(problems):
+    """Indices of the problems whose root locus the reproduction draws: every Table II
+    delay, and the first added delay of each case of Tables III and IV."""
+    shown, out = set(), []
+    for i, p in enumerate(problems):
+        if p.added.Td == 0 or (p.table != "II" and (p.table, p.case) in shown):
+            continue
+        shown.add((p.table, p.case))
+        out.append(i)
+    return out
+
+
+def figure_data(inverter, grid, problems) -> dict:
+    """What the reproduction's figures show that needs none of its boundaries: the delay
+    locus (``"delay_locus"``), the root loci of :func:`locus_problems` (``"loci"``, by
+    problem index), the hosting curve (``"hosting"``, :func:`hosting_data`) and the design
+    maps (``"design"``, :func:`studies.maps.design_maps`). Computed ahead, in another
+    process, while the boundaries are (:func:`studies.paper.run_reproduction`)."""
+    return {"delay_locus": delay_locus_data(inverter, DELAY_LOCUS_TD),
+            "loci": {i: root_locus(problems[i].base, problems[i].added, grid, locus_counts(),
+                                   delay="pade2") for i in locus_problems(problems)},
+            "hosting": hosting_data(inverter, grid, HOSTING_TD),
+            "design": design_maps(inverter, grid)}
+
+
+def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None, data=None):
     """Draw the reproduction's figures into ``out/figures``; return report lines.
 
     The data of each figure is computed here, in order; each figure is drawn
     by ``renderer`` (:class:`studies.render.Renderer`; default: serially, in
     this process), in a worker process while the next figure's data is
-    computed when it has several. The caller waits for the renderer."""
+    computed when it has several. The caller waits for the renderer. ``data``: what
+    :func:`figure_data` computed ahead for ``rep`` (default: computed here)."""
     if renderer is None:
         with Renderer(1) as serial:
-            return reproduction_figures(rep, sweep_ds, out, progress, serial)
+            return reproduction_figures(rep, sweep_ds, out, progress, serial, data)
     figdir = Path(out) / "figures"
     figdir.mkdir(exist_ok=True)
     inv = rep.plant["inverter"]
@@ -237,25 +270,24 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
 
     if progress:
         progress("figures: delay locus (Fig. 4)")
-    Td = np.linspace(0.0, 100e-6, 201)
+    if data is None:
+        data = figure_data(inv, grid, rep.problems)
+    Td = DELAY_LOCUS_TD
     limit = rep.delay_limits.get("poles:pade2") or rep.delay_limits["nyquist:pade2"]
     draw("fig04_delay_locus.png", figures.loci.plot_delay_locus, "Fig. 4 analogue: delay locus",
          f"Fig. 4 analogue: roots of one inverter alone on a stiff bus "
          f"(Pade-2 delay) as Td grows from 0 to 100 µs, coloured by Td; left the whole picture, "
          f"right the pair that crosses the imaginary axis. It crosses at Td = "
          f"{limit.Td * 1e6:.2f} µs ({limit.frequency:.0f} Hz), the delay limit of eq. 11.",
-         Td=Td, poles=delay_locus_data(inv, Td), limit=limit,
+         Td=Td, poles=data["delay_locus"], limit=limit,
          title="Fig. 4: one inverter alone as Td grows (Pade-2 poles)")
 
     if progress:
         progress("figures: root loci (Figs. 5-10)")
-    shown = set()
-    for i, p in enumerate(rep.problems):
-        if p.added.Td == 0 or (p.table != "II" and (p.table, p.case) in shown):
-            continue
-        shown.add((p.table, p.case))
+    for i in locus_problems(rep.problems):
+        p = rep.problems[i]
         b = rep.boundaries[ref][i]
-        loc = root_locus(p.base, p.added, grid, locus_counts(), delay="pade2")
+        loc = data["loci"][i]
         name = f"locus_{p.table}_{p.case}_{p.added.Td * 1e7:.0f}.png".replace("=", "")
         draw(name, figures.loci.plot_root_locus, f"Root locus, {figure_label(p)}",
              f"Root locus, {figure_label(p)}: closed-loop poles (Pade-2 delay) as the "
@@ -322,8 +354,8 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None)
 
     if progress:
         progress("figures: hosting capacity against Td")
-    Tds = decimal_axis(np.linspace(50e-6, 85e-6, 36))
-    hosting = hosting_data(inv, grid, Tds)
+    Tds = HOSTING_TD
+    hosting = data["hosting"]
     rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
     paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]
     lower, upper = hosting["critical_count"].values.T

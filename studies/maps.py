@@ -20,7 +20,8 @@ from .populations import count_text, format_population
 from .problems import paper_problems
 from .render import Renderer
 
-__all__ = ["paper_points", "capacity_summary", "map_figures", "design_study"]
+__all__ = ["paper_points", "capacity_summary", "map_figures", "DESIGN_AXES", "design_maps",
+           "design_study"]
 
 
 def paper_points(inverter, grid, x, y, voltage=270.0, f_grid=50.0):
@@ -96,15 +97,20 @@ def map_figures(ds, names, inverter, grid, base, added, directory) -> list[str]:
     return written
 
 
-def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 40e6, 40),
-                 delays=(67.5e-6, 75e-6, 82.5e-6), kd=(0.0, 3.0e-3, 31),
-                 kd_span=(3e6, 30e6, 10), renderer=None):
-    """The report's design study beyond the paper: hosting capacity against Td and
-    Ssc, and the ``kd`` that maximizes the smallest hosting capacity over a span of
-    grid strengths for the paper's delays. Returns ``(lines, archives)``. The two
-    figures (with ``figdir``) are drawn by ``renderer`` (:class:`studies.render.Renderer`;
-    default serially); the caller waits for it."""
-    mf = figures.maps
+#: The axes of the design study: Td and Ssc of its hosting map (from, to, points), the
+#: paper's delays, and kd with the span of Ssc over which its worst capacity is taken.
+DESIGN_AXES = {"Td": (50e-6, 85e-6, 36), "Ssc": (2e6, 40e6, 40),
+               "delays": (67.5e-6, 75e-6, 82.5e-6), "kd": (0.0, 3.0e-3, 31),
+               "kd_span": (3e6, 30e6, 10)}
+
+
+def design_maps(inverter, grid, **axes) -> dict:
+    """The design study's two hosting maps (:data:`DESIGN_AXES`, overridden by ``axes``):
+    ``"td_ssc"`` against Td and Ssc, ``"kd"`` against kd, Ssc and the paper's delays, with
+    the ``"seconds"`` each took and the ``"axes"`` used. :func:`design_study` reports and
+    draws them."""
+    ax = dict(DESIGN_AXES, **axes)
+    Td, Ssc, delays, kd, kd_span = (ax[k] for k in ("Td", "Ssc", "delays", "kd", "kd_span"))
     t0 = time.perf_counter()
     tds = np.unique(np.concatenate([decimal_axis(np.linspace(*Td[:2], Td[2])), delays]))
     ds = hosting_map(inverter, grid, {"Td": tds, "Ssc": decimal_axis(np.linspace(*Ssc[:2], Ssc[2]))})
@@ -113,7 +119,24 @@ def design_study(inverter, grid, figdir=None, Td=(50e-6, 85e-6, 36), Ssc=(2e6, 4
     S = decimal_axis(np.linspace(*kd_span[:2], kd_span[2]))
     t0 = time.perf_counter()
     kds = hosting_map(inverter, grid, {"all_kd": K, "Ssc": S, "Td": np.array(delays)})
-    t_kd = time.perf_counter() - t0
+    return {"td_ssc": ds, "kd": kds, "seconds": (t_map, time.perf_counter() - t0), "axes": ax}
+
+
+def design_study(inverter, grid, figdir=None, renderer=None, maps=None, **axes):
+    """The report's design study beyond the paper: hosting capacity against Td and
+    Ssc, and the ``kd`` that maximizes the smallest hosting capacity over a span of
+    grid strengths for the paper's delays (``maps``: :func:`design_maps` of ``inverter``
+    and ``grid``, computed here when None). Returns ``(lines, archives)``. The two
+    figures (with ``figdir``) are drawn by ``renderer`` (:class:`studies.render.Renderer`;
+    default serially); the caller waits for it."""
+    mf = figures.maps
+    maps = design_maps(inverter, grid, **axes) if maps is None else maps
+    ax = maps["axes"]
+    Td, Ssc, delays, kd, kd_span = (ax[k] for k in ("Td", "Ssc", "delays", "kd", "kd_span"))
+    ds, kds = maps["td_ssc"], maps["kd"]
+    t_map, t_kd = maps["seconds"]
+    tds = ds["Td"].values
+    K = kds["all_kd"].values
     worst = kds["hosting_count"].min("Ssc").transpose("Td", "all_kd").values
     # the centre of the run of kd values reaching the largest smallest capacity
     runs = []

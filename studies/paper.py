@@ -17,7 +17,9 @@ import numpy as np
 
 from criteria import Boundaries, critical_counts, delay_limit, is_stable
 from impedance import Grid, load_plant
+from impedance.errors import PVHostingError
 
+from .atlas import figure_data
 from .blas import single_threaded_blas
 from .render import default_jobs, process_context
 from .calibration import Calibration, calibrate_grid
@@ -126,6 +128,12 @@ class Reproduction:
         return pool.submit(function, *(dataclasses.replace(self, pending={}) if a is self else a
                                        for a in args))
 
+    def prepared(self, name: str):
+        """What the second process prepared (``run_reproduction(prepare="figures")``:
+        ``"figure_data"``, :func:`studies.atlas.figure_data`), or None; once."""
+        todo = self.pending.pop(name, None)
+        return None if todo is None else todo.result()
+
     def settle(self, discard: bool = False) -> "Reproduction":
         """The reproduction complete: wait for what a second process still computes
         (:func:`run_reproduction` with ``defer=True``: the validation runs), return a
@@ -195,7 +203,7 @@ def zero_delay_evidence(inverter, paper_lower, paper_upper):
 
 def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
                      grid_forming: bool = True, weak_grid=None, jobs: int | None = None,
-                     defer: bool = False, archives_beside: bool = False) -> Reproduction:
+                     defer: bool = False, prepare: str | None = None) -> Reproduction:
     """Compute the paper's study.
 
     Parameters
@@ -221,24 +229,28 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
         With a second process, leave the validation runs to it and return before they
         end: the caller draws the figures meanwhile and calls
         :meth:`Reproduction.settle` before it reads ``validation``.
-    archives_beside : bool, default False
-        With ``defer`` and a second process, load the archive modules (xarray, netCDF4)
-        there while the paper's stages run, so that the archives can be written in it
-        (:func:`studies.report.write_reproduction` without figures does: this process then
-        never loads them).
+    prepare : {None, "archives", "figures"}
+        With ``defer`` and a second process, what it prepares there for
+        :func:`studies.report.write_reproduction` while the paper's stages run:
+        ``"archives"`` loads xarray and netCDF4 (without figures the archives are then
+        written there, and this process never loads them); ``"figures"`` computes the
+        figures' data that need none of the boundaries (:func:`studies.atlas.figure_data`,
+        once the grid is calibrated; :meth:`Reproduction.prepared` returns it).
     """
+    if prepare not in (None, "archives", "figures"):
+        raise PVHostingError(f"prepare must be None, 'archives' or 'figures', got {prepare!r}")
     jobs = default_jobs() if jobs is None else jobs
     with single_threaded_blas():
         return _run_reproduction(plant_path, variants, progress, grid_forming,
                                  WEAKGRID_SECTION if weak_grid is None else weak_grid, jobs,
-                                 defer, defer and archives_beside)
+                                 defer, prepare if defer else None)
 
 
-def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, archives):
+def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, prepare):
     """What needs none of the paper's boundaries, submitted to a second process when
     ``jobs > 1`` (eq. 11's delay limits, then the sections beyond the paper; the
-    inverter without ``LT`` for the first, with it for the others; then, with
-    ``archives``, the archive modules' import): ``(pool, {name: future})``, or
+    inverter without ``LT`` for the first, with it for the others; then, to
+    ``prepare`` the archives, their modules' import): ``(pool, {name: future})``, or
     ``(None, {})``."""
     if jobs < 2:
         return None, {}
@@ -255,7 +267,7 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, archives):
             "weakgrid": pool.submit(weakgrid_study, with_lt, **weak_grid)}
     if grid_forming:
         todo["gfm"] = pool.submit(gfm_study, with_lt, **GFM_SECTION)
-    if archives:
+    if prepare == "archives":
         pool.submit(_load_archive_modules)
     return pool, todo
 
@@ -287,21 +299,21 @@ def _timed_validation(*args, **kwargs):
 
 
 def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
-                      jobs, defer, archives) -> Reproduction:
+                      jobs, defer, prepare) -> Reproduction:
     timings = {}
     plant = load_plant(plant_path)
     inverter = plant["inverter"]
     published = plant.get("published", {}).get("delay_limit", 85.5e-6)
     f_s = plant["f_s"]
     pool, ahead = _beside(jobs, (inverter, inverter.replace(LT=plant["LT"])), variants, f_s,
-                          weak_grid, grid_forming, archives)
+                          weak_grid, grid_forming, prepare)
     if ahead:
         _progress(progress, "delay limits, weak grid and grid-forming sections: computing in a "
                             "second process")
     rep = None
     try:
         rep = _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
-                            weak_grid, timings, ahead, pool if defer else None)
+                            weak_grid, timings, ahead, pool if defer else None, prepare)
         return rep
     finally:
         if pool is not None and (rep is None or "pool" not in rep.pending):
@@ -309,7 +321,7 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
 
 
 def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
-                  weak_grid, timings, ahead, pool) -> Reproduction:
+                  weak_grid, timings, ahead, pool, prepare) -> Reproduction:
 
     _progress(progress, "delay limit (eq. 11) by four methods"
               + (" (in the second process)" if "delay_limits" in ahead else ""))
@@ -321,6 +333,9 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     t = time.perf_counter()
     _progress(progress, f"calibrating the grid inductance on Table II ({len(table2)} rows, Td > 0)")
     cal = calibrate_grid(table2)
+    pending = {}
+    if pool is not None and prepare == "figures":    # the second process draws nothing
+        pending["figure_data"] = pool.submit(figure_data, inverter, cal.grid, problems)
     cal_R = calibrate_grid(table2, fit_R=True, start=cal)
     extras = {}
     if any(v.method == "sampled" for v in variants):
@@ -341,7 +356,7 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
         boundaries[v.key] = [_boundaries_or_note(p, grids[v.grid_case], v, opts) for p in probs]
         timings[v.key] = time.perf_counter() - t
 
-    validation, pending = [], {}
+    validation = []
     sampled_key = Variant("calibrated", "sampled", "exact").key
     if sampled_key in boundaries:
         _progress(progress, "time-domain validation: one inverter inside and outside each "

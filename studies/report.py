@@ -452,11 +452,13 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
         fig_lines, gfm_figures = [], []
         if figures:
             t0, c0 = time.perf_counter(), _cpu_seconds()
+            data = rep.prepared("figure_data")     # computed ahead, or None: here
             with Renderer(jobs) as renderer:
                 fig_lines = reproduction_figures(rep, sw, tmp, progress=progress,
-                                                 renderer=renderer)
+                                                 renderer=renderer, data=data)
                 design, archives = design_study(rep.plant["inverter"], rep.grids["calibrated"],
-                                                tmp / "figures", renderer=renderer)
+                                                tmp / "figures", renderer=renderer,
+                                                maps=data and data["design"])
                 if "gfm" in rep.extras:
                     gfm_figures = _gfm_figures(rep.extras["gfm"], tmp / "figures", renderer)
                 if progress and renderer.jobs > 1:

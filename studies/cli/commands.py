@@ -231,7 +231,8 @@ def run_reproduce(args):
     rep = paper.run_reproduction(args.plant, variants=variants, progress=progress,
                                  grid_forming=not args.quick,
                                  weak_grid=paper.WEAKGRID_QUICK if args.quick else None,
-                                 jobs=args.jobs, defer=True, archives_beside=args.quick)
+                                 jobs=args.jobs, defer=True,
+                                 prepare="archives" if args.quick else "figures")
     path = report.write_reproduction(rep, out, figures=not args.quick, progress=progress,
                                      overwrite=args.overwrite, jobs=args.jobs)
     print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")

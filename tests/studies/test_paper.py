@@ -98,3 +98,29 @@ def test_settle_puts_the_deferred_validation_in_place_and_shuts_the_process_down
     dropped = dataclasses.replace(rep, validation=[], pending={"validation": concurrent.futures.Future(),
                                                                 "pool": Pool()}).settle(discard=True)
     assert dropped.validation == [] and Pool.down is False
+
+
+def test_prepare_names_what_the_second_process_prepares():
+    from studies.paper import run_reproduction
+    with pytest.raises(ValueError, match="prepare must be None, 'archives' or 'figures'"):
+        run_reproduction(prepare="everything")
+
+
+def test_figure_data_holds_a_locus_per_drawn_case_and_the_curves_and_maps():
+    """What a second process prepares for the figures (studies.atlas.figure_data): a root
+    locus for every Table II delay and every case of Tables III and IV, the delay locus,
+    the hosting curve and the design maps."""
+    import numpy as np
+    from impedance import Grid, Inverter
+    from studies.atlas import figure_data, locus_problems
+    from studies.problems import paper_problems
+    inv, grid = Inverter.paper(), Grid(L=38.5e-6)
+    problems = paper_problems(inv)
+    data = figure_data(inv, grid, problems)
+    shown = locus_problems(problems)
+    assert sorted(data["loci"]) == shown and len(shown) == 8
+    assert {(problems[i].table, problems[i].case) for i in shown} == \
+        {(p.table, p.case) for p in problems if p.added.Td > 0}
+    assert data["delay_locus"].shape[0] == 201 and data["hosting"].sizes["Td"] == 36
+    assert set(data["design"]) == {"td_ssc", "kd", "seconds", "axes"}
+    assert np.isfinite(data["loci"][shown[0]].poles).all()
