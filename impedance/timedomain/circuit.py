@@ -268,12 +268,13 @@ def propagate(Phi, z0, rows, steps: int, block: int = 256, bound: float | None =
     RP2 = RP.reshape(b * r, Phi.shape[0])
     z = np.asarray(z0, dtype=float).copy()
     out, done, stopped, chunk = [], 0, False, 1
+    limit = None if bound is None else float(bound) ** 2
     while done <= steps and not stopped:
         starts = []
         while len(starts) < chunk and done + len(starts) * b <= steps:
             starts.append(z)
             z = Pb @ z
-            if bound is not None and not np.all(np.abs(z) <= bound):
+            if limit is not None and not z @ z <= limit:     # |z|^2 >= max z_i^2; NaN too
                 break
         Y = (RP2 @ np.column_stack(starts)).reshape(b, r, len(starts))
         Y = Y.transpose(2, 0, 1).reshape(len(starts) * b, r)[:steps + 1 - done]
