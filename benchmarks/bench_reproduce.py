@@ -1,10 +1,11 @@
-"""Time ``pvhosting reproduce`` (full and --quick), its stages, and ``pvhosting --help``.
+"""Time ``pvhosting reproduce`` (full and --quick), its stages, ``--help`` and one query.
 
 Run: ``python benchmarks/bench_reproduce.py [--repeats 1]``. Prints wall and CPU time,
 in seconds and machine units (``harness.py``), of the full and the quick reproduction
 against issue 17's goals in machine units of wall time (full <= 10, quick <= 2), the
-seconds of each stage of the full run, and the start-up of ``pvhosting --help`` (best of
-5; goal <= 0.3 units). On a shared machine the wall time includes waiting for the cores:
+seconds of each stage of the full run, the start-up of ``pvhosting --help`` (best of 5;
+goal <= 0.3 units) and one query, ``pvhosting boundaries --add 75us`` (best of 5; goal
+<= 1 unit). On a shared machine the wall time includes waiting for the cores:
 compare the CPU time too.
 """
 
@@ -17,6 +18,7 @@ from harness import ROOT, Bench
 
 GOAL_UNITS = {"full": 10.0, "quick": 2.0}
 HELP_TARGET_UNITS = 0.3
+BOUNDARIES_TARGET_UNITS = 1.0
 
 
 def _verdict(bench, seconds, goal):
@@ -44,6 +46,10 @@ def main(argv=None):
     bench = Bench("pvhosting reproduce benchmark")
     t = bench.time_command([sys.executable, "-m", "studies.cli", "--help"], 5, cwd=ROOT)
     print(bench.line("pvhosting --help", t) + _verdict(bench, t.wall, HELP_TARGET_UNITS))
+    t = bench.time_command([sys.executable, "-m", "studies.cli", "boundaries", "--add", "75us"],
+                           5, cwd=ROOT)
+    print(bench.line("pvhosting boundaries --add 75us", t)
+          + _verdict(bench, t.wall, BOUNDARIES_TARGET_UNITS))
     for name, quick in (("full", False), ("quick", True)):
         t, stages, log = _run(bench, quick, args.repeats)
         print(bench.line(f"{name:5s}", t) + _verdict(bench, t.wall, GOAL_UNITS[name]))
