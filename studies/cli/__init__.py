@@ -17,12 +17,13 @@ exits with status 3 (:data:`UNDECIDED_STATUS`), never 0.
 
 from __future__ import annotations
 
+import os
 import sys
 
 from .parser import build_parser
 from .status import UNDECIDED_STATUS, UsageError
 
-__all__ = ["main", "build_parser", "UNDECIDED_STATUS", "UsageError"]
+__all__ = ["main", "run", "build_parser", "UNDECIDED_STATUS", "UsageError"]
 
 
 def _own_error(exc) -> bool:
@@ -49,3 +50,17 @@ def main(argv=None) -> int:
         print(f"pvhosting {args.command}: interrupted", file=sys.stderr)
         return 130
 
+
+
+def run():
+    """The ``pvhosting`` command: :func:`main`; after a success, stdout and stderr are
+    flushed and the process ends at once, without the interpreter's teardown of the
+    modules loaded (0.3 s after a reproduction, a quarter of the quick one). By then
+    everything the command wrote is closed and in place and its other processes have
+    ended; any other ending (an error, Ctrl-C, ``--help``) exits as usual."""
+    code = main()
+    if code != 0:
+        sys.exit(code)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)

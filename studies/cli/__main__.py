@@ -1,7 +1,5 @@
 """``python -m studies.cli``: the ``pvhosting`` command."""
 
-import sys
+from . import run
 
-from . import main
-
-sys.exit(main())
+run()

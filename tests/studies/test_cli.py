@@ -502,3 +502,18 @@ def test_quick_archives_failing_in_the_second_process_leave_nothing(tmp_path, mo
 
 def _no_space(rep, directory, sw=None):
     raise OSError(28, "No space left on device (simulated)")
+
+
+def test_the_console_command_flushes_its_answer_before_its_fast_exit():
+    """``run`` (the ``pvhosting`` script and ``python -m studies.cli``) ends a successful
+    command without the interpreter's teardown: what it printed into a pipe must still
+    arrive whole; errors keep their status and message."""
+    import subprocess
+    import sys
+    ok = subprocess.run([sys.executable, "-m", "studies.cli", "boundaries", "--add", "75us"],
+                        capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and ok.stdout.count("\n") == 2, ok
+    assert ok.stdout.splitlines()[1].startswith("stable for N <= 19 or N >= 709")
+    bad = subprocess.run([sys.executable, "-m", "studies.cli", "boundaries", "--add", "75"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--add" in bad.stderr and bad.stdout == ""
