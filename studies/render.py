@@ -29,8 +29,9 @@ from impedance.errors import PVHostingError
 
 from .blas import user_thread_limit
 
-__all__ = ["decimate", "decimate_lines", "thin_scatters", "default_jobs", "process_context",
-           "Renderer", "FigureError", "use_agg", "backend_chosen", "own_process_gc"]
+__all__ = ["decimate", "all_axes", "decimate_lines", "thin_scatters", "default_jobs",
+           "process_context", "Renderer", "FigureError", "use_agg", "backend_chosen",
+           "own_process_gc"]
 
 #: Environment variables by which a user limits the threads (and so the cores) used.
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -143,6 +144,11 @@ def _segment_distance(q, a, b):
     return np.hypot(r[..., 0], r[..., 1])
 
 
+def all_axes(fig):
+    """Every axes of ``fig``, each followed by its insets."""
+    return [a for top in fig.get_axes() for a in (top, *top.child_axes)]
+
+
 def decimate_lines(fig, tolerance_px: float = 0.5, dpi: float | None = None,
                    min_points: int = 64):
     """Replace the data of every plain line (no markers) of ``fig`` and its axes'
@@ -153,19 +159,18 @@ def decimate_lines(fig, tolerance_px: float = 0.5, dpi: float | None = None,
     (default the figure's)."""
     scale = 1.0 if dpi is None else fig.dpi / float(dpi)      # saved pixels -> display units
     tol = tolerance_px * scale
-    for top in fig.get_axes():
-        for ax in (top, *top.child_axes):
-            ax.get_xlim(), ax.get_ylim()                      # settle autoscaled limits first
-            for line in ax.get_lines():
-                if line.get_marker() not in (None, "None", "none", "", " "):
-                    continue
-                if line.get_transform() != ax.transData or line.get_drawstyle() != "default":
-                    continue
-                x = np.asarray(line.get_xdata(orig=True), dtype=float)
-                y = np.asarray(line.get_ydata(orig=True), dtype=float)
-                if x.ndim != 1 or x.shape != y.shape or x.size < min_points:
-                    continue
-                line.set_data(*_decimated(ax, x, y, tol))
+    for ax in all_axes(fig):
+        ax.get_xlim(), ax.get_ylim()                          # settle autoscaled limits first
+        for line in ax.get_lines():
+            if line.get_marker() not in (None, "None", "none", "", " "):
+                continue
+            if line.get_transform() != ax.transData or line.get_drawstyle() != "default":
+                continue
+            x = np.asarray(line.get_xdata(orig=True), dtype=float)
+            y = np.asarray(line.get_ydata(orig=True), dtype=float)
+            if x.ndim != 1 or x.shape != y.shape or x.size < min_points:
+                continue
+            line.set_data(*_decimated(ax, x, y, tol))
 
 
 def _decimated(ax, x, y, tol):
@@ -198,12 +203,11 @@ def thin_scatters(fig, tolerance_px: float = 0.5, dpi: float | None = None):
     from matplotlib.collections import PathCollection
     scale = 1.0 if dpi is None else fig.dpi / float(dpi)      # saved pixels -> display units
     cell = tolerance_px * scale
-    for top in fig.get_axes():
-        for ax in (top, *top.child_axes):
-            ax.get_xlim(), ax.get_ylim()                      # settle autoscaled limits first
-            for coll in ax.collections:
-                if type(coll) is PathCollection and coll.get_offset_transform() == ax.transData:
-                    _thin(ax, coll, cell)
+    for ax in all_axes(fig):
+        ax.get_xlim(), ax.get_ylim()                          # settle autoscaled limits first
+        for coll in ax.collections:
+            if type(coll) is PathCollection and coll.get_offset_transform() == ax.transData:
+                _thin(ax, coll, cell)
 
 
 def _thin(ax, coll, cell):
@@ -229,7 +233,7 @@ def _thin(ax, coll, cell):
     per_point = {}
     for name in ("facecolors", "edgecolors", "linewidths"):
         v = np.asarray(getattr(coll, f"get_{name}")())
-        if v.ndim >= 1 and len(v) == n and n > 1:
+        if v.ndim >= 1 and len(v) == n:
             per_point[name] = v[keep]
     values = coll.get_array()
     coll.set_offsets(xy[keep])

@@ -19,7 +19,7 @@ from impedance import sweep, write_archive
 from impedance.dataset import SHARED_VARIABLES, boundary_coordinate, make_dataset, toolkit_version
 from impedance.sweeps import frequency_grid
 
-from .atlas import reproduction_figures
+from .atlas import figure_data, reproduction_figures
 from .blas import single_threaded_blas
 from . import figures as figure_modules      # each loaded on first use
 from .maps import design_study
@@ -452,13 +452,14 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
         fig_lines, gfm_figures = [], []
         if figures:
             t0, c0 = time.perf_counter(), _cpu_seconds()
-            data = rep.prepared("figure_data")     # computed ahead, or None: here
+            data = rep.prepared("figure_data") or figure_data(   # computed ahead, or here
+                rep.plant["inverter"], rep.grids["calibrated"], rep.problems)
             with Renderer(jobs) as renderer:
                 fig_lines = reproduction_figures(rep, sw, tmp, progress=progress,
                                                  renderer=renderer, data=data)
                 design, archives = design_study(rep.plant["inverter"], rep.grids["calibrated"],
                                                 tmp / "figures", renderer=renderer,
-                                                maps=data and data["design"])
+                                                maps=data["design"])
                 if "gfm" in rep.extras:
                     gfm_figures = _gfm_figures(rep.extras["gfm"], tmp / "figures", renderer)
                 if progress and renderer.jobs > 1:

@@ -51,11 +51,10 @@ def main(argv=None) -> int:
         return 130
 
 
-
 def run():
     """The ``pvhosting`` command: :func:`main`; after a success, stdout and stderr are
     flushed and the process ends at once, without the interpreter's teardown of the
-    modules loaded (0.3 s after a reproduction, a quarter of the quick one). By then
+    modules loaded (0.3 s after a full reproduction). By then
     everything the command wrote is closed and in place and its other processes have
     ended; any other ending (an error, Ctrl-C, ``--help``) exits as usual."""
     code = main()

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from impedance.errors import PVHostingError
 
 from ..quantities import parse_quantity
-from ..render import decimate_lines, thin_scatters
+from ..render import all_axes, decimate_lines, thin_scatters
 
 __all__ = ["DPI", "TOLERANCE_PX", "STABLE_COLOR", "UNSTABLE_COLOR", "delay_color", "styled",
            "pyplot_figure", "close", "figure_or_new", "axes_or_new", "set_margins", "finish",
@@ -131,7 +131,7 @@ def _ticks(fig):
     default locator: at most :data:`LINEAR_TICK_BINS` intervals, the same round steps."""
     from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullFormatter, \
         NullLocator
-    for ax in [a for top in fig.get_axes() for a in (top, *top.child_axes)]:
+    for ax in all_axes(fig):
         for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
             if scale == "log":
                 axis.set_major_formatter(FuncFormatter(plain_log_label))

@@ -504,16 +504,18 @@ def _no_space(rep, directory, sw=None):
     raise OSError(28, "No space left on device (simulated)")
 
 
-def test_the_console_command_flushes_its_answer_before_its_fast_exit():
+def test_the_console_command_flushes_its_answer_before_its_fast_exit(capsys):
     """``run`` (the ``pvhosting`` script and ``python -m studies.cli``) ends a successful
-    command without the interpreter's teardown: what it printed into a pipe must still
-    arrive whole; errors keep their status and message."""
+    command without the interpreter's teardown: what it printed into a pipe must arrive
+    whole, the same as the command run in this process; errors keep their status and
+    message."""
     import subprocess
     import sys
+    assert main(["boundaries", "--add", "75us"]) == 0
+    here = capsys.readouterr().out
     ok = subprocess.run([sys.executable, "-m", "studies.cli", "boundaries", "--add", "75us"],
                         capture_output=True, text=True, timeout=120)
-    assert ok.returncode == 0 and ok.stdout.count("\n") == 2, ok
-    assert ok.stdout.splitlines()[1].startswith("stable for N <= 19 or N >= 709")
+    assert ok.returncode == 0 and ok.stdout == here and here.count("\n") == 2, ok
     bad = subprocess.run([sys.executable, "-m", "studies.cli", "boundaries", "--add", "75"],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "--add" in bad.stderr and bad.stdout == ""
