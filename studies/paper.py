@@ -10,6 +10,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import math
+import pickle
 import time
 from dataclasses import dataclass, field
 
@@ -121,7 +122,8 @@ class Reproduction:
         """``function(*args)`` submitted to the second process that ``defer`` kept (a
         :class:`concurrent.futures.Future`; collect it before :meth:`settle`), or None
         when there is none. An argument that is this reproduction goes without its
-        pending work (which cannot travel)."""
+        pending work (which cannot travel). Its result must be plain data (it is unpickled
+        in the pool's thread: see :func:`_pickled`)."""
         pool = self.pending.get("pool")
         if pool is None:
             return None
@@ -132,7 +134,7 @@ class Reproduction:
         """What the second process prepared (``run_reproduction(prepare="figures")``:
         ``"figure_data"``, :func:`studies.atlas.figure_data`), or None; once."""
         todo = self.pending.pop(name, None)
-        return None if todo is None else todo.result()
+        return None if todo is None else _unpickled(todo)
 
     def settle(self, discard: bool = False) -> "Reproduction":
         """The reproduction complete: wait for what a second process still computes
@@ -145,7 +147,7 @@ class Reproduction:
         try:
             if todo is None or discard:
                 return dataclasses.replace(self, pending={})
-            rows, seconds = todo.result()
+            rows, seconds = _unpickled(todo)
             self.timings["validation"] = seconds
             return dataclasses.replace(self, validation=rows, pending={})
         finally:
@@ -158,6 +160,20 @@ class Reproduction:
 
     def variants(self):
         return [v for v in VARIANTS if v.key in self.boundaries]
+
+
+def _pickled(function, *args, **kwargs):
+    """``function(*args, **kwargs)`` pickled, in the second process: the caller unpickles
+    it in its own thread (:func:`_unpickled`). Unpickled by the pool's result thread, a
+    result holding a Dataset imports xarray there, and when the main thread is importing
+    xarray at the same moment (to write the archives) Python's import locks raise
+    ``_DeadlockError``."""
+    return pickle.dumps(function(*args, **kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _unpickled(future):
+    """The result of a future of :func:`_pickled`, waited for and unpickled here."""
+    return pickle.loads(future.result())
 
 
 def _progress(progress, text):
@@ -263,10 +279,10 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, prepare):
         import scipy.optimize  # noqa: F401
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context)
     plain, with_lt = inverter
-    todo = {"delay_limits": pool.submit(_delay_limits, plain, variants, f_s),
-            "weakgrid": pool.submit(weakgrid_study, with_lt, **weak_grid)}
+    todo = {"delay_limits": pool.submit(_pickled, _delay_limits, plain, variants, f_s),
+            "weakgrid": pool.submit(_pickled, weakgrid_study, with_lt, **weak_grid)}
     if grid_forming:
-        todo["gfm"] = pool.submit(gfm_study, with_lt, **GFM_SECTION)
+        todo["gfm"] = pool.submit(_pickled, gfm_study, with_lt, **GFM_SECTION)
     if prepare == "archives":
         pool.submit(_load_archive_modules)
     return pool, todo
@@ -335,7 +351,8 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     cal = calibrate_grid(table2)
     pending = {}
     if pool is not None and prepare == "figures":    # the second process draws nothing
-        pending["figure_data"] = pool.submit(figure_data, inverter, cal.grid, problems)
+        pending["figure_data"] = pool.submit(_pickled, figure_data, inverter, cal.grid,
+                                               problems)
     cal_R = calibrate_grid(table2, fit_R=True, start=cal)
     extras = {}
     if any(v.method == "sampled" for v in variants):
@@ -368,7 +385,7 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
         args = (problems, boundaries[sampled_key], grids["calibrated"], 1 / f_s)
         kw = dict(duration=2.0, nyquist_boundaries=nyq)
         if pool is not None:                     # left to the second process (defer)
-            pending["validation"] = pool.submit(_timed_validation, *args, **kw)
+            pending["validation"] = pool.submit(_pickled, _timed_validation, *args, **kw)
         else:
             validation, timings["validation"] = _timed_validation(*args, **kw)
 
@@ -381,10 +398,10 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     t = time.perf_counter()
     if ahead:
         _progress(progress, "delay limits, weak grid and grid-forming sections: collecting them")
-        limits, timings["delay_limits"] = ahead["delay_limits"].result()
+        limits, timings["delay_limits"] = _unpickled(ahead["delay_limits"])
         for name, fut in ahead.items():
             if name != "delay_limits":
-                extras[name] = fut.result()
+                extras[name] = _unpickled(fut)
                 timings[name] = extras[name].seconds    # its CPU time in the other process
         timings["waiting"] = time.perf_counter() - t
     else:

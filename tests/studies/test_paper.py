@@ -74,12 +74,28 @@ def test_pade2_and_exact_agree_on_the_tables(rep):
             assert abs(row[REF.key] - row["calibrated:nyquist:pade2"]) < 0.01
 
 
+def test_second_process_results_travel_as_bytes():
+    """What the second process computes comes back pickled and is unpickled in the
+    calling thread: unpickled in the pool's own thread, a Dataset imported xarray there
+    while the main thread imported it to write the archives (a _DeadlockError: five
+    reproductions in six failed so once eq. 11 by poles took 0.03 s instead of 0.4)."""
+    import concurrent.futures
+    from studies.paper import _pickled, _unpickled
+    from studies.render import process_context
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=process_context()) as pool:
+        fut = pool.submit(_pickled, dict, a=np.arange(3.0), b="x")
+        assert isinstance(fut.result(), bytes)
+        out = _unpickled(fut)
+    assert out["b"] == "x" and np.array_equal(out["a"], [0.0, 1.0, 2.0])
+
+
 def test_settle_puts_the_deferred_validation_in_place_and_shuts_the_process_down(rep):
     """run_reproduction(defer=True) leaves the validation runs to the second process;
     settle() returns the reproduction with them, and shuts that process down (after an
     error, discard drops them without waiting)."""
     import concurrent.futures
     import dataclasses
+    import pickle
 
     class Pool:
         down = None
@@ -88,7 +104,7 @@ def test_settle_puts_the_deferred_validation_in_place_and_shuts_the_process_down
             Pool.down = wait
 
     done = concurrent.futures.Future()
-    done.set_result((["row"], 1.5))
+    done.set_result(pickle.dumps((["row"], 1.5)))        # as studies.paper._pickled sends it
     deferred = dataclasses.replace(rep, validation=[], pending={"validation": done, "pool": Pool()},
                                    timings=dict(rep.timings))
     settled = deferred.settle()
