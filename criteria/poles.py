@@ -48,8 +48,8 @@ import numpy as np
 
 from impedance import Grid, Inverter, norton
 from impedance.norton_model import characteristic, grid_impedance
-from impedance.statespace import (count_family, inverter_statespace, population_statespace,
-                                  rational_delay_order)
+from impedance.statespace import (count_family, delay_scan_eigenvalues, inverter_statespace,
+                                  population_statespace, rational_delay_order)
 
 from .results import AloneInstability, Verdict
 from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
@@ -408,16 +408,17 @@ def root_locus(base, added_inverter: Inverter, grid: Grid, counts, delay: str = 
     return RootLocus(counts=c, poles=P, delay=delay)
 
 
-def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9) -> list[float]:
+def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9, scan=None) -> list[float]:
     """Zeros of a continuous ``fun`` where its sign changes, on a scanning grid.
 
     Narrow bands between grid points are caught by refining every local
     extremum of the sampled values (bounded scalar search over the two
     neighbouring intervals); every sign change is then polished by brentq.
+    ``scan``, if given, computes ``fun`` on the whole sorted grid at once (an array).
     """
     import scipy.optimize
     x = list(np.unique(grid))
-    y = [fun(v) for v in x]
+    y = [fun(v) for v in x] if scan is None else [float(v) for v in scan(np.array(x))]
     extra = []
     for i in range(1, len(x) - 1):
         a, b, c = y[i - 1], y[i], y[i + 1]
@@ -586,7 +587,14 @@ def pole_delay_limit(inverter: Inverter, delay: str = "pade2", Td_max: float = 1
     if abscissa(0.0) >= 0:
         raise PVHostingError("inverter is unstable already at Td = 0 (spectral abscissa "
                          f"{abscissa(0.0):.6g} rad/s >= 0); it has no delay limit")
-    roots = _crossings(abscissa, np.linspace(0.0, Td_max, 2001))
+    def scan(Td):          # the same abscissae, the matrices built and solved at once
+        out = np.empty(Td.size)
+        out[Td == 0] = abscissa(0.0)
+        if np.any(Td > 0):
+            out[Td > 0] = delay_scan_eigenvalues(inverter, delay, Td[Td > 0]).real.max(axis=1)
+        return out
+
+    roots = _crossings(abscissa, np.linspace(0.0, Td_max, 2001), scan=scan)
     if not roots:
         return float("inf"), float("nan")
     Td = roots[0]

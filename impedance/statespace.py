@@ -428,7 +428,9 @@ def class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
         ``A`` (n, n), ``b_bus`` and ``b_ref`` (n,): the bus-voltage and current-reference
         columns; ``names``: the state names (:data:`CLASS_STATES`, then ``z1`` ...);
         ``scale``: the SI value of one per-unit of each state; ``I_b``: the current base
-        [A]; ``L2p``: ``L2 + LT`` [H].
+        [A]; ``L2p``: ``L2 + LT`` [H]; ``delay_rows``: ``(Ap, Bw)`` such that the delay
+        rows of ``A`` are ``k Ap`` (on the delay columns) plus ``k Bw``, with
+        ``k = 1/(omega_ref Td)`` (None when ``Td = 0``; :func:`delay_scan_eigenvalues`).
     """
     L2p = inv.L2 + inv.LT
     I_b = V_b / (omega_ref * inv.L1)
@@ -449,14 +451,15 @@ def class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
         Ap, Bp, Cp, Dp = pade_realization(m)
         k = 1.0 / (omega_ref * inv.Td)        # x = s Td = (s/omega_ref) omega_ref Td
         Z = slice(5, 5 + nd)
+        Bw = np.outer(Bp, wx)
         A[Z, Z] = k * Ap
-        A[Z, :] += k * np.outer(Bp, wx)
+        A[Z, :] += k * Bw
         b_ref[Z] = k * Bp * wr
         vx = Dp * wx
         vx[Z] += Cp
         vr = Dp * wr
     else:
-        vx, vr = wx, wr
+        vx, vr, Ap, Bw = wx, wr, None, None
     A[I1] = vx                                 # L1 di1/dt = v - uc
     A[I1, UC] -= 1.0
     b_ref[I1] = vr
@@ -472,7 +475,7 @@ def class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:
     names = CLASS_STATES + tuple(f"z{j + 1}" for j in range(nd))
     scale = np.array([I_b, V_b, I_b, I_b, I_b] + [V_b] * nd)
     return {"A": A, "b_bus": b_bus, "b_ref": b_ref, "names": names, "scale": scale,
-            "I_b": I_b, "L2p": L2p}
+            "I_b": I_b, "L2p": L2p, "delay_rows": None if Ap is None else (Ap, Bw)}
 
 
 def inverter_statespace(inverter: Inverter, delay: str = "pade2",
@@ -513,6 +516,40 @@ def inverter_statespace(inverter: Inverter, delay: str = "pade2",
                       output_scale=np.array([blk["I_b"]]), delay=delay, counts=(),
                       A_open=blk["A"], bus_column=blk["b_bus"], bus_rows=np.zeros((0, n)),
                       bus_weights=np.zeros(0))
+
+
+def delay_scan_eigenvalues(inverter: Inverter, delay: str, Td) -> np.ndarray:
+    """Poles of one inverter alone on a stiff bus (:func:`inverter_statespace`, with
+    ``LT``) for each delay of ``Td`` at once, shape ``(len(Td), 5 + m)`` [rad/s].
+
+    The delay enters the system matrix only through ``k = 1/(omega_ref Td)`` times fixed
+    rows (``delay_rows`` of :func:`class_block`), so the matrices are broadcast from one
+    block, each equal to the bit to ``inverter_statespace(inverter.with_delay(Td_i),
+    delay).A``, and their eigenvalues found in one batched call (each row in LAPACK's
+    order).
+
+    Parameters
+    ----------
+    inverter : Inverter
+        Its own ``Td`` is ignored.
+    delay : str
+        Rational delay model ``"pade1"`` ... ``"pade6"``.
+    Td : array_like
+        Delays, each positive and finite [s].
+    """
+    inv = check_inverter(inverter)
+    m = rational_delay_order(delay)
+    Td = np.asarray(Td, dtype=float).reshape(-1)
+    if Td.size == 0 or not np.all(np.isfinite(Td)) or np.any(Td <= 0):
+        raise PVHostingError(f"Td must hold positive finite delays [s], got {Td.tolist()[:8]}")
+    w = lcl_resonance(inv)
+    blk = class_block(inv.with_delay(float(Td[0])), m, w, inv.kpwm)
+    Ap, Bw = blk["delay_rows"]
+    k = (1.0 / (w * Td))[:, None, None]
+    A = np.broadcast_to(blk["A"], (Td.size,) + blk["A"].shape).copy()
+    A[:, 5:, :] = k * Bw                     # as class_block: A[Z, Z] = k Ap; A[Z, :] += k Bw
+    A[:, 5:, 5:] = k * Ap + k * Bw[:, 5:]
+    return w * np.linalg.eigvals(A)
 
 
 def _check_classes(population) -> tuple:

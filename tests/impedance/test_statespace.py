@@ -11,8 +11,8 @@ import scipy.optimize
 
 from impedance import Grid, Inverter, norton
 from impedance.norton_model import characteristic, grid_impedance
-from impedance.statespace import (count_family, inverter_statespace, pade_realization,
-                                  population_statespace, rational_delay_order)
+from impedance.statespace import (count_family, delay_scan_eigenvalues, inverter_statespace,
+                                  pade_realization, population_statespace, rational_delay_order)
 
 
 @pytest.fixture
@@ -239,3 +239,18 @@ def test_population_statespace_rejects_bad_populations(bad):
 def test_population_statespace_rejects_bad_grid(paper):
     with pytest.raises(ValueError, match="grid"):
         population_statespace([(paper, 1.0)], 38e-6)
+
+
+@pytest.mark.parametrize("delay", ["pade1", "pade2", "pade4"])
+def test_delay_scan_equals_one_model_per_delay(paper, delay):
+    """The batched scan over Td (one block, broadcast) gives the poles of the model built
+    for each delay alone, and refuses a delay that is not positive, naming it."""
+    Td = np.array([1e-6, 30e-6, 86e-6, 150e-6, 1e-3])
+    P = delay_scan_eigenvalues(paper.replace(LT=5e-6), delay, Td)
+    assert P.shape == (Td.size, 5 + rational_delay_order(delay))
+    for T, p in zip(Td, P):
+        ss = inverter_statespace(paper.replace(LT=5e-6).with_delay(T), delay)
+        ref = ss.omega_ref * scipy.linalg.eigvals(ss.A)
+        assert _match_error(p, ref) < 1e-10
+    with pytest.raises(ValueError, match=r"Td must hold positive finite delays \[s\], got \[0.0"):
+        delay_scan_eigenvalues(paper, delay, [0.0, 1e-4])
