@@ -50,10 +50,11 @@ from impedance import Grid, Inverter, norton
 from impedance.norton_model import characteristic, grid_impedance
 from impedance.statespace import (count_family, delay_scan_eigenvalues, inverter_statespace,
                                   population_statespace, rational_delay_order)
-
-from .results import AloneInstability, Verdict
-from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
 from impedance.errors import PVHostingError
+
+from .population import N_MAX_DEFAULT, check_feeders, check_grid, check_population
+from .results import AloneInstability, Verdict
+from .roots import bounded_minimum, brentq
 
 __all__ = ["PoleVerdict", "RootLocus", "alone_poles", "closed_loop_poles", "pole_residuals",
            "pole_verdict", "root_locus", "pole_critical_counts", "pole_delay_limit"]
@@ -416,7 +417,6 @@ def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9, scan=None) -> list[flo
     neighbouring intervals); every sign change is then polished by brentq.
     ``scan``, if given, computes ``fun`` on the whole sorted grid at once (an array).
     """
-    import scipy.optimize
     x = list(np.unique(grid))
     y = [fun(v) for v in x] if scan is None else [float(v) for v in scan(np.array(x))]
     extra = []
@@ -430,11 +430,10 @@ def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9, scan=None) -> list[flo
             sgn = -1.0                             # positive local minimum: band below 0?
         else:
             continue
-        r = scipy.optimize.minimize_scalar(lambda v: -sgn * fun(v), bounds=(x[i - 1], x[i + 1]),
-                                           method="bounded",
-                                           options={"xatol": 1e-9 * max(1.0, x[i + 1])})
-        if sgn * fun(r.x) > 0:
-            extra.append(r.x)
+        r = bounded_minimum(lambda v: -sgn * fun(v), x[i - 1], x[i + 1],
+                            xatol=1e-9 * max(1.0, x[i + 1]))
+        if sgn * fun(r) > 0:
+            extra.append(r)
     if extra:
         x = x + extra
         y = y + [fun(v) for v in extra]
@@ -445,7 +444,7 @@ def _crossings(fun, grid: np.ndarray, rtol: float = 1e-9, scan=None) -> list[flo
         if y[i] == 0:
             roots.append(x[i])
         elif y[i] * y[i + 1] < 0:
-            roots.append(scipy.optimize.brentq(fun, x[i], x[i + 1], xtol=1e-12, rtol=rtol))
+            roots.append(brentq(fun, x[i], x[i + 1], xtol=1e-12, rtol=rtol))
     return roots
 
 

@@ -27,9 +27,11 @@ from impedance.checks import F_S_MAX, TD_MAX_PERIODS
 from impedance.sampled import (alone_model, check_discretization, delay_split, sampled_model,
                                sampling_period, transition_family)
 
-from .results import AloneInstability, Verdict
-from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
 from impedance.errors import PVHostingError
+
+from .population import N_MAX_DEFAULT, check_count, check_grid, check_population
+from .results import AloneInstability, Verdict
+from .roots import bounded_minimum, brentq
 
 __all__ = ["SampledVerdict", "sampled_verdict", "sampled_critical_counts",
            "sampled_delay_limit", "alone_eigenvalues"]
@@ -253,7 +255,6 @@ def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: floa
     base_rho = max((float(np.max(np.abs(e))) for e in base_diff), default=0.0)
     added_alone = _alone_cached(added_inverter, Ts, discretization)
     added_rho = float(np.max(np.abs(added_alone)))
-    from scipy.optimize import brentq, minimize_scalar  # where used: a quick import
 
     def g(n):
         n = np.atleast_1d(np.asarray(n, dtype=float))
@@ -276,10 +277,10 @@ def sampled_critical_counts(base, added_inverter: Inverter, grid: Grid, Ts: floa
         sign = np.sign(b)
         if not ((b > a and b > c and sign < 0) or (b < a and b < c and sign > 0)):
             continue
-        res = minimize_scalar(lambda x: sign * g1(x), bounds=(counts[i - 1], counts[i + 1]),
-                              method="bounded", options={"xatol": 1e-6 * max(1.0, counts[i])})
-        if np.sign(g1(res.x)) != sign:
-            brackets += [(counts[i - 1], res.x), (res.x, counts[i + 1])]
+        x = bounded_minimum(lambda x: sign * g1(x), counts[i - 1], counts[i + 1],
+                            xatol=1e-6 * max(1.0, counts[i]))
+        if np.sign(g1(x)) != sign:
+            brackets += [(counts[i - 1], x), (x, counts[i + 1])]
     out = []
     for lo, hi in sorted(brackets):
         root = brentq(g1, lo, hi, xtol=1e-4)
@@ -337,8 +338,6 @@ def sampled_delay_limit(inverter: Inverter, Ts: float | None = None,
     if not (math.isfinite(Td_max) and Ts / 2 < Td_max <= TD_MAX_PERIODS * Ts):
         raise PVHostingError(f"Td_max must be in (Ts/2, {TD_MAX_PERIODS:g} Ts] = ({Ts / 2!r}, "
                          f"{TD_MAX_PERIODS * Ts!r}] s, got {Td_max!r}")
-    from scipy.optimize import brentq
-
     def g(Td):
         return float(np.max(np.abs(alone_eigenvalues(inverter.with_delay(Td), Ts,
                                                      discretization)))) - 1.0

@@ -25,10 +25,11 @@ from criteria import critical_counts
 from criteria.batch import BoundaryProblem, solve_boundaries
 from criteria.dq import has_pll
 from criteria.population import COUNT_MAX, N_MAX_DEFAULT
+from criteria.roots import bounded_minimum
 from impedance import Grid
 from impedance.errors import PVHostingError
 
-from .minimize import bounded_minimum, nelder_mead
+from .minimize import nelder_mead
 
 __all__ = ["Calibration", "calibrate_grid", "boundary_pair"]
 

@@ -1,101 +1,20 @@
-"""The two minimizers the calibration uses, as scipy.optimize computes them.
+"""The simplex search the calibration uses, as scipy.optimize computes it.
 
 ``scipy.optimize`` costs about 0.2 s to import, a sixth of the quick reproduction, for
-two small loops. These are those loops, step for step, so that the fitted grid, which
-every later stage uses, is the same to the last bit (``tests/studies/test_minimize.py``
-checks it against scipy):
-
-- :func:`bounded_minimum` -- Brent's bounded scalar minimization,
-  ``scipy.optimize.minimize_scalar(method="bounded")``;
-- :func:`nelder_mead` -- the simplex search of
-  ``scipy.optimize.minimize(method="Nelder-Mead")`` (standard coefficients, no bounds).
+a small loop. :func:`nelder_mead` is the loop of
+``scipy.optimize.minimize(method="Nelder-Mead")`` (standard coefficients, no bounds),
+step for step, so that the fitted grid, which every later stage uses, is the same to the
+last bit (``tests/studies/test_minimize.py`` checks it against scipy). The calibration's
+scalar search is :func:`criteria.roots.bounded_minimum`.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from impedance.errors import PVHostingError
 
-__all__ = ["bounded_minimum", "nelder_mead"]
-
-
-def bounded_minimum(f, lo: float, hi: float, xatol: float = 1e-5, maxiter: int = 500) -> float:
-    """The ``x`` in ``[lo, hi]`` that minimizes the scalar function ``f``.
-
-    Golden-section steps and parabolic interpolation (Brent), to ``xatol`` in ``x``
-    or ``maxiter`` evaluations, exactly as ``scipy.optimize.minimize_scalar(f,
-    bounds=(lo, hi), method="bounded", options={"xatol": xatol})``.
-    """
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise PVHostingError(f"bounds must be finite with lo <= hi, got ({lo!r}, {hi!r})")
-    sqrt_eps = math.sqrt(2.2e-16)
-    golden_mean = 0.5 * (3.0 - math.sqrt(5.0))
-    a, b = lo, hi
-    fulc = a + golden_mean * (b - a)
-    nfc, xf = fulc, fulc
-    rat = e = 0.0
-    x = xf
-    fx = f(x)
-    num = 1
-    ffulc = fnfc = fx
-    xm = 0.5 * (a + b)
-    tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
-    tol2 = 2.0 * tol1
-    while np.abs(xf - xm) > (tol2 - 0.5 * (b - a)):
-        golden = 1
-        if np.abs(e) > tol1:                      # a parabola through the three best points
-            golden = 0
-            r = (xf - nfc) * (fx - ffulc)
-            q = (xf - fulc) * (fx - fnfc)
-            p = (xf - fulc) * q - (xf - nfc) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                p = -p
-            q = np.abs(q)
-            r = e
-            e = rat
-            if (np.abs(p) < np.abs(0.5 * q * r)) and (p > q * (a - xf)) and (p < q * (b - xf)):
-                rat = (p + 0.0) / q
-                x = xf + rat
-                if ((x - a) < tol2) or ((b - x) < tol2):
-                    si = np.sign(xm - xf) + ((xm - xf) == 0)
-                    rat = tol1 * si
-            else:
-                golden = 1
-        if golden:                                # a golden-section step
-            e = a - xf if xf >= xm else b - xf
-            rat = golden_mean * e
-        si = np.sign(rat) + (rat == 0)
-        x = xf + si * np.maximum(np.abs(rat), tol1)
-        fu = f(x)
-        num += 1
-        if fu <= fx:
-            if x >= xf:
-                a = xf
-            else:
-                b = xf
-            fulc, ffulc = nfc, fnfc
-            nfc, fnfc = xf, fx
-            xf, fx = x, fu
-        else:
-            if x < xf:
-                a = x
-            else:
-                b = x
-            if (fu <= fnfc) or (nfc == xf):
-                fulc, ffulc = nfc, fnfc
-                nfc, fnfc = x, fu
-            elif (fu <= ffulc) or (fulc == xf) or (fulc == nfc):
-                fulc, ffulc = x, fu
-        xm = 0.5 * (a + b)
-        tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
-        tol2 = 2.0 * tol1
-        if num >= maxiter:
-            break
-    return xf
+__all__ = ["nelder_mead"]
 
 
 class _Budget(Exception):

@@ -273,10 +273,9 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, prepare):
     context = process_context()
     if context.get_start_method() == "fork" and \
             any(v.method in ("sampled", "poles") for v in variants):
-        # both processes use them (eq. 11's roots there, the sampled model and the pole
-        # tracking here): loaded once, before the fork, rather than in each
+        # both processes use it (eq. 11 there, the sampled model and the poles here):
+        # loaded once, before the fork, rather than in each
         import scipy.linalg  # noqa: F401 (loaded, not used, here)
-        import scipy.optimize  # noqa: F401
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context)
     plain, with_lt = inverter
     todo = {"delay_limits": pool.submit(_pickled, _delay_limits, plain, variants, f_s),

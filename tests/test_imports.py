@@ -96,10 +96,29 @@ def test_a_reproduction_without_figures_loads_no_matplotlib():
     assert "matplotlib" in drawn
 
 
+def test_pole_and_sampled_boundaries_load_no_scipy_optimize():
+    """Issue 17: the boundaries and eq. 11 by poles and by the sampled-data model find
+    their roots and extrema with criteria.roots (scipy's loops, without the 0.2-0.35 s of
+    importing scipy.optimize); scipy.linalg they do use."""
+    probe = ("import json, sys\nfrom criteria import critical_counts, delay_limit\n"
+             "from impedance import Grid, Inverter\n"
+             "inv, grid = Inverter.paper().with_delay(75e-6), Grid(R=0.0, L=1.9e-5)\n"
+             "for m, d, o in (('poles', 'pade2', {}), ('sampled', 'exact', {'Ts': 50e-6})):\n"
+             "    assert len(critical_counts([], inv, grid, method=m, delay=d, **o).counts) == 2\n"
+             "    delay_limit(inv, method=m, delay=d, **o)\n"
+             "print(json.dumps(sorted(sys.modules)))\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    run = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    loaded = set(json.loads(run.stdout.splitlines()[-1]))
+    assert "scipy.linalg" in loaded and "scipy.optimize" not in loaded
+
+
 def test_quick_reproduction_loads_no_archive_or_figure_modules_here(tmp_path):
     """Issue 17: with a second process the quick reproduction writes its archives there
     (xarray and netCDF4 loaded ahead in it) and needs no scipy.optimize (the calibration's
-    minimizers are studies.minimize) nor scipy.linalg; one process loads them itself."""
+    minimizers are criteria.roots and studies.minimize) nor scipy.linalg; one process loads them itself."""
     probe = ("import contextlib, io, sys, json\nfrom studies import cli\n"
              "with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
              f"    code = cli.main(['reproduce', '--quick', '--output', {str(tmp_path / 'q')!r}, '--jobs', '%d'])\n"

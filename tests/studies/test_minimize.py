@@ -1,28 +1,13 @@
 """The calibration's minimizers equal scipy.optimize's to the last bit (they are its
-loops, without its import), on test functions and on the calibration itself."""
+loops, without its import), on test functions and on the calibration itself (the scalar
+one, criteria.roots.bounded_minimum, also in tests/criteria/test_roots.py)."""
 
 import numpy as np
 import pytest
 from scipy.optimize import minimize, minimize_scalar
 
-from studies.minimize import bounded_minimum, nelder_mead
-
-SCALAR = [
-    (lambda x: (x - 0.3) ** 2, (-1.0, 2.0)),
-    (lambda x: np.cos(3 * x) + 0.1 * x, (0.0, 4.0)),            # several minima
-    (lambda x: abs(x - 1.234567), (0.0, 10.0)),                  # a kink
-    (lambda x: float(np.floor(8 * x) ** 2) + x, (-3.0, 3.0)),    # steps
-    (lambda x: -x, (0.0, 1.0)),                                  # at a bound
-]
-
-
-@pytest.mark.parametrize("k", range(len(SCALAR)))
-@pytest.mark.parametrize("xatol", [1e-5, 1e-7])
-def test_bounded_minimum_is_scipys(k, xatol):
-    f, (lo, hi) = SCALAR[k]
-    ref = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
-    assert bounded_minimum(f, lo, hi, xatol=xatol) == ref.x
-
+from criteria.roots import bounded_minimum
+from studies.minimize import nelder_mead
 
 def _rosen(x):
     return (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2
@@ -47,9 +32,7 @@ def test_nelder_mead_is_scipys(k, maxfev):
                                   ref.x)
 
 
-def test_bad_bounds_and_simplex_are_refused():
-    with pytest.raises(ValueError, match="bounds"):
-        bounded_minimum(abs, 1.0, 0.0)
+def test_a_bad_simplex_is_refused():
     with pytest.raises(ValueError, match="simplex"):
         nelder_mead(abs, [[0.0, 1.0]])
 
