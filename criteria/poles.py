@@ -79,8 +79,8 @@ def _newton_residual(fun, p: np.ndarray) -> np.ndarray:
         return np.zeros(0)
     scale = np.maximum(np.abs(p), 1.0)
     h = 1e-6 * scale
-    f0 = fun(p)
-    df = (fun(p + h) - fun(p - h)) / (2 * h)
+    f0, f_up, f_down = np.split(fun(np.concatenate([p, p + h, p - h])), 3)   # one call
+    df = (f_up - f_down) / (2 * h)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.abs(f0 / df) / scale
     return np.where(np.isfinite(r), r, np.inf)
@@ -535,7 +535,10 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     else:
         points = _coarse_grid(n_max, [float(c) for c in hints])
     out = []
-    for N in _crossings(abscissa, points):
+    def scan(N):           # the same abscissae, solved in one batched call
+        return fam.eigenvalues_at(N).real.max(axis=1)
+
+    for N in _crossings(abscissa, points, scan=scan):
         p = fam.eigenvalues(N)
         out.append((float(N), float(abs(p[np.argmax(p.real)].imag) / (2 * pi))))
     return out
