@@ -471,6 +471,7 @@ def _shared_verdicts(base, added, grid, counts, delay, feeders, u_grid_rms, f1, 
 
 
 CHUNK = 64      #: counts judged together on one refined grid (:func:`_shared_verdicts`)
+SPLIT = 8      #: parts each flagged interval of the dq determinant is split into per round
 
 
 def _chunk_verdicts(base, added, grid, counts, delay, feeders, memo):
@@ -510,7 +511,7 @@ def _chunk_verdicts(base, added, grid, counts, delay, feeders, memo):
                                         lambda w: np.full(np.size(w), lim[j]), 1e5, 0.5))
         feats += [ft for p in (dq_port(inv, ops[j], delay, k) for k, inv in enumerate(classes))
                   for ft in p.features()]
-    pc = phase_change(det, base_omega(feats, f_top), max_rounds=30, max_points=20_000)
+    pc = phase_change(det, base_omega(feats, f_top), max_rounds=30, max_points=20_000, split=SPLIT)
     F = pc.values
     last = pc.omega >= pc.omega[-1] / 10
     with np.errstate(divide="ignore", invalid="ignore"):

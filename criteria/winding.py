@@ -78,7 +78,7 @@ def base_omega(features_hz=(), f_top: float = 1e5, points: int = 600, per_featur
 
 
 def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.0,
-                 max_rounds: int = 60, max_points: int = 200_000) -> PhaseChange:
+                 max_rounds: int = 60, max_points: int = 200_000, split: int = 2) -> PhaseChange:
     """Net phase change of ``func(omega)`` over an adaptively refined grid.
 
     Parameters
@@ -94,6 +94,9 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
         Largest magnitude ratio allowed between neighbouring samples.
     max_rounds, max_points : int
         Limits of the refinement (reaching them leaves ``converged`` False).
+    split : int, default 2
+        Parts each flagged interval is split into per round: more than 2 refines in
+        fewer rounds (fewer calls of ``func``, each with more points).
         Memory is bounded too: refining past ``MAX_VALUES`` complex samples in
         all (populations x points) raises ``ValueError``.
 
@@ -122,21 +125,28 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
             converged = True
             break
         idx = np.nonzero(bad)[0]
-        if omega.size + idx.size > max_points:
+        k = split - 1                              # new points per split interval
+        if omega.size + k * idx.size > max_points:
             break
-        if (values.size // omega.size) * (omega.size + idx.size) > MAX_VALUES:
+        if (values.size // omega.size) * (omega.size + k * idx.size) > MAX_VALUES:
             raise PVHostingError(f"refining the frequency grid would hold more than {MAX_VALUES:g} "
                              f"samples ({values.size // omega.size} populations x "
-                             f"{omega.size + idx.size} points); judge fewer populations at once")
-        new = 0.5 * (omega[idx] + omega[idx + 1])
+                             f"{omega.size + k * idx.size} points); judge fewer populations at once")
+        if k == 1:
+            new = 0.5 * (omega[idx] + omega[idx + 1])
+            at = idx + 1
+        else:
+            t = np.arange(1, split) / split
+            new = (omega[idx, None] + t * (omega[idx + 1] - omega[idx])[:, None]).reshape(-1)
+            at = np.repeat(idx + 1, k)
         new_values = np.asarray(func(new))
-        omega = np.insert(omega, idx + 1, new)
-        values = np.insert(values, idx + 1, new_values, axis=-1)
-        # only the two halves of each split interval need checking again
-        pos = idx + np.arange(idx.size)            # left half's index after insertion
-        bad = np.insert(bad, idx + 1, False)
-        halves = np.concatenate([pos, pos + 1])
-        bad[halves] = needs_split(halves)
+        omega = np.insert(omega, at, new)
+        values = np.insert(values, at, new_values, axis=-1)
+        # only the parts of each split interval need checking again
+        pos = idx + k * np.arange(idx.size)        # first part's index after insertion
+        bad = np.insert(bad, at, False)
+        parts = (pos[:, None] + np.arange(split)).reshape(-1)
+        bad[parts] = needs_split(parts)
     with np.errstate(divide="ignore", invalid="ignore"):
         delta = np.nansum(np.angle(values[..., 1:] / values[..., :-1]), axis=-1)
     if np.any(values == 0):

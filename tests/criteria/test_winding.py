@@ -22,6 +22,28 @@ def test_phase_step_refinement_follows_a_fast_delay():
     assert steps.max() <= np.pi / 8 + 1e-12
 
 
+@pytest.mark.parametrize("split", [3, 4, 8])
+def test_splitting_into_more_parts_refines_in_fewer_rounds_to_the_same_change(split):
+    """split > 2 splits each flagged interval into that many parts per round: the same
+    net phase, the same criteria met on the refined grid, fewer calls of the function."""
+    roots = np.array([-1e-4 + 10j, -1e-4 + 11j, -0.3 + 40j])
+    calls = {2: 0, split: 0}
+
+    def F(w, k):
+        calls[k] += 1
+        s = 1j * np.asarray(w)
+        return np.exp(-1e-2 * s) * np.prod([s - r for r in roots], axis=0)
+    grid = np.array([0.0, 9.95, 11.2, 20.0, 100.0])
+    ref = phase_change(lambda w: F(w, 2), grid)
+    pc = phase_change(lambda w: F(w, split), grid, split=split)
+    assert pc.converged and ref.converged
+    assert pc.delta == pytest.approx(ref.delta, abs=1e-9)
+    ratio = pc.values[1:] / pc.values[:-1]
+    assert np.abs(np.angle(ratio)).max() <= np.pi / 8 and np.abs(np.log(np.abs(ratio))).max() <= np.log(2)
+    assert np.all(np.diff(pc.omega) > 0) and set(grid) <= set(pc.omega)
+    assert calls[split] < calls[2]
+
+
 def test_magnitude_refinement_sees_two_roots_between_samples():
     # (jw - p1)(jw - p2), roots just left of the axis at 10j and 11j: between
     # the samples 9.95 and 11.2 the phase turns by almost 2 pi, so it looks
