@@ -41,7 +41,9 @@ rational delay model (``"pade1"`` ... ``"pade6"``).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
+from functools import lru_cache
 from math import isfinite, pi
 
 import numpy as np
@@ -362,10 +364,37 @@ def _family(base, added_inverter, grid, delay, feeders=None):
                         index=-1, feeders=None if fd is None else [fd[k] for k in keep] + [fd[-1]])
 
 
+#: Up to this many poles, :func:`match_poles` settles a contested assignment by trying all.
+MATCH_EXHAUSTIVE = 8
+
+
+@lru_cache(maxsize=None)
+def _permutations(n: int) -> np.ndarray:
+    return np.array(list(itertools.permutations(range(n))), dtype=np.intp).reshape(-1, n)
+
+
 def match_poles(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
-    """``new`` reordered so that each pole continues the nearest of ``prev`` (one to one)."""
-    from scipy.optimize import linear_sum_assignment  # where used: a quick import
+    """``new`` reordered so that each pole continues the nearest of ``prev``: the one-to-one
+    assignment of least total distance.
+
+    Where each pole of ``prev`` has one strictly nearest pole of ``new``, all different,
+    that is the assignment (every distance is at its least). Otherwise, up to
+    :data:`MATCH_EXHAUSTIVE` poles, the least of all assignments (where several tie, as
+    where a conjugate pair meets the real axis, the first in lexicographic order), and
+    beyond, ``scipy.optimize.linear_sum_assignment``: loci are tracked without importing
+    ``scipy.optimize`` (0.2-0.35 s) in all but the last case.
+    """
     cost = np.abs(prev[:, None] - new[None, :])
+    n = cost.shape[0]
+    if n == cost.shape[1] and n > 0:
+        cols = np.argmin(cost, axis=1)
+        strict = n == 1 or np.all(np.partition(cost, 1, axis=1)[:, 1] > cost[np.arange(n), cols])
+        if strict and np.unique(cols).size == n:
+            return new[cols]
+        if n <= MATCH_EXHAUSTIVE:
+            perms = _permutations(n)
+            return new[perms[np.argmin(cost[np.arange(n), perms].sum(axis=1))]]
+    from scipy.optimize import linear_sum_assignment  # where needed: a quick import
     _, cols = linear_sum_assignment(cost)
     return new[cols]
 

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 import scipy.optimize
 
-from criteria.poles import (_crossings, alone_poles, closed_loop_poles, pole_critical_counts,
-                            pole_delay_limit, pole_residuals, pole_verdict, root_locus)
+from criteria.poles import (_crossings, alone_poles, closed_loop_poles, match_poles,
+                            pole_critical_counts, pole_delay_limit, pole_residuals, pole_verdict,
+                            root_locus)
 from impedance import Grid, Inverter, norton
 from impedance.norton_model import characteristic, grid_impedance
 from impedance.statespace import population_statespace
@@ -243,3 +244,29 @@ def test_inputs_are_validated(paper, grid):
         pole_delay_limit(paper, Td_max=0)
     with pytest.raises(ValueError, match="n_rightmost"):
         pole_verdict([(paper, 1)], grid, n_rightmost=0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 8, 11])
+def test_match_poles_is_the_least_total_distance(n):
+    """match_poles equals scipy's linear_sum_assignment: where every pole has its own
+    nearest (small steps), where poles contend for one (large steps: all assignments
+    tried up to MATCH_EXHAUSTIVE poles), and beyond that (scipy itself)."""
+    rng = np.random.default_rng(n)
+    for step in (1e-3, 0.7, 3.0):
+        prev = rng.normal(size=n) + 1j * rng.normal(size=n)
+        new = (prev + step * (rng.normal(size=n) + 1j * rng.normal(size=n)))[rng.permutation(n)]
+        cost = np.abs(prev[:, None] - new[None, :])
+        _, cols = scipy.optimize.linear_sum_assignment(cost)
+        np.testing.assert_array_equal(match_poles(prev, new), new[cols])
+
+
+def test_match_poles_where_a_conjugate_pair_meets_the_real_axis():
+    """Two assignments tie exactly there: the first in lexicographic order, one of least
+    total distance."""
+    prev = np.array([-5 - 0.1j, -5 + 0.1j, -1.0 + 0j])
+    new = np.array([-5.2 + 0j, -4.8 + 0j, -1.01 + 0j])
+    out = match_poles(prev, new)
+    np.testing.assert_array_equal(out, new)
+    cost = np.abs(prev[:, None] - new[None, :])
+    r, c = scipy.optimize.linear_sum_assignment(cost)
+    assert np.abs(prev - out).sum() == pytest.approx(cost[r, c].sum(), rel=1e-15)
