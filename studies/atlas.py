@@ -231,17 +231,22 @@ def locus_problems(problems):
     return out
 
 
-def figure_data(inverter, grid, problems) -> dict:
+def figure_data(inverter, grid, problems, datasets: bool = True) -> dict:
     """What the reproduction's figures show that needs none of its boundaries: the delay
     locus (``"delay_locus"``), the root loci of :func:`locus_problems` (``"loci"``, by
-    problem index), the hosting curve (``"hosting"``, :func:`hosting_data`) and the design
-    maps (``"design"``, :func:`studies.maps.design_maps`). Computed ahead, in another
-    process, while the boundaries are (:func:`studies.paper.run_reproduction`)."""
-    return {"delay_locus": delay_locus_data(inverter, DELAY_LOCUS_TD),
-            "loci": {i: root_locus(problems[i].base, problems[i].added, grid, locus_counts(),
-                                   delay="pade2") for i in locus_problems(problems)},
-            "hosting": hosting_data(inverter, grid, HOSTING_TD),
-            "design": design_maps(inverter, grid)}
+    problem index), and with ``datasets`` the hosting curve (``"hosting"``,
+    :func:`hosting_data`) and the design maps (``"design"``,
+    :func:`studies.maps.design_maps`). Computed ahead, in another process, while the
+    boundaries are (:func:`studies.paper.run_reproduction`): there without ``datasets``,
+    whose Datasets would load xarray in that process too (0.4 s); :func:`reproduction_figures`
+    and :func:`studies.maps.design_study` compute what is missing."""
+    out = {"delay_locus": delay_locus_data(inverter, DELAY_LOCUS_TD),
+           "loci": {i: root_locus(problems[i].base, problems[i].added, grid, locus_counts(),
+                                  delay="pade2") for i in locus_problems(problems)}}
+    if datasets:
+        out.update(hosting=hosting_data(inverter, grid, HOSTING_TD),
+                   design=design_maps(inverter, grid))
+    return out
 
 
 def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None, data=None):
@@ -355,7 +360,7 @@ def reproduction_figures(rep, sweep_ds, out: Path, progress=None, renderer=None,
     if progress:
         progress("figures: hosting capacity against Td")
     Tds = HOSTING_TD
-    hosting = data["hosting"]
+    hosting = data["hosting"] if "hosting" in data else hosting_data(inv, grid, Tds)
     rep.extras.setdefault("archives", {})["hosting.nc"] = hosting
     paper = [(p.added.Td, p.paper_lower, p.paper_upper) for _, p in table2]
     lower, upper = hosting["critical_count"].values.T

@@ -250,8 +250,9 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
         :func:`studies.report.write_reproduction` while the paper's stages run:
         ``"archives"`` loads xarray and netCDF4 (without figures the archives are then
         written there, and this process never loads them); ``"figures"`` computes the
-        figures' data that need none of the boundaries (:func:`studies.atlas.figure_data`,
-        once the grid is calibrated; :meth:`Reproduction.prepared` returns it).
+        figures' data that need none of the boundaries and no Dataset
+        (:func:`studies.atlas.figure_data` without ``datasets``, once the grid is
+        calibrated; :meth:`Reproduction.prepared` returns it).
     """
     if prepare not in (None, "archives", "figures"):
         raise PVHostingError(f"prepare must be None, 'archives' or 'figures', got {prepare!r}")
@@ -351,7 +352,7 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     pending = {}
     if pool is not None and prepare == "figures":    # the second process draws nothing
         pending["figure_data"] = pool.submit(_pickled, figure_data, inverter, cal.grid,
-                                               problems)
+                                               problems, datasets=False)
     cal_R = calibrate_grid(table2, fit_R=True, start=cal)
     extras = {}
     if any(v.method == "sampled" for v in variants):

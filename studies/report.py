@@ -459,7 +459,7 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
                                                  renderer=renderer, data=data)
                 design, archives = design_study(rep.plant["inverter"], rep.grids["calibrated"],
                                                 tmp / "figures", renderer=renderer,
-                                                maps=data["design"])
+                                                maps=data.get("design"))
                 if "gfm" in rep.extras:
                     gfm_figures = _gfm_figures(rep.extras["gfm"], tmp / "figures", renderer)
                 if progress and renderer.jobs > 1:

@@ -140,3 +140,6 @@ def test_figure_data_holds_a_locus_per_drawn_case_and_the_curves_and_maps():
     assert data["delay_locus"].shape[0] == 201 and data["hosting"].sizes["Td"] == 36
     assert set(data["design"]) == {"td_ssc", "kd", "seconds", "axes"}
     assert np.isfinite(data["loci"][shown[0]].poles).all()
+    ahead = figure_data(inv, grid, problems, datasets=False)      # as the second process
+    assert set(ahead) == {"delay_locus", "loci"}
+    np.testing.assert_array_equal(ahead["delay_locus"], data["delay_locus"])
