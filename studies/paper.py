@@ -329,15 +329,28 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     rep = None
     try:
         rep = _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
-                            weak_grid, timings, ahead, pool if defer else None, prepare)
+                            weak_grid, timings, ahead, pool, defer, prepare)
         return rep
     finally:
         if pool is not None and (rep is None or "pool" not in rep.pending):
             pool.shutdown(cancel_futures=True)
 
 
+#: Methods whose boundaries the second process computes, where there is one: the pole
+#: variant needs only the calibrated grid, and fills that process's time before the
+#: validation runs, which wait for the sampled boundaries computed here.
+BESIDE_METHODS = ("poles",)
+
+
+def _variant_boundaries(problems, grid, v, opts):
+    """The boundaries of ``problems`` by variant ``v``, and their seconds."""
+    t = time.perf_counter()
+    return [_boundaries_or_note(p, grid, v, opts) for p in problems], time.perf_counter() - t
+
+
 def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
-                  weak_grid, timings, ahead, pool, prepare) -> Reproduction:
+                  weak_grid, timings, ahead, beside, defer, prepare) -> Reproduction:
+    pool = beside if defer else None            # what the caller may leave to that process
 
     _progress(progress, "delay limit (eq. 11) by four methods"
               + (" (in the second process)" if "delay_limits" in ahead else ""))
@@ -349,6 +362,14 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     t = time.perf_counter()
     _progress(progress, f"calibrating the grid inductance on Table II ({len(table2)} rows, Td > 0)")
     cal = calibrate_grid(table2)
+    grids = {"calibrated": cal.grid, "table_v": plant["network_grid"]}
+    LT = {"calibrated": 0.0, "table_v": plant["LT"]}
+    there = {}
+    for v in variants:
+        if beside is not None and v.method in BESIDE_METHODS:
+            there[v.key] = beside.submit(_pickled, _variant_boundaries,
+                                         _problems_for(problems, LT[v.grid_case]),
+                                         grids[v.grid_case], v, {})
     pending = {}
     if pool is not None and prepare == "figures":    # the second process draws nothing
         pending["figure_data"] = pool.submit(_pickled, figure_data, inverter, cal.grid,
@@ -360,14 +381,15 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
                             "make the exact digital loop give Table II?)")
         extras["calibration_sampled"] = calibrate_grid(table2, method="sampled", Ts=1 / f_s)
     timings["calibration"] = time.perf_counter() - t
-    grids = {"calibrated": cal.grid, "table_v": plant["network_grid"]}
-    LT = {"calibrated": 0.0, "table_v": plant["LT"]}
 
     boundaries = {}
     for v in variants:
         t = time.perf_counter()
         _progress(progress, f"boundaries of {len(problems)} problems: {v.grid_case} grid, "
-                            f"{v.method}, delay {v.delay}")
+                            f"{v.method}, delay {v.delay}"
+                            + (" (in the second process)" if v.key in there else ""))
+        if v.key in there:
+            continue
         opts = {"Ts": 1 / f_s} if v.method == "sampled" else {}
         probs = _problems_for(problems, LT[v.grid_case])
         boundaries[v.key] = [_boundaries_or_note(p, grids[v.grid_case], v, opts) for p in probs]
@@ -396,6 +418,9 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
     timings["zero_delay"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    for key, fut in there.items():
+        boundaries[key], timings[key] = _unpickled(fut)
+    boundaries = {v.key: boundaries[v.key] for v in variants}          # in their order
     if ahead:
         _progress(progress, "delay limits, weak grid and grid-forming sections: collecting them")
         limits, timings["delay_limits"] = _unpickled(ahead["delay_limits"])
