@@ -16,6 +16,7 @@ archive encodes (:mod:`impedance.archive`).
 
 from __future__ import annotations
 
+import functools
 import shlex
 import sys
 from datetime import datetime, timezone
@@ -57,8 +58,11 @@ SHARED_VARIABLES = {
 }
 
 
+@functools.lru_cache(maxsize=1)
 def toolkit_version() -> str:
-    """Installed version of pvhosting, or ``"0+unknown"`` when run from a tree."""
+    """Installed version of pvhosting, or ``"0+unknown"`` when run from a tree (read once
+    per process: each reading parses the package's metadata, 3-4 ms, and every Dataset's
+    history asks for it)."""
     try:
         return metadata.version(TOOLKIT)
     except metadata.PackageNotFoundError:
