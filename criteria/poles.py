@@ -387,9 +387,11 @@ def match_poles(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
     cost = np.abs(prev[:, None] - new[None, :])
     n = cost.shape[0]
     if n == cost.shape[1] and n > 0:
-        cols = np.argmin(cost, axis=1)
-        strict = n == 1 or np.all(np.partition(cost, 1, axis=1)[:, 1] > cost[np.arange(n), cols])
-        if strict and np.unique(cols).size == n:
+        rows, cols = np.arange(n), cost.argmin(axis=1)
+        others = cost.copy()
+        others[rows, cols] = np.inf
+        if np.all(others.min(axis=1) > cost[rows, cols]) and \
+                np.bincount(cols, minlength=n).max() == 1:
             return new[cols]
         if n <= MATCH_EXHAUSTIVE:
             perms = _permutations(n)

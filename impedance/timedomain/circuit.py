@@ -279,9 +279,11 @@ def propagate(Phi, z0, rows, steps: int, block: int = 256, bound: float | None =
         Y = (RP2 @ np.column_stack(starts)).reshape(b, r, len(starts))
         Y = Y.transpose(2, 0, 1).reshape(len(starts) * b, r)[:steps + 1 - done]
         if bound is not None:
-            over = np.nonzero(np.any(np.abs(Y[:, :watch]) > bound, axis=1))[0]
-            if over.size:
-                Y, stopped = Y[:over[0] + 1], True
+            w = Y[:, :watch]
+            if not (w.max(initial=-np.inf) <= bound and w.min(initial=np.inf) >= -bound):
+                over = np.nonzero(np.any(np.abs(w) > bound, axis=1))[0]   # the first one past
+                if over.size:
+                    Y, stopped = Y[:over[0] + 1], True
         out.append(Y)
         done += len(starts) * b
         chunk = min(2 * chunk, 64)
