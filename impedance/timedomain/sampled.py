@@ -87,7 +87,8 @@ def growth_rate(time, deviation, floor: float | None = None) -> float:
     if t.ndim != 1 or dev.shape[-1] != t.size:
         raise PVHostingError(f"time (shape {t.shape}) and deviation (shape {dev.shape}) must share "
                          "their last dimension")
-    e = np.max(np.abs(dev), axis=0)
+    mag = np.abs(dev)
+    e = np.max(mag, axis=0)
     if e.size == 0 or not np.all(np.isfinite(e)) or e.max() == 0:
         return math.nan
     floor = 1e-9 * e.max() if floor is None else float(floor)
@@ -99,7 +100,7 @@ def growth_rate(time, deviation, floor: float | None = None) -> float:
     if last - start < 20:
         return math.nan
     seg = slice(start, last)
-    row = dev[np.argmax(np.max(np.abs(dev[:, seg]), axis=1)), seg]
+    row = dev[np.argmax(np.max(mag[:, seg], axis=1)), seg]
     crossings = np.count_nonzero(np.diff(np.signbit(row)))
     n = last - start
     if crossings >= 4:
