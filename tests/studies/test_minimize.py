@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize, minimize_scalar
 
-from criteria.roots import bounded_minimum
 from studies.minimize import nelder_mead
 
 def _rosen(x):
