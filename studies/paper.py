@@ -274,8 +274,8 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, prepare):
     context = process_context()
     if context.get_start_method() == "fork" and \
             any(v.method in ("sampled", "poles") for v in variants):
-        # both processes use it (eq. 11 there, the sampled model and the poles here):
-        # loaded once, before the fork, rather than in each
+        # both processes use it (eq. 11 and the poles there, the checks of each class
+        # alone and the sampled model here): loaded once, before the fork, not in each
         import scipy.linalg  # noqa: F401 (loaded, not used, here)
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context)
     plain, with_lt = inverter
