@@ -263,12 +263,18 @@ def run_reproduction(plant_path=None, variants=VARIANTS, progress=None,
                                  defer, prepare if defer else None)
 
 
+#: Methods whose boundaries the second process computes, where there is one: the pole
+#: variant needs only the calibrated grid, and fills that process's time before the
+#: validation runs, which wait for the sampled boundaries computed here.
+BESIDE_METHODS = ("poles",)
+
+
 def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, prepare):
     """What needs none of the paper's boundaries, submitted to a second process when
-    ``jobs > 1`` (eq. 11's delay limits, then the sections beyond the paper; the
-    inverter without ``LT`` for the first, with it for the others; then, to
-    ``prepare`` the archives, their modules' import): ``(pool, {name: future})``, or
-    ``(None, {})``."""
+    ``jobs > 1`` (eq. 11's delay limits unless that process computes the boundaries of
+    :data:`BESIDE_METHODS`, then the sections beyond the paper; the inverter without
+    ``LT`` for the first, with it for the others; then, to ``prepare`` the archives,
+    their modules' import): ``(pool, {name: future})``, or ``(None, {})``."""
     if jobs < 2:
         return None, {}
     context = process_context()
@@ -279,8 +285,12 @@ def _beside(jobs, inverter, variants, f_s, weak_grid, grid_forming, prepare):
         import scipy.linalg  # noqa: F401 (loaded, not used, here)
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context)
     plain, with_lt = inverter
-    todo = {"delay_limits": pool.submit(_pickled, _delay_limits, plain, variants, f_s),
-            "weakgrid": pool.submit(_pickled, weakgrid_study, with_lt, **weak_grid)}
+    todo = {}
+    if not any(v.method in BESIDE_METHODS for v in variants):
+        # eq. 11 there too, unless that process computes boundaries: the paper's stages
+        # then finish first here, and this process would wait for that one's
+        todo["delay_limits"] = pool.submit(_pickled, _delay_limits, plain, variants, f_s)
+    todo["weakgrid"] = pool.submit(_pickled, weakgrid_study, with_lt, **weak_grid)
     if grid_forming:
         todo["gfm"] = pool.submit(_pickled, gfm_study, with_lt, **GFM_SECTION)
     if prepare == "archives":
@@ -324,8 +334,8 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     pool, ahead = _beside(jobs, (inverter, inverter.replace(LT=plant["LT"])), variants, f_s,
                           weak_grid, grid_forming, prepare)
     if ahead:
-        _progress(progress, "delay limits, weak grid and grid-forming sections: computing in a "
-                            "second process")
+        _progress(progress, ("delay limits, " if "delay_limits" in ahead else "")
+                  + "weak grid and grid-forming sections: computing in a second process")
     rep = None
     try:
         rep = _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
@@ -334,12 +344,6 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     finally:
         if pool is not None and (rep is None or "pool" not in rep.pending):
             pool.shutdown(cancel_futures=True)
-
-
-#: Methods whose boundaries the second process computes, where there is one: the pole
-#: variant needs only the calibrated grid, and fills that process's time before the
-#: validation runs, which wait for the sampled boundaries computed here.
-BESIDE_METHODS = ("poles",)
 
 
 def _variant_boundaries(problems, grid, v, opts):
@@ -422,12 +426,14 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
         boundaries[key], timings[key] = _unpickled(fut)
     boundaries = {v.key: boundaries[v.key] for v in variants}          # in their order
     if ahead:
-        _progress(progress, "delay limits, weak grid and grid-forming sections: collecting them")
-        limits, timings["delay_limits"] = _unpickled(ahead["delay_limits"])
+        _progress(progress, ("delay limits, " if "delay_limits" in ahead else "")
+                  + "weak grid and grid-forming sections: collecting them")
         for name, fut in ahead.items():
-            if name != "delay_limits":
-                extras[name] = _unpickled(fut)
-                timings[name] = extras[name].seconds    # its CPU time in the other process
+            if name == "delay_limits":
+                limits, timings[name] = _unpickled(fut)
+                continue
+            extras[name] = _unpickled(fut)
+            timings[name] = extras[name].seconds        # its CPU time in the other process
         timings["waiting"] = time.perf_counter() - t
     else:
         _progress(progress, "weak grid: a small PLL and power-flow study")
