@@ -566,7 +566,7 @@ def pole_critical_counts(base, added_inverter: Inverter, grid: Grid, delay: str 
     else:
         points = _coarse_grid(n_max, [float(c) for c in hints])
     out = []
-    def scan(N):           # the same abscissae, solved in one batched call
+    def scan(N):           # the same abscissae (to round-off), in one batched call
         return fam.eigenvalues_at(N).real.max(axis=1)
 
     for N in _crossings(abscissa, points, scan=scan):
@@ -620,7 +620,7 @@ def pole_delay_limit(inverter: Inverter, delay: str = "pade2", Td_max: float = 1
     if abscissa(0.0) >= 0:
         raise PVHostingError("inverter is unstable already at Td = 0 (spectral abscissa "
                          f"{abscissa(0.0):.6g} rad/s >= 0); it has no delay limit")
-    def scan(Td):          # the same abscissae, the matrices built and solved at once
+    def scan(Td):          # the same abscissae (to round-off), built and solved at once
         out = np.empty(Td.size)
         out[Td == 0] = abscissa(0.0)
         if np.any(Td > 0):
