@@ -86,7 +86,7 @@ def _time_all(bench, repeats, label, env, warm):
         print(bench.line(f"{name:5s}{label}", t) + _verdict(bench, t.wall, GOAL_UNITS[name]))
         if stages:
             print("       " + stages)
-        if name == "full" and not label.startswith(" [Python"):
+        if name == "full" and env is None:            # the log once, as set up here
             print("       progress log (wall clock):")
             for ln in log.splitlines():
                 print("         " + ln)

@@ -132,7 +132,7 @@ def phase_change(func, omega, max_step: float = np.pi / 8, max_ratio: float = 2.
             raise PVHostingError(f"refining the frequency grid would hold more than {MAX_VALUES:g} "
                              f"samples ({values.size // omega.size} populations x "
                              f"{omega.size + k * idx.size} points); judge fewer populations at once")
-        if k == 1:
+        if k == 1:                                 # halving: the midpoints as always
             new = 0.5 * (omega[idx] + omega[idx + 1])
             at = idx + 1
         else:

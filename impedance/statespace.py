@@ -523,10 +523,10 @@ def delay_scan_eigenvalues(inverter: Inverter, delay: str, Td) -> np.ndarray:
     ``LT``) for each delay of ``Td`` at once, shape ``(len(Td), 5 + m)`` [rad/s].
 
     The delay enters the system matrix only through ``k = 1/(omega_ref Td)`` times fixed
-    rows (``delay_rows`` of :func:`class_block`), so the matrices are broadcast from one
-    block, each equal to the bit to ``inverter_statespace(inverter.with_delay(Td_i),
-    delay).A``, and their eigenvalues found in one batched call (each row in LAPACK's
-    order).
+    rows (``delay_rows`` of :func:`class_block`), so the matrices of
+    ``inverter_statespace(inverter.with_delay(Td_i), delay)`` are broadcast from one block
+    (by the same operations) and their eigenvalues found in one batched call (each row in
+    LAPACK's order).
 
     Parameters
     ----------
