@@ -21,6 +21,7 @@ from impedance.errors import PVHostingError
 
 from ..quantities import parse_quantity
 from ..render import all_axes, decimate_lines, thin_scatters
+from .png import save_figure_png
 
 __all__ = ["DPI", "TOLERANCE_PX", "STABLE_COLOR", "UNSTABLE_COLOR", "delay_color", "styled",
            "pyplot_figure", "close", "figure_or_new", "axes_or_new", "set_margins", "finish",
@@ -166,20 +167,15 @@ def finish(fig, path, own: bool = False, decimate: bool = True):
     return fig
 
 
-#: zlib level of the saved PNGs: 2 writes them about 10 % larger than the default 6 in
-#: half its time (the encoding was an eighth of the figures' drawing).
-PNG_COMPRESS_LEVEL = 2
-
-
 def save_png(fig, path, dpi=DPI):
-    """Save ``fig`` as a PNG at ``path`` [``dpi`` dots per inch]; nothing when ``path``
-    is None."""
+    """Save ``fig`` as a PNG at ``path`` [``dpi`` dots per inch]
+    (:func:`studies.figures.png.save_figure_png`); nothing when ``path`` is None."""
     if path is None:
         return
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise PVHostingError(f"path must name a .png file, got {str(path)!r}")
-    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    save_figure_png(fig, path, dpi)
 
 
 def frequency_text(f_hz: float) -> str:
