@@ -334,8 +334,7 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     pool, ahead = _beside(jobs, (inverter, inverter.replace(LT=plant["LT"])), variants, f_s,
                           weak_grid, grid_forming, prepare)
     if ahead:
-        _progress(progress, ("delay limits, " if "delay_limits" in ahead else "")
-                  + "weak grid and grid-forming sections: computing in a second process")
+        _progress(progress, f"{_sections_text(ahead)}: computing in a second process")
     rep = None
     try:
         rep = _paper_stages(plant, inverter, published, f_s, variants, progress, grid_forming,
@@ -344,6 +343,17 @@ def _run_reproduction(plant_path, variants, progress, grid_forming, weak_grid,
     finally:
         if pool is not None and (rep is None or "pool" not in rep.pending):
             pool.shutdown(cancel_futures=True)
+
+
+def _sections_text(ahead) -> str:
+    """What the second process computes, for the progress lines: ``"delay limits, weak
+    grid and grid-forming sections"``, ``"weak grid section"``, ..."""
+    sections = [text for key, text in (("weakgrid", "weak grid"), ("gfm", "grid-forming"))
+                if key in ahead]
+    parts = ["delay limits"] if "delay_limits" in ahead else []
+    if sections:
+        parts.append(" and ".join(sections) + (" sections" if len(sections) > 1 else " section"))
+    return ", ".join(parts)
 
 
 def _variant_boundaries(problems, grid, v, opts):
@@ -426,8 +436,7 @@ def _paper_stages(plant, inverter, published, f_s, variants, progress, grid_form
         boundaries[key], timings[key] = _unpickled(fut)
     boundaries = {v.key: boundaries[v.key] for v in variants}          # in their order
     if ahead:
-        _progress(progress, ("delay limits, " if "delay_limits" in ahead else "")
-                  + "weak grid and grid-forming sections: collecting them")
+        _progress(progress, f"{_sections_text(ahead)}: collecting them")
         for name, fut in ahead.items():
             if name == "delay_limits":
                 limits, timings[name] = _unpickled(fut)

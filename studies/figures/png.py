@@ -4,22 +4,21 @@ matplotlib saves a PNG through Pillow, whose encoder tries the five PNG filters 
 row and keeps the one of least absolute sum; for these figures (flat colours, thin
 lines) that search took two thirds of the encoding, and unfiltered rows compress
 smaller with zlib (3.3 MB instead of 3.6 MB for the reproduction's 26 figures, in a
-third of the time). :func:`save_figure_png` therefore asks matplotlib for the Agg
-canvas's RGBA pixels (``format="rgba"``, the same drawing as a PNG) and writes them
-here: the same pixels, the same ``Software`` text and resolution as matplotlib's own
-PNG. Where the saved size is not the figure's size times the resolution (an rc
-``savefig.bbox`` that crops), matplotlib writes the PNG itself.
+third of the time). :func:`save_figure_png` therefore takes the RGBA pixels of the
+drawing (:func:`studies.figures.agg.figure_rgba`) and writes them here: the same
+pixels, the same ``Software`` text and resolution as matplotlib's own PNG.
 """
 
 from __future__ import annotations
 
-import io
 import struct
 import zlib
 from pathlib import Path
 
 import matplotlib
 import numpy as np
+
+from .agg import figure_rgba
 
 __all__ = ["ZLIB_LEVEL", "png_bytes", "save_figure_png"]
 
@@ -60,19 +59,8 @@ def png_bytes(rgba, dpi: float, text: dict[str, str] | None = None,
 
 def save_figure_png(fig, path, dpi: float) -> None:
     """Draw ``fig`` at ``dpi`` [dots per inch] and write it as a PNG at ``path``: the
-    pixels matplotlib's ``savefig`` would write, encoded by :func:`png_bytes` (module
-    docstring)."""
-    path = Path(path)
-    if matplotlib.rcParams["savefig.bbox"] is not None:         # cropped: size unknown
-        fig.savefig(path, dpi=dpi)
-        return
-    raw = io.BytesIO()
-    fig.savefig(raw, format="rgba", dpi=dpi)
-    # Agg's canvas: the figure's size in pixels, truncated (backend_agg.RendererAgg)
-    width, height = (int(v * dpi) for v in fig.get_size_inches())
-    if raw.tell() != 4 * width * height:
-        fig.savefig(path, dpi=dpi)
-        return
-    rgba = np.frombuffer(raw.getbuffer(), dtype=np.uint8).reshape(height, width, 4)
+    pixels matplotlib's ``savefig`` would write (:func:`studies.figures.agg.figure_rgba`),
+    encoded by :func:`png_bytes` with matplotlib's ``Software`` text."""
+    rgba = figure_rgba(fig, dpi)
     software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
-    path.write_bytes(png_bytes(rgba, dpi, {"Software": software}))
+    Path(path).write_bytes(png_bytes(rgba, dpi, {"Software": software}))

@@ -48,9 +48,12 @@ def test_sweep_writes_archive(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_reproduce_quick_end_to_end(tmp_path):
+def test_reproduce_quick_end_to_end(tmp_path, capsys):
     out = tmp_path / "res"
     assert main(["reproduce", "--quick", "--output", str(out)]) == 0
+    # its progress names the sections it computes, and no grid-forming one
+    err = capsys.readouterr().err
+    assert "weak grid" in err and "grid-forming" not in err
     report = (out / "report.md").read_text()
     assert "Table III" in report and "eq. 11" in report
     # issue 16: the quick reproduction leaves the grid-forming section out, and says so

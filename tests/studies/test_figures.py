@@ -3,6 +3,7 @@
 drawn data, labels, titles and PNGs are checked; a last test makes the model
 and criteria functions raise and draws every figure."""
 
+import io
 import re
 
 import matplotlib
@@ -134,10 +135,15 @@ def _suptitle(fig):
 
 
 def _png_ok(path, fig):
+    """A PNG of the figure's size, with the pixels of matplotlib's own PNG of it (the
+    figures are saved by studies.figures.png, drawn with studies.figures.agg's caches)."""
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    h, w = mimage.imread(path).shape[:2]
+    ours = mimage.imread(path)
     fw, fh = fig.get_size_inches()
-    assert (h, w) == (round(fh * style.DPI), round(fw * style.DPI))
+    assert ours.shape[:2] == (round(fh * style.DPI), round(fw * style.DPI))
+    theirs = io.BytesIO()
+    style.styled(fig.savefig)(theirs, format="png", dpi=style.DPI)    # the same rc (hinting)
+    assert np.array_equal(ours, mimage.imread(io.BytesIO(theirs.getvalue())))
 
 
 # ----------------------------------------------------------------- colours

@@ -1,5 +1,6 @@
-"""The figures' PNG writer (studies.figures.png) against Pillow's decoder and against
-matplotlib's own PNG of the same figure."""
+"""The figures' PNG writer (studies.figures.png) against Pillow's decoder, and the
+drawing with kept renderers, layouts and glyphs (studies.figures.agg) against
+matplotlib's own drawing of the same figures."""
 
 import io
 import zlib
@@ -10,6 +11,8 @@ import pytest
 from matplotlib.figure import Figure
 from PIL import Image
 
+from studies.figures import agg
+from studies.figures.agg import figure_rgba
 from studies.figures.png import png_bytes, save_figure_png
 from studies.figures.style import save_png
 
@@ -68,9 +71,8 @@ def test_figure_png_equals_matplotlibs(tmp_path, dpi):
     assert ours.info["dpi"] == pytest.approx(theirs.info["dpi"])
 
 
-def test_cropping_rc_left_to_matplotlib(tmp_path):
-    """With rc savefig.bbox = tight the saved size is not the figure's: matplotlib
-    writes the PNG, so the user's crop is kept."""
+def test_cropping_rc_kept(tmp_path):
+    """With rc savefig.bbox = tight the saved PNG is cropped as matplotlib crops it."""
     fig = _figure()
     with matplotlib.rc_context({"savefig.bbox": "tight"}):
         save_png(fig, tmp_path / "ours.png", dpi=80)
@@ -78,3 +80,48 @@ def test_cropping_rc_left_to_matplotlib(tmp_path):
     ours, theirs = Image.open(tmp_path / "ours.png"), Image.open(tmp_path / "mpl.png")
     assert ours.size == theirs.size != (int(6.33 * 80), int(4.17 * 80))
     assert np.array_equal(np.asarray(ours), np.asarray(theirs))
+
+
+def _stock_rgba(fig, dpi):
+    raw = io.BytesIO()
+    fig.savefig(raw, format="rgba", dpi=dpi)          # Agg's own canvas and renderer
+    return raw.getvalue()
+
+
+def _text_figure(seed, size=(5.0, 3.0)):
+    """Texts at many positions within the pixel, rotated, mathtext, not antialiased,
+    hinted or not (rc at drawing time), markers and a colour bar."""
+    rng = np.random.default_rng(seed)
+    fig = Figure(figsize=size)
+    ax = fig.add_subplot(1, 1, 1)
+    for k in range(12):
+        ax.text(rng.uniform(0, 1), rng.uniform(0, 1), f"N = {rng.uniform(0, 900):.4g} µs −1",
+                rotation=rng.choice([0, 90, 30, -15]), fontsize=rng.uniform(6, 14),
+                antialiased=bool(k % 3), transform=ax.transAxes)
+    ax.set_title(r"$\omega$ = 2$\pi$f, |1 + L|")
+    m = ax.pcolormesh(rng.random((4, 5)))
+    fig.colorbar(m, ax=ax, label="count [-]")
+    ax.plot(rng.random(20), "o-", ms=3)
+    return fig
+
+
+@pytest.mark.parametrize("hinting", ["no_hinting", "auto", "default"])
+def test_kept_renderer_layouts_and_glyphs_draw_matplotlibs_pixels(hinting):
+    """One figure after another, three of one size (the renderer and every cache reused)
+    and one of another, under three hinting settings (one renderer kept for each: the
+    text metrics depend on it): each the same pixels as matplotlib's drawing."""
+    with matplotlib.rc_context({"text.hinting": hinting}):
+        for seed, size in ((1, (5.0, 3.0)), (2, (5.0, 3.0)), (1, (4.1, 3.3)), (3, (5.0, 3.0))):
+            fig = _text_figure(seed, size)
+            ours = figure_rgba(fig, 110)
+            assert ours.shape[2] == 4 and ours.tobytes() == _stock_rgba(fig, 110)
+            assert np.array_equal(figure_rgba(fig, 110), ours)     # drawn again, warm
+    if agg.GLYPH_CACHE:
+        assert agg._Renderer._glyphs and agg._Renderer._layouts
+
+
+def test_figure_rgba_restores_the_figures_canvas():
+    fig = _figure()
+    canvas = fig.canvas
+    figure_rgba(fig, 50)
+    assert fig.canvas is canvas and canvas.figure is fig
