@@ -9,7 +9,8 @@ it caches per renderer start empty. :func:`figure_rgba` draws with
   the text metrics matplotlib caches per renderer serve every figure (a renderer is
   kept per value of the rc settings of text and fonts too: those metrics depend on
   them, and matplotlib's cache does not know it);
-- the layout of each string kept (per font, size, resolution and hinting);
+- the layout of each string kept (per font, size, resolution and hinting), and each
+  font's line height (read from its tables for every text);
 - each rendered glyph bitmap kept per font, size, rotation and position within the
   pixel (1/64 pixel, FreeType's 26.6 units): a glyph shifted by whole pixels
   rasterises to the same bitmap, shifted.
@@ -30,6 +31,8 @@ import matplotlib
 import numpy as np
 from matplotlib.backends import backend_agg
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+from matplotlib.font_manager import fontManager as _fontManager
+from matplotlib.font_manager import get_font
 
 __all__ = ["GLYPH_CACHE", "figure_rgba"]
 
@@ -68,6 +71,32 @@ class _Renderer(RendererAgg):
 
     _layouts: dict = {}
     _glyphs: dict = {}
+    _heights: dict = {}
+
+    def _get_font_height_metrics(self, prop):
+        """Line gap, ascent and descent of a font [pixels], as ``Text._get_layout``
+        computes them from the font's OS/2 or hhea table, kept per font, size and
+        resolution."""
+        if not GLYPH_CACHE:
+            return None, None, None
+        font = get_font(_fontManager._find_fonts_by_props(prop))
+        size = prop.get_size_in_points()
+        key = (font, size, self.dpi)
+        metrics = self._heights.get(key)
+        if metrics is None:
+            metrics = (None, None, None)
+            for table_name, gap_key, ascent_key, descent_key in (
+                    ("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
+                    ("hhea", "lineGap", "ascent", "descent")):
+                table = font.get_sfnt_table(table_name)
+                if table is None:
+                    continue
+                scale = 1 / font.get_sfnt_table("head")["unitsPerEm"] * size * self.dpi / 72
+                metrics = (table[ascent_key] * scale, -table[descent_key] * scale,
+                           table[gap_key] * scale)
+                break
+            _limited(self._heights)[key] = metrics
+        return metrics
 
     def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
         features = mtext.get_fontfeatures() if mtext is not None else None
