@@ -432,6 +432,15 @@ def write_reproduction(rep, out, figures: bool = True, progress=None, overwrite:
         raise
 
 
+def _write_other_archives(rep, directory):
+    """The archives beyond the paper's two: the design study's and the grid-forming
+    section's."""
+    for name, ds in rep.extras.get("archives", {}).items():
+        write_archive(ds, directory / name)
+    if "gfm" in rep.extras:
+        write_archive(rep.extras["gfm"].to_dataset(), directory / "gfm.nc")
+
+
 def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
     with single_threaded_blas(), staged_output(out, "reproduce", overwrite) as tmp:
         (tmp / "archives").mkdir()
@@ -462,16 +471,18 @@ def _write_reproduction(rep, out, figures, progress, overwrite, jobs) -> Path:
                                                 maps=data.get("design"))
                 if "gfm" in rep.extras:
                     gfm_figures = _gfm_figures(rep.extras["gfm"], tmp / "figures", renderer)
+                # the other archives while the workers draw; their time is not the figures'
+                t1, c1 = time.perf_counter(), _cpu_seconds()
+                rep.extras.setdefault("archives", {}).update(archives)
+                _write_other_archives(rep, tmp / "archives")
+                t_arch, c_arch = time.perf_counter() - t1, _cpu_seconds() - c1
                 if progress and renderer.jobs > 1:
                     progress(f"figures: waiting for {renderer.jobs} drawing processes")
-            rep.timings["figures"] = time.perf_counter() - t0
-            rep.timings["figures_cpu"] = _cpu_seconds() - c0
+            rep.timings["figures"] = time.perf_counter() - t0 - t_arch
+            rep.timings["figures_cpu"] = _cpu_seconds() - c0 - c_arch
             fig_lines += design
-            rep.extras.setdefault("archives", {}).update(archives)
-            for name, ds in rep.extras.get("archives", {}).items():
-                write_archive(ds, tmp / "archives" / name)
-        if "gfm" in rep.extras:
-            write_archive(rep.extras["gfm"].to_dataset(), tmp / "archives" / "gfm.nc")
+        else:
+            _write_other_archives(rep, tmp / "archives")
         if beside is not None:
             try:
                 beside.result()
