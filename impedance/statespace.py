@@ -403,10 +403,25 @@ class CountFamily:
         import scipy.linalg
         return self.omega_ref * scipy.linalg.eigvals(self.matrix(count), check_finite=False)
 
+    def matrices(self, counts) -> np.ndarray:
+        """:meth:`matrix` of each of ``counts``, stacked (``len(counts), n, n``): the same
+        operations, so the same values, built at once where the varying class has no
+        feeder."""
+        N = np.asarray(counts, dtype=float).reshape(-1)
+        if self.feeder_ratio or self.feeder_resistance:
+            return np.stack([self.matrix(c) for c in N])
+        bad = ~np.isfinite(N) | (N < 0)
+        if np.any(bad):
+            raise PVHostingError(f"count must be finite and non-negative, got "
+                                 f"{float(N[np.argmax(bad)])!r}")
+        rows = self.h0[None, :] + N[:, None] * self.h1[None, :]
+        return self.A_fixed[None] + self.b[None, :, None] * rows[:, None, :] \
+            / (self.d0 + N * self.d1)[:, None, None]
+
     def eigenvalues_at(self, counts) -> np.ndarray:
         """Closed-loop poles for each of ``counts``, shape ``(len(counts), n)`` [rad/s]
         (one batched eigenvalue call; each row in LAPACK's order)."""
-        return self.omega_ref * np.linalg.eigvals(np.stack([self.matrix(c) for c in counts]))
+        return self.omega_ref * np.linalg.eigvals(self.matrices(counts))
 
 
 def class_block(inv: Inverter, m: int, omega_ref: float, V_b: float) -> dict:

@@ -209,6 +209,14 @@ def test_matrix_for_other_counts_and_count_family(paper):
         fam.matrix(-1.0)
     with pytest.raises(ValueError, match="counts"):
         ss.matrix([1.0])
+    # matrices() builds the same matrices at once (to the bit), with a feeder too
+    counts = [0.0, 0.3, 17.0, 900.0, 1e-3]
+    feeder = count_family(pop, grid, index=1, feeders=[None, Grid(L=8e-6, R=2e-3)])
+    for f in (fam, feeder):
+        assert np.array_equal(f.matrices(counts), np.stack([f.matrix(N) for N in counts]))
+    for bad in ([1.0, -1.0], [np.nan]):
+        with pytest.raises(ValueError, match="count must be finite and non-negative"):
+            fam.matrices(bad)
     with pytest.raises(ValueError, match="index"):
         count_family(pop, grid, index=2)
 
