@@ -15,8 +15,9 @@ it caches per renderer start empty. :func:`figure_rgba` draws with
   pixel (1/64 pixel, FreeType's 26.6 units): a glyph shifted by whole pixels
   rasterises to the same bitmap, shifted.
 
-The pixels are those of matplotlib's own drawing (a test compares every figure of the
-reproduction). The glyph and layout caches rely on Agg's per-glyph text drawing of
+The pixels are those of matplotlib's own drawing: the figure tests compare each figure
+they draw with it, and tests/studies/test_png.py a run of text-heavy figures (rotated,
+mathtext, not antialiased, three hinting settings). The glyph and layout caches rely on Agg's per-glyph text drawing of
 matplotlib 3.11 (:data:`GLYPH_CACHE`); with another version the stock text drawing is
 used and only the renderer is kept.
 """
@@ -44,7 +45,8 @@ GLYPH_CACHE = (matplotlib.__version__.split(".")[:2] == ["3", "11"]
 
 #: Entries kept before a cache starts again (glyph bitmaps are a few hundred bytes).
 _CACHE_LIMIT = 50_000
-#: Renderers kept per thread (one per canvas size; each holds its pixel buffer).
+#: Renderers kept per thread (one per canvas size; each holds its pixel buffer, 4 bytes
+#: per pixel: 4-10 MB for these figures).
 _RENDERERS_KEPT = 4
 
 _local = threading.local()

@@ -18,6 +18,8 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
+from impedance.errors import PVHostingError
+
 from .agg import figure_rgba
 
 __all__ = ["ZLIB_LEVEL", "png_bytes", "save_figure_png"]
@@ -42,7 +44,7 @@ def png_bytes(rgba, dpi: float, text: dict[str, str] | None = None,
     Latin-1)."""
     rgba = np.asarray(rgba)
     if rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 or 0 in rgba.shape:
-        raise ValueError(f"rgba must be a non-empty height x width x 4 array of uint8, got "
+        raise PVHostingError(f"rgba must be a non-empty height x width x 4 array of uint8, got "
                          f"shape {rgba.shape} of {rgba.dtype}")
     height, width = rgba.shape[:2]
     rows = np.zeros((height, 1 + 4 * width), dtype=np.uint8)     # first byte: filter 0
