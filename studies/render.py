@@ -105,6 +105,7 @@ def decimate(xy, tolerance: float) -> np.ndarray:
     n = p.shape[0]
     if n <= 2:
         return np.arange(n)
+    x, y = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
     keep = np.zeros(n, dtype=bool)
     keep[0] = keep[-1] = True
     # every open segment of a level at once (the result does not depend on the order in
@@ -120,7 +121,8 @@ def decimate(xy, tolerance: float) -> np.ndarray:
         start = np.cumsum(count) - count
         owner = np.repeat(np.arange(a.size), count)
         idx = np.arange(owner.size) - start[owner] + a[owner] + 1
-        d = _segment_distance(p[idx], p[a][owner], p[b][owner])
+        d = _segment_distance(x[idx], y[idx], x[a][owner], y[a][owner], x[b][owner],
+                              y[b][owner])
         far = np.maximum.reduceat(d, start)
         first = np.flatnonzero(d == far[owner])
         first = first[np.concatenate([[True], owner[first][1:] != owner[first][:-1]])]
@@ -131,17 +133,16 @@ def decimate(xy, tolerance: float) -> np.ndarray:
     return np.nonzero(keep)[0]
 
 
-def _segment_distance(q, a, b):
-    """Distances of the points ``q`` (m, 2) to the segments from ``a`` to ``b`` (each
-    (2,), or (m, 2): one segment per point)."""
-    ab = b - a
-    qa = q - a
-    L2 = np.einsum("...i,...i->...", ab, ab)
+def _segment_distance(qx, qy, ax, ay, bx, by):
+    """Distances of the points ``(qx, qy)`` to the segments from ``(ax, ay)`` to
+    ``(bx, by)`` (one segment per point; coordinates as separate arrays)."""
+    abx, aby = bx - ax, by - ay
+    qax, qay = qx - ax, qy - ay
+    L2 = abx * abx + aby * aby
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.einsum("...i,...i->...", qa, ab) / L2, 0.0, 1.0)
+        t = np.clip((qax * abx + qay * aby) / L2, 0.0, 1.0)
     t = np.where(L2 == 0.0, 0.0, t)
-    r = qa - t[..., None] * ab
-    return np.hypot(r[..., 0], r[..., 1])
+    return np.hypot(qax - t * abx, qay - t * aby)
 
 
 def all_axes(fig):
