@@ -389,11 +389,20 @@ class CountFamily:
     feeder_resistance: float = 0.0
     row: int = -1
 
+    @staticmethod
+    def _counts(counts) -> np.ndarray:
+        """``counts`` as a flat float array, or an error naming the first one that is not
+        a finite count >= 0."""
+        N = np.asarray(counts, dtype=float).reshape(-1)
+        bad = ~np.isfinite(N) | (N < 0)
+        if np.any(bad):
+            raise PVHostingError(f"count must be finite and non-negative, got "
+                                 f"{float(N[np.argmax(bad)])!r}")
+        return N
+
     def matrix(self, count: float) -> np.ndarray:
         """Scaled system matrix for the varying count ``count``."""
-        N = float(count)
-        if not isfinite(N) or N < 0:
-            raise PVHostingError(f"count must be finite and non-negative, got {count!r}")
+        N = float(self._counts(count)[0])
         A, b, h1, d1 = _with_feeders(self.A_fixed, self.b, self.h1[None, :], [self.d1], [self.row],
                                      [N], [self.feeder_ratio], [self.feeder_resistance])
         return A + np.outer(b, self.h0 + N * h1[0]) / (self.d0 + N * d1[0])
@@ -407,13 +416,9 @@ class CountFamily:
         """:meth:`matrix` of each of ``counts``, stacked (``len(counts), n, n``): the same
         operations, so the same values, built at once where the varying class has no
         feeder."""
-        N = np.asarray(counts, dtype=float).reshape(-1)
+        N = self._counts(counts)
         if self.feeder_ratio or self.feeder_resistance:
             return np.stack([self.matrix(c) for c in N])
-        bad = ~np.isfinite(N) | (N < 0)
-        if np.any(bad):
-            raise PVHostingError(f"count must be finite and non-negative, got "
-                                 f"{float(N[np.argmax(bad)])!r}")
         rows = self.h0[None, :] + N[:, None] * self.h1[None, :]
         return self.A_fixed[None] + self.b[None, :, None] * rows[:, None, :] \
             / (self.d0 + N * self.d1)[:, None, None]
